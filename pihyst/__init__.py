@@ -1,0 +1,70 @@
+"""pihyst: Prandtl-Ishlinskii hysteresis of piezoelectric actuators.
+
+Public API
+==========
+
+========================  ===========================================================
+``ModifiedPI``            modified PI model, eq. 9 (classical PI when ``d = [0]``)
+``InverseModifiedPI``     its analytic inverse, eq. 11-14 (``ModifiedPI.inverse()``)
+``fit``                   identification from measured records, eq. 10
+``FitResult``             what ``fit`` returns: model, errors, residuals, report
+``load`` / ``save``       model files (JSON, validated, atomic writes)
+``play``, ``pi``,         the elementary operators, eq. 1-8
+``deadzone``,
+``saturation``
+``thresholds_uniform``,   threshold design (``r_n`` below half the input range)
+``thresholds_importance``
+========================  ===========================================================
+
+Examples
+--------
+>>> import numpy as np, pihyst
+>>> m = pihyst.ModifiedPI(r=[0.0, 1.0, 2.0], w=[0.5, 0.3, 0.2], d=[0.0, 2.0], ws=[1.0, -0.2])
+>>> x = 3.0 + 3.0 * np.sin(np.linspace(0, 6 * np.pi, 300))
+>>> bool(np.allclose(m(m.inverse()(x)), x))
+True
+"""
+
+from .errors import (
+    DataError,
+    IllConditionedError,
+    ModelFileError,
+    ModelValidationError,
+    PihystError,
+)
+from .identification import FitResult, fit
+from .model import InverseModifiedPI, ModifiedPI, Stepper
+from .modelfile import load, save
+from .operators import (
+    deadzone,
+    loading_curve,
+    pi,
+    play,
+    saturation,
+    thresholds_importance,
+    thresholds_uniform,
+)
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "DataError",
+    "FitResult",
+    "IllConditionedError",
+    "InverseModifiedPI",
+    "ModelFileError",
+    "ModelValidationError",
+    "ModifiedPI",
+    "PihystError",
+    "Stepper",
+    "deadzone",
+    "fit",
+    "load",
+    "loading_curve",
+    "pi",
+    "play",
+    "saturation",
+    "save",
+    "thresholds_importance",
+    "thresholds_uniform",
+]
