@@ -1,0 +1,147 @@
+"""``pihyst bench``: speed of the compiled kernels against plain per-sample numpy loops.
+
+Every figure comes with a ratio against a reference measured in the same run, since
+these machines are shared and noisy; no figure is asserted in a test.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from . import kernels
+from .identification import fit
+from .model import ModifiedPI
+
+
+def bench_model() -> ModifiedPI:
+    """The chapter's structure: 10 play and 4 dead-zone operators, well-conditioned."""
+    r = np.linspace(0.0, 6.0, 10)
+    w = np.array([0.6, 0.12, 0.1, 0.08, 0.07, 0.06, 0.05, 0.04, 0.03, 0.02])
+    return ModifiedPI(r=r, w=w, d=[0.0, 3.0, 6.0, 9.0], ws=[1.0, -0.05, -0.08, -0.1])
+
+
+def inputs(n: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
+    """A smooth 10 Hz sinusoid and a noisy random walk, both over about 0-12.5 um at 1 kHz."""
+    t = np.arange(n) * 1e-3
+    walk = np.cumsum(rng.normal(0.0, 0.2, n))
+    walk = 6.25 + 6.25 * np.sin(walk / max(np.std(walk), 1e-9))
+    return {"sinusoid": 6.25 - 6.25 * np.cos(2 * np.pi * 10 * t), "random-walk": walk}
+
+
+def _best(fn, repeats: int) -> float:
+    best = np.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def _numpy_play_bank(x, r):
+    s = np.zeros_like(r)
+    out = np.empty((x.size, r.size))
+    for k, xk in enumerate(x):
+        s = np.maximum(xk - r, np.minimum(xk + r, s))
+        out[k] = s
+    return out
+
+
+def run_benchmarks(*, samples: int = 1_000_000, reference_samples: int = 50_000,
+                   seed: int = 0) -> dict:
+    """Measure forward, identification and step speed; return the figures as a dict."""
+    kernels.warm_up()
+    rng = np.random.default_rng(seed)
+    model = bench_model()
+    out: dict = {"samples": samples, "reference_samples": reference_samples, "forward": {}}
+    ref_n = min(reference_samples, samples)
+    for name, x in inputs(samples, rng).items():
+        model(x[:1000])
+        t_fast = _best(lambda: model(x), 5)
+        xr = x[:ref_n]
+        t_ref = _best(
+            lambda: kernels.forward_reference(xr, model.r, model.w, model.y0, model.d, model.ws), 1
+        )
+        per_fast = t_fast / samples
+        per_ref = t_ref / ref_n
+        out["forward"][name] = {
+            "seconds": t_fast,
+            "ns_per_sample": 1e9 * per_fast,
+            "reference_ns_per_sample": 1e9 * per_ref,
+            "speedup": per_ref / per_fast,
+        }
+
+    n_id = 100_000
+    x = inputs(n_id, rng)["sinusoid"] + 0.3 * np.sin(np.arange(n_id) * 2e-3)
+    z = model(x) + rng.normal(0.0, 0.005, n_id)
+    fit(x[:2000], z[:2000], refine=False)
+    t_lin = _best(lambda: fit(x, z, refine=False), 3)
+    t_full = _best(lambda: fit(x, z, refine=True), 1)
+    n_ref = min(ref_n, n_id)
+    t_bank_fast = _best(lambda: kernels.play_bank(x, model.r, np.zeros(10), np.empty((n_id, 10))), 3)
+    t_bank_ref = _best(lambda: _numpy_play_bank(x[:n_ref], model.r), 1) * (n_id / n_ref)
+    out["identification"] = {
+        "samples": n_id,
+        "linear_seconds": t_lin,
+        "refined_seconds": t_full,
+        "play_bank_seconds": t_bank_fast,
+        "reference_play_bank_seconds": t_bank_ref,
+        "play_bank_speedup": t_bank_ref / t_bank_fast,
+        "linear_with_reference_bank_seconds": t_lin - t_bank_fast + t_bank_ref,
+        "speedup": (t_lin - t_bank_fast + t_bank_ref) / t_lin,
+    }
+
+    inv = model.inverse()
+    steps = 20_000
+    xs = inputs(steps, rng)["sinusoid"]
+    stepper = inv.stepper()
+
+    def run_steps():
+        for v in xs:
+            stepper.step(v)
+
+    t_step = _best(run_steps, 3) / steps
+    s = inv.initial_state()
+
+    def numpy_step(v, s):
+        y = float(inv.ws @ np.concatenate([[v], np.maximum(v - inv.d[1:], 0.0)]))
+        s[:] = np.maximum(y - inv.r, np.minimum(y + inv.r, s))
+        return float(inv.w @ s)
+
+    t_np = _best(lambda: [numpy_step(v, s) for v in xs[:5000]], 3) / 5000
+    out["step"] = {
+        "us_per_step": 1e6 * t_step,
+        "percent_of_1ms": 100 * t_step / 1e-3,
+        "reference_us_per_step": 1e6 * t_np,
+        "speedup": t_np / t_step,
+    }
+    return out
+
+
+def format_report(res: dict) -> str:
+    """The benchmark figures as aligned text."""
+    lines = [
+        f"forward modified PI, 10 play + 4 dead-zone operators, {res['samples']:,} samples "
+        f"(reference: plain per-sample numpy loop on {res['reference_samples']:,} samples, "
+        "timed per sample)"
+    ]
+    for name, f in res["forward"].items():
+        lines.append(
+            f"  {name:12s} {f['seconds'] * 1e3:8.1f} ms  {f['ns_per_sample']:7.1f} ns/sample  "
+            f"reference {f['reference_ns_per_sample']:9.1f} ns/sample  x{f['speedup']:.0f}"
+        )
+    i = res["identification"]
+    lines.append(
+        f"identification, {i['samples']:,} samples: linear {i['linear_seconds'] * 1e3:.0f} ms "
+        f"(with the plain-loop play bank {i['linear_with_reference_bank_seconds'] * 1e3:.0f} ms, "
+        f"x{i['speedup']:.1f}); play bank x{i['play_bank_speedup']:.0f}; with nonlinear "
+        f"refinement {i['refined_seconds']:.2f} s"
+    )
+    s = res["step"]
+    lines.append(
+        f"inverse step (Stepper.step, called from Python): {s['us_per_step']:.2f} us "
+        f"= {s['percent_of_1ms']:.2f} % of a 1 ms period; plain numpy step "
+        f"{s['reference_us_per_step']:.2f} us (x{s['speedup']:.1f})"
+    )
+    return "\n".join(lines)

@@ -1,0 +1,242 @@
+"""The ``pihyst`` command line: fit, apply, invert, export, bench, experiment.
+
+Errors print one line (``pihyst: error: ...``) and exit with status 1; usage errors exit 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import numpy as np
+
+from .errors import PihystError
+
+
+def _positive_float(s: str) -> float:
+    try:
+        v = float(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number; got {s!r}") from None
+    if not (np.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"expected a positive number; got {s!r}")
+    return v
+
+
+def _nonneg_float(s: str) -> float:
+    try:
+        v = float(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number; got {s!r}") from None
+    if not (np.isfinite(v) and v >= 0):
+        raise argparse.ArgumentTypeError(f"expected a number >= 0; got {s!r}")
+    return v
+
+
+def _lag(s: str):
+    if s == "auto":
+        return "auto"
+    if s.isdigit():
+        return int(s)
+    raise argparse.ArgumentTypeError(f'expected a non-negative integer or "auto"; got {s!r}')
+
+
+def _add_data_args(p: argparse.ArgumentParser, *, output_required: bool) -> None:
+    p.add_argument("data", help="CSV or whitespace-separated table (header row optional)")
+    p.add_argument("--input-col", required=True, help="input column: 1-based number or header name")
+    p.add_argument(
+        "--output-col", required=output_required,
+        help="measured output column: 1-based number or header name",
+    )
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--dt", type=_positive_float, help="sample period in seconds (default 0.001)")
+    g.add_argument("--time-col", help="time column (seconds); the sample period is its median step")
+
+
+def _build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(
+        prog="pihyst",
+        description="Prandtl-Ishlinskii hysteresis models of piezoelectric actuators.",
+    )
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("fit", help="identify a modified PI model from a measured record (eq. 10)")
+    _add_data_args(p, output_required=True)
+    p.add_argument("-o", "--output", required=True, help="model file to write (JSON)")
+    p.add_argument("--n-play", type=int, default=10, help="play operators, n + 1 (default 10)")
+    p.add_argument("--n-deadzone", type=int, default=4,
+                   help="dead-zone operators, m + 1 (default 4; 1 = classical PI)")
+    p.add_argument("--mode", choices=("invertible", "unconstrained"), default="invertible")
+    p.add_argument("--spacing", choices=("uniform", "importance"), default="uniform")
+    p.add_argument("--lag", type=_lag, default=0,
+                   help='output lag in samples, or "auto" (default 0)')
+    p.add_argument("--max-lag", type=int, default=50, help="largest lag tried by --lag auto")
+    p.add_argument("--skip", type=_nonneg_float, default=0.0,
+                   help="seconds of start-up transient left out of the fit")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--train-seconds", type=_positive_float,
+                   help="training window length after --skip; the rest is held out")
+    g.add_argument("--train-fraction", type=float, default=1.0,
+                   help="fraction of the record after --skip used for training (default 1)")
+    p.add_argument("--no-refine", action="store_true", help="skip the nonlinear refinement")
+    p.add_argument("--input-unit", default="um")
+    p.add_argument("--output-unit", default="um")
+    p.add_argument("--json", action="store_true", help="print the fit report as JSON")
+    p.set_defaults(func=_cmd_fit)
+
+    p = sub.add_parser("apply", help="run a model (forward or inverse) on a column of a table")
+    p.add_argument("model", help="model file")
+    _add_data_args(p, output_required=False)
+    p.add_argument("-o", "--output", help="CSV to write (input, model output[, measured, error])")
+    p.add_argument("--json", action="store_true", help="print the scores as JSON")
+    p.set_defaults(func=_cmd_apply)
+
+    p = sub.add_parser("invert", help="write the analytic inverse of a model (eq. 13)")
+    p.add_argument("model", help="model file")
+    p.add_argument("-o", "--output", required=True, help="inverse model file to write")
+    p.add_argument("--force", action="store_true",
+                   help="write eq. 13 parameters even for an ill-conditioned model (teaching)")
+    p.set_defaults(func=_cmd_invert)
+
+    p = sub.add_parser("export", help="export a model for controllers (C header, CSV parameters)")
+    p.add_argument("model", help="model file")
+    p.add_argument("--format", choices=("c", "csv"), default="c")
+    p.add_argument("--prefix", default="pihyst", help="C identifier prefix (default pihyst)")
+    p.add_argument("-o", "--output", required=True, help="file to write")
+    p.set_defaults(func=_cmd_export)
+
+    p = sub.add_parser("bench", help="benchmark the compiled kernels against plain numpy loops")
+    p.add_argument("--samples", type=int, default=1_000_000, help="samples for the forward runs")
+    p.add_argument("--reference-samples", type=int, default=50_000,
+                   help="samples for the plain-loop reference (timed per sample)")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=_cmd_bench)
+
+    try:
+        from .cli_experiment import add_experiment_parser
+    except ModuleNotFoundError as e:
+        if e.name != f"{__package__}.cli_experiment":
+            raise
+    else:
+        add_experiment_parser(sub)
+    return ap
+
+
+def _record(args, *, need_output: bool):
+    from .data import load_record
+
+    return load_record(
+        args.data, input_col=args.input_col,
+        output_col=args.output_col if (need_output or args.output_col) else None,
+        time_col=args.time_col, dt=args.dt,
+    )
+
+
+def _cmd_fit(args) -> int:
+    from .identification import fit
+    from .modelfile import save
+
+    rec = _record(args, need_output=True)
+    skip = int(round(args.skip / rec.dt))
+    train_samples = None if args.train_seconds is None else int(round(args.train_seconds / rec.dt))
+    res = fit(
+        rec.x, rec.z, n_play=args.n_play, n_deadzone=args.n_deadzone, mode=args.mode,
+        spacing=args.spacing, lag=args.lag, max_lag=args.max_lag, skip=skip,
+        train_fraction=args.train_fraction, train_samples=train_samples,
+        refine=not args.no_refine, dt=rec.dt,
+        input_unit=args.input_unit, output_unit=args.output_unit,
+    )
+    save(res.model, args.output)
+    if args.json:
+        print(json.dumps({**res.summary(), "model_file": str(args.output)}, indent=2))
+    else:
+        print(res.report())
+        print(f"wrote {args.output}")
+    return 0
+
+
+def _cmd_apply(args) -> int:
+    import pandas as pd
+
+    from .modelfile import load
+
+    model = load(args.model)
+    rec = _record(args, need_output=False)
+    out = model(rec.x)
+    table = {rec.input_name: rec.x, "model_output": out}
+    scores: dict = {"samples": int(rec.x.size), "kind": model.kind}
+    if rec.z is not None:
+        err = out - rec.z
+        table[rec.output_name] = rec.z
+        table["error"] = err
+        span = float(np.ptp(rec.z)) or 1.0
+        rmse = float(np.sqrt(np.mean(err**2)))
+        scores.update(rmse=rmse, rmse_pct=100 * rmse / span, max_error=float(np.max(np.abs(err))))
+        scores["max_error_pct"] = 100 * scores["max_error"] / span
+    if args.output:
+        from .modelfile import write_atomic
+
+        write_atomic(args.output, pd.DataFrame(table).to_csv(index=False))
+        scores["output_file"] = str(args.output)
+    if args.json:
+        print(json.dumps(scores, indent=2))
+    else:
+        print(f"{model.kind} on {rec.x.size} samples of {rec.input_name!r}")
+        if rec.z is not None:
+            print(f"rmse {scores['rmse']:.4g} ({scores['rmse_pct']:.3f} % of range), "
+                  f"max {scores['max_error']:.4g} ({scores['max_error_pct']:.3f} %)")
+        if args.output:
+            print(f"wrote {args.output}")
+    return 0
+
+
+def _cmd_invert(args) -> int:
+    from .modelfile import load, save
+
+    model = load(args.model)
+    inv = model.inverse(force=True) if args.force else model.inverse()
+    save(inv, args.output)
+    if getattr(inv, "forced", False):
+        print("warning: the model is ill-conditioned; wrote the eq. 13 parameters, which are NOT "
+              "an inverse (chapter Fig. 17)", file=sys.stderr)
+    print(f"wrote {args.output} ({inv.kind})")
+    return 0
+
+
+def _cmd_export(args) -> int:
+    from .export import export_c, parameters_csv
+    from .modelfile import load, write_atomic
+
+    model = load(args.model)
+    text = export_c(model, args.prefix) if args.format == "c" else parameters_csv(model)
+    write_atomic(args.output, text)
+    print(f"wrote {args.output}")
+    return 0
+
+
+def _cmd_bench(args) -> int:
+    from .bench import format_report, run_benchmarks
+
+    res = run_benchmarks(samples=args.samples, reference_samples=args.reference_samples)
+    print(json.dumps(res, indent=2) if args.json else format_report(res))
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = _build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except PihystError as e:
+        print(f"pihyst: error: {e}", file=sys.stderr)
+    except OSError as e:
+        where = f" {e.filename}" if getattr(e, "filename", None) else ""
+        print(f"pihyst: error: cannot access{where}: {e.strerror or e}", file=sys.stderr)
+    except KeyboardInterrupt:
+        print("pihyst: interrupted", file=sys.stderr)
+        return 130
+    return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
