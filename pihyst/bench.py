@@ -58,10 +58,10 @@ def run_benchmarks(*, samples: int = 1_000_000, reference_samples: int = 50_000,
     ref_n = min(reference_samples, samples)
     for name, x in inputs(samples, rng).items():
         model(x[:1000])
-        t_fast = _best(lambda: model(x), 5)
+        t_fast = _best(lambda x=x: model(x), 5)
         xr = x[:ref_n]
         t_ref = _best(
-            lambda: kernels.forward_reference(xr, model.r, model.w, model.y0, model.d, model.ws), 1
+            lambda xr=xr: kernels.forward_reference(xr, model.r, model.w, model.y0, model.d, model.ws), 1
         )
         per_fast = t_fast / samples
         per_ref = t_ref / ref_n

@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+
 import numpy as np
 
 from .errors import PihystError
@@ -137,8 +138,8 @@ def _cmd_fit(args) -> int:
     from .modelfile import save
 
     rec = _record(args, need_output=True)
-    skip = int(round(args.skip / rec.dt))
-    train_samples = None if args.train_seconds is None else int(round(args.train_seconds / rec.dt))
+    skip = round(args.skip / rec.dt)
+    train_samples = None if args.train_seconds is None else round(args.train_seconds / rec.dt)
     res = fit(
         rec.x, rec.z, n_play=args.n_play, n_deadzone=args.n_deadzone, mode=args.mode,
         spacing=args.spacing, lag=args.lag, max_lag=args.max_lag, skip=skip,

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import io
 import re
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
@@ -121,7 +121,9 @@ def _export_modified(model, prefix: str) -> str:
     out.write(header_open(p, model, "inverse modified PI feedforward controller (eq. 12-14)"))
     n, m = inv.n_play, inv.n_deadzone
     out.write(f"#define {p.upper()}_N_PLAY {n}\n#define {p.upper()}_N_DEADZONE {m}\n\n")
-    out.write(f"/* inverse parameters (eq. 13): input z in {inv.input_unit}, output x in {inv.output_unit} */\n")
+    out.write(
+        f"/* inverse parameters (eq. 13): input z in {inv.input_unit}, output x in {inv.output_unit} */\n"
+    )
     out.write(c_array(f"{p}_inv_r", inv.r))
     out.write(c_array(f"{p}_inv_w", inv.w))
     out.write(c_array(f"{p}_inv_y0", inv.y0))
@@ -138,16 +140,18 @@ def _export_modified(model, prefix: str) -> str:
         out.write(c_array(f"{p}_fwd_d", fwd.d))
         out.write(c_array(f"{p}_fwd_ws", fwd.ws))
     out.write(c_kernels(p))
+    fwd_field = f"\n    double fwd_s[{n}];  /* forward play states */" if fwd is not None else ""
+    fwd_init = f"\n        st->fwd_s[i] = {p}_fwd_y0[i];" if fwd is not None else ""
     out.write(
         f"""
 typedef struct {{
-    double inv_s[{n}];{f"  /* inverse play states */{chr(10)}    double fwd_s[{n}];  /* forward play states */" if fwd is not None else ""}
+    double inv_s[{n}];  /* inverse play states */{fwd_field}
 }} {p}_state;
 
 static inline void {p}_init({p}_state *st)
 {{
     for (int i = 0; i < {n}; ++i) {{
-        st->inv_s[i] = {p}_inv_y0[i];{f"{chr(10)}        st->fwd_s[i] = {p}_fwd_y0[i];" if fwd is not None else ""}
+        st->inv_s[i] = {p}_inv_y0[i];{fwd_init}
     }}
 }}
 
@@ -183,9 +187,9 @@ def parameters_table(model):
     import pandas as pd
 
     rows = []
-    for i, (r, w, y0, W) in enumerate(zip(model.r, model.w, model.y0, model.slopes)):
+    for i, (r, w, y0, W) in enumerate(zip(model.r, model.w, model.y0, model.slopes, strict=True)):
         rows.append({"part": "play", "index": i, "threshold": r, "weight": w, "slope": W, "y0": y0})
-    for j, (d, w, W) in enumerate(zip(model.d, model.ws, model.saturation_slopes)):
+    for j, (d, w, W) in enumerate(zip(model.d, model.ws, model.saturation_slopes, strict=True)):
         rows.append({"part": "saturation", "index": j, "threshold": d, "weight": w, "slope": W})
     extra = getattr(model, "c", None)
     table = pd.DataFrame(rows)

@@ -311,7 +311,7 @@ def fit(
 
 def _windows(n: int, skip: int, train_fraction: float, train_samples: int | None):
     rest = n - skip
-    n_train = int(train_samples) if train_samples is not None else int(round(rest * train_fraction))
+    n_train = int(train_samples) if train_samples is not None else round(rest * train_fraction)
     if train_samples is not None and (int(train_samples) != train_samples or train_samples < 1):
         raise PihystError(f"`train_samples` must be a positive integer; got {train_samples}")
     n_train = min(max(n_train, 1), rest)

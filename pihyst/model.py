@@ -19,8 +19,8 @@ from .errors import IllConditionedError, ModelValidationError
 from .operators import _signal, _vector, check_thresholds, cumulative_slopes, loading_curve
 
 __all__ = [
-    "ModifiedPI",
     "InverseModifiedPI",
+    "ModifiedPI",
     "Stepper",
     "invert_play",
     "invert_saturation",
@@ -193,7 +193,7 @@ class _TwoStage:
         s = self._state(state)
         return float(type(self)._step_kernel(float(x), *self._kernel_args(s))), s
 
-    def stepper(self, state=None) -> "Stepper":
+    def stepper(self, state=None) -> Stepper:
         """A sample-by-sample evaluator for real-time loops (keeps its own state copy)."""
         return Stepper(self, self._state(state))
 
@@ -209,7 +209,7 @@ class _TwoStage:
             raise ModelValidationError(f"`state` must be finite; got {s.tolist()}")
         return s
 
-    def replace(self, **changes) -> "_TwoStage":
+    def replace(self, **changes) -> _TwoStage:
         """A copy with some fields changed (validated like a new model)."""
         return dataclasses.replace(self, **changes)
 
@@ -223,7 +223,7 @@ class _TwoStage:
 class Stepper:
     """Sample-by-sample evaluation with the play state carried along (for 1 kHz loops)."""
 
-    __slots__ = ("_step", "_args", "_s")
+    __slots__ = ("_args", "_s", "_step")
 
     def __init__(self, model: _TwoStage, state: np.ndarray):
         self._s = np.array(state, dtype=float)
@@ -269,7 +269,7 @@ class ModifiedPI(_TwoStage):
         return (self.r, self.w, s, self.d, self.ws, self.x_offset, self.z_offset)
 
     @classmethod
-    def classical(cls, r, w, **kw) -> "ModifiedPI":
+    def classical(cls, r, w, **kw) -> ModifiedPI:
         """Classical PI model (no dead-zone operators)."""
         return cls(r=r, w=w, **kw)
 
@@ -296,7 +296,7 @@ class ModifiedPI(_TwoStage):
             )
         return out
 
-    def inverse(self, *, force: bool = False) -> "InverseModifiedPI":
+    def inverse(self, *, force: bool = False) -> InverseModifiedPI:
         """Analytic inverse (eq. 11-14), with the initial states ``y0'`` and saturation inverse.
 
         Raises
