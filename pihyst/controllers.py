@@ -1,0 +1,175 @@
+"""Open-loop feedforward controllers: desired displacement in, D/A command out (chapter Fig. 5).
+
+Every controller turns a whole desired trajectory (um, one value per sample) into the D/A
+command (V). The model input ``x`` is expressed in um through the actuator's nominal gain,
+``x_um = volts * gain_um_per_v`` (MATH.md section 4), so a model identified from
+``(volts * gain, measured_um)`` plugs in directly.
+
+Anything with a ``name`` and a ``command(desired_um, dt)`` method is a :class:`Controller`;
+other modules add controllers (for example the singularity-free mapping) without touching
+this one, and register a factory with :func:`pihyst.experiments.register_controller` to make
+them available to experiments.
+
+Examples
+--------
+>>> import numpy as np
+>>> from pihyst.controllers import NoModel
+>>> NoModel(gain_um_per_v=1.5).command(np.array([0.0, 1.5, 3.0]), 1e-3).tolist()
+[0.0, 1.0, 2.0]
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from .errors import PihystError
+
+__all__ = [
+    "Controller",
+    "ControllerError",
+    "NoModel",
+    "RateDependent",
+    "RateIndependent",
+    "desired_rate",
+]
+
+
+class ControllerError(PihystError):
+    """A controller cannot be built or cannot command this trajectory."""
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """What experiments need from a controller."""
+
+    name: str
+
+    def command(self, desired_um: np.ndarray, dt: float) -> np.ndarray:
+        """D/A command (V) for a whole desired trajectory (um), one value per sample."""
+        ...
+
+
+def _check_gain(gain: float) -> None:
+    if not (isinstance(gain, (int, float)) and math.isfinite(gain) and gain > 0):
+        raise ControllerError(f"`gain_um_per_v` must be a finite positive number; got {gain!r}")
+
+
+def _desired(desired_um, dt: float) -> np.ndarray:
+    z = np.asarray(desired_um, dtype=float)
+    if z.ndim != 1 or z.size == 0:
+        raise ControllerError(f"`desired_um` must be a non-empty 1-D array; got shape {z.shape}")
+    if not np.all(np.isfinite(z)):
+        raise ControllerError("`desired_um` must be finite; it has NaN or infinite values")
+    if not (math.isfinite(dt) and dt > 0):
+        raise ControllerError(f"`dt` must be a finite positive sample period; got {dt!r}")
+    return z
+
+
+def desired_rate(desired_um: np.ndarray, dt: float) -> np.ndarray:
+    """Rate ``v(k) = |z(k) - z(k-1)| / T`` of the desired trajectory, um/s (eq. 16 with
+    magnitude; ``v(0) = 0``).
+
+    The rate-dependent inverse (eq. 20-21) needs a rate before it has produced its own
+    output, so the controller uses the desired trajectory's rate in place of the input's.
+    """
+    z = np.asarray(desired_um, dtype=float)
+    v = np.empty_like(z)
+    v[0] = 0.0
+    v[1:] = np.abs(np.diff(z)) / dt
+    return v
+
+
+@dataclass(frozen=True)
+class NoModel:
+    """Proportional controller: ``volts = desired / gain`` (the chapter's "without model").
+
+    Parameters
+    ----------
+    gain_um_per_v : float
+        Nominal displacement per D/A volt (``Actuator.nominal_gain_um_per_v``).
+    """
+
+    gain_um_per_v: float
+    name: str = "no-model"
+
+    def __post_init__(self) -> None:
+        _check_gain(self.gain_um_per_v)
+
+    def command(self, desired_um: np.ndarray, dt: float) -> np.ndarray:
+        """D/A command for a desired trajectory."""
+        return _desired(desired_um, dt) / self.gain_um_per_v
+
+
+@dataclass(frozen=True)
+class RateIndependent:
+    """Inverse modified PI feedforward (eq. 11-14): ``volts = Gamma^{-1}[desired] / gain``.
+
+    Parameters
+    ----------
+    model : ModifiedPI
+        Forward model from ``x_um = volts * gain`` to the measured displacement (um); it must
+        be well-conditioned (every cumulative slope positive), else the analytic inverse
+        does not exist and :class:`~pihyst.errors.IllConditionedError` is raised.
+    gain_um_per_v : float
+        The nominal gain the model's input was expressed with.
+    """
+
+    model: Any
+    gain_um_per_v: float
+    name: str = "rate-independent"
+    _inverse: Any = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        _check_gain(self.gain_um_per_v)
+        if not hasattr(self.model, "inverse"):
+            raise ControllerError(
+                f"`model` must be a ModifiedPI (with .inverse()); got {type(self.model).__name__}"
+            )
+        object.__setattr__(self, "_inverse", self.model.inverse())
+
+    def command(self, desired_um: np.ndarray, dt: float) -> np.ndarray:
+        """D/A command for a desired trajectory, the inverse starting from its initial state."""
+        x_um, _ = self._inverse.run(_desired(desired_um, dt))
+        return np.asarray(x_um) / self.gain_um_per_v
+
+
+@dataclass(frozen=True)
+class RateDependent:
+    """Rate-dependent inverse feedforward (eq. 20-21) driven by the desired trajectory's rate.
+
+    Parameters
+    ----------
+    model : RateDependentPI
+        Rate-dependent forward model (``pihyst.rate``), input in um through the nominal gain.
+    gain_um_per_v : float
+        The nominal gain the model's input was expressed with.
+
+    Notes
+    -----
+    The inverse's thresholds and weights are recomputed every sample from the rate
+    ``v(k) = |z_d(k) - z_d(k-1)| / T`` of the desired trajectory (:func:`desired_rate`): the
+    controller's own output is not known before it is computed.
+    """
+
+    model: Any
+    gain_um_per_v: float
+    name: str = "rate-dependent"
+    _inverse: Any = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        _check_gain(self.gain_um_per_v)
+        if not hasattr(self.model, "inverse"):
+            raise ControllerError(
+                f"`model` must be a RateDependentPI (with .inverse()); got {type(self.model).__name__}"
+            )
+        object.__setattr__(self, "_inverse", self.model.inverse())
+
+    def command(self, desired_um: np.ndarray, dt: float) -> np.ndarray:
+        """D/A command for a desired trajectory."""
+        z = _desired(desired_um, dt)
+        x_um, _ = self._inverse.run(z, rate=desired_rate(z, dt))
+        return np.asarray(x_um) / self.gain_um_per_v
