@@ -365,7 +365,7 @@ def _preisach_output(table: np.ndarray, stack: np.ndarray, depth: int) -> float:
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _simulate(
     dac,
     noise,
