@@ -1,0 +1,177 @@
+"""The simulated actuator: determinism, Preisach properties, physical parts, parameter errors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pihyst.actuator import (
+    Actuator,
+    ActuatorError,
+    ActuatorParams,
+    _everett_table,
+    _preisach_output,
+    _preisach_push,
+)
+from pihyst.errors import PihystError
+
+QUIET = dict(noise_um=0.0, creep_per_decade=0.0, switching_time_s=1e-7)
+
+
+def triangle_volts(lo, hi, periods, samples_per_period):
+    half = samples_per_period // 2
+    up = np.linspace(lo, hi, half, endpoint=False)
+    down = np.linspace(hi, lo, half, endpoint=False)
+    return np.concatenate(
+        [np.linspace(0, lo, 200, endpoint=False), np.tile(np.concatenate([up, down]), periods), [lo]]
+    )
+
+
+def test_same_seed_same_run_and_noise_differs_with_seed():
+    act = Actuator()
+    v = 5 - 4 * np.cos(2 * np.pi * 10 * np.arange(1500) * 1e-3)
+    a, b, c = act.run(v, seed=7), act.run(v, seed=7), act.run(v, seed=8)
+    np.testing.assert_array_equal(a.displacement_um, b.displacement_um)
+    assert not np.array_equal(a.displacement_um, c.displacement_um)
+    np.testing.assert_array_equal(a.true_displacement_um, c.true_displacement_um)
+    noise = a.displacement_um - a.true_displacement_um
+    assert 0.001 < noise.std() < 0.006  # a few nm, read by a 16-bit A/D
+
+
+def test_preisach_memory_stack_matches_a_grid_of_relays():
+    params = ActuatorParams(preisach_grid=21)
+    table = _everett_table(params)
+    n = table.shape[0] - 1
+    mass = np.zeros((n, n))  # cell (i, j): relay up at (i + 1) / n, down at j / n
+    for i in range(n):
+        for j in range(i + 1):
+            mass[i, j] = (
+                table[i + 1, j] - table[i, j] - table[i + 1, j + 1] + table[i, j + 1]
+                if j < i
+                else table[i + 1, j] - table[i + 1, j + 1]
+            )
+    rng = np.random.default_rng(3)
+    nodes = rng.integers(0, n + 1, size=300)
+    relays = np.zeros((n, n), dtype=bool)
+    stack = np.zeros(2 * nodes.size + 4)
+    depth = 1
+    for node in nodes:
+        u = node / n
+        for i in range(n):
+            for j in range(i + 1):
+                if u >= (i + 1) / n - 1e-12:
+                    relays[i, j] = True
+                elif u <= j / n + 1e-12:
+                    relays[i, j] = False
+        depth = _preisach_push(stack, depth, u)
+        assert _preisach_output(table, stack, depth) == pytest.approx(mass[relays].sum(), abs=1e-12)
+
+
+def test_minor_loops_close():
+    act = Actuator(ActuatorParams(**QUIET))
+    v = triangle_volts(3.0, 6.0, periods=4, samples_per_period=4000)  # 0.25 Hz: quasi-static
+    run = act.run(v, seed=0)
+    y = run.true_displacement_um[200:-1].reshape(4, 4000)
+    np.testing.assert_allclose(y[2], y[3], atol=2e-3)  # the same closed loop every period
+    assert np.ptp(y[3]) > 3.0
+
+
+def test_stroke_hysteresis_and_softening_of_the_major_loop():
+    params = ActuatorParams(**QUIET)
+    act = Actuator(params)
+    v = triangle_volts(0.0, 10.0, periods=2, samples_per_period=8000)
+    y = act.run(v, seed=0).true_displacement_um[200 + 8000 : -1]
+    x = v[200 + 8000 : -1]
+    assert y.max() == pytest.approx(params.stroke_um, rel=0.03)
+    up, down = y[:4000], y[4000:][::-1]
+    grid = np.linspace(0.5, 9.5, 91)
+    width = np.interp(grid, x[4000:][::-1], down) - np.interp(grid, x[:4000], up)
+    assert 0.15 <= width.max() / np.ptp(y) <= 0.22
+    assert act.nominal_gain_um_per_v == pytest.approx(1.5)
+
+
+def test_small_signal_gain_softens_towards_the_top():
+    act = Actuator(ActuatorParams(**QUIET))
+    gains = []
+    for centre in (1.5, 8.5):
+        v = triangle_volts(centre - 0.3, centre + 0.3, periods=3, samples_per_period=2000)
+        y = act.run(v, seed=0).true_displacement_um[-2000:]
+        gains.append(np.ptp(y) / 0.6)
+    assert gains[1] < 0.95 * gains[0]
+
+
+def _loop_area(x, y):
+    return abs(np.trapezoid(y, x))
+
+
+def test_loop_widens_with_rate_from_the_material_alone():
+    slow = ActuatorParams(noise_um=0.0, creep_per_decade=0.0)
+    fast_free = slow.replace(switching_time_s=1e-7)
+    t = np.arange(3000) * 1e-3
+    areas = {}
+    for name, p in (("material", slow), ("none", fast_free)):
+        act = Actuator(p)
+        for f in (1.0, 19.0):
+            v = 5 - 4 * np.cos(2 * np.pi * f * t)
+            y = act.run(v, seed=0).true_displacement_um
+            n = round(1000 / f)
+            areas[name, f] = _loop_area(v[-n:], y[-n:])
+    widening = areas["material", 19.0] / areas["material", 1.0]
+    assert widening > areas["none", 19.0] / areas["none", 1.0] > 1.0
+
+
+def test_heavy_load_lowers_the_resonance_and_overshoots_turns():
+    light, heavy = ActuatorParams(), ActuatorParams.heavy_load()
+    assert light.loaded_resonance_hz == pytest.approx(800.0)
+    assert heavy.loaded_resonance_hz < 300.0
+    v = triangle_volts(1.0, 9.0, periods=3, samples_per_period=124)  # 8 Hz triangle
+    k = int(np.argmax(v[300:450])) + 300  # a turning point of the command
+    rises_while_falling = {}
+    for name, p in (("light", light), ("heavy", heavy)):
+        y = Actuator(p.replace(noise_um=0.0)).run(v, seed=0).true_displacement_um
+        # beyond the latency (2 samples) the command falls; the heavy mass rings back up
+        rises_while_falling[name] = bool(np.any(np.diff(y[k + 2 : k + 40]) > 0))
+    assert rises_while_falling == {"light": False, "heavy": True}
+
+
+def test_dac_quantises_and_clips():
+    run = Actuator().run(np.array([-1.0, 5.0000001, 12.0]), seed=0)
+    step = 10.0 / 65535
+    assert run.dac_v[0] == 0.0 and run.dac_v[2] == 10.0
+    assert abs(run.dac_v[1] / step - round(run.dac_v[1] / step)) < 1e-6
+    np.testing.assert_array_equal(run.command_v, [-1.0, 5.0000001, 12.0])
+
+
+@pytest.mark.parametrize(
+    "changes, quoted",
+    [
+        ({"amp_gain": -1.0}, "-1.0"),
+        ({"hysteresis": 0.7}, "0.7"),
+        ({"latency_s": 1e-4}, "0.0001"),
+        ({"substeps": 0}, "0"),
+        ({"dac_range_v": (1.0, 10.0)}, "(1.0, 10.0)"),
+        ({"creep_times_s": (1.0, -2.0)}, "-2.0"),
+    ],
+)
+def test_bad_parameters_raise_errors_that_quote_the_value(changes, quoted):
+    with pytest.raises(ActuatorError, match=None) as info:
+        ActuatorParams(**changes)
+    assert quoted in str(info.value)
+    assert isinstance(info.value, PihystError) and isinstance(info.value, ValueError)
+
+
+def test_bad_commands_raise():
+    act = Actuator()
+    with pytest.raises(ActuatorError, match="finite"):
+        act.run(np.array([0.0, np.nan]))
+    with pytest.raises(ActuatorError, match="1-D"):
+        act.run(np.zeros((2, 2)))
+    with pytest.raises(ActuatorError, match="seed"):
+        act.run(np.zeros(3), seed=1.5)
+
+
+def test_params_round_trip_through_dict():
+    p = ActuatorParams.heavy_load()
+    d = p.to_dict()
+    back = ActuatorParams(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.items()})
+    assert back == p
