@@ -178,19 +178,21 @@ def _from_slopes(W: np.ndarray) -> np.ndarray:
     return np.diff(W, prepend=0.0)
 
 
-def _linear_stage(H, z_rows, d_inv, z_off, lo_h, lo_s, bounded):
+def _linear_stage(H, z_rows, d_inv, z_off, lo_h, lo_s, bounded, free_offset):
     """Eq. 10 by linear least squares; returns play weights, forward (d, ws) and z offset."""
     S = np.empty((z_rows.size, d_inv.size))
     kernels.deadzone_bank(z_rows - z_off, d_inv, S)
     A, b = _design(H, S)
+    if not free_offset:
+        A = A[:, :-1]
     n, m = H.shape[1], d_inv.size - 1
     if bounded:
-        lb = np.concatenate([np.full(n, lo_h), np.full(m, lo_s), [-np.inf]])
-        ub = np.full(n + m + 1, np.inf)
+        lb = np.concatenate([np.full(n, lo_h), np.full(m, lo_s), [-np.inf] * free_offset])
+        p = lsq_linear(A, b, bounds=(lb, np.inf), method="trf", lsmr_tol="auto").x
     else:
-        lb, ub = -np.inf, np.inf
-    sol = lsq_linear(A, b, bounds=(lb, ub), method="trf" if bounded else "lsmr", lsmr_tol="auto")
-    Wh, Ws_inv, c = sol.x[:n], sol.x[n : n + m], sol.x[-1]
+        p = np.linalg.lstsq(A, b, rcond=None)[0]
+    Wh, Ws_inv = p[:n], p[n : n + m]
+    c = p[-1] if free_offset else 0.0
     # A constant c in the play domain is a shift of the inverse saturation's origin:
     # Sat'(u + c) - c has the same slopes with thresholds d' - c (valid while d'_1 > c).
     shift = float(np.clip(c, -np.inf, 0.5 * d_inv[1]) if d_inv.size > 1 else c)
@@ -217,6 +219,7 @@ def fit(
     train_samples: int | None = None,
     refine: bool = True,
     x_offset: float | str = "auto",
+    z_offset: float | str = "auto",
     eps: float = 1e-3,
     dt: float = 1e-3,
     input_unit: str = "um",
@@ -241,6 +244,8 @@ def fit(
     refine : follow the linear solution with a nonlinear least-squares fit of eq. 9's output error.
     x_offset : input offset; ``"auto"`` uses the input minimum when the input goes negative
         (a bipolar actuator), else 0 (a one-sided actuator starting de-energised).
+    z_offset : output offset the dead-zone thresholds ``d`` are measured from in the linear
+        stage; ``"auto"`` starts from the training output's minimum and lets the fit move it.
 
     Returns
     -------
@@ -262,6 +267,8 @@ def fit(
         raise PihystError(f"`train_fraction` must be in (0, 1]; got {train_fraction}")
     skip = int(skip)
 
+    if not (z_offset == "auto" or (isinstance(z_offset, (int, float)) and np.isfinite(z_offset))):
+        raise PihystError(f'`z_offset` must be a number or "auto"; got {z_offset!r}')
     if x_offset == "auto":
         x_off = float(min(x.min(), 0.0))
     elif isinstance(x_offset, (int, float)) and np.isfinite(x_offset):
@@ -282,7 +289,7 @@ def fit(
     if r is None:
         r = (thresholds_uniform if spacing == "uniform" else thresholds_importance)(x_span, n_play)
     r = np.asarray(r, dtype=float)
-    y0 = np.full(r.size, x[0] - x_off)
+    y0 = np.zeros(r.size)  # the actuator starts de-energised (chapter eq. 2)
     H_full = np.empty((x.size, r.size))
     kernels.play_bank(x - x_off, r, y0.copy(), H_full)
 
@@ -295,7 +302,7 @@ def fit(
         L = int(L)
         cand = _fit_at_lag(
             x, z, H_full, r, y0, L, skip, train_fraction, train_samples, d, n_deadzone,
-            mode, eps, x_off, dt, input_unit, output_unit,
+            mode, eps, x_off, z_offset, dt, input_unit, output_unit,
         )
         if best is None or cand[0] < best[0]:
             best = cand
@@ -319,14 +326,14 @@ def _windows(n: int, skip: int, train_fraction: float, train_samples: int | None
 
 
 def _fit_at_lag(x, z, H_full, r, y0, L, skip, train_fraction, train_samples, d, n_deadzone,
-                mode, eps, x_off, dt, input_unit, output_unit):
+                mode, eps, x_off, z_offset, dt, input_unit, output_unit):
     n = x.size - L
     if n - skip < 4 * (r.size + n_deadzone):
         raise DataError(f"lag {L} leaves too few samples after the skip")
     za = z[L:]
     train, holdout = _windows(n, skip, train_fraction, train_samples)
     zt = za[train]
-    z_lo = float(zt.min())
+    z_lo = float(zt.min()) if z_offset == "auto" else float(z_offset)
     z_span = float(np.ptp(zt))
     if z_span <= 0:
         raise DataError("the output is constant over the training window; nothing to fit")
@@ -337,7 +344,8 @@ def _fit_at_lag(x, z, H_full, r, y0, L, skip, train_fraction, train_samples, d, 
     gain = z_span / max(float(np.ptp(x[train])), 1e-300)
     lo = eps * gain
     H = H_full[:n][train]
-    w, dd, ws, z_off = _linear_stage(H, zt, d_inv, z_lo, lo, eps, mode == "invertible")
+    w, dd, ws, z_off = _linear_stage(H, zt, d_inv, z_lo, lo, eps, mode == "invertible",
+                                     z_offset == "auto")
     model = ModifiedPI(
         r=r, w=w, y0=y0, d=dd, ws=ws, dt=dt, x_offset=x_off, z_offset=z_off,
         input_unit=input_unit, output_unit=output_unit,
