@@ -1,0 +1,222 @@
+"""Experiments as data: tables, seeds, saving, registry, background runs, CLI."""
+
+from __future__ import annotations
+
+import json
+import threading
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from pihyst import cli
+from pihyst.background import start
+from pihyst.controllers import NoModel, RateIndependent, desired_rate
+from pihyst.errors import PihystError
+from pihyst.experiments import (
+    ExperimentCancelled,
+    ExperimentError,
+    ExperimentSpec,
+    MultiSine,
+    Sine,
+    Triangle,
+    get_experiment,
+    list_experiments,
+    register_controller,
+    register_experiment,
+    run_experiment,
+    spec_from_dict,
+)
+
+
+def small_spec(**changes) -> ExperimentSpec:
+    base = get_experiment("table1").replace(
+        signals=(Sine(4.0), Sine(10.0)),
+        controllers=("no-model", "rate-independent"),
+        repeats=2,
+        duration_s=1.0,
+        lead_in_s=0.5,
+    )
+    return base.replace(**changes)
+
+
+@pytest.fixture(scope="module")
+def small_result():
+    return run_experiment(small_spec())
+
+
+def test_table_has_condition_and_figure_columns(small_result):
+    t = small_result.table
+    for col in (
+        "frequency_hz",
+        "controller",
+        "protocol",
+        "rmse_um",
+        "rmse_um_std",
+        "max_error_um",
+        "max_error_um_std",
+        "repeats",
+    ):
+        assert col in t.columns
+    assert len(t) == 2 * 2 * 2 and set(t["protocol"]) == {"steady", "from-rest"}
+    assert (t["repeats"] == 2).all()
+    assert len(small_result.raw) == 16
+
+
+def test_inverse_beats_no_model_at_the_identification_frequency(small_result):
+    t = small_result.table.set_index(["frequency_hz", "controller", "protocol"])["rmse_um"]
+    none, ri = t[10.0, "no-model", "steady"], t[10.0, "rate-independent", "steady"]
+    assert 0.8 <= none <= 1.6
+    assert none >= 4 * ri
+
+
+def test_same_seed_same_table_twice(small_result):
+    again = run_experiment(small_spec())
+    pd.testing.assert_frame_equal(small_result.table, again.table)
+    other = run_experiment(small_spec(seed=1))
+    assert not small_result.raw["rmse_um"].equals(other.raw["rmse_um"])
+
+
+def test_save_writes_csv_json_and_spec_that_reads_back(small_result, tmp_path):
+    out = small_result.save(tmp_path / "res")
+    names = {p.name for p in out.iterdir()}
+    assert {"table.csv", "table.json", "runs.csv", "spec.json", "info.json", "figure.json"} <= names
+    back = spec_from_dict(json.loads((out / "spec.json").read_text()))
+    assert back == small_result.spec
+    table = pd.read_csv(out / "table.csv")
+    np.testing.assert_allclose(table["rmse_um"], small_result.table["rmse_um"])
+
+
+def test_failed_save_leaves_the_previous_result(small_result, tmp_path, monkeypatch):
+    out = small_result.save(tmp_path / "res")
+    before = (out / "table.csv").read_text()
+
+    def broken(_):
+        raise RuntimeError("disk full")
+
+    monkeypatch.setattr("pihyst.experiments._figure", broken)
+    with pytest.raises(RuntimeError, match="disk full"):
+        small_result.save(out)
+    assert (out / "table.csv").read_text() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["res"]
+
+
+def test_registry_lists_the_chapter_experiments_and_takes_new_ones():
+    names = list_experiments()
+    for name in ("identification", "rate-identification", "table1", "table2", "fig28"):
+        assert names.get(name)
+    register_experiment(
+        "tiny", lambda: small_spec(name="tiny", repeats=1), description="a tiny test experiment"
+    )
+    assert get_experiment("tiny", repeats=3).repeats == 3
+    assert get_experiment("tiny", seed=5).seed == 5
+    with pytest.raises(ExperimentError, match="'nope'"):
+        get_experiment("nope")
+
+
+def test_controllers_plug_in_by_registration():
+    class Doubled:
+        name = "doubled"
+
+        def command(self, desired_um, dt):
+            return 2 * np.asarray(desired_um) / 1.5
+
+    register_controller("doubled", lambda ctx: Doubled())
+    res = run_experiment(
+        small_spec(controllers=("doubled",), signals=(Sine(10.0),), protocols=("steady",), repeats=1)
+    )
+    assert res.table["controller"].tolist() == ["doubled"]
+    assert res.table["rmse_um"].iloc[0] > 3.0  # twice the command overshoots by far
+
+
+def test_spec_validation_quotes_bad_values():
+    with pytest.raises(ExperimentError, match="'sideways'"):
+        small_spec(protocols=("sideways",))
+    with pytest.raises(ExperimentError, match="-1"):
+        small_spec(repeats=-1)
+    with pytest.raises(ExperimentError, match="unknown controller 'none-such'"):
+        run_experiment(small_spec(controllers=("none-such",)))
+    with pytest.raises(ExperimentError, match=r"-2\.0"):
+        Sine(-2.0)
+    assert issubclass(ExperimentError, PihystError)
+
+
+def test_signals_start_low_and_stay_in_range():
+    for sig in (
+        Sine(7.0),
+        Triangle(300.0),
+        get_experiment("table2").signals[0],
+        get_experiment("fig28").signals[0],
+    ):
+        z = sig(np.arange(20000) * 1e-3)
+        assert 0.5 < z.min() and z.max() < 14.5
+    tri = Triangle(500.0, pp_um=12.5)
+    z = tri(np.arange(200) * 1e-3)
+    np.testing.assert_allclose(desired_rate(z, 1e-3)[1:], 500.0, rtol=0.25)
+    assert isinstance(get_experiment("table2").signals[0], MultiSine)
+
+
+def test_background_progress_partial_results_and_completion():
+    spec = small_spec(controllers=("no-model",), repeats=3)
+    seen = []
+    handle = start(spec)
+    while not handle.wait(0.005):
+        seen.append(handle.progress)
+    result = handle.result()
+    assert handle.status == "done" and handle.progress == 1.0 and handle.error is None
+    assert seen == sorted(seen)
+    pd.testing.assert_frame_equal(handle.partial(), result.table)
+
+
+def test_background_cancel_stops_quickly_and_saves_nothing(tmp_path):
+    spec = get_experiment("table1").replace(controllers=("no-model",), repeats=50)
+    handle = start(spec, out_dir=tmp_path / "never")
+    while handle.progress == 0 and not handle.done:
+        threading.Event().wait(0.005)
+    handle.cancel()
+    assert handle.wait(5.0)
+    assert handle.status == "cancelled"
+    assert isinstance(handle.error, ExperimentCancelled)
+    assert 0 < len(handle.partial()) < 14
+    with pytest.raises(ExperimentCancelled):
+        handle.result()
+    assert not (tmp_path / "never").exists()
+
+
+def test_background_errors_are_reported():
+    def failing(ctx):
+        raise ExperimentError("this controller cannot be built: 42")
+
+    register_controller("failing", failing)
+    handle = start(small_spec(controllers=("failing",)))
+    assert handle.wait(10.0)
+    assert handle.status == "failed"
+    with pytest.raises(ExperimentError, match="42"):
+        handle.result()
+
+
+def test_controllers_convert_through_the_nominal_gain(small_result):
+    z = 7.5 - 6.25 * np.cos(2 * np.pi * 10 * np.arange(500) * 1e-3)
+    np.testing.assert_allclose(NoModel(1.5).command(z, 1e-3), z / 1.5)
+    model = small_result.spec  # the spec is not a model
+    with pytest.raises(PihystError):
+        RateIndependent(model, 1.5)
+
+
+def test_identification_experiment_fits_the_10_hz_loop():
+    res = run_experiment(get_experiment("identification"))
+    row = res.table.iloc[0]
+    assert row["frequency_hz"] == 10.0 and row["n_play"] == 10 and row["n_deadzone"] == 4
+    assert row["rmse_um"] < 0.1
+    assert len(res.info["slopes"]["slope"]) == 10
+
+
+def test_cli_lists_and_runs(capsys, tmp_path):
+    assert cli.main(["experiment", "--list"]) == 0
+    assert "table1" in capsys.readouterr().out
+    assert cli.main(["experiment", "identification", "--json", "-o", str(tmp_path / "id")]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["table"][0]["experiment"] == "identification"
+    assert (tmp_path / "id" / "spec.json").exists()
+    assert cli.main(["experiment", "nope"]) == 1
+    assert "unknown experiment 'nope'" in capsys.readouterr().err
