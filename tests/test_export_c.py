@@ -1,0 +1,90 @@
+"""The C header: compiled with the system compiler, checked against Python to 1e-9."""
+
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+import pihyst
+from pihyst.errors import IllConditionedError, PihystError
+from pihyst.export import export_c, parameters_csv
+
+from .conftest import random_input, random_model
+
+CC = shutil.which("cc") or shutil.which("gcc")
+pytestmark = pytest.mark.skipif(CC is None, reason="no C compiler (cc/gcc) on this machine")
+
+DRIVER = r"""
+#include <stdio.h>
+#include "model.h"
+int main(void) {
+    pihyst_state st;
+    pihyst_init(&st);
+    double v;
+    while (scanf("%lf", &v) == 1) {
+        double x = pihyst_inverse_step(&st, v);
+#ifdef WITH_FORWARD
+        double z = pihyst_forward_step(&st, x);
+        printf("%.17g %.17g\n", x, z);
+#else
+        printf("%.17g\n", x);
+#endif
+    }
+    return 0;
+}
+"""
+
+
+def _compile_and_run(tmp_path, header: str, z: np.ndarray, forward: bool) -> np.ndarray:
+    (tmp_path / "model.h").write_text(header)
+    (tmp_path / "main.c").write_text(DRIVER)
+    exe = tmp_path / "drive"
+    flags = ["-DWITH_FORWARD"] if forward else []
+    subprocess.run(
+        [CC, "-std=c99", "-O2", "-Wall", "-Werror", *flags, "-o", str(exe), str(tmp_path / "main.c")],
+        check=True, capture_output=True, text=True,
+    )
+    out = subprocess.run(
+        [str(exe)], input="\n".join(repr(float(v)) for v in z), check=True,
+        capture_output=True, text=True,
+    ).stdout
+    return np.array([[float(t) for t in line.split()] for line in out.splitlines()])
+
+
+def test_c_inverse_matches_python(tmp_path):
+    rng = np.random.default_rng(9)
+    for i in range(5):
+        m = random_model(rng, n_play=10, n_deadzone=4)
+        z = m(random_input(rng, 2000))
+        got = _compile_and_run(tmp_path, export_c(m), z, forward=True)
+        x_py = m.inverse()(z)
+        assert got.shape == (z.size, 2)
+        assert np.max(np.abs(got[:, 0] - x_py)) <= 1e-9, i
+        assert np.max(np.abs(got[:, 1] - m(x_py))) <= 1e-9, i
+
+
+def test_c_export_of_an_inverse_model_file(tmp_path):
+    m = random_model(np.random.default_rng(1))
+    inv = m.inverse()
+    z = m(random_input(np.random.default_rng(2), 500))
+    got = _compile_and_run(tmp_path, export_c(inv), z, forward=False)
+    assert np.max(np.abs(got[:, 0] - inv(z))) <= 1e-9
+
+
+def test_c_export_refuses_ill_conditioned_and_forced_models():
+    m = pihyst.ModifiedPI(r=[0, 1, 2, 3, 4, 5], w=[-0.2, 0.1, 0.2, 0.2, 0.2, 0.2])
+    with pytest.raises(IllConditionedError):
+        export_c(m)
+    with pytest.raises(PihystError, match="forced"):
+        export_c(m.inverse(force=True))
+    with pytest.raises(PihystError, match="C identifier"):
+        export_c(random_model(np.random.default_rng(0)), prefix="1bad-name")
+
+
+def test_parameter_csv_lists_every_operator():
+    m = random_model(np.random.default_rng(3), n_play=5, n_deadzone=3)
+    text = parameters_csv(m)
+    assert text.startswith("# pihyst modified-pi")
+    rows = text.strip().splitlines()[2:]
+    assert len(rows) == 5 + 3

@@ -1,0 +1,130 @@
+"""Model files: round trip, validation with clear messages, atomic writes."""
+
+import json
+
+import numpy as np
+import pytest
+
+import pihyst
+from pihyst import modelfile
+from pihyst.errors import ModelFileError
+
+from .conftest import random_input, random_model
+
+
+def _doc(**over):
+    doc = {
+        "format": "pihyst-model", "version": 1, "kind": "modified-pi",
+        "play": {"r": [0.0, 1.0, 2.0], "w": [0.6, 0.3, 0.1], "y0": [0.0, 0.0, 0.0]},
+        "saturation": {"d": [0.0, 2.0], "w": [1.0, -0.2]},
+        "dt": 0.001, "units": {"input": "um", "output": "um"},
+    }
+    doc.update(over)
+    return doc
+
+
+def test_minimal_shape_from_the_issue_loads(tmp_path):
+    p = tmp_path / "m.json"
+    p.write_text(json.dumps(_doc()))
+    m = pihyst.load(p)
+    assert isinstance(m, pihyst.ModifiedPI)
+    x = np.linspace(0, 4, 50)
+    assert np.allclose(m(m.inverse()(x)), x)
+
+
+def test_round_trip_is_exact(tmp_path):
+    rng = np.random.default_rng(4)
+    for i in range(20):
+        m = random_model(rng)
+        for model in (m, m.inverse()):
+            p = tmp_path / f"m{i}.json"
+            pihyst.save(model, p)
+            back = pihyst.load(p)
+            assert type(back) is type(model)
+            x = random_input(rng, 300)
+            assert np.array_equal(back(x), model(x))
+            assert back.to_dict() == model.to_dict()
+
+
+def test_forced_inverse_round_trips_and_is_marked(tmp_path):
+    m = pihyst.ModifiedPI(r=[0, 1, 2, 3, 4, 5], w=[-0.2, 0.1, 0.2, 0.2, 0.2, 0.2])
+    p = tmp_path / "inv.json"
+    pihyst.save(m.inverse(force=True), p)
+    doc = json.loads(p.read_text())
+    assert doc["kind"] == "inverse-modified-pi" and doc["forced"] is True
+    assert np.allclose(doc["play"]["r"], [0, -0.2, -0.3, -0.2, 0.1, 0.6])
+    back = pihyst.load(p)
+    assert back.forced
+
+
+def test_file_is_human_readable(tmp_path):
+    p = pihyst.save(pihyst.ModifiedPI(r=[0, 1], w=[1.0, 0.5]), tmp_path / "m.json")
+    text = p.read_text()
+    assert text.count("\n") > 10 and '"kind": "modified-pi"' in text
+
+
+@pytest.mark.parametrize(
+    "doc, match",
+    [
+        (_doc(format="something-else"), '"format" must be "pihyst-model"'),
+        (_doc(version=2), "version 2, written by a newer pihyst"),
+        (_doc(version=0), "unknown model-file version 0"),
+        (_doc(version="1"), '"version" must be an integer'),
+        (_doc(kind="neural-net"), 'unknown model "kind"'),
+        (_doc(play={"r": [0, 1], "w": [1.0], "y0": [0, 0]}), "same length"),
+        (_doc(play={"r": [0, 2, 1], "w": [1, 1, 1]}), "strictly increasing"),
+        (_doc(play={"r": [0, 1], "w": [1, "a"]}), r'"play.w"\[1\] must be a number'),
+        (_doc(play={"r": [0, 1], "w": [1, None]}), r'"play.w"\[1\] must be a number'),
+        (_doc(play={"r": [0, 1], "w": [1, True]}), r'"play.w"\[1\] must be a number'),
+        (_doc(play={"r": [0, 1], "w": []}), "non-empty list"),
+        (_doc(saturation=[1, 2]), 'needs a "saturation" object'),
+        (_doc(dt=-1), "positive"),
+        (_doc(dt="fast"), '"dt" must be a finite number'),
+        (_doc(units={"input": 3}), '"units"'),
+        ([1, 2, 3], "JSON object"),
+    ],
+)
+def test_invalid_documents_give_clear_errors(doc, match):
+    with pytest.raises(ModelFileError, match=match):
+        modelfile.model_from_dict(doc)
+
+
+def test_non_finite_numbers_rejected():
+    text = json.dumps(_doc()).replace("0.3", "NaN")
+    with pytest.raises(ModelFileError, match="finite"):
+        modelfile.loads(text)
+    text = json.dumps(_doc()).replace("0.3", "Infinity")
+    with pytest.raises(ModelFileError, match="finite"):
+        modelfile.loads(text)
+
+
+def test_malformed_json_and_binary(tmp_path):
+    p = tmp_path / "bad.json"
+    p.write_text('{"format": "pihyst-model", ')
+    with pytest.raises(ModelFileError, match=r"bad.json: not valid JSON \(line 1"):
+        pihyst.load(p)
+    p.write_bytes(b"\xff\xfe\x00garbage")
+    with pytest.raises(ModelFileError, match="not"):
+        pihyst.load(p)
+    with pytest.raises(ModelFileError, match="cannot read model file"):
+        pihyst.load(tmp_path / "missing.json")
+
+
+def test_save_is_atomic_and_keeps_the_old_file_on_failure(tmp_path, monkeypatch):
+    p = tmp_path / "m.json"
+    good = pihyst.ModifiedPI(r=[0, 1], w=[1.0, 0.5])
+    pihyst.save(good, p)
+    before = p.read_text()
+
+    def boom(*a, **k):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(modelfile.os, "fsync", boom)
+    with pytest.raises(OSError):
+        pihyst.save(pihyst.ModifiedPI(r=[0, 1], w=[2.0, 0.5]), p)
+    assert p.read_text() == before
+    assert [f.name for f in tmp_path.iterdir()] == ["m.json"]  # no temporary file left behind
+
+
+def test_known_kinds_listed():
+    assert {"modified-pi", "inverse-modified-pi"} <= set(modelfile.kinds())
