@@ -93,7 +93,9 @@ class ActuatorParams:
         Points per axis of the tabulated Everett function (bilinear between them).
     switching_time_s : float
         Relaxation time of the irreversible (domain-switching) strain towards the applied field:
-        the material rate effect that widens the loop with rate (chapter Fig. 4).
+        the material rate effect that widens the loop with rate (chapter Fig. 4). The default
+        keeps the growth of the no-model error from 1 to 19 Hz near the chapter's (Table 1:
+        x1.21; the loop latency alone gives about x1.35 here, 1.5 ms would give x1.65).
     creep_per_decade : float
         Creep as a fraction of the strain per decade of time.
     creep_times_s : tuple of float
@@ -131,12 +133,12 @@ class ActuatorParams:
     amp_gain: float = 10.0
     amp_bandwidth_hz: float = 1500.0
     stroke_um: float = 15.0
-    hysteresis: float = 0.18
+    hysteresis: float = 0.2
     softening: float = 0.2
     preisach_width: float = 0.25
     preisach_spread: float = 0.5
     preisach_grid: int = 201
-    switching_time_s: float = 1.5e-3
+    switching_time_s: float = 0.3e-3
     creep_per_decade: float = 0.01
     creep_times_s: tuple[float, ...] = (0.03, 0.3, 3.0, 30.0)
     resonance_hz: float = 800.0

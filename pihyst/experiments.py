@@ -611,42 +611,42 @@ def _identify(ctx: Context):
 def rate_records(ctx: Context, cancel: Cancelled | None = None, step=None):
     """Constant-rate (triangle) records at every rate of ``spec.rate_identification``.
 
-    Returns a list of ``(rate_um_s, x_um, z_um, scored slice)``.
+    Every record has the same lead-in (the ramp, then ``lead_in_periods`` periods of the
+    slowest triangle), so one ``skip`` serves them all. Returns a list of
+    ``(rate_um_s, x_um, z_um, scored slice)``.
     """
     rid = ctx.spec.rate_identification
     dt = ctx.spec.actuator.dt
+    signals = [Triangle(rate, pp_um=rid.pp_um) for rate in rid.rates_um_s]
+    lead = rid.lead_in_periods * max(1.0 / s.frequency_hz for s in signals)
     out = []
-    for i, rate in enumerate(rid.rates_um_s):
+    for i, sig in enumerate(signals):
         if cancel is not None:
             cancel.check()
-        sig = Triangle(rate, pp_um=rid.pp_um)
         period = 1.0 / sig.frequency_hz
-        duration = max(rid.periods * period, rid.min_duration_s)
-        duration = math.ceil(duration / period) * period
-        z, win = build_trajectory(
-            sig, duration_s=duration, lead_in_s=rid.lead_in_periods * period, ramp_s=ctx.spec.ramp_s, dt=dt
-        )
+        duration = math.ceil(max(rid.periods * period, rid.min_duration_s) / period) * period
+        z, win = build_trajectory(sig, duration_s=duration, lead_in_s=lead, ramp_s=ctx.spec.ramp_s, dt=dt)
         volts = z / ctx.gain_um_per_v
         run = ctx.actuator.run(volts, seed=_seed(ctx.spec.seed, 2, i))
-        out.append((rate, volts * ctx.gain_um_per_v, run.displacement_um, win))
+        out.append((sig.rate_um_s, volts * ctx.gain_um_per_v, run.displacement_um, win))
         if step is not None:
             step()
     return out
 
 
 def _identify_rate(ctx: Context):
-    from . import rate as _rate
+    """Section 4.2: slopes per rate with the 10 Hz model's thresholds and saturation held
+    fixed, then a straight line per slope (:func:`pihyst.rate.fit_rate`)."""
+    from .rate import fit_rate
 
+    base = ctx.model
     records = rate_records(ctx, ctx._cancel, ctx._step)
     ctx.records["rate"] = records
     ctx._cancel.check()
-    ident = ctx.spec.identification
-    result = _rate.fit_rate(
-        [(x[: w.stop], z[: w.stop]) for _, x, z, w in records],
-        rates=[r for r, *_ in records],
-        skip=[w.start for *_, w in records],
-        n_play=ident.n_play,
-        n_deadzone=ident.n_deadzone,
+    result = fit_rate(
+        [(x[: w.stop], z[: w.stop], rate) for rate, x, z, w in records],
+        base=base,
+        skip=records[0][3].start,
         dt=ctx.spec.actuator.dt,
     )
     ctx._step()
@@ -687,13 +687,13 @@ def _plan_steps(spec: ExperimentSpec) -> int:
         return 1
     n_rate = len(spec.rate_identification.rates_um_s) + 1
     if spec.kind == "rate-identification":
-        return n_rate
+        return n_rate + 1
     needs: set[str] = set()
     for c in spec.controllers:
         needs.update(_controller_entry(c).requires)
     return (
         ("model" in needs)
-        + ("rate_model" in needs) * n_rate
+        + ("rate_model" in needs) * (n_rate + ("model" not in needs))
         + len(spec.signals) * len(spec.controllers) * len(spec.protocols) * spec.repeats
     )
 
@@ -923,17 +923,18 @@ def _run_identification(spec, ctx) -> ExperimentResult:
 def _rate_info(rf) -> dict:
     return {
         "rates_um_s": [float(v) for v in np.asarray(rf.rates)],
-        "slopes": np.asarray(rf.slopes).tolist(),
+        "slopes": np.asarray(rf.slopes_per_rate).tolist(),
         "intercepts": [float(v) for v in np.asarray(rf.intercepts)],
         "c": [float(v) for v in np.asarray(rf.coefficients)],
-        "r2": [float(v) for v in np.asarray(rf.r2)],
+        "r2": [float(v) for v in np.asarray(rf.r_squared)],
+        "positive": bool(rf.positive),
     }
 
 
 def _run_rate_identification(spec, ctx) -> ExperimentResult:
     rf = ctx.rate_fit
     info = {"rate_identification": _rate_info(rf)}
-    slopes = np.asarray(rf.slopes)
+    slopes = np.asarray(rf.slopes_per_rate)
     rates = np.asarray(rf.rates, dtype=float)
     raw_rows = []
     for i, rate in enumerate(rates):
@@ -947,7 +948,7 @@ def _run_rate_identification(spec, ctx) -> ExperimentResult:
             "slope_index": np.arange(slopes.shape[1]),
             "intercept": np.asarray(rf.intercepts, dtype=float),
             "c_per_um_s": np.asarray(rf.coefficients, dtype=float),
-            "r2": np.asarray(rf.r2, dtype=float),
+            "r2": np.asarray(rf.r_squared, dtype=float),
         }
     )
     return ExperimentResult(spec, table, pd.DataFrame(raw_rows), info, {})
