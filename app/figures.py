@@ -1,0 +1,168 @@
+"""Plotly figures of the workbench: plain arrays in, a ``go.Figure`` out.
+
+Nothing here computes a model quantity; the arrays come from ``pihyst`` calls made in
+:mod:`app.views`. Figures are laid out by hand (axis domains instead of
+``make_subplots``, no named template) because building them is on the slider-to-screen
+path; traces are decimated and sent as float32.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import plotly.graph_objects as go
+
+MAX_POINTS = 1200
+MODEL = "#1f5fa8"
+MEASURED = "#7f7f7f"
+INVERSE = "#d9730d"
+BAD = "#c62828"
+GOOD = "#2e7d32"
+FAINT = "#9e9e9e"
+PALETTE = ("#1f5fa8", "#d9730d", "#2e7d32", "#7b1fa2", "#c62828", "#00838f", "#6d4c41")
+
+_AXIS = dict(
+    showline=True, linecolor="#888", mirror=True, ticks="outside", gridcolor="#e6e6e6",
+    zeroline=False, automargin=True,
+)
+
+
+def decimate(*arrays: np.ndarray, n: int = MAX_POINTS) -> list[np.ndarray]:
+    """Every k-th sample of each array (same k), at most about ``n`` points, as float32.
+
+    The last sample is kept so a trace ends where the signal ends.
+    """
+    size = len(arrays[0])
+    step = max(1, int(np.ceil(size / n)))
+    idx = np.arange(0, size, step)
+    if size and idx[-1] != size - 1:
+        idx = np.append(idx, size - 1)
+    return [np.asarray(a, dtype=np.float32)[idx] for a in arrays]
+
+
+def _layout(title: str, **axes) -> dict:
+    out = dict(
+        title=dict(text=title, x=0.01, xanchor="left", font=dict(size=14)),
+        margin=dict(l=60, r=16, t=40, b=44),
+        paper_bgcolor="white", plot_bgcolor="white",
+        font=dict(family="Inter, Helvetica, Arial, sans-serif", size=12, color="#222"),
+        legend=dict(orientation="h", x=0.0, y=-0.14, yanchor="top", font=dict(size=11)),
+        hovermode="closest", uirevision="keep",
+    )
+    for name, spec in axes.items():
+        out[name] = {**_AXIS, **spec}
+    return out
+
+
+def _line(x, y, name, color, *, width=2.0, dash=None, xaxis="x", yaxis="y", **kw) -> go.Scatter:
+    x, y = decimate(x, y)
+    return go.Scatter(
+        x=x, y=y, name=name, mode="lines", xaxis=xaxis, yaxis=yaxis,
+        line=dict(color=color, width=width, dash=dash), **kw,
+    )
+
+
+def message(title: str, text: str) -> go.Figure:
+    """An empty figure carrying a message (a view with nothing to draw yet)."""
+    fig = go.Figure(layout=_layout(title, xaxis=dict(visible=False), yaxis=dict(visible=False)))
+    fig.add_annotation(text=text, x=0.5, y=0.5, xref="paper", yref="paper", showarrow=False,
+                       font=dict(size=13, color="#555"))
+    return fig
+
+
+def loop(x, z, *, units: tuple[str, str], t=None, data=None, title="Hysteresis loop") -> go.Figure:
+    """The model's loop ``z(x)``; with ``data = (x, z, fitted, t)`` the measured loop and the
+    residual ``fitted - z`` against time below it."""
+    ui, uo = units
+    traces = []
+    if data is None:
+        layout = _layout(title, xaxis=dict(title=f"input x ({ui})"),
+                         yaxis=dict(title=f"output z ({uo})"))
+        traces.append(_line(x, z, "model", MODEL))
+        return go.Figure(traces, layout)
+    dx, dz, fitted, dtime = data
+    layout = _layout(
+        title,
+        xaxis=dict(title=f"input x ({ui})", anchor="y"),
+        yaxis=dict(title=f"output z ({uo})", domain=[0.36, 1.0]),
+        xaxis2=dict(title="time (s)", anchor="y2"),
+        yaxis2=dict(title=f"residual ({uo})", domain=[0.0, 0.2]),
+    )
+    traces.append(_line(dx, dz, "measured", MEASURED, width=1.2))
+    traces.append(_line(dx, fitted, "model on measured input", MODEL))
+    traces.append(_line(dtime, np.asarray(fitted) - np.asarray(dz), "residual (model - measured)",
+                        BAD, width=1.0, xaxis="x2", yaxis="y2"))
+    return go.Figure(traces, layout)
+
+
+def loading(u, phi, thresholds, slopes, bad, *, units: tuple[str, str]) -> go.Figure:
+    """Loading curve ``phi`` (eq. 5) over the play thresholds, with the slopes ``W_hi`` (eq. 6)
+    as bars; the intervals and bars of non-positive slopes in red."""
+    ui, uo = units
+    n = len(thresholds)
+    layout = _layout(
+        "Initial loading curve and its slopes",
+        xaxis=dict(title=f"input x - x_offset ({ui})", anchor="y"),
+        yaxis=dict(title=f"phi ({uo})", domain=[0.42, 1.0]),
+        xaxis2=dict(title="operator i", anchor="y2", tickmode="array",
+                    tickvals=list(range(n)), ticktext=[str(i) for i in range(n)]),
+        yaxis2=dict(title="W_hi", domain=[0.0, 0.28], zeroline=True, zerolinecolor="#444"),
+    )
+    traces = [_line(u, phi, "phi(x)", MODEL)]
+    edges = [*list(thresholds), float(u[-1])]
+    for i in np.flatnonzero(bad):
+        lo, hi = edges[i], edges[i + 1]
+        sel = (u >= lo) & (u <= hi)
+        traces.append(_line(u[sel], phi[sel], f"W_h{i} <= 0", BAD, width=4.0, showlegend=False))
+    colors = [BAD if b else GOOD for b in bad]
+    traces.append(go.Bar(x=np.arange(n), y=np.asarray(slopes, dtype=np.float32), name="slopes W_hi",
+                         marker_color=colors, xaxis="x2", yaxis="y2", showlegend=False))
+    return go.Figure(traces, layout)
+
+
+def inverse(x, z, zd, x_inv, t, compensated, *, units: tuple[str, str], forced: bool) -> go.Figure:
+    """Left: the forward curve, the inverse ``x = Gamma^-1(z)`` drawn as (z, x), and y = x.
+    Right: the compensated response ``Gamma[Gamma^-1[z_d]]`` against the desired ``z_d``."""
+    ui, uo = units
+    lo = float(min(np.min(x), np.min(z), np.min(x_inv), np.min(zd)))
+    hi = float(max(np.max(x), np.max(z), np.max(x_inv), np.max(zd)))
+    label = "eq. 13 'inverse' (forced, not an inverse)" if forced else "inverse (eq. 12-13)"
+    layout = _layout(
+        "Inverse reflected across y = x, and the compensated response",
+        xaxis=dict(title=f"input ({ui}) / desired ({uo})", domain=[0.0, 0.46], anchor="y"),
+        yaxis=dict(title="output", scaleanchor="x", scaleratio=1.0),
+        xaxis2=dict(title="time (s)", domain=[0.56, 1.0], anchor="y2"),
+        yaxis2=dict(title=f"output ({uo})", anchor="x2"),
+    )
+    traces = [
+        go.Scatter(x=[lo, hi], y=[lo, hi], mode="lines", name="y = x",
+                   line=dict(color=FAINT, dash="dash", width=1.2)),
+        _line(x, z, "forward model", MODEL),
+        _line(zd, x_inv, label, BAD if forced else INVERSE),
+        _line(t, zd, "desired z_d", FAINT, width=3.0, xaxis="x2", yaxis="y2"),
+        _line(t, compensated, "forward of inverse", BAD if forced else GOOD, xaxis="x2",
+              yaxis="y2"),
+    ]
+    return go.Figure(traces, layout)
+
+
+def rate_stack_segments(loops: list[tuple[float, np.ndarray, np.ndarray]], *,
+                        scale: tuple[float, float, float]) -> np.ndarray:
+    """Line segments ``(N, 2, 3)`` of loops placed at height ``rate`` in 3D: (x, rate, z)."""
+    segs = []
+    sx, sr, sz = scale
+    for rate, x, z in loops:
+        x, z = decimate(x, z, n=600)
+        p = np.stack([x * sx, np.full_like(x, rate * sr), z * sz], axis=1)
+        segs.append(np.stack([p[:-1], p[1:]], axis=1))
+    return np.concatenate(segs, axis=0) if segs else np.zeros((0, 2, 3), np.float32)
+
+
+def table_markdown(rows: list[dict], columns: list[str], *, digits: int = 4) -> str:
+    """A markdown table of ``rows`` (numbers rounded to ``digits`` significant figures)."""
+    def fmt(v):
+        if isinstance(v, float):
+            return "nan" if v != v else f"{v:.{digits}g}"
+        return str(v)
+
+    head = "| " + " | ".join(columns) + " |\n|" + "---|" * len(columns) + "\n"
+    return head + "".join("| " + " | ".join(fmt(r.get(c, "")) for c in columns) + " |\n" for r in rows)

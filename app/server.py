@@ -1,0 +1,78 @@
+"""The viser server of the workbench: one :class:`~app.workbench.Workbench` per browser tab."""
+
+from __future__ import annotations
+
+import logging
+import threading
+from pathlib import Path
+
+import viser
+
+from .session import SessionError, SessionStore
+from .session import loads as session_loads
+from .workbench import Workbench
+
+log = logging.getLogger("app")
+
+REPO = Path(__file__).resolve().parent.parent
+EXAMPLES = REPO / "sessions"
+LOOPBACK = ("127.0.0.1", "localhost", "::1")
+
+
+class WorkbenchServer:
+    """Serve the workbench.
+
+    Parameters
+    ----------
+    host, port : where to listen (``port=0`` lets the OS choose; see :attr:`port`).
+    session : path of the session file every new tab opens (default: the shipped
+        ``sessions/default.json``).
+    sessions_dir : folder of saved sessions (default: ``sessions/`` beside the app, which also
+        holds the example sessions).
+    """
+
+    def __init__(self, host: str = "127.0.0.1", port: int = 8080, *, session: str | Path | None = None,
+                 sessions_dir: str | Path | None = None):
+        self.store = SessionStore(sessions_dir or EXAMPLES, examples=EXAMPLES)
+        path = Path(session) if session is not None else EXAMPLES / "default.json"
+        try:
+            self.initial = session_loads(path.read_bytes())
+        except OSError as e:
+            raise SessionError(f"cannot read session file {path}: {e.strerror}") from None
+        except SessionError as e:
+            raise SessionError(f"{path}: {e}") from None
+        self.tabs: dict[int, Workbench] = {}
+        self._lock = threading.Lock()
+        self.server = viser.ViserServer(host=host, port=port, label="pihyst workbench",
+                                        verbose=False)
+        self.server.on_client_connect(self._connect)
+        self.server.on_client_disconnect(self._disconnect)
+
+    @property
+    def port(self) -> int:
+        return self.server.get_port()
+
+    @property
+    def url(self) -> str:
+        host = self.server.get_host()
+        shown = "127.0.0.1" if host in ("0.0.0.0", "") else host
+        return f"http://{shown}:{self.port}"
+
+    def _connect(self, client: viser.ClientHandle) -> None:
+        wb = Workbench(client, self.store, self.initial)
+        with self._lock:
+            self.tabs[client.client_id] = wb
+
+    def _disconnect(self, client: viser.ClientHandle) -> None:
+        with self._lock:
+            wb = self.tabs.pop(client.client_id, None)
+        if wb is not None:
+            wb.close()
+
+    def stop(self) -> None:
+        with self._lock:
+            tabs = list(self.tabs.values())
+            self.tabs.clear()
+        for wb in tabs:
+            wb.close()
+        self.server.stop()
