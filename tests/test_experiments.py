@@ -220,3 +220,16 @@ def test_cli_lists_and_runs(capsys, tmp_path):
     assert (tmp_path / "id" / "spec.json").exists()
     assert cli.main(["experiment", "nope"]) == 1
     assert "unknown experiment 'nope'" in capsys.readouterr().err
+
+
+def test_table1_findings_in_steady_state():
+    """The chapter's Table 1 findings that the default bench reproduces (see the closing note
+    for the two that it does not: rate-dependent flatness and the multi-frequency result)."""
+    pytest.importorskip("pihyst.rate")
+    spec = get_experiment("table1").replace(protocols=("steady",), repeats=1)
+    t = run_experiment(spec).table.pivot(index="frequency_hz", columns="controller", values="rmse_um")
+    none, ri, rd = t["no-model"], t["rate-independent"], t["rate-dependent"]
+    assert none.between(0.8, 1.6).all()
+    assert none[10.0] >= 4 * ri[10.0] and none[10.0] >= 4 * rd[10.0]
+    assert ri[19.0] >= 1.5 * ri[10.0]
+    assert rd[1.0] < ri[1.0] and rd[19.0] < ri[19.0]
