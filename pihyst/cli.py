@@ -89,6 +89,10 @@ def _build_parser() -> argparse.ArgumentParser:
     p.add_argument("model", help="model file")
     _add_data_args(p, output_required=False)
     p.add_argument("-o", "--output", help="CSV to write (input, model output[, measured, error])")
+    p.add_argument("--lag", type=int, default=0,
+                   help="samples by which the measured output lags the input (as found by fit)")
+    p.add_argument("--skip", type=_nonneg_float, default=0.0,
+                   help="seconds of start-up transient left out of the scores")
     p.add_argument("--json", action="store_true", help="print the scores as JSON")
     p.set_defaults(func=_cmd_apply)
 
@@ -167,10 +171,18 @@ def _cmd_apply(args) -> int:
     table = {rec.input_name: rec.x, "model_output": out}
     scores: dict = {"samples": int(rec.x.size), "kind": model.kind}
     if rec.z is not None:
-        err = out - rec.z
-        table[rec.output_name] = rec.z
+        if not 0 <= args.lag < rec.x.size // 2:
+            raise PihystError(f"--lag must be between 0 and half the record; got {args.lag}")
+        measured = np.concatenate([rec.z[args.lag :], np.full(args.lag, np.nan)])
+        err = out - measured
+        table[rec.output_name] = measured
         table["error"] = err
-        span = float(np.ptp(rec.z)) or 1.0
+        scored = slice(round(args.skip / rec.dt), rec.x.size - args.lag)
+        if scored.stop - scored.start < 1:
+            raise PihystError("--skip leaves no samples to score")
+        span = float(np.ptp(measured[scored])) or 1.0
+        err = err[scored]
+        scores["scored_samples"] = scored.stop - scored.start
         rmse = float(np.sqrt(np.mean(err**2)))
         scores.update(rmse=rmse, rmse_pct=100 * rmse / span, max_error=float(np.max(np.abs(err))))
         scores["max_error_pct"] = 100 * scores["max_error"] / span
