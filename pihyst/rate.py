@@ -82,6 +82,14 @@ def _rates(name: str, rate, n: int) -> np.ndarray:
     return v
 
 
+def _rate_mode(rate) -> int:
+    if rate is None or (isinstance(rate, str) and rate == "desired"):
+        return rate_kernels.MODE_DESIRED
+    if isinstance(rate, str):
+        raise ModelValidationError(f'`rate` must be "desired" or rates (input units/s); got {rate!r}')
+    return rate_kernels.MODE_RATE
+
+
 def _state_vector(state, n: int, what: str) -> np.ndarray:
     s = np.array(state, dtype=float).reshape(-1)
     if s.size != n + 1:
@@ -277,6 +285,10 @@ class InverseRateDependentPI:
     Rate used (``rate=None`` in :meth:`run`): the desired trajectory's rate
     ``|z(k) - z(k-1)| / T`` (``v(0) = 0``) in output units per second, taken as the input
     rate because x is in output units through the nominal gain. Pass ``rate=`` for another.
+    Solving each sample for the output's own rate instead would make the forward model
+    reproduce z exactly, but that recursion, ``x(k) = F(z(k), |x(k) - x(k-1)| / T)``,
+    amplifies a perturbation of ``x(k-1)`` by about ``|sum_i (c_i - c_{i-1}) H_i| / (W T)``
+    per sample, near 1 for typical fits at 1 kHz: the command chatters, so it is not offered.
     """
 
     model: RateDependentPI
@@ -391,24 +403,24 @@ class InverseRateDependentPI:
     def run(self, z, state=None, *, rate=None) -> tuple[np.ndarray, np.ndarray]:
         """Invert a desired output signal from ``state``; return ``(x, state)``.
 
-        ``rate``: ``None`` for the desired trajectory's own rate (see the class notes), or an
-        array of rates (input units per second, one per sample, clipped to ``[0, v_max]``).
+        ``rate``: ``None`` or ``"desired"`` for the desired trajectory's own rate, or an array
+        of rates (input units per second, one per sample, clipped to ``[0, v_max]``); see the
+        class notes.
         Chunked runs passing the state along equal one whole run.
         """
         z = _signal(z)
         s = self._state(state)
-        use_desired = rate is None
-        v = np.zeros(z.size) if use_desired else _rates("rate", rate, z.size)
+        mode = _rate_mode(rate)
+        v = _rates("rate", rate, z.size) if mode == rate_kernels.MODE_RATE else np.zeros(z.size)
         out = np.empty_like(z)
-        rate_kernels.rate_inverse(z, v, use_desired, *self._kernel_params(), s,
-                                  *self._tail_params(), out)
+        rate_kernels.rate_inverse(z, v, mode, *self._kernel_params(), s, *self._tail_params(), out)
         return out, s
 
     def __call__(self, z, *, rate=None) -> np.ndarray:
         """Actuator input for a whole desired output signal, from the initial state."""
         return self.run(z, rate=rate)[0]
 
-    def step(self, z: float, state, *, rate: float | None = None) -> tuple[float, np.ndarray]:
+    def step(self, z: float, state, *, rate=None) -> tuple[float, np.ndarray]:
         """One sample: return ``(x, new_state)``; ``state`` is not modified."""
         st = self.stepper(state)
         x = st.step(z, rate)
@@ -430,16 +442,16 @@ class RateInverseStepper:
         self._tail = inverse._tail_params()
         self._work = np.empty((3, inverse.n_play))
 
-    def step(self, z: float, rate: float | None = None) -> float:
-        """Advance one sample; ``rate=None`` uses the desired output's own rate."""
-        if rate is None:
-            v = math.nan
-        else:
+    def step(self, z: float, rate=None) -> float:
+        """Advance one sample; ``rate`` as in :meth:`InverseRateDependentPI.run` (a number)."""
+        mode = _rate_mode(rate)
+        v = 0.0
+        if mode == rate_kernels.MODE_RATE:
             v = float(rate)
             if not (math.isfinite(v) and v >= 0):
                 raise ModelValidationError(f"`rate` must be a finite number >= 0; got {rate!r}")
-        return rate_kernels.rate_inverse_step(float(z), v, *self._head, self._s, *self._tail,
-                                              self._work)
+        return rate_kernels.rate_inverse_step(float(z), v, mode, *self._head, self._s,
+                                              *self._tail, self._work)
 
     @property
     def state(self) -> np.ndarray:

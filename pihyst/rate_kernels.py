@@ -78,63 +78,80 @@ def rate_forward_step(xk, r, w, dc, v_max, dt, st, d, ws, x_off, z_off):
     return _saturation(_rate_play_sum(xk - x_off, v, r, w, dc, st[:n]), d, ws) + z_off
 
 
-@njit(cache=True, fastmath=False, error_model="numpy")
-def _inverse_sample(zk, v, r, Wh, c, s, dsp, wsp, z_off, x_off, work):
-    """Eq. 20-21 for one sample at rate ``v``; ``s`` holds the forward play states.
+MODE_RATE = 0
+MODE_DESIRED = 1
 
-    The inverse parameters are recomputed from ``w_h(v)``: slopes ``W(v) = W_hat + c v``,
-    weights by differencing, ``r'_i = sum_{j<=i} w_j (r_i - r_j)``,
+
+@njit(cache=True, fastmath=False, error_model="numpy")
+def _inverse_x(u, v, r, Wh, c, s, work):
+    """Eq. 20-21 for one sample at rate ``v``: the input (offset removed) that gives ``u``.
+
+    ``u`` is the saturation inverse of the desired output; ``s`` holds the forward play states
+    (not modified). The inverse parameters are recomputed from ``w_h(v)``: slopes
+    ``W(v) = W_hat + c v``, weights by differencing, ``r'_i = sum_{j<=i} w_j (r_i - r_j)``,
     ``w'_0 = 1/w_0``, ``w'_i = -w_i / (W_i W_{i-1})``. The inverse play states are the
     ``y'_0`` formula of eq. 21 applied to the current forward play states, so when ``r'``
-    changes they stay the states the forward model would have; after the inverse output is
-    known the forward play states advance with it. Zero slopes (only in forced inverses)
-    give inf or NaN instead of an exception.
+    changes they stay the states the forward model would have. Zero slopes (only in forced
+    inverses) give inf or NaN instead of an exception.
     """
     n = r.shape[0]
     W = work[0]
     wv = work[1]
-    u = _saturation(zk - z_off, dsp, wsp)
+    sp = work[2]
     W_prev = 0.0
     for i in range(n):
         Wi = Wh[i] + c[i] * v
         W[i] = Wi
         wv[i] = Wi - W_prev
         W_prev = Wi
-    sp = work[2]
     tail = 0.0
     for i in range(n - 1, -1, -1):
         sp[i] = W[i] * s[i] + tail
         tail += wv[i] * s[i]
-    acc = 0.0
-    wr = 0.0
-    for i in range(n):
+    acc = u / wv[0]  # r'_0 = 0: the first inverse play is the identity
+    wr = wv[0] * r[0]
+    for i in range(1, n):
         wr += wv[i] * r[i]
         rp = W[i] * r[i] - wr
-        wp = 1.0 / wv[0] if i == 0 else -wv[i] / (W[i] * W[i - 1])
         p = sp[i]
         if p > u + rp:
             p = u + rp
         if p < u - rp:
             p = u - rp
-        acc += wp * p
-    for i in range(n):
-        lo = acc - r[i]
-        hi = acc + r[i]
+        acc -= wv[i] / (W[i] * W[i - 1]) * p
+    return acc
+
+
+@njit(cache=True, fastmath=False)
+def _advance(s, r, x):
+    """The forward play states after input ``x`` (eq. 1-2)."""
+    for i in range(r.shape[0]):
+        lo = x - r[i]
+        hi = x + r[i]
         p = s[i]
         if p > hi:
             p = hi
         if p < lo:
             p = lo
         s[i] = p
-    return acc + x_off
 
 
 @njit(cache=True, fastmath=False)
-def rate_inverse(z, rate, use_desired, r, Wh, c, v_max, dt, st, dsp, wsp, z_off, x_off, out):
+def _inverse_sample(zk, z_prev, vk, mode, r, Wh, c, v_max, dt, s, dsp, wsp, z_off, x_off, work):
+    u = _saturation(zk - z_off, dsp, wsp)
+    v = _clip_rate(vk, v_max) if mode == MODE_RATE else _rate(zk, z_prev, dt, v_max)
+    x = _inverse_x(u, v, r, Wh, c, s, work)
+    _advance(s, r, x)
+    return x + x_off
+
+
+@njit(cache=True, fastmath=False)
+def rate_inverse(z, rate, mode, r, Wh, c, v_max, dt, st, dsp, wsp, z_off, x_off, out):
     """Inverse rate-dependent modified PI (eq. 20-21) over a signal.
 
-    ``use_desired``: the rate of sample k is ``|z(k) - z(k-1)| / T`` of the desired output
-    itself; otherwise ``rate[k]`` (clipped to ``[0, v_max]``).
+    The rate of sample k: ``mode`` 0 (``MODE_RATE``), ``rate[k]`` (clipped to ``[0, v_max]``);
+    1 (``MODE_DESIRED``), the desired output's own rate ``|z(k) - z(k-1)| / T``, with ``v = 0``
+    for the first sample of a run from rest.
     """
     n = r.shape[0]
     s = st[:n]
@@ -142,19 +159,20 @@ def rate_inverse(z, rate, use_desired, r, Wh, c, v_max, dt, st, dsp, wsp, z_off,
     work = np.empty((3, n))
     for k in range(z.shape[0]):
         zk = z[k]
-        v = _rate(zk, prev, dt, v_max) if use_desired else _clip_rate(rate[k], v_max)
-        out[k] = _inverse_sample(zk, v, r, Wh, c, s, dsp, wsp, z_off, x_off, work)
+        out[k] = _inverse_sample(zk, prev, rate[k], mode, r, Wh, c, v_max, dt, s, dsp, wsp,
+                                 z_off, x_off, work)
         prev = zk
     st[n] = prev
 
 
 @njit(cache=True, fastmath=False)
-def rate_inverse_step(zk, vk, r, Wh, c, v_max, dt, st, dsp, wsp, z_off, x_off, work):
-    """One sample of :func:`rate_inverse`; a NaN ``vk`` means "use the desired output's rate"."""
+def rate_inverse_step(zk, vk, mode, r, Wh, c, v_max, dt, st, dsp, wsp, z_off, x_off, work):
+    """One sample of :func:`rate_inverse` (``vk`` is used in mode 0 only)."""
     n = r.shape[0]
-    v = _rate(zk, st[n], dt, v_max) if vk != vk else _clip_rate(vk, v_max)
+    prev = st[n]
     st[n] = zk
-    return _inverse_sample(zk, v, r, Wh, c, st[:n], dsp, wsp, z_off, x_off, work)
+    return _inverse_sample(zk, prev, vk, mode, r, Wh, c, v_max, dt, st[:n], dsp, wsp, z_off,
+                           x_off, work)
 
 
 # -- plain reference loops (tests and benchmarks) --------------------------------------------
@@ -191,28 +209,35 @@ def rate_forward_reference(x, r, w_hat, c, v_max, dt, st, d, ws, x_off=0.0, z_of
     return out, st
 
 
+def _reference_inverse_x(u, W, r, s):
+    w = np.diff(W, prepend=0.0)
+    n = r.size
+    rp = np.array([np.sum(w[: i + 1] * (r[i] - r[: i + 1])) for i in range(n)])
+    wp = np.concatenate([[1.0 / w[0]], -w[1:] / (W[1:] * W[:-1])])
+    sp = np.array([W[i] * s[i] + np.sum(w[i + 1 :] * s[i + 1 :]) for i in range(n)])
+    return float(wp @ np.maximum(u - rp, np.minimum(u + rp, sp)))
+
+
 def rate_inverse_reference(z, rate, r, w_hat, c, v_max, dt, st, dsp, wsp, z_off=0.0, x_off=0.0):
-    """Plain loop of eq. 20-21 (``rate=None``: the desired output's rate); returns ``(x, st)``."""
+    """Plain loop of eq. 20-21; returns ``(x, st)``, arguments untouched.
+
+    ``rate``: an array, or ``"desired"`` for the desired output's own rate.
+    """
     r, w_hat, c, dsp, wsp = (np.asarray(a, dtype=float) for a in (r, w_hat, c, dsp, wsp))
     st = np.array(st, dtype=float)
     z = np.asarray(z, dtype=float)
     n = r.size
     s = st[:n]
-    if rate is None:
+    if isinstance(rate, str) and rate == "desired":
         v_all = _reference_rates(z, st[n], dt, v_max)
     else:
         v_all = np.clip(np.asarray(rate, dtype=float), 0.0, v_max)
     W_hat = np.cumsum(w_hat)
     out = np.empty(z.size)
     for k, zk in enumerate(z):
-        W = W_hat + c * v_all[k]
-        w = np.diff(W, prepend=0.0)
-        rp = np.array([np.sum(w[: i + 1] * (r[i] - r[: i + 1])) for i in range(n)])
-        wp = np.concatenate([[1.0 / w[0]], -w[1:] / (W[1:] * W[:-1])])
-        sp = np.array([W[i] * s[i] + np.sum(w[i + 1 :] * s[i + 1 :]) for i in range(n)])
         u = _reference_saturation(zk - z_off, dsp, wsp)
-        sp = np.maximum(u - rp, np.minimum(u + rp, sp))
-        xk = float(wp @ sp)
+        v = v_all[k]
+        xk = _reference_inverse_x(u, W_hat + c * v, r, s)
         s = np.maximum(xk - r, np.minimum(xk + r, s))
         out[k] = xk + x_off
     if z.size:
@@ -230,7 +255,8 @@ def warm_up() -> None:
     out = np.empty(2)
     rate_forward(x, zero, one, zero, np.inf, 1e-3, st.copy(), zero, one, 0.0, 0.0, out)
     rate_forward_step(0.0, zero, one, zero, np.inf, 1e-3, st.copy(), zero, one, 0.0, 0.0)
-    for use in (True, False):
-        rate_inverse(x, x, use, zero, one, zero, np.inf, 1e-3, st.copy(), zero, one, 0.0, 0.0, out)
-    rate_inverse_step(0.0, np.nan, zero, one, zero, np.inf, 1e-3, st.copy(), zero, one, 0.0, 0.0,
-                      np.empty((3, 1)))
+    for mode in (MODE_RATE, MODE_DESIRED):
+        rate_inverse(x, x, mode, zero, one, zero, np.inf, 1e-3, st.copy(), zero, one, 0.0, 0.0,
+                     out)
+        rate_inverse_step(0.0, 0.0, mode, zero, one, zero, np.inf, 1e-3, st.copy(), zero, one,
+                          0.0, 0.0, np.empty((3, 1)))
