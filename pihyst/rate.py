@@ -308,14 +308,18 @@ class InverseRateDependentPI:
         problems = self.model.conditioning_problems()
         if problems and not self.forced:
             m = self.model
-            W = np.concatenate([m.slopes_at(v) for v in m._rate_ends()] + [m.saturation_slopes])
+            W = np.min([m.slopes_at(v) for v in m._rate_ends()], axis=0)
+            if not np.isfinite(m.v_max):
+                W = np.where(m.c < 0, -np.inf, W)
+            part = "play" if np.any(W <= 0) else "saturation"
+            W = W if part == "play" else m.saturation_slopes
             bad = _nonpositive(W)
             raise IllConditionedError(
                 "the rate-dependent model is ill-conditioned over its rate range [0, "
                 f"{m.v_max:g}], so eq. 21 does not give an inverse: " + "; ".join(problems)
                 + ". Pass force=True (CLI: --force) for the eq. 21 parameters anyway, lower "
                 "`v_max`, or refit with positive slopes.",
-                part="play" if np.any(W[: W.size - m.n_deadzone] <= 0) else "saturation",
+                part=part,
                 indices=bad,
                 slopes=W[bad],
             )
