@@ -1,0 +1,700 @@
+"""Ill-conditioned PI models and the singularity-free domain (chapter section 6-7, eq. 22-33).
+
+When a cumulative slope ``W_hi`` (eq. 6) of the play part is zero or negative, the analytic
+inverse (eq. 13) divides by zero or returns a curve that is not the reflection of the forward
+one (chapter Fig. 17). The chapter's remedy maps the play output ``y`` to a transformed output
+``z`` of a PI model ``Gamma2`` whose slopes are all positive (eq. 23), so that ``Gamma2`` has an
+analytic inverse; the y-to-z relation along the loop (Table 3) has slopes +1 (where the slope
+is positive), -1 (where it is negative) and vertical segments (where it is zero).
+
+Here:
+
+- :func:`diagnose` says which slopes are negative, zero or positive, where the loading curve
+  turns, whether eq. 13 is usable and whether the mapping applies, in plain words;
+- :func:`transformed_slopes` is eq. 23;
+- :class:`SingularityFreePI` is the chapter's feedforward controller for one periodic loop:
+  desired output -> saturation inverse -> play output ``y`` -> ``z`` (Table 3 and 4, MATH.md
+  section 5) -> ``Gamma2^{-1}`` (eq. 13) -> input ``x``. It is a model kind of its own in model
+  files (``singularity-free-pi``) and in the C export.
+
+The z-y map is a small state machine. Along any branch that starts at an input turn
+``(y_I, z_I)`` the outputs follow the doubled loading curves (the Masing rule):
+``y = y_I + sigma 2 phi(s/2)``, ``z = z_I + sigma 2 phi2(s/2)`` for input travel ``s`` in
+direction ``sigma``; the first pass from the de-energised state follows ``phi`` and ``phi2``
+themselves. A branch is a *mirror* segment (``z = -y + K``, input travel below ``2 x1``),
+a vertical segment (travel between ``2 x1`` and ``2 x2``, where ``y`` stands still) and a
+*direct* segment (``z = y + K``). The state keeps the anchor of the current branch, so the
+constants of Table 3 are re-derived at every turn; for the loop between ``x0 = 0`` and ``x3``
+they are exactly the chapter's ``a_i`` and ``b_i`` (see :attr:`SingularityFreePI.breakpoints`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+from numba import njit
+
+from .errors import IllConditionedError, ModelValidationError
+from .model import ModifiedPI, invert_saturation
+from .operators import _signal, loading_curve, saturation
+
+__all__ = [
+    "Breakpoints",
+    "Conditioning",
+    "SingularityFreePI",
+    "diagnose",
+    "map_reference",
+    "play_part",
+    "transformed_slopes",
+    "transformed_weights",
+]
+
+ZERO_RTOL = 1e-12
+"""A cumulative slope with ``|W_i| <= ZERO_RTOL * max|W|`` counts as zero (rounding of ``cumsum``)."""
+
+_MIRROR = 0.0
+_DIRECT = 1.0
+_STATE_SIZE = 9  # phase, sigma, f, y_anchor, z_anchor, K, y_extreme, turn_up, turn_down
+
+
+# --------------------------------------------------------------------------------------------
+# Diagnosis
+
+
+def _classify(W: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    scale = float(np.max(np.abs(W))) if W.size else 0.0
+    zero = np.abs(W) <= ZERO_RTOL * scale
+    return (W < 0) & ~zero, zero, (W > 0) & ~zero
+
+
+@dataclass(frozen=True)
+class Conditioning:
+    """What :func:`diagnose` found about a model's slopes (chapter section 6.1).
+
+    Attributes
+    ----------
+    slopes : cumulative play slopes ``W_hi`` (eq. 6).
+    negative, zero, positive : indices ``i`` of the slopes of each sign (interval
+        ``[r_i, r_{i+1})`` of the loading curve).
+    saturation_slopes : cumulative saturation slopes ``W_si``; ``saturation_nonpositive`` the
+        indices where the saturation is not increasing.
+    turn_start, turn_end : input where the loading curve stops falling (its minimum, chapter
+        Fig. 16, the chapter's ``x1``) and where it starts rising (``x2``); equal when no slope
+        is zero, ``None`` when the loading curve never falls or stands still.
+    turn_output : ``phi`` at the turn (the loading curve's minimum), or ``None``.
+    eq13_usable : every play and saturation slope is positive, so eq. 13 is the inverse.
+    eq13_forceable : eq. 13 can at least be evaluated (no slope is exactly zero); its result is
+        then not an inverse (:meth:`ModifiedPI.inverse` with ``force=True``).
+    pattern : ``"well-conditioned"``, ``"negative-zero-positive"`` (the chapter's case: falling,
+        then flat, then rising), ``"no positive slope"``, ``"zero last slope"`` or ``"other"``.
+    mapping_applicable : the singularity-free mapping (Table 3) can be built.
+    explanation : a plain-language summary for a user.
+    """
+
+    slopes: np.ndarray
+    negative: tuple[int, ...]
+    zero: tuple[int, ...]
+    positive: tuple[int, ...]
+    saturation_slopes: np.ndarray
+    saturation_nonpositive: tuple[int, ...]
+    turn_start: float | None
+    turn_end: float | None
+    turn_output: float | None
+    eq13_usable: bool
+    eq13_forceable: bool
+    pattern: str
+    mapping_applicable: bool
+    explanation: str
+
+
+def _pattern(neg: np.ndarray, zero: np.ndarray, pos: np.ndarray) -> str:
+    if pos.all():
+        return "well-conditioned"
+    if not pos.any():
+        return "no positive slope"
+    if zero[-1]:
+        return "zero last slope"
+    first_pos = int(np.argmax(pos))
+    lead = neg[:first_pos]
+    n_neg = first_pos if lead.all() else int(np.argmin(lead))
+    if pos[first_pos:].all() and zero[n_neg:first_pos].all():
+        return "negative-zero-positive"
+    return "other"
+
+
+def diagnose(model: ModifiedPI) -> Conditioning:
+    """Conditioning of a model: slope signs, the loading curve's turn, eq. 13 and the mapping.
+
+    Examples
+    --------
+    The chapter's example of section 6.1 (Fig. 16):
+
+    >>> m = ModifiedPI(r=[0, 1, 2, 3, 4, 5], w=[-0.2, 0.1, 0.2, 0.2, 0.2, 0.2])
+    >>> c = diagnose(m)
+    >>> c.negative, c.positive, c.turn_start, round(c.turn_output, 6)
+    ((0, 1), (2, 3, 4, 5), 2.0, -0.3)
+    >>> c.eq13_usable, c.mapping_applicable
+    (False, True)
+    """
+    if not isinstance(model, ModifiedPI):
+        raise ModelValidationError(
+            f"diagnose() needs a ModifiedPI (a forward model); got {type(model).__name__}"
+        )
+    W = model.slopes
+    Ws = model.saturation_slopes
+    neg, zero, pos = _classify(W)
+    sat_bad = np.flatnonzero(~(Ws > 0))
+    pattern = _pattern(neg, zero, pos)
+    turn_start = turn_end = turn_output = None
+    if pattern == "negative-zero-positive":
+        first_pos = int(np.argmax(pos))
+        first_flat = int(np.argmax(zero)) if zero.any() else first_pos
+        turn_start = float(model.r[first_flat] + model.x_offset)
+        turn_end = float(model.r[first_pos] + model.x_offset)
+        turn_output = float(loading_curve(model.r[first_flat], model.r, model.w))
+    eq13_usable = bool(model.is_well_conditioned)
+    eq13_forceable = bool(np.all(W != 0) and np.all(Ws != 0))
+    mapping_applicable = pattern in ("well-conditioned", "negative-zero-positive") and not sat_bad.size
+    return Conditioning(
+        slopes=W,
+        negative=tuple(int(i) for i in np.flatnonzero(neg)),
+        zero=tuple(int(i) for i in np.flatnonzero(zero)),
+        positive=tuple(int(i) for i in np.flatnonzero(pos)),
+        saturation_slopes=Ws,
+        saturation_nonpositive=tuple(int(i) for i in sat_bad),
+        turn_start=turn_start,
+        turn_end=turn_end,
+        turn_output=turn_output,
+        eq13_usable=eq13_usable,
+        eq13_forceable=eq13_forceable,
+        pattern=pattern,
+        mapping_applicable=mapping_applicable,
+        explanation=_explain(model, W, neg, zero, pattern, sat_bad, turn_start, turn_end, turn_output),
+    )
+
+
+def _intervals(model: ModifiedPI, idx: np.ndarray) -> str:
+    parts = []
+    for i in np.flatnonzero(idx):
+        hi = f"{model.r[i + 1] + model.x_offset:g}" if i + 1 < model.r.size else "..."
+        parts.append(f"[{model.r[i] + model.x_offset:g}, {hi})")
+    return ", ".join(parts)
+
+
+def _explain(model, W, neg, zero, pattern, sat_bad, turn_start, turn_end, turn_output) -> str:
+    unit = model.input_unit
+    lines = []
+    if pattern == "well-conditioned":
+        lines.append(
+            "Every slope of the loading curve is positive: the output always rises with the input, "
+            "so the analytic inverse (eq. 13) is exact and the singularity-free mapping is the identity."
+        )
+    else:
+        if neg.any():
+            lines.append(
+                f"The loading curve falls on input interval(s) {_intervals(model, neg)} {unit} "
+                f"(slopes {', '.join(f'{v:.4g}' for v in W[neg])}): more input gives less output there."
+            )
+        if zero.any():
+            lines.append(
+                f"It is flat on {_intervals(model, zero)} {unit}: the output does not move, so eq. 13 "
+                "divides by zero."
+            )
+        if pattern == "negative-zero-positive":
+            lines.append(
+                f"It turns at input {turn_start:g} {unit}"
+                + (f" (flat up to {turn_end:g} {unit})" if turn_end != turn_start else "")
+                + f", where it reaches its minimum {turn_output:.4g}, and rises after that. "
+                "Eq. 13 is not an inverse here (chapter Fig. 17); the singularity-free mapping "
+                "(chapter section 6.2) inverts one periodic loop, and the exact inverse any trajectory."
+            )
+        elif pattern == "no positive slope":
+            lines.append(
+                "No slope is positive: the loading curve never rises, so there is no "
+                "well-conditioned part to map onto; the mapping does not apply."
+            )
+        elif pattern == "zero last slope":
+            lines.append(
+                "The last slope is zero: beyond the last threshold the output stops moving, so "
+                "eq. 22 has no x2 and the mapping does not apply."
+            )
+        else:
+            lines.append(
+                "The slopes change sign more than once (not falling, then flat, then rising): the "
+                "chapter's mapping (Table 3) does not cover this shape; the exact inverse does."
+            )
+    if sat_bad.size:
+        lines.append(
+            "The saturation is not increasing from y = "
+            + ", ".join(f"{model.d[i]:g}" for i in sat_bad)
+            + ": its inverse does not exist, so neither eq. 13 nor the mapping can be used."
+        )
+    return " ".join(lines)
+
+
+# --------------------------------------------------------------------------------------------
+# The transformation (eq. 22-24)
+
+
+def transformed_slopes(W, c: float) -> np.ndarray:
+    """Eq. 23: ``W2_i = -W_i`` where ``W_i < 0``, ``c`` where ``W_i = 0``, ``W_i`` where ``W_i > 0``.
+
+    Slopes with ``|W_i| <= ZERO_RTOL * max|W|`` count as zero.
+    """
+    W = np.asarray(W, dtype=float)
+    _check_c(c)
+    neg, zero, _ = _classify(W)
+    return np.where(zero, float(c), np.where(neg, -W, W))
+
+
+def transformed_weights(w, c: float) -> np.ndarray:
+    """Weights ``w2`` of the transformed model ``Gamma2``: eq. 23 differenced (``w2_0 = W2_0``)."""
+    W2 = transformed_slopes(np.cumsum(np.asarray(w, dtype=float)), c)
+    return np.diff(W2, prepend=0.0)
+
+
+def _finite_number(v) -> bool:
+    return not isinstance(v, bool) and isinstance(v, (int, float, np.floating, np.integer)) and bool(
+        np.isfinite(v)
+    )
+
+
+def _check_c(c) -> None:
+    if not (_finite_number(c) and c > 0):
+        raise ModelValidationError(
+            f"`c`, the transformed slope on flat intervals (eq. 23), must be a finite number > 0; got {c!r}"
+        )
+
+
+def play_part(model: ModifiedPI) -> ModifiedPI:
+    """The play part ``y = w_h^T H_r[x - x_offset, y0]`` of a model (no saturation, no output offset)."""
+    return ModifiedPI(
+        r=model.r, w=model.w, y0=model.y0, dt=model.dt, x_offset=model.x_offset,
+        input_unit=model.input_unit, output_unit=model.output_unit,
+    )
+
+
+@dataclass(frozen=True)
+class Breakpoints:
+    """The points ``x0..x8`` of eq. 22 along the loop, with the outputs there (chapter Fig. 20).
+
+    ``x`` are inputs (the model's input units, offset included), ``a`` the play output ``y``
+    (the model output when there is no saturation) and ``b`` the transformed output ``z``,
+    obtained by feeding the corner sequence ``x0, x1, ..., x8`` to both models in turn.
+    """
+
+    x: np.ndarray
+    a: np.ndarray
+    b: np.ndarray
+
+    labels: ClassVar[tuple[str, ...]] = tuple(f"x{i}" for i in range(9))
+
+
+# --------------------------------------------------------------------------------------------
+# The z-y map (Table 3, Table 4, eq. 33): compiled kernel and plain reference loop
+
+
+@njit(cache=True, fastmath=False)
+def _map_kernel(y, m1, D, has_mirror, band, st, out):
+    """Table 3 driven by the reconstructed Table 4 (MATH.md section 5); ``st`` updated in place.
+
+    ``m1 = phi(x1)`` (the loading curve's minimum), ``D = phi2(x2) - phi(x2)``; ``band`` is the
+    dead band of the direction flag C (eq. 33) and the tolerance of the threshold tests.
+    State: phase (0 mirror, 1 direct), sigma (input direction of the branch), f (1 on the first
+    pass, 2 on the loop), the branch anchor (ya, za), K of ``z = y + K``, the running extreme
+    of y, and the y at which the input turns while rising and while falling.
+    """
+    phase = st[0]
+    sigma = st[1]
+    f = st[2]
+    ya = st[3]
+    za = st[4]
+    K = st[5]
+    yx = st[6]
+    turn_up = st[7]
+    turn_down = st[8]
+    for k in range(y.shape[0]):
+        yk = y[k]
+        zk = 0.0
+        for _ in range(3):
+            if phase == 0.0:
+                # mirror segment z = -y + ya + za; y moves against the input direction
+                mu = -sigma
+                if mu * (yk - yx) > 0.0:
+                    yx = yk
+                if mu * (yx - yk) > band:
+                    # C: y turned, the mirror segment is over; its extreme fixes where the input
+                    # has to turn next time (the loop is periodic)
+                    if f == 2.0:
+                        if sigma > 0.0:
+                            turn_down = yx - 2.0 * m1
+                        else:
+                            turn_up = yx + 2.0 * m1
+                    phase = 1.0
+                    K = za - ya + sigma * f * D
+                    yx = yk
+                    continue
+                y_end = ya + sigma * f * m1
+                yc = yk
+                if mu * (yk - y_end) > 0.0:
+                    yc = y_end  # beyond this branch's reach: the nearest reachable output
+                zk = za + ya - yc
+                break
+            turn = turn_up if sigma > 0.0 else turn_down
+            if has_mirror and sigma * (yk - turn) >= -band:
+                # the input turns at this sample: anchor the next branch here (Masing rule)
+                zk = yk + K
+                ya = yk
+                za = zk
+                sigma = -sigma
+                f = 2.0
+                phase = 0.0
+                yx = yk
+                break
+            if sigma * (yk - yx) > 0.0:
+                yx = yk
+            elif sigma * (yx - yk) > band:
+                # C: y turned inside a direct segment: re-anchor at the turn; the input crosses
+                # the mirror and flat parts of the new branch at once
+                if has_mirror:
+                    if sigma > 0.0:
+                        turn_up = yx + 2.0 * m1
+                    else:
+                        turn_down = yx - 2.0 * m1
+                ya = yx
+                za = yx + K
+                sigma = -sigma
+                f = 2.0
+                K = K + sigma * 2.0 * D
+                yx = yk
+            zk = yk + K
+            break
+        out[k] = zk
+    st[0] = phase
+    st[1] = sigma
+    st[2] = f
+    st[3] = ya
+    st[4] = za
+    st[5] = K
+    st[6] = yx
+    st[7] = turn_up
+    st[8] = turn_down
+
+
+def map_reference(y, m1, D, has_mirror, band, st):
+    """Plain-Python loop of the z-y map, the reference the kernel is tested against.
+
+    Written after the table of MATH.md section 5, with the states (A, B) = (half of the loop,
+    segment) and the branch anchor kept explicitly. Returns ``(z, new_state)``.
+    """
+    phase, sigma, f, ya, za, K, yx, turn_up, turn_down = (float(v) for v in st[:_STATE_SIZE])
+    z = []
+    for yk in np.asarray(y, dtype=float):
+        while True:
+            rising_input = sigma > 0
+            if phase == _MIRROR:
+                yx = min(yx, yk) if rising_input else max(yx, yk)
+                if abs(yx - yk) > band:
+                    if f == 2.0 and rising_input:
+                        turn_down = yx - 2.0 * m1
+                    elif f == 2.0:
+                        turn_up = yx + 2.0 * m1
+                    phase, K, yx = _DIRECT, za - ya + sigma * f * D, yk
+                    continue
+                y_end = ya + sigma * f * m1
+                yc = max(yk, y_end) if rising_input else min(yk, y_end)
+                z.append(-yc + ya + za)
+                break
+            turn = turn_up if rising_input else turn_down
+            if has_mirror and (yk >= turn - band if rising_input else yk <= turn + band):
+                ya, za = yk, yk + K
+                sigma, f, phase, yx = -sigma, 2.0, _MIRROR, yk
+                z.append(za)
+                break
+            yx = max(yx, yk) if rising_input else min(yx, yk)
+            if abs(yx - yk) > band:
+                if has_mirror and rising_input:
+                    turn_up = yx + 2.0 * m1
+                elif has_mirror:
+                    turn_down = yx - 2.0 * m1
+                ya, za = yx, yx + K
+                sigma, f = -sigma, 2.0
+                K += sigma * 2.0 * D
+                yx = yk
+            z.append(yk + K)
+            break
+    return np.array(z), np.array([phase, sigma, f, ya, za, K, yx, turn_up, turn_down])
+
+
+# --------------------------------------------------------------------------------------------
+# The controller
+
+
+@dataclass(frozen=True, eq=False)
+class SingularityFreePI:
+    """Feedforward controller through the singularity-free domain (chapter section 6.2, Fig. 19).
+
+    ``desired output -> S^{-1} -> y -> z (Table 3) -> Gamma2^{-1} (eq. 13) -> x``. The saturation
+    is a static monotone map, so it is inverted first, on the desired output, to give the desired
+    play output ``y`` (the chapter: "the inverse of the saturation operator can be applied"); the
+    map and ``Gamma2^{-1}`` then act on the play part only.
+
+    Parameters
+    ----------
+    model : ModifiedPI
+        The forward model, with slopes falling, then possibly flat, then rising (the chapter's
+        ill-conditioned case; a well-conditioned model gives the identity map and eq. 13). Its
+        play states must start de-energised (``y0 = 0``).
+    x_max : float
+        The loop's input maximum ``x3`` (eq. 22), in the model's input units.
+    x_min : float, optional
+        The loop's input minimum (the chapter's ``x6 = 0``); default the model's ``x_offset``,
+        where the de-energised actuator starts.
+    c : float, optional
+        The transformed slope on flat intervals (eq. 23), > 0; default the smallest nonzero
+        ``|W_hi|``. Any positive value gives the same controlled output; it sets how fast the
+        input crosses a flat interval in the transformed model.
+
+    Notes
+    -----
+    The map belongs to one loop: a periodic desired trajectory whose input turns at ``x_min``
+    and ``x_max``. The branch constants are re-derived at every turn from the branch's anchor
+    (the Masing rule), which covers loops offset from 0; a turn of ``y`` inside a direct
+    segment (the input turned before the expected point) re-anchors there. Larger amplitudes
+    and minor loops break the property: use :class:`pihyst.exact_inverse.ExactInverse`.
+
+    Examples
+    --------
+    The chapter's example (section 6.1 and Fig. 22): the controller's input drives the model
+    along the desired loop.
+
+    >>> m = ModifiedPI(r=[0, 1, 2, 3, 4, 5], w=[-0.2, 0.1, 0.2, 0.2, 0.2, 0.2])
+    >>> x = np.concatenate([np.linspace(0, 10, 101), np.linspace(10, 0, 101)[1:]] * 2)
+    >>> sf = SingularityFreePI(m, x_max=10.0)
+    >>> float(np.max(np.abs(m(sf(m(x))) - m(x)))) < 1e-12
+    True
+    """
+
+    model: ModifiedPI
+    x_max: float
+    x_min: float | None = None
+    c: float | None = None
+
+    kind: ClassVar[str] = "singularity-free-pi"
+
+    def __post_init__(self) -> None:
+        m = self.model
+        if not isinstance(m, ModifiedPI):
+            raise ModelValidationError(
+                f"`model` must be a ModifiedPI (the forward model); got {type(m).__name__}"
+            )
+        cond = diagnose(m)
+        if not cond.mapping_applicable:
+            raise IllConditionedError(
+                "the singularity-free mapping cannot be built for this model: " + cond.explanation,
+                part="saturation" if cond.saturation_nonpositive else "play",
+                indices=cond.negative + cond.zero,
+                slopes=m.slopes[list(cond.negative + cond.zero)],
+            )
+        if np.any(m.y0 != 0):
+            raise ModelValidationError(
+                "the singularity-free mapping starts from the de-energised state: `y0` must be all "
+                f"zero; got {m.y0.tolist()}"
+            )
+        W = m.slopes
+        c = float(np.min(np.abs(W[np.abs(W) > ZERO_RTOL * np.max(np.abs(W))]))) if self.c is None else self.c
+        _check_c(c)
+        object.__setattr__(self, "c", float(c))
+        for name in ("x_max", "x_min"):
+            v = getattr(self, name)
+            if v is not None and not _finite_number(v):
+                raise ModelValidationError(f"`{name}` must be a finite number; got {v!r}")
+        x_min = m.x_offset if self.x_min is None else float(self.x_min)
+        object.__setattr__(self, "x_min", float(x_min))
+        object.__setattr__(self, "x_max", float(self.x_max))
+        u_hi = self.x_max - m.x_offset
+        u_lo = self.x_min - m.x_offset
+        if not u_hi > 0:
+            raise ModelValidationError(
+                f"`x_max` = {self.x_max:g} must lie above the de-energised input x_offset = {m.x_offset:g}"
+            )
+        if not (-u_hi <= u_lo < u_hi):
+            raise ModelValidationError(
+                f"`x_min` = {self.x_min:g} must lie below `x_max` = {self.x_max:g} and at most "
+                f"{u_hi:g} below x_offset = {m.x_offset:g} (the loop then follows the Masing rule)"
+            )
+        neg, zero, pos = _classify(W)
+        first_pos = int(np.argmax(pos))
+        first_flat = int(np.argmax(zero[:first_pos])) if zero[:first_pos].any() else first_pos
+        x1, x2 = float(m.r[first_flat]), float(m.r[first_pos])
+        has_mirror = bool(first_pos > 0 and neg.any())
+        if has_mirror and not (u_hi - u_lo > 2 * x2 and u_hi > x2):
+            raise ModelValidationError(
+                f"the loop [{self.x_min:g}, {self.x_max:g}] is too small for the mapping: its input "
+                f"span must exceed 2 x2 = {2 * x2:g} (and x_max - x_offset must exceed x2 = {x2:g}) so "
+                "that every half of the loop reaches the rising part of the loading curve"
+            )
+        W2 = transformed_slopes(W, self.c)
+        w2 = np.diff(W2, prepend=0.0)
+        gamma2 = ModifiedPI(
+            r=m.r, w=w2, dt=m.dt, x_offset=m.x_offset,
+            input_unit=m.input_unit, output_unit=m.output_unit,
+        )
+        phi = lambda u: float(loading_curve(u, m.r, m.w))  # noqa: E731
+        phi2 = lambda u: float(loading_curve(u, m.r, w2))  # noqa: E731
+        m1 = phi(x1)
+        D = phi2(x2) - phi(x2)
+        T1 = phi(u_hi)
+        H = 2.0 * phi((u_hi - u_lo) / 2.0)
+        span = max(abs(T1), abs(m1), abs(T1 - H), abs(T1 - 2 * m1), 1e-300)
+        dp, wsp = invert_saturation(m.d, m.ws)
+        for name, v in (
+            ("_gamma2", gamma2), ("_inverse2", gamma2.inverse()), ("_x12", (x1, x2)),
+            ("_consts", (m1, D, has_mirror, 1e-9 * span)), ("_first_turns", (T1, T1 - H)),
+            ("_sat_inverse", (np.ascontiguousarray(dp, dtype=float), np.ascontiguousarray(wsp, dtype=float))),
+        ):
+            object.__setattr__(self, name, v)
+
+    # -- parameters ---------------------------------------------------------------------------
+    @property
+    def transformed(self) -> ModifiedPI:
+        """``Gamma2 = PI(r, w2)``: the play part with the transformed weights (eq. 23), no saturation."""
+        return self._gamma2
+
+    @property
+    def transformed_inverse(self):
+        """``Gamma2^{-1}`` by eq. 13 (exact: every transformed slope is positive)."""
+        return self._inverse2
+
+    @property
+    def slopes(self) -> np.ndarray:
+        """The forward model's cumulative play slopes ``W_hi``."""
+        return self.model.slopes
+
+    @property
+    def transformed_slopes(self) -> np.ndarray:
+        """The transformed slopes ``W2_i`` (eq. 23)."""
+        return self._gamma2.slopes
+
+    @property
+    def offset(self) -> float:
+        """``D = b2 - a2``: the constant of the direct segments (``z = y +- D``)."""
+        return self._consts[1]
+
+    @property
+    def breakpoints(self) -> Breakpoints:
+        """``x0..x8`` (eq. 22) with ``a_i`` and ``b_i`` from the corner sequence (chapter Fig. 20)."""
+        x1, x2 = self._x12
+        u3 = self.x_max - self.model.x_offset
+        u6 = self.x_min - self.model.x_offset
+        u = np.array([0.0, x1, x2, u3, u3 - 2 * x1, u3 - 2 * x2, u6, u6 + 2 * x1, u6 + 2 * x2])
+        x = u + self.model.x_offset
+        return Breakpoints(x=x, a=play_part(self.model)(x), b=self._gamma2(x))
+
+    # -- running ------------------------------------------------------------------------------
+    def initial_state(self) -> np.ndarray:
+        """The state before the first sample: map state then ``Gamma2^{-1}``'s play states."""
+        _, D, has_mirror, _ = self._consts
+        st = np.zeros(_STATE_SIZE)
+        st[0] = _MIRROR if has_mirror else _DIRECT
+        st[1] = 1.0
+        st[2] = 1.0
+        st[5] = 0.0 if has_mirror else D
+        st[7:9] = self._first_turns
+        return np.concatenate([st, self._inverse2.initial_state()])
+
+    def _split(self, state) -> tuple[np.ndarray, np.ndarray]:
+        if state is None:
+            state = self.initial_state()
+        s = np.array(state, dtype=float).reshape(-1)
+        if s.size != _STATE_SIZE + self.model.n_play:
+            raise ModelValidationError(
+                f"`state` must have {_STATE_SIZE + self.model.n_play} values (from initial_state() or "
+                f"run()); got {s.size}"
+            )
+        return s[:_STATE_SIZE].copy(), s[_STATE_SIZE:].copy()
+
+    def desired_play_output(self, desired) -> np.ndarray:
+        """``y = S^{-1}[desired - z_offset]``: the play output that gives the desired output (eq. 13)."""
+        return saturation(_signal(desired) - self.model.z_offset, *self._sat_inverse)
+
+    def transform(self, y, state=None) -> tuple[np.ndarray, np.ndarray]:
+        """The z-y map (Table 3) of a play-output trajectory ``y``; returns ``(z, state)``."""
+        st, s2 = self._split(state)
+        y = _signal(y)
+        z = np.empty_like(y)
+        _map_kernel(y, *self._consts, st, z)
+        return z, np.concatenate([st, s2])
+
+    def run(self, desired, state=None) -> tuple[np.ndarray, np.ndarray]:
+        """Controller input ``x`` for a desired output trajectory; returns ``(x, state)``.
+
+        Running in chunks, passing each returned state on, equals one call on the whole signal.
+        """
+        st, s2 = self._split(state)
+        y = self.desired_play_output(desired)
+        z = np.empty_like(y)
+        _map_kernel(y, *self._consts, st, z)
+        x, s2 = self._inverse2.run(z, s2)
+        return x, np.concatenate([st, s2])
+
+    def __call__(self, desired) -> np.ndarray:
+        """Controller input for a whole desired trajectory, from the initial state."""
+        return self.run(desired)[0]
+
+    def to_dict(self) -> dict:
+        """The model-file representation (kind ``singularity-free-pi``)."""
+        return _encode(self)
+
+    # Attributes the model-file and C-export helpers read.
+    @property
+    def dt(self) -> float:
+        return self.model.dt
+
+    @property
+    def input_unit(self) -> str:
+        """Unit of the controller's input, the desired output."""
+        return self.model.output_unit
+
+    @property
+    def output_unit(self) -> str:
+        """Unit of the controller's output, the actuator input."""
+        return self.model.input_unit
+
+
+# --------------------------------------------------------------------------------------------
+# Model files
+
+
+def _encode(sf: SingularityFreePI) -> dict:
+    from .modelfile import common_fields
+
+    return {
+        **common_fields(sf.model),
+        "kind": SingularityFreePI.kind,
+        "c": sf.c,
+        "loop": {"x_min": sf.x_min, "x_max": sf.x_max},
+    }
+
+
+def _decode(doc: dict) -> SingularityFreePI:
+    from .modelfile import common_kwargs, number, section
+
+    loop = section(doc, "loop")
+    return SingularityFreePI(
+        ModifiedPI(**common_kwargs(doc)),
+        x_max=number(loop, "x_max", where="loop"),
+        x_min=number(loop, "x_min", where="loop"),
+        c=number(doc, "c"),
+    )
+
+
+def _register() -> None:
+    from .modelfile import register_kind
+
+    register_kind(SingularityFreePI.kind, SingularityFreePI, _encode, _decode)
+
+
+_register()
