@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import shutil
+import subprocess
 
 import numpy as np
 import pytest
@@ -396,3 +398,65 @@ def test_fit_rate_data_errors():
     with pytest.raises(ValueError, match="`r`"):
         fit_rate([good, good])
     assert isinstance(m.rate_independent(), ModifiedPI)
+
+
+# -- C export ----------------------------------------------------------------------------------
+CC = shutil.which("cc") or shutil.which("gcc")
+
+C_DRIVER = r"""
+#include <stdio.h>
+#include "model.h"
+int main(void) {
+    rdpi_state a, b;
+    rdpi_init(&a);
+    rdpi_init(&b);
+    double z, v;
+    while (scanf("%lf %lf", &z, &v) == 2) {
+        double x = rdpi_inverse_step(&a, z);
+        double zf = rdpi_forward_step(&a, x);
+        double xr = rdpi_inverse_step_rate(&b, z, v);
+        printf("%.17g %.17g %.17g\n", x, zf, xr);
+    }
+    return 0;
+}
+"""
+
+
+@pytest.mark.skipif(CC is None, reason="no C compiler (cc/gcc) on this machine")
+@pytest.mark.parametrize("seed", range(3))
+def test_c_export_matches_python(tmp_path, seed):
+    from pihyst.export import export_c
+
+    rng = np.random.default_rng(500 + seed)
+    m = random_model(rng)
+    if seed == 2:
+        m = m.replace(c=np.abs(m.c), v_max=np.inf)
+    x = random_input(rng, 1500)
+    z = m(x)
+    v = m.input_rate(x)
+    (tmp_path / "model.h").write_text(export_c(m if seed else m.inverse(), "rdpi"))
+    (tmp_path / "main.c").write_text(C_DRIVER)
+    exe = tmp_path / "drive"
+    subprocess.run([CC, "-std=c99", "-O2", "-Wall", "-Werror", "-o", str(exe),
+                    str(tmp_path / "main.c")], check=True, capture_output=True, text=True)
+    text = "\n".join(f"{a!r} {b!r}" for a, b in zip(z.tolist(), v.tolist(), strict=True))
+    out = subprocess.run([str(exe)], input=text, check=True, capture_output=True, text=True).stdout
+    got = np.array([[float(t) for t in line.split()] for line in out.splitlines()])
+    inv = m.inverse()
+    x_desired = inv(z)
+    assert got.shape == (z.size, 3)
+    assert np.max(np.abs(got[:, 0] - x_desired)) <= 1e-9
+    assert np.max(np.abs(got[:, 1] - m(x_desired))) <= 1e-9
+    assert np.max(np.abs(got[:, 2] - inv(z, rate=v))) <= 1e-9
+    assert np.max(np.abs(got[:, 2] - x)) <= 1e-9
+
+
+def test_c_export_refuses_forced_inverses():
+    from pihyst.errors import PihystError
+    from pihyst.export import export_c
+
+    bad = realistic_model().replace(c=realistic_model().c * 20)
+    with pytest.raises(IllConditionedError):
+        export_c(bad)
+    with pytest.raises(PihystError, match="forced"):
+        export_c(bad.inverse(force=True))
