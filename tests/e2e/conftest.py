@@ -1,0 +1,109 @@
+"""Fixtures for the browser tests: the real workbench server and Debian's Chromium.
+
+The server is started as ``python -m app --port 0`` in a subprocess with a temporary sessions
+folder. Without a Chromium the tests skip with the reason, except when
+``PIHYST_REQUIRE_BROWSER=1`` (set by ``.ci/run``), where a missing browser is a failure.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+CHROMIUM_ARGS = [
+    "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+    "--disable-component-update", "--disable-sync", "--no-first-run",
+]
+VIEWPORT = {"width": 1600, "height": 1000}
+
+
+def _chromium() -> str | None:
+    for cand in (os.environ.get("PIHYST_CHROMIUM"), "/usr/bin/chromium", shutil.which("chromium"),
+                 shutil.which("chromium-browser")):
+        if cand and Path(cand).exists():
+            return cand
+    return None
+
+
+def _no_browser(reason: str):
+    if os.environ.get("PIHYST_REQUIRE_BROWSER") == "1":
+        pytest.fail(f"PIHYST_REQUIRE_BROWSER=1 but {reason}", pytrace=False)
+    pytest.skip(reason)
+
+
+@pytest.fixture(scope="session")
+def browser():
+    exe = _chromium()
+    if exe is None:
+        _no_browser("no Chromium found (looked for /usr/bin/chromium, chromium, chromium-browser; "
+                    "set PIHYST_CHROMIUM to its path)")
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        _no_browser("the playwright Python package is not installed")
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=exe, args=CHROMIUM_ARGS)
+        yield b
+        b.close()
+
+
+@pytest.fixture(scope="session")
+def server(tmp_path_factory):
+    """URL and sessions folder of a workbench server on a free port."""
+    sessions = tmp_path_factory.mktemp("sessions")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "app", "--port", "0", "--sessions-dir", str(sessions)],
+        cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1,
+    )
+    url, lines = None, []
+    found = threading.Event()
+
+    def read():
+        nonlocal url
+        for line in proc.stdout:
+            lines.append(line)
+            m = re.search(r"open (http://\S+)", line)
+            if m and url is None:
+                url = m.group(1)
+                found.set()
+
+    threading.Thread(target=read, daemon=True).start()
+    if not found.wait(60):
+        proc.kill()
+        pytest.fail("the workbench did not start:\n" + "".join(lines))
+    yield {"url": url, "sessions": sessions, "log": lines}
+    proc.terminate()
+    try:
+        proc.wait(10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+
+
+@pytest.fixture
+def open_tab(browser, server):
+    """``open_tab()`` opens a new browser tab on the workbench and waits for its plots."""
+    contexts = []
+
+    def _open():
+        ctx = browser.new_context(viewport=VIEWPORT, accept_downloads=True)
+        contexts.append(ctx)
+        page = ctx.new_page()
+        page.goto(server["url"])
+        page.get_by_text("Save session").wait_for(timeout=60_000)
+        page.wait_for_function(
+            "() => Array.from(document.querySelectorAll('.js-plotly-plot')).some("
+            "d => d._fullData && d._fullData.length > 0 && (d.layout.title.text || '')"
+            ".startsWith('Hysteresis loop'))", timeout=60_000)
+        return page
+
+    yield _open
+    for ctx in contexts:
+        ctx.close()

@@ -1,0 +1,92 @@
+"""Small helpers to drive viser's widgets from Playwright."""
+
+from __future__ import annotations
+
+import re
+
+
+def slider_row(page, label: str):
+    """The row (label, slider, number box) of the viser slider labelled ``label``."""
+    lab = page.locator("label").filter(has_text=re.compile(f"^{re.escape(label)}$"))
+    return lab.locator("xpath=ancestor::div[.//*[@role='slider']][1]")
+
+
+def slider_value(page, label: str) -> float:
+    return float(slider_row(page, label).get_by_role("slider").get_attribute("aria-valuenow"))
+
+
+def nudge_slider(page, label: str, presses: int = 20, key: str = "ArrowRight") -> None:
+    """Move a slider as a user would: focus it and press arrow keys."""
+    s = slider_row(page, label).get_by_role("slider")
+    s.focus()
+    for _ in range(presses):
+        page.keyboard.press(key)
+
+
+def figure_y(page, title_prefix: str, trace: int = 0) -> list[float]:
+    """The decoded y values of a trace of the visible Plotly figure whose title starts so."""
+    return page.evaluate(
+        """([prefix, i]) => {
+            const d = Array.from(document.querySelectorAll('.js-plotly-plot')).find(
+                d => d._fullData && (d.layout.title.text || '').startsWith(prefix));
+            return d ? Array.from(d._fullData[i].y) : null;
+        }""",
+        [title_prefix, trace],
+    )
+
+
+def figure_titles(page) -> list[str]:
+    return page.evaluate(
+        "() => Array.from(document.querySelectorAll('.js-plotly-plot')).map("
+        "d => (d.layout && d.layout.title && d.layout.title.text) || '')")
+
+
+def wait_figure_change(page, title_prefix: str, before: list[float], timeout: int = 15_000) -> None:
+    page.wait_for_function(
+        """([prefix, before]) => {
+            const d = Array.from(document.querySelectorAll('.js-plotly-plot')).find(
+                d => d._fullData && (d.layout.title.text || '').startsWith(prefix));
+            if (!d) return false;
+            const y = Array.from(d._fullData[0].y);
+            return y.length !== before.length || y.some((v, k) => Math.abs(v - before[k]) > 1e-6);
+        }""",
+        arg=[title_prefix, before], timeout=timeout)
+
+
+def open_folder(page, title: str) -> None:
+    """Expand a collapsed viser folder by its title (no-op when its content shows)."""
+    page.get_by_text(title, exact=True).first.click()
+
+
+def click(page, text: str) -> None:
+    page.get_by_role("button", name=text, exact=True).first.click()
+
+
+def select_option(page, label: str, option: str) -> None:
+    """Pick ``option`` in the viser dropdown labelled ``label``."""
+    lab = page.locator("label").filter(has_text=re.compile(f"^{re.escape(label)}$")).first
+    page.locator(f'[id="{lab.get_attribute("for")}"]').click()
+    page.get_by_role("option", name=option, exact=True).click()
+
+
+def upload(page, button_text: str, path) -> None:
+    """Set a file on the hidden input of the viser upload button ``button_text``."""
+    inp = page.locator(f"div:has(> button:has-text('{button_text}')) > input[type=file]")
+    inp.set_input_files(str(path))
+
+
+def field(page, label: str):
+    """The text or number box of the viser input labelled ``label``."""
+    lab = page.locator("label").filter(has_text=re.compile(f"^{re.escape(label)}$")).first
+    return lab.locator("xpath=ancestor::div[.//input][1]").locator("input").first
+
+
+def fill(page, label: str, text: str) -> None:
+    """Type ``text`` into the input labelled ``label`` and commit it."""
+    box = field(page, label)
+    box.fill(text)
+    box.press("Enter")
+
+
+def tab(page, name: str) -> None:
+    page.get_by_role("tab", name=name, exact=True).click()

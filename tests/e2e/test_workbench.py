@@ -1,0 +1,151 @@
+"""The workbench in a real browser: the flows the issue lists under "Must show"."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+import pihyst
+
+from .helpers import (
+    click,
+    figure_titles,
+    figure_y,
+    fill,
+    nudge_slider,
+    open_folder,
+    select_option,
+    slider_value,
+    tab,
+    upload,
+    wait_figure_change,
+)
+
+pytestmark = pytest.mark.e2e
+REPO = Path(__file__).resolve().parents[2]
+LOOP = "Hysteresis loop"
+
+
+def notification(page, text: str, timeout: int = 30_000):
+    page.get_by_text(text).first.wait_for(timeout=timeout)
+
+
+def test_default_session_loads_with_plots(open_tab):
+    page = open_tab()
+    page.get_by_text("Session", exact=False).first.wait_for()
+    assert page.get_by_text("modified-pi, 10 play + 4 dead-zone").count() == 1
+    y = figure_y(page, LOOP)
+    assert y and len(y) > 100 and max(y) - min(y) > 5.0  # a 12.5 um loop
+    tab(page, "Loading curve")
+    page.wait_for_function("() => Array.from(document.querySelectorAll('.js-plotly-plot'))"
+                           ".some(d => (d.layout.title.text || '').startsWith('Initial loading'))")
+    tab(page, "Inverse")
+    page.wait_for_function("() => Array.from(document.querySelectorAll('.js-plotly-plot'))"
+                           ".some(d => (d.layout.title.text || '').startsWith('Inverse'))")
+    tab(page, "Loop")
+    page.wait_for_timeout(1500)
+    close = page.locator("button.mantine-Notification-closeButton")
+    for _i in range(close.count()):
+        close.nth(0).click()
+    page.screenshot(path=str(REPO / "static" / "workbench.png"))
+
+
+def test_weight_slider_changes_loop(open_tab):
+    page = open_tab()
+    before = figure_y(page, LOOP)
+    v0 = slider_value(page, "w_h1")
+    nudge_slider(page, "w_h1", 25)
+    wait_figure_change(page, LOOP, before)
+    assert slider_value(page, "w_h1") > v0
+    assert figure_y(page, LOOP) != before
+
+
+def test_two_tabs_stay_independent(open_tab):
+    a, b = open_tab(), open_tab()
+    before_b = figure_y(b, LOOP)
+    v_b = slider_value(b, "w_h2")
+    before_a = figure_y(a, LOOP)
+    nudge_slider(a, "w_h2", 30)
+    wait_figure_change(a, LOOP, before_a)
+    b.wait_for_timeout(1500)
+    assert slider_value(b, "w_h2") == v_b
+    assert figure_y(b, LOOP) == before_b
+
+
+def test_ill_conditioned_example_warns_and_maps(open_tab):
+    page = open_tab()
+    select_option(page, "Saved sessions", "chapter-6-1-ill-conditioned")
+    click(page, "Load selected session")
+    page.get_by_text("ill-conditioned").first.wait_for()
+    tab(page, "Loading curve")
+    page.get_by_text("Conditioning warning").first.wait_for(timeout=20_000)
+    tab(page, "Inverse")
+    page.get_by_text("eq. 13 fails").first.wait_for(timeout=20_000)
+    assert any(t.startswith("Inverse") for t in figure_titles(page))
+
+
+def test_session_saved_restores_in_a_fresh_tab(open_tab, server):
+    page = open_tab()
+    nudge_slider(page, "w_h3", 40)
+    page.wait_for_timeout(800)
+    value = slider_value(page, "w_h3")
+    fill(page, "Session name", "e2e-saved")
+    page.wait_for_timeout(300)
+    click(page, "Save session")
+    notification(page, "Saved as e2e-saved.json")
+    saved = json.loads((server["sessions"] / "e2e-saved.json").read_text())
+    assert saved["model"]["play"]["w"][3] == pytest.approx(value)
+
+    fresh = open_tab()
+    assert slider_value(fresh, "w_h3") != pytest.approx(value)
+    select_option(fresh, "Saved sessions", "e2e-saved")
+    click(fresh, "Load selected session")
+    fresh.get_by_text("Session e2e-saved").first.wait_for()
+    fresh.wait_for_timeout(800)
+    assert slider_value(fresh, "w_h3") == pytest.approx(value, abs=1e-9)
+
+
+def test_upload_real_data_and_fit(open_tab):
+    page = open_tab()
+    open_folder(page, "Data and fit")
+    upload(page, "Upload CSV / whitespace table", REPO / "static/data/ntu_p885_identification.dat")
+    page.get_by_text("Pick the columns").wait_for(timeout=20_000)
+    select_option(page, "Output column", "5")
+    fill(page, "Sample period dt (s)", "0.005")
+    click(page, "Use these columns")
+    page.get_by_text("8027 samples").first.wait_for()
+    click(page, "Fit")
+    notification(page, "Fit done")
+    page.get_by_text("of range").first.wait_for()
+    assert page.get_by_text("rmse").count() >= 1
+
+
+def test_model_file_downloads_and_loads(open_tab, tmp_path):
+    page = open_tab()
+    open_folder(page, "Export")
+    click(page, "Model file (JSON)")
+    with page.expect_download() as dl:  # viser offers the file as a link in a notification
+        page.get_by_text("default.model.json").first.click()
+    path = tmp_path / dl.value.suggested_filename
+    dl.value.save_as(path)
+    model = pihyst.load(path)
+    assert model.n_play == 10 and model.n_deadzone == 4
+    assert model.slopes[1] == pytest.approx(slider_value(page, "w_h0") + slider_value(page, "w_h1"),
+                                            rel=1e-6)
+
+
+def test_malformed_upload_shows_an_error(open_tab, tmp_path):
+    page = open_tab()
+    bad = tmp_path / "garbage.csv"
+    bad.write_text("time,volts\nabc,def\nghi,jkl\n")
+    open_folder(page, "Data and fit")
+    upload(page, "Upload CSV / whitespace table", bad)
+    notification(page, "Cannot do that")
+    page.get_by_text("numeric column").first.wait_for()
+    bad_session = tmp_path / "future.json"
+    bad_session.write_text(json.dumps({"format": "pihyst-workbench-session", "version": 99}))
+    upload(page, "Open a session file", bad_session)
+    page.get_by_text("written by a newer workbench").first.wait_for()
+    assert page.get_by_text("Session default").count() == 1
