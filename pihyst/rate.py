@@ -535,12 +535,14 @@ class RateFitResult:
             f"rate-dependent modified PI, {m.n_play} play + {m.n_deadzone} dead-zone operators, "
             f"{self.rates.size} records at {self.rates.min():.4g}-{self.rates.max():.4g} {ru}"
             f" (v_max {m.v_max:.4g} {ru})" + (", slopes kept positive" if self.positive else ""),
-            f"{'i':>3} {'r_i':>10} {'W_hat_i':>11} {'c_i':>12} {'R^2':>8}",
+            f"{'i':>3} {'r_i':>10} {'W_hat_i':>11} {'c_i':>12} {'R^2':>8} {'spread':>9}",
         ]
+        # A slope that hardly moves with rate has a low R^2 and a small spread (max - min).
+        spread = np.ptp(self.slopes_per_rate, axis=0)
         for i in range(m.n_play):
             lines.append(
                 f"{i:>3} {m.r[i]:>10.4g} {self.intercepts[i]:>11.5g} {self.coefficients[i]:>12.4e} "
-                f"{self.r_squared[i]:>8.4f}"
+                f"{self.r_squared[i]:>8.4f} {spread[i]:>9.3g}"
             )
         lines.append(f"{'rate':>10} {'rmse at rate':>14} {'rmse on line':>14}  ({m.output_unit})")
         for v, e1, e2 in zip(self.rates, self.record_rmse, self.line_rmse, strict=True):
