@@ -8,6 +8,10 @@ Public API
 ``InverseModifiedPI``     its analytic inverse, eq. 11-14 (``ModifiedPI.inverse()``)
 ``fit``                   identification from measured records, eq. 10
 ``FitResult``             what ``fit`` returns: model, errors, residuals, report
+``RateDependentPI``       rate-dependent modified PI, eq. 15-19 (slopes linear in rate);
+                          ``.inverse()`` is an ``InverseRateDependentPI``, eq. 20-21
+``fit_rate``              rate identification from constant-rate records (Fig. 11)
+``RateFitResult``         what ``fit_rate`` returns: model, slopes per rate, lines, R^2
 ``load`` / ``save``       model files (JSON, validated, atomic writes)
 ``play``, ``pi``,         the elementary operators, eq. 1-8
 ``deadzone``,
@@ -44,6 +48,7 @@ from .operators import (
     thresholds_importance,
     thresholds_uniform,
 )
+from .rate import InverseRateDependentPI, RateDependentPI, RateFitResult, fit_rate
 
 __version__ = "0.1.0"
 
@@ -52,13 +57,17 @@ __all__ = [
     "FitResult",
     "IllConditionedError",
     "InverseModifiedPI",
+    "InverseRateDependentPI",
     "ModelFileError",
     "ModelValidationError",
     "ModifiedPI",
     "PihystError",
+    "RateDependentPI",
+    "RateFitResult",
     "Stepper",
     "deadzone",
     "fit",
+    "fit_rate",
     "load",
     "loading_curve",
     "pi",
