@@ -42,7 +42,6 @@ from .export import c_array, c_double, c_kernels, header_close, header_open, reg
 from .model import (
     InverseModifiedPI,
     ModifiedPI,
-    Stepper,
     _frozen_array,
     _nonpositive,
     _TwoStage,
@@ -260,9 +259,6 @@ class RateDependentPI(_TwoStage):
         return (self.r, self.w, self._dc, self.v_max, self.dt, s, self.d, self.ws,
                 self.x_offset, self.z_offset)
 
-    def stepper(self, state=None) -> Stepper:
-        """A sample-by-sample evaluator (its ``state`` is the play states and the last input)."""
-        return Stepper(self, self._state(state))
 
 
 @dataclass(frozen=True, eq=False)

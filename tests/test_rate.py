@@ -208,8 +208,8 @@ def test_inverse_with_desired_rate_tracks_closely():
     """A controller only knows the desired trajectory's rate; the error it costs, measured.
 
     On 12.5 um p-p sinusoids the desired-rate inverse removes about 3/4 of the error of
-    ignoring rate (the zero-rate inverse): measured rmse 0.004, 0.056, 0.12 um at 1, 10,
-    19 Hz against 0.024, 0.24, 0.46 um.
+    ignoring rate (the zero-rate inverse): measured rmse 0.004, 0.050, 0.112 um at 1, 10,
+    19 Hz against 0.022, 0.225, 0.428 um.
     """
     m = realistic_model()
     inv = m.inverse()
