@@ -183,9 +183,13 @@ register_c_exporter(InverseModifiedPI, _export_modified)
 
 
 def parameters_table(model):
-    """The model's parameters as a pandas table (one row per operator), for CSV export."""
+    """The model's parameters as a pandas table (one row per operator), for CSV export.
+
+    A rate-dependent inverse is listed by the forward parameters it is computed from.
+    """
     import pandas as pd
 
+    model = getattr(model, "model", model)
     rows = []
     for i, (r, w, y0, W) in enumerate(zip(model.r, model.w, model.y0, model.slopes, strict=True)):
         rows.append({"part": "play", "index": i, "threshold": r, "weight": w, "slope": W, "y0": y0})
@@ -200,8 +204,10 @@ def parameters_table(model):
 
 def parameters_csv(model) -> str:
     """:func:`parameters_table` as CSV text, with the kind, dt, units and offsets as comments."""
+    kind = model.kind
+    model = getattr(model, "model", model)
     head = (
-        f"# pihyst {model.kind}; dt={model.dt!r}; units input={model.input_unit} "
+        f"# pihyst {kind}; dt={model.dt!r}; units input={model.input_unit} "
         f"output={model.output_unit}; x_offset={model.x_offset!r}; z_offset={model.z_offset!r}\n"
     )
     return head + parameters_table(model).to_csv(index=False)

@@ -88,3 +88,10 @@ def test_parameter_csv_lists_every_operator():
     assert text.startswith("# pihyst modified-pi")
     rows = text.strip().splitlines()[2:]
     assert len(rows) == 5 + 3
+
+
+def test_parameter_csv_of_a_rate_dependent_inverse():
+    m = pihyst.RateDependentPI(r=[0, 1.0], w=[1.0, 0.5], c=[1e-3, 1e-4], v_max=800.0)
+    text = parameters_csv(m.inverse())
+    assert text.startswith("# pihyst inverse-rate-dependent-pi")
+    assert "rate_coefficient" in text.splitlines()[1]
