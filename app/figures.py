@@ -18,7 +18,8 @@ INVERSE = "#d9730d"
 BAD = "#c62828"
 GOOD = "#2e7d32"
 FAINT = "#9e9e9e"
-PALETTE = ("#1f5fa8", "#d9730d", "#2e7d32", "#7b1fa2", "#c62828", "#00838f", "#6d4c41")
+PALETTE = ("#1f5fa8", "#d9730d", "#2e7d32", "#7b1fa2", "#c62828", "#00838f", "#6d4c41",
+           "#ad1457", "#827717", "#37474f")
 
 _AXIS = dict(
     showline=True, linecolor="#888", mirror=True, ticks="outside", gridcolor="#e6e6e6",
@@ -166,3 +167,101 @@ def table_markdown(rows: list[dict], columns: list[str], *, digits: int = 4) -> 
 
     head = "| " + " | ".join(columns) + " |\n|" + "---|" * len(columns) + "\n"
     return head + "".join("| " + " | ".join(fmt(r.get(c, "")) for c in columns) + " |\n" for r in rows)
+
+
+def _points(x, y, labels, color, *, xaxis="x", yaxis="y", name="") -> go.Scatter:
+    return go.Scatter(x=np.asarray(x, np.float32), y=np.asarray(y, np.float32), mode="markers+text",
+                      text=labels, textposition="top left", name=name, xaxis=xaxis, yaxis=yaxis,
+                      marker=dict(color=color, size=8), textfont=dict(color=color, size=11),
+                      showlegend=bool(name))
+
+
+def mapping(x, y, z2, bx, ba, bb, desired, x_map, t, through, eq13, *, z_of_y,
+            units: tuple[str, str]) -> go.Figure:
+    """Four panels of the singularity-free domain.
+
+    Fig. 18 and 20: the play-part loop ``y(x)`` and the transformed loop ``z(x)`` with
+    ``x0..x8`` and ``a_i``, ``b_i`` marked; Fig. 21: ``z`` against ``y``; Fig. 22: the inverse
+    through the mapping drawn as (desired, input) beside the forward loop and y = x; and the
+    forward model driven by it (and by eq. 13 alone) against the desired output.
+    """
+    ui, uo = units
+    layout = _layout(
+        "Singularity-free domain: loops, z-y map and inverse (chapter Fig. 18, 20, 21, 22)",
+        xaxis=dict(title=f"input x ({ui})", domain=[0.0, 0.45], anchor="y"),
+        yaxis=dict(title="y (play), z (transformed)", domain=[0.58, 1.0], anchor="x"),
+        xaxis2=dict(title="y = play output (Fig. 21)", domain=[0.55, 1.0], anchor="y2"),
+        yaxis2=dict(title="z = transformed output", domain=[0.58, 1.0], anchor="x2"),
+        xaxis3=dict(title=f"input ({ui}) / desired ({uo})", domain=[0.0, 0.45], anchor="y3"),
+        yaxis3=dict(title="Fig. 22: inverse", domain=[0.0, 0.4], anchor="x3"),
+        xaxis4=dict(title="time (s)", domain=[0.55, 1.0], anchor="y4"),
+        yaxis4=dict(title=f"output ({uo})", domain=[0.0, 0.4], anchor="x4"),
+    )
+    a_labels = [f"a{i}" for i in range(len(bx))]
+    b_labels = [f"b{i}" for i in range(len(bx))]
+    lo = float(min(np.min(x), np.min(desired), np.min(x_map)))
+    hi = float(max(np.max(x), np.max(desired), np.max(x_map)))
+    traces = [
+        _line(x, y, "forward loop y(x)", MODEL),
+        _line(x, z2, "transformed loop z(x) (Fig. 18)", GOOD),
+        _points(bx, ba, a_labels, MODEL),
+        _points(bx, bb, b_labels, GOOD),
+        _line(y, z_of_y, "z against y (Fig. 21)", PALETTE[3], xaxis="x2", yaxis="y2"),
+        _points(ba, bb, [f"({a},{b})" for a, b in zip(a_labels, b_labels, strict=True)], PALETTE[3],
+                xaxis="x2", yaxis="y2"),
+        go.Scatter(x=[lo, hi], y=[lo, hi], mode="lines", name="y = x", xaxis="x3", yaxis="y3",
+                   line=dict(color=FAINT, dash="dash", width=1.2)),
+        _line(x, desired, "forward model", MODEL, xaxis="x3", yaxis="y3", showlegend=False),
+        _line(desired, x_map, "inverse through the mapping (Fig. 22)", INVERSE, xaxis="x3",
+              yaxis="y3"),
+        _line(t, desired, "desired", FAINT, width=3.0, xaxis="x4", yaxis="y4"),
+        _line(t, through, "forward of the mapping inverse", GOOD, xaxis="x4", yaxis="y4"),
+    ]
+    if eq13 is not None:
+        traces.append(_line(t, eq13, "forward of eq. 13 alone", BAD, width=1.2, xaxis="x4",
+                            yaxis="y4"))
+    return go.Figure(traces, layout)
+
+
+def rate(rates, slopes, intercepts, coefficients, r2, *, current=None) -> go.Figure:
+    """Identified slopes ``W_hi`` against rate with their straight lines (chapter Fig. 11)."""
+    rates = np.asarray(rates, dtype=float)
+    slopes = np.asarray(slopes, dtype=float)
+    layout = _layout("Slopes against actuation rate (chapter Fig. 11)",
+                     xaxis=dict(title="rate v (um/s)"), yaxis=dict(title="slope W_hi"))
+    layout["legend"] = dict(orientation="v", x=1.01, y=1.0, font=dict(size=10))
+    v = np.array([0.0, float(rates.max())])
+    traces = []
+    for i in range(slopes.shape[1]):
+        c = PALETTE[i % len(PALETTE)]
+        traces.append(go.Scatter(x=rates, y=slopes[:, i], mode="markers", marker=dict(color=c),
+                                 name=f"W_h{i} (R^2 {r2[i]:.3f})", legendgroup=str(i)))
+        traces.append(go.Scatter(x=v, y=intercepts[i] + coefficients[i] * v, mode="lines",
+                                 line=dict(color=c), showlegend=False, legendgroup=str(i)))
+        if current is not None:
+            traces.append(go.Scatter(x=current[0], y=current[1][:, i], mode="lines",
+                                     line=dict(color=c, dash="dash", width=1.0),
+                                     showlegend=False, legendgroup=str(i)))
+    return go.Figure(traces, layout)
+
+
+def tracking(signal: str, traces: dict) -> go.Figure:
+    """Desired and measured trajectories (top) and errors (bottom) per controller."""
+    layout = _layout(
+        f"Tracking: {signal}",
+        xaxis=dict(title="", anchor="y", matches="x2", showticklabels=False),
+        yaxis=dict(title="displacement (um)", domain=[0.4, 1.0]),
+        xaxis2=dict(title="time in the scored window (s)", anchor="y2"),
+        yaxis2=dict(title="error (um)", domain=[0.0, 0.32]),
+    )
+    out, first = [], True
+    for k, (label, tr) in enumerate(sorted(traces.items())):
+        if first:
+            out.append(_line(tr["t"], tr["desired"], "desired", "#222", width=2.5))
+            first = False
+        c = PALETTE[(k + 1) % len(PALETTE)]
+        out.append(_line(tr["t"], tr["measured"], label, c, width=1.2, legendgroup=label))
+        out.append(_line(tr["t"], np.asarray(tr["measured"]) - np.asarray(tr["desired"]), label,
+                         c, width=1.0, xaxis="x2", yaxis="y2", legendgroup=label,
+                         showlegend=False))
+    return go.Figure(out, layout)

@@ -9,27 +9,18 @@ message in place of the figure.
 
 from __future__ import annotations
 
-import importlib
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 import plotly.graph_objects as go
 
+import pihyst
+from pihyst import singular
 from pihyst.actuator import Actuator, ActuatorParams
 from pihyst.experiments import Sine, Triangle
 
 from . import figures
-
-
-def optional(module: str):
-    """A sibling ``pihyst`` module if it exists in this installation, else ``None``."""
-    try:
-        return importlib.import_module(module)
-    except ModuleNotFoundError as e:
-        if e.name != module:
-            raise
-        return None
 
 
 @dataclass(frozen=True, eq=False)
@@ -42,8 +33,9 @@ class Snapshot:
     mapping_c: float
     data: dict | None = None
     fit: dict | None = None
-    experiments: tuple = ()
     arrays: dict = field(default_factory=dict)
+    rate_fit: dict | None = None
+    tracking: dict | None = None
 
     @property
     def units(self) -> tuple[str, str]:
@@ -80,12 +72,11 @@ def run_model(model, x: np.ndarray) -> np.ndarray:
 
 
 def conditioning_text(model) -> tuple[bool, str]:
-    """Whether eq. 13 is a true inverse for ``model`` and the explanation to show."""
-    singular = optional("pihyst.singular")
-    if singular is not None and hasattr(singular, "diagnose"):
+    """Whether eq. 13 is a true inverse for ``model`` and the explanation to show
+    (:func:`pihyst.singular.diagnose` for a modified PI model)."""
+    if isinstance(model, pihyst.ModifiedPI):
         d = singular.diagnose(model)
-        ok = bool(getattr(d, "invertible", getattr(d, "eq13_usable", model.is_well_conditioned)))
-        return ok, str(getattr(d, "explanation", d))
+        return d.eq13_usable, d.explanation
     problems = model.conditioning_problems()
     if not problems:
         return True, "Every slope is positive: the eq. 13 inverse is exact."
@@ -195,3 +186,79 @@ def rate_stack(s: Snapshot, cache: dict) -> list[tuple[float, np.ndarray, np.nda
         model = run_model(s.model, x)[half:]
         out.append((np.pi * 12.5 * f, x[half:], meas[half:], model))
     return out
+
+
+def mapping_view(s: Snapshot) -> tuple[go.Figure, str]:
+    """The singularity-free domain (chapter Fig. 18, 20, 21, 22) for one loop of the excitation.
+
+    The loop runs between the model's ``x_offset`` (the de-energised start, the chapter's
+    ``x0 = x6 = 0``) and the excitation's maximum ``x3``.
+    """
+    m = s.model
+    if not isinstance(m, pihyst.ModifiedPI):
+        raise pihyst.PihystError(f"the mapping view needs a modified PI model; this is {m.kind}")
+    t, x = excitation(m, dict(s.excitation, offset=float(m.x_offset)))
+    sf = singular.SingularityFreePI(m, x_max=float(np.max(x)), c=float(s.mapping_c))
+    cond = singular.diagnose(m)
+    y = singular.play_part(m)(x)
+    z2 = sf.transformed(x)
+    bp = sf.breakpoints
+    desired = run_model(m, x)
+    x_map = sf(desired)
+    through = run_model(m, x_map)
+    eq13 = None
+    if cond.eq13_forceable:
+        eq13 = run_model(m, m.inverse(force=True)(desired))
+    fig = figures.mapping(x, y, z2, bp.x, bp.a, bp.b, desired, x_map, t, through, eq13,
+                          z_of_y=sf.transform(y)[0], units=s.units)
+    err = float(np.max(np.abs(through - desired)))
+    note = (f"c = {s.mapping_c:g} (eq. 23). Through the mapping, the forward model driven by the "
+            f"controller's input reproduces the desired loop to {err:.3g} {s.units[1]} "
+            "(max error). ")
+    if eq13 is not None and not cond.eq13_usable:
+        note += (f"Eq. 13 alone misses it by up to {float(np.max(np.abs(eq13 - desired))):.3g} "
+                 f"{s.units[1]}. ")
+    return fig, note + cond.explanation
+
+
+def rate_view(s: Snapshot) -> tuple[go.Figure, str]:
+    """Slopes against rate with their lines (chapter Fig. 11), from the session's rate fit."""
+    rf = s.rate_fit
+    if not rf:
+        raise pihyst.PihystError(
+            "no rate identification in this session yet: press *Identify rate dependence on "
+            "the actuator* (or run the rate-identification experiment)")
+    current = None
+    if getattr(s.model, "kind", "") == "rate-dependent-pi":
+        v = np.linspace(0.0, max(rf["rates"]), 50)
+        current = (v, s.model.slopes_at(v))
+    fig = figures.rate(rf["rates"], rf["slopes_per_rate"], rf["intercepts"], rf["coefficients"],
+                       rf["r_squared"], current=current)
+    r2 = ", ".join(f"{v:.3f}" for v in rf["r_squared"])
+    return fig, (f"{len(rf['rates'])} constant-rate records, {rf['n_play']} slopes; R^2 per "
+                 f"slope: {r2}. Dashed: the current model's W_hat + c v (the c_i sliders).")
+
+
+def tracking_view(s: Snapshot) -> tuple[go.Figure, str]:
+    """Desired and measured trajectories and the errors of the latest tracking experiment."""
+    tr = s.tracking
+    if not tr:
+        raise pihyst.PihystError(
+            "no tracking results yet: run a tracking experiment (table1, table2, fig28...) in "
+            "the Experiments tab")
+    cond = tr.get("selected")
+    signals = sorted({k.split(" | ")[0] for k in tr["traces"]})
+    signal = cond if cond in signals else signals[0]
+    protocol = tr.get("protocol") or "steady"
+    traces = {k.split(" | ")[2]: v for k, v in tr["traces"].items()
+              if k.startswith(f"{signal} | {protocol} |")}
+    if not traces:
+        raise pihyst.PihystError(f"{tr['name']} has no {protocol!r} runs; pick the other protocol")
+    fig = figures.tracking(f"{signal} ({protocol})", traces)
+    rows = [r for r in tr["table"]
+            if r.get("signal", signal) == signal and r.get("protocol", protocol) == protocol]
+    cols = [c for c in ("controller", "rmse_um", "rmse_um_std", "max_error_um",
+                        "max_error_um_std", "repeats") if rows and c in rows[0]]
+    return fig, (f"**{tr['name']}**, {signal}, {protocol} (traces: first repeat; table: mean "
+                 "and std over the repeats):\n\n"
+                 + figures.table_markdown(rows, cols))

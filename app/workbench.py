@@ -14,6 +14,7 @@ import json
 import logging
 import re
 import threading
+import time
 import traceback
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -21,11 +22,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import plotly.graph_objects as go
 import viser
 
 import pihyst
-from pihyst import modelfile
+from pihyst import background, modelfile
 from pihyst.data import MAX_BYTES, column, read_table
+from pihyst.experiments import Cancelled, Context, get_experiment, list_experiments
 
 from . import figures, views
 from .session import WAVEFORMS, SessionError, SessionStore
@@ -59,6 +62,23 @@ class View:
     last_key: str | None = None
 
 
+def _plain(obj):
+    """JSON-ready copy: numpy scalars to floats, NaN and infinities to ``None``."""
+    if isinstance(obj, dict):
+        return {str(k): _plain(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_plain(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _plain(obj.tolist())
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if np.isfinite(obj) else None
+    return obj
+
+
 def _key(doc: dict, keys: tuple[str, ...]) -> str:
     return json.dumps([doc.get(k) for k in keys], sort_keys=True, default=str)
 
@@ -79,9 +99,10 @@ class Workbench:
         self.gui = client.gui
         self.store = store
         self.lock = threading.RLock()
-        self.doc = copy.deepcopy(initial)
+        self.doc, self.arrays = self._split_arrays(initial)
         self.baseline = copy.deepcopy(initial)
-        self.arrays = self._arrays_of(self.doc)
+        self.data_rev = 0
+        self.results_rev = 0
         self.version = 0
         self.saved_version = 0
         self.wake = threading.Event()
@@ -100,11 +121,15 @@ class Workbench:
 
     # -- state -------------------------------------------------------------------------------
     @staticmethod
-    def _arrays_of(doc: dict) -> dict:
+    def _split_arrays(doc: dict) -> tuple[dict, dict]:
+        """The document without its data samples, and the samples as arrays."""
+        doc = copy.deepcopy(doc)
         d = doc.get("data")
         if not d:
-            return {}
-        return {"x": np.asarray(d["x"], dtype=float), "z": np.asarray(d["z"], dtype=float)}
+            return doc, {}
+        arrays = {"x": np.asarray(d["x"], dtype=float), "z": np.asarray(d["z"], dtype=float)}
+        d["x"], d["z"] = [], []
+        return doc, arrays
 
     def model(self):
         """The pihyst model of the current session (validated by ``pihyst.modelfile``)."""
@@ -124,9 +149,19 @@ class Workbench:
             return views.Snapshot(
                 model=self.model(), excitation=dict(d["excitation"]),
                 actuator=dict(d["actuator"]), mapping_c=float(d["mapping_c"]), data=data,
-                fit=copy.deepcopy(d.get("fit")), experiments=tuple(d.get("experiments", ())),
-                arrays=self.arrays,
+                fit=copy.deepcopy(d.get("fit")), arrays=self.arrays,
+                rate_fit=d.get("rate_fit"), tracking=self._tracking_of(d),
             )
+
+    @staticmethod
+    def _tracking_of(doc: dict) -> dict | None:
+        """The newest tracking experiment's table and traces in the session, if any."""
+        for e in reversed(doc.get("experiments", [])):
+            if e.get("traces"):
+                return {"name": e["name"], "table": e["table"], "traces": e["traces"],
+                        "selected": doc.get("tracking_signal"),
+                        "protocol": doc.get("tracking_protocol", "steady")}
+        return None
 
     # -- safety ------------------------------------------------------------------------------
     def notify(self, title: str, body: str, *, error: bool = False) -> None:
@@ -376,15 +411,32 @@ class Workbench:
         gui = self.gui
         self.panel = gui.add_panel()
         self.views: list[View] = [
-            View("Loop", views.loop_view, ("model", "excitation", "data", "fit")),
+            View("Loop", views.loop_view, ("model", "excitation", "data", "data_rev", "fit")),
             View("Loading curve", views.loading_view, ("model", "excitation")),
             View("Inverse", views.inverse_view, ("model", "excitation")),
+            View("Mapping (z-y)", views.mapping_view, ("model", "excitation", "mapping_c")),
+            View("Rate", views.rate_view, ("model", "results")),
+            View("Tracking", views.tracking_view, ("results", "tracking_signal",
+                                                   "tracking_protocol")),
         ]
         for v in self.views:
             with self.panel.add_tab(v.name):
+                if v.name == "Rate":
+                    self.r_identify = gui.add_button("Identify rate dependence on the actuator")
+                    self.r_use = gui.add_button("Use the identified rate-dependent model",
+                                                disabled=not self.doc.get("rate_model"))
+                if v.name == "Tracking":
+                    self.t_signal = gui.add_dropdown("Signal", ("-",))
+                    self.t_protocol = gui.add_dropdown("Protocol", ("steady", "from-rest"))
                 v.note = gui.add_markdown("")
                 v.plot = gui.add_plotly(figures.message(v.name, "computing..."), aspect=PLOT_ASPECT,
                                         config={"displaylogo": False, "responsive": True})
+        with self.panel.add_tab("Experiments"):
+            self._build_experiments()
+        self.r_identify.on_click(self.safe(self._on_identify_rate))
+        self.r_use.on_click(self.safe(self._on_use_rate_model))
+        self.t_signal.on_update(self.safe(self._setter(("tracking_signal",), self.t_signal)))
+        self.t_protocol.on_update(self.safe(self._setter(("tracking_protocol",), self.t_protocol)))
         self.panel.dock_left()
         self.panel.set_width(900)
         scene = self.client.scene
@@ -418,7 +470,9 @@ class Workbench:
                 version = self.version
                 doc_view = {k: self.doc.get(k) for k in
                             ("model", "excitation", "data", "fit", "actuator", "mapping_c",
-                             "experiments")}
+                             "tracking_signal", "tracking_protocol")}
+                doc_view["data_rev"] = self.data_rev
+                doc_view["results"] = self.results_rev
             try:
                 snap = self.snapshot()
             except pihyst.PihystError as e:
@@ -437,6 +491,10 @@ class Workbench:
                     self._draw_stack_safe(snap)
 
     def _draw(self, v: View, snap: views.Snapshot) -> None:
+        if v.name == "Tracking" and snap.tracking:
+            signals = sorted({k.split(" | ")[0] for k in snap.tracking["traces"]})
+            if tuple(self.t_signal.options) != tuple(signals):
+                self.t_signal.options = signals
         try:
             fig, note = v.compute(snap)
         except pihyst.PihystError as e:
@@ -533,14 +591,18 @@ class Workbench:
         doc = session_validate(doc)
         try:
             modelfile.model_from_dict(doc["model"])
+            if doc.get("rate_model"):
+                modelfile.model_from_dict(doc["rate_model"])
         except pihyst.PihystError as e:
             raise SessionError(f"session {doc['name']!r} holds an invalid model: {e}. "
                                "Nothing was changed.") from None
-        arrays = self._arrays_of(doc)
+        new_doc, arrays = self._split_arrays(doc)
         with self.lock:
-            self.doc = copy.deepcopy(doc)
+            self.doc = new_doc
             self.baseline = copy.deepcopy(doc)
             self.arrays = arrays
+            self.data_rev += 1
+            self.results_rev += 1
             for v in self.views:
                 v.last_key = None
         self._sync_widgets()
@@ -564,6 +626,9 @@ class Workbench:
             self.spacing.value = st["spacing"]
             self._build_parameters()
             self.d_status.content = self._data_status()
+            self.x_results.options = self._result_names()
+            self.x_results.value = self._result_names()[-1]
+            self.r_use.disabled = not d.get("rate_model")
             self._refresh_title()
 
     def _autosave(self) -> None:
@@ -638,6 +703,7 @@ class Workbench:
             self.doc["data"] = dict(meta, x=[], z=[])
             self.doc["fit"] = None
             self.arrays = {"x": np.asarray(x, dtype=float), "z": np.asarray(z, dtype=float)}
+            self.data_rev += 1
         self.d_skip.value = int(meta.get("skip", 0))
         self.d_status.content = self._data_status()
         self.touch()
@@ -701,6 +767,7 @@ class Workbench:
             self.doc["data"] = None
             self.doc["fit"] = None
             self.arrays = {}
+            self.data_rev += 1
         self.d_status.content = self._data_status()
         self.touch()
 
@@ -744,6 +811,170 @@ class Workbench:
         s = res.summary()
         self.notify("Fit done", f"rmse {s['train_rmse']:.4g} ({s['train_rmse_pct']:.3f} % of "
                     f"range), max error {s['train_max_error']:.4g}; lag {res.lag} samples.")
+
+    # -- experiments ---------------------------------------------------------------------------
+    def _build_experiments(self) -> None:
+        gui = self.gui
+        self.catalog = list_experiments()
+        names = list(self.catalog)
+        self.x_name = gui.add_dropdown("Experiment", names,
+                                       initial_value="table1" if "table1" in names else names[0])
+        self.x_desc = gui.add_markdown(self.catalog[self.x_name.value])
+        self.x_quick = gui.add_checkbox("Quick run", False,
+                                        hint="1 repeat, 1 s scored windows, the first 2 signals")
+        self.x_start = gui.add_button("Start experiment", icon=viser.Icon.PLAYER_PLAY)
+        self.x_cancel = gui.add_button("Cancel experiment", icon=viser.Icon.PLAYER_STOP,
+                                       color="red", disabled=True)
+        self.x_progress = gui.add_progress_bar(0.0)
+        self.x_status = gui.add_markdown("No experiment running. Runs use the simulated "
+                                         "actuator's load and noise of this session.")
+        self.x_table = gui.add_markdown("")
+        self.x_results = gui.add_dropdown("Results kept in this session", self._result_names())
+        self.x_plot = gui.add_plotly(figures.message("Experiment", "no result yet"),
+                                     aspect=PLOT_ASPECT, config={"displaylogo": False})
+        self.x_name.on_update(self.safe(
+            lambda _: setattr(self.x_desc, "content", self.catalog[self.x_name.value])))
+        self.x_start.on_click(self.safe(self._on_start_experiment))
+        self.x_cancel.on_click(self.safe(self._on_cancel_experiment))
+        self.x_results.on_update(self.safe(lambda _: self._show_result()))
+        self._show_result()
+
+    def _result_names(self) -> list[str]:
+        names = [f"{i + 1}: {e['name']}" for i, e in enumerate(self.doc.get("experiments", []))]
+        return names or ["-"]
+
+    def _show_result(self) -> None:
+        exps = self.doc.get("experiments", [])
+        sel = self.x_results.value
+        if not exps or sel == "-":
+            self.x_table.content = ""
+            return
+        e = exps[int(sel.split(":")[0]) - 1]
+        self.x_table.content = f"**{e['name']}** ({e['finished_at']}):\n\n" + figures.table_markdown(
+            e["table"], [c for c in e["table"][0] if c != "experiment"] if e["table"] else [])
+        if e.get("figure"):
+            self.x_plot.figure = go.Figure(e["figure"])
+
+    def _spec(self):
+        spec = get_experiment(self.x_name.value).replace(
+            actuator=views.actuator_params(self.doc["actuator"]))
+        if self.x_quick.value and spec.kind == "tracking":
+            spec = spec.replace(repeats=1, duration_s=1.0, lead_in_s=0.5, signals=spec.signals[:2])
+        return spec
+
+    def _on_start_experiment(self, _) -> None:
+        if self.experiment is not None and not self.experiment.done:
+            raise pihyst.PihystError("an experiment is already running in this tab; cancel it first")
+        spec = self._spec()
+        self.experiment = background.start(spec)
+        self.x_start.disabled = True
+        self.x_cancel.disabled = False
+        self.x_progress.value = 0.0
+        self.x_progress.animated = True
+        self.x_status.content = f"Running **{spec.name}**..."
+        threading.Thread(target=self._watch, args=(self.experiment,), daemon=True,
+                         name=f"exp-{self.client.client_id}").start()
+
+    def _on_cancel_experiment(self, _) -> None:
+        if self.experiment is not None:
+            self.experiment.cancel()
+            self.x_status.content = "Cancelling..."
+
+    def _watch(self, handle) -> None:
+        """Show a background run's progress and partial table until it ends."""
+        shown = -1
+        while not handle.wait(0.25) and not self.closed.is_set():
+            part = handle.partial()
+            with self.client.atomic():
+                self.x_progress.value = round(100.0 * handle.progress, 1)
+                if len(part) != shown:
+                    shown = len(part)
+                    self.x_status.content = (f"Running **{handle.spec.name}**: "
+                                             f"{100 * handle.progress:.0f} % done, {shown} "
+                                             "condition(s) finished.")
+                    self.x_table.content = self._partial_markdown(part)
+        if self.closed.is_set():
+            handle.cancel()
+            return
+        self.x_start.disabled = False
+        self.x_cancel.disabled = True
+        self.x_progress.animated = False
+        if handle.status == "done":
+            self._keep_result(handle.result())
+        elif handle.status == "cancelled":
+            part = handle.partial()
+            self.x_status.content = (f"**{handle.spec.name} cancelled** after {len(part)} "
+                                     "condition(s); nothing was kept.")
+        else:
+            self.x_status.content = f"**{handle.spec.name} failed:** {handle.error}"
+            self.notify("Experiment failed", str(handle.error), error=True)
+
+    @staticmethod
+    def _partial_markdown(table) -> str:
+        if table is None or len(table) == 0:
+            return ""
+        cols = [c for c in table.columns if c not in ("experiment",)]
+        return "Partial results:\n\n" + figures.table_markdown(_plain(table.to_dict("records")), cols)
+
+    def _keep_result(self, result) -> None:
+        traces = {}
+        for (signal, ctrl, protocol), tr in list(result.traces.items())[:24]:
+            t, d, m = figures.decimate(tr["t"], tr["desired"], tr["measured"], n=800)
+            traces[f"{signal} | {protocol} | {ctrl}"] = {
+                "t": t.tolist(), "desired": d.tolist(), "measured": m.tolist()}
+        entry = {
+            "name": result.spec.name, "status": "done",
+            "finished_at": time.strftime("%Y-%m-%d %H:%M:%S"),
+            "spec": _plain(result.spec.to_dict()),
+            "table": _plain(result.table.to_dict("records")),
+            "info": _plain(result.info),
+            "figure": json.loads(result.figure().to_json()),
+            "traces": traces,
+        }
+        rate = result.info.get("rate_identification")
+        with self.lock:
+            self.doc.setdefault("experiments", []).append(entry)
+            if rate is not None:
+                self.doc["rate_fit"] = _plain({
+                    "n_play": len(rate["c"]), "rates": rate["rates_um_s"],
+                    "slopes_per_rate": rate["slopes"], "intercepts": rate["intercepts"],
+                    "coefficients": rate["c"], "r_squared": rate["r2"]})
+            self.results_rev += 1
+        self.x_results.options = self._result_names()
+        self.x_results.value = self._result_names()[-1]
+        self._show_result()
+        self.x_progress.value = 100.0
+        self.x_status.content = (f"**{result.spec.name} done** in "
+                                 f"{result.info.get('wall_time_s', 0.0):.1f} s; kept in the session.")
+        self.touch()
+
+    def _on_identify_rate(self, _) -> None:
+        note = self.client.add_notification("Rate identification", "triangles at 25-750 um/s on "
+                                            "the simulated actuator...", loading=True,
+                                            with_close_button=False)
+        try:
+            spec = get_experiment("rate-identification").replace(
+                actuator=views.actuator_params(self.doc["actuator"]))
+            rf = Context(spec, Cancelled(self.closed.is_set)).rate_fit
+        finally:
+            note.remove()
+        with self.lock:
+            self.doc["rate_fit"] = _plain(rf.summary())
+            self.doc["rate_model"] = rf.model.to_dict()
+            self.results_rev += 1
+        self.r_use.disabled = False
+        self.touch()
+        self.notify("Rate dependence identified", "R^2 per slope: "
+                    + ", ".join(f"{v:.3f}" for v in rf.r_squared))
+
+    def _on_use_rate_model(self, _) -> None:
+        if not self.doc.get("rate_model"):
+            raise pihyst.PihystError("identify the rate dependence first")
+        with self.lock:
+            self.doc["model"] = copy.deepcopy(self.doc["rate_model"])
+        self._build_parameters()
+        self._refresh_title()
+        self.touch()
 
     # -- export ------------------------------------------------------------------------------
     def _export_model(self, _) -> None:
