@@ -38,11 +38,14 @@ __all__ = ["ExactInverse", "ExactInverseResult", "exact_inverse_reference"]
 
 
 @njit(cache=True, fastmath=False)
-def _walk(yd, y0, u0, d, r, w, s, lo, hi, tol, p, order):
+def _walk(yd, y0, u0, d, r, w, s, lo, hi, tol):
     """First root of ``y(u0 + d t) = yd`` for travel ``t >= 0`` inside the bounds.
 
-    Returns ``(found, t, best_err, best_t)``: the root, else the travel of the point with the
-    output nearest ``yd`` (``best_t < 0`` when no travel is admissible).
+    Operator j starts moving after the travel ``s_j + r_j - u0`` (up) or ``u0 - s_j + r_j``
+    (down); for states left by an input history (``|s_j - s_i| <= r_j - r_i``) these are
+    sorted in j, so the walk visits them in order. Returns ``(found, t, best_err, best_t)``:
+    the root, else the travel of the point whose output is nearest ``yd`` (``best_t < 0`` when
+    no travel is admissible).
     """
     n = r.shape[0]
     if d > 0.0:
@@ -57,28 +60,20 @@ def _walk(yd, y0, u0, d, r, w, s, lo, hi, tol, p, order):
     best_t = -1.0
     if th < tl:
         return False, 0.0, best_err, best_t
-    for j in range(n):
-        b = s[j] + r[j] - u0 if d > 0.0 else u0 - s[j] + r[j]
-        p[j] = b if b > 0.0 else 0.0
-        order[j] = j
-    # breakpoints are already sorted for states that came from the model (|s_j - s_i| <= r_j - r_i)
-    for j in range(1, n):
-        key = order[j]
-        v = p[key]
-        i = j - 1
-        while i >= 0 and p[order[i]] > v:
-            order[i + 1] = order[i]
-            i -= 1
-        order[i + 1] = key
     ta = 0.0
     ya = y0
     g = 0.0
-    idx = 0
+    j = 0
+    tb = np.inf
     while True:
-        while idx < n and p[order[idx]] <= ta:
-            g += d * w[order[idx]]
-            idx += 1
-        tb = p[order[idx]] if idx < n else np.inf
+        tb = np.inf
+        while j < n:
+            b = s[j] + r[j] - u0 if d > 0.0 else u0 - s[j] + r[j]
+            if b > ta:
+                tb = b
+                break
+            g += d * w[j]
+            j += 1
         sa = ta if ta > tl else tl
         sb = tb if tb < th else th
         if sb >= sa:
@@ -122,8 +117,6 @@ def exact_inverse_kernel(target, r, w, s, dp, wsp, d, ws, lo, hi, rtol, x_off, z
     (for the achieved output ``out_z``); ``lo, hi`` bound the play input ``u = x - x_off``.
     """
     n = r.shape[0]
-    p = np.empty(n)
-    order = np.empty(n, dtype=np.int64)
     u0 = st[0]
     dirn = st[1]
     for k in range(target.shape[0]):
@@ -136,11 +129,11 @@ def exact_inverse_kernel(target, r, w, s, dp, wsp, d, ws, lo, hi, rtol, x_off, z
         tol = rtol * (abs(yd) + abs(y0) + mag)
         u = u0
         if abs(yd - y0) > tol:
-            f1, t1, e1, b1 = _walk(yd, y0, u0, dirn, r, w, s, lo, hi, tol, p, order)
+            f1, t1, e1, b1 = _walk(yd, y0, u0, dirn, r, w, s, lo, hi, tol)
             if f1:
                 u = u0 + dirn * t1
             else:
-                f2, t2, e2, b2 = _walk(yd, y0, u0, -dirn, r, w, s, lo, hi, tol, p, order)
+                f2, t2, e2, b2 = _walk(yd, y0, u0, -dirn, r, w, s, lo, hi, tol)
                 if f2:
                     u = u0 - dirn * t2
                 elif b2 >= 0.0 and (b1 < 0.0 or e2 < e1 - tol):
@@ -206,7 +199,7 @@ def exact_inverse_reference(target, model: ModifiedPI, *, x_min=-math.inf, x_max
     s = model.initial_state()
     dp, wsp = invert_saturation(model.d, model.ws)
     lo, hi = x_min - model.x_offset, x_max - model.x_offset
-    u0, dirn = float(np.clip(0.0, np.max(s - r), np.min(s + r))), 1.0
+    u0, dirn = float(s[0]), 1.0
     xs, zs = [], []
     for zk in np.asarray(target, dtype=float):
         v = zk - model.z_offset
@@ -233,6 +226,16 @@ def exact_inverse_reference(target, model: ModifiedPI, *, x_min=-math.inf, x_max
         zs.append(float(model.ws @ np.concatenate([[y], np.maximum(y - model.d[1:], 0.0)])) + model.z_offset)
         u0 = u
     return np.array(xs), np.array(zs)
+
+
+def _check_history(s: np.ndarray, r: np.ndarray, what: str) -> None:
+    """Play states some input history can leave: ``|s_j - s_i| <= r_j - r_i`` (sorted breakpoints)."""
+    slack = 1e-12 * (1.0 + float(np.max(np.abs(s))) + float(r[-1]))
+    if np.any(np.abs(np.diff(s)) > np.diff(r) + slack):
+        raise ModelValidationError(
+            f"{what} cannot be left by any input history (each step must satisfy "
+            f"|s_(j+1) - s_j| <= r_(j+1) - r_j); got {s.tolist()} for r = {r.tolist()}"
+        )
 
 
 @dataclass(frozen=True)
@@ -312,32 +315,29 @@ class ExactInverse:
                 indices=bad,
                 slopes=Ws[bad],
             )
-        lo, hi = float(np.max(m.y0 - m.r)), float(np.min(m.y0 + m.r))
-        if lo > hi:
-            raise ModelValidationError(
-                "the initial play states `y0` were not left by any input (no input u has "
-                f"|y0_j - u| <= r_j for every j); got y0 = {m.y0.tolist()} for r = {m.r.tolist()}"
-            )
-        object.__setattr__(self, "_u_start", min(max(0.0, lo), hi))
+        _check_history(m.y0, m.r, "the initial play states `y0`")
         dp, wsp = invert_saturation(m.d, m.ws)
         object.__setattr__(self, "_sat_inverse", (np.ascontiguousarray(dp), np.ascontiguousarray(wsp)))
 
     def initial_state(self) -> np.ndarray:
         """Play states, then the last play input ``u = x - x_offset`` and direction (+1).
 
-        The last input is 0 (the input ``x_offset``) when the initial states allow it, else the
-        nearest input they allow.
+        The last play input is ``y0_0``, the state of the operator with ``r_0 = 0`` (0 for the
+        de-energised actuator, the input ``x_offset``).
         """
-        return np.concatenate([self.model.initial_state(), [self._u_start, 1.0]])
+        y0 = self.model.initial_state()
+        return np.concatenate([y0, [y0[0], 1.0]])
 
     def _state(self, state) -> np.ndarray:
         if state is None:
             return self.initial_state()
         s = np.array(state, dtype=float).reshape(-1)
-        if s.size != self.model.n_play + 2 or not np.all(np.isfinite(s)):
+        n = self.model.n_play
+        if s.size != n + 2 or not np.all(np.isfinite(s)) or abs(s[n + 1]) != 1.0:
             raise ModelValidationError(
-                f"`state` must be {self.model.n_play + 2} finite values (from initial_state() or run())"
+                f"`state` must be {n + 2} finite values (from initial_state() or run())"
             )
+        _check_history(np.r_[s[n], s[:n]], np.r_[0.0, self.model.r], "`state`")
         return s
 
     def solve(self, target, state=None) -> ExactInverseResult:
