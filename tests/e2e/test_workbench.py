@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -84,6 +85,48 @@ def test_ill_conditioned_example_warns_and_maps(open_tab):
     tab(page, "Inverse")
     page.get_by_text("eq. 13 fails").first.wait_for(timeout=20_000)
     assert any(t.startswith("Inverse") for t in figure_titles(page))
+    tab(page, "Mapping (z-y)")
+    page.wait_for_function("() => Array.from(document.querySelectorAll('.js-plotly-plot'))"
+                           ".some(d => (d.layout.title.text || '').startsWith('Singularity-free'))",
+                           timeout=20_000)
+    page.get_by_text("reproduces the desired loop").first.wait_for()
+    labels = page.evaluate("() => Array.from(document.querySelectorAll('.js-plotly-plot'))"
+                           ".flatMap(d => d.data.map(t => t.text || []).flat())")
+    assert {"a1", "a3", "b2", "b5"} <= set(labels)
+
+
+def _checkbox(page, label: str):
+    page.locator("label").filter(has_text=re.compile(f"^{re.escape(label)}$")).first.click()
+
+
+def test_experiment_runs_to_a_table_and_cancel_stops_one(open_tab):
+    page = open_tab()
+    tab(page, "Experiments")
+    _checkbox(page, "Quick run")
+    click(page, "Start experiment")
+    page.get_by_text("table1 done").wait_for(timeout=120_000)
+    assert page.get_by_role("progressbar").first.get_attribute("aria-valuenow") == "100"
+    page.get_by_text("rate-independent").first.wait_for()
+    assert page.get_by_role("cell", name="rate-dependent").count() >= 1
+    assert page.evaluate("() => Array.from(document.querySelectorAll('.js-plotly-plot'))"
+                         ".some(d => (d.layout.title.text || '').startsWith('table1'))")
+    tab(page, "Tracking")
+    page.wait_for_function("() => Array.from(document.querySelectorAll('.js-plotly-plot'))"
+                           ".some(d => (d.layout.title.text || '').startsWith('Tracking'))",
+                           timeout=20_000)
+
+    tab(page, "Experiments")
+    _checkbox(page, "Quick run")  # the full table1: minutes of simulation, cancelled below
+    click(page, "Start experiment")
+    page.get_by_text("condition(s) finished").first.wait_for(timeout=30_000)
+    page.wait_for_function(  # the progress bar moves while the run goes on
+        "() => Array.from(document.querySelectorAll('[role=progressbar]')).some("
+        "e => { const v = parseFloat(e.getAttribute('aria-valuenow')); return v > 0 && v < 100; })",
+        timeout=60_000)
+    click(page, "Cancel experiment")
+    page.get_by_text("table1 cancelled").wait_for(timeout=15_000)
+    names = page.evaluate("() => document.body.innerText")
+    assert "2: table1" not in names  # a cancelled run is not kept
 
 
 def test_session_saved_restores_in_a_fresh_tab(open_tab, server):
