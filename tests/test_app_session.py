@@ -1,0 +1,120 @@
+"""Workbench sessions: schema, versions, names that cannot escape the folder, atomic writes."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+import pihyst
+from app import session
+from app.session import SessionError, SessionStore
+
+REPO = Path(__file__).resolve().parents[1]
+EXAMPLES = sorted((REPO / "sessions").glob("*.json"))
+
+
+def test_example_sessions_are_valid_and_hold_loadable_models():
+    names = {p.stem for p in EXAMPLES}
+    assert {"default", "micron-10hz", "chapter-6-1-ill-conditioned", "ntu-p885-fit"} <= names
+    for p in EXAMPLES:
+        doc = session.loads(p.read_bytes())
+        model = pihyst.modelfile.model_from_dict(doc["model"])
+        assert model.n_play == doc["structure"]["n_play"]
+
+
+def test_chapter_example_is_the_section_6_1_model():
+    doc = session.loads((REPO / "sessions" / "chapter-6-1-ill-conditioned.json").read_bytes())
+    m = pihyst.modelfile.model_from_dict(doc["model"])
+    assert m.w.tolist() == [-0.2, 0.1, 0.2, 0.2, 0.2, 0.2]
+    assert m.r.tolist() == [0.0, 1.0, 2.0, 3.0, 4.0, 5.0]
+    assert not m.is_well_conditioned
+
+
+@pytest.fixture
+def doc():
+    return session.loads((REPO / "sessions" / "default.json").read_bytes())
+
+
+def test_round_trip_through_store(tmp_path, doc):
+    store = SessionStore(tmp_path)
+    doc["excitation"]["amplitude"] = 3.25
+    store.save("mine", doc)
+    back = store.load("mine")
+    assert back["name"] == "mine" and back["excitation"]["amplitude"] == 3.25
+    assert back["model"] == doc["model"]
+    assert "mine" in store.names()
+    assert not list(tmp_path.glob(".*.tmp"))  # the temporary file was renamed
+
+
+@pytest.mark.parametrize("name", ["../evil", "a/b", "..", "", ".hidden", "x" * 65, "a\\b",
+                                  "/etc/passwd", "name with space", "ok..no"])
+def test_names_cannot_escape_the_folder(tmp_path, doc, name):
+    store = SessionStore(tmp_path / "s")
+    with pytest.raises(SessionError, match="not allowed"):
+        store.save(name, doc)
+    with pytest.raises(SessionError, match="not allowed"):
+        store.load(name)
+    assert not (tmp_path / "evil.json").exists()
+
+
+def test_future_version_is_refused_with_a_clear_message(doc):
+    doc = session.stamp(doc)
+    doc["version"] = session.VERSION + 1
+    with pytest.raises(SessionError, match="newer workbench"):
+        session.loads(json.dumps(doc))
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (lambda d: d.update(format="something"), "not a workbench session"),
+        (lambda d: d["excitation"].update(waveform="square"), "waveform"),
+        (lambda d: d["excitation"].update(amplitude=-1.0), "amplitude"),
+        (lambda d: d["structure"].update(n_play=0), "n_play"),
+        (lambda d: d.update(mapping_c=0.0), "mapping_c"),
+        (lambda d: d["actuator"].update(load_kg="heavy"), "load_kg"),
+        (lambda d: d.update(data={"x": [1.0, 2.0, 3.0], "z": [1.0, 2.0], "dt": 1e-3}), "same length"),
+        (lambda d: d.update(data={"x": [1.0, float("nan")], "z": [1.0, 2.0], "dt": 1e-3}),
+         r"data.x\[1\]"),
+        (lambda d: d.update(model=[1, 2]), "model"),
+    ],
+)
+def test_malformed_fields_are_named(doc, change, message):
+    doc = session.stamp(doc)
+    change(doc)
+    with pytest.raises(SessionError, match=message):
+        session.validate(doc)
+
+
+def test_not_json_and_not_text():
+    with pytest.raises(SessionError, match="not valid JSON"):
+        session.loads(b"{nope")
+    with pytest.raises(SessionError, match="not a text file"):
+        session.loads(b"\xff\xfe\x00")
+
+
+def test_a_failed_write_keeps_the_old_file(tmp_path, doc, monkeypatch):
+    store = SessionStore(tmp_path)
+    store.save("keep", doc)
+    before = (tmp_path / "keep.json").read_text()
+
+    def boom(*a, **k):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(session.os, "replace", boom)
+    with pytest.raises(OSError):
+        store.save("keep", {**doc, "description": "new"})
+    assert (tmp_path / "keep.json").read_text() == before
+    assert not list(tmp_path.glob(".*.tmp"))
+
+
+def test_examples_folder_is_read_only(tmp_path, doc):
+    ex = tmp_path / "examples"
+    SessionStore(ex).save("shipped", doc)
+    store = SessionStore(tmp_path / "user", examples=ex)
+    assert store.load("shipped")["name"] == "shipped"
+    store.save("shipped", {**doc, "description": "edited"})
+    assert session.loads((ex / "shipped.json").read_bytes())["description"] != "edited"
+    assert store.load("shipped")["description"] == "edited"

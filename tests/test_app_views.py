@@ -1,0 +1,94 @@
+"""The workbench's views: figures from pihyst results, for the example sessions."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import pihyst
+from app import figures, session, views
+from app.workbench import _plain
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def snapshot(name: str, **changes) -> views.Snapshot:
+    doc = session.loads((REPO / "sessions" / f"{name}.json").read_bytes())
+    data = doc["data"]
+    arrays = {}
+    if data:
+        arrays = {"x": np.asarray(data["x"]), "z": np.asarray(data["z"])}
+    kw = dict(model=pihyst.modelfile.model_from_dict(doc["model"]), excitation=doc["excitation"],
+              actuator=doc["actuator"], mapping_c=doc["mapping_c"], data=data, fit=doc["fit"],
+              arrays=arrays, rate_fit=doc.get("rate_fit"))
+    kw.update(changes)
+    return views.Snapshot(**kw)
+
+
+def test_loop_view_draws_the_model_output():
+    s = snapshot("default")
+    fig, note = views.loop_view(s)
+    _t, x = views.excitation(s.model, s.excitation)
+    z = s.model(x)
+    assert np.allclose(np.asarray(fig.data[0].y, float), figures.decimate(z)[0], atol=1e-5)
+    assert "12.5 um p-p" in note
+
+
+def test_loop_view_with_data_shows_residual_and_fit_quality():
+    s = snapshot("ntu-p885-fit")
+    fig, note = views.loop_view(s)
+    assert [t.name for t in fig.data] == ["measured", "model on measured input",
+                                         "residual (model - measured)"]
+    assert "of range" in note and f"{s.fit['train_rmse']:.4g}" in note
+
+
+def test_ill_conditioned_example_warns_in_loading_and_inverse_views():
+    s = snapshot("chapter-6-1-ill-conditioned")
+    fig, note = views.loading_view(s)
+    bars = fig.data[-1]
+    assert list(bars.marker.color[:2]) == [figures.BAD, figures.BAD]
+    assert "Conditioning warning" in note
+    fig, note = views.inverse_view(s)
+    assert "eq. 13 fails" in note
+    assert "forced" in fig.data[2].name
+
+
+def test_mapping_view_reproduces_the_loop_of_the_chapter_example():
+    s = snapshot("chapter-6-1-ill-conditioned")
+    fig, note = views.mapping_view(s)
+    through = np.asarray(fig.data[10].y, float)
+    desired = np.asarray(fig.data[9].y, float)
+    assert np.max(np.abs(through - desired)) < 1e-5
+    labels = set(fig.data[2].text) | set(fig.data[3].text)
+    assert {"a1", "a8", "b2", "b5"} <= labels
+    assert "Eq. 13 alone misses it" in note
+
+
+def test_zero_slope_inverse_is_a_message_not_a_crash():
+    m = pihyst.ModifiedPI(r=[0.0, 1.0, 2.0], w=[0.5, -0.5, 0.4])
+    s = snapshot("chapter-6-1-ill-conditioned", model=m)
+    with pytest.raises(pihyst.PihystError):
+        views.inverse_view(s)
+
+
+def test_rate_view_needs_a_rate_fit_then_draws_fig_11():
+    s = snapshot("default")
+    with pytest.raises(pihyst.PihystError, match="no rate identification"):
+        views.rate_view(s)
+    rf = {"n_play": 2, "rates": [10.0, 100.0, 200.0], "slopes_per_rate": [[1, 2], [1.1, 2], [1.2, 2]],
+          "intercepts": [1.0, 2.0], "coefficients": [1e-3, 0.0], "r_squared": [0.99, 1.0]}
+    fig, note = views.rate_view(snapshot("default", rate_fit=rf))
+    assert len(fig.data) == 4 and "0.990" in note
+
+
+def test_decimate_keeps_ends_and_bounds_size():
+    x = np.arange(10_001, dtype=float)
+    (d,) = figures.decimate(x, n=1000)
+    assert d[0] == 0 and d[-1] == 10_000 and d.size <= 1002 and d.dtype == np.float32
+
+
+def test_plain_makes_results_json_ready():
+    out = _plain({"a": np.float64(np.nan), "b": [np.int64(3), np.inf], "c": np.array([1.0, 2.0])})
+    assert out == {"a": None, "b": [3, None], "c": [1.0, 2.0]}
