@@ -1,0 +1,96 @@
+"""Speed of the workbench's slider-to-figure path for the default session.
+
+Run ``python benchmarks/bench_workbench.py``. One slider move changes one weight of the
+model; the worker then rebuilds the model from the session document (``pihyst.modelfile``),
+recomputes every view that depends on it (loop, loading curve, inverse, mapping) and
+serialises each figure as viser does (``figure.to_json()``). Printed per view and for the
+whole update: median and spread (25-75 % and 5-95 %) over repeated moves, and the payload
+sent per update. The reference, measured in the same run, is the loop figure drawn the
+plain way (``make_subplots``, the default template, full float64 arrays, no decimation).
+"""
+
+from __future__ import annotations
+
+import copy
+import time
+from pathlib import Path
+
+import numpy as np
+import plotly.graph_objects as go
+from plotly.subplots import make_subplots
+
+from app import session, views
+from pihyst import modelfile
+
+REPO = Path(__file__).resolve().parents[1]
+MOVES = 200
+VIEWS = (views.loop_view, views.loading_view, views.inverse_view, views.mapping_view)
+
+
+def _snapshot(doc: dict) -> views.Snapshot:
+    return views.Snapshot(
+        model=modelfile.model_from_dict(doc["model"]), excitation=doc["excitation"],
+        actuator=doc["actuator"], mapping_c=doc["mapping_c"],
+    )
+
+
+def _reference_loop(s: views.Snapshot) -> str:
+    _t, x = views.excitation(s.model, s.excitation)
+    x = np.repeat(x, 10)  # the same loop at the 4 kHz sampling a plain script would use
+    z = s.model(x)
+    fig = make_subplots(rows=2, cols=1, row_heights=[0.75, 0.25])
+    fig.add_trace(go.Scatter(x=x, y=z, mode="lines", name="model"), row=1, col=1)
+    fig.add_trace(go.Scatter(x=np.arange(x.size), y=z - z.mean(), mode="lines"), row=2, col=1)
+    fig.update_layout(template="plotly_white")
+    return fig.to_json()
+
+
+def _stats(v) -> str:
+    v = np.asarray(v) * 1e3
+    p5, p25, p50, p75, p95 = np.percentile(v, [5, 25, 50, 75, 95])
+    return f"{p50:7.2f} ms  (25-75 %: {p25:.2f}-{p75:.2f}, 5-95 %: {p5:.2f}-{p95:.2f})"
+
+
+def main() -> None:
+    doc = session.loads((REPO / "sessions" / "default.json").read_bytes())
+    w0 = list(doc["model"]["play"]["w"])
+    rng = np.random.default_rng(0)
+    for f in VIEWS:  # warm-up: numba caches, plotly validators
+        f(_snapshot(doc))[0].to_json()
+    _reference_loop(_snapshot(doc))
+
+    per_view = {f.__name__: [] for f in VIEWS}
+    totals, payload = [], []
+    for _ in range(MOVES):
+        d = copy.deepcopy(doc)
+        d["model"]["play"]["w"][1] = w0[1] * (1 + rng.uniform(-0.3, 0.3))
+        t0 = time.perf_counter()
+        s = _snapshot(d)
+        size = 0
+        for f in VIEWS:
+            t1 = time.perf_counter()
+            fig, note = f(s)
+            size += len(fig.to_json()) + len(note)
+            per_view[f.__name__].append(time.perf_counter() - t1)
+        totals.append(time.perf_counter() - t0)
+        payload.append(size)
+
+    ref = []
+    for _ in range(MOVES // 4):
+        t0 = time.perf_counter()
+        ref_size = len(_reference_loop(_snapshot(doc)))
+        ref.append(time.perf_counter() - t0)
+
+    print(f"workbench slider-to-figure path, default session, {MOVES} slider moves")
+    for name, v in per_view.items():
+        print(f"  {name:14s} {_stats(v)}")
+    print(f"  {'whole update':14s} {_stats(totals)}   target < 30 ms")
+    print(f"  payload per update: {np.median(payload) / 1024:.0f} KB (median; 4 figures + notes)")
+    loop_fast = float(np.median(per_view["loop_view"]))
+    print(f"  reference loop figure (make_subplots, template, float64, 10x samples): "
+          f"{_stats(ref)}, {ref_size / 1024:.0f} KB")
+    print(f"  loop view vs reference: {float(np.median(ref)) / loop_fast:.1f}x faster")
+
+
+if __name__ == "__main__":
+    main()
