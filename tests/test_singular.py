@@ -1,5 +1,8 @@
 """Singularity-free domain (chapter section 6-7): diagnosis, eq. 23, Table 3/4 map, controller."""
 
+import shutil
+import subprocess
+
 import numpy as np
 import pytest
 
@@ -283,3 +286,51 @@ def test_model_file_round_trip(tmp_path):
     doc["c"] = -1
     with pytest.raises(pihyst.ModelFileError, match="`c`"):
         pihyst.modelfile.model_from_dict(doc)
+
+
+# -- C export ------------------------------------------------------------------------------------
+
+DRIVER = r"""
+#include <stdio.h>
+#include "sf.h"
+int main(void) {
+    sfc_state st;
+    sfc_init(&st);
+    double v;
+    while (scanf("%lf", &v) == 1) {
+        double x = sfc_inverse_step(&st, v);
+        printf("%.17g %.17g\n", x, sfc_forward_step(&st, x));
+    }
+    return 0;
+}
+"""
+
+
+@pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler (cc) on this machine")
+def test_c_export_matches_python(tmp_path, rng):
+    from pihyst.export import export_c
+
+    models = [(chapter_model(d=[0.0, 2.0], ws=[1.0, 0.4], x_offset=0.5, z_offset=0.1), 10.5, 137)]
+    for _ in range(3):
+        m, x2 = random_pattern_model(rng)
+        models.append((m, max(2 * x2 + 1.0, 1.5 * m.r[-1]), int(rng.integers(50, 200))))
+    for m, x_max, n in models:
+        sf = SingularityFreePI(m, x_max=x_max, c=0.3)
+        target = m(periodic(n, 3, lo=m.x_offset, hi=x_max, shape="sine"))
+        (tmp_path / "sf.h").write_text(export_c(sf, prefix="sfc"))
+        (tmp_path / "main.c").write_text(DRIVER)
+        exe = tmp_path / "drive"
+        subprocess.run(
+            ["cc", "-std=c99", "-O2", "-Wall", "-Werror", "-o", str(exe), str(tmp_path / "main.c")],
+            check=True, capture_output=True, text=True,
+        )
+        run = subprocess.run(
+            [str(exe)], input="\n".join(repr(float(v)) for v in target), check=True,
+            capture_output=True, text=True,
+        )
+        got = np.array([[float(t) for t in line.split()] for line in run.stdout.splitlines()])
+        x_py = sf(target)
+        assert got.shape == (target.size, 2)
+        assert np.max(np.abs(got[:, 0] - x_py)) <= 1e-9
+        assert np.max(np.abs(got[:, 1] - m(x_py))) <= 1e-9
+        assert np.max(np.abs(got[:, 1] - target)[n:]) <= 1e-9 * np.ptp(target)
