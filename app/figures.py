@@ -169,57 +169,50 @@ def table_markdown(rows: list[dict], columns: list[str], *, digits: int = 4) -> 
     return head + "".join("| " + " | ".join(fmt(r.get(c, "")) for c in columns) + " |\n" for r in rows)
 
 
-def _points(x, y, labels, color, *, xaxis="x", yaxis="y", name="") -> go.Scatter:
-    return go.Scatter(x=np.asarray(x, np.float32), y=np.asarray(y, np.float32), mode="markers+text",
-                      text=labels, textposition="top left", name=name, xaxis=xaxis, yaxis=yaxis,
-                      marker=dict(color=color, size=8), textfont=dict(color=color, size=11),
-                      showlegend=bool(name))
+def _short_label(label: str) -> str:
+    """``"x1: a1 = -0.3"`` -> ``"a1"``; ``"b1 = 0.3"`` -> ``"b1"``; ``"(1)"`` -> ``"(a1, b1)"``."""
+    text = label.split(":")[-1].split("=")[0].strip()
+    if text.startswith("(") and text.endswith(")") and text[1:-1].isdigit():
+        return f"(a{text[1:-1]}, b{text[1:-1]})"
+    return text
 
 
-def mapping(x, y, z2, bx, ba, bb, desired, x_map, t, through, eq13, *, z_of_y,
-            units: tuple[str, str]) -> go.Figure:
-    """Four panels of the singularity-free domain.
-
-    Fig. 18 and 20: the play-part loop ``y(x)`` and the transformed loop ``z(x)`` with
-    ``x0..x8`` and ``a_i``, ``b_i`` marked; Fig. 21: ``z`` against ``y``; Fig. 22: the inverse
-    through the mapping drawn as (desired, input) beside the forward loop and y = x; and the
-    forward model driven by it (and by eq. 13 alone) against the desired output.
-    """
-    ui, uo = units
-    layout = _layout(
-        "Singularity-free domain: loops, z-y map and inverse (chapter Fig. 18, 20, 21, 22)",
-        xaxis=dict(title=f"input x ({ui})", domain=[0.0, 0.45], anchor="y"),
-        yaxis=dict(title="y (play), z (transformed)", domain=[0.58, 1.0], anchor="x"),
-        xaxis2=dict(title="y = play output (Fig. 21)", domain=[0.55, 1.0], anchor="y2"),
-        yaxis2=dict(title="z = transformed output", domain=[0.58, 1.0], anchor="x2"),
-        xaxis3=dict(title=f"input ({ui}) / desired ({uo})", domain=[0.0, 0.45], anchor="y3"),
-        yaxis3=dict(title="Fig. 22: inverse", domain=[0.0, 0.4], anchor="x3"),
-        xaxis4=dict(title="time (s)", domain=[0.55, 1.0], anchor="y4"),
-        yaxis4=dict(title=f"output ({uo})", domain=[0.0, 0.4], anchor="x4"),
-    )
-    a_labels = [f"a{i}" for i in range(len(bx))]
-    b_labels = [f"b{i}" for i in range(len(bx))]
-    lo = float(min(np.min(x), np.min(desired), np.min(x_map)))
-    hi = float(max(np.max(x), np.max(desired), np.max(x_map)))
-    traces = [
-        _line(x, y, "forward loop y(x)", MODEL),
-        _line(x, z2, "transformed loop z(x) (Fig. 18)", GOOD),
-        _points(bx, ba, a_labels, MODEL),
-        _points(bx, bb, b_labels, GOOD),
-        _line(y, z_of_y, "z against y (Fig. 21)", PALETTE[3], xaxis="x2", yaxis="y2"),
-        _points(ba, bb, [f"({a},{b})" for a, b in zip(a_labels, b_labels, strict=True)], PALETTE[3],
-                xaxis="x2", yaxis="y2"),
-        go.Scatter(x=[lo, hi], y=[lo, hi], mode="lines", name="y = x", xaxis="x3", yaxis="y3",
-                   line=dict(color=FAINT, dash="dash", width=1.2)),
-        _line(x, desired, "forward model", MODEL, xaxis="x3", yaxis="y3", showlegend=False),
-        _line(desired, x_map, "inverse through the mapping (Fig. 22)", INVERSE, xaxis="x3",
-              yaxis="y3"),
-        _line(t, desired, "desired", FAINT, width=3.0, xaxis="x4", yaxis="y4"),
-        _line(t, through, "forward of the mapping inverse", GOOD, xaxis="x4", yaxis="y4"),
-    ]
-    if eq13 is not None:
-        traces.append(_line(t, eq13, "forward of eq. 13 alone", BAD, width=1.2, xaxis="x4",
-                            yaxis="y4"))
+def teaching_grid(figs) -> go.Figure:
+    """Chapter figures (``pihyst.teaching.Figure``: curves and labelled points) in a 2-column grid."""
+    rows = (len(figs) + 1) // 2
+    gap = 0.1 / max(rows - 1, 1) if rows > 1 else 0.0
+    height = (1.0 - gap * (rows - 1)) / rows
+    axes, traces = {}, []
+    for k, f in enumerate(figs):
+        row, col = divmod(k, 2)
+        n = "" if k == 0 else str(k + 1)
+        top = 1.0 - row * (height + gap)
+        axes[f"xaxis{n}"] = dict(title=dict(text=f.x_label, font=dict(size=11)),
+                                 domain=[0.0, 0.45] if col == 0 else [0.55, 1.0], anchor=f"y{n}")
+        axes[f"yaxis{n}"] = dict(title=dict(text=f.y_label, font=dict(size=11)),
+                                 domain=[top - height, top], anchor=f"x{n}")
+        for j, c in enumerate(f.curves):
+            color = FAINT if c.label == "y = x" else PALETTE[j % len(PALETTE)]
+            traces.append(_line(c.x, c.y, c.label, color, width=1.6,
+                                dash="dash" if c.label == "y = x" else None,
+                                xaxis=f"x{n}", yaxis=f"y{n}", showlegend=False,
+                                hovertemplate=f"{c.label}<br>%{{x:.4g}}, %{{y:.4g}}<extra></extra>"))
+        if f.points:
+            traces.append(go.Scatter(
+                x=np.array([p.x for p in f.points], np.float32),
+                y=np.array([p.y for p in f.points], np.float32), mode="markers+text",
+                text=[_short_label(p.label) for p in f.points], hovertext=[p.label for p in f.points],
+                hoverinfo="text", textposition="top left", xaxis=f"x{n}", yaxis=f"y{n}",
+                marker=dict(color=BAD, size=7), textfont=dict(color=BAD, size=10),
+                showlegend=False))
+    layout = _layout("Ill-conditioned hysteresis and the singularity-free domain "
+                     "(chapter Fig. 16, 17, 18, 20, 21, 22)", **axes)
+    layout["annotations"] = [
+        dict(text=f"<b>{f.title}</b>", x=0.0 if k % 2 == 0 else 0.55, xanchor="left",
+             y=1.0 - (k // 2) * (height + gap) + 0.005, yanchor="bottom", xref="paper",
+             yref="paper", showarrow=False, font=dict(size=11))
+        for k, f in enumerate(figs)]
+    layout["margin"] = dict(l=60, r=16, t=56, b=44)
     return go.Figure(traces, layout)
 
 

@@ -16,7 +16,7 @@ import numpy as np
 import plotly.graph_objects as go
 
 import pihyst
-from pihyst import singular
+from pihyst import singular, teaching
 from pihyst.actuator import Actuator, ActuatorParams
 from pihyst.experiments import Sine, Triangle
 
@@ -189,36 +189,22 @@ def rate_stack(s: Snapshot, cache: dict) -> list[tuple[float, np.ndarray, np.nda
 
 
 def mapping_view(s: Snapshot) -> tuple[go.Figure, str]:
-    """The singularity-free domain (chapter Fig. 18, 20, 21, 22) for one loop of the excitation.
+    """The chapter's teaching sequence Fig. 16, 17, 18, 20, 21, 22 (:mod:`pihyst.teaching`).
 
-    The loop runs between the model's ``x_offset`` (the de-energised start, the chapter's
-    ``x0 = x6 = 0``) and the excitation's maximum ``x3``.
+    The loop is a periodic triangle from the model's ``x_offset`` (the de-energised start, the
+    chapter's ``x0 = x6 = 0``) up to the excitation's maximum ``x3``.
     """
     m = s.model
     if not isinstance(m, pihyst.ModifiedPI):
         raise pihyst.PihystError(f"the mapping view needs a modified PI model; this is {m.kind}")
-    t, x = excitation(m, dict(s.excitation, offset=float(m.x_offset)))
-    sf = singular.SingularityFreePI(m, x_max=float(np.max(x)), c=float(s.mapping_c))
-    cond = singular.diagnose(m)
-    y = singular.play_part(m)(x)
-    z2 = sf.transformed(x)
-    bp = sf.breakpoints
-    desired = run_model(m, x)
-    x_map = sf(desired)
-    through = run_model(m, x_map)
-    eq13 = None
-    if cond.eq13_forceable:
-        eq13 = run_model(m, m.inverse(force=True)(desired))
-    fig = figures.mapping(x, y, z2, bp.x, bp.a, bp.b, desired, x_map, t, through, eq13,
-                          z_of_y=sf.transform(y)[0], units=s.units)
-    err = float(np.max(np.abs(through - desired)))
-    note = (f"c = {s.mapping_c:g} (eq. 23). Through the mapping, the forward model driven by the "
-            f"controller's input reproduces the desired loop to {err:.3g} {s.units[1]} "
-            "(max error). ")
-    if eq13 is not None and not cond.eq13_usable:
-        note += (f"Eq. 13 alone misses it by up to {float(np.max(np.abs(eq13 - desired))):.3g} "
-                 f"{s.units[1]}. ")
-    return fig, note + cond.explanation
+    ex = s.excitation
+    x = teaching.loop_excitation(float(ex["offset"] + ex["amplitude"]), x_min=float(m.x_offset),
+                                 cycles=2, n_per_cycle=400)
+    figs = teaching.all_figures(m, x, c=float(s.mapping_c))
+    order = ("fig16", "fig17", "fig18", "fig20", "fig21", "fig22")
+    fig = figures.teaching_grid([figs[k] for k in order])
+    note = " ".join(f"**Fig. {k[3:]}:** {figs[k].note}" for k in ("fig17", "fig20", "fig22"))
+    return fig, f"c = {s.mapping_c:g} (eq. 23). {note} {figs['fig16'].note}"
 
 
 def rate_view(s: Snapshot) -> tuple[go.Figure, str]:

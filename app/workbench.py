@@ -41,6 +41,7 @@ AUTOSAVE_S = 3.0
 # viser 1.1.1 sizes a Plotly element as height = width * aspect (its docstring says width
 # / height); 0.68 gives a 600 px tall figure in the 900 px panel.
 PLOT_ASPECT = 0.68
+TALL_ASPECT = 1.15
 STATIC = Path(__file__).resolve().parent.parent / "static"
 DATASETS = {
     "NTU P-885 (200 Hz)": dict(file="data/ntu_p885_identification.dat", input=1, output=5,
@@ -429,7 +430,8 @@ class Workbench:
                     self.t_signal = gui.add_dropdown("Signal", ("-",))
                     self.t_protocol = gui.add_dropdown("Protocol", ("steady", "from-rest"))
                 v.note = gui.add_markdown("")
-                v.plot = gui.add_plotly(figures.message(v.name, "computing..."), aspect=PLOT_ASPECT,
+                aspect = TALL_ASPECT if v.name.startswith("Mapping") else PLOT_ASPECT
+                v.plot = gui.add_plotly(figures.message(v.name, "computing..."), aspect=aspect,
                                         config={"displaylogo": False, "responsive": True})
         with self.panel.add_tab("Experiments"):
             self._build_experiments()

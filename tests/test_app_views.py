@@ -55,15 +55,15 @@ def test_ill_conditioned_example_warns_in_loading_and_inverse_views():
     assert "forced" in fig.data[2].name
 
 
-def test_mapping_view_reproduces_the_loop_of_the_chapter_example():
+def test_mapping_view_draws_the_teaching_figures_of_the_chapter_example():
     s = snapshot("chapter-6-1-ill-conditioned")
     fig, note = views.mapping_view(s)
-    through = np.asarray(fig.data[10].y, float)
-    desired = np.asarray(fig.data[9].y, float)
-    assert np.max(np.abs(through - desired)) < 1e-5
-    labels = set(fig.data[2].text) | set(fig.data[3].text)
-    assert {"a1", "a8", "b2", "b5"} <= labels
-    assert "Eq. 13 alone misses it" in note
+    titles = [a.text for a in fig.layout.annotations]
+    assert [t.split("Fig. ")[-1].rstrip(")</b>") for t in titles] == ["16", "17", "18", "20", "21",
+                                                                       "22"]
+    labels = {t for tr in fig.data if tr.text is not None for t in tr.text}
+    assert {"a1", "a8", "b2", "b5", "(a3, b3)"} <= labels
+    assert "reproduces the desired loop" in note and "not an inverse" in note
 
 
 def test_zero_slope_inverse_is_a_message_not_a_crash():

@@ -87,7 +87,7 @@ def test_ill_conditioned_example_warns_and_maps(open_tab):
     assert any(t.startswith("Inverse") for t in figure_titles(page))
     tab(page, "Mapping (z-y)")
     page.wait_for_function("() => Array.from(document.querySelectorAll('.js-plotly-plot'))"
-                           ".some(d => (d.layout.title.text || '').startsWith('Singularity-free'))",
+                           ".some(d => (d.layout.title.text || '').startsWith('Ill-conditioned hysteresis'))",
                            timeout=20_000)
     page.get_by_text("reproduces the desired loop").first.wait_for()
     labels = page.evaluate("() => Array.from(document.querySelectorAll('.js-plotly-plot'))"
