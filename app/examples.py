@@ -19,7 +19,7 @@ from pihyst.data import column, read_table
 from pihyst.experiments import Cancelled, Context, get_experiment
 
 from .server import EXAMPLES, REPO
-from .session import SessionStore
+from .session import SessionStore, json_ready
 
 ACTUATOR = {"load_kg": 0.0, "noise_um": 0.003}
 
@@ -36,15 +36,16 @@ def _base(name: str, description: str, model, *, n_play: int, n_deadzone: int,
 
 
 def _identification():
-    ctx = Context(get_experiment("identification"), Cancelled(None))
+    """The identification (Fig. 10) and the rate identification (Fig. 11) on the bench."""
+    ctx = Context(get_experiment("rate-identification"), Cancelled(None))
     fit = ctx.fit
     x, z, win = ctx.records["identification"]
-    return fit, x[: win.stop], z[: win.stop], win.start, ctx.spec.actuator.dt
+    return fit, ctx.rate_fit, x[: win.stop], z[: win.stop], win.start, ctx.spec.actuator.dt
 
 
 def sessions() -> list[dict]:
     """The example session documents."""
-    fit, x, z, skip, dt = _identification()
+    fit, rate_fit, x, z, skip, dt = _identification()
     sine10 = {"waveform": "sine", "amplitude": 12.5, "offset": 1.25, "frequency_hz": 10.0,
               "cycles": 2}
     out = [
@@ -55,8 +56,11 @@ def sessions() -> list[dict]:
     ]
     micron = _base("micron-10hz", "10 Hz Micron-like tuning: the identification record of the "
                    "simulated bench loaded beside its fitted model; tune the sliders against the "
-                   "measured loop and residual.", fit.model, n_play=10, n_deadzone=4,
-                   excitation=sine10)
+                   "measured loop and residual. The rate-dependent model identified from "
+                   "25-750 um/s triangles (Fig. 11) is one click away in the Rate tab.",
+                   fit.model, n_play=10, n_deadzone=4, excitation=sine10)
+    micron["rate_fit"] = json_ready(rate_fit.summary())
+    micron["rate_model"] = rate_fit.model.to_dict()
     micron["data"] = {"name": "simulated 10 Hz identification record", "source": "actuator",
                       "input_column": "x = volts * gain", "output_column": "displacement",
                       "dt": dt, "skip": skip, "lag": fit.lag, "x": x.tolist(), "z": z.tolist()}

@@ -150,6 +150,20 @@ def validate(doc: Any) -> dict:
     return out
 
 
+def json_ready(obj):
+    """A JSON-ready copy: numpy arrays and scalars to lists and numbers, NaN and infinities to
+    ``None`` (session files are strict JSON)."""
+    if isinstance(obj, dict):
+        return {str(k): json_ready(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_ready(v) for v in obj]
+    if hasattr(obj, "tolist"):  # numpy arrays and scalars
+        return json_ready(obj.tolist())
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    return obj
+
+
 def stamp(doc: dict) -> dict:
     """A copy with ``format``, ``version`` and ``saved_at`` set for writing."""
     out = dict(doc)

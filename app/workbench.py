@@ -31,7 +31,7 @@ from pihyst.data import MAX_BYTES, column, read_table
 from pihyst.experiments import Cancelled, Context, get_experiment, list_experiments
 
 from . import figures, views
-from .session import WAVEFORMS, SessionError, SessionStore
+from .session import WAVEFORMS, SessionError, SessionStore, json_ready
 from .session import loads as session_loads
 from .session import validate as session_validate
 
@@ -61,23 +61,6 @@ class View:
     plot: Any = None
     note: Any = None
     last_key: str | None = None
-
-
-def _plain(obj):
-    """JSON-ready copy: numpy scalars to floats, NaN and infinities to ``None``."""
-    if isinstance(obj, dict):
-        return {str(k): _plain(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_plain(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _plain(obj.tolist())
-    if isinstance(obj, (bool, np.bool_)):
-        return bool(obj)
-    if isinstance(obj, (int, np.integer)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        return float(obj) if np.isfinite(obj) else None
-    return obj
 
 
 def _key(doc: dict, keys: tuple[str, ...]) -> str:
@@ -916,7 +899,7 @@ class Workbench:
         if table is None or len(table) == 0:
             return ""
         cols = [c for c in table.columns if c not in ("experiment",)]
-        return "Partial results:\n\n" + figures.table_markdown(_plain(table.to_dict("records")), cols)
+        return "Partial results:\n\n" + figures.table_markdown(json_ready(table.to_dict("records")), cols)
 
     def _keep_result(self, result) -> None:
         traces = {}
@@ -927,9 +910,9 @@ class Workbench:
         entry = {
             "name": result.spec.name, "status": "done",
             "finished_at": time.strftime("%Y-%m-%d %H:%M:%S"),
-            "spec": _plain(result.spec.to_dict()),
-            "table": _plain(result.table.to_dict("records")),
-            "info": _plain(result.info),
+            "spec": json_ready(result.spec.to_dict()),
+            "table": json_ready(result.table.to_dict("records")),
+            "info": json_ready(result.info),
             "figure": json.loads(result.figure().to_json()),
             "traces": traces,
         }
@@ -937,7 +920,7 @@ class Workbench:
         with self.lock:
             self.doc.setdefault("experiments", []).append(entry)
             if rate is not None:
-                self.doc["rate_fit"] = _plain({
+                self.doc["rate_fit"] = json_ready({
                     "n_play": len(rate["c"]), "rates": rate["rates_um_s"],
                     "slopes_per_rate": rate["slopes"], "intercepts": rate["intercepts"],
                     "coefficients": rate["c"], "r_squared": rate["r2"]})
@@ -961,7 +944,7 @@ class Workbench:
         finally:
             note.remove()
         with self.lock:
-            self.doc["rate_fit"] = _plain(rf.summary())
+            self.doc["rate_fit"] = json_ready(rf.summary())
             self.doc["rate_model"] = rf.model.to_dict()
             self.results_rev += 1
         self.r_use.disabled = False

@@ -9,7 +9,7 @@ import pytest
 
 import pihyst
 from app import figures, session, views
-from app.workbench import _plain
+from app.session import json_ready
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -89,6 +89,6 @@ def test_decimate_keeps_ends_and_bounds_size():
     assert d[0] == 0 and d[-1] == 10_000 and d.size <= 1002 and d.dtype == np.float32
 
 
-def test_plain_makes_results_json_ready():
-    out = _plain({"a": np.float64(np.nan), "b": [np.int64(3), np.inf], "c": np.array([1.0, 2.0])})
+def test_json_ready_makes_results_json_ready():
+    out = json_ready({"a": np.float64(np.nan), "b": [np.int64(3), np.inf], "c": np.array([1.0, 2.0])})
     assert out == {"a": None, "b": [3, None], "c": [1.0, 2.0]}
