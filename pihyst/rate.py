@@ -61,6 +61,10 @@ __all__ = [
 ]
 
 
+#: The ways :func:`fit_rate` finds ``W_hat`` and ``c``.
+RATE_FIT_METHODS = ("lines", "joint")
+
+
 def _check_v_max(v_max) -> float:
     if isinstance(v_max, bool) or not isinstance(v_max, (int, float, np.floating, np.integer)):
         raise ModelValidationError(f"`v_max` must be a positive number (or inf); got {v_max!r}")
@@ -477,11 +481,13 @@ class RateFitResult:
     """What :func:`fit_rate` returns: the model, the per-rate slopes and the lines (Fig. 11).
 
     ``slopes_per_rate[k, i]`` is ``W_hi`` identified on record ``k`` at rate ``rates[k]``;
-    ``intercepts`` (``W_hat_i``) and ``coefficients`` (``c_i``) are the straight lines of eq. 17,
-    ``r_squared[i]`` the fraction of the per-rate variation of ``W_hi`` the line explains
-    (1 when the slope does not vary and the line is exact). ``record_rmse[k]`` is the output
-    rmse of the model frozen at ``rates[k]`` on record ``k``, ``line_rmse[k]`` that of the
-    fitted rate-dependent model.
+    ``intercepts`` (``W_hat_i``) and ``coefficients`` (``c_i``) are the straight lines of eq. 17
+    through them (Fig. 11), ``r_squared[i]`` the fraction of the per-rate variation of ``W_hi``
+    the line explains (1 when the slope does not vary and the line is exact). With
+    ``method="lines"`` the model's ``W_hat`` and ``c`` are those lines; with ``"joint"`` they
+    come from the joint fit (``model.W_hat``, ``model.c``) and the lines stay for Fig. 11.
+    ``record_rmse[k]`` is the output rmse of the per-record slopes on record ``k``,
+    ``line_rmse[k]`` that of the returned rate-dependent model.
     """
 
     model: RateDependentPI
@@ -495,6 +501,7 @@ class RateFitResult:
     positive: bool
     lag: int
     skip: int
+    method: str = "lines"
 
     def line(self, v) -> np.ndarray:
         """The fitted slopes ``W_hat + c v`` at rates ``v`` (rows), for drawing Fig. 11."""
@@ -515,6 +522,9 @@ class RateFitResult:
             "record_rmse": self.record_rmse.tolist(),
             "line_rmse": self.line_rmse.tolist(),
             "positive": self.positive,
+            "method": self.method,
+            "model_W_hat": self.model.W_hat.tolist(),
+            "model_c": self.model.c.tolist(),
             "lag_samples": self.lag,
             "skip_samples": self.skip,
             "well_conditioned": self.model.is_well_conditioned,
@@ -531,16 +541,20 @@ class RateFitResult:
             f"rate-dependent modified PI, {m.n_play} play + {m.n_deadzone} dead-zone operators, "
             f"{self.rates.size} records at {self.rates.min():.4g}-{self.rates.max():.4g} {ru}"
             f" (v_max {m.v_max:.4g} {ru})" + (", slopes kept positive" if self.positive else ""),
-            f"{'i':>3} {'r_i':>10} {'W_hat_i':>11} {'c_i':>12} {'R^2':>8} {'spread':>9}",
+            "per-rate lines (Fig. 11)" + ("" if self.method == "lines" else
+                                            "; model from the joint fit in the last two columns"),
+            f"{'i':>3} {'r_i':>10} {'W_hat_i':>11} {'c_i':>12} {'R^2':>8} {'spread':>9}"
+            + ("" if self.method == "lines" else f" {'model W_hat':>11} {'model c':>12}"),
         ]
         # A slope that hardly moves with rate has a low R^2 and a small spread (max - min).
         spread = np.ptp(self.slopes_per_rate, axis=0)
         for i in range(m.n_play):
+            joint = "" if self.method == "lines" else f" {m.W_hat[i]:>11.5g} {m.c[i]:>12.4e}"
             lines.append(
                 f"{i:>3} {m.r[i]:>10.4g} {self.intercepts[i]:>11.5g} {self.coefficients[i]:>12.4e} "
-                f"{self.r_squared[i]:>8.4f} {spread[i]:>9.3g}"
+                f"{self.r_squared[i]:>8.4f} {spread[i]:>9.3g}{joint}"
             )
-        lines.append(f"{'rate':>10} {'rmse at rate':>14} {'rmse on line':>14}  ({m.output_unit})")
+        lines.append(f"{'rate':>10} {'rmse at rate':>14} {'rmse of model':>14}  ({m.output_unit})")
         for v, e1, e2 in zip(self.rates, self.record_rmse, self.line_rmse, strict=True):
             lines.append(f"{v:>10.4g} {e1:>14.4g} {e2:>14.4g}")
         return "\n".join(lines)
@@ -598,6 +612,7 @@ def fit_rate(
     positive: bool = True,
     eps: float = 1e-3,
     v_max: float | None = None,
+    method: str = "lines",
     input_unit: str | None = None,
     output_unit: str | None = None,
 ) -> RateFitResult:
@@ -625,6 +640,24 @@ def fit_rate(
         ``eps`` times the records' mean gain, so every slope stays positive over ``[0, v_max]``
         and the inverse exists; ``False`` gives plain least-squares lines.
     v_max : top of the rate range (default: the largest record rate).
+    method : how the model's ``W_hat`` and ``c`` are found.
+
+        ``"lines"`` (the chapter's section 4.2): slopes per record, then a straight line per
+        slope against the record rates (Fig. 11).
+
+        ``"joint"``: one linear least-squares fit of ``(W_hat, c)`` over all records at
+        once, on the same equation error as the per-record fits but with each sample's own
+        input rate ``v(k) = |x(k) - x(k-1)| / T`` (clipped to ``v_max``): the play part
+        ``sum_i W_i(v(k)) (H_i - H_{i+1})`` with ``W_i(v) = W_hat_i + c_i v`` (eq. 17-18) is
+        linear in ``(W_hat, c)``. Parametrised by the slopes at zero rate and at ``v_max``,
+        ``positive`` bounds both ends, so the positivity bound acts inside the fit instead
+        of on lines drawn through per-rate estimates. Every record weighs the same. It fits
+        the model that the controller runs (slopes that follow the instantaneous rate,
+        including the reversals and the ramp of each record), where the lines fit the
+        per-rate slopes. The records can be any signals, not only constant-rate ones.
+
+        Either way, ``slopes_per_rate``, ``intercepts``, ``coefficients`` and ``r_squared``
+        of the result are the per-record slopes and their lines (Fig. 11).
 
     Returns
     -------
@@ -653,6 +686,8 @@ def fit_rate(
             raise PihystError(f"`{name}` must be a non-negative number of samples; got {v!r}")
     if not (np.isfinite(eps) and eps > 0):
         raise PihystError(f"`eps` must be a positive number; got {eps}")
+    if method not in RATE_FIT_METHODS:
+        raise PihystError(f"`method` must be one of {RATE_FIT_METHODS}; got {method!r}")
     lag, skip = int(lag), int(skip)
     # The model validates r, d, ws (and the saturation inverse needs positive slopes).
     probe = ModifiedPI(r=r, w=np.ones(len(np.atleast_1d(r))), d=d, ws=ws, dt=dt,
@@ -670,7 +705,7 @@ def fit_rate(
         raise DataError(f"fitting lines against rate needs records at 2 or more rates; got {len(parsed)}")
 
     n = r.size
-    rate_list, slopes, gains, aligned = [], [], [], []
+    rate_list, slopes, gains, aligned, regressions = [], [], [], [], []
     for k, (x, z, v) in enumerate(parsed):
         xa, za = x[: x.size - lag], z[lag:]
         if xa.size - skip < 2 * n:
@@ -700,6 +735,7 @@ def fit_rate(
         slopes.append(W)
         gains.append(float(np.ptp(za[skip:])) / max(travel, 1e-300))
         aligned.append((xa, za, v))
+        regressions.append((Q, target, xa))
     rates_arr = np.array(rate_list)
     S = np.array(slopes)
     if np.ptp(rates_arr) <= 0:
@@ -707,7 +743,8 @@ def fit_rate(
     top = float(rates_arr.max()) if v_max is None else _check_v_max(v_max)
     if not np.isfinite(top):
         raise PihystError(f"`v_max` must be finite for a fitted model; got {v_max!r}")
-    intercepts, coefs = _fit_lines(rates_arr, S, top, eps * float(np.mean(gains)) if positive else None)
+    lower = eps * float(np.mean(gains)) if positive else None
+    intercepts, coefs = _fit_lines(rates_arr, S, top, lower)
     fitted = intercepts + coefs * rates_arr[:, None]
     ss_res = np.sum((S - fitted) ** 2, axis=0)
     ss_tot = np.sum((S - S.mean(axis=0)) ** 2, axis=0)
@@ -715,11 +752,14 @@ def fit_rate(
     exact = ss_res <= (1e-12 * scale) ** 2 * rates_arr.size
     with np.errstate(divide="ignore", invalid="ignore"):
         r2 = np.where(exact, 1.0, 1.0 - ss_res / ss_tot)
+    W_hat, c = (intercepts, coefs)
+    if method == "joint":
+        W_hat, c = _fit_joint(regressions, r, skip, dt, top, lower)
     model = RateDependentPI(
-        r=r, w=np.diff(intercepts, prepend=0.0), y0=pick(y0, "y0", np.zeros(n)), d=d, ws=ws,
+        r=r, w=np.diff(W_hat, prepend=0.0), y0=pick(y0, "y0", np.zeros(n)), d=d, ws=ws,
         dt=dt, x_offset=x_off, z_offset=z_off,
         input_unit=pick(input_unit, "input_unit", "um"),
-        output_unit=pick(output_unit, "output_unit", "um"), c=coefs, v_max=top,
+        output_unit=pick(output_unit, "output_unit", "um"), c=c, v_max=top,
     )
     record_rmse, line_rmse = [], []
     for (xa, za, _), W in zip(aligned, S, strict=True):
@@ -731,8 +771,32 @@ def fit_rate(
     return RateFitResult(
         model=model, rates=rates_arr, slopes_per_rate=S, intercepts=intercepts,
         coefficients=coefs, r_squared=r2, record_rmse=np.array(record_rmse),
-        line_rmse=np.array(line_rmse), positive=positive, lag=lag, skip=skip,
+        line_rmse=np.array(line_rmse), positive=positive, lag=lag, skip=skip, method=method,
     )
+
+
+def _fit_joint(regressions, r: np.ndarray, skip: int, dt: float, top: float, lower: float | None):
+    """``(W_hat, c)`` of eq. 17 by one least-squares fit over all records (``method="joint"``).
+
+    Each record contributes the rows ``[Q (1 - v/top), Q v/top]`` (``Q`` its play-difference
+    regressors, ``v`` its per-sample input rate, clipped to ``top``) against its
+    saturation-inverse target, divided by the square root of its length so every record
+    weighs the same; the unknowns are the slopes at zero rate and at ``top``.
+    """
+    n = r.size
+    rows, rhs = [], []
+    for Q, target, xa in regressions:
+        v = rate_kernels._reference_rates(xa, np.nan, dt, top)[skip:]
+        a = (v / top)[:, None]
+        scale = 1.0 / math.sqrt(target.size)
+        rows.append(np.hstack([Q * (1.0 - a), Q * a]) * scale)
+        rhs.append(target * scale)
+    A, b = np.vstack(rows), np.concatenate(rhs)
+    if lower is None:
+        ends, *_ = np.linalg.lstsq(A, b, rcond=None)
+    else:
+        ends = lsq_linear(A, b, bounds=(lower, np.inf), method="bvls").x
+    return ends[:n], (ends[n:] - ends[:n]) / top
 
 
 def _fit_lines(v: np.ndarray, S: np.ndarray, top: float, lower: float | None):

@@ -11,7 +11,13 @@ import pytest
 
 from pihyst import modelfile
 from pihyst import rate_kernels as rk
-from pihyst.errors import DataError, IllConditionedError, ModelFileError, ModelValidationError
+from pihyst.errors import (
+    DataError,
+    IllConditionedError,
+    ModelFileError,
+    ModelValidationError,
+    PihystError,
+)
 from pihyst.model import ModifiedPI
 from pihyst.operators import thresholds_uniform
 from pihyst.rate import InverseRateDependentPI, RateDependentPI, fit_rate, record_rate
@@ -343,6 +349,31 @@ def test_fit_rate_recovers_a_known_model():
     res2 = fit_rate([{"x": x, "z": z, "rate": v} for (x, z), v in zip(records, RATES, strict=True)],
                     base=base)
     np.testing.assert_allclose(res2.coefficients, m.c, atol=1e-12)
+
+
+def test_fit_rate_joint_uses_each_samples_rate():
+    """The joint fit recovers a model from records whose rate varies within each record
+    (sinusoids), where per-record lines cannot; on constant-rate records both are exact."""
+    m = realistic_model()
+    t = np.arange(3000) * DT
+    sines = [6.5 - 6.5 * np.cos(2 * np.pi * f * t) for f in (2.0, 9.0, 17.0)]
+    records = [(x, m(x)) for x in sines]
+    joint = fit_rate(records, r=m.r, d=m.d, ws=m.ws, method="joint", v_max=800.0)
+    assert joint.method == "joint"
+    np.testing.assert_allclose(joint.model.W_hat, m.W_hat, atol=1e-9)
+    np.testing.assert_allclose(joint.model.c, m.c, atol=1e-12)
+    assert np.all(joint.line_rmse < 1e-9)
+    lines = fit_rate(records, r=m.r, d=m.d, ws=m.ws, v_max=800.0)
+    assert np.all(lines.line_rmse > 1e-3)
+    # The Fig. 11 figures are the per-record slopes and their lines for both methods.
+    np.testing.assert_allclose(joint.slopes_per_rate, lines.slopes_per_rate)
+    np.testing.assert_allclose(joint.intercepts, lines.intercepts)
+    tri = [(x, m(x)) for x in (triangle(v, amplitude=12.5) for v in RATES)]
+    res = fit_rate(tri, r=m.r, d=m.d, ws=m.ws, method="joint")
+    np.testing.assert_allclose(res.model.c, m.c, atol=1e-12)
+    assert "joint" in res.report() and res.summary()["method"] == "joint"
+    with pytest.raises(PihystError, match="'sideways'"):
+        fit_rate(tri, r=m.r, d=m.d, ws=m.ws, method="sideways")
 
 
 def test_fit_rate_keeps_slopes_positive_over_the_rate_range():
