@@ -47,6 +47,7 @@ __all__ = [
     "diagnose",
     "export_c_header",
     "map_reference",
+    "plan_turns",
     "play_part",
     "transformed_slopes",
     "transformed_weights",
@@ -298,14 +299,16 @@ class Breakpoints:
 
 
 @njit(cache=True, fastmath=False)
-def _map_kernel(y, m1, D, has_mirror, band, st, out):
+def _map_kernel(y, turns, m1, D, has_mirror, band, st, out):
     """Table 3 driven by the reconstructed Table 4 (MATH.md section 5); ``st`` updated in place.
 
     ``m1 = phi(x1)`` (the loading curve's minimum), ``D = phi2(x2) - phi(x2)``; ``band`` is the
     dead band of the direction flag C (eq. 33) and the tolerance of the threshold tests.
     State: phase (0 mirror, 1 direct), sigma (input direction of the branch), f (1 on the first
     pass, 2 on the loop), the branch anchor (ya, za), K of ``z = y + K``, the running extreme
-    of y, and the y at which the input turns while rising and while falling.
+    of y, and the y at which the input turns while rising and while falling. ``turns[k]``,
+    when not NaN, is where the input turns in the swing that contains sample k (planned from
+    the whole desired trajectory, :func:`plan_turns`); NaN uses the turns learned so far.
     """
     phase = st[0]
     sigma = st[1]
@@ -343,7 +346,9 @@ def _map_kernel(y, m1, D, has_mirror, band, st, out):
                     yc = y_end  # beyond this branch's reach: the nearest reachable output
                 zk = za + ya - yc
                 break
-            turn = turn_up if sigma > 0.0 else turn_down
+            turn = turns[k]
+            if np.isnan(turn):
+                turn = turn_up if sigma > 0.0 else turn_down
             if has_mirror and sigma * (yk - turn) >= -band:
                 # the input turns at this sample: anchor the next branch here (Masing rule)
                 zk = yk + K
@@ -384,7 +389,7 @@ def _map_kernel(y, m1, D, has_mirror, band, st, out):
     st[8] = turn_down
 
 
-def map_reference(y, m1, D, has_mirror, band, st):
+def map_reference(y, turns, m1, D, has_mirror, band, st):
     """Plain-Python loop of the z-y map, the reference the kernel is tested against.
 
     Written after the table of MATH.md section 5, with the states (A, B) = (half of the loop,
@@ -392,7 +397,7 @@ def map_reference(y, m1, D, has_mirror, band, st):
     """
     phase, sigma, f, ya, za, K, yx, turn_up, turn_down = (float(v) for v in st[:_STATE_SIZE])
     z = []
-    for yk in np.asarray(y, dtype=float):
+    for yk, planned in zip(np.asarray(y, dtype=float), np.asarray(turns, dtype=float), strict=True):
         while True:
             rising_input = sigma > 0
             if phase == _MIRROR:
@@ -408,7 +413,7 @@ def map_reference(y, m1, D, has_mirror, band, st):
                 yc = max(yk, y_end) if rising_input else min(yk, y_end)
                 z.append(-yc + ya + za)
                 break
-            turn = turn_up if rising_input else turn_down
+            turn = planned if not np.isnan(planned) else (turn_up if rising_input else turn_down)
             if has_mirror and (yk >= turn - band if rising_input else yk <= turn + band):
                 ya, za = yk, yk + K
                 sigma, f, phase, yx = -sigma, 2.0, _MIRROR, yk
@@ -427,6 +432,56 @@ def map_reference(y, m1, D, has_mirror, band, st):
             z.append(yk + K)
             break
     return np.array(z), np.array([phase, sigma, f, ya, za, K, yx, turn_up, turn_down])
+
+
+def plan_turns(y, *, mirror_depth: float, band: float = 0.0) -> np.ndarray:
+    """Where the input has to turn, per sample, for a desired play-output trajectory ``y``.
+
+    After an input turn ``y`` keeps moving by the mirror depth ``2 |phi(x1)|`` (the mirror
+    segment), so a swing of ``y`` that ends at an extreme ``Y`` needs the input to turn when
+    ``y`` reaches ``Y -+ mirror_depth``. Extremes are found with the dead band ``band``; the
+    last swing, which does not end inside ``y``, gets ``+-inf`` (no turn). ``y``
+    starts from the de-energised state: a first dip no deeper than ``phi(x1)`` is the loading
+    curve's own minimum (Fig. 16), not a turn.
+
+    Raises
+    ------
+    IllConditionedError
+        When a swing is smaller than the mirror depth (a minor loop inside the turn region): no
+        input turn of the model produces it, and the mapping does not apply.
+    """
+    y = _signal(y)
+    out = np.full(y.size, np.nan)
+    if y.size == 0:
+        return out
+    start, ext, direction = 0, 0, 0.0
+    prev_extreme = y[0]
+    for k in range(1, y.size):
+        if direction == 0.0:
+            if abs(y[k] - y[0]) > band:
+                direction = 1.0 if y[k] > y[0] else -1.0
+                ext = k
+            continue
+        if direction * (y[k] - y[ext]) > 0:
+            ext = k
+        elif direction * (y[ext] - y[k]) > band:
+            swing = direction * (y[ext] - prev_extreme)
+            if start == 0 and direction < 0 and swing <= mirror_depth / 2 + band:
+                start, prev_extreme, direction = ext + 1, y[ext], 1.0
+                ext = k
+                continue
+            if swing < mirror_depth - band:
+                raise IllConditionedError(
+                    f"the desired trajectory has a swing of {swing:.4g} (ending at sample {ext}) smaller "
+                    f"than the mirror depth 2|phi(x1)| = {mirror_depth:.4g}: no input turn of the model "
+                    "produces it, so the mapping does not apply; use the exact inverse"
+                )
+            out[start : ext + 1] = y[ext] - direction * mirror_depth
+            start, prev_extreme, direction = ext + 1, y[ext], -direction
+            ext = k
+    if direction != 0.0:
+        out[start:] = direction * np.inf  # the last swing does not turn within the trajectory
+    return out
 
 
 # --------------------------------------------------------------------------------------------
@@ -621,29 +676,48 @@ class SingularityFreePI:
         """``y = S^{-1}[desired - z_offset]``: the play output that gives the desired output (eq. 13)."""
         return saturation(_signal(desired) - self.model.z_offset, *self._sat_inverse)
 
-    def transform(self, y, state=None) -> tuple[np.ndarray, np.ndarray]:
-        """The z-y map (Table 3) of a play-output trajectory ``y``; returns ``(z, state)``."""
+    def transform(self, y, state=None, *, plan: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """The z-y map (Table 3) of a play-output trajectory ``y``; returns ``(z, state)``.
+
+        ``plan=True`` takes the input turns from the whole trajectory (:func:`plan_turns`)
+        instead of learning them from the previous loop.
+        """
         st, s2 = self._split(state)
         y = _signal(y)
         z = np.empty_like(y)
-        _map_kernel(y, *self._consts, st, z)
+        _map_kernel(y, self._turns(y, plan), *self._consts, st, z)
         return z, np.concatenate([st, s2])
 
-    def run(self, desired, state=None) -> tuple[np.ndarray, np.ndarray]:
+    def run(self, desired, state=None, *, plan: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """Controller input ``x`` for a desired output trajectory; returns ``(x, state)``.
 
         Running in chunks, passing each returned state on, equals one call on the whole signal.
+        ``plan=True`` (a feedforward controller that knows the whole desired trajectory) takes
+        the input turns from the trajectory's own extremes, :func:`plan_turns`: the mapping then
+        holds for any sequence of swings larger than the mirror depth ``2 |phi(x1)|``, whatever
+        their amplitudes.
         """
         st, s2 = self._split(state)
         y = self.desired_play_output(desired)
         z = np.empty_like(y)
-        _map_kernel(y, *self._consts, st, z)
+        _map_kernel(y, self._turns(y, plan), *self._consts, st, z)
         x, s2 = self._inverse2.run(z, s2)
         return x, np.concatenate([st, s2])
 
-    def __call__(self, desired) -> np.ndarray:
+    def __call__(self, desired, *, plan: bool = False) -> np.ndarray:
         """Controller input for a whole desired trajectory, from the initial state."""
-        return self.run(desired)[0]
+        return self.run(desired, plan=plan)[0]
+
+    @property
+    def mirror_depth(self) -> float:
+        """``2 |phi(x1)|``: how far y keeps moving after the input turns (0 without a negative slope)."""
+        return -2.0 * self._consts[0]
+
+    def _turns(self, y: np.ndarray, plan: bool) -> np.ndarray:
+        if not plan:
+            return np.full(y.size, np.nan)
+        m1, _, has_mirror, band = self._consts
+        return plan_turns(y, mirror_depth=-2.0 * m1, band=band) if has_mirror else np.full(y.size, np.nan)
 
     def to_dict(self) -> dict:
         """The model-file representation (kind ``singularity-free-pi``)."""

@@ -1,5 +1,6 @@
 """Singularity-free domain (chapter section 6-7): diagnosis, eq. 23, Table 3/4 map, controller."""
 
+import itertools
 import shutil
 import subprocess
 
@@ -219,10 +220,11 @@ def test_map_kernel_matches_reference_loop(rng):
         sf = SingularityFreePI(m, x_max=x_max)
         y = m(x)
         st = sf.initial_state()[:9]
-        z_ref, st_ref = map_reference(y, *sf._consts, st)
+        nan = np.full(y.size, np.nan)
+        z_ref, st_ref = map_reference(y, nan, *sf._consts, st)
         z = np.empty_like(y)
         st_k = st.copy()
-        _map_kernel(y, *sf._consts, st_k, z)
+        _map_kernel(y, nan, *sf._consts, st_k, z)
         np.testing.assert_allclose(z, z_ref, rtol=0, atol=1e-12)
         np.testing.assert_allclose(st_k, st_ref, rtol=0, atol=1e-12)
 
@@ -334,3 +336,28 @@ def test_c_export_matches_python(tmp_path, rng):
         assert np.max(np.abs(got[:, 0] - x_py)) <= 1e-9
         assert np.max(np.abs(got[:, 1] - m(x_py))) <= 1e-9
         assert np.max(np.abs(got[:, 1] - target)[n:]) <= 1e-9 * np.ptp(target)
+
+
+def test_planned_turns_handle_amplitude_changes(rng):
+    """A feedforward controller knows the whole trajectory: with the input turns planned from its
+    extremes the mapping holds for swings of any amplitude (but not for tiny minor loops)."""
+    m = chapter_model()
+    pts = [0.0, 10.0, 3.0, 14.0, 0.5, 8.0, 1.0, 12.0, 2.0]
+    x = np.concatenate([np.linspace(a, b, 60, endpoint=False) for a, b in itertools.pairwise(pts)])
+    y = m(x)
+    sf = SingularityFreePI(m, x_max=10.0)
+    assert np.abs(m(sf(y, plan=True)) - y).max() < 1e-9 * np.ptp(y)
+    assert np.abs(m(sf(y)) - y).max() > 0.01 * np.ptp(y)
+    worst = 0.0
+    for _ in range(40):
+        m, x2 = random_pattern_model(rng)
+        pts = np.cumsum(rng.uniform(2 * x2 + 0.2, 2 * x2 + 6, 10) * np.resize([1, -1], 10)) + 20
+        x = np.concatenate([np.linspace(a, b, int(rng.integers(20, 80)), endpoint=False)
+                            for a, b in itertools.pairwise(np.r_[0.0, pts])])
+        y = m(x)
+        sf = SingularityFreePI(m, x_max=float(pts[0]))
+        worst = max(worst, np.abs(m(sf(y, plan=True)) - y).max() / np.ptp(y))
+    assert worst < 1e-9
+    tiny = np.r_[np.linspace(0, 5, 50), np.linspace(5, 4.9, 3), np.linspace(4.9, 8, 30)]
+    with pytest.raises(IllConditionedError, match="smaller than the mirror depth"):
+        SingularityFreePI(chapter_model(), x_max=10.0)(tiny, plan=True)
