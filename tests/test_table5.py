@@ -1,0 +1,44 @@
+"""Chapter Table 5 on the simulated heavy-load actuator (pihyst.table5)."""
+
+import numpy as np
+import pytest
+
+from pihyst.experiments import get_experiment, list_experiments, run_experiment, spec_from_dict
+from pihyst.table5 import LinearMotion, table5_comparison
+
+
+def test_linear_motion_is_deterministic_non_periodic_and_bounded():
+    sig = LinearMotion()
+    t = np.arange(5000) * 1e-3
+    z = sig(t)
+    np.testing.assert_array_equal(z, LinearMotion()(t))
+    assert z[0] == 1.25 and z.min() >= 1.25 and z.max() <= 13.75
+    rates = np.abs(np.diff(z)) / 1e-3
+    assert rates.max() <= 250.0 + 1e-9 and len(np.unique(np.round(rates[rates > 1], 6))) > 5
+    turns = np.flatnonzero(np.diff(np.sign(np.diff(z))) != 0)
+    assert np.ptp(z[turns]) > 5.0  # the amplitude changes
+    with pytest.raises(ValueError, match="min_swing_um"):
+        LinearMotion(min_swing_um=20.0)
+
+
+def test_table5_is_registered_and_round_trips():
+    assert "table5" in list_experiments()
+    spec = get_experiment("table5")
+    assert spec.controllers == ("without mapping", "with mapping", "exact inverse")
+    assert spec_from_dict(spec.to_dict()) == spec
+
+
+def test_table5_singularity_aware_inverses_beat_eq13():
+    spec = get_experiment("table5").replace(duration_s=1.0, repeats=1)
+    result = run_experiment(spec)
+    assert result.info["identification"]["slopes"][0] < 0  # identified at speed: negative first slope
+    comp = table5_comparison(result)
+    assert list(comp["controller"]) == ["without mapping", "with mapping", "exact inverse"] * 2
+    assert set(comp["signal"]) == {"triangle 200 um/s", "non-periodic linear motion"}
+    for signal, rows in comp.groupby("signal"):
+        rows = rows.set_index("controller")
+        assert rows.loc["with mapping", "rmse_reduction_pct"] > 30, signal
+        assert rows.loc["exact inverse", "rmse_reduction_pct"] > 30, signal
+    linear = comp[comp["signal"] == "non-periodic linear motion"].set_index("controller")
+    assert "does not apply" in linear.loc["with mapping", "note"]
+    assert comp["chapter_rmse_um"].iloc[0] == 0.2580
