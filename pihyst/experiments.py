@@ -284,6 +284,10 @@ class RateIdentificationSpec:
     model (seed 0, per-record output rmse: joint 0.041-0.149 um, lines 0.048-0.231 um,
     per-record slopes 0.037-0.148 um), the positivity bound then acting inside the fit
     rather than on lines drawn through per-rate estimates.
+    ``inverse_rate`` is the rate the ``rate-dependent`` controller drives its inverse with
+    (:class:`pihyst.controllers.RateDependent`): ``"predicted"`` (default), the rate of a
+    first desired-rate pass's command, estimates the input rate that eq. 16 and the
+    identification use; ``"desired"`` is the desired trajectory's rate.
     """
 
     rates_um_s: tuple[float, ...] = (25.0, 100.0, 200.0, 300.0, 400.0, 500.0, 600.0, 750.0)
@@ -292,6 +296,7 @@ class RateIdentificationSpec:
     min_duration_s: float = 0.5
     lead_in_periods: int = 1
     method: str = "joint"
+    inverse_rate: str = "predicted"
 
     def __post_init__(self) -> None:
         rates = tuple(float(v) for v in self.rates_um_s)
@@ -304,6 +309,10 @@ class RateIdentificationSpec:
         _finite("min_duration_s", self.min_duration_s, positive=True)
         if self.method not in ("lines", "joint"):
             raise ExperimentError(f'`method` must be "lines" or "joint"; got {self.method!r}')
+        if self.inverse_rate not in _ctl.INVERSE_RATES:
+            raise ExperimentError(
+                f"`inverse_rate` must be one of {_ctl.INVERSE_RATES}; got {self.inverse_rate!r}"
+            )
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -452,7 +461,7 @@ class _ControllerEntry:
 
 _CONTROLLERS: dict[str, _ControllerEntry] = {}
 _EXPERIMENTS: dict[str, tuple[Callable[[], ExperimentSpec], str]] = {}
-_PLUGINS = ("pihyst.singular",)
+_PLUGINS = ("pihyst.singular", "pihyst.table5")
 
 
 def register_controller(name: str, factory: Callable[[Any], Any], *, requires: Sequence[str] = ()) -> None:
@@ -748,7 +757,11 @@ class ExperimentResult:
         return _figure(self)
 
     def comparison(self) -> pd.DataFrame | None:
-        """The table beside the chapter's numbers (Table 1 only), else ``None``."""
+        """The table beside the chapter's numbers (Table 1 and Table 5), else ``None``."""
+        if self.spec.name == "table5":
+            from .table5 import table5_comparison
+
+            return table5_comparison(self)
         return chapter_comparison(self.table) if self.spec.name == "table1" else None
 
     def save(self, out_dir: str | os.PathLike) -> Path:
@@ -984,7 +997,9 @@ def _rate_independent(ctx: Context):
 
 
 def _rate_dependent(ctx: Context):
-    return _ctl.RateDependent(ctx.rate_model, ctx.gain_um_per_v)
+    return _ctl.RateDependent(
+        ctx.rate_model, ctx.gain_um_per_v, rate=ctx.spec.rate_identification.inverse_rate
+    )
 
 
 register_controller("no-model", _no_model)
