@@ -29,6 +29,7 @@ import numpy as np
 from .errors import PihystError
 
 __all__ = [
+    "INVERSE_RATES",
     "Controller",
     "ControllerError",
     "NoModel",
@@ -137,9 +138,13 @@ class RateIndependent:
         return np.asarray(x_um) / self.gain_um_per_v
 
 
+#: The rates :class:`RateDependent` can drive its inverse with.
+INVERSE_RATES = ("desired", "predicted")
+
+
 @dataclass(frozen=True)
 class RateDependent:
-    """Rate-dependent inverse feedforward (eq. 20-21) driven by the desired trajectory's rate.
+    """Rate-dependent inverse feedforward (eq. 20-21).
 
     Parameters
     ----------
@@ -147,16 +152,29 @@ class RateDependent:
         Rate-dependent forward model (``pihyst.rate``), input in um through the nominal gain.
     gain_um_per_v : float
         The nominal gain the model's input was expressed with.
+    rate : {"desired", "predicted"}
+        The rate the inverse's thresholds and weights are recomputed from every sample.
+        ``"desired"`` (default): the desired trajectory's rate ``|z_d(k) - z_d(k-1)| / T``
+        (:func:`desired_rate`), the chapter's stand-in for the input rate, which is not known
+        before the command is computed. ``"predicted"``: the model's rate is the rate of its
+        *input* (eq. 16), which differs from the desired output's by the local slope of the
+        loop; so a first inverse pass with the desired rate gives a command ``x_1``, and its
+        rate ``|x_1(k) - x_1(k-1)| / T`` drives the second, final pass. Sample k of the result
+        uses ``x_1(k)`` and ``x_1(k-1)`` only, so it stays causal (two inverse states per
+        sample in a real-time loop), and since ``x_1`` does not depend on the final command
+        there is no feedback of the command's own rate (which chatters, see
+        :class:`~pihyst.rate.InverseRateDependentPI`).
 
     Notes
     -----
-    The inverse's thresholds and weights are recomputed every sample from the rate
-    ``v(k) = |z_d(k) - z_d(k-1)| / T`` of the desired trajectory (:func:`desired_rate`): the
-    controller's own output is not known before it is computed.
+    Measured on the default bench (seed 0, steady state, joint rate fit): rmse at 1, 10,
+    19 Hz 0.077, 0.082, 0.128 um with the desired rate, 0.077, 0.081, 0.112 um with the
+    predicted rate; a third pass changes less than 0.003 um.
     """
 
     model: Any
     gain_um_per_v: float
+    rate: str = "desired"
     name: str = "rate-dependent"
     _inverse: Any = field(init=False, repr=False, compare=False)
 
@@ -166,10 +184,14 @@ class RateDependent:
             raise ControllerError(
                 f"`model` must be a RateDependentPI (with .inverse()); got {type(self.model).__name__}"
             )
+        if self.rate not in INVERSE_RATES:
+            raise ControllerError(f"`rate` must be one of {INVERSE_RATES}; got {self.rate!r}")
         object.__setattr__(self, "_inverse", self.model.inverse())
 
     def command(self, desired_um: np.ndarray, dt: float) -> np.ndarray:
         """D/A command for a desired trajectory."""
         z = _desired(desired_um, dt)
         x_um, _ = self._inverse.run(z, rate=desired_rate(z, dt))
+        if self.rate == "predicted":
+            x_um, _ = self._inverse.run(z, rate=self.model.input_rate(x_um))
         return np.asarray(x_um) / self.gain_um_per_v

@@ -11,7 +11,7 @@ import pytest
 
 from pihyst import cli
 from pihyst.background import start
-from pihyst.controllers import NoModel, RateIndependent, desired_rate
+from pihyst.controllers import ControllerError, NoModel, RateDependent, RateIndependent, desired_rate
 from pihyst.errors import PihystError
 from pihyst.experiments import (
     ExperimentCancelled,
@@ -223,8 +223,8 @@ def test_cli_lists_and_runs(capsys, tmp_path):
 
 
 def test_table1_findings_in_steady_state():
-    """The chapter's Table 1 findings that the default bench reproduces (see the closing note
-    for the two that it does not: rate-dependent flatness and the multi-frequency result)."""
+    """The chapter's Table 1 findings that the default bench reproduces, all five of issue 3's
+    Table 1 list (the multi-frequency one, Table 2, does not appear: see the closing note)."""
     pytest.importorskip("pihyst.rate")
     spec = get_experiment("table1").replace(protocols=("steady",), repeats=1)
     t = run_experiment(spec).table.pivot(index="frequency_hz", columns="controller", values="rmse_um")
@@ -233,3 +233,34 @@ def test_table1_findings_in_steady_state():
     assert none[10.0] >= 4 * ri[10.0] and none[10.0] >= 4 * rd[10.0]
     assert ri[19.0] >= 1.5 * ri[10.0]
     assert rd[1.0] < ri[1.0] and rd[19.0] < ri[19.0]
+    assert rd.max() <= 1.6 * rd.min()  # nearly flat across 1-19 Hz
+
+
+def test_rate_dependent_controller_options_are_in_the_spec():
+    spec = get_experiment("table1")
+    assert spec.rate_identification.method == "joint"
+    assert spec.rate_identification.inverse_rate == "predicted"
+    back = spec_from_dict(json.loads(json.dumps(spec.to_dict())))
+    assert back.rate_identification == spec.rate_identification
+    with pytest.raises(ExperimentError, match="'sideways'"):
+        spec.rate_identification.__class__(inverse_rate="sideways")
+    with pytest.raises(ExperimentError, match="'curved'"):
+        spec.rate_identification.__class__(method="curved")
+
+
+def test_predicted_rate_controller_is_causal_and_uses_the_command_rate():
+    from pihyst.rate import RateDependentPI
+
+    m = RateDependentPI(r=[0.0, 1.0, 2.0], w=[0.6, 0.3, 0.2], c=[-3e-4, 2e-4, 0.0], v_max=800.0)
+    t = np.arange(400) * 1e-3
+    z = 3.0 - 2.5 * np.cos(2 * np.pi * 7 * t)
+    pred = RateDependent(m, 1.5, rate="predicted")
+    x = pred.command(z, 1e-3)
+    changed = z.copy()
+    changed[200:] += 0.7
+    np.testing.assert_array_equal(pred.command(changed, 1e-3)[:200], x[:200])
+    first = m.inverse()(z, rate=desired_rate(z, 1e-3))
+    np.testing.assert_allclose(x * 1.5, m.inverse()(z, rate=m.input_rate(first)), rtol=0, atol=1e-12)
+    assert np.max(np.abs(x - RateDependent(m, 1.5).command(z, 1e-3))) > 1e-3
+    with pytest.raises(ControllerError, match="'sideways'"):
+        RateDependent(m, 1.5, rate="sideways")
