@@ -26,6 +26,13 @@ a vertical segment (travel between ``2 x1`` and ``2 x2``, where ``y`` stands sti
 *direct* segment (``z = y + K``). The state keeps the anchor of the current branch, so the
 constants of Table 3 are re-derived at every turn; for the loop between ``x0 = 0`` and ``x3``
 they are exactly the chapter's ``a_i`` and ``b_i`` (see :attr:`SingularityFreePI.breakpoints`).
+
+Where the input turns cannot be seen in ``y`` (after an input turn ``y`` keeps moving by the
+mirror depth ``2 |phi(x1)|``), so the map predicts it: from ``x3`` on the first loop, then from
+the extremes of the previous loop (a periodic trajectory repeats them), or, for a feedforward
+controller that knows the whole trajectory, from the trajectory's own extremes
+(:func:`plan_turns`). The input turns at the sample where ``y`` reaches the predicted point,
+and that sample anchors the next branch (the Masing rule).
 """
 
 from __future__ import annotations
@@ -515,11 +522,15 @@ class SingularityFreePI:
 
     Notes
     -----
-    The map belongs to one loop: a periodic desired trajectory whose input turns at ``x_min``
-    and ``x_max``. The branch constants are re-derived at every turn from the branch's anchor
-    (the Masing rule), which covers loops offset from 0; a turn of ``y`` inside a direct
-    segment (the input turned before the expected point) re-anchors there. Larger amplitudes
-    and minor loops break the property: use :class:`pihyst.exact_inverse.ExactInverse`.
+    The chapter's map belongs to one loop between ``x_min`` and ``x_max``. Here the branch
+    constants are re-derived at every turn from the branch's anchor (the Masing rule) and the
+    turn points are learned from the previous loop's extremes, so after the first loop any
+    periodic trajectory is followed exactly, offset or not, with its turns between samples or
+    not; ``x_min`` and ``x_max`` only set the first loop. A turn of ``y`` inside a direct
+    segment (the input should have turned earlier) re-anchors there, the input crossing the
+    mirror and flat parts at once. A changing amplitude breaks the learned turns (use
+    ``plan=True`` when the whole trajectory is known), and swings smaller than the mirror depth
+    break the mapping itself: use :class:`pihyst.exact_inverse.ExactInverse`.
 
     Examples
     --------
