@@ -131,7 +131,8 @@ def cmd_experiment(args) -> int:
         print(f"{spec.name}: {spec.description}")
         print(_show(result.table))
         if comparison is not None:
-            print("\nsteady state beside the chapter's Table 1 (um):")
+            chapter = "Table 5" if spec.name == "table5" else "Table 1"
+            print(f"\nsteady state beside the chapter's {chapter} (um):")
             print(_show(comparison))
         rate = result.info.get("rate_identification")
         if rate is not None:
