@@ -169,7 +169,13 @@ class RateDependent:
     -----
     Measured on the default bench (seed 0, steady state, joint rate fit): rmse at 1, 10,
     19 Hz 0.077, 0.082, 0.128 um with the desired rate, 0.077, 0.081, 0.112 um with the
-    predicted rate; a third pass changes less than 0.003 um.
+    predicted rate (a third pass changes less than 0.003 um), but max error at 13, 16, 19 Hz
+    0.22, 0.25, 0.29 um with the desired rate against 0.28, 0.34, 0.45 um with the predicted
+    one. The max error comes a few samples after each reversal: a fitted first slope
+    ``W_0(v)`` that falls to near zero at high rates (the PI model's way of describing the
+    bench's loop delay) makes the inverse jump the command across its first segment
+    (``2 r_1`` of input travel, about 1 um in one sample at 19 Hz), and the higher predicted
+    rate there makes the jump larger.
     """
 
     model: Any
