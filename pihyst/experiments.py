@@ -979,6 +979,9 @@ def _run_rate_identification(spec, ctx) -> ExperimentResult:
             "intercept": np.asarray(rf.intercepts, dtype=float),
             "c_per_um_s": np.asarray(rf.coefficients, dtype=float),
             "r2": np.asarray(rf.r_squared, dtype=float),
+            # The model the rate-dependent controller runs (the lines unless method="joint").
+            "model_W_hat": np.asarray(rf.model.W_hat, dtype=float),
+            "model_c_per_um_s": np.asarray(rf.model.c, dtype=float),
         }
     )
     return ExperimentResult(spec, table, pd.DataFrame(raw_rows), info, {})

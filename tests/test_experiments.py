@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import threading
 
@@ -264,3 +265,20 @@ def test_predicted_rate_controller_is_causal_and_uses_the_command_rate():
     assert np.max(np.abs(x - RateDependent(m, 1.5).command(z, 1e-3))) > 1e-3
     with pytest.raises(ControllerError, match="'sideways'"):
         RateDependent(m, 1.5, rate="sideways")
+
+
+def test_rate_identification_reports_fig11_lines_and_the_joint_model():
+    spec = get_experiment("rate-identification")
+    joint = run_experiment(spec)
+    lines = run_experiment(
+        spec.replace(rate_identification=dataclasses.replace(spec.rate_identification, method="lines"))
+    )
+    t = joint.table
+    assert len(t) == 10 and {"r2", "intercept", "model_W_hat", "model_c_per_um_s"} <= set(t.columns)
+    # Fig. 11 (per-rate slopes and their lines) does not depend on the method; the model does.
+    np.testing.assert_allclose(t["intercept"], lines.table["intercept"])
+    np.testing.assert_allclose(lines.table["model_W_hat"], lines.table["intercept"])
+    fj, fl = joint.info["rate_identification"], lines.info["rate_identification"]
+    assert fj["method"] == "joint" and fl["method"] == "lines"
+    # The joint fit describes the same records better than the lines through per-rate slopes.
+    assert np.mean(fj["model_rmse_um"]) < 0.8 * np.mean(fl["model_rmse_um"])
