@@ -18,7 +18,7 @@ import plotly.graph_objects as go
 import pihyst
 from pihyst import singular, teaching
 from pihyst.actuator import Actuator, ActuatorParams
-from pihyst.experiments import Sine, Triangle
+from pihyst.experiments import Sine, Triangle, build_trajectory
 
 from . import figures
 
@@ -59,11 +59,14 @@ def sample_period(model, ex: dict) -> float:
 
 
 def excitation(model, ex: dict) -> tuple[np.ndarray, np.ndarray]:
-    """Times and input samples of ``ex["cycles"]`` periods of the excitation."""
+    """Times and input samples of ``ex["cycles"]`` periods of the excitation, after a
+    quarter-period raised-cosine ramp from 0 to its start (the de-energised actuator's rest,
+    as in the experiments)."""
     dt = sample_period(model, ex)
-    n = max(round(ex["cycles"] / (ex["frequency_hz"] * dt)), 8)
-    t = np.arange(n) * dt
-    return t, excitation_signal(ex)(t)
+    period = 1.0 / ex["frequency_hz"]
+    x, _ = build_trajectory(excitation_signal(ex), duration_s=ex["cycles"] * period,
+                            lead_in_s=0.0, ramp_s=0.25 * period, dt=dt)
+    return np.arange(x.size) * dt, x
 
 
 def run_model(model, x: np.ndarray) -> np.ndarray:
@@ -91,8 +94,9 @@ def loop_view(s: Snapshot) -> tuple[go.Figure, str]:
     _t, x = excitation(s.model, s.excitation)
     z = run_model(s.model, x)
     if s.data is None:
-        note = (f"Model loop: {s.excitation['cycles']} period(s) of a {s.excitation['waveform']} "
-                f"of {s.excitation['amplitude']:g} {s.units[0]} p-p from rest.")
+        note = (f"Model loop: a ramp from rest, then {s.excitation['cycles']} period(s) of a "
+                f"{s.excitation['frequency_hz']:g} Hz {s.excitation['waveform']} of "
+                f"{s.excitation['amplitude']:g} {s.units[0]} p-p.")
         return figures.loop(x, z, units=s.units), note
     dx, dz = s.arrays["x"], s.arrays["z"]
     lag = int(s.data.get("lag", 0))

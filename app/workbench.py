@@ -428,8 +428,8 @@ class Workbench:
         scene.set_up_direction("+z")
         scene.add_grid("/grid", width=20.0, height=20.0, plane="xy", cell_size=1.0,
                        position=(7.5, 7.5, 0.0))
-        self.client.camera.position = (30.0, -20.0, 18.0)
-        self.client.camera.look_at = (7.0, 8.0, 5.0)
+        self.client.camera.position = (44.0, -30.0, 28.0)
+        self.client.camera.look_at = (7.5, 7.5, 6.0)
 
     def _draw_stack(self, s: views.Snapshot) -> None:
         loops = views.rate_stack(s, self.cache)

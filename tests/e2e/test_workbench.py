@@ -18,6 +18,7 @@ from .helpers import (
     nudge_slider,
     open_folder,
     select_option,
+    slider_row,
     slider_value,
     tab,
     upload,
@@ -50,6 +51,7 @@ def test_default_session_loads_with_plots(open_tab):
     close = page.locator("button.mantine-Notification-closeButton")
     for _i in range(close.count()):
         close.nth(0).click()
+    page.wait_for_timeout(1000)
     page.screenshot(path=str(REPO / "static" / "workbench.png"))
 
 
@@ -61,6 +63,16 @@ def test_weight_slider_changes_loop(open_tab):
     wait_figure_change(page, LOOP, before)
     assert slider_value(page, "w_h1") > v0
     assert figure_y(page, LOOP) != before
+    # Exact entry beside the slider; thresholds stay increasing (r_1 < r_2).
+    r2 = slider_value(page, "r_2")
+    box = slider_row(page, "r_1").locator("input").last
+    box.fill(f"{r2 + 1.0:.4f}")
+    box.press("Enter")
+    page.wait_for_function(
+        "([r2]) => { const l = Array.from(document.querySelectorAll('label')).find("
+        "e => e.textContent === 'r_1'); const row = l.closest('div').parentElement;"
+        "const s = row.querySelector('[role=slider]'); return s && "
+        "parseFloat(s.getAttribute('aria-valuenow')) < r2; }", arg=[r2], timeout=10_000)
 
 
 def test_two_tabs_stay_independent(open_tab):
@@ -95,14 +107,18 @@ def test_ill_conditioned_example_warns_and_maps(open_tab):
     assert {"a1", "a3", "b2", "b5"} <= set(labels)
 
 
-def _checkbox(page, label: str):
-    page.locator("label").filter(has_text=re.compile(f"^{re.escape(label)}$")).first.click()
+def _checkbox(page, label: str, checked: bool) -> None:
+    lab = page.locator("label").filter(has_text=re.compile(f"^{re.escape(label)}$")).first
+    box = lab.locator("xpath=ancestor::div[.//input[@type='checkbox']][1]").locator(
+        "input[type=checkbox]")
+    box.set_checked(checked)
+    page.wait_for_timeout(300)  # the value reaches the server before the next click
 
 
 def test_experiment_runs_to_a_table_and_cancel_stops_one(open_tab):
     page = open_tab()
     tab(page, "Experiments")
-    _checkbox(page, "Quick run")
+    _checkbox(page, "Quick run", True)
     click(page, "Start experiment")
     page.get_by_text("table1 done").wait_for(timeout=120_000)
     assert page.get_by_role("progressbar").first.get_attribute("aria-valuenow") == "100"
@@ -116,7 +132,7 @@ def test_experiment_runs_to_a_table_and_cancel_stops_one(open_tab):
                            timeout=20_000)
 
     tab(page, "Experiments")
-    _checkbox(page, "Quick run")  # the full table1: minutes of simulation, cancelled below
+    _checkbox(page, "Quick run", False)  # the full table1: minutes of simulation, cancelled below
     click(page, "Start experiment")
     page.get_by_text("condition(s) finished").first.wait_for(timeout=30_000)
     page.wait_for_function(  # the progress bar moves while the run goes on
