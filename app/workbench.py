@@ -100,8 +100,9 @@ class Workbench:
         self.worker.start()
         self.autosaver = threading.Thread(target=self._autosave, name=f"as-{client.client_id}",
                                           daemon=True)
-        self.autosaver.start()
         self.touch()
+        self.saved_version = self.version  # autosave only what the user changed
+        self.autosaver.start()
 
     # -- state -------------------------------------------------------------------------------
     @staticmethod

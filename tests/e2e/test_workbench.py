@@ -150,6 +150,12 @@ def test_session_saved_restores_in_a_fresh_tab(open_tab, server):
     nudge_slider(page, "w_h3", 40)
     page.wait_for_timeout(800)
     value = slider_value(page, "w_h3")
+    auto = server["sessions"] / "autosave-default.json"  # autosaved within a few seconds
+    for _ in range(40):
+        if auto.exists() and json.loads(auto.read_text())["model"]["play"]["w"][3] == value:
+            break
+        page.wait_for_timeout(250)
+    assert json.loads(auto.read_text())["model"]["play"]["w"][3] == pytest.approx(value)
     fill(page, "Session name", "e2e-saved")
     page.wait_for_timeout(300)
     click(page, "Save session")
