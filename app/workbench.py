@@ -95,6 +95,7 @@ class Workbench:
         self._param_widgets: list = []
         self.experiment = None
         self.uploaded: dict | None = None
+        self.fitting = threading.Lock()
         self._build()
         self.worker = threading.Thread(target=self._work, name=f"wb-{client.client_id}", daemon=True)
         self.worker.start()
@@ -658,10 +659,15 @@ class Workbench:
     def _on_restructure(self, _) -> None:
         x, z, dt, skip, what = self._reference_record()
         n_play, n_dz = int(self.n_play.value), int(self.n_dz.value)
-        res = pihyst.fit(x, z, n_play=n_play, n_deadzone=n_dz, spacing=self.spacing.value,
-                         mode=self.mode.value, skip=skip, dt=dt, lag="auto", max_lag=20,
-                         input_unit=self.doc["model"]["units"]["input"],
-                         output_unit=self.doc["model"]["units"]["output"])
+        if not self.fitting.acquire(blocking=False):
+            raise pihyst.PihystError("a fit is already running in this tab; wait for it")
+        try:
+            res = pihyst.fit(x, z, n_play=n_play, n_deadzone=n_dz, spacing=self.spacing.value,
+                             mode=self.mode.value, skip=skip, dt=dt, lag="auto", max_lag=20,
+                             input_unit=self.doc["model"]["units"]["input"],
+                             output_unit=self.doc["model"]["units"]["output"])
+        finally:
+            self.fitting.release()
         with self.lock:
             self.doc["structure"].update(n_play=n_play, n_deadzone=n_dz,
                                          spacing=self.spacing.value, mode=self.mode.value)
@@ -774,8 +780,12 @@ class Workbench:
             raise pihyst.DataError(f"input offset must be a number or 'auto'; got {xo!r}") from None
         d = self.doc["data"]
         skip = int(self.d_skip.value)
-        note = self.client.add_notification("Fitting", "identifying the model...", loading=True,
-                                            with_close_button=False)
+        if not self.fitting.acquire(blocking=False):
+            raise pihyst.PihystError("a fit is already running in this tab; wait for it")
+        note = self.client.add_notification(
+            "Fitting", f"identifying the model on {len(self.arrays['x'])} samples"
+            + (" (automatic lag: one fit per candidate lag)..." if lag == "auto" else "..."),
+            loading=True, with_close_button=False)
         try:
             res = pihyst.fit(
                 self.arrays["x"], self.arrays["z"], n_play=int(self.n_play.value),
@@ -785,6 +795,7 @@ class Workbench:
                 output_unit=d.get("output_unit", "um"))
         finally:
             note.remove()
+            self.fitting.release()
         with self.lock:
             self.doc["model"] = res.model.to_dict()
             self.doc["fit"] = res.summary()
