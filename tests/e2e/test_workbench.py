@@ -214,3 +214,14 @@ def test_malformed_upload_shows_an_error(open_tab, tmp_path):
     upload(page, "Open a session file", bad_session)
     page.get_by_text("written by a newer workbench").first.wait_for()
     assert page.get_by_text("Session default").count() == 1
+
+
+def test_structure_change_rebuilds_the_sliders(open_tab):
+    page = open_tab()
+    open_folder(page, "Structure")
+    nudge_slider(page, "Play operators n+1", 4, key="ArrowLeft")
+    click(page, "Rebuild: refit with this structure")
+    notification(page, "Structure rebuilt")
+    page.get_by_text("modified-pi, 6 play + 4 dead-zone").first.wait_for()
+    assert page.locator("label").filter(has_text=re.compile("^w_h5$")).count() == 1
+    assert page.locator("label").filter(has_text=re.compile("^w_h6$")).count() == 0
