@@ -207,6 +207,11 @@ def _cmd_invert(args) -> int:
     from .modelfile import load, save
 
     model = load(args.model)
+    if not hasattr(model, "inverse"):
+        raise PihystError(
+            f"a {model.kind} model is already a feedforward controller (desired output -> input); "
+            "it has no separate inverse file. Use `pihyst export` for its C header"
+        )
     inv = model.inverse(force=True) if args.force else model.inverse()
     save(inv, args.output)
     if getattr(inv, "forced", False):

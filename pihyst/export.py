@@ -205,9 +205,12 @@ def parameters_table(model):
 def parameters_csv(model) -> str:
     """:func:`parameters_table` as CSV text, with the kind, dt, units and offsets as comments."""
     kind = model.kind
+    extra = ""
+    if np.ndim(getattr(model, "c", None)) == 0 and hasattr(model, "x_max"):
+        extra = f"; c={model.c!r}; loop x_min={model.x_min!r} x_max={model.x_max!r}"
     model = getattr(model, "model", model)
     head = (
         f"# pihyst {kind}; dt={model.dt!r}; units input={model.input_unit} "
-        f"output={model.output_unit}; x_offset={model.x_offset!r}; z_offset={model.z_offset!r}\n"
+        f"output={model.output_unit}; x_offset={model.x_offset!r}; z_offset={model.z_offset!r}{extra}\n"
     )
     return head + parameters_table(model).to_csv(index=False)

@@ -123,3 +123,21 @@ def test_bench_runs_small():
     res = json.loads(p.stdout)
     assert set(res["forward"]) == {"sinusoid", "random-walk"}
     assert res["step"]["us_per_step"] > 0
+
+
+def test_invert_and_export_other_kinds(tmp_path):
+    from pihyst.singular import SingularityFreePI
+
+    rate = tmp_path / "rate.json"
+    pihyst.save(pihyst.RateDependentPI(r=[0, 1.0, 2.0], w=[1, 0.5, 0.2], c=[1e-3, 1e-4, 0],
+                                       v_max=800.0), rate)
+    run("invert", rate, "-o", tmp_path / "rate-inv.json")
+    assert pihyst.load(tmp_path / "rate-inv.json").kind == "inverse-rate-dependent-pi"
+    run("export", rate, "-o", tmp_path / "rate.h")
+    ill = pihyst.ModifiedPI(r=[0, 1, 2, 3, 4, 5], w=[-0.2, 0.1, 0.2, 0.2, 0.2, 0.2])
+    sf = tmp_path / "sf.json"
+    pihyst.save(SingularityFreePI(ill, x_max=10.0), sf)
+    assert_one_line_error(run("invert", sf, "-o", tmp_path / "x.json", check=False),
+                          "already a feedforward controller")
+    run("export", sf, "--format", "csv", "-o", tmp_path / "sf.csv")
+    assert "c=0.1" in (tmp_path / "sf.csv").read_text().splitlines()[0]
