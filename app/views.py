@@ -74,6 +74,18 @@ def run_model(model, x: np.ndarray) -> np.ndarray:
     return model(x)
 
 
+def rate_independent(model, ex: dict) -> tuple[Any, str]:
+    """A modified PI model for the views that need one: the model itself, or a rate-dependent
+    model frozen at the excitation's peak input rate (``RateDependentPI.at_rate``)."""
+    if isinstance(model, pihyst.ModifiedPI):
+        return model, ""
+    if hasattr(model, "at_rate"):
+        v = float(np.max(model.input_rate(excitation(model, ex)[1])))
+        return model.at_rate(v), (f"Rate-dependent model frozen at the excitation's peak rate "
+                                  f"{v:.4g} {model.input_unit}/s. ")
+    raise pihyst.PihystError(f"this view needs a modified PI model; this is {model.kind}")
+
+
 def conditioning_text(model) -> tuple[bool, str]:
     """Whether eq. 13 is a true inverse for ``model`` and the explanation to show
     (:func:`pihyst.singular.diagnose` for a modified PI model)."""
@@ -125,7 +137,7 @@ def fit_note(s: Snapshot) -> str:
 
 def loading_view(s: Snapshot) -> tuple[go.Figure, str]:
     """Loading curve (eq. 5) with its slopes (eq. 6), non-positive ones highlighted."""
-    m = s.model
+    m, frozen = rate_independent(s.model, s.excitation)
     r = np.asarray(m.r)
     top = max(float(r[-1]) * 1.25, float(np.ptp(excitation(m, s.excitation)[1])) * 0.5, 1e-9)
     u = np.linspace(0.0, top, 600)
@@ -134,7 +146,7 @@ def loading_view(s: Snapshot) -> tuple[go.Figure, str]:
     slopes = np.asarray(m.slopes)
     ok, text = conditioning_text(m)
     fig = figures.loading(u, phi, r, slopes, ~(slopes > 0), units=s.units)
-    return fig, ("" if ok else "**Conditioning warning.** ") + text
+    return fig, frozen + ("" if ok else "**Conditioning warning.** ") + text
 
 
 def inverse_view(s: Snapshot) -> tuple[go.Figure, str]:
@@ -198,9 +210,7 @@ def mapping_view(s: Snapshot) -> tuple[go.Figure, str]:
     The loop is a periodic triangle from the model's ``x_offset`` (the de-energised start, the
     chapter's ``x0 = x6 = 0``) up to the excitation's maximum ``x3``.
     """
-    m = s.model
-    if not isinstance(m, pihyst.ModifiedPI):
-        raise pihyst.PihystError(f"the mapping view needs a modified PI model; this is {m.kind}")
+    m, frozen = rate_independent(s.model, s.excitation)
     ex = s.excitation
     x = teaching.loop_excitation(float(ex["offset"] + ex["amplitude"]), x_min=float(m.x_offset),
                                  cycles=2, n_per_cycle=400)
@@ -208,7 +218,7 @@ def mapping_view(s: Snapshot) -> tuple[go.Figure, str]:
     order = ("fig16", "fig17", "fig18", "fig20", "fig21", "fig22")
     fig = figures.teaching_grid([figs[k] for k in order])
     note = " ".join(f"**Fig. {k[3:]}:** {figs[k].note}" for k in ("fig17", "fig20", "fig22"))
-    return fig, f"c = {s.mapping_c:g} (eq. 23). {note} {figs['fig16'].note}"
+    return fig, f"{frozen}c = {s.mapping_c:g} (eq. 23). {note} {figs['fig16'].note}"
 
 
 def rate_view(s: Snapshot) -> tuple[go.Figure, str]:

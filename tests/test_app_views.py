@@ -92,3 +92,27 @@ def test_decimate_keeps_ends_and_bounds_size():
 def test_json_ready_makes_results_json_ready():
     out = json_ready({"a": np.float64(np.nan), "b": [np.int64(3), np.inf], "c": np.array([1.0, 2.0])})
     assert out == {"a": None, "b": [3, None], "c": [1.0, 2.0]}
+
+
+@pytest.mark.parametrize("name", ["default", "micron-10hz", "chapter-6-1-ill-conditioned",
+                                  "ntu-p885-fit"])
+def test_every_view_draws_every_example_session(name):
+    doc = session.loads((REPO / "sessions" / f"{name}.json").read_bytes())
+    models = [doc["model"]] + ([doc["rate_model"]] if doc.get("rate_model") else [])
+    for m in models:
+        s = snapshot(name, model=pihyst.modelfile.model_from_dict(m))
+        for view in (views.loop_view, views.loading_view, views.inverse_view, views.mapping_view):
+            fig, note = view(s)
+            assert len(fig.data) >= 1 and note
+
+
+def test_rate_model_views_freeze_it_at_the_peak_rate():
+    doc = session.loads((REPO / "sessions" / "micron-10hz.json").read_bytes())
+    m = pihyst.modelfile.model_from_dict(doc["rate_model"])
+    s = snapshot("micron-10hz", model=m)
+    frozen, note = views.rate_independent(m, s.excitation)
+    v = float(np.max(m.input_rate(views.excitation(m, s.excitation)[1])))
+    assert np.allclose(frozen.slopes, m.slopes_at(v))
+    assert f"{v:.4g}" in note
+    _, text = views.loading_view(s)
+    assert text.startswith("Rate-dependent model frozen")
