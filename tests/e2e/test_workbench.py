@@ -85,6 +85,11 @@ def test_two_tabs_stay_independent(open_tab):
     b.wait_for_timeout(1500)
     assert slider_value(b, "w_h2") == v_b
     assert figure_y(b, LOOP) == before_b
+    open_folder(a, "Export")
+    click(a, "Parameters (CSV)")  # a download goes to the tab that asked
+    a.get_by_text("default.parameters.csv").first.wait_for()
+    b.wait_for_timeout(1000)
+    assert b.get_by_text("default.parameters.csv").count() == 0
 
 
 def test_ill_conditioned_example_warns_and_maps(open_tab):
