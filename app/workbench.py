@@ -9,6 +9,7 @@ from ``client.gui`` and ``client.scene``, so tabs never share sliders.
 
 from __future__ import annotations
 
+import base64
 import copy
 import json
 import logging
@@ -43,6 +44,13 @@ AUTOSAVE_S = 3.0
 PLOT_ASPECT = 0.68
 TALL_ASPECT = 1.15
 STATIC = Path(__file__).resolve().parent.parent / "static"
+_LOGO = STATIC / "logo.svg"
+TITLEBAR = None if not _LOGO.exists() else {
+    "buttons": None,
+    "image": {"image_url_light": "data:image/svg+xml;base64,"
+              + base64.b64encode(_LOGO.read_bytes()).decode(),
+              "image_url_dark": None, "image_alt": "pihyst workbench", "href": None},
+}
 DATASETS = {
     "NTU P-885 (200 Hz)": dict(file="data/ntu_p885_identification.dat", input=1, output=5,
                                dt=1 / 200, input_unit="V", output_unit="um"),
@@ -170,7 +178,7 @@ class Workbench:
     def _build(self) -> None:
         gui = self.gui
         gui.configure_theme(
-            titlebar_content=None, control_width="large", show_logo=False,
+            titlebar_content=TITLEBAR, control_width="large", show_logo=False,
             show_share_button=False, brand_color=(31, 95, 168),
         )
         gui.main_panel.dock_right()
