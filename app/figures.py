@@ -54,20 +54,27 @@ def _layout(title: str, **axes) -> dict:
     return out
 
 
-def _line(x, y, name, color, *, width=2.0, dash=None, xaxis="x", yaxis="y", **kw) -> go.Scatter:
+def _line(x, y, name, color, *, width=2.0, dash=None, xaxis="x", yaxis="y", **kw) -> dict:
     x, y = decimate(x, y)
-    return go.Scatter(
+    return dict(type="scatter",
         x=x, y=y, name=name, mode="lines", xaxis=xaxis, yaxis=yaxis,
         line=dict(color=color, width=width, dash=dash), **kw,
     )
 
 
+def _figure(traces: list[dict], layout: dict) -> go.Figure:
+    """A figure from plain trace and layout dicts, not validated by plotly.py: validation is
+    most of the cost of building a figure, the browser's Plotly checks the same JSON anyway,
+    and the unit tests exercise every figure."""
+    return go.Figure(data=traces, layout=layout, _validate=False)
+
+
 def message(title: str, text: str) -> go.Figure:
     """An empty figure carrying a message (a view with nothing to draw yet)."""
-    fig = go.Figure(layout=_layout(title, xaxis=dict(visible=False), yaxis=dict(visible=False)))
-    fig.add_annotation(text=text, x=0.5, y=0.5, xref="paper", yref="paper", showarrow=False,
-                       font=dict(size=13, color="#555"))
-    return fig
+    layout = _layout(title, xaxis=dict(visible=False), yaxis=dict(visible=False))
+    layout["annotations"] = [dict(text=text, x=0.5, y=0.5, xref="paper", yref="paper",
+                                  showarrow=False, font=dict(size=13, color="#555"))]
+    return _figure([], layout)
 
 
 def loop(x, z, *, units: tuple[str, str], t=None, data=None, title="Hysteresis loop") -> go.Figure:
@@ -79,7 +86,7 @@ def loop(x, z, *, units: tuple[str, str], t=None, data=None, title="Hysteresis l
         layout = _layout(title, xaxis=dict(title=f"input x ({ui})"),
                          yaxis=dict(title=f"output z ({uo})"))
         traces.append(_line(x, z, "model", MODEL))
-        return go.Figure(traces, layout)
+        return _figure(traces, layout)
     dx, dz, fitted, dtime = data
     layout = _layout(
         title,
@@ -92,7 +99,7 @@ def loop(x, z, *, units: tuple[str, str], t=None, data=None, title="Hysteresis l
     traces.append(_line(dx, fitted, "model on measured input", MODEL))
     traces.append(_line(dtime, np.asarray(fitted) - np.asarray(dz), "residual (model - measured)",
                         BAD, width=1.0, xaxis="x2", yaxis="y2"))
-    return go.Figure(traces, layout)
+    return _figure(traces, layout)
 
 
 def loading(u, phi, thresholds, slopes, bad, *, units: tuple[str, str]) -> go.Figure:
@@ -115,9 +122,9 @@ def loading(u, phi, thresholds, slopes, bad, *, units: tuple[str, str]) -> go.Fi
         sel = (u >= lo) & (u <= hi)
         traces.append(_line(u[sel], phi[sel], f"W_h{i} <= 0", BAD, width=4.0, showlegend=False))
     colors = [BAD if b else GOOD for b in bad]
-    traces.append(go.Bar(x=np.arange(n), y=np.asarray(slopes, dtype=np.float32), name="slopes W_hi",
-                         marker_color=colors, xaxis="x2", yaxis="y2", showlegend=False))
-    return go.Figure(traces, layout)
+    traces.append(dict(type="bar", x=np.arange(n), y=np.asarray(slopes, dtype=np.float32), name="slopes W_hi",
+                         marker=dict(color=colors), xaxis="x2", yaxis="y2", showlegend=False))
+    return _figure(traces, layout)
 
 
 def inverse(x, z, zd, x_inv, t, compensated, *, units: tuple[str, str], forced: bool) -> go.Figure:
@@ -135,7 +142,7 @@ def inverse(x, z, zd, x_inv, t, compensated, *, units: tuple[str, str], forced: 
         yaxis2=dict(title=f"output ({uo})", anchor="x2"),
     )
     traces = [
-        go.Scatter(x=[lo, hi], y=[lo, hi], mode="lines", name="y = x",
+        dict(type="scatter", x=[lo, hi], y=[lo, hi], mode="lines", name="y = x",
                    line=dict(color=FAINT, dash="dash", width=1.2)),
         _line(x, z, "forward model", MODEL),
         _line(zd, x_inv, label, BAD if forced else INVERSE),
@@ -143,7 +150,7 @@ def inverse(x, z, zd, x_inv, t, compensated, *, units: tuple[str, str], forced: 
         _line(t, compensated, "forward of inverse", BAD if forced else GOOD, xaxis="x2",
               yaxis="y2"),
     ]
-    return go.Figure(traces, layout)
+    return _figure(traces, layout)
 
 
 def rate_stack_segments(loops: list[tuple[float, np.ndarray, np.ndarray]], *,
@@ -180,7 +187,7 @@ def _short_label(label: str) -> str:
 def teaching_grid(figs) -> go.Figure:
     """Chapter figures (``pihyst.teaching.Figure``: curves and labelled points) in a 2-column grid."""
     rows = (len(figs) + 1) // 2
-    gap = 0.1 / max(rows - 1, 1) if rows > 1 else 0.0
+    gap = 0.085 if rows > 1 else 0.0
     height = (1.0 - gap * (rows - 1)) / rows
     axes, traces = {}, []
     for k, f in enumerate(figs):
@@ -198,7 +205,7 @@ def teaching_grid(figs) -> go.Figure:
                                 xaxis=f"x{n}", yaxis=f"y{n}", showlegend=False,
                                 hovertemplate=f"{c.label}<br>%{{x:.4g}}, %{{y:.4g}}<extra></extra>"))
         if f.points:
-            traces.append(go.Scatter(
+            traces.append(dict(type="scatter",
                 x=np.array([p.x for p in f.points], np.float32),
                 y=np.array([p.y for p in f.points], np.float32), mode="markers+text",
                 text=[_short_label(p.label) for p in f.points], hovertext=[p.label for p in f.points],
@@ -213,7 +220,7 @@ def teaching_grid(figs) -> go.Figure:
              yref="paper", showarrow=False, font=dict(size=11))
         for k, f in enumerate(figs)]
     layout["margin"] = dict(l=60, r=16, t=56, b=44)
-    return go.Figure(traces, layout)
+    return _figure(traces, layout)
 
 
 def rate(rates, slopes, intercepts, coefficients, r2, *, current=None) -> go.Figure:
@@ -227,15 +234,15 @@ def rate(rates, slopes, intercepts, coefficients, r2, *, current=None) -> go.Fig
     traces = []
     for i in range(slopes.shape[1]):
         c = PALETTE[i % len(PALETTE)]
-        traces.append(go.Scatter(x=rates, y=slopes[:, i], mode="markers", marker=dict(color=c),
+        traces.append(dict(type="scatter", x=rates, y=slopes[:, i], mode="markers", marker=dict(color=c),
                                  name=f"W_h{i} (R^2 {r2[i]:.3f})", legendgroup=str(i)))
-        traces.append(go.Scatter(x=v, y=intercepts[i] + coefficients[i] * v, mode="lines",
+        traces.append(dict(type="scatter", x=v, y=intercepts[i] + coefficients[i] * v, mode="lines",
                                  line=dict(color=c), showlegend=False, legendgroup=str(i)))
         if current is not None:
-            traces.append(go.Scatter(x=current[0], y=current[1][:, i], mode="lines",
+            traces.append(dict(type="scatter", x=current[0], y=current[1][:, i], mode="lines",
                                      line=dict(color=c, dash="dash", width=1.0),
                                      showlegend=False, legendgroup=str(i)))
-    return go.Figure(traces, layout)
+    return _figure(traces, layout)
 
 
 def tracking(signal: str, traces: dict) -> go.Figure:
@@ -257,4 +264,4 @@ def tracking(signal: str, traces: dict) -> go.Figure:
         out.append(_line(tr["t"], np.asarray(tr["measured"]) - np.asarray(tr["desired"]), label,
                          c, width=1.0, xaxis="x2", yaxis="y2", legendgroup=label,
                          showlegend=False))
-    return go.Figure(out, layout)
+    return _figure(out, layout)
