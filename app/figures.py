@@ -50,7 +50,10 @@ def _layout(title: str, **axes) -> dict:
         hovermode="closest", uirevision="keep",
     )
     for name, spec in axes.items():
-        out[name] = {**_AXIS, **spec}
+        spec = {**_AXIS, **spec}
+        if isinstance(spec.get("title"), str):  # plotly.js wants {"text": ...}
+            spec["title"] = {"text": spec["title"]}
+        out[name] = spec
     return out
 
 
@@ -197,7 +200,7 @@ def teaching_grid(figs) -> go.Figure:
         axes[f"xaxis{n}"] = dict(title=dict(text=f.x_label, font=dict(size=11)),
                                  domain=[0.0, 0.45] if col == 0 else [0.55, 1.0], anchor=f"y{n}")
         axes[f"yaxis{n}"] = dict(title=dict(text=f.y_label, font=dict(size=11)),
-                                 domain=[top - height, top], anchor=f"x{n}")
+                                 domain=[max(top - height, 0.0), min(top, 1.0)], anchor=f"x{n}")
         for j, c in enumerate(f.curves):
             color = FAINT if c.label == "y = x" else PALETTE[j % len(PALETTE)]
             traces.append(_line(c.x, c.y, c.label, color, width=1.6,

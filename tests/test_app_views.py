@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import plotly.graph_objects as go
 import pytest
 
 import pihyst
@@ -81,6 +82,8 @@ def test_rate_view_needs_a_rate_fit_then_draws_fig_11():
           "intercepts": [1.0, 2.0], "coefficients": [1e-3, 0.0], "r_squared": [0.99, 1.0]}
     fig, note = views.rate_view(snapshot("default", rate_fit=rf))
     assert len(fig.data) == 4 and "0.990" in note
+    go.Figure(fig.to_plotly_json())
+    go.Figure(figures.message("x", "nothing yet").to_plotly_json())
 
 
 def test_decimate_keeps_ends_and_bounds_size():
@@ -104,6 +107,7 @@ def test_every_view_draws_every_example_session(name):
         for view in (views.loop_view, views.loading_view, views.inverse_view, views.mapping_view):
             fig, note = view(s)
             assert len(fig.data) >= 1 and note
+            go.Figure(fig.to_plotly_json())  # the unvalidated figure passes plotly's validation
 
 
 def test_rate_model_views_freeze_it_at_the_peak_rate():
@@ -116,3 +120,21 @@ def test_rate_model_views_freeze_it_at_the_peak_rate():
     assert f"{v:.4g}" in note
     _, text = views.loading_view(s)
     assert text.startswith("Rate-dependent model frozen")
+
+
+def test_tracking_view_draws_the_newest_tracking_result():
+    t = [0.0, 0.1, 0.2]
+    traces = {f"sine 1 Hz | steady | {c}": {"t": t, "desired": [1.0, 2.0, 3.0],
+                                             "measured": [1.1, 2.0, 2.8]}
+              for c in ("no-model", "rate-independent")}
+    table = [{"signal": "sine 1 Hz", "controller": c, "protocol": "steady", "rmse_um": 0.1,
+              "max_error_um": 0.2, "repeats": 1} for c in ("no-model", "rate-independent")]
+    tr = {"name": "table1", "table": table, "traces": traces, "selected": None,
+          "protocol": "steady"}
+    fig, note = views.tracking_view(snapshot("default", tracking=tr))
+    go.Figure(fig.to_plotly_json())
+    assert [d.name for d in fig.data][:3] == ["desired", "no-model", "no-model"]
+    assert np.allclose(np.asarray(fig.data[2].y, float), [0.1, 0.0, -0.2], atol=1e-6)
+    assert "| rate-independent | 0.1 |" in note
+    with pytest.raises(pihyst.PihystError, match="from-rest"):
+        views.tracking_view(snapshot("default", tracking=dict(tr, protocol="from-rest")))
