@@ -171,6 +171,8 @@ def rate_stack_segments(loops: list[tuple[float, np.ndarray, np.ndarray]], *,
 def table_markdown(rows: list[dict], columns: list[str], *, digits: int = 4) -> str:
     """A markdown table of ``rows`` (numbers rounded to ``digits`` significant figures)."""
     def fmt(v):
+        if v is None:
+            return ""
         if isinstance(v, float):
             return "nan" if v != v else f"{v:.{digits}g}"
         return str(v)

@@ -827,12 +827,17 @@ class Workbench:
         self.x_desc = gui.add_markdown(self.catalog[self.x_name.value])
         self.x_quick = gui.add_checkbox("Quick run", False,
                                         hint="1 repeat, 1 s scored windows, the first 2 signals")
+        self.x_bench = gui.add_checkbox(
+            "Session's load and noise", False,
+            hint="run on the experiment's own bench with this session's tip load and sensor "
+                 "noise (table5's heavy load, for one, is then replaced)")
         self.x_start = gui.add_button("Start experiment", icon=viser.Icon.PLAYER_PLAY)
         self.x_cancel = gui.add_button("Cancel experiment", icon=viser.Icon.PLAYER_STOP,
                                        color="red", disabled=True)
         self.x_progress = gui.add_progress_bar(0.0)
-        self.x_status = gui.add_markdown("No experiment running. Runs use the simulated "
-                                         "actuator's load and noise of this session.")
+        self.x_status = gui.add_markdown("No experiment running. Each experiment runs on its "
+                                         "own simulated bench unless *Session's load and "
+                                         "noise* is ticked.")
         self.x_table = gui.add_markdown("")
         self.x_results = gui.add_dropdown("Results kept in this session", self._result_names())
         self.x_plot = gui.add_plotly(figures.message("Experiment", "no result yet"),
@@ -861,8 +866,11 @@ class Workbench:
             self.x_plot.figure = go.Figure(e["figure"])
 
     def _spec(self):
-        spec = get_experiment(self.x_name.value).replace(
-            actuator=views.actuator_params(self.doc["actuator"]))
+        spec = get_experiment(self.x_name.value)
+        if self.x_bench.value:
+            act = self.doc["actuator"]
+            spec = spec.replace(actuator=spec.actuator.replace(
+                load_kg=float(act["load_kg"]), noise_um=float(act["noise_um"])))
         if self.x_quick.value and spec.kind == "tracking":
             spec = spec.replace(repeats=1, duration_s=1.0, lead_in_s=0.5, signals=spec.signals[:2])
         return spec
