@@ -248,6 +248,7 @@ class IdentificationSpec:
     The proportional controller drives ``signal``; after ``lead_in_s`` (plus the ramp) the next
     ``duration_s`` are fitted by :func:`pihyst.fit` with ``x_um = volts * nominal gain``.
     The default amplitude has a 4 % margin over the 12.5 um p-p that is tracked.
+    ``initial_state`` is :func:`pihyst.fit`'s ``y0`` (``"auto"``, ``"zero"``, ``"loop-bottom"``).
     """
 
     signal: Any = Sine(10.0, pp_um=13.0)
@@ -257,6 +258,7 @@ class IdentificationSpec:
     spacing: str = "uniform"
     duration_s: float = 2.0
     lead_in_s: float = 1.0
+    initial_state: str = "auto"
 
     def __post_init__(self) -> None:
         if self.signal.kind not in SIGNALS:
@@ -624,6 +626,7 @@ def _identify(ctx: Context):
         n_deadzone=ident.n_deadzone,
         mode=ident.mode,
         spacing=ident.spacing,
+        y0=ident.initial_state,
         dt=dt,
     )
 

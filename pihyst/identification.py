@@ -27,6 +27,7 @@ from .operators import (
 
 MODES = ("invertible", "unconstrained")
 SPACINGS = ("uniform", "importance")
+INITIAL_STATES = ("auto", "zero", "loop-bottom")
 
 
 @dataclass(frozen=True, eq=False)
@@ -220,6 +221,7 @@ def fit(
     refine: bool = True,
     x_offset: float | str = "auto",
     z_offset: float | str = "auto",
+    y0: str = "auto",
     eps: float = 1e-3,
     dt: float = 1e-3,
     input_unit: str = "um",
@@ -246,6 +248,13 @@ def fit(
         (a bipolar actuator), else 0 (a one-sided actuator starting de-energised).
     z_offset : output offset the dead-zone thresholds ``d`` are measured from in the linear
         stage; ``"auto"`` starts from the training output's minimum and lets the fit move it.
+        A number fixes it.
+    y0 : the play states at the record's first sample. ``"zero"`` is the chapter's usual
+        ``y0 = 0`` (eq. 2): an actuator that was never driven. ``"loop-bottom"`` is ``y0_i = r_i``,
+        where every play sits after a descent to the input offset: a stack that has been cycled
+        and then switched off rests at the bottom of its major loop. ``"auto"`` keeps whichever
+        describes the record from its first sample to the end of training better; the loop
+        itself, once the input has covered its range, does not depend on it.
 
     Returns
     -------
@@ -267,6 +276,8 @@ def fit(
         raise PihystError(f"`train_fraction` must be in (0, 1]; got {train_fraction}")
     skip = int(skip)
 
+    if isinstance(y0, str) and y0 not in INITIAL_STATES:
+        raise PihystError(f"`y0` must be one of {INITIAL_STATES}; got {y0!r}")
     if not (z_offset == "auto" or (isinstance(z_offset, (int, float)) and np.isfinite(z_offset))):
         raise PihystError(f'`z_offset` must be a number or "auto"; got {z_offset!r}')
     if x_offset == "auto":
@@ -289,28 +300,39 @@ def fit(
     if r is None:
         r = (thresholds_uniform if spacing == "uniform" else thresholds_importance)(x_span, n_play)
     r = np.asarray(r, dtype=float)
-    y0 = np.zeros(r.size)  # the actuator starts de-energised (chapter eq. 2)
-    H_full = np.empty((x.size, r.size))
-    kernels.play_bank(x - x_off, r, y0.copy(), H_full)
-
-    lags = range(0, max_lag + 1) if lag == "auto" else [lag]
+    lags = range(max_lag + 1) if lag == "auto" else [lag]
     for L in lags:
         if isinstance(L, bool) or int(L) != L or L < 0:
             raise PihystError(f'`lag` must be a non-negative integer or "auto"; got {lag!r}')
-    best = None
-    for L in lags:
-        L = int(L)
-        cand = _fit_at_lag(
-            x, z, H_full, r, y0, L, skip, train_fraction, train_samples, d, n_deadzone,
-            mode, eps, x_off, z_offset, dt, input_unit, output_unit,
+    if isinstance(y0, str):
+        states = {"zero": [np.zeros(r.size)], "loop-bottom": [r.copy()]}.get(
+            y0, [np.zeros(r.size), r.copy()]
         )
-        if best is None or cand[0] < best[0]:
-            best = cand
-    _, L, model, train, holdout = best
+    else:
+        states = [np.asarray(y0, dtype=float)]
+    chosen = None
+    for s0 in states:
+        H_full = np.empty((x.size, r.size))
+        kernels.play_bank(x - x_off, r, s0.copy(), H_full)
+        best = None
+        for L in lags:
+            cand = _fit_at_lag(
+                x, z, H_full, r, s0, int(L), skip, train_fraction, train_samples, d, n_deadzone,
+                mode, eps, x_off, z_offset, dt, input_unit, output_unit,
+            )
+            if best is None or cand[0] < best[0]:
+                best = cand
+        _, L, model, train, _ = best
+        # The start-up (skipped samples included) is what tells the initial states apart.
+        early = model(x[: train.stop])[: train.stop - L] - z[L : train.stop]
+        score = float(np.mean(early**2))
+        if chosen is None or score < chosen[0]:
+            chosen = (score, best)
+    _, L, model, train, holdout = chosen[1]
     xa, za = x[: x.size - L], z[L:]
     refined = False
     if refine:
-        model = _refine(model, xa, za, train, mode, eps)
+        model = _refine(model, xa, za, train, mode, eps, free_offset=z_offset == "auto")
         refined = True
     fitted = model(xa)
     return _result(model, mode, L, skip, train, holdout, xa, za, fitted, refined)
@@ -354,8 +376,8 @@ def _fit_at_lag(x, z, H_full, r, y0, L, skip, train_fraction, train_samples, d, 
     return float(np.sqrt(np.mean(err**2))), L, model, train, holdout
 
 
-def _refine(model: ModifiedPI, x, z, train, mode, eps) -> ModifiedPI:
-    """Nonlinear least squares on the output error of eq. 9 (slopes, saturation, offset)."""
+def _refine(model: ModifiedPI, x, z, train, mode, eps, *, free_offset: bool) -> ModifiedPI:
+    """Nonlinear least squares on the output error of eq. 9 (slopes, saturation, free offset)."""
     nh = model.n_play
     zt = z[train]
     gain = float(np.ptp(zt)) / max(float(np.ptp(x[train])), 1e-300)
@@ -363,20 +385,25 @@ def _refine(model: ModifiedPI, x, z, train, mode, eps) -> ModifiedPI:
     if model.n_deadzone > 1:
         # The classical PI is a special case: starting from it too guarantees that the
         # modified model is never worse than the classical one on the training window.
-        cls = fit_classical_start(model, x, zt, train)
+        cls = fit_classical_start(model, x, zt, train, free_offset=free_offset)
         if cls is not None:
             starts.append(cls)
 
+    n_free = int(free_offset)
+
     def unpack(p, base):
         Wh = p[:nh]
-        Ws = np.concatenate([[base.saturation_slopes[0]], p[nh:-1]])
-        return base.replace(w=_from_slopes(Wh), ws=_from_slopes(Ws), z_offset=float(p[-1]))
+        Ws = np.concatenate([[base.saturation_slopes[0]], p[nh : p.size - n_free]])
+        z_off = float(p[-1]) if free_offset else base.z_offset
+        return base.replace(w=_from_slopes(Wh), ws=_from_slopes(Ws), z_offset=z_off)
 
     best, best_cost = None, np.inf
     for base in starts:
-        p0 = np.concatenate([base.slopes, base.saturation_slopes[1:], [base.z_offset]])
+        p0 = np.concatenate([base.slopes, base.saturation_slopes[1:], [base.z_offset] * n_free])
         if mode == "invertible":
-            lb = np.concatenate([np.full(nh, eps * gain), np.full(base.n_deadzone - 1, eps), [-np.inf]])
+            lb = np.concatenate(
+                [np.full(nh, eps * gain), np.full(base.n_deadzone - 1, eps), [-np.inf] * n_free]
+            )
             p0 = np.where(np.isfinite(lb), np.maximum(p0, lb * (1 + 1e-9) + 1e-15), p0)
         else:
             lb = np.full(p0.size, -np.inf)
@@ -393,18 +420,19 @@ def _refine(model: ModifiedPI, x, z, train, mode, eps) -> ModifiedPI:
     return best
 
 
-def fit_classical_start(model: ModifiedPI, x, zt, train) -> ModifiedPI | None:
+def fit_classical_start(model: ModifiedPI, x, zt, train, *, free_offset: bool = True):
     """Least-squares classical PI (unit saturation) on the same thresholds, as a start point."""
     H = np.empty((x.size, model.n_play))
     kernels.play_bank(x - model.x_offset, model.r, model.y0.copy(), H)
-    A = np.concatenate([H[train], np.ones((zt.size, 1))], axis=1)
-    sol, *_ = np.linalg.lstsq(A, zt, rcond=None)
-    if not np.all(np.isfinite(sol)):
+    if free_offset:
+        sol = np.linalg.lstsq(np.column_stack([H[train], np.ones(zt.size)]), zt, rcond=None)[0]
+        w, z_off = sol[:-1], float(sol[-1])
+    else:
+        z_off = model.z_offset
+        w = np.linalg.lstsq(H[train], zt - z_off, rcond=None)[0]
+    if not (np.all(np.isfinite(w)) and np.isfinite(z_off)):
         return None
-    return model.replace(
-        w=sol[:-1], z_offset=float(sol[-1]),
-        ws=_from_slopes(np.ones(model.n_deadzone)),
-    )
+    return model.replace(w=w, z_offset=z_off, ws=_from_slopes(np.ones(model.n_deadzone)))
 
 
 def _stats(e: np.ndarray) -> tuple[float, float]:

@@ -243,7 +243,9 @@ def table5_spec() -> _exp.ExperimentSpec:
         duration_s=3.0,
         actuator=ActuatorParams.heavy_load(),
         identification=_exp.IdentificationSpec(
-            signal=_exp.Triangle(2 * 13.0 * 8.0, pp_um=13.0), mode="unconstrained", spacing="importance"
+            signal=_exp.Triangle(2 * 13.0 * 8.0, pp_um=13.0), mode="unconstrained", spacing="importance",
+            # the chapter's mapping (eq. 22) is built from the de-energised state x0 = 0, y0 = 0
+            initial_state="zero",
         ),
     )
 

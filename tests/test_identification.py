@@ -115,3 +115,25 @@ def test_bad_input_gives_clear_errors(kwargs, err, match):
     args.update(kwargs)
     with pytest.raises(err, match=match):
         pihyst.fit(args.pop("x"), args.pop("z"), **args)
+
+
+@pytest.mark.parametrize("kind", ["zero", "loop-bottom"])
+def test_initial_state_is_told_apart_by_the_start_up(kind):
+    truth = _truth()
+    truth = truth.replace(y0=np.zeros(truth.n_play) if kind == "zero" else truth.r.copy())
+    t = np.arange(4000) * 1e-3
+    x = 6 - 5 * np.cos(2 * np.pi * 4 * np.minimum(t, 3.0))  # starts at 1, covers [1, 11]
+    x[:200] = np.linspace(0, 1, 200)  # a ramp from rest
+    z = truth(x)
+    res = pihyst.fit(x, z, skip=400, n_play=6, n_deadzone=3, refine=False)
+    expect = np.zeros(6) if kind == "zero" else res.model.r
+    assert np.array_equal(res.model.y0, expect)
+    assert np.max(np.abs(res.residuals[:400])) < 0.5 * np.max(np.abs(
+        pihyst.fit(x, z, skip=400, n_play=6, n_deadzone=3, refine=False,
+                   y0="loop-bottom" if kind == "zero" else "zero").residuals[:400]))
+
+
+def test_bad_initial_state_name():
+    x = random_input(np.random.default_rng(0), 500)
+    with pytest.raises(PihystError, match="`y0` must be one of"):
+        pihyst.fit(x, x, y0="virgin")
