@@ -104,7 +104,11 @@ def _labels(model: ModifiedPI) -> tuple[str, str]:
 
 
 def _controller(model: ModifiedPI, x: np.ndarray, c: float | None) -> SingularityFreePI:
-    return SingularityFreePI(model, x_max=float(np.max(x)), x_min=float(np.min(x)), c=c)
+    # The chapter's mapping (eq. 22) and its figures start from the de-energised state x0 = 0,
+    # y0 = 0; a model identified with other initial states (a cycled stack at the bottom of its
+    # major loop) has the same loop once the excitation has covered its range.
+    virgin = model.replace(y0=np.zeros(model.n_play))
+    return SingularityFreePI(virgin, x_max=float(np.max(x)), x_min=float(np.min(x)), c=c)
 
 
 def fig16_loading_curve(model: ModifiedPI, x, *, n: int = 200) -> Figure:
