@@ -29,10 +29,11 @@ import json
 import math
 import os
 import re
-import tempfile
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
+
+from pihyst.modelfile import write_atomic
 
 FORMAT = "pihyst-workbench-session"
 VERSION = 1
@@ -189,21 +190,6 @@ def loads(text: str | bytes) -> dict:
     except UnicodeDecodeError:
         raise SessionError("not a text file (it is not valid UTF-8)") from None
     return validate(doc)
-
-
-def write_atomic(path: Path, text: str) -> None:
-    """Write so that a crash leaves the old file or the new one, never half of one."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        os.fchmod(fd, 0o644)
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 class SessionStore:

@@ -9,22 +9,12 @@ and the ratios. Compilation (or cache loading) is done before timing.
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
 from pihyst import ModifiedPI
+from pihyst.bench import best_time
 from pihyst.exact_inverse import ExactInverse, exact_inverse_reference
 from pihyst.singular import SingularityFreePI
-
-
-def _best(fn, reps: int) -> float:
-    best = np.inf
-    for _ in range(reps):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
 
 
 def main() -> None:
@@ -43,11 +33,11 @@ def main() -> None:
     inv(target[:10])
     sf(loop_target[:10])
 
-    t_fwd = _best(lambda: m(x), 5)
-    t_inv = _best(lambda: inv(target), 5)
-    t_sf = _best(lambda: sf(loop_target), 5)
+    t_fwd = best_time(lambda: m(x), 5)
+    t_inv = best_time(lambda: inv(target), 5)
+    t_sf = best_time(lambda: sf(loop_target), 5)
     n_ref = 5_000
-    t_ref = _best(lambda: exact_inverse_reference(target[:n_ref], m), 1) * n / n_ref
+    t_ref = best_time(lambda: exact_inverse_reference(target[:n_ref], m), 1) * n / n_ref
     err = np.abs(m(inv(target)) - target).max() / np.ptp(target)
 
     def rate(t: float) -> str:

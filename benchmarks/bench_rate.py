@@ -8,11 +8,10 @@ inverse is reported as a share of a 1 ms control period.
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
 from pihyst import rate_kernels as rk
+from pihyst.bench import best_time
 from pihyst.operators import thresholds_uniform
 from pihyst.rate import RateDependentPI
 
@@ -30,14 +29,6 @@ def bench_model() -> RateDependentPI:
     )
 
 
-def _best(fn, repeats: int) -> float:
-    best = np.inf
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
-
 
 def main() -> None:
     rk.warm_up()
@@ -53,14 +44,14 @@ def main() -> None:
     d_inv, ws_inv = inv.saturation_inverse
 
     rows = []
-    fast = _best(lambda: m(x), 5)
-    ref = _best(lambda: rk.rate_forward_reference(
+    fast = best_time(lambda: m(x), 5)
+    ref = best_time(lambda: rk.rate_forward_reference(
         x[:n_ref], m.r, m.w, m.c, m.v_max, m.dt, m.initial_state(), m.d, m.ws), 1)
     rows.append(("forward (eq. 19)", fast, ref))
     for label, rate in (("inverse, desired rate", "desired"), ("inverse, given rate", v)):
-        fast = _best(lambda rate=rate: inv(z, rate=rate), 5)
+        fast = best_time(lambda rate=rate: inv(z, rate=rate), 5)
         ref_rate = rate if isinstance(rate, str) else rate[:n_ref]
-        ref = _best(lambda ref_rate=ref_rate: rk.rate_inverse_reference(
+        ref = best_time(lambda ref_rate=ref_rate: rk.rate_inverse_reference(
             z[:n_ref], ref_rate, m.r, m.w, m.c, m.v_max, m.dt, inv.initial_state(), d_inv, ws_inv,
         ), 1)
         rows.append((f"{label} (eq. 20-21)", fast, ref))
@@ -81,7 +72,7 @@ def main() -> None:
         for zk in zs:
             stepper.step(zk)
 
-    per_step = _best(run_steps, 3) / steps
+    per_step = best_time(run_steps, 3) / steps
     print(f"  real-time inverse step (Python call per sample): {1e6 * per_step:.2f} us "
           f"= {100 * per_step / 1e-3:.2f} % of a 1 ms period")
 

@@ -30,7 +30,8 @@ def inputs(n: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
     return {"sinusoid": 6.25 - 6.25 * np.cos(2 * np.pi * 10 * t), "random-walk": walk}
 
 
-def _best(fn, repeats: int) -> float:
+def best_time(fn, repeats: int) -> float:
+    """The shortest of ``repeats`` wall-clock timings of ``fn()``, in seconds."""
     best = np.inf
     for _ in range(repeats):
         t0 = time.perf_counter()
@@ -58,9 +59,9 @@ def run_benchmarks(*, samples: int = 1_000_000, reference_samples: int = 50_000,
     ref_n = min(reference_samples, samples)
     for name, x in inputs(samples, rng).items():
         model(x[:1000])
-        t_fast = _best(lambda x=x: model(x), 5)
+        t_fast = best_time(lambda x=x: model(x), 5)
         xr = x[:ref_n]
-        t_ref = _best(
+        t_ref = best_time(
             lambda xr=xr: kernels.forward_reference(xr, model.r, model.w, model.y0, model.d, model.ws), 1
         )
         per_fast = t_fast / samples
@@ -76,11 +77,11 @@ def run_benchmarks(*, samples: int = 1_000_000, reference_samples: int = 50_000,
     x = inputs(n_id, rng)["sinusoid"] + 0.3 * np.sin(np.arange(n_id) * 2e-3)
     z = model(x) + rng.normal(0.0, 0.005, n_id)
     fit(x[:2000], z[:2000], refine=False)
-    t_lin = _best(lambda: fit(x, z, refine=False), 3)
-    t_full = _best(lambda: fit(x, z, refine=True), 1)
+    t_lin = best_time(lambda: fit(x, z, refine=False), 3)
+    t_full = best_time(lambda: fit(x, z, refine=True), 1)
     n_ref = min(ref_n, n_id)
-    t_bank_fast = _best(lambda: kernels.play_bank(x, model.r, np.zeros(10), np.empty((n_id, 10))), 3)
-    t_bank_ref = _best(lambda: _numpy_play_bank(x[:n_ref], model.r), 1) * (n_id / n_ref)
+    t_bank_fast = best_time(lambda: kernels.play_bank(x, model.r, np.zeros(10), np.empty((n_id, 10))), 3)
+    t_bank_ref = best_time(lambda: _numpy_play_bank(x[:n_ref], model.r), 1) * (n_id / n_ref)
     out["identification"] = {
         "samples": n_id,
         "linear_seconds": t_lin,
@@ -101,7 +102,7 @@ def run_benchmarks(*, samples: int = 1_000_000, reference_samples: int = 50_000,
         for v in xs:
             stepper.step(v)
 
-    t_step = _best(run_steps, 3) / steps
+    t_step = best_time(run_steps, 3) / steps
     s = inv.initial_state()
 
     def numpy_step(v, s):
@@ -109,7 +110,7 @@ def run_benchmarks(*, samples: int = 1_000_000, reference_samples: int = 50_000,
         s[:] = np.maximum(y - inv.r, np.minimum(y + inv.r, s))
         return float(inv.w @ s)
 
-    t_np = _best(lambda: [numpy_step(v, s) for v in xs[:5000]], 3) / 5000
+    t_np = best_time(lambda: [numpy_step(v, s) for v in xs[:5000]], 3) / 5000
     out["step"] = {
         "us_per_step": 1e6 * t_step,
         "percent_of_1ms": 100 * t_step / 1e-3,

@@ -13,19 +13,25 @@ from numba import njit
 
 
 @njit(cache=True, fastmath=False)
+def play_clamp(xk, r, p):
+    """One play operator's new state (eq. 1): ``max(x - r, min(x + r, p))``."""
+    hi = xk + r
+    if p > hi:
+        p = hi
+    lo = xk - r
+    if p < lo:
+        p = lo
+    return p
+
+
+@njit(cache=True, fastmath=False)
 def play_bank(x, r, s, out):
     """Play outputs of every operator (eq. 1-2) for every sample: ``out[k, i]``."""
     n = r.shape[0]
     for k in range(x.shape[0]):
         xk = x[k]
         for i in range(n):
-            lo = xk - r[i]
-            hi = xk + r[i]
-            v = s[i]
-            if v > hi:
-                v = hi
-            if v < lo:
-                v = lo
+            v = play_clamp(xk, r[i], s[i])
             s[i] = v
             out[k, i] = v
 
@@ -46,13 +52,7 @@ def deadzone_bank(y, d, out):
 def _play_sum_step(xk, r, w, s):
     acc = 0.0
     for i in range(r.shape[0]):
-        lo = xk - r[i]
-        hi = xk + r[i]
-        v = s[i]
-        if v > hi:
-            v = hi
-        if v < lo:
-            v = lo
+        v = play_clamp(xk, r[i], s[i])
         s[i] = v
         acc += w[i] * v
     return acc

@@ -223,6 +223,7 @@ def write_atomic(path: str | os.PathLike, text: str | bytes) -> Path:
     data = text.encode() if isinstance(text, str) else text
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        os.fchmod(fd, 0o644)  # mkstemp creates 0600, which would hide the file from other users
         with os.fdopen(fd, "wb") as f:
             f.write(data)
             f.flush()

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .kernels import _saturation
+from .kernels import _saturation, play_clamp
 
 
 @njit(cache=True, fastmath=False)
@@ -41,13 +41,7 @@ def _rate_play_sum(xk, v, r, w, dc, s):
     acc = 0.0
     acc_c = 0.0
     for i in range(r.shape[0]):
-        lo = xk - r[i]
-        hi = xk + r[i]
-        p = s[i]
-        if p > hi:
-            p = hi
-        if p < lo:
-            p = lo
+        p = play_clamp(xk, r[i], s[i])
         s[i] = p
         acc += w[i] * p
         acc_c += dc[i] * p
@@ -126,14 +120,7 @@ def _inverse_x(u, v, r, Wh, c, s, work):
 def _advance(s, r, x):
     """The forward play states after input ``x`` (eq. 1-2)."""
     for i in range(r.shape[0]):
-        lo = x - r[i]
-        hi = x + r[i]
-        p = s[i]
-        if p > hi:
-            p = hi
-        if p < lo:
-            p = lo
-        s[i] = p
+        s[i] = play_clamp(x, r[i], s[i])
 
 
 @njit(cache=True, fastmath=False)
