@@ -41,7 +41,7 @@ def fitted(tmp_path_factory):
 
 
 def test_fit_writes_a_model_and_json_report(fitted):
-    d, model, report = fitted
+    _, model, report = fitted
     assert report["holdout_rmse_pct"] < 0.7
     assert report["n_play"] == 10 and report["n_deadzone"] == 4
     m = pihyst.load(model)
@@ -55,7 +55,7 @@ def test_fit_text_report(tmp_path):
 
 
 def test_apply_scores_and_writes_csv(fitted, tmp_path):
-    d, model, _ = fitted
+    _, model, _ = fitted
     out = tmp_path / "out.csv"
     p = run("apply", model, NTU, "--input-col", 1, "--output-col", 5, "--dt", 0.005, "-o", out,
             "--json")
@@ -66,7 +66,7 @@ def test_apply_scores_and_writes_csv(fitted, tmp_path):
 
 
 def test_invert_and_export(fitted, tmp_path):
-    d, model, _ = fitted
+    _, model, _ = fitted
     inv = tmp_path / "inv.json"
     run("invert", model, "-o", inv)
     assert pihyst.load(inv).kind == "inverse-modified-pi"

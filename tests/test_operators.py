@@ -47,7 +47,8 @@ def test_loading_curve_matches_pi_on_monotone_input():
     u = np.linspace(0, 6, 601)
     assert np.allclose(pihyst.loading_curve(u, r, w), pihyst.pi(u, r, w), atol=1e-12)
     # eq. 6: the slope on interval i is the cumulative weight
-    slopes = np.diff(pihyst.loading_curve(np.array([0.5, 0.6, 1.5, 1.6, 2.5, 2.6, 3.5, 3.6]), r, w))[::2] / 0.1
+    u = np.array([0.5, 0.6, 1.5, 1.6, 2.5, 2.6, 3.5, 3.6])
+    slopes = np.diff(pihyst.loading_curve(u, r, w))[::2] / 0.1
     assert np.allclose(slopes, np.cumsum(w))
 
 

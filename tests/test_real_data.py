@@ -18,7 +18,7 @@ def _ntu():
 
 def _smart():
     rec = load_record(DATA / "smarthysteresis_150v_1hz.csv", input_col=4, output_col=3, time_col=2)
-    skip = int(round(4.0 / rec.dt))
+    skip = round(4.0 / rec.dt)
     return rec, dict(skip=skip, train_fraction=0.5, lag="auto", max_lag=80, dt=rec.dt)
 
 
