@@ -7,7 +7,6 @@ from hypothesis import strategies as st
 import pihyst
 from pihyst import kernels
 
-finite = st.floats(-1e3, 1e3, allow_nan=False, allow_infinity=False)
 
 
 @st.composite
