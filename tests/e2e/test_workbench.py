@@ -221,6 +221,18 @@ def test_malformed_upload_shows_an_error(open_tab, tmp_path):
     assert page.get_by_text("Session default").count() == 1
 
 
+def test_oversized_upload_is_refused_and_the_app_keeps_running(open_tab, tmp_path):
+    page = open_tab()
+    big = tmp_path / "big.csv"
+    line = "1.234567890123,2.345678901234,3.456789012345\n"
+    big.write_text(line * (51 * 2**20 // len(line) + 1))
+    open_folder(page, "Data and fit")
+    upload(page, "Upload CSV / whitespace table", big)
+    notification(page, "uploads are limited to 50 MB", timeout=240_000)
+    y = figure_y(page, LOOP)
+    assert y and max(y) - min(y) > 5.0  # the session is untouched and still drawn
+
+
 def test_structure_change_rebuilds_the_sliders(open_tab):
     page = open_tab()
     open_folder(page, "Structure")
