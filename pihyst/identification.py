@@ -86,11 +86,19 @@ class FitResult:
     def holdout_max_error_pct(self) -> float | None:
         return self._pct(self.holdout_max_error)
 
+    @property
+    def initial_state(self) -> str:
+        """``"zero"``, ``"loop-bottom"`` or ``"given"``: the play states at the first sample."""
+        if not np.any(self.model.y0):
+            return "zero"
+        return "loop-bottom" if np.array_equal(self.model.y0, self.model.r) else "given"
+
     def summary(self) -> dict:
         """The figures as a JSON-ready dict (the CLI's ``--json``)."""
         m = self.model
         return {
             "mode": self.mode,
+            "initial_state": self.initial_state,
             "n_play": m.n_play,
             "n_deadzone": m.n_deadzone,
             "lag_samples": self.lag,
@@ -119,7 +127,8 @@ class FitResult:
         lines = [
             f"modified PI, {m.n_play} play + {m.n_deadzone} dead-zone operators, mode {self.mode}"
             + (", refined" if self.refined else ""),
-            f"lag {self.lag} samples ({self.lag * m.dt * 1e3:.3g} ms), skipped {self.skip} samples",
+            f"lag {self.lag} samples ({self.lag * m.dt * 1e3:.3g} ms), skipped {self.skip} samples, "
+            f"initial play states: {self.initial_state}",
             f"output range {self.output_range:.6g} {u}",
             f"train   ({self.train.stop - self.train.start} samples): rmse {self.train_rmse:.4g} {u} "
             f"({self.train_rmse_pct:.3f} %), max {self.train_max_error:.4g} {u} "

@@ -128,6 +128,7 @@ def test_initial_state_is_told_apart_by_the_start_up(kind):
     res = pihyst.fit(x, z, skip=400, n_play=6, n_deadzone=3, refine=False)
     expect = np.zeros(6) if kind == "zero" else res.model.r
     assert np.array_equal(res.model.y0, expect)
+    assert res.initial_state == kind and res.summary()["initial_state"] == kind
     assert np.max(np.abs(res.residuals[:400])) < 0.5 * np.max(np.abs(
         pihyst.fit(x, z, skip=400, n_play=6, n_deadzone=3, refine=False,
                    y0="loop-bottom" if kind == "zero" else "zero").residuals[:400]))
