@@ -827,6 +827,9 @@ class Workbench:
         self.x_desc = gui.add_markdown(self.catalog[self.x_name.value])
         self.x_quick = gui.add_checkbox("Quick run", False,
                                         hint="1 repeat, 1 s scored windows, the first 2 signals")
+        self.x_repeats = gui.add_number(
+            "Repeats", 0, min=0, max=1000, step=1,
+            hint="repeats of every condition; 0 keeps the experiment's own (table1: 3, table2: 7)")
         self.x_bench = gui.add_checkbox(
             "Session's load and noise", False,
             hint="run on the experiment's own bench with this session's tip load and sensor "
@@ -873,6 +876,8 @@ class Workbench:
                 load_kg=float(act["load_kg"]), noise_um=float(act["noise_um"])))
         if self.x_quick.value and spec.kind == "tracking":
             spec = spec.replace(repeats=1, duration_s=1.0, lead_in_s=0.5, signals=spec.signals[:2])
+        if int(self.x_repeats.value) > 0:
+            spec = spec.replace(repeats=int(self.x_repeats.value))
         return spec
 
     def _on_start_experiment(self, _) -> None:

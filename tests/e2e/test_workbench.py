@@ -137,7 +137,10 @@ def test_experiment_runs_to_a_table_and_cancel_stops_one(open_tab):
                            timeout=20_000)
 
     tab(page, "Experiments")
-    _checkbox(page, "Quick run", False)  # the full table1: minutes of simulation, cancelled below
+    _checkbox(page, "Quick run", False)
+    # The full table1 with 300 repeats: minutes of simulation, cancelled below. (With its own 3
+    # repeats it can finish before a click arrives: the simulator runs ~900x real time.)
+    fill(page, "Repeats", "300")
     click(page, "Start experiment")
     page.get_by_text("condition(s) finished").first.wait_for(timeout=30_000)
     page.wait_for_function(  # the progress bar moves while the run goes on
