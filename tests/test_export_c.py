@@ -1,8 +1,5 @@
 """The C header: compiled with the system compiler, checked against Python to 1e-9."""
 
-import shutil
-import subprocess
-
 import numpy as np
 import pytest
 
@@ -10,10 +7,8 @@ import pihyst
 from pihyst.errors import IllConditionedError, PihystError
 from pihyst.export import export_c, parameters_csv
 
+from .c_driver import needs_cc, run_c
 from .conftest import random_input, random_model
-
-CC = shutil.which("cc") or shutil.which("gcc")
-pytestmark = pytest.mark.skipif(CC is None, reason="no C compiler (cc/gcc) on this machine")
 
 DRIVER = r"""
 #include <stdio.h>
@@ -37,21 +32,11 @@ int main(void) {
 
 
 def _compile_and_run(tmp_path, header: str, z: np.ndarray, forward: bool) -> np.ndarray:
-    (tmp_path / "model.h").write_text(header)
-    (tmp_path / "main.c").write_text(DRIVER)
-    exe = tmp_path / "drive"
     flags = ["-DWITH_FORWARD"] if forward else []
-    subprocess.run(
-        [CC, "-std=c99", "-O2", "-Wall", "-Werror", *flags, "-o", str(exe), str(tmp_path / "main.c")],
-        check=True, capture_output=True, text=True,
-    )
-    out = subprocess.run(
-        [str(exe)], input="\n".join(repr(float(v)) for v in z), check=True,
-        capture_output=True, text=True,
-    ).stdout
-    return np.array([[float(t) for t in line.split()] for line in out.splitlines()])
+    return run_c(tmp_path, "model.h", header, DRIVER, (repr(float(v)) for v in z), flags)
 
 
+@needs_cc
 def test_c_inverse_matches_python(tmp_path):
     rng = np.random.default_rng(9)
     for i in range(5):
@@ -64,6 +49,7 @@ def test_c_inverse_matches_python(tmp_path):
         assert np.max(np.abs(got[:, 1] - m(x_py))) <= 1e-9, i
 
 
+@needs_cc
 def test_c_export_of_an_inverse_model_file(tmp_path):
     m = random_model(np.random.default_rng(1))
     inv = m.inverse()

@@ -8,7 +8,6 @@ import pihyst
 from pihyst import kernels
 
 
-
 @st.composite
 def models(draw, well_conditioned=True):
     n = draw(st.integers(1, 10))

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import json
-import shutil
-import subprocess
 
 import numpy as np
 import pytest
@@ -21,6 +19,8 @@ from pihyst.errors import (
 from pihyst.model import ModifiedPI
 from pihyst.operators import thresholds_uniform
 from pihyst.rate import InverseRateDependentPI, RateDependentPI, fit_rate, record_rate
+
+from .c_driver import needs_cc, run_c
 
 DT = 1e-3
 
@@ -432,7 +432,6 @@ def test_fit_rate_data_errors():
 
 
 # -- C export ----------------------------------------------------------------------------------
-CC = shutil.which("cc") or shutil.which("gcc")
 
 C_DRIVER = r"""
 #include <stdio.h>
@@ -453,7 +452,7 @@ int main(void) {
 """
 
 
-@pytest.mark.skipif(CC is None, reason="no C compiler (cc/gcc) on this machine")
+@needs_cc
 @pytest.mark.parametrize("seed", range(3))
 def test_c_export_matches_python(tmp_path, seed):
     from pihyst.export import export_c
@@ -465,14 +464,8 @@ def test_c_export_matches_python(tmp_path, seed):
     x = random_input(rng, 1500)
     z = m(x)
     v = m.input_rate(x)
-    (tmp_path / "model.h").write_text(export_c(m if seed else m.inverse(), "rdpi"))
-    (tmp_path / "main.c").write_text(C_DRIVER)
-    exe = tmp_path / "drive"
-    subprocess.run([CC, "-std=c99", "-O2", "-Wall", "-Werror", "-o", str(exe),
-                    str(tmp_path / "main.c")], check=True, capture_output=True, text=True)
-    text = "\n".join(f"{a!r} {b!r}" for a, b in zip(z.tolist(), v.tolist(), strict=True))
-    out = subprocess.run([str(exe)], input=text, check=True, capture_output=True, text=True).stdout
-    got = np.array([[float(t) for t in line.split()] for line in out.splitlines()])
+    lines = (f"{a!r} {b!r}" for a, b in zip(z.tolist(), v.tolist(), strict=True))
+    got = run_c(tmp_path, "model.h", export_c(m if seed else m.inverse(), "rdpi"), C_DRIVER, lines)
     inv = m.inverse()
     x_desired = inv(z)
     assert got.shape == (z.size, 3)

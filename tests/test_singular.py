@@ -1,8 +1,6 @@
 """Singularity-free domain (chapter section 6-7): diagnosis, eq. 23, Table 3/4 map, controller."""
 
 import itertools
-import shutil
-import subprocess
 
 import numpy as np
 import pytest
@@ -18,6 +16,8 @@ from pihyst.singular import (
     transformed_slopes,
     transformed_weights,
 )
+
+from .c_driver import needs_cc, run_c
 
 CHAPTER = dict(r=[0.0, 1, 2, 3, 4, 5], w=[-0.2, 0.1, 0.2, 0.2, 0.2, 0.2])
 
@@ -308,7 +308,7 @@ int main(void) {
 """
 
 
-@pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler (cc) on this machine")
+@needs_cc
 def test_c_export_matches_python(tmp_path, rng):
     from pihyst.export import export_c
 
@@ -319,18 +319,8 @@ def test_c_export_matches_python(tmp_path, rng):
     for m, x_max, n in models:
         sf = SingularityFreePI(m, x_max=x_max, c=0.3)
         target = m(periodic(n, 3, lo=m.x_offset, hi=x_max, shape="sine"))
-        (tmp_path / "sf.h").write_text(export_c(sf, prefix="sfc"))
-        (tmp_path / "main.c").write_text(DRIVER)
-        exe = tmp_path / "drive"
-        subprocess.run(
-            ["cc", "-std=c99", "-O2", "-Wall", "-Werror", "-o", str(exe), str(tmp_path / "main.c")],
-            check=True, capture_output=True, text=True,
-        )
-        run = subprocess.run(
-            [str(exe)], input="\n".join(repr(float(v)) for v in target), check=True,
-            capture_output=True, text=True,
-        )
-        got = np.array([[float(t) for t in line.split()] for line in run.stdout.splitlines()])
+        got = run_c(tmp_path, "sf.h", export_c(sf, prefix="sfc"), DRIVER,
+                    (repr(float(v)) for v in target))
         x_py = sf(target)
         assert got.shape == (target.size, 2)
         assert np.max(np.abs(got[:, 0] - x_py)) <= 1e-9
