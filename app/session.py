@@ -33,6 +33,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
+from pihyst.errors import SessionError
 from pihyst.modelfile import write_atomic
 
 FORMAT = "pihyst-workbench-session"
@@ -41,10 +42,6 @@ MAX_BYTES = 50_000_000
 WAVEFORMS = ("sine", "triangle", "sawtooth")
 SPACINGS = ("uniform", "importance")
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")
-
-
-class SessionError(ValueError):
-    """A session file or name that cannot be used; the message says what to fix."""
 
 
 def check_name(name: str) -> str:

@@ -41,13 +41,9 @@ import numba
 import numpy as np
 from scipy.linalg import expm
 
-from .errors import PihystError
+from .errors import ActuatorError
 
 __all__ = ["Actuator", "ActuatorError", "ActuatorParams", "ActuatorRun"]
-
-
-class ActuatorError(PihystError):
-    """The actuator's parameters or its command signal are not usable."""
 
 
 def _positive(name: str, value: float) -> None:

@@ -26,7 +26,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from .errors import PihystError
+from .errors import ControllerError
 
 __all__ = [
     "INVERSE_RATES",
@@ -37,10 +37,6 @@ __all__ = [
     "RateIndependent",
     "desired_rate",
 ]
-
-
-class ControllerError(PihystError):
-    """A controller cannot be built or cannot command this trajectory."""
 
 
 @runtime_checkable

@@ -1,13 +1,19 @@
-"""Exceptions raised by pihyst.
+"""Every exception pihyst raises, in one place.
 
 Every error a user can cause is a :class:`PihystError`, which is also a
-:class:`ValueError`, and its message says what was wrong and how to fix it.
+:class:`ValueError`, and its message says what was wrong and how to fix it. A cancelled
+experiment is not an error in its input: :class:`ExperimentCancelled` derives from
+:class:`PihystException` only, so ``except ValueError`` never swallows a cancel.
 """
 
 from __future__ import annotations
 
 
-class PihystError(ValueError):
+class PihystException(Exception):
+    """Root of every exception pihyst raises on purpose."""
+
+
+class PihystError(PihystException, ValueError):
     """Base class of every error pihyst raises for bad input or bad parameters."""
 
 
@@ -36,3 +42,23 @@ class ModelFileError(PihystError):
 
 class DataError(PihystError):
     """Measured data cannot be used as given (missing columns, NaNs, too short)."""
+
+
+class ActuatorError(PihystError):
+    """The actuator's parameters or its command signal are not usable."""
+
+
+class ControllerError(PihystError):
+    """A controller cannot be built or cannot command this trajectory."""
+
+
+class ExperimentError(PihystError):
+    """An experiment specification is invalid, or an experiment cannot run."""
+
+
+class ExperimentCancelled(PihystException):
+    """The experiment was cancelled before it finished; nothing was saved."""
+
+
+class SessionError(PihystError):
+    """A workbench session file or name that cannot be used; the message says what to fix."""

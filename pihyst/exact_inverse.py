@@ -32,7 +32,7 @@ from numba import njit
 from .errors import IllConditionedError, ModelValidationError
 from .kernels import _saturation
 from .model import ModifiedPI, invert_saturation
-from .operators import _signal
+from .validate import signal as as_signal
 
 __all__ = ["ExactInverse", "ExactInverseResult", "exact_inverse_reference"]
 
@@ -342,7 +342,7 @@ class ExactInverse:
 
     def solve(self, target, state=None) -> ExactInverseResult:
         """Inputs for a desired output trajectory, with the output they produce."""
-        z = _signal(target)
+        z = as_signal(target)
         st = self._state(state)
         n = self.model.n_play
         s, pos = st[:n].copy(), st[n:].copy()

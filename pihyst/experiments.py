@@ -51,7 +51,8 @@ import pandas as pd
 
 from . import controllers as _ctl
 from .actuator import Actuator, ActuatorParams
-from .errors import PihystError
+from .errors import ExperimentCancelled, ExperimentError
+from .validate import number
 
 __all__ = [
     "CHAPTER_TABLE1",
@@ -88,23 +89,8 @@ CHAPTER_TABLE1: dict[str, dict[float, tuple[float, float]]] = {
 }  # fmt: skip
 
 
-class ExperimentError(PihystError):
-    """An experiment specification is invalid, or an experiment cannot run."""
-
-
-class ExperimentCancelled(ExperimentError):
-    """The experiment was cancelled before it finished; nothing was saved."""
-
-
 def _finite(name: str, value: float, *, positive: bool = False, nonneg: bool = False) -> None:
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-    if ok and positive:
-        ok = value > 0
-    if ok and nonneg:
-        ok = value >= 0
-    if not ok:
-        what = "positive" if positive else ("non-negative" if nonneg else "finite")
-        raise ExperimentError(f"`{name}` must be a {what} number; got {value!r}")
+    number(name, value, positive=positive, nonneg=nonneg, error=ExperimentError)
 
 
 # --------------------------------------------------------------------------------------------

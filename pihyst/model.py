@@ -16,7 +16,9 @@ import numpy as np
 
 from . import kernels
 from .errors import IllConditionedError, ModelValidationError
-from .operators import _signal, _vector, check_thresholds, cumulative_slopes, loading_curve
+from .operators import check_thresholds, cumulative_slopes, loading_curve
+from .validate import signal as as_signal
+from .validate import vector as as_vector
 
 __all__ = [
     "InverseModifiedPI",
@@ -105,11 +107,11 @@ class _TwoStage:
     _step_kernel: ClassVar = None
 
     def __post_init__(self) -> None:
-        r = _vector("r", self.r)
-        w = _vector("w", self.w)
-        y0 = np.zeros_like(r) if self.y0 is None else _vector("y0", self.y0)
-        d = _vector("d", self.d)
-        ws = _vector("ws", self.ws)
+        r = as_vector("r", self.r)
+        w = as_vector("w", self.w)
+        y0 = np.zeros_like(r) if self.y0 is None else as_vector("y0", self.y0)
+        d = as_vector("d", self.d)
+        ws = as_vector("ws", self.ws)
         if not (w.size == r.size == y0.size):
             raise ModelValidationError(
                 "play `r`, `w` and `y0` must have the same length; got "
@@ -178,7 +180,7 @@ class _TwoStage:
         Running a signal in chunks, passing each returned state to the next call, gives
         exactly the output of one call on the whole signal.
         """
-        x = _signal(x)
+        x = as_signal(x)
         s = self._state(state)
         out = np.empty_like(x)
         type(self)._run_kernel(x, *self._kernel_args(s), out)

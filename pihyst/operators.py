@@ -10,25 +10,7 @@ import numpy as np
 
 from . import kernels
 from .errors import ModelValidationError
-
-
-def _vector(name: str, v, *, min_len: int = 1) -> np.ndarray:
-    a = np.array(v, dtype=float).reshape(-1)
-    if a.size < min_len:
-        raise ModelValidationError(f"`{name}` needs at least {min_len} value(s); got {a.size}")
-    if not np.all(np.isfinite(a)):
-        raise ModelValidationError(f"`{name}` must be finite; got {a.tolist()}")
-    return a
-
-
-def _signal(x) -> np.ndarray:
-    a = np.ascontiguousarray(x, dtype=float)
-    if a.ndim != 1:
-        raise ModelValidationError(f"the input signal must be 1-D; got shape {a.shape}")
-    if not np.all(np.isfinite(a)):
-        bad = int(np.flatnonzero(~np.isfinite(a))[0])
-        raise ModelValidationError(f"the input signal must be finite; sample {bad} is {a[bad]}")
-    return a
+from .validate import signal, vector
 
 
 def check_thresholds(name: str, t: np.ndarray) -> None:
@@ -47,7 +29,7 @@ def play(x, r: float, y0: float = 0.0) -> np.ndarray:
     >>> play([0.0, 2.0, 1.0], 0.5).tolist()
     [0.0, 1.5, 1.5]
     """
-    x = _signal(x)
+    x = signal(x)
     if not np.isfinite(r) or r < 0:
         raise ModelValidationError(f"`r` must be a finite number >= 0; got {r}")
     out = np.empty((x.size, 1))
@@ -57,9 +39,9 @@ def play(x, r: float, y0: float = 0.0) -> np.ndarray:
 
 def play_outputs(x, r, y0=None) -> np.ndarray:
     """Outputs of a bank of play operators, shape ``(len(x), len(r))``."""
-    x = _signal(x)
-    r = _vector("r", r)
-    s = np.zeros_like(r) if y0 is None else _vector("y0", y0).copy()
+    x = signal(x)
+    r = vector("r", r)
+    s = np.zeros_like(r) if y0 is None else vector("y0", y0).copy()
     out = np.empty((x.size, r.size))
     kernels.play_bank(x, r, s, out)
     return out
@@ -67,27 +49,27 @@ def play_outputs(x, r, y0=None) -> np.ndarray:
 
 def pi(x, r, w, y0=None) -> np.ndarray:
     """Prandtl-Ishlinskii operator ``w_h^T H_r[x, y0]``, eq. 4."""
-    return play_outputs(x, r, y0) @ _vector("w", w)
+    return play_outputs(x, r, y0) @ vector("w", w)
 
 
 def deadzone(y, d: float) -> np.ndarray:
     """One-sided dead-zone operator ``S_d[y]``, eq. 7."""
-    y = _signal(y)
+    y = signal(y)
     return y.copy() if d == 0 else np.maximum(y - d, 0.0)
 
 
 def saturation(y, d, ws) -> np.ndarray:
     """Saturation operator ``w_s^T S_d[y]``, eq. 8 (``d_0 = 0`` is the identity term)."""
-    y = _signal(y)
-    d = _vector("d", d)
+    y = signal(y)
+    d = vector("d", d)
     out = np.empty((y.size, d.size))
     kernels.deadzone_bank(y, d, out)
-    return out @ _vector("ws", ws)
+    return out @ vector("ws", ws)
 
 
 def cumulative_slopes(w) -> np.ndarray:
     """Slopes of the loading curve, ``W_i = sum_{j<=i} w_j`` (eq. 6)."""
-    return np.cumsum(_vector("w", w))
+    return np.cumsum(vector("w", w))
 
 
 def loading_curve(u, r, w) -> np.ndarray:
@@ -96,8 +78,8 @@ def loading_curve(u, r, w) -> np.ndarray:
     For inputs beyond ``r_n`` the last slope continues. Negative ``u`` uses the first slope.
     """
     u = np.asarray(u, dtype=float)
-    r = _vector("r", r)
-    w = _vector("w", w)
+    r = vector("r", r)
+    w = vector("w", w)
     return np.sum(w * np.maximum(u[..., None] - r, 0.0), axis=-1) + w[0] * np.minimum(u, 0.0)
 
 

@@ -49,7 +49,8 @@ from .model import (
     invert_saturation,
 )
 from .modelfile import common_fields, common_kwargs, number, numbers, register_kind, section
-from .operators import _signal, _vector
+from .validate import signal as as_signal
+from .validate import vector as as_vector
 
 __all__ = [
     "InverseRateDependentPI",
@@ -146,7 +147,7 @@ class RateDependentPI(_TwoStage):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        c = np.zeros(self.r.size) if self.c is None else _vector("c", self.c)
+        c = np.zeros(self.r.size) if self.c is None else as_vector("c", self.c)
         if c.size != self.r.size:
             raise ModelValidationError(
                 f"`c` must hold one rate coefficient per play operator ({self.r.size}); got {c.size}"
@@ -203,7 +204,7 @@ class RateDependentPI(_TwoStage):
 
         Clipped to ``[0, v_max]`` like the model itself.
         """
-        x = _signal(x)
+        x = as_signal(x)
         return rate_kernels._reference_rates(x, np.nan, self.dt, self.v_max)
 
     def _rate_ends(self) -> list[float]:
@@ -413,7 +414,7 @@ class InverseRateDependentPI:
         class notes.
         Chunked runs passing the state along equal one whole run.
         """
-        z = _signal(z)
+        z = as_signal(z)
         s = self._state(state)
         mode = _rate_mode(rate)
         v = _rates("rate", rate, z.size) if mode == rate_kernels.MODE_RATE else np.zeros(z.size)
@@ -470,7 +471,7 @@ def record_rate(x, dt: float) -> float:
 
     The median ignores the few samples at reversals and at a sawtooth's fly-back.
     """
-    x = _signal(x)
+    x = as_signal(x)
     if x.size < 2:
         raise DataError(f"a rate record needs at least 2 samples; got {x.size}")
     return float(np.median(np.abs(np.diff(x)))) / dt

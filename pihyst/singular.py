@@ -45,7 +45,8 @@ from numba import njit
 
 from .errors import IllConditionedError, ModelValidationError
 from .model import ModifiedPI, invert_saturation
-from .operators import _signal, loading_curve, saturation
+from .operators import loading_curve, saturation
+from .validate import signal as as_signal
 
 __all__ = [
     "Breakpoints",
@@ -457,7 +458,7 @@ def plan_turns(y, *, mirror_depth: float, band: float = 0.0) -> np.ndarray:
         When a swing is smaller than the mirror depth (a minor loop inside the turn region): no
         input turn of the model produces it, and the mapping does not apply.
     """
-    y = _signal(y)
+    y = as_signal(y)
     out = np.full(y.size, np.nan)
     if y.size == 0:
         return out
@@ -685,7 +686,7 @@ class SingularityFreePI:
 
     def desired_play_output(self, desired) -> np.ndarray:
         """``y = S^{-1}[desired - z_offset]``: the play output that gives the desired output (eq. 13)."""
-        return saturation(_signal(desired) - self.model.z_offset, *self._sat_inverse)
+        return saturation(as_signal(desired) - self.model.z_offset, *self._sat_inverse)
 
     def transform(self, y, state=None, *, plan: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """The z-y map (Table 3) of a play-output trajectory ``y``; returns ``(z, state)``.
@@ -694,7 +695,7 @@ class SingularityFreePI:
         instead of learning them from the previous loop.
         """
         st, s2 = self._split(state)
-        y = _signal(y)
+        y = as_signal(y)
         z = np.empty_like(y)
         _map_kernel(y, self._turns(y, plan), *self._consts, st, z)
         return z, np.concatenate([st, s2])

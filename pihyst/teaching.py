@@ -22,8 +22,8 @@ import numpy as np
 
 from .errors import ModelValidationError
 from .model import ModifiedPI
-from .operators import _signal
 from .singular import SingularityFreePI, diagnose, play_part
+from .validate import signal as as_signal
 
 __all__ = [
     "Curve",
@@ -113,7 +113,7 @@ def _controller(model: ModifiedPI, x: np.ndarray, c: float | None) -> Singularit
 
 def fig16_loading_curve(model: ModifiedPI, x, *, n: int = 200) -> Figure:
     """Fig. 16: the initial loading curve ``phi`` (eq. 5) over the excitation's range, with its turn."""
-    x = _signal(x)
+    x = as_signal(x)
     top = float(np.max(x))
     corners = model.r + model.x_offset  # the curve's kinks, so its minimum is drawn exactly
     u = np.union1d(np.linspace(model.x_offset, top, n), corners[corners < top])
@@ -139,7 +139,7 @@ def fig17_eq13_inverse(model: ModifiedPI, x, *, n: int = 200) -> Figure:
     the reflection of the loading curve across ``y = x``. With a negative slope, eq. 13
     (``model.inverse(force=True)``) returns another curve; with a zero slope it does not exist.
     """
-    x = _signal(x)
+    x = as_signal(x)
     u = np.linspace(0.0, float(np.max(x)) - model.x_offset, n)
     phi = model.loading_curve(u)
     curves = [
@@ -171,7 +171,7 @@ def fig17_eq13_inverse(model: ModifiedPI, x, *, n: int = 200) -> Figure:
 
 def fig18_transformed_loop(model: ModifiedPI, x, *, c: float | None = None) -> Figure:
     """Fig. 18: the loop of the play part and the well-conditioned transformed loop (eq. 23)."""
-    x = _signal(x)
+    x = as_signal(x)
     sf = _controller(model, x, c)
     xl, _ = _labels(model)
     return Figure(
@@ -189,7 +189,7 @@ def fig18_transformed_loop(model: ModifiedPI, x, *, c: float | None = None) -> F
 
 def fig20_breakpoints(model: ModifiedPI, x, *, c: float | None = None) -> Figure:
     """Fig. 20: the loop with ``x0..x8`` (eq. 22) marked at ``a_i`` (and ``b_i`` on the z loop)."""
-    x = _signal(x)
+    x = as_signal(x)
     sf = _controller(model, x, c)
     bp = sf.breakpoints
     points = tuple(
@@ -213,7 +213,7 @@ def fig20_breakpoints(model: ModifiedPI, x, *, c: float | None = None) -> Figure
 
 def fig21_z_against_y(model: ModifiedPI, x, *, c: float | None = None) -> Figure:
     """Fig. 21: ``z`` against ``y`` along the loop (slopes +1, -1 and vertical), and the map's z."""
-    x = _signal(x)
+    x = as_signal(x)
     sf = _controller(model, x, c)
     y = play_part(model)(x)
     bp = sf.breakpoints
@@ -234,7 +234,7 @@ def fig21_z_against_y(model: ModifiedPI, x, *, c: float | None = None) -> Figure
 
 def fig22_inverse_through_mapping(model: ModifiedPI, x, *, c: float | None = None) -> Figure:
     """Fig. 22: the forward loop and the inverse obtained through the mapping (its reflection)."""
-    x = _signal(x)
+    x = as_signal(x)
     sf = _controller(model, x, c)
     desired = model(x)
     x_c = sf(desired)
