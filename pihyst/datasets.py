@@ -85,7 +85,8 @@ _DATASETS = {
             dt=1 / 200,
             input_unit="V",
             output_unit="um",
-            source="github.com/yan9a/DiscreteBacklashOperator, MatLabCode/DiscreteBacklashModel/Model_Vi_Do.dat",
+            source="github.com/yan9a/DiscreteBacklashOperator, "
+            "MatLabCode/DiscreteBacklashModel/Model_Vi_Do.dat",
             licence="MIT, Copyright (c) 2019 Yan Naing Aye",
         ),
         DatasetInfo(
@@ -137,5 +138,7 @@ def path(name: str) -> Path:
 def load(name: str) -> Dataset:
     """Read a shipped record: its input and output columns, ``dt``, units and licence line."""
     d = info(name)
-    rec = load_record(path(name), input_col=d.input_col, output_col=d.output_col, time_col=d.time_col, dt=d.dt)
+    rec = load_record(
+        path(name), input_col=d.input_col, output_col=d.output_col, time_col=d.time_col, dt=d.dt
+    )
     return Dataset(x=rec.x, z=rec.z, dt=rec.dt, info=d)
