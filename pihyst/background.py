@@ -33,16 +33,10 @@ from pathlib import Path
 
 import pandas as pd
 
-from .experiments import (
-    ExperimentCancelled,
-    ExperimentError,
-    ExperimentResult,
-    ExperimentSpec,
-    _condition_columns,
-    aggregate,
-    get_experiment,
-    run_experiment,
-)
+from .chapter import get_experiment, run_experiment
+from .errors import ExperimentCancelled, ExperimentError
+from .experiment_spec import ExperimentSpec
+from .runner import ExperimentResult, aggregate, condition_columns
 
 __all__ = ["RunHandle", "start"]
 
@@ -128,7 +122,7 @@ class RunHandle:
             rows = list(self._rows)
         if self.spec.kind != "tracking":
             return self._result.table if self._result is not None else pd.DataFrame()
-        return aggregate(pd.DataFrame(rows), _condition_columns(self.spec))
+        return aggregate(pd.DataFrame(rows), condition_columns(self.spec))
 
     def cancel(self) -> None:
         """Ask the run to stop; it does so at its next check (a fraction of a second)."""

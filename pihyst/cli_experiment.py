@@ -90,7 +90,7 @@ def _show(table: pd.DataFrame) -> str:
 def cmd_experiment(args) -> int:
     """Handler of ``pihyst experiment`` (returns the exit status)."""
     from .background import start
-    from .experiments import get_experiment, list_experiments
+    from .chapter import get_experiment, list_experiments
 
     if args.list:
         for name, desc in list_experiments().items():
@@ -136,7 +136,7 @@ def cmd_experiment(args) -> int:
             print(_show(comparison))
         rate = result.info.get("rate_identification")
         if rate is not None:
-            r2 = ", ".join(f"{v:.3f}" for v in rate["r2"])
+            r2 = ", ".join(f"{v:.3f}" for v in rate["r_squared"])
             print(f"\nrate identification: R^2 per slope {r2}")
         print(f"\nwall time {result.info['wall_time_s']:.1f} s")
         if handle.saved_to is not None:

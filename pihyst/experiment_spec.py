@@ -1,0 +1,308 @@
+"""Experiment specifications: frozen values naming everything that decides an experiment's numbers.
+
+:class:`ExperimentSpec` (with its :class:`IdentificationSpec` and :class:`RateIdentificationSpec`)
+is validated when built; :meth:`ExperimentSpec.to_dict` and :func:`spec_from_dict` convert it to
+and from plain JSON-able dicts, and a malformed dict raises :class:`~pihyst.errors.ExperimentError`
+naming the bad field.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+from dataclasses import dataclass, field
+from typing import Any
+
+from . import controllers as _ctl
+from .actuator import ActuatorParams
+from .errors import ExperimentError, PihystError
+from .signals import SIGNALS, Sine, signal_from_dict, signal_to_dict
+from .validate import integer, number
+
+__all__ = [
+    "KINDS",
+    "PROTOCOLS",
+    "ExperimentSpec",
+    "IdentificationSpec",
+    "RateIdentificationSpec",
+    "spec_from_dict",
+]
+
+PROTOCOLS = ("steady", "from-rest")
+KINDS = ("tracking", "identification", "rate-identification")
+
+_finite = functools.partial(number, error=ExperimentError)
+
+
+@dataclass(frozen=True)
+class IdentificationSpec:
+    """How the rate-independent model is identified (chapter section 5: 10 Hz, 12.5 um p-p).
+
+    The proportional controller drives ``signal``; after ``lead_in_s`` (plus the ramp) the next
+    ``duration_s`` are fitted by :func:`pihyst.fit` with ``x_um = volts * nominal gain``.
+    The default amplitude has a 4 % margin over the 12.5 um p-p that is tracked.
+    ``initial_state`` is :func:`pihyst.fit`'s ``y0`` (``"auto"``, ``"zero"``, ``"loop-bottom"``).
+    """
+
+    signal: Any = field(default_factory=lambda: Sine(10.0, pp_um=13.0))
+    n_play: int = 10
+    n_deadzone: int = 4
+    mode: str = "invertible"
+    spacing: str = "uniform"
+    duration_s: float = 2.0
+    lead_in_s: float = 1.0
+    initial_state: str = "auto"
+
+    def __post_init__(self) -> None:
+        if getattr(self.signal, "kind", None) not in SIGNALS:
+            raise ExperimentError(f"unknown identification signal {self.signal!r}")
+        _finite("duration_s", self.duration_s, positive=True)
+        _finite("lead_in_s", self.lead_in_s, nonneg=True)
+
+    def to_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["signal"] = signal_to_dict(self.signal)
+        return d
+
+
+@dataclass(frozen=True)
+class RateIdentificationSpec:
+    """Constant-rate records for the rate-dependent model (section 4.2, Fig. 11).
+
+    One triangle per rate (um/s, 12.5 um p-p plus margin); each is recorded for ``periods``
+    periods (at least ``min_duration_s``) after a lead-in of ``lead_in_periods`` periods.
+    ``method`` is :func:`pihyst.rate.fit_rate`'s: ``"joint"`` (default) fits ``W_hat`` and
+    ``c`` of the model the controller runs in one output-error-equation fit over all the
+    records, with each sample's own rate; ``"lines"`` is the chapter's per-rate slopes and
+    straight lines. The per-rate slopes and lines of Fig. 11 are reported either way.
+    The default is the joint fit because it fits the same records better with the same
+    model (seed 0, per-record output rmse: joint 0.041-0.149 um, lines 0.048-0.231 um,
+    per-record slopes 0.037-0.148 um), the positivity bound then acting inside the fit
+    rather than on lines drawn through per-rate estimates.
+    ``inverse_rate`` is the rate the ``rate-dependent`` controller drives its inverse with
+    (:class:`pihyst.controllers.RateDependent`): ``"predicted"`` (default), the rate of a
+    first desired-rate pass's command, estimates the input rate that eq. 16 and the
+    identification use; ``"desired"`` is the desired trajectory's rate.
+    """
+
+    rates_um_s: tuple[float, ...] = (25.0, 100.0, 200.0, 300.0, 400.0, 500.0, 600.0, 750.0)
+    pp_um: float = 13.0
+    periods: int = 4
+    min_duration_s: float = 0.5
+    lead_in_periods: int = 1
+    method: str = "joint"
+    inverse_rate: str = "predicted"
+
+    def __post_init__(self) -> None:
+        rates = tuple(float(v) for v in self.rates_um_s)
+        if len(rates) < 2:
+            raise ExperimentError(f"`rates_um_s` needs at least two rates; got {self.rates_um_s!r}")
+        for v in rates:
+            _finite("rates_um_s", v, positive=True)
+        object.__setattr__(self, "rates_um_s", rates)
+        _finite("pp_um", self.pp_um, positive=True)
+        _finite("min_duration_s", self.min_duration_s, positive=True)
+        if self.method not in ("lines", "joint"):
+            raise ExperimentError(f'`method` must be "lines" or "joint"; got {self.method!r}')
+        if self.inverse_rate not in _ctl.INVERSE_RATES:
+            raise ExperimentError(
+                f"`inverse_rate` must be one of {_ctl.INVERSE_RATES}; got {self.inverse_rate!r}"
+            )
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+@dataclass(frozen=True)
+class ExperimentSpec:
+    """Everything that decides an experiment's numbers.
+
+    Parameters
+    ----------
+    name : str
+        Experiment name (``table1``...).
+    kind : str
+        ``"tracking"`` (signals x controllers x protocols x repeats), ``"identification"``
+        or ``"rate-identification"``.
+    signals : tuple
+        Desired trajectories (:class:`Sine`, :class:`Triangle`, :class:`MultiSine`), um.
+    controllers : tuple of str
+        Names of registered controllers (:func:`register_controller`).
+    protocols : tuple of str
+        ``"steady"`` and/or ``"from-rest"``.
+    repeats : int
+        Runs per condition; each has its own noise seed.
+    seed : int
+        Root seed: every run's seed derives from it (``numpy.random.SeedSequence``).
+    duration_s, lead_in_s, ramp_s : float
+        Scored window, steady-state lead-in and the ramp from 0 V.
+    actuator : ActuatorParams
+        The simulated bench.
+    identification, rate_identification : IdentificationSpec, RateIdentificationSpec
+        How the models the controllers need are identified (on the same bench).
+    description : str
+        One line for listings.
+    """
+
+    name: str
+    kind: str = "tracking"
+    signals: tuple = ()
+    controllers: tuple[str, ...] = ()
+    protocols: tuple[str, ...] = PROTOCOLS
+    repeats: int = 1
+    seed: int = 0
+    duration_s: float = 5.0
+    lead_in_s: float = 1.0
+    ramp_s: float = 0.3
+    actuator: ActuatorParams = field(default_factory=ActuatorParams)
+    identification: IdentificationSpec = field(default_factory=IdentificationSpec)
+    rate_identification: RateIdentificationSpec = field(default_factory=RateIdentificationSpec)
+    description: str = ""
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise ExperimentError(f"`kind` must be one of {KINDS}; got {self.kind!r}")
+        object.__setattr__(self, "signals", tuple(self.signals))
+        object.__setattr__(self, "controllers", tuple(self.controllers))
+        object.__setattr__(self, "protocols", tuple(self.protocols))
+        for p in self.protocols:
+            if p not in PROTOCOLS:
+                raise ExperimentError(f"unknown protocol {p!r}; expected one of {PROTOCOLS}")
+        for s in self.signals:
+            if getattr(s, "kind", None) not in SIGNALS:
+                raise ExperimentError(f"unknown signal {s!r}; use Sine, Triangle or MultiSine")
+        if self.kind == "tracking" and not (self.signals and self.controllers and self.protocols):
+            raise ExperimentError(
+                f"a tracking experiment needs signals, controllers and protocols; got "
+                f"{len(self.signals)} signals, {len(self.controllers)} controllers, "
+                f"{len(self.protocols)} protocols"
+            )
+        for name in ("repeats", "seed"):
+            v = integer(name, getattr(self, name), minimum=int(name == "repeats"), error=ExperimentError)
+            object.__setattr__(self, name, v)
+        _finite("duration_s", self.duration_s, positive=True)
+        _finite("lead_in_s", self.lead_in_s, nonneg=True)
+        _finite("ramp_s", self.ramp_s, nonneg=True)
+
+    def replace(self, **changes) -> ExperimentSpec:
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        """Plain JSON-able description (:func:`spec_from_dict` reads it back)."""
+        return {
+            "format": "pihyst-experiment",
+            "version": 1,
+            "name": self.name,
+            "kind": self.kind,
+            "description": self.description,
+            "signals": [signal_to_dict(s) for s in self.signals],
+            "controllers": list(self.controllers),
+            "protocols": list(self.protocols),
+            "repeats": int(self.repeats),
+            "seed": int(self.seed),
+            "duration_s": self.duration_s,
+            "lead_in_s": self.lead_in_s,
+            "ramp_s": self.ramp_s,
+            "actuator": self.actuator.to_dict(),
+            "identification": self.identification.to_dict(),
+            "rate_identification": self.rate_identification.to_dict(),
+        }
+
+
+_TOP_FIELDS = (
+    "name", "kind", "signals", "controllers", "protocols", "repeats", "seed", "duration_s",
+    "lead_in_s", "ramp_s", "actuator", "identification", "rate_identification",
+)  # fmt: skip
+
+
+def _section(doc: dict, key: str, cls: type) -> dict:
+    """``doc[key]`` checked to be a dict whose keys are all fields of ``cls``."""
+    sub = doc[key]
+    if not isinstance(sub, dict):
+        raise ExperimentError(f"`{key}` must be an object (a dict); got {sub!r:.80}")
+    known = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(sub) - known)
+    if unknown:
+        raise ExperimentError(f"unknown field(s) {unknown} in `{key}`; known: {sorted(known)}")
+    return dict(sub)
+
+
+def _sequence(doc: dict, key: str) -> tuple:
+    v = doc[key]
+    if not isinstance(v, (list, tuple)):
+        raise ExperimentError(f"`{key}` must be a list; got {v!r:.80}")
+    return tuple(v)
+
+
+def _build(key: str, build):
+    """``build()``, with any error it raises re-raised as an ExperimentError naming ``key``."""
+    try:
+        return build()
+    except ExperimentError as e:
+        raise ExperimentError(f"`{key}`: {e}") from None
+    except (PihystError, TypeError, ValueError) as e:
+        raise ExperimentError(f"`{key}` is invalid: {e}") from None
+
+
+def spec_from_dict(doc: dict) -> ExperimentSpec:
+    """Build an :class:`ExperimentSpec` from :meth:`ExperimentSpec.to_dict`'s output.
+
+    Parameters
+    ----------
+    doc : dict
+        A ``"pihyst-experiment"`` version 1 document.
+
+    Returns
+    -------
+    ExperimentSpec
+
+    Raises
+    ------
+    ExperimentError
+        If ``doc`` is not such a document, misses a field, has an unknown one, or a field's
+        value is invalid; the message names the field.
+    """
+    fmt = doc.get("format") if isinstance(doc, dict) else doc
+    if fmt != "pihyst-experiment":
+        raise ExperimentError(
+            f'not an experiment specification: "format" must be "pihyst-experiment"; got {fmt!r}'
+        )
+    if doc.get("version") != 1:
+        raise ExperimentError(f"unknown experiment-specification version {doc.get('version')!r}")
+    missing = [k for k in _TOP_FIELDS if k not in doc]
+    if missing:
+        raise ExperimentError(f"the experiment specification misses field(s) {missing}")
+    unknown = sorted(set(doc) - {*_TOP_FIELDS, "format", "version", "description"})
+    if unknown:
+        raise ExperimentError(f"unknown field(s) {unknown} in the experiment specification")
+    act = {
+        k: tuple(v) if isinstance(v, list) else v
+        for k, v in _section(doc, "actuator", ActuatorParams).items()
+    }
+    ident = _section(doc, "identification", IdentificationSpec)
+    if "signal" in ident:
+        ident["signal"] = _build("identification.signal", lambda: signal_from_dict(ident["signal"]))
+    rate = _section(doc, "rate_identification", RateIdentificationSpec)
+    if "rates_um_s" in rate:
+        rate["rates_um_s"] = _sequence(rate, "rates_um_s")
+    signals = tuple(
+        _build(f"signals[{i}]", lambda s=s: signal_from_dict(s))
+        for i, s in enumerate(_sequence(doc, "signals"))
+    )
+    return ExperimentSpec(
+        name=doc["name"],
+        kind=doc["kind"],
+        description=doc.get("description", ""),
+        signals=signals,
+        controllers=_sequence(doc, "controllers"),
+        protocols=_sequence(doc, "protocols"),
+        repeats=doc["repeats"],
+        seed=doc["seed"],
+        duration_s=doc["duration_s"],
+        lead_in_s=doc["lead_in_s"],
+        ramp_s=doc["ramp_s"],
+        actuator=_build("actuator", lambda: ActuatorParams(**act)),
+        identification=_build("identification", lambda: IdentificationSpec(**ident)),
+        rate_identification=_build("rate_identification", lambda: RateIdentificationSpec(**rate)),
+    )

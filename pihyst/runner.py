@@ -1,0 +1,481 @@
+"""Running an experiment specification to its result (chapter section 5).
+
+:func:`run` runs an :class:`~pihyst.experiment_spec.ExperimentSpec` with the controllers it is
+given (by name, as :class:`ControllerEntry` values; :mod:`pihyst.chapter` holds the chapter's)
+to an :class:`ExperimentResult`: a pandas table with one row per condition (columns that name
+the condition, such as ``frequency_hz``, ``controller`` and ``protocol``, then the figures
+``rmse_um``, ``rmse_um_std``, ``max_error_um``, ``max_error_um_std``: mean and standard deviation
+over the repeats), the per-repeat rows, and :meth:`ExperimentResult.save`, which writes CSV and
+JSON with the specification beside them.
+
+Protocols (every tracking result is reported both ways):
+
+``from-rest``
+    the actuator starts de-energised, a raised-cosine ramp brings it from 0 V to the signal's
+    first value in ``ramp_s``, and the scored window starts right after the ramp;
+``steady``
+    the same ramp, then ``lead_in_s`` of the same signal, then the scored window.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import tempfile
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from .actuator import Actuator
+from .chapter_tables import comparison
+from .errors import ExperimentCancelled, ExperimentError
+from .experiment_spec import ExperimentSpec
+from .signals import Triangle, build_trajectory
+
+__all__ = [
+    "FIGURE_COLUMNS",
+    "Cancelled",
+    "Context",
+    "ControllerEntry",
+    "ExperimentResult",
+    "aggregate",
+    "condition_columns",
+    "rate_records",
+    "run",
+]
+
+FIGURE_COLUMNS = ("rmse_um", "rmse_um_std", "max_error_um", "max_error_um_std")
+
+
+@dataclass(frozen=True)
+class ControllerEntry:
+    """A controller experiments can name.
+
+    Attributes
+    ----------
+    factory : callable
+        ``factory(context) -> Controller``; ``context`` is a :class:`Context`.
+    requires : tuple of str
+        Which of ``"model"`` and ``"rate_model"`` the factory uses (for progress planning).
+    """
+
+    factory: Callable[[Any], Any]
+    requires: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "requires", tuple(self.requires))
+        bad = [r for r in self.requires if r not in ("model", "rate_model")]
+        if bad:
+            raise ExperimentError(f"`requires` may name 'model' and 'rate_model'; got {bad}")
+
+
+def _seed(root: int, *path: int) -> int:
+    return int(np.random.SeedSequence([int(root), *path]).generate_state(1)[0])
+
+
+class Cancelled:
+    """A cooperative cancellation check: ``check()`` raises once cancelled."""
+
+    def __init__(self, should_stop: Callable[[], bool] | None):
+        self._should_stop = should_stop
+
+    def check(self) -> None:
+        if self._should_stop is not None and self._should_stop():
+            raise ExperimentCancelled("the experiment was cancelled")
+
+
+class Context:
+    """What controller factories see: the bench, and the models identified on it (lazily)."""
+
+    def __init__(self, spec: ExperimentSpec, cancel: Cancelled, step: Callable[[], None] | None = None):
+        self.spec = spec
+        self.actuator = Actuator(spec.actuator)
+        self.gain_um_per_v = self.actuator.nominal_gain_um_per_v
+        self._cancel = cancel
+        self._step = step or (lambda: None)
+        self._fit = None
+        self._rate = None
+        self.records: dict[str, Any] = {}
+
+    @property
+    def fit(self):
+        """FitResult of the rate-independent identification (``spec.identification``)."""
+        if self._fit is None:
+            self._cancel.check()
+            self._fit = _identify(self)
+            self._step()
+        return self._fit
+
+    @property
+    def model(self):
+        """The identified rate-independent :class:`~pihyst.ModifiedPI`."""
+        return self.fit.model
+
+    @property
+    def rate_fit(self):
+        """Result of the rate identification (``spec.rate_identification``)."""
+        if self._rate is None:
+            self._rate = _identify_rate(self)
+        return self._rate
+
+    @property
+    def rate_model(self):
+        """The identified rate-dependent model."""
+        return self.rate_fit.model
+
+
+def _identify(ctx: Context):
+    from .identification import fit
+
+    ident = ctx.spec.identification
+    dt = ctx.spec.actuator.dt
+    z, win = build_trajectory(
+        ident.signal, duration_s=ident.duration_s, lead_in_s=ident.lead_in_s, ramp_s=ctx.spec.ramp_s, dt=dt
+    )
+    volts = z / ctx.gain_um_per_v
+    run = ctx.actuator.run(volts, seed=_seed(ctx.spec.seed, 1))
+    x_um = volts * ctx.gain_um_per_v
+    ctx.records["identification"] = (x_um, run.displacement_um, win)
+    return fit(
+        x_um[: win.stop],
+        run.displacement_um[: win.stop],
+        skip=win.start,
+        n_play=ident.n_play,
+        n_deadzone=ident.n_deadzone,
+        mode=ident.mode,
+        spacing=ident.spacing,
+        y0=ident.initial_state,
+        dt=dt,
+    )
+
+
+def rate_records(ctx: Context, cancel: Cancelled | None = None, step=None):
+    """Constant-rate (triangle) records at every rate of ``spec.rate_identification``.
+
+    Every record has the same lead-in (the ramp, then ``lead_in_periods`` periods of the
+    slowest triangle), so one ``skip`` serves them all. Returns a list of
+    ``(rate_um_s, x_um, z_um, scored slice)``.
+    """
+    rid = ctx.spec.rate_identification
+    dt = ctx.spec.actuator.dt
+    signals = [Triangle(rate, pp_um=rid.pp_um) for rate in rid.rates_um_s]
+    lead = rid.lead_in_periods * max(1.0 / s.frequency_hz for s in signals)
+    out = []
+    for i, sig in enumerate(signals):
+        if cancel is not None:
+            cancel.check()
+        period = 1.0 / sig.frequency_hz
+        duration = math.ceil(max(rid.periods * period, rid.min_duration_s) / period) * period
+        z, win = build_trajectory(sig, duration_s=duration, lead_in_s=lead, ramp_s=ctx.spec.ramp_s, dt=dt)
+        volts = z / ctx.gain_um_per_v
+        run = ctx.actuator.run(volts, seed=_seed(ctx.spec.seed, 2, i))
+        out.append((sig.rate_um_s, volts * ctx.gain_um_per_v, run.displacement_um, win))
+        if step is not None:
+            step()
+    return out
+
+
+def _identify_rate(ctx: Context):
+    """Section 4.2: slopes per rate with the 10 Hz model's thresholds and saturation held
+    fixed, then a straight line per slope (:func:`pihyst.rate.fit_rate`)."""
+    from .rate import fit_rate
+
+    base = ctx.model
+    records = rate_records(ctx, ctx._cancel, ctx._step)
+    ctx.records["rate"] = records
+    ctx._cancel.check()
+    result = fit_rate(
+        [(x[: w.stop], z[: w.stop], rate) for rate, x, z, w in records],
+        base=base,
+        skip=records[0][3].start,
+        dt=ctx.spec.actuator.dt,
+        method=ctx.spec.rate_identification.method,
+    )
+    ctx._step()
+    return result
+
+
+def _metrics(measured: np.ndarray, desired: np.ndarray) -> tuple[float, float]:
+    e = measured - desired
+    return float(np.sqrt(np.mean(e * e))), float(np.max(np.abs(e)))
+
+
+def condition_columns(spec: ExperimentSpec) -> list[str]:
+    """The columns that name a tracking condition: experiment, signal conditions, controller, protocol."""
+    cols = ["experiment"]
+    for s in spec.signals:
+        for k in s.conditions():
+            if k not in cols:
+                cols.append(k)
+    return [*cols, "controller", "protocol"]
+
+
+def aggregate(raw: pd.DataFrame, condition_columns: Sequence[str]) -> pd.DataFrame:
+    """Mean and (population) standard deviation over repeats, one row per condition."""
+    if raw.empty:
+        return pd.DataFrame(columns=[*condition_columns, *FIGURE_COLUMNS, "repeats"])
+    g = raw.groupby(list(condition_columns), sort=False, dropna=False)
+    out = g.agg(
+        rmse_um=("rmse_um", "mean"),
+        rmse_um_std=("rmse_um", lambda v: v.std(ddof=0)),
+        max_error_um=("max_error_um", "mean"),
+        max_error_um_std=("max_error_um", lambda v: v.std(ddof=0)),
+        repeats=("rmse_um", "size"),
+    )
+    return out.reset_index()
+
+
+def _plan_steps(spec: ExperimentSpec, controllers: Mapping[str, ControllerEntry]) -> int:
+    if spec.kind == "identification":
+        return 1
+    n_rate = len(spec.rate_identification.rates_um_s) + 1
+    if spec.kind == "rate-identification":
+        return n_rate + 1
+    needs: set[str] = set()
+    for c in spec.controllers:
+        needs.update(_controller_entry(controllers, c).requires)
+    return (
+        ("model" in needs)
+        + ("rate_model" in needs) * (n_rate + ("model" not in needs))
+        + len(spec.signals) * len(spec.controllers) * len(spec.protocols) * spec.repeats
+    )
+
+
+def _controller_entry(controllers: Mapping[str, ControllerEntry], name: str) -> ControllerEntry:
+    if name not in controllers:
+        raise ExperimentError(f"unknown controller {name!r}; known: {', '.join(controllers)}")
+    return controllers[name]
+
+
+@dataclass(frozen=True, eq=False)
+class ExperimentResult:
+    """What :func:`run` returns.
+
+    Attributes
+    ----------
+    spec : ExperimentSpec
+    table : DataFrame
+        One row per condition: condition columns, then ``rmse_um``, ``rmse_um_std``,
+        ``max_error_um``, ``max_error_um_std`` and ``repeats`` (identification experiments:
+        their own figures, see ``info``).
+    raw : DataFrame
+        One row per run (with ``repeat`` and ``seed``).
+    info : dict
+        JSON-able extras: identified models' summaries, rate-fit quality, wall time.
+    traces : dict
+        Per condition label, the first repeat's scored ``t``, ``desired``, ``measured`` and
+        ``command_v`` arrays (for figures; not saved).
+    """
+
+    spec: ExperimentSpec
+    table: pd.DataFrame
+    raw: pd.DataFrame
+    info: dict
+    traces: dict = field(repr=False)
+
+    def figure(self):
+        """The main result as a Plotly figure (:func:`pihyst.figures.experiment_figure`)."""
+        from . import figures
+
+        return figures.experiment_figure(self)
+
+    def comparison(self) -> pd.DataFrame | None:
+        """The table beside the chapter's numbers (Table 1 and Table 5), else ``None``."""
+        return comparison(self)
+
+    def save(self, out_dir: str | os.PathLike) -> Path:
+        """Write ``table.csv``, ``table.json``, ``runs.csv``, ``spec.json``, ``info.json`` and
+        ``figure.json`` into ``out_dir`` (created if needed).
+
+        All files are written into a temporary folder beside ``out_dir`` that then replaces it,
+        so a crash leaves the previous complete result or the new one, never a mixture.
+        """
+        out = Path(out_dir)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.", suffix=".tmp"))
+        try:
+            self.table.to_csv(tmp / "table.csv", index=False)
+            (tmp / "table.json").write_text(self.table.to_json(orient="records", indent=1))
+            self.raw.to_csv(tmp / "runs.csv", index=False)
+            (tmp / "spec.json").write_text(json.dumps(self.spec.to_dict(), indent=2) + "\n")
+            (tmp / "info.json").write_text(json.dumps(self.info, indent=2, default=float) + "\n")
+            (tmp / "figure.json").write_text(self.figure().to_json())
+            for f in tmp.iterdir():
+                with open(f, "rb") as fh:
+                    os.fsync(fh.fileno())
+            old = None
+            if out.exists():
+                old = out.parent / f".{out.name}.old-{os.getpid()}-{time.monotonic_ns()}"
+                os.replace(out, old)
+            os.replace(tmp, out)
+            if old is not None:
+                shutil.rmtree(old, ignore_errors=True)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
+        return out
+
+
+def run(
+    spec: ExperimentSpec,
+    controllers: Mapping[str, ControllerEntry],
+    *,
+    on_progress: Callable[[int, int], None] | None = None,
+    on_row: Callable[[dict], None] | None = None,
+    should_stop: Callable[[], bool] | None = None,
+) -> ExperimentResult:
+    """Run an experiment to its table.
+
+    Parameters
+    ----------
+    spec : ExperimentSpec
+    controllers : mapping of str to ControllerEntry
+        The controllers ``spec.controllers`` may name (:data:`pihyst.chapter.CONTROLLERS`).
+    on_progress : callable, optional
+        ``on_progress(done, total)`` after every step (an identification record or a run).
+    on_row : callable, optional
+        ``on_row(row)`` with each run's row as soon as it is done (partial results).
+    should_stop : callable, optional
+        Polled between steps (each a fraction of a second); when it returns true the run
+        stops with :class:`ExperimentCancelled`.
+
+    Returns
+    -------
+    ExperimentResult
+    """
+    if not isinstance(spec, ExperimentSpec):
+        raise ExperimentError(f"`spec` must be an ExperimentSpec; got {type(spec).__name__}")
+    started = time.perf_counter()
+    cancel = Cancelled(should_stop)
+    total = _plan_steps(spec, controllers)
+    done = 0
+
+    def step() -> None:
+        nonlocal done
+        done += 1
+        if on_progress is not None:
+            on_progress(min(done, total), total)
+
+    ctx = Context(spec, cancel, step)
+    if spec.kind == "identification":
+        result = _run_identification(spec, ctx)
+    elif spec.kind == "rate-identification":
+        result = _run_rate_identification(spec, ctx)
+    else:
+        result = _run_tracking(spec, controllers, ctx, cancel, step, on_row)
+    result.info["wall_time_s"] = time.perf_counter() - started
+    if on_progress is not None:
+        on_progress(total, total)
+    return result
+
+
+def _run_tracking(spec, controllers, ctx, cancel, step, on_row) -> ExperimentResult:
+    dt = spec.actuator.dt
+    built = {}
+    for name in spec.controllers:
+        cancel.check()
+        built[name] = _controller_entry(controllers, name).factory(ctx)
+    rows, traces = [], {}
+    for si, signal in enumerate(spec.signals):
+        for pi_, protocol in enumerate(spec.protocols):
+            lead = spec.lead_in_s if protocol == "steady" else 0.0
+            desired, win = build_trajectory(
+                signal, duration_s=spec.duration_s, lead_in_s=lead, ramp_s=spec.ramp_s, dt=dt
+            )
+            for name in spec.controllers:
+                cancel.check()
+                volts = built[name].command(desired, dt)
+                for rep in range(spec.repeats):
+                    cancel.check()
+                    seed = _seed(spec.seed, 3, si, pi_, rep)
+                    run = ctx.actuator.run(volts, seed=seed)
+                    rmse, emax = _metrics(run.displacement_um[win], desired[win])
+                    row = {
+                        "experiment": spec.name,
+                        **signal.conditions(),
+                        "controller": name,
+                        "protocol": protocol,
+                        "repeat": rep,
+                        "seed": seed,
+                        "rmse_um": rmse,
+                        "max_error_um": emax,
+                    }
+                    rows.append(row)
+                    if rep == 0:
+                        traces[(signal.label, name, protocol)] = {
+                            "t": (np.arange(win.stop - win.start)) * dt,
+                            "desired": desired[win],
+                            "measured": run.displacement_um[win],
+                            "command_v": volts[win],
+                        }
+                    if on_row is not None:
+                        on_row(dict(row))
+                    step()
+    raw = pd.DataFrame(rows)
+    cols = condition_columns(spec)
+    info: dict[str, Any] = {}
+    if ctx._fit is not None:
+        info["identification"] = ctx.fit.summary()
+    if ctx._rate is not None:
+        info["rate_identification"] = ctx.rate_fit.summary()
+    return ExperimentResult(spec, aggregate(raw, cols), raw, info, traces)
+
+
+def _run_identification(spec, ctx) -> ExperimentResult:
+    fr = ctx.fit
+    x, z, win = ctx.records["identification"]
+    ident = spec.identification
+    row = {
+        "experiment": spec.name,
+        **ident.signal.conditions(),
+        "n_play": ident.n_play,
+        "n_deadzone": ident.n_deadzone,
+        "mode": ident.mode,
+        "rmse_um": fr.train_rmse,
+        "max_error_um": fr.train_max_error,
+    }
+    table = pd.DataFrame([row])
+    slopes = pd.DataFrame(
+        {
+            "experiment": spec.name,
+            "slope_index": np.arange(fr.model.slopes.size),
+            "threshold_um": fr.model.r,
+            "slope": fr.model.slopes,
+        }
+    )
+    info = {"identification": fr.summary(), "slopes": slopes.to_dict(orient="list")}
+    traces = {"identification": {"x_um": x[win], "measured": z[win], "fitted": fr.model(x[: win.stop])[win]}}
+    return ExperimentResult(spec, table, slopes, info, traces)
+
+
+def _run_rate_identification(spec, ctx) -> ExperimentResult:
+    rf = ctx.rate_fit
+    info = {"rate_identification": rf.summary()}
+    slopes = np.asarray(rf.slopes_per_rate)
+    rates = np.asarray(rf.rates, dtype=float)
+    raw_rows = []
+    for i, rate in enumerate(rates):
+        for j in range(slopes.shape[1]):
+            raw_rows.append(
+                {"experiment": spec.name, "rate_um_s": rate, "slope_index": j, "slope": float(slopes[i, j])}
+            )
+    table = pd.DataFrame(
+        {
+            "experiment": spec.name,
+            "slope_index": np.arange(slopes.shape[1]),
+            "intercept": np.asarray(rf.intercepts, dtype=float),
+            "c_per_um_s": np.asarray(rf.coefficients, dtype=float),
+            "r2": np.asarray(rf.r_squared, dtype=float),
+            # The model the rate-dependent controller runs (the lines unless method="joint").
+            "model_W_hat": np.asarray(rf.model.W_hat, dtype=float),
+            "model_c_per_um_s": np.asarray(rf.model.c, dtype=float),
+        }
+    )
+    return ExperimentResult(spec, table, pd.DataFrame(raw_rows), info, {})
