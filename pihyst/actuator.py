@@ -42,18 +42,9 @@ import numpy as np
 from scipy.linalg import expm
 
 from .errors import ActuatorError
+from .validate import integer, number
 
 __all__ = ["Actuator", "ActuatorError", "ActuatorParams", "ActuatorRun"]
-
-
-def _positive(name: str, value: float) -> None:
-    if not (math.isfinite(value) and value > 0):
-        raise ActuatorError(f"`{name}` must be a finite positive number; got {value!r}")
-
-
-def _nonnegative(name: str, value: float) -> None:
-    if not (math.isfinite(value) and value >= 0):
-        raise ActuatorError(f"`{name}` must be a finite number >= 0; got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -160,13 +151,11 @@ class ActuatorParams:
             "damping_ratio",
             "moving_mass_kg",
         ):
-            _positive(name, float(getattr(self, name)))
+            number(name, getattr(self, name), positive=True, error=ActuatorError)
         for name in ("softening", "creep_per_decade", "load_kg", "noise_um"):
-            _nonnegative(name, float(getattr(self, name)))
+            number(name, getattr(self, name), nonneg=True, error=ActuatorError)
         for name in ("substeps", "dac_bits", "adc_bits", "preisach_grid"):
-            value = getattr(self, name)
-            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
-                raise ActuatorError(f"`{name}` must be a positive integer; got {value!r}")
+            object.__setattr__(self, name, integer(name, getattr(self, name), minimum=1, error=ActuatorError))
         if self.preisach_grid < 11:
             raise ActuatorError(f"`preisach_grid` must be at least 11; got {self.preisach_grid}")
         if not self.hysteresis < 0.5:

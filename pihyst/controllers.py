@@ -7,7 +7,7 @@ command (V). The model input ``x`` is expressed in um through the actuator's nom
 
 Anything with a ``name`` and a ``command(desired_um, dt)`` method is a :class:`Controller`;
 other modules add controllers (for example the singularity-free mapping) without touching
-this one, and register a factory with :func:`pihyst.experiments.register_controller` to make
+this one, and register a factory with :func:`pihyst.chapter.register_controller` to make
 them available to experiments.
 
 Examples
@@ -20,13 +20,13 @@ Examples
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
 from .errors import ControllerError
+from .validate import number, signal
 
 __all__ = [
     "INVERSE_RATES",
@@ -35,6 +35,7 @@ __all__ = [
     "NoModel",
     "RateDependent",
     "RateIndependent",
+    "check_desired",
     "desired_rate",
 ]
 
@@ -50,19 +51,18 @@ class Controller(Protocol):
         ...
 
 
-def _check_gain(gain: float) -> None:
-    if not (isinstance(gain, (int, float)) and math.isfinite(gain) and gain > 0):
-        raise ControllerError(f"`gain_um_per_v` must be a finite positive number; got {gain!r}")
+def check_desired(desired_um, dt: float) -> np.ndarray:
+    """``desired_um`` as a non-empty 1-D float array of finite values, with ``dt`` checked positive.
 
-
-def _desired(desired_um, dt: float) -> np.ndarray:
-    z = np.asarray(desired_um, dtype=float)
-    if z.ndim != 1 or z.size == 0:
-        raise ControllerError(f"`desired_um` must be a non-empty 1-D array; got shape {z.shape}")
-    if not np.all(np.isfinite(z)):
-        raise ControllerError("`desired_um` must be finite; it has NaN or infinite values")
-    if not (math.isfinite(dt) and dt > 0):
-        raise ControllerError(f"`dt` must be a finite positive sample period; got {dt!r}")
+    Raises
+    ------
+    ControllerError
+        Naming the bad argument (and the first non-finite sample).
+    """
+    z = signal(desired_um, name="`desired_um`", error=ControllerError)
+    if z.size == 0:
+        raise ControllerError("`desired_um` must be a non-empty 1-D array; got shape (0,)")
+    number("dt", dt, positive=True, error=ControllerError)
     return z
 
 
@@ -94,11 +94,11 @@ class NoModel:
     name: str = "no-model"
 
     def __post_init__(self) -> None:
-        _check_gain(self.gain_um_per_v)
+        number("gain_um_per_v", self.gain_um_per_v, positive=True, error=ControllerError)
 
     def command(self, desired_um: np.ndarray, dt: float) -> np.ndarray:
         """D/A command for a desired trajectory."""
-        return _desired(desired_um, dt) / self.gain_um_per_v
+        return check_desired(desired_um, dt) / self.gain_um_per_v
 
 
 @dataclass(frozen=True)
@@ -121,7 +121,7 @@ class RateIndependent:
     _inverse: Any = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        _check_gain(self.gain_um_per_v)
+        number("gain_um_per_v", self.gain_um_per_v, positive=True, error=ControllerError)
         if not hasattr(self.model, "inverse"):
             raise ControllerError(
                 f"`model` must be a ModifiedPI (with .inverse()); got {type(self.model).__name__}"
@@ -130,7 +130,7 @@ class RateIndependent:
 
     def command(self, desired_um: np.ndarray, dt: float) -> np.ndarray:
         """D/A command for a desired trajectory, the inverse starting from its initial state."""
-        x_um, _ = self._inverse.run(_desired(desired_um, dt))
+        x_um, _ = self._inverse.run(check_desired(desired_um, dt))
         return np.asarray(x_um) / self.gain_um_per_v
 
 
@@ -181,7 +181,7 @@ class RateDependent:
     _inverse: Any = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        _check_gain(self.gain_um_per_v)
+        number("gain_um_per_v", self.gain_um_per_v, positive=True, error=ControllerError)
         if not hasattr(self.model, "inverse"):
             raise ControllerError(
                 f"`model` must be a RateDependentPI (with .inverse()); got {type(self.model).__name__}"
@@ -192,7 +192,7 @@ class RateDependent:
 
     def command(self, desired_um: np.ndarray, dt: float) -> np.ndarray:
         """D/A command for a desired trajectory."""
-        z = _desired(desired_um, dt)
+        z = check_desired(desired_um, dt)
         x_um, _ = self._inverse.run(z, rate=desired_rate(z, dt))
         if self.rate == "predicted":
             x_um, _ = self._inverse.run(z, rate=self.model.input_rate(x_um))
