@@ -95,7 +95,7 @@ def test_failed_save_leaves_the_previous_result(small_result, tmp_path, monkeypa
     def broken(_):
         raise RuntimeError("disk full")
 
-    monkeypatch.setattr("pihyst.experiments._figure", broken)
+    monkeypatch.setattr("pihyst.figures.experiment_figure", broken)
     with pytest.raises(RuntimeError, match="disk full"):
         small_result.save(out)
     assert (out / "table.csv").read_text() == before
@@ -281,4 +281,53 @@ def test_rate_identification_reports_fig11_lines_and_the_joint_model():
     fj, fl = joint.info["rate_identification"], lines.info["rate_identification"]
     assert fj["method"] == "joint" and fl["method"] == "lines"
     # The joint fit describes the same records better than the lines through per-rate slopes.
-    assert np.mean(fj["model_rmse_um"]) < 0.8 * np.mean(fl["model_rmse_um"])
+    assert np.mean(fj["line_rmse"]) < 0.8 * np.mean(fl["line_rmse"])
+
+
+@pytest.mark.parametrize(
+    ("change", "field"),
+    [
+        (lambda d: d.pop("repeats"), "repeats"),
+        (lambda d: d.update(repeats="three"), "repeats"),
+        (lambda d: d.update(signals=5), "signals"),
+        (lambda d: d["signals"][0].update(frequency_hz="fast"), "frequency_hz"),
+        (lambda d: d["signals"][0].update(colour="red"), "colour"),
+        (lambda d: d["actuator"].update(stroke_um=-1.0), "stroke_um"),
+        (lambda d: d["actuator"].update(bogus=1), "bogus"),
+        (lambda d: d.update(identification=[]), "identification"),
+        (lambda d: d.update(extra=1), "extra"),
+        (lambda d: d["rate_identification"].update(rates_um_s=7), "rates_um_s"),
+        (lambda d: d["identification"].update(signal={"kind": "square"}), "square"),
+    ],
+)
+def test_spec_from_dict_names_the_bad_field(change, field):
+    doc = json.loads(json.dumps(get_experiment("table1").to_dict()))
+    change(doc)
+    with pytest.raises(ExperimentError, match=field):
+        spec_from_dict(doc)
+
+
+def test_signals_accept_numpy_scalars():
+    sine = Sine(np.int64(10), pp_um=np.float32(12.5))
+    assert sine.frequency_hz == 10 and sine(np.zeros(1))[0] == pytest.approx(1.25)
+    assert small_spec(repeats=np.int64(2), seed=np.int32(3)).repeats == 2
+
+
+def test_cancelling_is_not_a_value_error():
+    spec = small_spec(controllers=("no-model",), repeats=1)
+    with pytest.raises(ExperimentCancelled):
+        try:
+            run_experiment(spec, should_stop=lambda: True)
+        except ValueError:
+            pytest.fail("a cancel was caught by `except ValueError`")
+    assert not issubclass(ExperimentCancelled, ValueError)
+
+
+def test_the_facade_and_the_modules_agree():
+    from pihyst import chapter, experiment_spec, experiments, runner, signals, table5
+
+    assert experiments.Sine is signals.Sine and table5.LinearMotion is signals.LinearMotion
+    assert experiments.ExperimentSpec is experiment_spec.ExperimentSpec
+    assert experiments.Context is runner.Context
+    assert set(chapter.CONTROLLERS) >= {"no-model", "without mapping", "exact inverse"}
+    assert "table5" in chapter.EXPERIMENTS
