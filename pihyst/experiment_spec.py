@@ -60,6 +60,7 @@ class IdentificationSpec:
         _finite("lead_in_s", self.lead_in_s, nonneg=True)
 
     def to_dict(self) -> dict:
+        """Plain JSON-able description (the signal as :func:`~pihyst.signals.signal_to_dict`)."""
         d = dataclasses.asdict(self)
         d["signal"] = signal_to_dict(self.signal)
         return d
@@ -110,6 +111,7 @@ class RateIdentificationSpec:
             )
 
     def to_dict(self) -> dict:
+        """Plain JSON-able description."""
         return dataclasses.asdict(self)
 
 

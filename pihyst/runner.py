@@ -87,6 +87,7 @@ class Cancelled:
         self._should_stop = should_stop
 
     def check(self) -> None:
+        """Raise :class:`~pihyst.errors.ExperimentCancelled` if the run should stop."""
         if self._should_stop is not None and self._should_stop():
             raise ExperimentCancelled("the experiment was cancelled")
 

@@ -54,9 +54,11 @@ class Sine:
 
     @property
     def label(self) -> str:
+        """The signal's name in result tables."""
         return f"sine {self.frequency_hz:g} Hz"
 
     def conditions(self) -> dict:
+        """The columns that name this signal in a result table."""
         return {"signal": self.label, "frequency_hz": float(self.frequency_hz)}
 
 
@@ -77,6 +79,7 @@ class Triangle:
 
     @property
     def frequency_hz(self) -> float:
+        """The triangle's frequency, ``rate / (2 pp)`` (Hz)."""
         return self.rate_um_s / (2 * self.pp_um)
 
     def __call__(self, t: np.ndarray) -> np.ndarray:
@@ -86,9 +89,11 @@ class Triangle:
 
     @property
     def label(self) -> str:
+        """The signal's name in result tables."""
         return f"triangle {self.rate_um_s:g} um/s"
 
     def conditions(self) -> dict:
+        """The columns that name this signal in a result table."""
         return {
             "signal": self.label,
             "frequency_hz": float(self.frequency_hz),
@@ -137,9 +142,11 @@ class MultiSine:
 
     @property
     def label(self) -> str:
+        """The signal's name in result tables."""
         return self.name
 
     def conditions(self) -> dict:
+        """The columns that name this signal in a result table."""
         return {"signal": self.label}
 
 
@@ -197,9 +204,11 @@ class LinearMotion:
 
     @property
     def label(self) -> str:
+        """The signal's name in result tables."""
         return "non-periodic linear motion"
 
     def conditions(self) -> dict:
+        """The columns that name this signal in a result table."""
         return {"signal": self.label}
 
 
