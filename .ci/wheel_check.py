@@ -1,0 +1,116 @@
+"""CI: build the wheel, install it non-editable in a fresh venv, and use it as a user would.
+
+Checks, in order: no top-level ``app`` package lands in site-packages; ``pihyst.datasets`` lists
+the real records; ``pihyst data list`` and a default ``pihyst fit`` on a packaged record work;
+``pihyst-workbench`` serves the default session with its logo and data buttons (checked in
+Chromium). Everything is written to a temporary folder; the checkout is left untouched.
+
+Run from the repository root: ``python .ci/wheel_check.py``.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+import tempfile
+import threading
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+CHROMIUM_ARGS = [
+    "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+    "--disable-component-update", "--disable-sync", "--no-first-run",
+]
+
+
+def run(*cmd, cwd=None, **kw) -> str:
+    print("+", " ".join(str(c) for c in cmd), flush=True)
+    out = subprocess.run([str(c) for c in cmd], cwd=cwd, check=True, capture_output=True, text=True, **kw)
+    return out.stdout
+
+
+def check(cond: bool, what: str) -> None:
+    if not cond:
+        sys.exit(f"wheel check FAILED: {what}")
+    print(f"ok: {what}", flush=True)
+
+
+def serve_and_look(venv: Path, work: Path) -> None:
+    from playwright.sync_api import sync_playwright
+
+    proc = subprocess.Popen(
+        [venv / "bin" / "pihyst-workbench", "--port", "0", "--sessions-dir", work / "sessions"],
+        cwd=work, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1,
+    )
+    url, lines, found = None, [], threading.Event()
+
+    def read():
+        nonlocal url
+        for line in proc.stdout:
+            lines.append(line)
+            m = re.search(r"open (http://\S+)", line)
+            if m and url is None:
+                url = m.group(1)
+                found.set()
+
+    threading.Thread(target=read, daemon=True).start()
+    try:
+        check(found.wait(120), "pihyst-workbench starts and prints its URL:\n" + "".join(lines))
+        with sync_playwright() as p:
+            b = p.chromium.launch(executable_path="/usr/bin/chromium", args=CHROMIUM_ARGS)
+            page = b.new_page(viewport={"width": 1600, "height": 1000})
+            errors = []
+            page.on("pageerror", lambda e: errors.append(str(e)))
+            page.goto(url)
+            page.get_by_text("Save session").wait_for(timeout=120_000)
+            page.wait_for_function(
+                "() => Array.from(document.querySelectorAll('.js-plotly-plot')).some("
+                "d => d._fullData && d._fullData.length > 0 && (d.layout.title.text || '')"
+                ".startsWith('Hysteresis loop'))", timeout=120_000)
+            check(True, "the default session's loop is drawn")
+            check(page.locator("img[alt='pihyst workbench']").count() > 0, "the logo is shown")
+            for label in ("NTU P-885 (200 Hz)", "SmartHysteresis 150 V, 1 Hz"):
+                check(page.get_by_role("button", name=label).count() > 0, f"data button {label!r}")
+            check(not errors, f"no page errors ({errors})")
+            b.close()
+    finally:
+        proc.terminate()
+        proc.wait(20)
+    check(not (work / "sessions").exists() or all(
+        p.suffix == ".json" for p in (work / "sessions").rglob("*") if p.is_file()), "sessions folder sane")
+
+
+def main() -> None:
+    with tempfile.TemporaryDirectory(prefix="pihyst-wheel-") as tmp:
+        tmp = Path(tmp)
+        run(sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", ".", "-w", tmp / "dist", cwd=REPO)
+        wheels = list((tmp / "dist").glob("pihyst-*.whl"))
+        check(len(wheels) == 1, f"one wheel built ({wheels})")
+        run(sys.executable, "-m", "venv", tmp / "venv")
+        venv = tmp / "venv"
+        py = venv / "bin" / "python"
+        run(py, "-m", "pip", "install", "-q", wheels[0])
+        work = tmp / "work"
+        work.mkdir()
+        site = Path(run(py, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])").strip())
+        check(not (site / "app").exists(), "no top-level `app` package in site-packages")
+        check((site / "pihyst_workbench").is_dir(), "the workbench installs as pihyst_workbench")
+        names = json.loads(run(py, "-c", "import json, pihyst.datasets as d; print(json.dumps(d.names()))",
+                               cwd=work))
+        check(set(names) >= {"ntu-p885", "smarthysteresis-150v-1hz"}, f"pihyst.datasets.names() = {names}")
+        listing = run(venv / "bin" / "pihyst", "data", "list", cwd=work)
+        check("ntu-p885" in listing, "`pihyst data list` names the records")
+        report = run(venv / "bin" / "pihyst", "fit", "--dataset", "ntu-p885", "--train-seconds", "20",
+                     "--json", cwd=work)
+        doc = json.loads(report)
+        check(doc["holdout_rmse_pct"] is not None, f"`pihyst fit --dataset ntu-p885`: hold-out "
+              f"{doc['holdout_rmse_pct']:.3f} % of range")
+        serve_and_look(venv, work)
+        check(sorted(p.name for p in work.iterdir()) in (["sessions"], []),
+              f"nothing but the sessions folder written to the working directory ({list(work.iterdir())})")
+
+
+if __name__ == "__main__":
+    main()
