@@ -11,35 +11,32 @@ import sys
 
 import numpy as np
 
+from .alignment import align, parse_lag
+from .cli_experiment import add_experiment_parser
 from .errors import PihystError
+from .validate import number
+
+
+def _float_arg(s: str, what: str, **checks) -> float:
+    try:
+        return number("value", float(s), **checks, error=PihystError)
+    except ValueError:  # not a number (float), or out of range (PihystError is a ValueError)
+        raise argparse.ArgumentTypeError(f"expected {what}; got {s!r}") from None
 
 
 def _positive_float(s: str) -> float:
-    try:
-        v = float(s)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number; got {s!r}") from None
-    if not (np.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"expected a positive number; got {s!r}")
-    return v
+    return _float_arg(s, "a positive number", positive=True)
 
 
 def _nonneg_float(s: str) -> float:
+    return _float_arg(s, "a number >= 0", nonneg=True)
+
+
+def _lag(s: str) -> int | str:
     try:
-        v = float(s)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number; got {s!r}") from None
-    if not (np.isfinite(v) and v >= 0):
-        raise argparse.ArgumentTypeError(f"expected a number >= 0; got {s!r}")
-    return v
-
-
-def _lag(s: str):
-    if s == "auto":
-        return "auto"
-    if s.isdigit():
-        return int(s)
-    raise argparse.ArgumentTypeError(f'expected a non-negative integer or "auto"; got {s!r}')
+        return parse_lag(s, max_lag=None)
+    except PihystError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
 
 
 def _add_data_args(p: argparse.ArgumentParser, *, output_required: bool) -> None:
@@ -117,13 +114,7 @@ def _build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=_cmd_bench)
 
-    try:
-        from .cli_experiment import add_experiment_parser
-    except ModuleNotFoundError as e:
-        if e.name != f"{__package__}.cli_experiment":
-            raise
-    else:
-        add_experiment_parser(sub)
+    add_experiment_parser(sub)
     return ap
 
 
@@ -173,7 +164,7 @@ def _cmd_apply(args) -> int:
     if rec.z is not None:
         if not 0 <= args.lag < rec.x.size // 2:
             raise PihystError(f"--lag must be between 0 and half the record; got {args.lag}")
-        measured = np.concatenate([rec.z[args.lag :], np.full(args.lag, np.nan)])
+        measured = np.concatenate([align(rec.x, rec.z, args.lag)[1], np.full(args.lag, np.nan)])
         err = out - measured
         table[rec.output_name] = measured
         table["error"] = err

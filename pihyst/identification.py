@@ -17,6 +17,7 @@ import numpy as np
 from scipy.optimize import least_squares, lsq_linear
 
 from . import kernels
+from .alignment import AUTO, align, parse_lag
 from .errors import DataError, PihystError
 from .model import ModifiedPI, invert_saturation
 from .operators import (
@@ -309,10 +310,8 @@ def fit(
     if r is None:
         r = (thresholds_uniform if spacing == "uniform" else thresholds_importance)(x_span, n_play)
     r = np.asarray(r, dtype=float)
-    lags = range(max_lag + 1) if lag == "auto" else [lag]
-    for L in lags:
-        if isinstance(L, bool) or int(L) != L or L < 0:
-            raise PihystError(f'`lag` must be a non-negative integer or "auto"; got {lag!r}')
+    lag = parse_lag(lag, max_lag=None)
+    lags = range(max_lag + 1) if lag == AUTO else [lag]
     if isinstance(y0, str):
         states = {"zero": [np.zeros(r.size)], "loop-bottom": [r.copy()]}.get(
             y0, [np.zeros(r.size), r.copy()]
@@ -338,7 +337,7 @@ def fit(
         if chosen is None or score < chosen[0]:
             chosen = (score, best)
     _, L, model, train, holdout = chosen[1]
-    xa, za = x[: x.size - L], z[L:]
+    xa, za = align(x, z, L)
     refined = False
     if refine:
         model = _refine(model, xa, za, train, mode, eps, free_offset=z_offset == "auto")
@@ -361,7 +360,7 @@ def _fit_at_lag(x, z, H_full, r, y0, L, skip, train_fraction, train_samples, d, 
     n = x.size - L
     if n - skip < 4 * (r.size + n_deadzone):
         raise DataError(f"lag {L} leaves too few samples after the skip")
-    za = z[L:]
+    za = align(x, z, L)[1]
     train, holdout = _windows(n, skip, train_fraction, train_samples)
     zt = za[train]
     z_lo = float(zt.min()) if z_offset == "auto" else float(z_offset)

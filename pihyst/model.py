@@ -215,12 +215,6 @@ class _TwoStage:
         """A copy with some fields changed (validated like a new model)."""
         return dataclasses.replace(self, **changes)
 
-    def to_dict(self) -> dict:
-        """The model-file representation (see :mod:`pihyst.modelfile`)."""
-        from .modelfile import model_to_dict
-
-        return model_to_dict(self)
-
 
 class Stepper:
     """Sample-by-sample evaluation with the play state carried along (for 1 kHz loops)."""
@@ -366,12 +360,3 @@ class InverseModifiedPI(_TwoStage):
             x_offset=self.x_offset, z_offset=self.z_offset,
             input_unit=self.output_unit, output_unit=self.input_unit,
         )
-
-
-def _register() -> None:
-    from .modelfile import _register_builtin
-
-    _register_builtin()
-
-
-_register()

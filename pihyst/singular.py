@@ -9,13 +9,15 @@ is positive), -1 (where it is negative) and vertical segments (where it is zero)
 
 Here:
 
-- :func:`diagnose` says which slopes are negative, zero or positive, where the loading curve
-  turns, whether eq. 13 is usable and whether the mapping applies, in plain words;
+- :func:`diagnose` (from :mod:`pihyst.conditioning`) says which slopes are negative, zero or
+  positive, where the loading curve turns, whether eq. 13 is usable and whether the mapping
+  applies, in plain words;
 - :func:`transformed_slopes` is eq. 23;
 - :class:`SingularityFreePI` is the chapter's feedforward controller for one periodic loop:
   desired output -> saturation inverse -> play output ``y`` -> ``z`` (Table 3 and 4, MATH.md
   section 5) -> ``Gamma2^{-1}`` (eq. 13) -> input ``x``. It is a model kind of its own in model
-  files (``singularity-free-pi``) and in the C export.
+  files (``singularity-free-pi``, :mod:`pihyst.modelfile.codecs`) and in the C export
+  (:mod:`pihyst.export.singular`).
 
 The z-y map is a small state machine. Along any branch that starts at an input turn
 ``(y_I, z_I)`` the outputs follow the doubled loading curves (the Masing rule):
@@ -43,17 +45,20 @@ from typing import ClassVar
 import numpy as np
 from numba import njit
 
+from .conditioning import ZERO_RTOL, Conditioning, classify, diagnose
 from .errors import IllConditionedError, ModelValidationError
 from .model import ModifiedPI, invert_saturation
 from .operators import loading_curve, saturation
+from .validate import is_number, number
 from .validate import signal as as_signal
 
 __all__ = [
+    "ZERO_RTOL",
     "Breakpoints",
     "Conditioning",
     "SingularityFreePI",
+    "check_c",
     "diagnose",
-    "export_c_header",
     "map_reference",
     "plan_turns",
     "play_part",
@@ -61,187 +66,9 @@ __all__ = [
     "transformed_weights",
 ]
 
-ZERO_RTOL = 1e-12
-"""A cumulative slope with ``|W_i| <= ZERO_RTOL * max|W|`` counts as zero (rounding of ``cumsum``)."""
-
 _MIRROR = 0.0
 _DIRECT = 1.0
 _STATE_SIZE = 9  # phase, sigma, f, y_anchor, z_anchor, K, y_extreme, turn_up, turn_down
-
-
-# --------------------------------------------------------------------------------------------
-# Diagnosis
-
-
-def _classify(W: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    scale = float(np.max(np.abs(W))) if W.size else 0.0
-    zero = np.abs(W) <= ZERO_RTOL * scale
-    return (W < 0) & ~zero, zero, (W > 0) & ~zero
-
-
-@dataclass(frozen=True)
-class Conditioning:
-    """What :func:`diagnose` found about a model's slopes (chapter section 6.1).
-
-    Attributes
-    ----------
-    slopes : cumulative play slopes ``W_hi`` (eq. 6).
-    negative, zero, positive : indices ``i`` of the slopes of each sign (interval
-        ``[r_i, r_{i+1})`` of the loading curve).
-    saturation_slopes : cumulative saturation slopes ``W_si``; ``saturation_nonpositive`` the
-        indices where the saturation is not increasing.
-    turn_start, turn_end : input where the loading curve stops falling (its minimum, chapter
-        Fig. 16, the chapter's ``x1``) and where it starts rising (``x2``); equal when no slope
-        is zero, ``None`` when the loading curve never falls or stands still.
-    turn_output : ``phi`` at the turn (the loading curve's minimum), or ``None``.
-    eq13_usable : every play and saturation slope is positive, so eq. 13 is the inverse.
-    eq13_forceable : eq. 13 can at least be evaluated (no slope is exactly zero); its result is
-        then not an inverse (:meth:`ModifiedPI.inverse` with ``force=True``).
-    pattern : ``"well-conditioned"``, ``"negative-zero-positive"`` (the chapter's case: falling,
-        then flat, then rising), ``"no positive slope"``, ``"zero last slope"`` or ``"other"``.
-    mapping_applicable : the singularity-free mapping (Table 3) can be built.
-    explanation : a plain-language summary for a user.
-    """
-
-    slopes: np.ndarray
-    negative: tuple[int, ...]
-    zero: tuple[int, ...]
-    positive: tuple[int, ...]
-    saturation_slopes: np.ndarray
-    saturation_nonpositive: tuple[int, ...]
-    turn_start: float | None
-    turn_end: float | None
-    turn_output: float | None
-    eq13_usable: bool
-    eq13_forceable: bool
-    pattern: str
-    mapping_applicable: bool
-    explanation: str
-
-
-def _pattern(neg: np.ndarray, zero: np.ndarray, pos: np.ndarray) -> str:
-    if pos.all():
-        return "well-conditioned"
-    if not pos.any():
-        return "no positive slope"
-    if zero[-1]:
-        return "zero last slope"
-    first_pos = int(np.argmax(pos))
-    lead = neg[:first_pos]
-    n_neg = first_pos if lead.all() else int(np.argmin(lead))
-    if pos[first_pos:].all() and zero[n_neg:first_pos].all():
-        return "negative-zero-positive"
-    return "other"
-
-
-def diagnose(model: ModifiedPI) -> Conditioning:
-    """Conditioning of a model: slope signs, the loading curve's turn, eq. 13 and the mapping.
-
-    Examples
-    --------
-    The chapter's example of section 6.1 (Fig. 16):
-
-    >>> m = ModifiedPI(r=[0, 1, 2, 3, 4, 5], w=[-0.2, 0.1, 0.2, 0.2, 0.2, 0.2])
-    >>> c = diagnose(m)
-    >>> c.negative, c.positive, c.turn_start, round(c.turn_output, 6)
-    ((0, 1), (2, 3, 4, 5), 2.0, -0.3)
-    >>> c.eq13_usable, c.mapping_applicable
-    (False, True)
-    """
-    if not isinstance(model, ModifiedPI):
-        raise ModelValidationError(
-            f"diagnose() needs a ModifiedPI (a forward model); got {type(model).__name__}"
-        )
-    W = model.slopes
-    Ws = model.saturation_slopes
-    neg, zero, pos = _classify(W)
-    sat_bad = np.flatnonzero(~(Ws > 0))
-    pattern = _pattern(neg, zero, pos)
-    turn_start = turn_end = turn_output = None
-    if pattern == "negative-zero-positive":
-        first_pos = int(np.argmax(pos))
-        first_flat = int(np.argmax(zero)) if zero.any() else first_pos
-        turn_start = float(model.r[first_flat] + model.x_offset)
-        turn_end = float(model.r[first_pos] + model.x_offset)
-        turn_output = float(loading_curve(model.r[first_flat], model.r, model.w))
-    eq13_usable = bool(model.is_well_conditioned)
-    eq13_forceable = bool(np.all(W != 0) and np.all(Ws != 0))
-    mapping_applicable = pattern in ("well-conditioned", "negative-zero-positive") and not sat_bad.size
-    return Conditioning(
-        slopes=W,
-        negative=tuple(int(i) for i in np.flatnonzero(neg)),
-        zero=tuple(int(i) for i in np.flatnonzero(zero)),
-        positive=tuple(int(i) for i in np.flatnonzero(pos)),
-        saturation_slopes=Ws,
-        saturation_nonpositive=tuple(int(i) for i in sat_bad),
-        turn_start=turn_start,
-        turn_end=turn_end,
-        turn_output=turn_output,
-        eq13_usable=eq13_usable,
-        eq13_forceable=eq13_forceable,
-        pattern=pattern,
-        mapping_applicable=mapping_applicable,
-        explanation=_explain(model, W, neg, zero, pattern, sat_bad, turn_start, turn_end, turn_output),
-    )
-
-
-def _intervals(model: ModifiedPI, idx: np.ndarray) -> str:
-    parts = []
-    for i in np.flatnonzero(idx):
-        hi = f"{model.r[i + 1] + model.x_offset:g}" if i + 1 < model.r.size else "..."
-        parts.append(f"[{model.r[i] + model.x_offset:g}, {hi})")
-    return ", ".join(parts)
-
-
-def _explain(model, W, neg, zero, pattern, sat_bad, turn_start, turn_end, turn_output) -> str:
-    unit = model.input_unit
-    lines = []
-    if pattern == "well-conditioned":
-        lines.append(
-            "Every slope of the loading curve is positive: the output always rises with the input, "
-            "so the analytic inverse (eq. 13) is exact and the singularity-free mapping is the identity."
-        )
-    else:
-        if neg.any():
-            lines.append(
-                f"The loading curve falls on input interval(s) {_intervals(model, neg)} {unit} "
-                f"(slopes {', '.join(f'{v:.4g}' for v in W[neg])}): more input gives less output there."
-            )
-        if zero.any():
-            lines.append(
-                f"It is flat on {_intervals(model, zero)} {unit}: the output does not move, so eq. 13 "
-                "divides by zero."
-            )
-        if pattern == "negative-zero-positive":
-            lines.append(
-                f"It turns at input {turn_start:g} {unit}"
-                + (f" (flat up to {turn_end:g} {unit})" if turn_end != turn_start else "")
-                + f", where it reaches its minimum {turn_output:.4g}, and rises after that. "
-                "Eq. 13 is not an inverse here (chapter Fig. 17); the singularity-free mapping "
-                "(chapter section 6.2) inverts one periodic loop, and the exact inverse any trajectory."
-            )
-        elif pattern == "no positive slope":
-            lines.append(
-                "No slope is positive: the loading curve never rises, so there is no "
-                "well-conditioned part to map onto; the mapping does not apply."
-            )
-        elif pattern == "zero last slope":
-            lines.append(
-                "The last slope is zero: beyond the last threshold the output stops moving, so "
-                "eq. 22 has no x2 and the mapping does not apply."
-            )
-        else:
-            lines.append(
-                "The slopes change sign more than once (not falling, then flat, then rising): the "
-                "chapter's mapping (Table 3) does not cover this shape; the exact inverse does."
-            )
-    if sat_bad.size:
-        lines.append(
-            "The saturation is not increasing from y = "
-            + ", ".join(f"{model.d[i]:g}" for i in sat_bad)
-            + ": its inverse does not exist, so neither eq. 13 nor the mapping can be used."
-        )
-    return " ".join(lines)
 
 
 # --------------------------------------------------------------------------------------------
@@ -254,8 +81,8 @@ def transformed_slopes(W, c: float) -> np.ndarray:
     Slopes with ``|W_i| <= ZERO_RTOL * max|W|`` count as zero.
     """
     W = np.asarray(W, dtype=float)
-    _check_c(c)
-    neg, zero, _ = _classify(W)
+    check_c(c)
+    neg, zero, _ = classify(W)
     return np.where(zero, float(c), np.where(neg, -W, W))
 
 
@@ -265,17 +92,19 @@ def transformed_weights(w, c: float) -> np.ndarray:
     return np.diff(W2, prepend=0.0)
 
 
-def _finite_number(v) -> bool:
-    return not isinstance(v, bool) and isinstance(v, (int, float, np.floating, np.integer)) and bool(
-        np.isfinite(v)
-    )
+def check_c(c) -> float:
+    """``c``, the transformed slope on flat intervals (eq. 23), as a float; it must be > 0.
 
-
-def _check_c(c) -> None:
-    if not (_finite_number(c) and c > 0):
+    Raises
+    ------
+    ModelValidationError
+        When ``c`` is not a finite number > 0; the message quotes it.
+    """
+    if not (is_number(c) and c > 0):
         raise ModelValidationError(
             f"`c`, the transformed slope on flat intervals (eq. 23), must be a finite number > 0; got {c!r}"
         )
+    return float(c)
 
 
 def play_part(model: ModifiedPI) -> ModifiedPI:
@@ -573,12 +402,12 @@ class SingularityFreePI:
             )
         W = m.slopes
         c = float(np.min(np.abs(W[np.abs(W) > ZERO_RTOL * np.max(np.abs(W))]))) if self.c is None else self.c
-        _check_c(c)
+        check_c(c)
         object.__setattr__(self, "c", float(c))
         for name in ("x_max", "x_min"):
             v = getattr(self, name)
-            if v is not None and not _finite_number(v):
-                raise ModelValidationError(f"`{name}` must be a finite number; got {v!r}")
+            if v is not None:
+                number(name, v)
         x_min = m.x_offset if self.x_min is None else float(self.x_min)
         object.__setattr__(self, "x_min", float(x_min))
         object.__setattr__(self, "x_max", float(self.x_max))
@@ -593,7 +422,7 @@ class SingularityFreePI:
                 f"`x_min` = {self.x_min:g} must lie below `x_max` = {self.x_max:g} and at most "
                 f"{u_hi:g} below x_offset = {m.x_offset:g} (the loop then follows the Masing rule)"
             )
-        neg, zero, pos = _classify(W)
+        neg, zero, pos = classify(W)
         first_pos = int(np.argmax(pos))
         first_flat = int(np.argmax(zero[:first_pos])) if zero[:first_pos].any() else first_pos
         x1, x2 = float(m.r[first_flat]), float(m.r[first_pos])
@@ -731,11 +560,7 @@ class SingularityFreePI:
         m1, _, has_mirror, band = self._consts
         return plan_turns(y, mirror_depth=-2.0 * m1, band=band) if has_mirror else np.full(y.size, np.nan)
 
-    def to_dict(self) -> dict:
-        """The model-file representation (kind ``singularity-free-pi``)."""
-        return _encode(self)
-
-    # Attributes the model-file and C-export helpers read.
+    # Attributes the model-file codec and the C export read.
     @property
     def dt(self) -> float:
         return self.model.dt
@@ -753,177 +578,3 @@ class SingularityFreePI:
 
 # --------------------------------------------------------------------------------------------
 # Model files
-
-
-def _encode(sf: SingularityFreePI) -> dict:
-    from .modelfile import common_fields
-
-    return {
-        **common_fields(sf.model),
-        "kind": SingularityFreePI.kind,
-        "c": sf.c,
-        "loop": {"x_min": sf.x_min, "x_max": sf.x_max},
-    }
-
-
-def _decode(doc: dict) -> SingularityFreePI:
-    from .modelfile import common_kwargs, number, section
-
-    loop = section(doc, "loop")
-    return SingularityFreePI(
-        ModifiedPI(**common_kwargs(doc)),
-        x_max=number(loop, "x_max", where="loop"),
-        x_min=number(loop, "x_min", where="loop"),
-        c=number(doc, "c"),
-    )
-
-
-def _register() -> None:
-    from .modelfile import register_kind
-
-    register_kind(SingularityFreePI.kind, SingularityFreePI, _encode, _decode)
-    try:
-        from .export import register_c_exporter
-    except ImportError:  # pragma: no cover - the C export is optional
-        return
-    register_c_exporter(SingularityFreePI, export_c_header)
-
-
-# --------------------------------------------------------------------------------------------
-# C export
-
-
-def export_c_header(sf: SingularityFreePI, prefix: str) -> str:
-    """A self-contained C99 header of the controller (``pihyst.export.export_c`` calls this).
-
-    ``<prefix>_inverse_step(&st, z)`` is the whole chain of :meth:`SingularityFreePI.run`
-    (saturation inverse, the z-y map, ``Gamma2^{-1}``), in the kernels' order of operations;
-    ``<prefix>_forward_step(&st, x)`` is the forward model, for simulation and checks.
-    """
-    from .export import c_array, c_double, c_kernels, header_close, header_open
-
-    p = prefix
-    m = sf.model
-    inv = sf.transformed_inverse
-    m1, D, has_mirror, band = sf._consts
-    n, nd = m.n_play, m.n_deadzone
-    st0 = sf.initial_state()[:_STATE_SIZE]
-    out = [header_open(p, sf, "singularity-free feedforward controller (chapter section 6-7, eq. 22-33)")]
-    out.append(f"#define {p.upper()}_N_PLAY {n}\n#define {p.upper()}_N_DEADZONE {nd}\n\n")
-    out.append(f"/* saturation inverse (eq. 13) of the desired output, in {m.output_unit} */\n")
-    out.append(c_array(f"{p}_sat_inv_d", sf._sat_inverse[0]))
-    out.append(c_array(f"{p}_sat_inv_ws", sf._sat_inverse[1]))
-    out.append(f"/* Gamma2^-1 (eq. 13 of the transformed model, eq. 23 with c = {sf.c!r}) */\n")
-    out.append(c_array(f"{p}_inv_r", inv.r))
-    out.append(c_array(f"{p}_inv_w", inv.w))
-    out.append(c_array(f"{p}_inv_y0", inv.y0))
-    out.append("/* the z-y map (Table 3 and 4): m1 = phi(x1), D = b2 - a2; initial map state */\n")
-    out.append(
-        f"static const double {p}_m1 = {c_double(m1)};\nstatic const double {p}_D = {c_double(D)};\n"
-        f"static const double {p}_band = {c_double(band)};\n"
-        f"static const int {p}_has_mirror = {int(has_mirror)};\n"
-    )
-    out.append(c_array(f"{p}_map0", st0))
-    out.append("/* forward model (eq. 9) */\n")
-    out.append(c_array(f"{p}_fwd_r", m.r))
-    out.append(c_array(f"{p}_fwd_w", m.w))
-    out.append(c_array(f"{p}_fwd_d", m.d))
-    out.append(c_array(f"{p}_fwd_ws", m.ws))
-    out.append(f"static const double {p}_x_offset = {c_double(m.x_offset)};\n")
-    out.append(f"static const double {p}_z_offset = {c_double(m.z_offset)};\n")
-    out.append(c_kernels(p))
-    out.append(
-        f"""
-typedef struct {{
-    double map[{_STATE_SIZE}];  /* phase, sigma, f, y anchor, z anchor, K, y extreme, turn up, turn down */
-    double inv_s[{n}];  /* Gamma2^-1 play states */
-    double fwd_s[{n}];  /* forward play states */
-}} {p}_state;
-
-static inline void {p}_init({p}_state *st)
-{{
-    for (int i = 0; i < {_STATE_SIZE}; ++i) st->map[i] = {p}_map0[i];
-    for (int i = 0; i < {n}; ++i) {{
-        st->inv_s[i] = {p}_inv_y0[i];
-        st->fwd_s[i] = 0.0;
-    }}
-}}
-
-/* One sample of the z-y map (same steps as pihyst.singular._map_kernel). */
-static inline double {p}_map_step(double *q, double yk)
-{{
-    double phase = q[0], sigma = q[1], f = q[2], ya = q[3], za = q[4], K = q[5], yx = q[6];
-    double turn_up = q[7], turn_down = q[8], zk = 0.0;
-    for (int it = 0; it < 3; ++it) {{
-        if (phase == 0.0) {{
-            double mu = -sigma;
-            if (mu * (yk - yx) > 0.0) yx = yk;
-            if (mu * (yx - yk) > {p}_band) {{
-                if (f == 2.0) {{
-                    if (sigma > 0.0) turn_down = yx - 2.0 * {p}_m1;
-                    else turn_up = yx + 2.0 * {p}_m1;
-                }}
-                phase = 1.0;
-                K = za - ya + sigma * f * {p}_D;
-                yx = yk;
-                continue;
-            }}
-            double y_end = ya + sigma * f * {p}_m1, yc = yk;
-            if (mu * (yk - y_end) > 0.0) yc = y_end;
-            zk = za + ya - yc;
-            break;
-        }}
-        double turn = sigma > 0.0 ? turn_up : turn_down;
-        if ({p}_has_mirror && sigma * (yk - turn) >= -{p}_band) {{
-            zk = yk + K;
-            ya = yk;
-            za = zk;
-            sigma = -sigma;
-            f = 2.0;
-            phase = 0.0;
-            yx = yk;
-            break;
-        }}
-        if (sigma * (yk - yx) > 0.0) {{
-            yx = yk;
-        }} else if (sigma * (yx - yk) > {p}_band) {{
-            if ({p}_has_mirror) {{
-                if (sigma > 0.0) turn_up = yx + 2.0 * {p}_m1;
-                else turn_down = yx - 2.0 * {p}_m1;
-            }}
-            ya = yx;
-            za = yx + K;
-            sigma = -sigma;
-            f = 2.0;
-            K = K + sigma * 2.0 * {p}_D;
-            yx = yk;
-        }}
-        zk = yk + K;
-        break;
-    }}
-    q[0] = phase; q[1] = sigma; q[2] = f; q[3] = ya; q[4] = za; q[5] = K; q[6] = yx;
-    q[7] = turn_up; q[8] = turn_down;
-    return zk;
-}}
-
-/* Feedforward controller: desired output -> S^-1 -> y -> z (map) -> Gamma2^-1 -> input x. */
-static inline double {p}_inverse_step({p}_state *st, double target)
-{{
-    double y = {p}_saturation(target - {p}_z_offset, {p}_sat_inv_d, {p}_sat_inv_ws, {nd});
-    double z = {p}_map_step(st->map, y);
-    return {p}_play_sum(z, {p}_inv_r, {p}_inv_w, st->inv_s, {n}) + {p}_x_offset;
-}}
-
-/* Forward model: actuator input x -> predicted output (eq. 9). */
-static inline double {p}_forward_step({p}_state *st, double x)
-{{
-    double y = {p}_play_sum(x - {p}_x_offset, {p}_fwd_r, {p}_fwd_w, st->fwd_s, {n});
-    return {p}_saturation(y, {p}_fwd_d, {p}_fwd_ws, {nd}) + {p}_z_offset;
-}}
-"""
-    )
-    out.append(header_close(p))
-    return "".join(out)
-
-
-_register()

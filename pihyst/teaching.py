@@ -20,9 +20,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .conditioning import diagnose
 from .errors import ModelValidationError
 from .model import ModifiedPI
-from .singular import SingularityFreePI, diagnose, play_part
+from .singular import SingularityFreePI, play_part
 from .validate import signal as as_signal
 
 __all__ = [

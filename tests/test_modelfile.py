@@ -43,7 +43,7 @@ def test_round_trip_is_exact(tmp_path):
             assert type(back) is type(model)
             x = random_input(rng, 300)
             assert np.array_equal(back(x), model(x))
-            assert back.to_dict() == model.to_dict()
+            assert pihyst.modelfile.model_to_dict(back) == pihyst.modelfile.model_to_dict(model)
 
 
 def test_forced_inverse_round_trips_and_is_marked(tmp_path):
@@ -119,7 +119,7 @@ def test_save_is_atomic_and_keeps_the_old_file_on_failure(tmp_path, monkeypatch)
     def boom(*a, **k):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(modelfile.os, "fsync", boom)
+    monkeypatch.setattr(modelfile.files.os, "fsync", boom)
     with pytest.raises(OSError):
         pihyst.save(pihyst.ModifiedPI(r=[0, 1], w=[2.0, 0.5]), p)
     assert p.read_text() == before

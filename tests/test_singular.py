@@ -284,7 +284,7 @@ def test_model_file_round_trip(tmp_path):
     assert (back.c, back.x_min, back.x_max, back.model.dt) == (0.3, 0.25, 10.25, 2e-3)
     target = m(periodic(50, 2, lo=0.25, hi=10.25))
     np.testing.assert_array_equal(back(target), sf(target))
-    doc = sf.to_dict()
+    doc = pihyst.modelfile.model_to_dict(sf)
     doc["c"] = -1
     with pytest.raises(pihyst.ModelFileError, match="`c`"):
         pihyst.modelfile.model_from_dict(doc)

@@ -1,0 +1,163 @@
+"""C header of the rate-dependent modified PI inverse (eq. 20-21) and forward model (eq. 16-19)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import PihystError
+from ..rate_model import RateDependentPI
+from .c_common import c_array, c_double, c_kernels, header_close, header_open
+
+
+def _c_clip(p: str) -> str:
+    return f"if ({p}_has_v_max && v > {p}_v_max) v = {p}_v_max;"
+
+
+def export_c_rate(model, prefix: str) -> str:
+    """C header of the rate-dependent inverse (eq. 20-21) and forward model (eq. 19).
+
+    The step functions repeat the compiled kernels operation by operation: the desired-rate
+    inverse ``<prefix>_inverse_step``, the explicit-rate ``<prefix>_inverse_step_rate`` and
+    the forward ``<prefix>_forward_step``, each recomputing ``W(v)``, ``w(v)``, ``r'(k)`` and
+    ``w'(k)`` every sample; :func:`pihyst.export.export_c` dispatches here.
+    """
+    inv = model.inverse() if isinstance(model, RateDependentPI) else model
+    if inv.forced:
+        raise PihystError(
+            "refusing to export a forced rate-dependent inverse of an ill-conditioned model: it "
+            "is not an inverse. Refit with positive slopes (fit_rate(positive=True)) or lower v_max."
+        )
+    m = inv.model
+    p = prefix
+    n, nd = m.n_play, m.n_deadzone
+    d_inv, ws_inv = inv.saturation_inverse
+    finite = bool(np.isfinite(m.v_max))
+    out = [
+        header_open(p, model, "rate-dependent modified PI feedforward controller (eq. 16-21)"),
+        f"#define {p.upper()}_N_PLAY {n}\n#define {p.upper()}_N_DEADZONE {nd}\n\n",
+        f"/* forward model (eq. 17-19): x in {m.input_unit}, z in {m.output_unit}, rate in "
+        f"{m.input_unit}/s */\n",
+        c_array(f"{p}_r", m.r),
+        c_array(f"{p}_w_hat", m.w),
+        c_array(f"{p}_W_hat", m.W_hat),
+        c_array(f"{p}_c", m.c),
+        c_array(f"{p}_dc", m._dc),
+        c_array(f"{p}_y0", m.y0),
+        c_array(f"{p}_d", m.d),
+        c_array(f"{p}_ws", m.ws),
+        "/* saturation inverse (eq. 13, rate-independent) */\n",
+        c_array(f"{p}_inv_d", d_inv),
+        c_array(f"{p}_inv_ws", ws_inv),
+        f"static const double {p}_dt = {c_double(m.dt)};\n",
+        f"static const int {p}_has_v_max = {int(finite)};\n",
+        f"static const double {p}_v_max = {c_double(m.v_max if finite else 0.0)};\n",
+        f"static const double {p}_x_offset = {c_double(m.x_offset)};\n",
+        f"static const double {p}_z_offset = {c_double(m.z_offset)};\n",
+        c_kernels(p),
+        f"""
+typedef struct {{
+    double inv_s[{n}];  /* forward play states as tracked by the inverse */
+    double z_prev;      /* previous desired output */
+    int inv_started;
+    double fwd_s[{n}];  /* forward model play states */
+    double x_prev;      /* previous forward input */
+    int fwd_started;
+}} {p}_state;
+
+static inline void {p}_init({p}_state *st)
+{{
+    for (int i = 0; i < {n}; ++i) {{
+        st->inv_s[i] = {p}_y0[i];
+        st->fwd_s[i] = {p}_y0[i];
+    }}
+    st->z_prev = 0.0;
+    st->x_prev = 0.0;
+    st->inv_started = 0;
+    st->fwd_started = 0;
+}}
+
+/* v = |a(k) - a(k-1)| / T (eq. 16), 0 for the first sample, clipped to v_max. */
+static inline double {p}_rate(double a, double prev, int started)
+{{
+    if (!started) return 0.0;
+    double v = (a - prev) / {p}_dt;
+    if (v < 0.0) v = -v;
+    {_c_clip(p)}
+    return v;
+}}
+
+/* Eq. 20-21 at rate v: recompute W(v), w(v), r'(k), w'(k); the inverse play states are the
+ * y0' formula applied to the forward play states, which then advance with the output. */
+static inline double {p}_inverse_at(double *s, double z, double v)
+{{
+    double W[{n}], wv[{n}], sp[{n}];
+    double u = {p}_saturation(z - {p}_z_offset, {p}_inv_d, {p}_inv_ws, {nd});
+    double W_prev = 0.0;
+    for (int i = 0; i < {n}; ++i) {{
+        W[i] = {p}_W_hat[i] + {p}_c[i] * v;
+        wv[i] = W[i] - W_prev;
+        W_prev = W[i];
+    }}
+    double tail = 0.0;
+    for (int i = {n} - 1; i >= 0; --i) {{
+        sp[i] = W[i] * s[i] + tail;
+        tail += wv[i] * s[i];
+    }}
+    double acc = u / wv[0];
+    double wr = wv[0] * {p}_r[0];
+    for (int i = 1; i < {n}; ++i) {{
+        wr += wv[i] * {p}_r[i];
+        double rp = W[i] * {p}_r[i] - wr, q = sp[i];
+        if (q > u + rp) q = u + rp;
+        if (q < u - rp) q = u - rp;
+        acc -= wv[i] / (W[i] * W[i - 1]) * q;
+    }}
+    for (int i = 0; i < {n}; ++i) {{
+        double lo = acc - {p}_r[i], hi = acc + {p}_r[i], q = s[i];
+        if (q > hi) q = hi;
+        if (q < lo) q = lo;
+        s[i] = q;
+    }}
+    return acc + {p}_x_offset;
+}}
+
+/* Feedforward controller with the desired trajectory's rate: desired z -> actuator input x. */
+static inline double {p}_inverse_step({p}_state *st, double z)
+{{
+    double v = {p}_rate(z, st->z_prev, st->inv_started);
+    st->z_prev = z;
+    st->inv_started = 1;
+    return {p}_inverse_at(st->inv_s, z, v);
+}}
+
+/* The same with an explicit rate v ({m.input_unit}/s, clipped to [0, v_max]). */
+static inline double {p}_inverse_step_rate({p}_state *st, double z, double v)
+{{
+    if (v < 0.0) v = 0.0;
+    {_c_clip(p)}
+    st->z_prev = z;
+    st->inv_started = 1;
+    return {p}_inverse_at(st->inv_s, z, v);
+}}
+
+/* Forward model (eq. 19): actuator input x -> predicted output z. */
+static inline double {p}_forward_step({p}_state *st, double x)
+{{
+    double v = {p}_rate(x, st->x_prev, st->fwd_started);
+    st->x_prev = x;
+    st->fwd_started = 1;
+    double xr = x - {p}_x_offset, acc = 0.0, acc_c = 0.0;
+    for (int i = 0; i < {n}; ++i) {{
+        double lo = xr - {p}_r[i], hi = xr + {p}_r[i], q = st->fwd_s[i];
+        if (q > hi) q = hi;
+        if (q < lo) q = lo;
+        st->fwd_s[i] = q;
+        acc += {p}_w_hat[i] * q;
+        acc_c += {p}_dc[i] * q;
+    }}
+    return {p}_saturation(acc + v * acc_c, {p}_d, {p}_ws, {nd}) + {p}_z_offset;
+}}
+""",
+        header_close(p),
+    ]
+    return "".join(out)

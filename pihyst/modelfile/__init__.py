@@ -1,0 +1,54 @@
+"""Model files: plain, human-readable JSON with a format name and a version.
+
+Minimal shape (every kind adds its own keys beside these)::
+
+    {"format": "pihyst-model", "version": 1, "kind": "modified-pi",
+     "play": {"r": [...], "w": [...], "y0": [...]},
+     "saturation": {"d": [...], "w": [...]},
+     "dt": 0.001, "units": {"input": "um", "output": "um"},
+     "offset": {"input": 0.0, "output": 0.0}}
+
+``units`` and ``offset`` name the input and output of the file's own kind: for
+``inverse-modified-pi`` the input is the desired actuator output z. Every kind and its
+codec is listed in :data:`pihyst.modelfile.codecs.KINDS`; loading validates everything and
+raises :class:`~pihyst.errors.ModelFileError` with a message that says what to fix.
+
+The package has three parts: :mod:`~pihyst.modelfile.format` (the document and its shared
+keys), :mod:`~pihyst.modelfile.codecs` (one codec per kind) and
+:mod:`~pihyst.modelfile.files` (documents, text and files).
+"""
+
+from .codecs import KINDS, Codec
+from .files import (
+    MAX_FILE_BYTES,
+    dumps,
+    kinds,
+    load,
+    loads,
+    model_from_dict,
+    model_to_dict,
+    save,
+    write_atomic,
+)
+from .format import FORMAT, VERSION, common_fields, common_kwargs, number, numbers, section
+
+__all__ = [
+    "FORMAT",
+    "KINDS",
+    "MAX_FILE_BYTES",
+    "VERSION",
+    "Codec",
+    "common_fields",
+    "common_kwargs",
+    "dumps",
+    "kinds",
+    "load",
+    "loads",
+    "model_from_dict",
+    "model_to_dict",
+    "number",
+    "numbers",
+    "save",
+    "section",
+    "write_atomic",
+]

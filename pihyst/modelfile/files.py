@@ -1,0 +1,116 @@
+"""Reading and writing model files: validated documents, text, and atomic writes."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from ..errors import ModelFileError, PihystError
+from .codecs import KINDS
+from .format import FORMAT, VERSION, short
+
+MAX_FILE_BYTES = 10_000_000
+
+_KIND_OF_CLASS = {codec.cls: kind for kind, codec in KINDS.items()}
+
+
+def kinds() -> list[str]:
+    """The model kinds this pihyst can read and write."""
+    return sorted(KINDS)
+
+
+def model_to_dict(model) -> dict:
+    """The model-file document of a model."""
+    kind = _KIND_OF_CLASS.get(type(model))
+    if kind is None:
+        raise ModelFileError(f"cannot write a {type(model).__name__} as a model file")
+    return KINDS[kind].encode(model)
+
+
+def model_from_dict(doc: Any):
+    """Validate a model-file document and build its model."""
+    if not isinstance(doc, dict):
+        raise ModelFileError(f"a model file must hold a JSON object; got {type(doc).__name__}")
+    if doc.get("format") != FORMAT:
+        raise ModelFileError(
+            f'not a pihyst model file: "format" must be "{FORMAT}"; got {short(doc.get("format"))}'
+        )
+    version = doc.get("version")
+    if isinstance(version, bool) or not isinstance(version, int):
+        raise ModelFileError(f'"version" must be an integer; got {short(version)}')
+    if version > VERSION:
+        raise ModelFileError(
+            f"this model file has version {version}, written by a newer pihyst; this pihyst reads "
+            f"version {VERSION}: upgrade pihyst to load it"
+        )
+    if version < 1:
+        raise ModelFileError(f"unknown model-file version {version}; expected {VERSION}")
+    kind = doc.get("kind")
+    if kind not in KINDS:
+        raise ModelFileError(f'unknown model "kind" {short(kind)}; known kinds: {", ".join(kinds())}')
+    try:
+        return KINDS[kind].decode(doc)
+    except ModelFileError:
+        raise
+    except PihystError as e:
+        raise ModelFileError(f"invalid {kind} model: {e}") from None
+
+
+def dumps(model) -> str:
+    """The model file as text (indented JSON)."""
+    return json.dumps(model_to_dict(model), indent=2) + "\n"
+
+
+def loads(text: str | bytes):
+    """Build a model from model-file text."""
+    try:
+        doc = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise ModelFileError(
+            f"not valid JSON (line {e.lineno}, column {e.colno}): {e.msg}"
+        ) from None
+    except UnicodeDecodeError:
+        raise ModelFileError("not a text file (it is not valid UTF-8)") from None
+    return model_from_dict(doc)
+
+
+def save(model, path: str | os.PathLike) -> Path:
+    """Write a model file atomically (temporary file in the same folder, then rename)."""
+    return write_atomic(path, dumps(model))
+
+
+def write_atomic(path: str | os.PathLike, text: str | bytes) -> Path:
+    """Write ``text`` to ``path`` so a crash leaves either the old file or the new one."""
+    path = Path(path)
+    data = text.encode() if isinstance(text, str) else text
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        os.fchmod(fd, 0o644)  # mkstemp creates 0600, which would hide the file from other users
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def load(path: str | os.PathLike):
+    """Read and validate a model file; returns a callable model with ``.inverse()``."""
+    path = Path(path)
+    try:
+        size = path.stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise ModelFileError(f"{path}: {size} bytes is too large for a model file")
+        text = path.read_bytes()
+    except OSError as e:
+        raise ModelFileError(f"cannot read model file {path}: {e.strerror}") from None
+    try:
+        return loads(text)
+    except ModelFileError as e:
+        raise ModelFileError(f"{path}: {e}") from None

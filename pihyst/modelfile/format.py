@@ -1,0 +1,106 @@
+"""The model-file document: its format name, version and the keys every kind shares.
+
+Readers of each key validate it and raise :class:`~pihyst.errors.ModelFileError` with a
+message that names the key and quotes the bad value.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+from ..errors import ModelFileError
+
+FORMAT = "pihyst-model"
+VERSION = 1
+
+
+def common_fields(model) -> dict:
+    """The keys every kind shares: format, version, kind, play, saturation, dt, units, offset."""
+    inverse_like = model.kind.startswith("inverse")
+    offset_in, offset_out = (
+        (model.z_offset, model.x_offset) if inverse_like else (model.x_offset, model.z_offset)
+    )
+    return {
+        "format": FORMAT,
+        "version": VERSION,
+        "kind": model.kind,
+        "play": {"r": model.r.tolist(), "w": model.w.tolist(), "y0": model.y0.tolist()},
+        "saturation": {"d": model.d.tolist(), "w": model.ws.tolist()},
+        "dt": model.dt,
+        "units": {"input": model.input_unit, "output": model.output_unit},
+        "offset": {"input": offset_in, "output": offset_out},
+    }
+
+
+def common_kwargs(doc: dict) -> dict:
+    """Constructor keywords shared by every kind, read from a document."""
+    play = section(doc, "play")
+    sat = section(doc, "saturation")
+    units = doc.get("units", {"input": "um", "output": "um"})
+    if not isinstance(units, dict) or not all(
+        isinstance(units.get(k, ""), str) for k in ("input", "output")
+    ):
+        raise ModelFileError('"units" must be {"input": "...", "output": "..."}')
+    offset = doc.get("offset", {"input": 0.0, "output": 0.0})
+    if not isinstance(offset, dict):
+        raise ModelFileError('"offset" must be {"input": number, "output": number}')
+    off_in = number(offset, "input", default=0.0, where="offset")
+    off_out = number(offset, "output", default=0.0, where="offset")
+    inverse_like = str(doc.get("kind", "")).startswith("inverse")
+    x_off, z_off = (off_out, off_in) if inverse_like else (off_in, off_out)
+    return dict(
+        r=numbers(play, "r", where="play"),
+        w=numbers(play, "w", where="play"),
+        y0=numbers(play, "y0", where="play") if "y0" in play else None,
+        d=numbers(sat, "d", where="saturation"),
+        ws=numbers(sat, "w", where="saturation"),
+        dt=number(doc, "dt", default=1e-3),
+        x_offset=x_off,
+        z_offset=z_off,
+        input_unit=units.get("input", "um"),
+        output_unit=units.get("output", "um"),
+    )
+
+
+def section(doc: dict, key: str) -> dict:
+    """A required object-valued key of a document."""
+    v = doc.get(key)
+    if not isinstance(v, dict):
+        raise ModelFileError(f'the model file needs a "{key}" object; got {short(v)}')
+    return v
+
+
+def numbers(obj: dict, key: str, *, where: str = "") -> list[float]:
+    """A required list of finite numbers."""
+    label = f'"{where}.{key}"' if where else f'"{key}"'
+    v = obj.get(key)
+    if not isinstance(v, list) or not v:
+        raise ModelFileError(f"{label} must be a non-empty list of numbers; got {short(v)}")
+    out = []
+    for i, e in enumerate(v):
+        if isinstance(e, bool) or not isinstance(e, (int, float)):
+            raise ModelFileError(f"{label}[{i}] must be a number; got {short(e)}")
+        if not math.isfinite(e):
+            raise ModelFileError(f"{label}[{i}] must be finite; got {e}")
+        out.append(float(e))
+    return out
+
+
+def number(obj: dict, key: str, *, default: float | None = None, where: str = "") -> float:
+    """A finite number, or ``default`` when the key is absent."""
+    label = f'"{where}.{key}"' if where else f'"{key}"'
+    if key not in obj:
+        if default is None:
+            raise ModelFileError(f"the model file needs {label}")
+        return default
+    e = obj[key]
+    if isinstance(e, bool) or not isinstance(e, (int, float)) or not math.isfinite(e):
+        raise ModelFileError(f"{label} must be a finite number; got {short(e)}")
+    return float(e)
+
+
+def short(v) -> str:
+    """``v`` as JSON for an error message, cut to 60 characters."""
+    s = json.dumps(v) if not isinstance(v, float) else repr(v)
+    return s if len(s) <= 60 else s[:57] + "..."

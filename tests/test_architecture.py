@@ -1,0 +1,157 @@
+"""Architecture rules: no import cycle, modules and classes of bounded size, no GUI in pihyst.
+
+Every module under ``pihyst/`` and ``app/`` is parsed with :mod:`ast`; the import graph
+counts every import of a project module, relative or absolute, at module level or inside a
+function.
+"""
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+PACKAGES = ("pihyst", "app")
+MAX_MODULE_LINES = 600
+MAX_CLASS_LINES = 350
+
+#: Modules allowed over MAX_MODULE_LINES, with the reason.
+LONG_MODULES = {
+    "pihyst.experiments": "being split in a parallel branch",
+    "app.workbench": "being split in a parallel branch",
+}
+
+#: Classes allowed over MAX_CLASS_LINES, with the reason.
+LONG_CLASSES = {
+    "app.workbench.Workbench": "being split in a parallel branch",
+}
+
+#: Import edges left out of the cycle check, with the reason.
+IGNORED_EDGES = {
+    ("pihyst.experiments", "pihyst.table5"): "being split in a parallel branch",
+}
+
+
+def _modules() -> dict[str, Path]:
+    out = {}
+    for pkg in PACKAGES:
+        for path in sorted((ROOT / pkg).rglob("*.py")):
+            parts = path.relative_to(ROOT).with_suffix("").parts
+            if parts[-1] == "__init__":
+                parts = parts[:-1]
+            out[".".join(parts)] = path
+    return out
+
+
+MODULES = _modules()
+
+
+def _trees() -> dict[str, ast.Module]:
+    return {name: ast.parse(path.read_text(), filename=str(path)) for name, path in MODULES.items()}
+
+
+TREES = _trees()
+
+
+def _imported(name: str, tree: ast.Module) -> set[str]:
+    """Every module ``name`` imports (project or not), relative imports resolved."""
+    is_pkg = MODULES[name].name == "__init__.py"
+    here = name.split(".") if is_pkg else name.split(".")[:-1]
+    out = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            base = here[: len(here) - node.level + 1] if node.level else []
+            mod = ".".join(base + (node.module.split(".") if node.module else []))
+            for a in node.names:
+                sub = f"{mod}.{a.name}"
+                out.add(sub if sub in MODULES else mod)
+    return out
+
+
+def _graph() -> dict[str, set[str]]:
+    graph = {}
+    for name, tree in TREES.items():
+        deps = set()
+        for target in _imported(name, tree):
+            # ``import pihyst.a.b`` depends on the deepest project module it names.
+            parts = target.split(".")
+            while parts and ".".join(parts) not in MODULES:
+                parts.pop()
+            dep = ".".join(parts)
+            if dep and dep != name and (name, dep) not in IGNORED_EDGES:
+                deps.add(dep)
+        graph[name] = deps
+    return graph
+
+
+def _find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
+    state: dict[str, int] = {}
+    stack: list[str] = []
+
+    def visit(n: str) -> list[str] | None:
+        state[n] = 1
+        stack.append(n)
+        for m in sorted(graph[n]):
+            if state.get(m) == 1:
+                return [*stack[stack.index(m):], m]
+            if m not in state and (found := visit(m)):
+                return found
+        stack.pop()
+        state[n] = 2
+        return None
+
+    for n in sorted(graph):
+        if n not in state and (found := visit(n)):
+            return found
+    return None
+
+
+def test_the_graph_sees_relative_and_function_level_imports():
+    graph = _graph()
+    assert "pihyst.errors" in graph["pihyst.validate"]
+    assert "pihyst.modelfile" in graph["pihyst.cli"]  # imported inside a function
+
+
+def test_no_import_cycle():
+    cycle = _find_cycle(_graph())
+    assert cycle is None, "import cycle: " + " -> ".join(cycle)
+
+
+def test_no_cycle_finder_misses_a_cycle():
+    assert _find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
+
+
+@pytest.mark.parametrize("name", sorted(MODULES))
+def test_module_length(name):
+    lines = len(MODULES[name].read_text().splitlines())
+    if name in LONG_MODULES:
+        return
+    assert lines <= MAX_MODULE_LINES, f"{name} has {lines} lines (at most {MAX_MODULE_LINES})"
+
+
+def test_allow_lists_name_existing_modules_and_give_reasons():
+    assert set(LONG_MODULES) <= set(MODULES)
+    assert {c.rsplit(".", 1)[0] for c in LONG_CLASSES} <= set(MODULES)
+    assert {m for edge in IGNORED_EDGES for m in edge} <= set(MODULES)
+    assert all({**LONG_MODULES, **LONG_CLASSES, **dict.fromkeys(IGNORED_EDGES, "x")}.values())
+
+
+@pytest.mark.parametrize("name", sorted(MODULES))
+def test_class_length(name):
+    for node in ast.walk(TREES[name]):
+        if isinstance(node, ast.ClassDef):
+            first = min([node.lineno] + [d.lineno for d in node.decorator_list])
+            lines = node.end_lineno - first + 1
+            if f"{name}.{node.name}" in LONG_CLASSES:
+                continue
+            assert lines <= MAX_CLASS_LINES, (
+                f"{name}.{node.name} has {lines} lines (at most {MAX_CLASS_LINES})"
+            )
+
+
+@pytest.mark.parametrize("name", sorted(n for n in MODULES if n.split(".")[0] == "pihyst"))
+def test_pihyst_never_imports_the_gui(name):
+    bad = {t for t in _imported(name, TREES[name]) if t.split(".")[0] in ("viser", "app")}
+    assert not bad, f"{name} imports {sorted(bad)}"
