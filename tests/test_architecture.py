@@ -17,7 +17,6 @@ MAX_CLASS_LINES = 350
 
 #: Modules allowed over MAX_MODULE_LINES, with the reason.
 LONG_MODULES = {
-    "pihyst.experiments": "being split in a parallel branch",
     "app.workbench": "being split in a parallel branch",
 }
 
@@ -27,9 +26,7 @@ LONG_CLASSES = {
 }
 
 #: Import edges left out of the cycle check, with the reason.
-IGNORED_EDGES = {
-    ("pihyst.experiments", "pihyst.table5"): "being split in a parallel branch",
-}
+IGNORED_EDGES: dict[tuple[str, str], str] = {}
 
 
 def _modules() -> dict[str, Path]:
