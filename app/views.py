@@ -16,11 +16,12 @@ import numpy as np
 import plotly.graph_objects as go
 
 import pihyst
-from pihyst import singular, teaching
-from pihyst.actuator import Actuator, ActuatorParams
+from pihyst import recording, singular, teaching
+from pihyst.actuator import ActuatorParams
 from pihyst.experiments import Sine, Triangle, build_trajectory
 
 from . import figures
+from .lag import align
 
 
 @dataclass(frozen=True, eq=False)
@@ -111,8 +112,7 @@ def loop_view(s: Snapshot) -> tuple[go.Figure, str]:
                 f"{s.excitation['amplitude']:g} {s.units[0]} p-p.")
         return figures.loop(x, z, units=s.units), note
     dx, dz = s.arrays["x"], s.arrays["z"]
-    lag = int(s.data.get("lag", 0))
-    xa, za = (dx[: dx.size - lag], dz[lag:]) if lag else (dx, dz)
+    xa, za = align(dx, dz, int(s.data.get("lag", 0)))
     fitted = run_model(s.model, xa)
     dt = float(s.data["dt"])
     fig = figures.loop(xa, za, units=s.units, data=(xa, za, fitted, np.arange(xa.size) * dt),
@@ -174,6 +174,7 @@ def actuator_params(act: dict) -> ActuatorParams:
 
 
 STACK_FREQUENCIES = (1.0, 5.0, 10.0, 15.0, 20.0)
+STACK_PP_UM = 12.5
 
 
 def rate_stack(s: Snapshot, cache: dict) -> list[tuple[float, np.ndarray, np.ndarray, np.ndarray]]:
@@ -182,26 +183,30 @@ def rate_stack(s: Snapshot, cache: dict) -> list[tuple[float, np.ndarray, np.nda
     Returns ``(peak rate um/s, x, measured, model)`` per frequency, second period of each run
     (the first is the start-up from rest). The actuator runs are cached per settings.
     """
-    act = Actuator(actuator_params(s.actuator))
-    gain = act.nominal_gain_um_per_v
     key = (s.actuator["load_kg"], s.actuator["noise_um"])
     if key not in cache:
         cache.clear()
-        runs = []
-        for f in STACK_FREQUENCIES:
-            sig = Sine(f, pp_um=12.5, mean_um=7.5)
-            n = round(2.0 / (f * act.params.dt))
-            t = np.arange(n) * act.params.dt
-            x = sig(t)
-            run = act.run(x / gain, seed=1)
-            runs.append((f, x, run.displacement_um))
-        cache[key] = runs
+        params = actuator_params(s.actuator)
+        cache[key] = [(f, recording.record(params, Sine(f, pp_um=STACK_PP_UM, mean_um=7.5), periods=2,
+                                           frequency_hz=f, seed=1)) for f in STACK_FREQUENCIES]
     out = []
-    for f, x, meas in cache[key]:
-        half = x.size // 2
-        model = run_model(s.model, x)[half:]
-        out.append((np.pi * 12.5 * f, x[half:], meas[half:], model))
+    for f, rec in cache[key]:
+        half = rec.x.size // 2
+        model = run_model(s.model, rec.x)[half:]
+        out.append((recording.peak_rate_um_s(STACK_PP_UM, f), rec.x[half:], rec.z[half:], model))
     return out
+
+
+def stack_top_rate() -> float:
+    """Peak input rate of the stack's fastest loop, um/s."""
+    return recording.peak_rate_um_s(STACK_PP_UM, STACK_FREQUENCIES[-1])
+
+
+def record_excitation(actuator: dict, ex: dict) -> recording.Recording:
+    """The session's excitation recorded on the simulated actuator with the session's load and
+    noise (:func:`pihyst.recording.record_excitation`)."""
+    return recording.record_excitation(actuator_params(actuator), excitation_signal(ex),
+                                       cycles=int(ex["cycles"]), frequency_hz=ex["frequency_hz"], seed=1)
 
 
 def mapping_view(s: Snapshot) -> tuple[go.Figure, str]:

@@ -1,0 +1,172 @@
+"""One browser tab's state, shared by its panels and its worker.
+
+The state is the session document (without its data samples), the samples as arrays, and the
+counters that tell the worker and the autosave loop what changed. Callbacks change it under
+:attr:`TabState.lock` and then call :meth:`TabState.touch`, which wakes the worker.
+"""
+
+from __future__ import annotations
+
+import copy
+import logging
+import threading
+import traceback
+from collections.abc import Callable
+
+import numpy as np
+import viser
+
+import pihyst
+from pihyst import modelfile
+
+from . import views
+from .session import SessionError, SessionStore
+
+log = logging.getLogger("app")
+
+
+def split_arrays(doc: dict) -> tuple[dict, dict]:
+    """The document without its data samples, and the samples as arrays."""
+    doc = copy.deepcopy(doc)
+    d = doc.get("data")
+    if not d:
+        return doc, {}
+    arrays = {"x": np.asarray(d["x"], dtype=float), "z": np.asarray(d["z"], dtype=float)}
+    d["x"], d["z"] = [], []
+    return doc, arrays
+
+
+def tracking_of(doc: dict) -> dict | None:
+    """The newest tracking experiment's table and traces in the session, if any."""
+    for e in reversed(doc.get("experiments", [])):
+        if e.get("traces"):
+            return {"name": e["name"], "table": e["table"], "traces": e["traces"],
+                    "selected": doc.get("tracking_signal"),
+                    "protocol": doc.get("tracking_protocol", "steady")}
+    return None
+
+
+class TabState:
+    """The session state of one browser tab and the callback helpers its panels share.
+
+    Parameters
+    ----------
+    client : viser.ClientHandle
+    store : SessionStore
+    initial : dict
+        A validated session document to start from.
+    """
+
+    def __init__(self, client: viser.ClientHandle, store: SessionStore, initial: dict):
+        self.client = client
+        self.store = store
+        self.lock = threading.RLock()
+        self.doc, self.arrays = split_arrays(initial)
+        self.baseline = copy.deepcopy(initial)
+        self.data_rev = 0
+        self.results_rev = 0
+        self.version = 0
+        self.saved_version = 0
+        self.wake = threading.Event()
+        self.closed = threading.Event()
+        self.fitting = threading.Lock()
+
+    # -- reading -------------------------------------------------------------------------------
+    def model(self):
+        """The pihyst model of the current session (validated by ``pihyst.modelfile``)."""
+        return modelfile.model_from_dict(self.doc["model"])
+
+    def snapshot(self) -> views.Snapshot:
+        """What the views read, taken under the lock."""
+        with self.lock:
+            d = self.doc
+            data = None if not d.get("data") else {k: v for k, v in d["data"].items()
+                                                   if k not in ("x", "z")}
+            return views.Snapshot(
+                model=self.model(), excitation=dict(d["excitation"]),
+                actuator=dict(d["actuator"]), mapping_c=float(d["mapping_c"]), data=data,
+                fit=copy.deepcopy(d.get("fit")), arrays=self.arrays,
+                rate_fit=d.get("rate_fit"), tracking=tracking_of(d),
+            )
+
+    def current_doc(self) -> dict:
+        """The session as a document (data arrays included)."""
+        with self.lock:
+            doc = copy.deepcopy(self.doc)
+            if doc.get("data"):
+                doc["data"]["x"] = self.arrays["x"].tolist()
+                doc["data"]["z"] = self.arrays["z"].tolist()
+        return doc
+
+    def get(self, path):
+        """The document's value at ``path`` (a tuple of keys and indices)."""
+        node = self.doc
+        for p in path:
+            node = node[p]
+        return node
+
+    # -- changing ------------------------------------------------------------------------------
+    def touch(self) -> None:
+        """Record that the state changed and wake the worker."""
+        with self.lock:
+            self.version += 1
+        self.wake.set()
+
+    def set(self, path, value) -> None:
+        """Set the document's value at ``path``; the caller holds the lock."""
+        node = self.doc
+        for p in path[:-1]:
+            node = node[p]
+        node[path[-1]] = value
+
+    def setter(self, path, handle) -> Callable:
+        """A callback that copies the widget ``handle``'s value to ``path``."""
+        def changed(_):
+            v = handle.value
+            if isinstance(v, float) and not np.isfinite(v):
+                raise pihyst.PihystError(f"{path[-1]} must be a finite number; got {v}")
+            with self.lock:
+                self.set(path, v)
+            self.touch()
+        return changed
+
+    def replace(self, doc: dict) -> None:
+        """Make the validated session ``doc`` the state and its baseline; the caller holds the lock."""
+        self.doc, self.arrays = split_arrays(doc)
+        self.baseline = copy.deepcopy(doc)
+        self.data_rev += 1
+        self.results_rev += 1
+
+    def set_data(self, meta: dict, x: np.ndarray, z: np.ndarray) -> None:
+        """Make ``x, z`` with ``meta`` the session's data; the last fit no longer applies."""
+        with self.lock:
+            self.doc["data"] = dict(meta, x=[], z=[])
+            self.doc["fit"] = None
+            self.arrays = {"x": np.asarray(x, dtype=float), "z": np.asarray(z, dtype=float)}
+            self.data_rev += 1
+
+    def clear_data(self) -> None:
+        """Drop the session's data and its fit."""
+        with self.lock:
+            self.doc["data"] = None
+            self.doc["fit"] = None
+            self.arrays = {}
+            self.data_rev += 1
+
+    # -- safety --------------------------------------------------------------------------------
+    def notify(self, title: str, body: str, *, error: bool = False) -> None:
+        """A notification in this tab; errors stay until closed."""
+        self.client.add_notification(title, body, color="red" if error else "blue",
+                                     auto_close_seconds=None if error else 6.0)
+
+    def safe(self, fn: Callable) -> Callable:
+        """Wrap a callback: errors become a notification; the app keeps running."""
+        def run(event=None):
+            try:
+                fn(event)
+            except (pihyst.PihystError, SessionError) as e:
+                self.notify("Cannot do that", str(e), error=True)
+            except Exception as e:  # a bug: report it in the tab and the log, keep serving
+                log.error("callback failed:\n%s", traceback.format_exc())
+                self.notify("Internal error", f"{type(e).__name__}: {e}", error=True)
+        return run

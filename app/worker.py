@@ -1,0 +1,79 @@
+"""A tab's background threads: the worker that redraws its views and the autosave loop.
+
+The worker waits to be woken by :meth:`~app.state.TabState.touch`, takes the newest state and
+redraws the views whose inputs changed, fast views first; as soon as a newer state arrives it
+starts over from it (latest wins), so bursts of slider events coalesce and a slow view never
+holds back the others. The 3D rate stack is drawn last, when every view is up to date.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+
+import pihyst
+
+from .panels.plots import PlotsPanel, state_key
+from .session import SessionError
+from .state import TabState
+
+log = logging.getLogger("app")
+
+AUTOSAVE_S = 3.0
+VIEW_INPUTS = ("model", "excitation", "data", "fit", "actuator", "mapping_c",
+               "tracking_signal", "tracking_protocol")
+
+
+class TabWorker:
+    """The redraw thread and the autosave thread of one tab (both end when the tab closes)."""
+
+    def __init__(self, state: TabState, plots: PlotsPanel):
+        self.state = state
+        self.plots = plots
+        cid = state.client.client_id
+        self.worker = threading.Thread(target=self._work, name=f"wb-{cid}", daemon=True)
+        self.autosaver = threading.Thread(target=self._autosave, name=f"as-{cid}", daemon=True)
+
+    def _work(self) -> None:
+        st = self.state
+        while not st.closed.is_set():
+            if not st.wake.wait(timeout=0.5):
+                continue
+            st.wake.clear()
+            with st.lock:
+                version = st.version
+                doc_view = {k: st.doc.get(k) for k in VIEW_INPUTS}
+                doc_view["data_rev"] = st.data_rev
+                doc_view["results"] = st.results_rev
+            try:
+                snap = st.snapshot()
+            except pihyst.PihystError as e:
+                st.notify("Model not valid", str(e), error=True)
+                continue
+            for v in self.plots.views:
+                if st.version != version or st.closed.is_set():
+                    break
+                key = state_key(doc_view, v.keys)
+                if key == v.last_key:
+                    continue
+                self.plots.draw(v, snap)
+                v.last_key = key
+            else:
+                if st.version == version:
+                    self.plots.draw_stack(snap)
+
+    def _autosave(self) -> None:
+        """Every few seconds, save what the user changed as ``autosave-<name>``."""
+        st = self.state
+        while not st.closed.wait(AUTOSAVE_S):
+            if st.version == st.saved_version:
+                continue
+            version = st.version
+            try:
+                doc = st.current_doc()
+                name = "autosave-" + doc["name"]
+                doc["name"] = name[:64]
+                st.store.save(name[:64], doc)
+                st.saved_version = version
+            except (pihyst.PihystError, SessionError, OSError) as e:
+                log.warning("autosave failed: %s", e)
