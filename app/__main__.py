@@ -20,9 +20,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--port", type=int, default=8080,
                    help="port (default 8080; 0 lets the system choose; a busy port tries the next)")
     p.add_argument("--session", metavar="FILE",
-                   help="session file every new tab opens (default: sessions/default.json)")
+                   help="session file every new tab opens (default: the example session 'default')")
     p.add_argument("--sessions-dir", metavar="DIR",
-                   help="folder where sessions are saved (default: sessions/)")
+                   help="folder where sessions are saved (default: sessions/ in a checkout, else the "
+                        "per-user data folder, e.g. ~/.local/share/pihyst/sessions)")
     args = p.parse_args(argv)
     if args.host not in LOOPBACK:
         print(f"WARNING: listening on {args.host}: the workbench has no authentication; anyone "
@@ -34,6 +35,7 @@ def main(argv: list[str] | None = None) -> int:
     except SessionError as e:
         print(f"pihyst-workbench: {e}", file=sys.stderr)
         return 2
+    print(f"pihyst workbench: sessions are saved in {wb.store.folder}", flush=True)
     print(f"pihyst workbench: open {wb.url}", flush=True)
     try:
         while True:

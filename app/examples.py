@@ -15,10 +15,11 @@ from pathlib import Path
 import numpy as np
 
 import pihyst
-from pihyst.data import column, read_table
+import pihyst.datasets
 from pihyst.experiments import Cancelled, Context, get_experiment
+from pihyst.modelfile import model_to_dict
 
-from .server import EXAMPLES, REPO
+from .server import EXAMPLES
 from .session import SessionStore, json_ready
 
 ACTUATOR = {"load_kg": 0.0, "noise_um": 0.003}
@@ -27,7 +28,7 @@ ACTUATOR = {"load_kg": 0.0, "noise_um": 0.003}
 def _base(name: str, description: str, model, *, n_play: int, n_deadzone: int,
           excitation: dict, mapping_c: float = 0.05) -> dict:
     return {
-        "name": name, "description": description, "model": model.to_dict(),
+        "name": name, "description": description, "model": model_to_dict(model),
         "structure": {"n_play": n_play, "n_deadzone": n_deadzone, "spacing": "uniform",
                       "mode": "invertible"},
         "mapping_c": mapping_c, "excitation": excitation, "actuator": dict(ACTUATOR),
@@ -60,7 +61,7 @@ def sessions() -> list[dict]:
                    "25-750 um/s triangles (Fig. 11) is one click away in the Rate tab.",
                    fit.model, n_play=10, n_deadzone=4, excitation=sine10)
     micron["rate_fit"] = json_ready(rate_fit.summary())
-    micron["rate_model"] = rate_fit.model.to_dict()
+    micron["rate_model"] = model_to_dict(rate_fit.model)
     micron["data"] = {"name": "simulated 10 Hz identification record", "source": "actuator",
                       "input_column": "x = volts * gain", "output_column": "displacement",
                       "dt": dt, "skip": skip, "lag": fit.lag, "x": x.tolist(), "z": z.tolist()}
@@ -79,10 +80,8 @@ def sessions() -> list[dict]:
         excitation={"waveform": "triangle", "amplitude": 10.0, "offset": 0.0,
                     "frequency_hz": 1.0, "cycles": 2}))
 
-    path = REPO / "static" / "data" / "ntu_p885_identification.dat"
-    df = read_table(path)
-    xn, _ = column(df, 1, role="input column")
-    zn, _ = column(df, 5, role="output column")
+    rec = pihyst.datasets.load("ntu-p885")
+    xn, zn = rec.x, rec.z
     ntu = pihyst.fit(xn, zn, n_play=10, n_deadzone=4, lag="auto", max_lag=20, dt=1 / 200,
                      input_unit="V", output_unit="um")
     s = _base("ntu-p885-fit", "A fit of the NTU P-885 real record (static/data, 200 Hz; input "

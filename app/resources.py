@@ -8,6 +8,7 @@ there); in a checkout they are read from those folders directly. User sessions a
 
 from __future__ import annotations
 
+import base64
 import importlib.resources
 import os
 import sys
@@ -53,3 +54,13 @@ def default_sessions_dir() -> Path:
     """Where user sessions are saved unless ``--sessions-dir`` says otherwise: ``sessions/``
     in a checkout, ``<user data folder>/sessions`` when installed."""
     return _CHECKOUT / "sessions" if in_checkout() else user_data_dir() / "sessions"
+
+
+def titlebar() -> dict:
+    """viser's title-bar content: the logo, inlined as a data URL (no network at run time)."""
+    svg = base64.b64encode(logo().read_bytes()).decode()
+    return {
+        "buttons": None,
+        "image": {"image_url_light": f"data:image/svg+xml;base64,{svg}", "image_url_dark": None,
+                  "image_alt": "pihyst workbench", "href": None},
+    }

@@ -8,14 +8,14 @@ from pathlib import Path
 
 import viser
 
+from . import resources
 from .session import SessionError, SessionStore
 from .session import loads as session_loads
 from .workbench import Workbench
 
 log = logging.getLogger("app")
 
-REPO = Path(__file__).resolve().parent.parent
-EXAMPLES = REPO / "sessions"
+EXAMPLES = resources.examples_dir()
 LOOPBACK = ("127.0.0.1", "localhost", "::1")
 
 
@@ -25,15 +25,16 @@ class WorkbenchServer:
     Parameters
     ----------
     host, port : where to listen (``port=0`` lets the OS choose; see :attr:`port`).
-    session : path of the session file every new tab opens (default: the shipped
-        ``sessions/default.json``).
-    sessions_dir : folder of saved sessions (default: ``sessions/`` beside the app, which also
-        holds the example sessions).
+    session : path of the session file every new tab opens (default: the shipped example
+        ``default``).
+    sessions_dir : folder of saved sessions (default: :func:`app.resources.default_sessions_dir`,
+        ``sessions/`` in a checkout, the per-user data folder when installed). The example
+        sessions are always listed and never written.
     """
 
     def __init__(self, host: str = "127.0.0.1", port: int = 8080, *, session: str | Path | None = None,
                  sessions_dir: str | Path | None = None):
-        self.store = SessionStore(sessions_dir or EXAMPLES, examples=EXAMPLES)
+        self.store = SessionStore(sessions_dir or resources.default_sessions_dir(), examples=EXAMPLES)
         path = Path(session) if session is not None else EXAMPLES / "default.json"
         try:
             self.initial = session_loads(path.read_bytes())

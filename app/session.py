@@ -214,9 +214,39 @@ class SessionStore:
             found |= {p.stem for p in self.examples.glob("*.json")}
         return sorted(n for n in found if _NAME.fullmatch(n) and ".." not in n)
 
+    def example_names(self) -> list[str]:
+        """Names of the shipped example sessions (read-only)."""
+        if self.examples is None or not self.examples.is_dir():
+            return []
+        return sorted(p.stem for p in self.examples.glob("*.json"))
+
     def save(self, name: str, doc: dict) -> Path:
-        """Validate and write atomically under ``name``; returns the path."""
+        """Validate and write atomically under ``name``; returns the path.
+
+        The example sessions are read-only: saving under one of their names is refused with a
+        message asking for another name.
+        """
         path = self._path(name)
+        if name in self.example_names():
+            raise SessionError(
+                f"{name!r} is a shipped example session and is read-only; save under another name"
+            )
+        write_atomic(path, dumps({**doc, "name": name}))
+        return path
+
+    @property
+    def autosave_folder(self) -> Path:
+        """Where tabs autosave (``autosave/`` inside the sessions folder; ignored by git)."""
+        return self.folder / "autosave"
+
+    def autosave(self, name: str, tab: str, doc: dict) -> Path:
+        """Write a tab's autosave of session ``name``: one file per tab, never a saved session.
+
+        Autosaves are not listed by :meth:`names`; two tabs editing one session name write
+        two files.
+        """
+        self.autosave_folder.mkdir(parents=True, exist_ok=True)
+        path = self.autosave_folder / f"{check_name(name)}.{check_name(tab)}.json"
         write_atomic(path, dumps({**doc, "name": name}))
         return path
 

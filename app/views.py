@@ -18,10 +18,10 @@ import plotly.graph_objects as go
 import pihyst
 from pihyst import recording, singular, teaching
 from pihyst.actuator import ActuatorParams
+from pihyst.alignment import align
 from pihyst.experiments import Sine, Triangle, build_trajectory
 
 from . import figures
-from .lag import align
 
 
 @dataclass(frozen=True, eq=False)

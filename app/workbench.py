@@ -12,13 +12,13 @@ from __future__ import annotations
 import numpy as np
 import viser
 
-from .assets import TITLEBAR
 from .panels.data_fit import DataFitPanel
 from .panels.experiments import ExperimentsPanel
 from .panels.export import ExportPanel
 from .panels.parameters import ParametersPanel
 from .panels.plots import PlotsPanel
 from .panels.session_panel import SessionPanel
+from .resources import titlebar
 from .session import SessionStore
 from .state import TabState
 from .worker import TabWorker
@@ -40,7 +40,7 @@ class Workbench:
         self.state = st = TabState(client, store, initial)
         gui = client.gui
         gui.configure_theme(
-            titlebar_content=TITLEBAR, control_width="large", show_logo=False,
+            titlebar_content=titlebar(), control_width="large", show_logo=False,
             show_share_button=False, brand_color=(31, 95, 168),
         )
         gui.main_panel.dock_right()

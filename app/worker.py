@@ -63,7 +63,7 @@ class TabWorker:
                     self.plots.draw_stack(snap)
 
     def _autosave(self) -> None:
-        """Every few seconds, save what the user changed as ``autosave-<name>``."""
+        """Every few seconds, save what the user changed to this tab's own autosave file."""
         st = self.state
         while not st.closed.wait(AUTOSAVE_S):
             if st.version == st.saved_version:
@@ -71,9 +71,7 @@ class TabWorker:
             version = st.version
             try:
                 doc = st.current_doc()
-                name = "autosave-" + doc["name"]
-                doc["name"] = name[:64]
-                st.store.save(name[:64], doc)
+                st.store.autosave(doc["name"], f"tab{st.client.client_id}", doc)
                 st.saved_version = version
             except (pihyst.PihystError, SessionError, OSError) as e:
                 log.warning("autosave failed: %s", e)

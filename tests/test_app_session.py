@@ -115,6 +115,19 @@ def test_examples_folder_is_read_only(tmp_path, doc):
     SessionStore(ex).save("shipped", doc)
     store = SessionStore(tmp_path / "user", examples=ex)
     assert store.load("shipped")["name"] == "shipped"
-    store.save("shipped", {**doc, "description": "edited"})
+    with pytest.raises(SessionError, match="read-only; save under another name"):
+        store.save("shipped", {**doc, "description": "edited"})
     assert session.loads((ex / "shipped.json").read_bytes())["description"] != "edited"
-    assert store.load("shipped")["description"] == "edited"
+    assert not (tmp_path / "user" / "shipped.json").exists()
+    store.save("mine", {**doc, "description": "edited"})
+    assert store.load("mine")["description"] == "edited"
+
+
+def test_autosaves_are_per_tab_and_not_listed(tmp_path, doc):
+    store = SessionStore(tmp_path / "user")
+    a = store.autosave("work", "tab1", {**doc, "description": "one"})
+    b = store.autosave("work", "tab2", {**doc, "description": "two"})
+    assert a != b and a.parent == b.parent == store.autosave_folder
+    assert session.loads(a.read_bytes())["description"] == "one"
+    assert session.loads(b.read_bytes())["description"] == "two"
+    assert "work" not in store.names()

@@ -17,12 +17,10 @@ MAX_CLASS_LINES = 350
 
 #: Modules allowed over MAX_MODULE_LINES, with the reason.
 LONG_MODULES = {
-    "app.workbench": "being split in a parallel branch",
 }
 
 #: Classes allowed over MAX_CLASS_LINES, with the reason.
 LONG_CLASSES = {
-    "app.workbench.Workbench": "being split in a parallel branch",
 }
 
 #: Import edges left out of the cycle check, with the reason.

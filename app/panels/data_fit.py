@@ -8,18 +8,15 @@ import numpy as np
 import viser
 
 import pihyst
+import pihyst.datasets
+from pihyst.alignment import parse_lag
 from pihyst.data import MAX_BYTES, column, read_table
+from pihyst.modelfile import model_to_dict
 
-from ..assets import STATIC
-from ..lag import parse_lag
 from ..state import TabState
 
-DATASETS = {
-    "NTU P-885 (200 Hz)": dict(file="data/ntu_p885_identification.dat", input=1, output=5,
-                               dt=1 / 200, input_unit="V", output_unit="um"),
-    "SmartHysteresis 150 V, 1 Hz": dict(file="data/smarthysteresis_150v_1hz.csv", input=4,
-                                        output=3, dt=2e-4, input_unit="V", output_unit="um"),
-}
+#: The shipped real records (pihyst.datasets) by the label of their button.
+DATASETS = {"NTU P-885 (200 Hz)": "ntu-p885", "SmartHysteresis 150 V, 1 Hz": "smarthysteresis-150v-1hz"}
 
 
 def parse_offset(value: str) -> float | str:
@@ -57,8 +54,7 @@ class DataFitPanel:
         with self.f_data:
             self.d_quick = {}
             for label in DATASETS:
-                if (STATIC / DATASETS[label]["file"]).exists():
-                    self.d_quick[label] = gui.add_button(f"Load {label}")
+                self.d_quick[label] = gui.add_button(f"Load {label}")
             self.d_upload = gui.add_upload_button(
                 "Upload CSV / whitespace table", icon=viser.Icon.UPLOAD,
                 mime_type=".csv,.txt,.dat,.tsv,text/csv,text/plain")
@@ -100,16 +96,13 @@ class DataFitPanel:
         self.state.touch()
 
     def _load_dataset(self, label: str) -> None:
-        spec = DATASETS[label]
-        path = STATIC / spec["file"]
-        df = read_table(path)
-        x, _ = column(df, spec["input"], role="input column")
-        z, _ = column(df, spec["output"], role="output column")
-        self.set_data(dict(name=label, source=f"static/{spec['file']}",
-                           input_column=spec["input"], output_column=spec["output"],
-                           dt=spec["dt"], skip=0, lag=0, input_unit=spec["input_unit"],
-                           output_unit=spec["output_unit"]), x, z)
-        self.d_dt.value = float(spec["dt"])
+        rec = pihyst.datasets.load(DATASETS[label])
+        x, z, info = rec.x, rec.z, rec.info
+        self.set_data(dict(name=label, source=f"static/data/{info.file}",
+                           input_column=info.input_col, output_column=info.output_col,
+                           dt=info.dt, skip=0, lag=0, input_unit=info.input_unit,
+                           output_unit=info.output_unit), x, z)
+        self.d_dt.value = float(info.dt)
         self.state.notify("Data loaded", f"{label}: {x.size} samples. Press Fit to identify a model.")
 
     def _on_upload_data(self, _) -> None:
@@ -162,7 +155,7 @@ class DataFitPanel:
         st = self.state
         if not st.doc.get("data"):
             raise pihyst.DataError("load or upload data first (or record the actuator)")
-        lag = parse_lag(self.d_lag.value)
+        lag = parse_lag(self.d_lag.value, max_lag=50)
         x_offset = parse_offset(self.d_xoff.value)
         d = st.doc["data"]
         skip = int(self.d_skip.value)
@@ -184,7 +177,7 @@ class DataFitPanel:
             note.remove()
             st.fitting.release()
         with st.lock:
-            st.doc["model"] = res.model.to_dict()
+            st.doc["model"] = model_to_dict(res.model)
             st.doc["fit"] = res.summary()
             st.doc["data"].update(lag=res.lag, skip=skip)
             st.doc["structure"].update(n_play=res.model.n_play, n_deadzone=res.model.n_deadzone,

@@ -15,6 +15,7 @@ import viser
 import pihyst
 from pihyst import background
 from pihyst.experiments import Cancelled, Context, get_experiment, list_experiments
+from pihyst.modelfile import model_to_dict
 
 from .. import figures, views
 from ..session import json_ready
@@ -67,7 +68,7 @@ class ExperimentsPanel:
             note.remove()
         with st.lock:
             st.doc["rate_fit"] = json_ready(rf.summary())
-            st.doc["rate_model"] = rf.model.to_dict()
+            st.doc["rate_model"] = model_to_dict(rf.model)
             st.results_rev += 1
         self.r_use.disabled = False
         st.touch()
@@ -221,10 +222,7 @@ class ExperimentsPanel:
         with st.lock:
             st.doc.setdefault("experiments", []).append(entry)
             if rate is not None:
-                st.doc["rate_fit"] = json_ready({
-                    "n_play": len(rate["c"]), "rates": rate["rates_um_s"],
-                    "slopes_per_rate": rate["slopes"], "intercepts": rate["intercepts"],
-                    "coefficients": rate["c"], "r_squared": rate["r2"]})
+                st.doc["rate_fit"] = json_ready(rate)
             st.results_rev += 1
         self.x_results.options = self._result_names()
         self.x_results.value = self._result_names()[-1]

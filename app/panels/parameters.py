@@ -12,6 +12,7 @@ from collections.abc import Callable
 import numpy as np
 
 import pihyst
+from pihyst.modelfile import model_to_dict
 
 from .. import views
 from ..session import WAVEFORMS
@@ -101,7 +102,7 @@ class ParametersPanel:
         with st.lock:
             st.doc["structure"].update(n_play=n_play, n_deadzone=n_dz,
                                        spacing=self.spacing.value, mode=self.mode.value)
-            st.doc["model"] = res.model.to_dict()
+            st.doc["model"] = model_to_dict(res.model)
             if st.doc.get("data"):
                 st.doc["fit"] = res.summary()
                 st.doc["data"]["lag"] = res.lag

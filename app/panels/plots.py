@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import pihyst
+from pihyst.modelfile import model_to_dict
 
 from .. import figures, views
 from ..state import TabState
@@ -118,7 +119,7 @@ class PlotsPanel:
 
     def draw_stack(self, snap: views.Snapshot) -> None:
         """Draw the 3D rate stack when the model or the actuator changed since the last one."""
-        key = state_key({"m": snap.model.to_dict(), "a": snap.actuator}, ("m", "a"))
+        key = state_key({"m": model_to_dict(snap.model), "a": snap.actuator}, ("m", "a"))
         if key == self.cache.get("stack_key"):
             return
         try:
