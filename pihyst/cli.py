@@ -40,11 +40,14 @@ def _lag(s: str) -> int | str:
 
 
 def _add_data_args(p: argparse.ArgumentParser, *, output_required: bool) -> None:
-    p.add_argument("data", help="CSV or whitespace-separated table (header row optional)")
-    p.add_argument("--input-col", required=True, help="input column: 1-based number or header name")
+    p.add_argument("data", nargs="?", help="CSV or whitespace-separated table (header row optional)")
+    p.add_argument("--dataset", metavar="NAME",
+                   help="a shipped real record instead of a file (see `pihyst data list`); its "
+                        "columns, sample period and units are known")
+    p.add_argument("--input-col", help="input column: 1-based number or header name")
     p.add_argument(
-        "--output-col", required=output_required,
-        help="measured output column: 1-based number or header name",
+        "--output-col", help="measured output column: 1-based number or header name"
+        + (" (required)" if output_required else ""),
     )
     g = p.add_mutually_exclusive_group()
     g.add_argument("--dt", type=_positive_float, help="sample period in seconds (default 0.001)")
@@ -60,7 +63,7 @@ def _build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("fit", help="identify a modified PI model from a measured record (eq. 10)")
     _add_data_args(p, output_required=True)
-    p.add_argument("-o", "--output", required=True, help="model file to write (JSON)")
+    p.add_argument("-o", "--output", help="model file to write (JSON); without it the fit is only reported")
     p.add_argument("--n-play", type=int, default=10, help="play operators, n + 1 (default 10)")
     p.add_argument("--n-deadzone", type=int, default=4,
                    help="dead-zone operators, m + 1 (default 4; 1 = classical PI)")
@@ -77,8 +80,8 @@ def _build_parser() -> argparse.ArgumentParser:
     g.add_argument("--train-fraction", type=float, default=1.0,
                    help="fraction of the record after --skip used for training (default 1)")
     p.add_argument("--no-refine", action="store_true", help="skip the nonlinear refinement")
-    p.add_argument("--input-unit", default="um")
-    p.add_argument("--output-unit", default="um")
+    p.add_argument("--input-unit", help="unit of the input (default um, or the data set's)")
+    p.add_argument("--output-unit", help="unit of the output (default um, or the data set's)")
     p.add_argument("--json", action="store_true", help="print the fit report as JSON")
     p.set_defaults(func=_cmd_fit)
 
@@ -114,17 +117,62 @@ def _build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=_cmd_bench)
 
+    p = sub.add_parser("data", help="the real measured records that ship with pihyst")
+    p.add_argument("action", choices=("list", "path"), help="list them, or print one's file path")
+    p.add_argument("name", nargs="?", help="record name (for `path`)")
+    p.set_defaults(func=_cmd_data)
+
     add_experiment_parser(sub)
     return ap
+
+
+def _cmd_data(args) -> int:
+    from . import datasets
+
+    if args.action == "path":
+        if args.name is None:
+            raise PihystError(f"name a record: {', '.join(datasets.names())}")
+        print(datasets.path(args.name))
+        return 0
+    for name in datasets.names():
+        d = datasets.info(name)
+        cols = f"input column {d.input_col} ({d.input_unit}), output column {d.output_col} ({d.output_unit})"
+        timing = f"time column {d.time_col}" if d.time_col else f"dt {d.dt:g} s"
+        print(f"{name}\n    {d.title}\n    {cols}, {timing}\n    licence: {d.licence}")
+    return 0
 
 
 def _record(args, *, need_output: bool):
     from .data import load_record
 
+    source, input_col, output_col, time_col, dt = args.data, args.input_col, args.output_col, \
+        args.time_col, args.dt
+    if args.dataset is not None:
+        from . import datasets
+
+        if args.data is not None:
+            raise PihystError("give a data file or --dataset, not both")
+        d = datasets.info(args.dataset)
+        source = datasets.path(args.dataset)
+        input_col = input_col or d.input_col
+        output_col = output_col or d.output_col
+        if dt is None and time_col is None:
+            time_col, dt = d.time_col, (None if d.time_col else d.dt)
+        for unit in ("input_unit", "output_unit"):
+            if getattr(args, unit, None) is None:
+                setattr(args, unit, getattr(d, unit))
+    if source is None:
+        raise PihystError("name a data file (or a shipped record with --dataset NAME)")
+    if input_col is None:
+        raise PihystError("--input-col is required: the column of the input (1-based number or name)")
+    if need_output and output_col is None:
+        raise PihystError("--output-col is required: the column of the measured output")
+    for unit in ("input_unit", "output_unit"):
+        if hasattr(args, unit) and getattr(args, unit) is None:
+            setattr(args, unit, "um")
     return load_record(
-        args.data, input_col=args.input_col,
-        output_col=args.output_col if (need_output or args.output_col) else None,
-        time_col=args.time_col, dt=args.dt,
+        source, input_col=input_col, output_col=output_col if (need_output or output_col) else None,
+        time_col=time_col, dt=dt,
     )
 
 
@@ -142,12 +190,14 @@ def _cmd_fit(args) -> int:
         refine=not args.no_refine, dt=rec.dt,
         input_unit=args.input_unit, output_unit=args.output_unit,
     )
-    save(res.model, args.output)
+    if args.output:
+        save(res.model, args.output)
     if args.json:
-        print(json.dumps({**res.summary(), "model_file": str(args.output)}, indent=2))
+        print(json.dumps({**res.summary(), "model_file": args.output and str(args.output)}, indent=2))
     else:
         print(res.report())
-        print(f"wrote {args.output}")
+        if args.output:
+            print(f"wrote {args.output}")
     return 0
 
 
