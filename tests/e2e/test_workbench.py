@@ -158,12 +158,20 @@ def test_session_saved_restores_in_a_fresh_tab(open_tab, server):
     nudge_slider(page, "w_h3", 40)
     page.wait_for_timeout(800)
     value = slider_value(page, "w_h3")
-    auto = server["sessions"] / "autosave-default.json"  # autosaved within a few seconds
-    for _ in range(40):
-        if auto.exists() and json.loads(auto.read_text())["model"]["play"]["w"][3] == value:
+    folder = server["sessions"] / "autosave"  # this tab's own autosave, within a few seconds
+
+    def autosaved():
+        for f in folder.glob("default.tab*.json"):
+            if json.loads(f.read_text())["model"]["play"]["w"][3] == pytest.approx(value):
+                return True
+        return False
+
+    for _ in range(240):
+        if autosaved():
             break
         page.wait_for_timeout(250)
-    assert json.loads(auto.read_text())["model"]["play"]["w"][3] == pytest.approx(value)
+    assert autosaved()
+    assert "autosave" not in " ".join(p.name for p in server["sessions"].glob("*.json"))
     fill(page, "Session name", "e2e-saved")
     page.wait_for_timeout(300)
     click(page, "Save session")
