@@ -284,6 +284,13 @@ def _cmd_bench(args) -> int:
 def main(argv: list[str] | None = None) -> int:
     parser = _build_parser()
     args = parser.parse_args(argv)
+    if getattr(args, "dataset", None) is None and hasattr(args, "input_col"):
+        if args.data is None:
+            parser.error(f"{args.command}: name a data file, or a shipped record with --dataset NAME")
+        if args.input_col is None:
+            parser.error(f"{args.command}: --input-col is required with a data file")
+        if args.command == "fit" and args.output_col is None:
+            parser.error("fit: --output-col is required with a data file")
     try:
         return int(args.func(args) or 0)
     except PihystError as e:

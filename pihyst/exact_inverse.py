@@ -7,8 +7,8 @@ inverse solves ``y(u) = y_d`` for the desired play output, which works whatever 
 slopes ``W_hi``, and so also for non-periodic trajectories and minor loops, where the
 transformation's fixed breakpoints (:mod:`pihyst.singular`) do not apply.
 
-With a slope ``<= 0`` the root is not unique. The rule that keeps the input continuous (MATH.md
-section 5): walk from the last input in the last input direction and take the first root; reverse
+With a slope ``<= 0`` the root is not unique. The rule that keeps the input continuous (docs/mathematics.md,
+section 6): walk from the last input in the last input direction and take the first root; reverse
 only when no root lies inside the input bounds ``[x_min, x_max]``; stay when the desired output
 equals the present one. Tangent roots (the desired output equal to a local extremum of ``y(u)``)
 and the stay decision use a small tolerance ``rtol``, else rounding sends the input to a distant
