@@ -6,11 +6,16 @@ these machines are shared and noisy; no figure is asserted in a test.
 
 from __future__ import annotations
 
+import shutil
+import subprocess
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
 from . import kernels
+from .errors import PihystError
 from .identification import fit
 from .model import ModifiedPI
 
@@ -49,6 +54,147 @@ def _numpy_play_bank(x, r):
     return out
 
 
+# -- the model's own exported C header, compiled with the system compiler ------------------
+#: The driver: reads the input samples (raw float64) from a file, runs the forward or inverse
+#: step loop ``repeats`` times from the initial state, keeps the best CPU time
+#: (CLOCK_PROCESS_CPUTIME_ID) and writes the last run's output, so no work can be optimised away.
+C_DRIVER = r"""
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+#include "model.h"
+
+static double cpu_seconds(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+int main(int argc, char **argv)
+{
+    if (argc != 5) return 2;
+    int inverse = argv[1][0] == 'i';
+    int repeats = atoi(argv[4]);
+    FILE *f = fopen(argv[2], "rb");
+    if (!f) return 3;
+    fseek(f, 0, SEEK_END);
+    long n = ftell(f) / (long)sizeof(double);
+    fseek(f, 0, SEEK_SET);
+    double *in = malloc((size_t)(n > 0 ? n : 1) * sizeof(double));
+    double *out = malloc((size_t)(n > 0 ? n : 1) * sizeof(double));
+    if (!in || !out || fread(in, sizeof(double), (size_t)n, f) != (size_t)n) return 4;
+    fclose(f);
+    double best = 1e300;
+    for (int r = 0; r < repeats; ++r) {
+        pihyst_state st;
+        pihyst_init(&st);
+        double t0 = cpu_seconds();
+        if (inverse)
+            for (long k = 0; k < n; ++k) out[k] = pihyst_inverse_step(&st, in[k]);
+        else
+            for (long k = 0; k < n; ++k) out[k] = pihyst_forward_step(&st, in[k]);
+        double t = cpu_seconds() - t0;
+        if (t < best) best = t;
+    }
+    f = fopen(argv[3], "wb");
+    if (!f || fwrite(out, sizeof(double), (size_t)n, f) != (size_t)n) return 5;
+    fclose(f);
+    printf("%.9e\n", best);
+    return 0;
+}
+"""
+
+
+def c_compiler() -> str | None:
+    """The C compiler on PATH (``cc``, else ``gcc``), or None."""
+    return shutil.which("cc") or shutil.which("gcc")
+
+
+def best_cpu_time(fn, repeats: int) -> float:
+    """The shortest of ``repeats`` CPU-time (``time.process_time``) timings of ``fn()``, in s."""
+    best = np.inf
+    for _ in range(repeats):
+        t0 = time.process_time()
+        fn()
+        best = min(best, time.process_time() - t0)
+    return best
+
+
+def c_comparison(model: ModifiedPI, signals: dict[str, np.ndarray], *, repeats: int = 7) -> dict:
+    """Time the model's exported C header (``cc -O2``) and the numba kernels on the same inputs.
+
+    For each named input ``x`` of ``signals``: the forward step loop on ``x`` and the inverse
+    step loop on ``z = model(x)``, both from the initial state; both sides are CPU time, best of
+    ``repeats``. Returns ``{"available": False, "reason": ...}`` without a working C compiler,
+    else the compiler, its flags and ``signals[name][direction]`` (``"forward"``, ``"inverse"``)
+    with ``c_ns_per_sample``, ``kernel_ns_per_sample``, ``ratio`` (kernel / C) and
+    ``max_abs_diff`` between the two outputs, and ``worst_ratio`` over all of them.
+
+    Raises
+    ------
+    PihystError
+        When the C and kernel outputs differ by more than 1e-9.
+    """
+    from .export import export_c
+
+    cc = c_compiler()
+    if cc is None:
+        return {"available": False, "reason": "no C compiler (cc or gcc) on PATH"}
+    inv = model.inverse()
+    flags = ["-std=c99", "-O2", "-D_POSIX_C_SOURCE=199309L"]
+    res: dict = {"available": True, "compiler": cc, "flags": " ".join(flags), "repeats": repeats,
+                 "timer": "CPU time, best of repeats", "signals": {}}
+    with tempfile.TemporaryDirectory(prefix="pihyst-bench-") as tmp:
+        folder = Path(tmp)
+        (folder / "model.h").write_text(export_c(model))
+        (folder / "driver.c").write_text(C_DRIVER)
+        exe = folder / "driver"
+        build = subprocess.run([cc, *flags, "-o", str(exe), str(folder / "driver.c")],
+                               capture_output=True, text=True)
+        if build.returncode != 0:
+            return {"available": False,
+                    "reason": f"{cc} failed on the exported header: {build.stderr.strip()[:300]}"}
+        for sig, x in signals.items():
+            x = np.ascontiguousarray(x, dtype=float)
+            z = model(x)
+            out = np.empty_like(x)
+            cases = {
+                "forward": (x, lambda x=x, out=out: kernels.forward(
+                    x, model.r, model.w, model.initial_state(), model.d, model.ws, model.x_offset,
+                    model.z_offset, out)),
+                "inverse": (z, lambda z=z, out=out: kernels.inverse(
+                    z, inv.r, inv.w, inv.initial_state(), inv.d, inv.ws, inv.z_offset,
+                    inv.x_offset, out)),
+            }
+            rows = {}
+            for name, (data, run_kernel) in cases.items():
+                src, dst = folder / f"{name}.in", folder / f"{name}.out"
+                data.tofile(src)
+                proc = subprocess.run([str(exe), name[0], str(src), str(dst), str(repeats)],
+                                      capture_output=True, text=True, check=True)
+                t_c = float(proc.stdout)
+                c_out = np.fromfile(dst, dtype=float)
+                t_k = best_cpu_time(run_kernel, repeats)
+                diff = float(np.max(np.abs(c_out - out))) if x.size else 0.0
+                if not diff <= 1e-9:
+                    raise PihystError(f"the compiled C header and the kernel disagree on the {sig} "
+                                      f"{name} run by {diff:.3g} (more than 1e-9)")
+                per = max(x.size, 1)
+                rows[name] = {
+                    "c_ns_per_sample": 1e9 * t_c / per,
+                    "kernel_ns_per_sample": 1e9 * t_k / per,
+                    "ratio": t_k / t_c if t_c > 0 else float("nan"),
+                    "max_abs_diff": diff,
+                }
+                # The public call (validation, state copy, fresh output array) for comparison.
+                call = (lambda x=x: model(x)) if name == "forward" else (lambda z=z: inv(z))
+                rows[name]["call_ns_per_sample"] = 1e9 * best_cpu_time(call, repeats) / per
+            res["signals"][sig] = rows
+    res["worst_ratio"] = max(r["ratio"] for rows in res["signals"].values() for r in rows.values())
+    return res
+
+
 def run_benchmarks(*, samples: int = 1_000_000, reference_samples: int = 50_000,
                    seed: int = 0) -> dict:
     """Measure forward, identification and step speed; return the figures as a dict."""
@@ -57,7 +203,8 @@ def run_benchmarks(*, samples: int = 1_000_000, reference_samples: int = 50_000,
     model = bench_model()
     out: dict = {"samples": samples, "reference_samples": reference_samples, "forward": {}}
     ref_n = min(reference_samples, samples)
-    for name, x in inputs(samples, rng).items():
+    signals = inputs(samples, rng)
+    for name, x in signals.items():
         model(x[:1000])
         t_fast = best_time(lambda x=x: model(x), 5)
         xr = x[:ref_n]
@@ -72,6 +219,8 @@ def run_benchmarks(*, samples: int = 1_000_000, reference_samples: int = 50_000,
             "reference_ns_per_sample": 1e9 * per_ref,
             "speedup": per_ref / per_fast,
         }
+
+    out["c_header"] = c_comparison(model, signals)
 
     n_id = 100_000
     x = inputs(n_id, rng)["sinusoid"] + 0.3 * np.sin(np.arange(n_id) * 2e-3)
@@ -132,6 +281,23 @@ def format_report(res: dict) -> str:
             f"  {name:12s} {f['seconds'] * 1e3:8.1f} ms  {f['ns_per_sample']:7.1f} ns/sample  "
             f"reference {f['reference_ns_per_sample']:9.1f} ns/sample  x{f['speedup']:.0f}"
         )
+    c = res.get("c_header")
+    if c is not None and not c["available"]:
+        lines.append(f"the exported C header (cc -O2): skipped, {c['reason']}")
+    elif c is not None:
+        lines.append(
+            f"the model's exported C header, {c['compiler']} {c['flags']}, against the numba kernels on "
+            f"the same inputs ({c['timer']} of {c['repeats']}; outputs agree to 1e-9)"
+        )
+        for sig, rows in c["signals"].items():
+            for name, f in rows.items():
+                lines.append(
+                    f"  {sig:12s} {name:8s} C {f['c_ns_per_sample']:6.2f} ns/sample  kernel "
+                    f"{f['kernel_ns_per_sample']:6.2f} ns/sample  ratio {f['ratio']:.3f}  "
+                    f"(max |diff| {f['max_abs_diff']:.1e}); whole call "
+                    f"{f['call_ns_per_sample']:6.2f} ns/sample"
+                )
+        lines.append(f"  worst kernel / C ratio {c['worst_ratio']:.3f}")
     i = res["identification"]
     lines.append(
         f"identification, {i['samples']:,} samples: linear {i['linear_seconds'] * 1e3:.0f} ms "
