@@ -21,12 +21,13 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 from scipy.signal import lfilter
 
 from .errors import ModelValidationError
 from .validate import vector
 
-__all__ = ["Creep", "lowpass_bank", "per_sample_gain"]
+__all__ = ["Creep", "check_creep", "lowpass_bank", "per_sample_gain"]
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
@@ -71,6 +72,15 @@ class Creep:
         return d
 
 
+def check_creep(creep) -> Creep | None:
+    """``creep`` if it is ``None`` or a :class:`Creep`, else :class:`ModelValidationError`."""
+    if creep is None or isinstance(creep, Creep):
+        return creep
+    raise ModelValidationError(
+        f"`creep` must be None or a pihyst.creep.Creep(tau, w, c0); got {type(creep).__name__}"
+    )
+
+
 def lowpass_bank(x: np.ndarray, tau: np.ndarray, dt: float, c0: np.ndarray | None = None) -> tuple:
     """Outputs of the low-pass operators on ``x``: array ``(n, len(tau))`` and the final states."""
     x = np.asarray(x, dtype=float)
@@ -91,3 +101,96 @@ def per_sample_gain(creep: Creep | None, dt: float) -> float:
     if creep is None or creep.size == 0:
         return 0.0
     return float(np.sum(creep.w * (1.0 - creep.poles(dt))))
+
+
+# -- compiled per-sample kernels of a modified PI model with creep (docs/delay-and-creep.md) ------
+# They repeat the plain kernels' play sum and saturation (pihyst.kernels) operation by operation
+# and add the creep operators inside the sample, before the saturation.
+
+
+@njit(cache=True, fastmath=False)
+def _play_sum(xk, r, w, s):
+    acc = 0.0
+    for i in range(r.shape[0]):
+        p = s[i]
+        hi = xk + r[i]
+        if p > hi:
+            p = hi
+        lo = xk - r[i]
+        if p < lo:
+            p = lo
+        s[i] = p
+        acc += w[i] * p
+    return acc
+
+
+@njit(cache=True, fastmath=False)
+def _sat(y, d, ws):
+    acc = ws[0] * y
+    for j in range(1, d.shape[0]):
+        v = y - d[j]
+        if v > 0.0:
+            acc += ws[j] * v
+    return acc
+
+
+@njit(cache=True, fastmath=False)
+def creep_update(u, a, wc, cs):
+    """``c_j <- a_j c_j + (1 - a_j) u`` for every operator; returns ``sum_j w_cj c_j``."""
+    acc = 0.0
+    for j in range(a.shape[0]):
+        c = a[j] * cs[j] + (1.0 - a[j]) * u
+        cs[j] = c
+        acc += wc[j] * c
+    return acc
+
+
+@njit(cache=True, fastmath=False)
+def creep_memory(a, wc, cs):
+    """``sum_j w_cj a_j c_j(k-1)``: the creep output of the next sample before its input is known."""
+    acc = 0.0
+    for j in range(a.shape[0]):
+        acc += wc[j] * (a[j] * cs[j])
+    return acc
+
+
+@njit(cache=True, fastmath=False)
+def creep_advance(u, a, cs):
+    """``c_j <- a_j c_j + (1 - a_j) u`` (the inverse's update, once the input ``u`` is solved)."""
+    for j in range(a.shape[0]):
+        cs[j] = a[j] * cs[j] + (1.0 - a[j]) * u
+
+
+@njit(cache=True, fastmath=False)
+def forward_creep(x, r, w, s, d, ws, x_off, z_off, a, wc, cs, out):
+    """Modified PI with creep: ``z = S[w^T H_r[u] + w_c^T c] + z_off``, ``u = x - x_off``."""
+    for k in range(x.shape[0]):
+        u = x[k] - x_off
+        y = _play_sum(u, r, w, s)
+        y = y + creep_update(u, a, wc, cs)
+        out[k] = _sat(y, d, ws) + z_off
+
+
+@njit(cache=True, fastmath=False)
+def inverse_creep(z, r, w, s, d, ws, z_off, x_off, a, wc, cs, out):
+    """Exact per-sample inverse of :func:`forward_creep`.
+
+    ``r, w, s`` are the eq. 13 inverse of the play part whose first weight carries the creep's
+    per-sample gain ``g``: ``u(k) = PI'^{-1}[S^{-1}[z(k) - z_off] - sum_j w_cj a_j c_j(k-1)]``,
+    then the creep states advance with ``u(k)``.
+    """
+    for k in range(z.shape[0]):
+        y = _sat(z[k] - z_off, d, ws)
+        u = _play_sum(y - creep_memory(a, wc, cs), r, w, s)
+        creep_advance(u, a, cs)
+        out[k] = u + x_off
+
+
+def warm_up() -> None:
+    """Compile (or load from the on-disk cache) the creep kernels once."""
+    x = np.zeros(2)
+    one = np.ones(1)
+    zero = np.zeros(1)
+    out = np.empty(2)
+    forward_creep(x, zero, one, zero.copy(), zero, one, 0.0, 0.0, one * 0.5, one, zero.copy(), out)
+    inverse_creep(x, zero, one, zero.copy(), zero, one, 0.0, 0.0, one * 0.5, one, zero.copy(), out)

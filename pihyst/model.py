@@ -15,9 +15,13 @@ from typing import ClassVar
 import numpy as np
 
 from . import kernels
+from .creep import Creep, check_creep, per_sample_gain
+from .creep import forward_creep as _forward_creep
+from .creep import inverse_creep as _inverse_creep
+from .delay import check_delay
 from .errors import IllConditionedError, ModelValidationError
+from .model_delay import _as_checked, _check_tail, _out_array, _run_delay_creep, _setup_delay_creep
 from .operators import check_thresholds, cumulative_slopes, loading_curve
-from .validate import signal as as_signal
 from .validate import vector as as_vector
 
 __all__ = [
@@ -89,7 +93,16 @@ def _nonpositive(W: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class _TwoStage:
-    """Shared machinery of the forward and inverse models (fields, validation, running)."""
+    """Shared machinery of the forward and inverse models (fields, validation, running).
+
+    ``delay`` (s) and ``creep`` (:class:`~pihyst.creep.Creep`) follow docs/delay-and-creep.md:
+    a forward model plays on the delayed input and adds the creep operators to the play output;
+    an inverse advances its desired trajectory by the delay (causal predictor) and solves the
+    creep exactly per sample. The run state is one flat array: the base state (play states, for
+    rate models followed by the previous sample), then the creep states, then the delay history
+    (forward), then the predictor's previous sample (inverse); with ``delay = 0`` and no creep it
+    is the base state alone.
+    """
 
     r: np.ndarray
     w: np.ndarray
@@ -101,10 +114,15 @@ class _TwoStage:
     z_offset: float = 0.0
     input_unit: str = "um"
     output_unit: str = "um"
+    delay: float = 0.0
+    creep: Creep | None = None
 
     kind: ClassVar[str] = ""
+    _is_inverse: ClassVar[bool] = False
+    _extra_base: ClassVar[int] = 0
     _run_kernel: ClassVar = None
     _step_kernel: ClassVar = None
+    _creep_kernel: ClassVar = None
 
     def __post_init__(self) -> None:
         r = as_vector("r", self.r)
@@ -135,6 +153,9 @@ class _TwoStage:
             object.__setattr__(self, name, _frozen_array(v))
         for name in ("dt", "x_offset", "z_offset"):
             object.__setattr__(self, name, float(getattr(self, name)))
+        object.__setattr__(self, "delay", check_delay(self.delay))
+        object.__setattr__(self, "creep", check_creep(self.creep))
+        _setup_delay_creep(self)
 
     def _check_thresholds(self, r: np.ndarray, d: np.ndarray) -> None:
         check_thresholds("r", r)
@@ -162,38 +183,71 @@ class _TwoStage:
         return cumulative_slopes(self.ws)
 
     @property
+    def creep_gain(self) -> float:
+        """``g = sum_j w_cj (1 - a_j)``, what the creep adds to the first play slope within a sample."""
+        return per_sample_gain(self.creep, self.dt)
+
+    @property
     def is_well_conditioned(self) -> bool:
         """True when every play and saturation slope is positive, so eq. 13 is exact."""
         return bool(np.all(self.slopes > 0) and np.all(self.saturation_slopes > 0))
 
     # -- running ------------------------------------------------------------------------------
-    def initial_state(self) -> np.ndarray:
-        """The play states before the first sample (a fresh copy of ``y0``)."""
+    def _base_initial(self) -> np.ndarray:
         return np.array(self.y0, dtype=float)
+
+    def _check_base(self, s: np.ndarray) -> None:
+        if not np.all(np.isfinite(s)):
+            raise ModelValidationError(f"`state` must be finite; got {s.tolist()}")
+
+    def initial_state(self) -> np.ndarray:
+        """The state before the first sample: ``y0`` (then creep ``c0``, NaN delay history, NaN
+        predictor sample when the model has creep or a delay; see the class notes)."""
+        base = self._base_initial()
+        if self._plain:
+            return base
+        return np.concatenate([base, self._tail_initial()])
+
+    def _tail_initial(self) -> np.ndarray:
+        cs = self.creep.c0 if self.creep is not None else np.zeros(0)
+        return np.concatenate([cs, np.full(self._n_hist + self._n_pred, np.nan)])
 
     def _kernel_args(self) -> tuple:
         raise NotImplementedError
 
-    def run(self, x, state=None) -> tuple[np.ndarray, np.ndarray]:
+    def run(self, x, state=None, *, out=None, checked: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """Run a signal from ``state`` (default: the initial state); return ``(output, state)``.
 
         Running a signal in chunks, passing each returned state to the next call, gives
-        exactly the output of one call on the whole signal.
+        exactly the output of one call on the whole signal. ``out``: a preallocated float64
+        array of the signal's length to write into. ``checked=True``: ``x`` is already a
+        validated contiguous 1-D float64 array of finite samples (the finiteness scan is
+        skipped; anything else is validated as usual).
         """
-        x = as_signal(x)
+        x = _as_checked(x, checked)
         s = self._state(state)
-        out = np.empty_like(x)
-        type(self)._run_kernel(x, *self._kernel_args(s), out)
+        out = _out_array(out, x.size)
+        self._run_into(x, s, out)
         return out, s
 
-    def __call__(self, x) -> np.ndarray:
-        """Output for a whole 1-D signal, from the initial state."""
-        return self.run(x)[0]
+    def __call__(self, x, *, out=None, checked: bool = False) -> np.ndarray:
+        """Output for a whole 1-D signal, from the initial state (``out``, ``checked`` as in :meth:`run`)."""
+        return self.run(x, out=out, checked=checked)[0]
+
+    def _run_into(self, x: np.ndarray, s: np.ndarray, out: np.ndarray) -> None:
+        if self._plain:
+            type(self)._run_kernel(x, *self._kernel_args(s), out)
+            return
+        _run_delay_creep(self, x, s, out)
 
     def step(self, x: float, state) -> tuple[float, np.ndarray]:
         """One sample: return ``(output, new_state)``; ``state`` is not modified."""
         s = self._state(state)
-        return float(type(self)._step_kernel(float(x), *self._kernel_args(s))), s
+        if self._plain:
+            return float(type(self)._step_kernel(float(x), *self._kernel_args(s))), s
+        out = np.empty(1)
+        self._run_into(np.array([float(x)]), s, out)
+        return float(out[0]), s
 
     def stepper(self, state=None) -> Stepper:
         """A sample-by-sample evaluator for real-time loops (keeps its own state copy)."""
@@ -203,12 +257,19 @@ class _TwoStage:
         if state is None:
             return self.initial_state()
         s = np.array(state, dtype=float).reshape(-1)
-        if s.size != self.r.size:
+        nb = self._n_base
+        size = nb + self._n_tail
+        if s.size != size:
+            if self._plain and nb == self.r.size:
+                raise ModelValidationError(
+                    f"`state` must hold one value per play operator ({self.r.size}); got {s.size}"
+                )
             raise ModelValidationError(
-                f"`state` must hold one value per play operator ({self.r.size}); got {s.size}"
+                f"`state` must hold {size} values (base {nb}, creep {self._n_creep}, delay history "
+                f"{self._n_hist}, predictor {self._n_pred}: from initial_state() or run()); got {s.size}"
             )
-        if not np.all(np.isfinite(s)):
-            raise ModelValidationError(f"`state` must be finite; got {s.tolist()}")
+        self._check_base(s[:nb])
+        _check_tail(self, s)
         return s
 
     def replace(self, **changes) -> _TwoStage:
@@ -219,20 +280,27 @@ class _TwoStage:
 class Stepper:
     """Sample-by-sample evaluation with the play state carried along (for 1 kHz loops)."""
 
-    __slots__ = ("_args", "_s", "_step")
+    __slots__ = ("_args", "_buf", "_model", "_out", "_s", "_step")
 
     def __init__(self, model: _TwoStage, state: np.ndarray):
         self._s = np.array(state, dtype=float)
-        self._step = type(model)._step_kernel
-        self._args = model._kernel_args(self._s)
+        self._model = model
+        self._step = type(model)._step_kernel if model._plain else None
+        self._args = model._kernel_args(self._s) if model._plain else None
+        self._buf = np.empty(1)
+        self._out = np.empty(1)
 
     def step(self, x: float) -> float:
         """Advance one sample and return the output."""
-        return self._step(x, *self._args)
+        if self._step is not None:
+            return self._step(x, *self._args)
+        self._buf[0] = x
+        self._model._run_into(self._buf, self._s, self._out)
+        return float(self._out[0])
 
     @property
     def state(self) -> np.ndarray:
-        """A copy of the current play states."""
+        """A copy of the current state."""
         return self._s.copy()
 
 
@@ -247,6 +315,14 @@ class ModifiedPI(_TwoStage):
         ``d = [0], ws = [1]`` is the classical PI model.
     dt : sample period in seconds. x_offset, z_offset : input and output offsets.
     input_unit, output_unit : unit labels of x and z.
+    delay : pure loop delay in seconds (fractional; default 0): the plays act on
+        ``x(t - delay)`` (:func:`pihyst.delay.delayed`, linear interpolation between samples,
+        the input held at its first value before the record).
+    creep : :class:`pihyst.creep.Creep` or None: low-pass creep operators of the delayed input
+        (less ``x_offset``), weighted into the play output before the saturation.
+
+    The run state is the play states, then the creep states, then the last delay-history
+    samples (NaN before the first sample); see :meth:`initial_state`.
 
     Examples
     --------
@@ -258,8 +334,10 @@ class ModifiedPI(_TwoStage):
     """
 
     kind: ClassVar[str] = "modified-pi"
+    _extra_base: ClassVar[int] = 0
     _run_kernel: ClassVar = kernels.forward
     _step_kernel: ClassVar = kernels.forward_step
+    _creep_kernel: ClassVar = _forward_creep
 
     def _kernel_args(self, s):
         return (self.r, self.w, s, self.d, self.ws, self.x_offset, self.z_offset)
@@ -276,13 +354,14 @@ class ModifiedPI(_TwoStage):
     def conditioning_problems(self) -> list[str]:
         """Plain-language reasons why eq. 13 is not a true inverse (empty when it is)."""
         out = []
-        W = self.slopes
+        W = self._inverse_slopes()
+        extra = "" if self.creep is None else f" (with the creep's per-sample gain g = {self.creep_gain:.6g})"
         for i in _nonpositive(W):
             hi = f"{self.r[i + 1]:g}" if i + 1 < self.r.size else "the end of the input range"
             sign = "zero" if W[i] == 0 else "negative"
             out.append(
-                f"play slope W_h{i} = {W[i]:.6g} is {sign} on input interval [{self.r[i]:g}, {hi}): "
-                "the output does not rise with the input there"
+                f"play slope W_h{i}{extra} = {W[i]:.6g} is {sign} on input interval [{self.r[i]:g}, "
+                f"{hi}): the output does not rise with the input there"
             )
         Ws = self.saturation_slopes
         for i in _nonpositive(Ws):
@@ -304,24 +383,35 @@ class ModifiedPI(_TwoStage):
         """
         problems = self.conditioning_problems()
         if problems and not force:
-            W = np.concatenate([self.slopes, self.saturation_slopes])
+            W = np.concatenate([self._inverse_slopes(), self.saturation_slopes])
             bad = _nonpositive(W)
             raise IllConditionedError(
                 "the model is ill-conditioned, so its analytic inverse (eq. 13) is not an "
                 "inverse: " + "; ".join(problems) + ". Pass force=True (CLI: --force) for the eq. "
                 "13 parameters anyway, or use the singularity-free mapping.",
-                part="play" if np.any(self.slopes <= 0) else "saturation",
+                part="play" if np.any(self._inverse_slopes() <= 0) else "saturation",
                 indices=bad,
                 slopes=W[bad],
             )
-        rp, wp, y0p = invert_play(self.r, self.w, self.y0)
+        rp, wp, y0p = invert_play(self.r, self._inverse_weights(), self.y0)
         dp, wsp = invert_saturation(self.d, self.ws)
         return InverseModifiedPI(
             r=rp, w=wp, y0=y0p, d=dp, ws=wsp, dt=self.dt,
             x_offset=self.x_offset, z_offset=self.z_offset,
             input_unit=self.output_unit, output_unit=self.input_unit,
-            forced=bool(problems),
+            delay=self.delay, creep=self.creep, forced=bool(problems),
         )
+
+    def _inverse_weights(self) -> np.ndarray:
+        """The play weights ``PI'`` inverted by eq. 13: ``w`` with the creep gain ``g`` on ``w_0``."""
+        if self.creep is None:
+            return self.w
+        w = np.array(self.w)
+        w[0] += self.creep_gain
+        return w
+
+    def _inverse_slopes(self) -> np.ndarray:
+        return self.slopes if self.creep is None else cumulative_slopes(self._inverse_weights())
 
 
 @dataclass(frozen=True, eq=False)
@@ -331,13 +421,24 @@ class InverseModifiedPI(_TwoStage):
     Its input is the desired output z, its output the actuator input x. Made by
     :meth:`ModifiedPI.inverse`. ``forced`` marks eq. 13 parameters of an ill-conditioned model,
     whose thresholds need not be increasing and whose output is not an inverse.
+
+    With a ``delay`` the desired trajectory is first advanced by it, causally
+    (:func:`pihyst.delay.predict_ahead`; ``advance=False`` in :meth:`run` skips that). With a
+    ``creep`` (the forward model's operators) ``r, w, y0`` are eq. 13 of the play part whose
+    first weight carries the creep gain ``g``, and each sample is solved exactly:
+    ``u(k) = PI'^{-1}[y_d(k) - sum_j w_cj a_j c_j(k-1)]``, then ``c_j(k)`` advances with ``u(k)``.
+    The run state is the inverse play states, the creep states, then the predictor's previous
+    desired sample (NaN before the first).
     """
 
     forced: bool = False
 
     kind: ClassVar[str] = "inverse-modified-pi"
+    _is_inverse: ClassVar[bool] = True
+    _extra_base: ClassVar[int] = 0
     _run_kernel: ClassVar = kernels.inverse
     _step_kernel: ClassVar = kernels.inverse_step
+    _creep_kernel: ClassVar = _inverse_creep
 
     def _check_thresholds(self, r, d) -> None:
         if not self.forced:
@@ -346,17 +447,41 @@ class InverseModifiedPI(_TwoStage):
     def _kernel_args(self, s):
         return (self.r, self.w, s, self.d, self.ws, self.z_offset, self.x_offset)
 
+    def run(self, z, state=None, *, advance: bool = True, out=None,
+            checked: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """Invert a desired output signal from ``state``; return ``(x, state)``.
+
+        ``advance=False`` drives the pure inverse with ``z`` itself (no delay compensation);
+        ``out`` and ``checked`` as in :meth:`ModifiedPI.run`. Chunked runs equal one whole run.
+        """
+        z = _as_checked(z, checked)
+        s = self._state(state)
+        out = _out_array(out, z.size)
+        if self._plain:
+            type(self)._run_kernel(z, *self._kernel_args(s), out)
+        else:
+            _run_delay_creep(self, z, s, out, advance)
+        return out, s
+
+    def __call__(self, z, *, advance: bool = True, out=None, checked: bool = False) -> np.ndarray:
+        """Actuator input for a whole desired output signal, from the initial state."""
+        return self.run(z, advance=advance, out=out, checked=checked)[0]
+
     def inverse(self, *, force: bool = False) -> ModifiedPI:
-        """The forward model back (eq. 13 is its own inverse)."""
+        """The forward model back (eq. 13 is its own inverse), with the same delay and creep."""
         if self.forced:
             raise IllConditionedError(
                 "this inverse was forced from an ill-conditioned model; its inverse is not the "
                 "original model. Keep the original model file instead."
             )
         rp, wp, y0p = invert_play(self.r, self.w, self.y0)
+        if self.creep is not None:
+            wp = np.array(wp)
+            wp[0] -= self.creep_gain
         dp, wsp = invert_saturation(self.d, self.ws)
         return ModifiedPI(
             r=rp, w=wp, y0=y0p, d=dp, ws=wsp, dt=self.dt,
             x_offset=self.x_offset, z_offset=self.z_offset,
             input_unit=self.output_unit, output_unit=self.input_unit,
+            delay=self.delay, creep=self.creep,
         )
