@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .creep import creep_advance, creep_memory, creep_update
 from .kernels import _saturation, play_clamp
 
 
@@ -160,6 +161,48 @@ def rate_inverse_step(zk, vk, mode, r, Wh, c, v_max, dt, st, dsp, wsp, z_off, x_
     st[n] = zk
     return _inverse_sample(zk, prev, vk, mode, r, Wh, c, v_max, dt, st[:n], dsp, wsp, z_off,
                            x_off, work)
+
+
+# -- with creep operators (docs/delay-and-creep.md): additive kernels, same steps plus the creep -----
+@njit(cache=True, fastmath=False)
+def rate_forward_creep(x, r, w, dc, v_max, dt, st, d, ws, x_off, z_off, a, wc, cs, out):
+    """:func:`rate_forward` with creep: ``z = S[w_h(v)^T H_r[u] + w_c^T c] + z_off``, ``u = x - x_off``."""
+    n = r.shape[0]
+    s = st[:n]
+    prev = st[n]
+    for k in range(x.shape[0]):
+        xk = x[k]
+        v = _rate(xk, prev, dt, v_max)
+        u = xk - x_off
+        y = _rate_play_sum(u, v, r, w, dc, s)
+        y = y + creep_update(u, a, wc, cs)
+        out[k] = _saturation(y, d, ws) + z_off
+        prev = xk
+    st[n] = prev
+
+
+@njit(cache=True, fastmath=False)
+def rate_inverse_creep(z, rate, mode, r, Wg, c, v_max, dt, st, dsp, wsp, z_off, x_off, a, wc, cs, out):
+    """Exact per-sample inverse of :func:`rate_forward_creep` (eq. 20-21 on ``PI'``).
+
+    ``Wg = W_hat + g``: the creep's per-sample gain ``g`` added to every reference slope, so
+    eq. 21 inverts ``PI'(v)`` applied to ``S^{-1}[z] - sum_j w_cj a_j c_j(k-1)``; the forward
+    play states and the creep states then advance with the solved input.
+    """
+    n = r.shape[0]
+    s = st[:n]
+    prev = st[n]
+    work = np.empty((3, n))
+    for k in range(z.shape[0]):
+        zk = z[k]
+        u = _saturation(zk - z_off, dsp, wsp) - creep_memory(a, wc, cs)
+        v = _clip_rate(rate[k], v_max) if mode == MODE_RATE else _rate(zk, prev, dt, v_max)
+        xk = _inverse_x(u, v, r, Wg, c, s, work)
+        _advance(s, r, xk)
+        creep_advance(xk, a, cs)
+        out[k] = xk + x_off
+        prev = zk
+    st[n] = prev
 
 
 # -- plain reference loops (tests and benchmarks) --------------------------------------------

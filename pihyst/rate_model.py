@@ -34,6 +34,7 @@ from typing import ClassVar
 import numpy as np
 
 from . import rate_kernels
+from .delay import predict_ahead
 from .errors import DataError, IllConditionedError, ModelValidationError
 from .model import (
     InverseModifiedPI,
@@ -44,6 +45,7 @@ from .model import (
     invert_play,
     invert_saturation,
 )
+from .model_delay import _as_checked, _out_array
 from .validate import number
 from .validate import signal as as_signal
 from .validate import vector as as_vector
@@ -121,8 +123,12 @@ class RateDependentPI(_TwoStage):
     v_max : top of the rate range the model was identified over, in input units per second;
         rates are clipped to it (default ``inf``: no clipping).
 
-    The state of a run is the play states followed by the previous input sample (``NaN``
-    before the first sample, so that ``v(0) = 0``); see :meth:`initial_state`.
+    delay, creep : loop delay (s) and creep operators, as for :class:`~pihyst.model.ModifiedPI`;
+        the rate is that of the delayed input.
+
+    The state of a run is the play states followed by the previous (delayed) input sample
+    (``NaN`` before the first sample, so that ``v(0) = 0``), then the creep states and the
+    delay history when present; see :meth:`initial_state`.
 
     Examples
     --------
@@ -138,8 +144,10 @@ class RateDependentPI(_TwoStage):
     v_max: float = math.inf
 
     kind: ClassVar[str] = "rate-dependent-pi"
+    _extra_base: ClassVar[int] = 1
     _run_kernel: ClassVar = rate_kernels.rate_forward
     _step_kernel: ClassVar = rate_kernels.rate_forward_step
+    _creep_kernel: ClassVar = rate_kernels.rate_forward_creep
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -159,6 +167,7 @@ class RateDependentPI(_TwoStage):
             r=model.r, w=model.w, y0=model.y0, d=model.d, ws=model.ws, dt=model.dt,
             x_offset=model.x_offset, z_offset=model.z_offset,
             input_unit=model.input_unit, output_unit=model.output_unit, c=c, v_max=v_max,
+            delay=model.delay, creep=model.creep,
         )
 
     # -- slopes -------------------------------------------------------------------------------
@@ -189,6 +198,7 @@ class RateDependentPI(_TwoStage):
             r=self.r, w=self.weights_at(v), y0=self.y0, d=self.d, ws=self.ws, dt=self.dt,
             x_offset=self.x_offset, z_offset=self.z_offset,
             input_unit=self.input_unit, output_unit=self.output_unit,
+            delay=self.delay, creep=self.creep,
         )
 
     def rate_independent(self, v: float = 0.0) -> ModifiedPI:
@@ -198,7 +208,9 @@ class RateDependentPI(_TwoStage):
     def input_rate(self, x) -> np.ndarray:
         """The rate this model sees on input ``x`` from rest: ``|x(k) - x(k-1)| / T``, ``v(0) = 0``.
 
-        Clipped to ``[0, v_max]`` like the model itself.
+        Clipped to ``[0, v_max]`` like the model itself. With a ``delay`` this is the rate of
+        ``x`` itself, which the model sees ``delay`` seconds later: the rate an inverse needs for
+        the command of the same sample.
         """
         x = as_signal(x)
         return rate_kernels._reference_rates(x, np.nan, self.dt, self.v_max)
@@ -217,8 +229,9 @@ class RateDependentPI(_TwoStage):
         The slopes are linear in rate, so checking both ends of the range is enough.
         """
         out = []
+        g = self.creep_gain
         for v in self._rate_ends():
-            W = self.slopes_at(v)
+            W = self.slopes_at(v) + g if self.creep is not None else self.slopes_at(v)
             for i in _nonpositive(W):
                 out.append(f"play slope W_h{i}(v = {v:g}) = {W[i]:.6g} is not positive")
         if not np.isfinite(self.v_max):
@@ -247,14 +260,19 @@ class RateDependentPI(_TwoStage):
         return InverseRateDependentPI(self, forced=force and bool(self.conditioning_problems()))
 
     # -- running ------------------------------------------------------------------------------
-    def initial_state(self) -> np.ndarray:
+    def _base_initial(self) -> np.ndarray:
         """``y0`` followed by ``NaN`` (no previous input sample yet, so ``v(0) = 0``)."""
         return np.concatenate([self.y0, [np.nan]])
 
     def _state(self, state) -> np.ndarray:
         if state is None:
             return self.initial_state()
-        return _state_vector(state, self.r.size, "input sample")
+        if self._plain:
+            return _state_vector(state, self.r.size, "input sample")
+        return super()._state(state)
+
+    def _check_base(self, s: np.ndarray) -> None:
+        _state_vector(s, self.r.size, "input sample")
 
     def _kernel_args(self, s):
         return (self.r, self.w, self._dc, self.v_max, self.dt, s, self.d, self.ws,
@@ -306,7 +324,7 @@ class InverseRateDependentPI:
         problems = self.model.conditioning_problems()
         if problems and not self.forced:
             m = self.model
-            W = np.min([m.slopes_at(v) for v in m._rate_ends()], axis=0)
+            W = np.min([m.slopes_at(v) for v in m._rate_ends()], axis=0) + m.creep_gain
             if not np.isfinite(m.v_max):
                 W = np.where(m.c < 0, -np.inf, W)
             part = "play" if np.any(W <= 0) else "saturation"
@@ -324,6 +342,18 @@ class InverseRateDependentPI:
         d_inv, ws_inv = invert_saturation(self.model.d, self.model.ws)
         object.__setattr__(self, "_d_inv", _frozen_array(d_inv))
         object.__setattr__(self, "_ws_inv", _frozen_array(ws_inv))
+        m = self.model
+        object.__setattr__(self, "_Wg", _frozen_array(m.W_hat + m.creep_gain))
+
+    @property
+    def delay(self) -> float:
+        """The forward model's loop delay (s): the desired trajectory is advanced by it."""
+        return self.model.delay
+
+    @property
+    def creep(self):
+        """The forward model's creep operators (solved exactly per sample), or None."""
+        return self.model.creep
 
     # -- description ----------------------------------------------------------------------------
     @property
@@ -381,13 +411,39 @@ class InverseRateDependentPI:
 
     # -- running --------------------------------------------------------------------------------
     def initial_state(self) -> np.ndarray:
-        """The forward model's ``y0`` followed by ``NaN`` (no previous desired sample yet)."""
-        return np.concatenate([self.model.y0, [np.nan]])
+        """The forward model's ``y0`` followed by ``NaN`` (no previous desired sample yet), then
+        the creep states ``c0`` and ``NaN`` for the predictor's previous sample when present."""
+        m = self.model
+        base = np.concatenate([m.y0, [np.nan]])
+        if m._plain:
+            return base
+        cs = m.creep.c0 if m.creep is not None else np.zeros(0)
+        return np.concatenate([base, cs, [np.nan] * (m.delay > 0)])
 
     def _state(self, state) -> np.ndarray:
         if state is None:
             return self.initial_state()
-        return _state_vector(state, self.model.r.size, "desired output")
+        m = self.model
+        if m._plain:
+            return _state_vector(state, m.r.size, "desired output")
+        n, nc, npred = m.r.size, m._n_creep, int(m.delay > 0)
+        s = np.array(state, dtype=float).reshape(-1)
+        if s.size != n + 1 + nc + npred:
+            raise ModelValidationError(
+                f"`state` must hold {n + 1 + nc + npred} values (the {n} play states, the previous "
+                f"advanced desired output, {nc} creep states, {npred} predictor sample: from "
+                f"initial_state() or run()); got {s.size}"
+            )
+        _state_vector(s[: n + 1], n, "desired output")
+        if not np.all(np.isfinite(s[n + 1 : n + 1 + nc])):
+            raise ModelValidationError(
+                f"the creep states in `state` must be finite; got {s[n + 1 : n + 1 + nc].tolist()}"
+            )
+        if npred and np.isinf(s[-1]):
+            raise ModelValidationError(
+                f"the predictor's previous sample in `state` must be finite (or NaN); got {s[-1]}"
+            )
+        return s
 
     def _kernel_params(self) -> tuple:
         m = self.model
@@ -396,25 +452,49 @@ class InverseRateDependentPI:
     def _tail_params(self) -> tuple:
         return (self._d_inv, self._ws_inv, self.model.z_offset, self.model.x_offset)
 
-    def run(self, z, state=None, *, rate=None) -> tuple[np.ndarray, np.ndarray]:
+    def _run_into(self, z, v, mode, s, out, advance=True) -> None:
+        m = self.model
+        n1 = m.r.size + 1
+        if m.delay > 0:
+            prev = s[-1]
+            if z.size:
+                s[-1] = z[-1]
+            if advance:
+                z = predict_ahead(z, m.delay, m.dt, None if np.isnan(prev) else float(prev))
+        if m.creep is None:
+            rate_kernels.rate_inverse(z, v, mode, *self._kernel_params(), s[:n1], *self._tail_params(), out)
+            return
+        r, _, c, v_max, dt = self._kernel_params()
+        rate_kernels.rate_inverse_creep(
+            z, v, mode, r, self._Wg, c, v_max, dt, s[:n1], *self._tail_params(),
+            m._creep_a, m._creep_w, s[n1 : n1 + m._n_creep], out,
+        )
+
+    def run(self, z, state=None, *, rate=None, advance: bool = True, out=None,
+            checked: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """Invert a desired output signal from ``state``; return ``(x, state)``.
 
-        ``rate``: ``None`` or ``"desired"`` for the desired trajectory's own rate, or an array
-        of rates (input units per second, one per sample, clipped to ``[0, v_max]``); see the
-        class notes.
-        Chunked runs passing the state along equal one whole run.
+        ``rate``: ``None`` or ``"desired"`` for the desired trajectory's own rate (of the
+        advanced trajectory when the model has a delay), or an array of rates (input units per
+        second, one per sample, clipped to ``[0, v_max]``); see the class notes.
+        ``advance=False`` skips the delay advance (the pure inverse); ``out``, ``checked`` as in
+        :meth:`pihyst.model.ModifiedPI.run`. Chunked runs passing the state along equal one
+        whole run.
         """
-        z = as_signal(z)
+        z = _as_checked(z, checked)
         s = self._state(state)
         mode = _rate_mode(rate)
         v = _rates("rate", rate, z.size) if mode == rate_kernels.MODE_RATE else np.zeros(z.size)
-        out = np.empty_like(z)
-        rate_kernels.rate_inverse(z, v, mode, *self._kernel_params(), s, *self._tail_params(), out)
+        out = _out_array(out, z.size)
+        if self.model._plain:
+            rate_kernels.rate_inverse(z, v, mode, *self._kernel_params(), s, *self._tail_params(), out)
+        else:
+            self._run_into(z, v, mode, s, out, advance)
         return out, s
 
-    def __call__(self, z, *, rate=None) -> np.ndarray:
+    def __call__(self, z, *, rate=None, advance: bool = True, out=None, checked: bool = False) -> np.ndarray:
         """Actuator input for a whole desired output signal, from the initial state."""
-        return self.run(z, rate=rate)[0]
+        return self.run(z, rate=rate, advance=advance, out=out, checked=checked)[0]
 
     def step(self, z: float, state, *, rate=None) -> tuple[float, np.ndarray]:
         """One sample: return ``(x, new_state)``; ``state`` is not modified."""
@@ -430,10 +510,11 @@ class InverseRateDependentPI:
 class RateInverseStepper:
     """Sample-by-sample rate-dependent inverse (eq. 20-21) with its state carried along."""
 
-    __slots__ = ("_head", "_s", "_tail", "_work")
+    __slots__ = ("_head", "_inv", "_s", "_tail", "_work")
 
     def __init__(self, inverse: InverseRateDependentPI, state: np.ndarray):
         self._s = np.array(state, dtype=float)
+        self._inv = inverse
         self._head = inverse._kernel_params()
         self._tail = inverse._tail_params()
         self._work = np.empty((3, inverse.n_play))
@@ -446,6 +527,11 @@ class RateInverseStepper:
             v = float(rate)
             if not (math.isfinite(v) and v >= 0):
                 raise ModelValidationError(f"`rate` must be a finite number >= 0; got {rate!r}")
+        if not self._inv.model._plain:
+            out = np.empty(1)
+            zz = np.array([float(z)])
+            self._inv._run_into(zz, np.array([v]), mode, self._s, out)
+            return float(out[0])
         return rate_kernels.rate_inverse_step(float(z), v, mode, *self._head, self._s,
                                               *self._tail, self._work)
 
