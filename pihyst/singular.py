@@ -7,17 +7,12 @@ one (chapter Fig. 17). The chapter's remedy maps the play output ``y`` to a tran
 analytic inverse; the y-to-z relation along the loop (Table 3) has slopes +1 (where the slope
 is positive), -1 (where it is negative) and vertical segments (where it is zero).
 
-Here:
-
-- :func:`diagnose` (from :mod:`pihyst.conditioning`) says which slopes are negative, zero or
-  positive, where the loading curve turns, whether eq. 13 is usable and whether the mapping
-  applies, in plain words;
-- :func:`transformed_slopes` is eq. 23;
-- :class:`SingularityFreePI` is the chapter's feedforward controller for one periodic loop:
-  desired output -> saturation inverse -> play output ``y`` -> ``z`` (Table 3 and 4, MATH.md
-  section 5) -> ``Gamma2^{-1}`` (eq. 13) -> input ``x``. It is a model kind of its own in model
-  files (``singularity-free-pi``, :mod:`pihyst.modelfile.codecs`) and in the C export
-  (:mod:`pihyst.export.singular`).
+Here :func:`diagnose` (from :mod:`pihyst.conditioning`) says in plain words which slopes are
+negative, zero or positive and whether eq. 13 or the mapping applies; :func:`transformed_slopes`
+is eq. 23; :class:`SingularityFreePI` is the chapter's feedforward controller for one periodic
+loop: desired output -> saturation inverse -> play output ``y`` -> ``z`` (Table 3 and 4, MATH.md
+section 5) -> ``Gamma2^{-1}`` (eq. 13) -> input ``x``, a model kind of its own in model files
+and in the C export (:mod:`pihyst.export.singular`).
 
 The z-y map is a small state machine. Along any branch that starts at an input turn
 ``(y_I, z_I)`` the outputs follow the doubled loading curves (the Masing rule):
@@ -46,6 +41,7 @@ import numpy as np
 from numba import njit
 
 from .conditioning import ZERO_RTOL, Conditioning, classify, diagnose
+from .delay import check_delay, predict_ahead
 from .errors import IllConditionedError, ModelValidationError
 from .model import ModifiedPI, invert_saturation
 from .operators import loading_curve, saturation
@@ -349,6 +345,11 @@ class SingularityFreePI:
         The transformed slope on flat intervals (eq. 23), > 0; default the smallest nonzero
         ``|W_hi|``. Any positive value gives the same controlled output; it sets how fast the
         input crosses a flat interval in the transformed model.
+    delay : float, optional
+        Loop delay in seconds, compensated by advancing the command causally
+        (:func:`pihyst.delay.predict_ahead` on the output of ``Gamma2^{-1}``); default the
+        model's ``delay``. The state then ends with the predictor's previous sample (NaN before
+        the first).
 
     Notes
     -----
@@ -378,6 +379,7 @@ class SingularityFreePI:
     x_max: float
     x_min: float | None = None
     c: float | None = None
+    delay: float | None = None
 
     kind: ClassVar[str] = "singularity-free-pi"
 
@@ -387,6 +389,12 @@ class SingularityFreePI:
             raise ModelValidationError(
                 f"`model` must be a ModifiedPI (the forward model); got {type(m).__name__}"
             )
+        if m.creep is not None:
+            raise ModelValidationError(
+                "the singularity-free mapping has no creep operators: pass the model without "
+                "`creep` (model.replace(creep=None)) or use the exact inverse"
+            )
+        object.__setattr__(self, "delay", m.delay if self.delay is None else check_delay(self.delay))
         cond = diagnose(m)
         if not cond.mapping_applicable:
             raise IllConditionedError(
@@ -500,18 +508,24 @@ class SingularityFreePI:
         st[2] = 1.0
         st[5] = 0.0 if has_mirror else D
         st[7:9] = self._first_turns
-        return np.concatenate([st, self._inverse2.initial_state()])
+        return np.concatenate([st, self._inverse2.initial_state(), [np.nan] * (self.delay > 0)])
 
     def _split(self, state) -> tuple[np.ndarray, np.ndarray]:
+        s = self._split3(state)[0]
+        return s[:_STATE_SIZE].copy(), s[_STATE_SIZE : _STATE_SIZE + self.model.n_play].copy()
+
+    def _split3(self, state) -> tuple[np.ndarray, float]:
         if state is None:
             state = self.initial_state()
         s = np.array(state, dtype=float).reshape(-1)
-        if s.size != _STATE_SIZE + self.model.n_play:
+        size = _STATE_SIZE + self.model.n_play + (1 if self.delay > 0 else 0)
+        if s.size != size:
             raise ModelValidationError(
-                f"`state` must have {_STATE_SIZE + self.model.n_play} values (from initial_state() or "
-                f"run()); got {s.size}"
+                f"`state` must have {size} values (from initial_state() or run()); got {s.size}"
             )
-        return s[:_STATE_SIZE].copy(), s[_STATE_SIZE:].copy()
+        if self.delay > 0 and np.isinf(s[-1]):
+            raise ModelValidationError(f"the predictor's previous sample in `state` must be finite: {s[-1]}")
+        return s, (float(s[-1]) if self.delay > 0 else np.nan)
 
     def desired_play_output(self, desired) -> np.ndarray:
         """``y = S^{-1}[desired - z_offset]``: the play output that gives the desired output (eq. 13)."""
@@ -527,27 +541,36 @@ class SingularityFreePI:
         y = as_signal(y)
         z = np.empty_like(y)
         _map_kernel(y, self._turns(y, plan), *self._consts, st, z)
-        return z, np.concatenate([st, s2])
+        return z, np.concatenate([st, s2, [self._split3(state)[1]] if self.delay > 0 else []])
 
-    def run(self, desired, state=None, *, plan: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    def run(self, desired, state=None, *, plan: bool = False,
+            advance: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """Controller input ``x`` for a desired output trajectory; returns ``(x, state)``.
 
         Running in chunks, passing each returned state on, equals one call on the whole signal.
         ``plan=True`` (a feedforward controller that knows the whole desired trajectory) takes
         the input turns from the trajectory's own extremes, :func:`plan_turns`: the mapping then
         holds for any sequence of swings larger than the mirror depth ``2 |phi(x1)|``, whatever
-        their amplitudes.
+        their amplitudes. With a ``delay`` the command is advanced by it (causal first-order
+        prediction of the command, which the delay commutes with): advancing the desired output
+        instead would move ``y`` past the turns the map detects (docs/delay-and-creep.md);
+        ``advance=False`` skips that.
         """
         st, s2 = self._split(state)
         y = self.desired_play_output(desired)
         z = np.empty_like(y)
         _map_kernel(y, self._turns(y, plan), *self._consts, st, z)
         x, s2 = self._inverse2.run(z, s2)
-        return x, np.concatenate([st, s2])
+        if not self.delay > 0:
+            return x, np.concatenate([st, s2])
+        prev = self._split3(state)[1]
+        tail, x = [x[-1] if x.size else prev], (predict_ahead(
+            x, self.delay, self.dt, None if np.isnan(prev) else prev) if advance else x)
+        return x, np.concatenate([st, s2, tail])
 
-    def __call__(self, desired, *, plan: bool = False) -> np.ndarray:
+    def __call__(self, desired, *, plan: bool = False, advance: bool = True) -> np.ndarray:
         """Controller input for a whole desired trajectory, from the initial state."""
-        return self.run(desired, plan=plan)[0]
+        return self.run(desired, plan=plan, advance=advance)[0]
 
     @property
     def mirror_depth(self) -> float:
@@ -560,9 +583,8 @@ class SingularityFreePI:
         m1, _, has_mirror, band = self._consts
         return plan_turns(y, mirror_depth=-2.0 * m1, band=band) if has_mirror else np.full(y.size, np.nan)
 
-    # Attributes the model-file codec and the C export read.
     @property
-    def dt(self) -> float:
+    def dt(self) -> float:  # read by the model-file codec and the C export, like the units
         return self.model.dt
 
     @property
@@ -574,7 +596,3 @@ class SingularityFreePI:
     def output_unit(self) -> str:
         """Unit of the controller's output, the actuator input."""
         return self.model.input_unit
-
-
-# --------------------------------------------------------------------------------------------
-# Model files

@@ -92,16 +92,23 @@ def _decode_inverse_rate(doc: dict) -> InverseRateDependentPI:
 
 # -- singularity-free controller (chapter section 6-7) ------------------------------------------
 def _encode_singular(sf: SingularityFreePI) -> dict:
-    return {
+    doc = {
         **common_fields(sf.model),
         "kind": SingularityFreePI.kind,
         "c": sf.c,
         "loop": {"x_min": sf.x_min, "x_max": sf.x_max},
     }
+    # The controller's own delay (it compensates it); the file holds one delay for both.
+    doc.pop("delay", None)
+    if sf.delay:
+        doc["delay"] = sf.delay
+    return doc
 
 
 def _decode_singular(doc: dict) -> SingularityFreePI:
     loop = section(doc, "loop")
+    if doc.get("creep") is not None:
+        raise ModelFileError('a singularity-free-pi model has no "creep" block; remove it')
     return SingularityFreePI(
         ModifiedPI(**common_kwargs(doc)),
         x_max=number(loop, "x_max", where="loop"),

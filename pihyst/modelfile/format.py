@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import math
 
+from ..creep import Creep
 from ..errors import ModelFileError
 
 FORMAT = "pihyst-model"
@@ -30,7 +31,51 @@ def common_fields(model) -> dict:
         "dt": model.dt,
         "units": {"input": model.input_unit, "output": model.output_unit},
         "offset": {"input": offset_in, "output": offset_out},
+        **delay_creep_fields(model),
     }
+
+
+def delay_creep_fields(model) -> dict:
+    """The optional ``"delay"`` (s, only when nonzero) and ``"creep"`` block (only when present)."""
+    out = {}
+    delay = getattr(model, "delay", 0.0)
+    if delay:
+        out["delay"] = delay
+    creep = getattr(model, "creep", None)
+    if creep is not None:
+        out["creep"] = creep.to_dict()
+    return out
+
+
+def read_delay(doc: dict) -> float:
+    """The optional ``"delay"`` key: seconds >= 0, default 0."""
+    delay = number(doc, "delay", default=0.0)
+    if delay < 0:
+        raise ModelFileError(f'"delay" must be a number of seconds >= 0; got {short(doc["delay"])}')
+    return delay
+
+
+def read_creep(doc: dict):
+    """The optional ``"creep"`` block ``{"tau": [...], "w": [...], "c0": [...]}`` as a Creep, or None."""
+    if "creep" not in doc or doc["creep"] is None:
+        return None
+    block = section(doc, "creep")
+    unknown = sorted(set(block) - {"tau", "w", "c0"})
+    if unknown:
+        raise ModelFileError(f'"creep" has unknown key(s) {", ".join(unknown)}; expected tau, w, c0')
+    tau = numbers(block, "tau", where="creep")
+    w = numbers(block, "w", where="creep")
+    c0 = numbers(block, "c0", where="creep") if "c0" in block else None
+    for name, v in (("w", w), ("c0", c0)):
+        if v is not None and len(v) != len(tau):
+            raise ModelFileError(
+                f'"creep.{name}" must have one value per time constant in "creep.tau" ({len(tau)}); '
+                f"got {len(v)}"
+            )
+    bad = [t for t in tau if not t > 0]
+    if bad:
+        raise ModelFileError(f'"creep.tau" must be time constants > 0 s; got {bad[0]!r}')
+    return Creep(tau=tau, w=w, c0=c0)
 
 
 def common_kwargs(doc: dict) -> dict:
@@ -60,6 +105,8 @@ def common_kwargs(doc: dict) -> dict:
         z_offset=z_off,
         input_unit=units.get("input", "um"),
         output_unit=units.get("output", "um"),
+        delay=read_delay(doc),
+        creep=read_creep(doc),
     )
 
 
