@@ -8,6 +8,7 @@ import pytest
 import pihyst
 from pihyst import modelfile
 from pihyst.errors import ModelFileError
+from pihyst.singular import SingularityFreePI
 
 from .conftest import random_input, random_model
 
@@ -128,3 +129,57 @@ def test_save_is_atomic_and_keeps_the_old_file_on_failure(tmp_path, monkeypatch)
 
 def test_known_kinds_listed():
     assert {"modified-pi", "inverse-modified-pi"} <= set(modelfile.kinds())
+
+
+DATA = __import__("pathlib").Path(__file__).parent / "data"
+
+
+def test_files_with_and_without_delay_and_creep_load_and_round_trip(tmp_path):
+    # model_without_delay.json was written by pihyst before delay and creep existed.
+    old = pihyst.load(DATA / "model_without_delay.json")
+    assert old.delay == 0.0 and old.creep is None
+    assert modelfile.dumps(old) == (DATA / "model_without_delay.json").read_text()
+    new = pihyst.load(DATA / "model_with_delay_creep.json")
+    assert new.delay == 0.0125 and new.creep.tau.tolist() == [0.05, 2.0]
+    assert new.creep.c0.tolist() == [0.0, 0.4]
+    assert modelfile.dumps(new) == (DATA / "model_with_delay_creep.json").read_text()
+    x = random_input(np.random.default_rng(0), 300, span=3.0)
+    assert np.array_equal(pihyst.load(pihyst.save(new, tmp_path / "m.json"))(x), new(x))
+
+
+def test_delay_and_creep_round_trip_on_every_kind_that_carries_them():
+    from pihyst.creep import Creep
+
+    m = random_model(np.random.default_rng(8)).replace(delay=3.3e-3, creep=Creep([0.1, 1.0], [0.02, 0.01]))
+    rm = pihyst.RateDependentPI.from_rate_independent(m, np.full(m.n_play, 1e-5), v_max=900.0)
+    for model in (m, m.inverse(), rm, rm.inverse()):
+        text = modelfile.dumps(model)
+        doc = json.loads(text)
+        assert doc["delay"] == 3.3e-3 and doc["creep"] == {"tau": [0.1, 1.0], "w": [0.02, 0.01]}
+        assert modelfile.dumps(modelfile.loads(text)) == text
+    plain = json.loads(modelfile.dumps(m.replace(delay=0.0, creep=None)))
+    assert "delay" not in plain and "creep" not in plain
+    sf = SingularityFreePI(
+        pihyst.ModifiedPI(r=[0, 1, 2, 3, 4, 5], w=[-0.2, 0.1, 0.2, 0.2, 0.2, 0.2]), x_max=10.0, delay=2e-3
+    )
+    text = modelfile.dumps(sf)
+    assert json.loads(text)["delay"] == 2e-3 and modelfile.loads(text).delay == 2e-3
+    assert modelfile.dumps(modelfile.loads(text)) == text
+
+
+@pytest.mark.parametrize(
+    "over, match",
+    [
+        ({"delay": -0.001}, r'"delay" must be a number of seconds >= 0'),
+        ({"delay": "1 ms"}, r'"delay" must be a finite number'),
+        ({"creep": {"tau": [1.0, 0.0], "w": [0.1, 0.1]}}, r'"creep.tau" must be time constants > 0'),
+        ({"creep": {"tau": [1.0, 2.0], "w": [0.1]}}, r'"creep.w" must have one value per time constant'),
+        ({"creep": {"tau": [1.0], "w": [0.1], "c0": [0.0, 1.0]}}, r'"creep.c0" must have one value'),
+        ({"creep": {"tau": [1.0], "w": [float("nan")]}}, r'"creep.w"\[0\] must be finite'),
+        ({"creep": {"tau": [1.0], "w": [0.1], "gain": 2}}, r'unknown key\(s\) gain'),
+        ({"creep": [1.0]}, r'needs a "creep" object'),
+    ],
+)
+def test_bad_delay_and_creep_give_clear_errors(over, match):
+    with pytest.raises(ModelFileError, match=match):
+        modelfile.model_from_dict(_doc(**over))

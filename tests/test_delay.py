@@ -1,0 +1,183 @@
+"""Loop delay on every model kind (docs/delay-and-creep.md): delay 0 is bit for bit the old
+model, the predictor is causal, chunked runs equal whole runs, and the advanced inverse
+compensates the delay with an error that shrinks with the sampling rate."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import pihyst
+from pihyst import kernels
+from pihyst.creep import Creep
+from pihyst.delay import delayed, predict_ahead
+from pihyst.errors import ModelValidationError
+from pihyst.singular import SingularityFreePI
+
+from .conftest import random_input, random_model
+
+REF = Path(__file__).parent / "data" / "pre_delay_outputs.npz"
+
+
+def test_delay_zero_reproduces_the_outputs_of_the_code_before_delay_and_creep():
+    # tests/data/pre_delay_outputs.npz was computed by the commit before delay and creep existed,
+    # with the same seeded models and inputs.
+    ref = np.load(REF)
+    rng = np.random.default_rng(2024)
+    for i in range(6):
+        m = random_model(rng)
+        x = random_input(rng, 800)
+        z = m(x)
+        assert np.array_equal(z, ref[f"fwd{i}"]), i
+        assert np.array_equal(m.replace(delay=0.0, creep=None).inverse()(z), ref[f"inv{i}"]), i
+        c = rng.uniform(0, 3e-4, m.n_play)
+        rm = pihyst.RateDependentPI.from_rate_independent(m, c, v_max=5000.0)
+        assert np.array_equal(rm(x), ref[f"rfwd{i}"]), i
+        assert np.array_equal(rm.inverse()(rm(x)), ref[f"rinv{i}"]), i
+    m = pihyst.ModifiedPI(r=[0, 1, 2, 3, 4, 5], w=[-0.2, 0.1, 0.2, 0.2, 0.2, 0.2])
+    x = np.concatenate([np.linspace(0, 10, 101), np.linspace(10, 0, 101)[1:]] * 2)
+    assert np.array_equal(SingularityFreePI(m, x_max=10.0)(m(x)), ref["sf"])
+
+
+def test_delay_zero_state_is_the_play_state_and_runs_the_plain_kernel(rng):
+    m = random_model(rng)
+    x = random_input(rng, 500)
+    assert np.array_equal(m.initial_state(), m.y0)
+    out = np.empty(x.size)
+    kernels.forward(x, m.r, m.w, np.array(m.y0), m.d, m.ws, m.x_offset, m.z_offset, out)
+    assert np.array_equal(m(x), out)
+    assert np.array_equal(m.inverse().initial_state(), m.inverse().y0)
+
+
+@pytest.mark.parametrize("delay_samples", [1.0, 3.0, 0.4, 2.7])
+def test_forward_plays_on_the_delayed_input(rng, delay_samples):
+    m = random_model(rng)
+    dt = m.dt
+    md = m.replace(delay=delay_samples * dt)
+    x = random_input(rng, 600)
+    assert np.array_equal(md(x), m(delayed(x, md.delay, dt)))
+
+
+def test_whole_sample_delay_commutes_with_the_hysteresis(rng):
+    for _ in range(5):
+        m = random_model(rng)
+        md = m.replace(delay=3 * m.dt)
+        z = m(random_input(rng, 700))
+        x = md.inverse()(z, advance=False)
+        assert np.max(np.abs(md(x) - delayed(z, md.delay, md.dt))) <= 1e-9
+
+
+def test_fractional_delay_through_the_pure_inverse_is_the_delayed_trajectory_to_second_order(rng):
+    # Interpolating the input between samples and interpolating the output differ by
+    # f(1 - f)/2 dt^2 times the curvature (and the loop's corners): second order in dt.
+    errs = []
+    for n in (1000, 4000):
+        t = np.linspace(0.0, 1.0, n)
+        m = random_model(np.random.default_rng(5)).replace(dt=float(t[1] - t[0]))
+        md = m.replace(delay=10e-3)
+        z = m(6 + 5 * np.sin(2 * np.pi * 3 * t))
+        x = md.inverse()(z, advance=False)
+        errs.append(np.max(np.abs(md(x) - delayed(z, md.delay, md.dt))))
+    assert errs[1] < errs[0] / 3 and errs[1] < 1e-2, errs
+
+
+def test_predictor_is_causal(rng):
+    m = random_model(rng)
+    rate = pihyst.RateDependentPI.from_rate_independent(m.replace(delay=1.6e-3), np.zeros(m.n_play))
+    sf = SingularityFreePI(pihyst.ModifiedPI(r=[0, 1, 2], w=[0.5, 0.2, 0.3], delay=2e-3), x_max=12.0)
+    for model in (m.replace(delay=2.3 * m.dt).inverse(), rate.inverse(), sf):
+        z = m(random_input(rng, 400))
+        z2 = z.copy()
+        z2[200:] += rng.normal(0, 1.0, 200)
+        a, b = model(z), model(z2)
+        assert np.array_equal(a[:200], b[:200])
+        assert not np.array_equal(a[200:], b[200:])
+
+
+def test_advanced_inverse_compensates_the_delay_with_error_shrinking_with_the_rate():
+    # A delay of 2.5 samples: the predictor's error D^2/2 |z''| + D dt/2 |z''| (and D times the
+    # slope change at the loop's corners) falls with dt. A fixed delay in seconds keeps its D^2 part.
+    errs = []
+    for n in (2000, 8000):
+        t = np.linspace(0.0, 1.0, n, endpoint=False)
+        base = random_model(np.random.default_rng(7), n_play=6).replace(dt=1.0 / n)
+        md = base.replace(delay=2.5 / n)
+        z = base(6 + 5 * np.sin(2 * np.pi * 2 * t))
+        e = md(md.inverse()(z)) - z
+        errs.append(np.sqrt(np.mean(e[n // 10 :] ** 2)))
+    assert errs[1] < errs[0] / 2, errs
+    assert errs[1] < 0.01 * np.ptp(z), errs
+
+
+@pytest.mark.parametrize("kind", ["forward", "inverse", "rate", "rate-inverse"])
+def test_chunked_equals_whole_with_delay_and_creep(rng, kind):
+    m = random_model(rng).replace(delay=2.6e-3, creep=Creep([0.02, 0.5], [0.05, 0.02], [0.1, 0.0]))
+    model = {
+        "forward": m,
+        "inverse": m.inverse(),
+        "rate": pihyst.RateDependentPI.from_rate_independent(m, np.full(m.n_play, 1e-5), v_max=5000.0),
+        "rate-inverse": pihyst.RateDependentPI.from_rate_independent(m, np.full(m.n_play, 1e-5),
+                                                                     v_max=5000.0).inverse(),
+    }[kind]
+    x = random_input(rng, 900)
+    whole = model(x)
+    parts, s = [], None
+    for a, b in ((0, 1), (1, 300), (300, 300), (300, 899), (899, 900)):
+        y, s = model.run(x[a:b], s)
+        parts.append(y)
+    assert np.array_equal(np.concatenate(parts), whole)
+    st = model.stepper()
+    assert np.array_equal([st.step(v) for v in x], whole)
+    y1, s1 = model.step(x[0], model.initial_state())
+    assert y1 == whole[0]
+    assert np.array_equal(s1, model.run(x[:1])[1])
+
+
+def test_singularity_free_delay_is_a_causal_advance_of_the_command():
+    m = pihyst.ModifiedPI(r=[0, 1, 2, 3, 4, 5], w=[-0.2, 0.1, 0.2, 0.2, 0.2, 0.2])
+    errs = []
+    for n in (101, 1001):
+        x = np.concatenate([np.linspace(0, 10, n), np.linspace(10, 0, n)[1:]] * 3)
+        md = m.replace(delay=2e-3)
+        sf = SingularityFreePI(md, x_max=10.0)
+        assert sf.delay == 2e-3
+        assert np.max(np.abs(m(sf(m(x), advance=False)) - m(x))) < 1e-12
+        errs.append(np.max(np.abs(md(sf(m(x))) - m(x))))
+        whole = sf(m(x))
+        a, s = sf.run(m(x)[:150])
+        b, _ = sf.run(m(x)[150:], s)
+        assert np.array_equal(np.concatenate([a, b]), whole)
+    assert errs[1] < errs[0] / 5 and errs[1] < 0.05, errs
+    with pytest.raises(ModelValidationError, match="creep"):
+        SingularityFreePI(m.replace(creep=Creep([1.0], [0.1])), x_max=10.0)
+
+
+def test_predict_ahead_matches_the_inverse_input():
+    m = random_model(np.random.default_rng(3))
+    md = m.replace(delay=1.7 * m.dt)
+    z = m(random_input(np.random.default_rng(4), 300))
+    assert np.array_equal(md.inverse()(z), m.inverse()(predict_ahead(z, md.delay, md.dt)))
+
+
+def test_bad_delay_and_state_are_refused(rng):
+    m = random_model(rng)
+    for bad in (-1e-3, float("nan"), float("inf"), "1"):
+        with pytest.raises(ModelValidationError, match="delay"):
+            m.replace(delay=bad)
+    md = m.replace(delay=2.5e-3)
+    with pytest.raises(ModelValidationError, match="values"):
+        md.run([0.0, 1.0], np.zeros(m.n_play))
+
+
+def test_out_and_checked(rng):
+    m = random_model(rng).replace(delay=1.5e-3)
+    x = random_input(rng, 100)
+    out = np.empty(100)
+    got = m(x, out=out, checked=True)
+    assert got is out and np.array_equal(out, m(x))
+    with pytest.raises(ModelValidationError, match="out"):
+        m(x, out=np.empty(99))
+    with pytest.raises(ModelValidationError, match="finite"):
+        m([0.0, np.nan], checked=True)  # a list is validated even with checked=True
+    inv = m.inverse()
+    assert np.array_equal(inv(x, out=np.empty(100), checked=True), inv(x))
