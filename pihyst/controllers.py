@@ -25,6 +25,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from .delay import predict_ahead
 from .errors import ControllerError
 from .validate import number, signal
 
@@ -35,6 +36,7 @@ __all__ = [
     "NoModel",
     "RateDependent",
     "RateIndependent",
+    "SingularityFree",
     "check_desired",
     "desired_rate",
 ]
@@ -113,11 +115,16 @@ class RateIndependent:
         does not exist and :class:`~pihyst.errors.IllConditionedError` is raised.
     gain_um_per_v : float
         The nominal gain the model's input was expressed with.
+    advance : bool
+        With a model ``delay``, drive the inverse with the desired trajectory advanced by it
+        (causal first-order prediction, default); False gives the pure inverse, whose output
+        lags the desired trajectory by the delay.
     """
 
     model: Any
     gain_um_per_v: float
     name: str = "rate-independent"
+    advance: bool = True
     _inverse: Any = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -130,7 +137,11 @@ class RateIndependent:
 
     def command(self, desired_um: np.ndarray, dt: float) -> np.ndarray:
         """D/A command for a desired trajectory, the inverse starting from its initial state."""
-        x_um, _ = self._inverse.run(check_desired(desired_um, dt))
+        z = check_desired(desired_um, dt)
+        if getattr(self.model, "delay", 0.0) > 0:
+            x_um, _ = self._inverse.run(z, advance=self.advance)
+        else:
+            x_um, _ = self._inverse.run(z)
         return np.asarray(x_um) / self.gain_um_per_v
 
 
@@ -160,6 +171,10 @@ class RateDependent:
         sample in a real-time loop), and since ``x_1`` does not depend on the final command
         there is no feedback of the command's own rate (which chatters, see
         :class:`~pihyst.rate.InverseRateDependentPI`).
+    advance : bool
+        With a model ``delay``, drive the inverse with the desired trajectory advanced by it
+        (default; the desired rate is then that of the advanced trajectory); False gives the
+        pure inverse.
 
     Notes
     -----
@@ -178,6 +193,7 @@ class RateDependent:
     gain_um_per_v: float
     rate: str = "desired"
     name: str = "rate-dependent"
+    advance: bool = True
     _inverse: Any = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -193,7 +209,50 @@ class RateDependent:
     def command(self, desired_um: np.ndarray, dt: float) -> np.ndarray:
         """D/A command for a desired trajectory."""
         z = check_desired(desired_um, dt)
+        if getattr(self.model, "delay", 0.0) > 0:
+            zr = predict_ahead(z, self.model.delay, dt) if self.advance else z
+            x_um, _ = self._inverse.run(z, rate=desired_rate(zr, dt), advance=self.advance)
+            if self.rate == "predicted":
+                x_um, _ = self._inverse.run(z, rate=self.model.input_rate(x_um), advance=self.advance)
+            return np.asarray(x_um) / self.gain_um_per_v
         x_um, _ = self._inverse.run(z, rate=desired_rate(z, dt))
         if self.rate == "predicted":
             x_um, _ = self._inverse.run(z, rate=self.model.input_rate(x_um))
+        return np.asarray(x_um) / self.gain_um_per_v
+
+
+@dataclass(frozen=True)
+class SingularityFree:
+    """Singularity-free feedforward (chapter section 6-7): ``volts = SF[desired] / gain``.
+
+    Parameters
+    ----------
+    controller : SingularityFreePI
+        The mapping controller (its ``delay``, by default the model's, is compensated by a
+        causal advance of the command).
+    gain_um_per_v : float
+        The nominal gain the model's input was expressed with.
+    plan : bool
+        Take the input turns from the whole desired trajectory (:func:`pihyst.singular.plan_turns`).
+    advance : bool
+        Compensate the delay (default); False gives the pure mapping.
+    """
+
+    controller: Any
+    gain_um_per_v: float
+    plan: bool = False
+    advance: bool = True
+    name: str = "singularity-free"
+
+    def __post_init__(self) -> None:
+        number("gain_um_per_v", self.gain_um_per_v, positive=True, error=ControllerError)
+        if not hasattr(self.controller, "transformed_inverse"):
+            raise ControllerError(
+                f"`controller` must be a SingularityFreePI; got {type(self.controller).__name__}"
+            )
+
+    def command(self, desired_um: np.ndarray, dt: float) -> np.ndarray:
+        """D/A command for a desired trajectory."""
+        z = check_desired(desired_um, dt)
+        x_um, _ = self.controller.run(z, plan=self.plan, advance=self.advance)
         return np.asarray(x_um) / self.gain_um_per_v

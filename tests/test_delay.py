@@ -181,3 +181,24 @@ def test_out_and_checked(rng):
         m([0.0, np.nan], checked=True)  # a list is validated even with checked=True
     inv = m.inverse()
     assert np.array_equal(inv(x, out=np.empty(100), checked=True), inv(x))
+
+
+def test_controllers_drive_the_inverse_with_the_delay_advance():
+    from pihyst import controllers
+
+    m = random_model(np.random.default_rng(11), n_play=5)
+    md = m.replace(delay=2e-3)
+    z = m(random_input(np.random.default_rng(12), 400))
+    ri = controllers.RateIndependent(md, 2.0)
+    assert np.array_equal(ri.command(z, md.dt), md.inverse()(z) / 2.0)
+    assert np.array_equal(controllers.RateIndependent(md, 2.0, advance=False).command(z, md.dt),
+                          m.inverse()(z) / 2.0)
+    assert np.array_equal(controllers.RateIndependent(m, 2.0).command(z, m.dt), m.inverse()(z) / 2.0)
+    rm = pihyst.RateDependentPI.from_rate_independent(md, np.full(5, 1e-5), v_max=5000.0)
+    rd = controllers.RateDependent(rm, 2.0)
+    assert np.allclose(rd.command(z, md.dt), rm.inverse()(z) / 2.0, atol=1e-12)
+    sfm = pihyst.ModifiedPI(r=[0, 1, 2, 3, 4, 5], w=[-0.2, 0.1, 0.2, 0.2, 0.2, 0.2], delay=2e-3)
+    sf = SingularityFreePI(sfm, x_max=10.0)
+    x = np.concatenate([np.linspace(0, 10, 101), np.linspace(10, 0, 101)[1:]] * 2)
+    ctl = controllers.SingularityFree(sf, 2.0)
+    assert np.array_equal(ctl.command(sfm.replace(delay=0.0)(x), sfm.dt), sf(sfm.replace(delay=0.0)(x)) / 2.0)
