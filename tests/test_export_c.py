@@ -81,3 +81,43 @@ def test_parameter_csv_of_a_rate_dependent_inverse():
     text = parameters_csv(m.inverse())
     assert text.startswith("# pihyst inverse-rate-dependent-pi")
     assert "rate_coefficient" in text.splitlines()[1]
+
+
+def test_headers_without_delay_or_creep_are_byte_identical_to_before():
+    # tests/data/pre_delay_headers.json: written by the exporters before delay and creep existed.
+    import json
+    from pathlib import Path
+
+    from pihyst.singular import SingularityFreePI
+
+    ref = json.loads((Path(__file__).parent / "data" / "pre_delay_headers.json").read_text())
+    m = pihyst.ModifiedPI(r=[0, 1.0, 2.5], w=[0.6, 0.3, 0.1], d=[0, 4.0], ws=[1.0, -0.1], x_offset=0.5)
+    rm = pihyst.RateDependentPI.from_rate_independent(m, [1e-4, 5e-5, 0.0], v_max=800.0)
+    sf = SingularityFreePI(pihyst.ModifiedPI(r=[0, 1, 2, 3, 4, 5], w=[-0.2, 0.1, 0.2, 0.2, 0.2, 0.2]),
+                           x_max=10.0)
+    assert export_c(m) == ref["modified"]
+    assert export_c(m.inverse()) == ref["inverse"]
+    assert export_c(rm) == ref["rate"]
+    assert export_c(sf) == ref["singular"]
+
+
+@needs_cc
+@pytest.mark.parametrize("delay_samples", [0.0, 1.0, 0.3, 2.6])
+@pytest.mark.parametrize("with_creep", [False, True])
+def test_c_delay_and_creep_match_python(tmp_path, delay_samples, with_creep):
+    from pihyst.creep import Creep
+
+    if delay_samples == 0.0 and not with_creep:
+        return  # the plain header, tested above
+    rng = np.random.default_rng(int(delay_samples * 10) + 100 * with_creep)
+    base = random_model(rng, n_play=6, n_deadzone=3)
+    creep = Creep([0.01, 0.3], [0.05, 0.03], [0.0, 0.2]) if with_creep else None
+    m = base.replace(delay=delay_samples * base.dt, creep=creep)
+    z = base(random_input(rng, 1500))
+    got = _compile_and_run(tmp_path, export_c(m), z, forward=True)
+    x_py = m.inverse()(z)
+    assert np.max(np.abs(got[:, 0] - x_py)) <= 1e-9
+    assert np.max(np.abs(got[:, 1] - m(x_py))) <= 1e-9
+    inv = m.inverse()
+    got = _compile_and_run(tmp_path, export_c(inv), z, forward=False)
+    assert np.max(np.abs(got[:, 0] - inv(z))) <= 1e-9

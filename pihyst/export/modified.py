@@ -7,6 +7,7 @@ import io
 from ..errors import PihystError
 from ..model import InverseModifiedPI, ModifiedPI
 from .c_common import c_array, c_double, c_kernels, header_close, header_open
+from .c_delay import delay_creep_c
 
 
 def export_c_modified(model, prefix: str) -> str:
@@ -51,9 +52,20 @@ def export_c_modified(model, prefix: str) -> str:
         out.write(c_array(f"{p}_fwd_y0", fwd.y0))
         out.write(c_array(f"{p}_fwd_d", fwd.d))
         out.write(c_array(f"{p}_fwd_ws", fwd.ws))
+    dc = delay_creep_c(p, inv, fwd)
+    out.write(dc.data)
     out.write(c_kernels(p))
     fwd_field = f"\n    double fwd_s[{n}];  /* forward play states */" if fwd is not None else ""
     fwd_init = f"\n        st->fwd_s[i] = {p}_fwd_y0[i];" if fwd is not None else ""
+    fwd_field += dc.fields
+    inv_body = dc.inverse_body or (
+        f"\n    double y = {p}_saturation(z - {p}_z_offset, {p}_inv_d, {p}_inv_ws, {m});\n"
+        f"    return {p}_play_sum(y, {p}_inv_r, {p}_inv_w, st->inv_s, {n}) + {p}_x_offset;\n"
+    )
+    fwd_body = dc.forward_body or (
+        f"\n    double y = {p}_play_sum(x - {p}_x_offset, {p}_fwd_r, {p}_fwd_w, st->fwd_s, {n});\n"
+        f"    return {p}_saturation(y, {p}_fwd_d, {p}_fwd_ws, {m}) + {p}_z_offset;\n"
+    )
     out.write(
         f"""
 typedef struct {{
@@ -64,15 +76,12 @@ static inline void {p}_init({p}_state *st)
 {{
     for (int i = 0; i < {n}; ++i) {{
         st->inv_s[i] = {p}_inv_y0[i];{fwd_init}
-    }}
+    }}{dc.init}
 }}
 
 /* Feedforward controller: desired output z -> actuator input x (eq. 12). */
 static inline double {p}_inverse_step({p}_state *st, double z)
-{{
-    double y = {p}_saturation(z - {p}_z_offset, {p}_inv_d, {p}_inv_ws, {m});
-    return {p}_play_sum(y, {p}_inv_r, {p}_inv_w, st->inv_s, {n}) + {p}_x_offset;
-}}
+{{{inv_body}}}
 """
     )
     if fwd is not None:
@@ -80,10 +89,7 @@ static inline double {p}_inverse_step({p}_state *st, double z)
             f"""
 /* Forward model: actuator input x -> predicted output z (eq. 9). */
 static inline double {p}_forward_step({p}_state *st, double x)
-{{
-    double y = {p}_play_sum(x - {p}_x_offset, {p}_fwd_r, {p}_fwd_w, st->fwd_s, {n});
-    return {p}_saturation(y, {p}_fwd_d, {p}_fwd_ws, {m}) + {p}_z_offset;
-}}
+{{{fwd_body}}}
 """
         )
     out.write(header_close(p))

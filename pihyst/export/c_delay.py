@@ -1,0 +1,147 @@
+"""C pieces for a model's loop delay and creep (docs/delay-and-creep.md), shared by the exporters.
+
+Forward: a ring buffer of the last ``history_length`` inputs and the two-tap fractional
+interpolation of :func:`pihyst.delay.delayed` (the input held at its first value before the
+first sample), then the creep states updated inside the sample. Inverse: the causal predictor
+of :func:`pihyst.delay.predict_ahead` and the exact per-sample creep solve. Every operation
+is in the order of the Python kernels. For a model with ``delay = 0`` and no creep nothing is
+emitted, so those headers stay as they were.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+from ..delay import history_length, split_delay
+from .c_common import c_array, c_double
+
+
+class DelayCreepC(NamedTuple):
+    """Static data, state fields, init lines and step bodies (empty strings when not needed)."""
+
+    data: str
+    fields: str
+    init: str
+    inverse_body: str
+    forward_body: str
+
+
+def _creep_data(p: str, tag: str, creep, dt: float) -> str:
+    return (
+        f"/* {tag} creep operators: c_j(k) = a_j c_j(k-1) + (1 - a_j) u(k), a_j = exp(-dt/tau_j) */\n"
+        + c_array(f"{p}_{tag}_creep_a", creep.poles(dt))
+        + c_array(f"{p}_{tag}_creep_w", creep.w)
+        + c_array(f"{p}_{tag}_creep_c0", creep.c0)
+    )
+
+
+def predictor_c(p: str, delay: float, dt: float) -> tuple[str, str, str, str]:
+    """Data, fields, init and the statement ``zh = ...`` of the causal predictor (or empties)."""
+    if not delay > 0:
+        return "", "", "", ""
+    data = (
+        f"/* causal predictor of the delay: zh(k) = z(k) + q (z(k) - z(k-1)), q = delay/dt */\n"
+        f"static const double {p}_pred_q = {c_double(delay / dt)};\n"
+    )
+    fields = "\n    double z_prev;  /* predictor: previous desired sample */\n    int pred_started;"
+    init = "\n    st->z_prev = 0.0;\n    st->pred_started = 0;"
+    stmt = (
+        "    if (!st->pred_started) {\n        st->z_prev = z;\n        st->pred_started = 1;\n    }\n"
+        f"    double zh = z + {p}_pred_q * (z - st->z_prev);\n    st->z_prev = z;\n"
+    )
+    return data, fields, init, stmt
+
+
+def delay_line_c(p: str, delay: float, dt: float) -> tuple[str, str, str, str]:
+    """Data, fields, init and the statement ``xd = ...`` of the forward delay line (or empties)."""
+    h = history_length(delay, dt)
+    if h == 0:
+        return "", "", "", ""
+    L, f = split_delay(delay, dt)
+    data = (
+        f"/* delay line: xd(k) = (1 - f) x(k - L) + f x(k - L - 1), L = {L}, f = {f!r} */\n"
+        f"#define {p.upper()}_DELAY_HIST {h}\n"
+        f"static const double {p}_delay_f = {c_double(f)};\n"
+    )
+    fields = (
+        f"\n    double fwd_hist[{h}];  /* delay line: last inputs, ring buffer */"
+        "\n    int fwd_pos;\n    int fwd_started;"
+    )
+    init = "\n    st->fwd_pos = 0;\n    st->fwd_started = 0;"
+    # x(k - j) sits at hist[(pos - j) mod h] for j = 1..h (pos = next slot to write).
+    a = "x" if L == 0 else f"st->fwd_hist[(st->fwd_pos + {h - L}) % {h}]"
+    interp = (
+        f"    double xa = {a};\n"
+        + (
+            f"    double xb = st->fwd_hist[(st->fwd_pos + {h - L - 1}) % {h}];\n"
+            f"    double xd = (1.0 - {p}_delay_f) * xa + {p}_delay_f * xb;\n"
+            if f > 0
+            else "    double xd = xa;\n"
+        )
+    )
+    stmt = (
+        "    if (!st->fwd_started) {\n"
+        f"        for (int i = 0; i < {h}; ++i) st->fwd_hist[i] = x;\n"
+        "        st->fwd_started = 1;\n    }\n"
+        + interp
+        + f"    st->fwd_hist[st->fwd_pos] = x;\n    st->fwd_pos = (st->fwd_pos + 1) % {h};\n"
+    )
+    return data, fields, init, stmt
+
+
+def delay_creep_c(p: str, inv, fwd) -> DelayCreepC:
+    """The pieces for a modified PI inverse ``inv`` and (optionally) its forward model ``fwd``."""
+    if inv.delay == 0 and inv.creep is None and (fwd is None or (fwd.delay == 0 and fwd.creep is None)):
+        return DelayCreepC("", "", "", "", "")
+    n, m = inv.n_play, inv.n_deadzone
+    data, fields, init = [], [], []
+    pd, pf, pi, pstmt = predictor_c(p, inv.delay, inv.dt)
+    data.append(pd)
+    fields.append(pf)
+    init.append(pi)
+    zname = "zh" if pstmt else "z"
+    if inv.creep is not None:
+        nc = inv.creep.size
+        data.append(_creep_data(p, "inv", inv.creep, inv.dt))
+        fields.append(f"\n    double inv_c[{nc}];  /* creep states tracked by the inverse */")
+        init.append(f"\n    for (int j = 0; j < {nc}; ++j) st->inv_c[j] = {p}_inv_creep_c0[j];")
+        inverse_body = (
+            "\n" + pstmt
+            + f"    double y = {p}_saturation({zname} - {p}_z_offset, {p}_inv_d, {p}_inv_ws, {m});\n"
+            f"    double mem = 0.0;\n"
+            f"    for (int j = 0; j < {nc}; ++j) mem += {p}_inv_creep_w[j] * ({p}_inv_creep_a[j] * st->inv_c[j]);\n"
+            f"    double u = {p}_play_sum(y - mem, {p}_inv_r, {p}_inv_w, st->inv_s, {n});\n"
+            f"    for (int j = 0; j < {nc}; ++j)\n"
+            f"        st->inv_c[j] = {p}_inv_creep_a[j] * st->inv_c[j] + (1.0 - {p}_inv_creep_a[j]) * u;\n"
+            f"    return u + {p}_x_offset;\n"
+        )
+    else:
+        inverse_body = (
+            "\n" + pstmt
+            + f"    double y = {p}_saturation({zname} - {p}_z_offset, {p}_inv_d, {p}_inv_ws, {m});\n"
+            f"    return {p}_play_sum(y, {p}_inv_r, {p}_inv_w, st->inv_s, {n}) + {p}_x_offset;\n"
+        )
+    forward_body = ""
+    if fwd is not None:
+        fd, ff, fi, fstmt = delay_line_c(p, fwd.delay, fwd.dt)
+        data.append(fd)
+        fields.append(ff)
+        init.append(fi)
+        xname = "xd" if fstmt else "x"
+        body = ["\n", fstmt, f"    double u = {xname} - {p}_x_offset;\n",
+                f"    double y = {p}_play_sum(u, {p}_fwd_r, {p}_fwd_w, st->fwd_s, {n});\n"]
+        if fwd.creep is not None:
+            nc = fwd.creep.size
+            data.append(_creep_data(p, "fwd", fwd.creep, fwd.dt))
+            fields.append(f"\n    double fwd_c[{nc}];  /* forward creep states */")
+            init.append(f"\n    for (int j = 0; j < {nc}; ++j) st->fwd_c[j] = {p}_fwd_creep_c0[j];")
+            body.append(
+                "    double cr = 0.0;\n"
+                f"    for (int j = 0; j < {nc}; ++j) {{\n"
+                f"        st->fwd_c[j] = {p}_fwd_creep_a[j] * st->fwd_c[j] + (1.0 - {p}_fwd_creep_a[j]) * u;\n"
+                f"        cr += {p}_fwd_creep_w[j] * st->fwd_c[j];\n    }}\n"
+                "    y = y + cr;\n"
+            )
+        body.append(f"    return {p}_saturation(y, {p}_fwd_d, {p}_fwd_ws, {m}) + {p}_z_offset;\n")
+        forward_body = "".join(body)
+    return DelayCreepC("".join(data), "".join(fields), "".join(init), inverse_body, forward_body)
