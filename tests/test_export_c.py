@@ -121,3 +121,21 @@ def test_c_delay_and_creep_match_python(tmp_path, delay_samples, with_creep):
     inv = m.inverse()
     got = _compile_and_run(tmp_path, export_c(inv), z, forward=False)
     assert np.max(np.abs(got[:, 0] - inv(z))) <= 1e-9
+
+
+@needs_cc
+def test_c_singularity_free_with_delay_matches_python(tmp_path):
+    from pihyst.singular import SingularityFreePI
+
+    m = pihyst.ModifiedPI(r=[0, 1, 2, 3, 4, 5], w=[-0.2, 0.1, 0.2, 0.2, 0.2, 0.2])
+    sf = SingularityFreePI(m, x_max=10.0, delay=2.5e-3)
+    x = np.concatenate([np.linspace(0, 10, 101), np.linspace(10, 0, 101)[1:]] * 2)
+    z = m(x)
+    got = _compile_and_run(tmp_path, export_c(sf), z, forward=False)
+    assert np.max(np.abs(got[:, 0] - sf(z))) <= 1e-9
+
+
+def test_rate_export_with_delay_or_creep_is_refused_clearly():
+    m = pihyst.RateDependentPI(r=[0, 1.0], w=[1.0, 0.5], c=[1e-3, 1e-4], v_max=800.0, delay=1e-3)
+    with pytest.raises(PihystError, match="not available yet"):
+        export_c(m)

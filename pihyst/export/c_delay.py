@@ -109,7 +109,8 @@ def delay_creep_c(p: str, inv, fwd) -> DelayCreepC:
             "\n" + pstmt
             + f"    double y = {p}_saturation({zname} - {p}_z_offset, {p}_inv_d, {p}_inv_ws, {m});\n"
             f"    double mem = 0.0;\n"
-            f"    for (int j = 0; j < {nc}; ++j) mem += {p}_inv_creep_w[j] * ({p}_inv_creep_a[j] * st->inv_c[j]);\n"
+            f"    for (int j = 0; j < {nc}; ++j)\n"
+            f"        mem += {p}_inv_creep_w[j] * ({p}_inv_creep_a[j] * st->inv_c[j]);\n"
             f"    double u = {p}_play_sum(y - mem, {p}_inv_r, {p}_inv_w, st->inv_s, {n});\n"
             f"    for (int j = 0; j < {nc}; ++j)\n"
             f"        st->inv_c[j] = {p}_inv_creep_a[j] * st->inv_c[j] + (1.0 - {p}_inv_creep_a[j]) * u;\n"
@@ -138,7 +139,8 @@ def delay_creep_c(p: str, inv, fwd) -> DelayCreepC:
             body.append(
                 "    double cr = 0.0;\n"
                 f"    for (int j = 0; j < {nc}; ++j) {{\n"
-                f"        st->fwd_c[j] = {p}_fwd_creep_a[j] * st->fwd_c[j] + (1.0 - {p}_fwd_creep_a[j]) * u;\n"
+                f"        st->fwd_c[j] = {p}_fwd_creep_a[j] * st->fwd_c[j]"
+                f" + (1.0 - {p}_fwd_creep_a[j]) * u;\n"
                 f"        cr += {p}_fwd_creep_w[j] * st->fwd_c[j];\n    }}\n"
                 "    y = y + cr;\n"
             )

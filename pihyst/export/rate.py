@@ -28,6 +28,11 @@ def export_c_rate(model, prefix: str) -> str:
             "is not an inverse. Refit with positive slopes (fit_rate(positive=True)) or lower v_max."
         )
     m = inv.model
+    if m.delay > 0 or m.creep is not None:
+        raise PihystError(
+            "the C export of a rate-dependent model with a delay or creep is not available yet; "
+            "export its rate-independent part (model.rate_independent()) or a model without them"
+        )
     p = prefix
     n, nd = m.n_play, m.n_deadzone
     d_inv, ws_inv = inv.saturation_inverse

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from ..singular import _STATE_SIZE, SingularityFreePI
 from .c_common import c_array, c_double, c_kernels, header_close, header_open
+from .c_delay import predictor_c
 
 
 def export_c_header(sf: SingularityFreePI, prefix: str) -> str:
@@ -11,7 +12,8 @@ def export_c_header(sf: SingularityFreePI, prefix: str) -> str:
 
     ``<prefix>_inverse_step(&st, z)`` is the whole chain of :meth:`SingularityFreePI.run`
     (saturation inverse, the z-y map, ``Gamma2^{-1}``), in the kernels' order of operations;
-    ``<prefix>_forward_step(&st, x)`` is the forward model, for simulation and checks.
+    ``<prefix>_forward_step(&st, x)`` is the forward model, for simulation and checks (without
+    the delay). With a ``delay`` the command is advanced by the causal predictor.
     """
     p = prefix
     m = sf.model
@@ -42,13 +44,23 @@ def export_c_header(sf: SingularityFreePI, prefix: str) -> str:
     out.append(c_array(f"{p}_fwd_ws", m.ws))
     out.append(f"static const double {p}_x_offset = {c_double(m.x_offset)};\n")
     out.append(f"static const double {p}_z_offset = {c_double(m.z_offset)};\n")
+    pdata, pfield, pinit, _ = predictor_c(p, sf.delay, sf.dt)
+    out.append(pdata.replace("desired sample", "command").replace("zh(k) = z(k) + q (z(k) - z(k-1))",
+                                                                   "xh(k) = x(k) + q (x(k) - x(k-1))"))
     out.append(c_kernels(p))
+    ret = f"return {p}_play_sum(z, {p}_inv_r, {p}_inv_w, st->inv_s, {n}) + {p}_x_offset;"
+    if sf.delay > 0:
+        ret = (
+            f"double x = {p}_play_sum(z, {p}_inv_r, {p}_inv_w, st->inv_s, {n}) + {p}_x_offset;\n"
+            "    if (!st->pred_started) {\n        st->z_prev = x;\n        st->pred_started = 1;\n    }\n"
+            f"    double xh = x + {p}_pred_q * (x - st->z_prev);\n    st->z_prev = x;\n    return xh;"
+        )
     out.append(
         f"""
 typedef struct {{
     double map[{_STATE_SIZE}];  /* phase, sigma, f, y anchor, z anchor, K, y extreme, turn up, turn down */
     double inv_s[{n}];  /* Gamma2^-1 play states */
-    double fwd_s[{n}];  /* forward play states */
+    double fwd_s[{n}];  /* forward play states */{pfield.replace("desired sample", "command")}
 }} {p}_state;
 
 static inline void {p}_init({p}_state *st)
@@ -57,7 +69,7 @@ static inline void {p}_init({p}_state *st)
     for (int i = 0; i < {n}; ++i) {{
         st->inv_s[i] = {p}_inv_y0[i];
         st->fwd_s[i] = 0.0;
-    }}
+    }}{pinit}
 }}
 
 /* One sample of the z-y map (same steps as pihyst.singular._map_kernel). */
@@ -122,7 +134,7 @@ static inline double {p}_inverse_step({p}_state *st, double target)
 {{
     double y = {p}_saturation(target - {p}_z_offset, {p}_sat_inv_d, {p}_sat_inv_ws, {nd});
     double z = {p}_map_step(st->map, y);
-    return {p}_play_sum(z, {p}_inv_r, {p}_inv_w, st->inv_s, {n}) + {p}_x_offset;
+    {ret}
 }}
 
 /* Forward model: actuator input x -> predicted output (eq. 9). */
