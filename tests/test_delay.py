@@ -69,7 +69,8 @@ def test_whole_sample_delay_commutes_with_the_hysteresis(rng):
 
 def test_fractional_delay_through_the_pure_inverse_is_the_delayed_trajectory_to_second_order(rng):
     # Interpolating the input between samples and interpolating the output differ by
-    # f(1 - f)/2 dt^2 times the curvature (and the loop's corners): second order in dt.
+    # f(1 - f)/2 dt^2 times the curvature on the branches and by more at the loop's corners;
+    # the difference falls with dt (measured: 8.3e-4 at 1 kHz, 2.7e-4 at 4 kHz on a span of 8.3).
     errs = []
     for n in (1000, 4000):
         t = np.linspace(0.0, 1.0, n)

@@ -59,3 +59,21 @@ def test_kernel_equals_reference_loop(model, x):
     ref, _ = kernels.forward_reference(x, model.r, model.w, model.y0, model.d, model.ws,
                                        model.x_offset, model.z_offset)
     assert np.max(np.abs(model(x) - ref)) <= 1e-12 * max(1.0, np.max(np.abs(ref)))
+
+
+@settings(max_examples=40, deadline=None)
+@given(models(), signals, st.floats(0.0, 4.0), st.integers(0, 300),
+       st.lists(st.floats(0.002, 5.0), min_size=0, max_size=3))
+def test_delay_and_creep_chunked_equals_whole_and_inverse_is_exact(model, x, delay_samples, cut, taus):
+    from pihyst.creep import Creep
+
+    creep = Creep(taus, [0.01] * len(taus)) if taus else None
+    m = model.replace(delay=delay_samples * model.dt, creep=creep)
+    whole = m(x)
+    a, s = m.run(x[:cut])
+    b, _ = m.run(x[cut:], s)
+    assert np.array_equal(np.concatenate([a, b]), whole)
+    inv = m.inverse()
+    plain = m.replace(delay=0.0)
+    z = plain(x)
+    assert np.max(np.abs(plain(inv(z, advance=False)) - z)) <= 1e-8 * max(1.0, np.max(np.abs(z)))
