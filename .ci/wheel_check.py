@@ -71,8 +71,11 @@ def serve_and_look(venv: Path, work: Path) -> None:
                 ".startsWith('Hysteresis loop'))", timeout=120_000)
             check(True, "the default session's loop is drawn")
             check(page.locator("img[alt='pihyst workbench']").count() > 0, "the logo is shown")
-            for label in ("NTU P-885 (200 Hz)", "SmartHysteresis 150 V, 1 Hz"):
-                check(page.get_by_role("button", name=label).count() > 0, f"data button {label!r}")
+            page.get_by_text("Data and fit", exact=True).first.click()
+            for label in ("Load NTU P-885 (200 Hz)", "Load SmartHysteresis 150 V, 1 Hz"):
+                button = page.get_by_role("button", name=label)
+                button.first.wait_for(timeout=60_000)
+                check(button.count() > 0, f"data button {label!r}")
             check(not errors, f"no page errors ({errors})")
             b.close()
     finally:

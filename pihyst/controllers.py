@@ -2,7 +2,7 @@
 
 Every controller turns a whole desired trajectory (um, one value per sample) into the D/A
 command (V). The model input ``x`` is expressed in um through the actuator's nominal gain,
-``x_um = volts * gain_um_per_v`` (MATH.md section 4), so a model identified from
+``x_um = volts * gain_um_per_v`` (docs/mathematics.md, section 4), so a model identified from
 ``(volts * gain, measured_um)`` plugs in directly.
 
 Anything with a ``name`` and a ``command(desired_um, dt)`` method is a :class:`Controller`;

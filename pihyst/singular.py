@@ -10,7 +10,7 @@ is positive), -1 (where it is negative) and vertical segments (where it is zero)
 Here :func:`diagnose` (from :mod:`pihyst.conditioning`) says in plain words which slopes are
 negative, zero or positive and whether eq. 13 or the mapping applies; :func:`transformed_slopes`
 is eq. 23; :class:`SingularityFreePI` is the chapter's feedforward controller for one periodic
-loop: desired output -> saturation inverse -> play output ``y`` -> ``z`` (Table 3 and 4, MATH.md
+loop: desired output -> saturation inverse -> play output ``y`` -> ``z`` (Table 3 and 4, docs/mathematics.md
 section 5) -> ``Gamma2^{-1}`` (eq. 13) -> input ``x``, a model kind of its own in model files
 and in the C export (:mod:`pihyst.export.singular`).
 
@@ -133,7 +133,7 @@ class Breakpoints:
 
 @njit(cache=True, fastmath=False)
 def _map_kernel(y, turns, m1, D, has_mirror, band, st, out):
-    """Table 3 driven by the reconstructed Table 4 (MATH.md section 5); ``st`` updated in place.
+    """Table 3 driven by the reconstructed Table 4 (docs/mathematics.md, section 5); ``st`` updated in place.
 
     ``m1 = phi(x1)`` (the loading curve's minimum), ``D = phi2(x2) - phi(x2)``; ``band`` is the
     dead band of the direction flag C (eq. 33) and the tolerance of the threshold tests.
@@ -225,7 +225,7 @@ def _map_kernel(y, turns, m1, D, has_mirror, band, st, out):
 def map_reference(y, turns, m1, D, has_mirror, band, st):
     """Plain-Python loop of the z-y map, the reference the kernel is tested against.
 
-    Written after the table of MATH.md section 5, with the states (A, B) = (half of the loop,
+    Written after the table of docs/mathematics.md, section 5, with the states (A, B) = (half of the loop,
     segment) and the branch anchor kept explicitly. Returns ``(z, new_state)``.
     """
     phase, sigma, f, ya, za, K, yx, turn_up, turn_down = (float(v) for v in st[:_STATE_SIZE])
