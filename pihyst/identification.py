@@ -1,163 +1,50 @@
 """Identification of the modified PI model from measured records (chapter section 3.3, eq. 10).
 
 With the thresholds fixed, the equation error
-``E = w_h^T H_r[x] - w_s'^T S_d'[z]`` is linear in the play weights and in the *inverse*
-saturation weights, so a linear least-squares problem gives a first model; the inverse
-saturation is then turned into the forward one by eq. 13 (the map is its own inverse).
-Parametrising by cumulative slopes instead of weights turns "invertible" into simple
-bounds. An optional nonlinear refinement minimises the output error of eq. 9 itself.
+``E = w_h^T H_r[x_D] + w_c^T c[x_D] - w_s'^T S_d'[z]`` is linear in the play weights, the creep
+weights and the *inverse* saturation weights, so a linear least-squares problem gives a first
+model; the inverse saturation is then turned into the forward one by eq. 13 (the map is its own
+inverse). Parametrising by cumulative slopes instead of weights turns "invertible" into simple
+bounds. A nonlinear refinement (analytic Jacobian, :mod:`pihyst.fit_solver`) then minimises the
+output error of eq. 9 itself. ``x_D`` is the input delayed by the loop delay, estimated by a
+coarse-to-fine scan of the linear stage (:mod:`pihyst.identification_delay`); the start-up skip
+and the creep operators are chosen by the rules of :mod:`pihyst.identification_auto`
+(docs/delay-and-creep.md).
 """
 
 from __future__ import annotations
 
-import json
-from dataclasses import dataclass, field
+import math
 
 import numpy as np
-from scipy.optimize import least_squares, lsq_linear
 
-from . import kernels
-from .alignment import AUTO, align, parse_lag
+from . import fit_solver as fs
+from .alignment import AUTO, parse_lag
+from .creep import Creep
+from .delay import history_length
 from .errors import DataError, PihystError
-from .model import ModifiedPI, invert_saturation
-from .operators import (
-    deadzone_thresholds_uniform,
-    thresholds_importance,
-    thresholds_uniform,
-)
+from .fit_result import FitResult
+from .identification_auto import SKIP_RULE, auto_skip, creep_plan, excitation_period
+from .identification_delay import scan_delay
+from .model import ModifiedPI
+from .operators import deadzone_thresholds_uniform, thresholds_importance, thresholds_uniform
+from .progress import Progress
+from .validate import is_number
+
+__all__ = ["FitResult", "fit"]
 
 MODES = ("invertible", "unconstrained")
 SPACINGS = ("uniform", "importance")
 INITIAL_STATES = ("auto", "zero", "loop-bottom")
 
+#: Default largest delay tried by ``delay="auto"``: 50 samples or 50 ms, whichever is longer,
+#: but at most a quarter of the excitation period (a delay of a whole period is invisible in a
+#: periodic record).
+DEFAULT_MAX_LAG = 50
+DEFAULT_MAX_DELAY_S = 0.05
 
-@dataclass(frozen=True, eq=False)
-class FitResult:
-    """What :func:`fit` returns.
-
-    Errors are ``model - measured``; ``*_pct`` figures are percent of ``output_range`` (the
-    peak-to-peak measured output over the scored record, after ``skip``).
-    """
-
-    model: ModifiedPI
-    mode: str
-    lag: int
-    skip: int
-    train: slice
-    holdout: slice
-    output_range: float
-    train_rmse: float
-    train_max_error: float
-    holdout_rmse: float | None
-    holdout_max_error: float | None
-    refined: bool
-    x: np.ndarray = field(repr=False)
-    measured: np.ndarray = field(repr=False)
-    fitted: np.ndarray = field(repr=False)
-
-    @property
-    def residuals(self) -> np.ndarray:
-        """``fitted - measured`` over the whole aligned record (skipped samples included)."""
-        return self.fitted - self.measured
-
-    @property
-    def train_residuals(self) -> np.ndarray:
-        return self.residuals[self.train]
-
-    @property
-    def holdout_residuals(self) -> np.ndarray:
-        return self.residuals[self.holdout]
-
-    def _pct(self, v: float | None) -> float | None:
-        return None if v is None else 100.0 * v / self.output_range
-
-    @property
-    def train_rmse_pct(self) -> float:
-        return self._pct(self.train_rmse)
-
-    @property
-    def train_max_error_pct(self) -> float:
-        return self._pct(self.train_max_error)
-
-    @property
-    def holdout_rmse_pct(self) -> float | None:
-        return self._pct(self.holdout_rmse)
-
-    @property
-    def holdout_max_error_pct(self) -> float | None:
-        return self._pct(self.holdout_max_error)
-
-    @property
-    def initial_state(self) -> str:
-        """``"zero"``, ``"loop-bottom"`` or ``"given"``: the play states at the first sample."""
-        if not np.any(self.model.y0):
-            return "zero"
-        return "loop-bottom" if np.array_equal(self.model.y0, self.model.r) else "given"
-
-    def summary(self) -> dict:
-        """The figures as a JSON-ready dict (the CLI's ``--json``)."""
-        m = self.model
-        return {
-            "mode": self.mode,
-            "initial_state": self.initial_state,
-            "n_play": m.n_play,
-            "n_deadzone": m.n_deadzone,
-            "lag_samples": self.lag,
-            "skip_samples": self.skip,
-            "train_samples": self.train.stop - self.train.start,
-            "holdout_samples": self.holdout.stop - self.holdout.start,
-            "refined": self.refined,
-            "output_range": self.output_range,
-            "train_rmse": self.train_rmse,
-            "train_rmse_pct": self.train_rmse_pct,
-            "train_max_error": self.train_max_error,
-            "train_max_error_pct": self.train_max_error_pct,
-            "holdout_rmse": self.holdout_rmse,
-            "holdout_rmse_pct": self.holdout_rmse_pct,
-            "holdout_max_error": self.holdout_max_error,
-            "holdout_max_error_pct": self.holdout_max_error_pct,
-            "well_conditioned": m.is_well_conditioned,
-            "slopes": m.slopes.tolist(),
-            "saturation_slopes": m.saturation_slopes.tolist(),
-        }
-
-    def report(self) -> str:
-        """A readable report of the fit."""
-        m = self.model
-        u = m.output_unit
-        lines = [
-            f"modified PI, {m.n_play} play + {m.n_deadzone} dead-zone operators, mode {self.mode}"
-            + (", refined" if self.refined else ""),
-            f"lag {self.lag} samples ({self.lag * m.dt * 1e3:.3g} ms), skipped {self.skip} samples, "
-            f"initial play states: {self.initial_state}",
-            f"output range {self.output_range:.6g} {u}",
-            f"train   ({self.train.stop - self.train.start} samples): rmse {self.train_rmse:.4g} {u} "
-            f"({self.train_rmse_pct:.3f} %), max {self.train_max_error:.4g} {u} "
-            f"({self.train_max_error_pct:.3f} %)",
-        ]
-        if self.holdout_rmse is not None:
-            lines.append(
-                f"holdout ({self.holdout.stop - self.holdout.start} samples): rmse "
-                f"{self.holdout_rmse:.4g} {u} ({self.holdout_rmse_pct:.3f} %), max "
-                f"{self.holdout_max_error:.4g} {u} ({self.holdout_max_error_pct:.3f} %)"
-            )
-        else:
-            lines.append("holdout: none (all samples used for training)")
-        lines.append("play slopes W_h: " + " ".join(f"{v:.4g}" for v in m.slopes))
-        lines.append("saturation slopes W_s: " + " ".join(f"{v:.4g}" for v in m.saturation_slopes))
-        problems = m.conditioning_problems()
-        lines.append(
-            "conditioning: well-conditioned, eq. 13 inverse is exact"
-            if not problems
-            else "conditioning: ILL-CONDITIONED: " + "; ".join(problems)
-        )
-        return "\n".join(lines)
-
-    def __str__(self) -> str:
-        return self.report()
-
-    def to_json(self) -> str:
-        return json.dumps(self.summary(), indent=2)
+_MODEL_HAS_DELAY = "delay" in ModifiedPI.__dataclass_fields__
+_MODEL_HAS_CREEP = "creep" in ModifiedPI.__dataclass_fields__
 
 
 def _check_record(x, z) -> tuple[np.ndarray, np.ndarray]:
@@ -177,42 +64,117 @@ def _check_record(x, z) -> tuple[np.ndarray, np.ndarray]:
     return np.ascontiguousarray(x), np.ascontiguousarray(z)
 
 
-def _design(H: np.ndarray, S: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Columns for slopes: ``H D W - sum_{j>=1} W'_j (S_j - S_{j+1}) + c = S_0 - S_1``."""
-    Hd = H - np.concatenate([H[:, 1:], np.zeros((H.shape[0], 1))], axis=1)
-    Sd = S - np.concatenate([S[:, 1:], np.zeros((S.shape[0], 1))], axis=1)
-    A = np.concatenate([Hd, -Sd[:, 1:], np.ones((H.shape[0], 1))], axis=1)
-    return A, Sd[:, 0]
+def _delay_spec(delay, lag, dt: float):
+    """``"auto"`` or a delay in seconds, from ``delay`` and its alias ``lag`` (samples)."""
+    if lag is not None:
+        if not (isinstance(delay, str) and delay.strip().lower() == AUTO):
+            raise PihystError(f"give `delay` (seconds) or its alias `lag` (samples), not both; got "
+                              f"delay={delay!r} and lag={lag!r}")
+        lag = parse_lag(lag, max_lag=None)
+        return AUTO if lag == AUTO else lag * dt
+    if delay is None:
+        return 0.0
+    if isinstance(delay, str):
+        if delay.strip().lower() == AUTO:
+            return AUTO
+        raise PihystError(f'`delay` must be "auto", None or a number of seconds >= 0; got {delay!r}')
+    if not (is_number(delay) and delay >= 0):
+        raise PihystError(f'`delay` must be "auto", None or a number of seconds >= 0; got {delay!r}')
+    return float(delay)
 
 
-def _from_slopes(W: np.ndarray) -> np.ndarray:
-    return np.diff(W, prepend=0.0)
+def _skip_spec(skip, x) -> tuple[int, str]:
+    if isinstance(skip, str):
+        if skip.strip().lower() != AUTO:
+            raise PihystError(f'`skip` must be "auto" or a number of samples >= 0; got {skip!r}')
+        return auto_skip(x), SKIP_RULE
+    if isinstance(skip, bool) or not is_number(skip) or int(skip) != skip or skip < 0:
+        raise PihystError(f'`skip` must be "auto" or a non-negative number of samples; got {skip!r}')
+    return int(skip), "given"
 
 
-def _linear_stage(H, z_rows, d_inv, z_off, lo_h, lo_s, bounded, free_offset):
-    """Eq. 10 by linear least squares; returns play weights, forward (d, ws) and z offset."""
-    S = np.empty((z_rows.size, d_inv.size))
-    kernels.deadzone_bank(z_rows - z_off, d_inv, S)
-    A, b = _design(H, S)
-    if not free_offset:
-        A = A[:, :-1]
-    n, m = H.shape[1], d_inv.size - 1
-    if bounded:
-        lb = np.concatenate([np.full(n, lo_h), np.full(m, lo_s), [-np.inf] * free_offset])
-        p = lsq_linear(A, b, bounds=(lb, np.inf), method="trf", lsmr_tol="auto").x
-    else:
-        p = np.linalg.lstsq(A, b, rcond=None)[0]
-    Wh, Ws_inv = p[:n], p[n : n + m]
-    c = p[-1] if free_offset else 0.0
-    # A constant c in the play domain is a shift of the inverse saturation's origin:
-    # Sat'(u + c) - c has the same slopes with thresholds d' - c (valid while d'_1 > c).
-    shift = float(np.clip(c, -np.inf, 0.5 * d_inv[1]) if d_inv.size > 1 else c)
-    d_shift = d_inv.copy()
-    d_shift[1:] -= shift
-    d, ws = invert_saturation(d_shift, _from_slopes(np.concatenate([[1.0], Ws_inv])))
-    return _from_slopes(Wh), d, ws, z_off + shift
+def _creep_spec(creep):
+    if creep is None:
+        return ()
+    if isinstance(creep, str):
+        if creep.strip().lower() != AUTO:
+            raise PihystError(f'`creep` must be "auto", None or a list of time constants (s); got {creep!r}')
+        return AUTO
+    try:
+        taus = tuple(float(t) for t in np.atleast_1d(np.asarray(creep, dtype=float)))
+    except (TypeError, ValueError):
+        raise PihystError(f'`creep` must be "auto", None or a list of time constants (s); got {creep!r}') \
+            from None
+    if not all(math.isfinite(t) and t > 0 for t in taus):
+        raise PihystError(f"creep time constants must be positive seconds; got {list(taus)}")
+    return taus
 
 
+def _max_delay_samples(max_lag, max_delay, dt: float, period: float | None) -> int:
+    if max_delay is not None:
+        if not (is_number(max_delay) and max_delay >= 0):
+            raise PihystError(f"`max_delay` must be a number of seconds >= 0; got {max_delay!r}")
+        if max_lag is not None:
+            raise PihystError("give `max_delay` (seconds) or `max_lag` (samples), not both")
+        return math.ceil(max_delay / dt - 1e-9)
+    if max_lag is not None:
+        if isinstance(max_lag, bool) or not is_number(max_lag) or int(max_lag) != max_lag or max_lag < 0:
+            raise PihystError(f"`max_lag` must be a whole number of samples >= 0; got {max_lag!r}")
+        return int(max_lag)
+    hi = max(DEFAULT_MAX_LAG, math.ceil(DEFAULT_MAX_DELAY_S / dt))
+    if period is not None:
+        hi = min(hi, max(1, math.floor(0.25 * period / dt)))
+    return hi
+
+
+def _windows(n: int, skip: int, train_fraction: float, train_samples: int | None):
+    rest = n - skip
+    n_train = int(train_samples) if train_samples is not None else round(rest * train_fraction)
+    if train_samples is not None and (int(train_samples) != train_samples or train_samples < 1):
+        raise PihystError(f"`train_samples` must be a positive integer; got {train_samples}")
+    n_train = min(max(n_train, 1), rest)
+    return slice(skip, skip + n_train), slice(skip + n_train, n)
+
+
+class _Problem:
+    """The fixed parts of one identification: record, thresholds, options."""
+
+    def __init__(self, x, z, r, d, n_deadzone, mode, eps, x_off, z_offset, dt, skip, tf, ts):
+        self.x, self.z, self.r, self.d, self.m = x, z, r, d, n_deadzone
+        self.mode, self.eps, self.x_off, self.z_offset, self.dt = mode, eps, x_off, z_offset, dt
+        self.skip, self.tf, self.ts = skip, tf, ts
+        self.bounded = mode == "invertible"
+        self.free = z_offset == "auto"
+
+    def lag_of(self, delay: float) -> int:
+        return history_length(delay, self.dt)
+
+    def windows(self, delay: float):
+        """Training and hold-out windows, in aligned samples (output sample - lag)."""
+        L = self.lag_of(delay)
+        n = self.x.size - L
+        if n - self.skip < 4 * (self.r.size + self.m):
+            raise DataError(f"a delay of {L} samples leaves too few samples after the skip of {self.skip}")
+        return _windows(n, self.skip, self.tf, self.ts)
+
+    def targets(self, rows: slice):
+        """Output rows, their offset, dead-zone thresholds (inverse) and the slope bound."""
+        zt = self.z[rows]
+        z_lo = float(zt.min()) if self.free else float(self.z_offset)
+        z_span = float(np.ptp(zt))
+        if z_span <= 0:
+            raise DataError("the output is constant over the training window; nothing to fit")
+        d_inv = deadzone_thresholds_uniform(z_span, self.m) if self.d is None else np.asarray(self.d, float)
+        return zt, z_lo, d_inv
+
+    def linear(self, b: fs.Bank, rows: slice, xrows: slice):
+        zt, z_lo, d_inv = self.targets(rows)
+        gain = float(np.ptp(zt)) / max(float(np.ptp(self.x[xrows])), 1e-300)
+        return fs.linear_stage(b.H[rows], b.C[rows], zt, d_inv, z_lo, self.eps * gain, self.eps,
+                               self.bounded, self.free)
+
+
+@fs.single_thread_blas
 def fit(
     x,
     z,
@@ -223,9 +185,12 @@ def fit(
     spacing: str = "uniform",
     r=None,
     d=None,
-    lag: int | str = 0,
-    max_lag: int = 50,
-    skip: int = 0,
+    delay: float | str | None = "auto",
+    lag: int | str | None = None,
+    max_lag: int | None = None,
+    max_delay: float | None = None,
+    creep="auto",
+    skip: int | str = "auto",
     train_fraction: float = 1.0,
     train_samples: int | None = None,
     refine: bool = True,
@@ -236,8 +201,9 @@ def fit(
     dt: float = 1e-3,
     input_unit: str = "um",
     output_unit: str = "um",
+    progress=None,
 ) -> FitResult:
-    """Identify a modified PI model from a measured (input, output) record.
+    """Identify a modified PI model, its loop delay and its creep from a measured record.
 
     Parameters
     ----------
@@ -248,12 +214,36 @@ def fit(
         mean gain, so eq. 13 is exact; ``"unconstrained"`` may return non-positive slopes.
     spacing : play thresholds ``"uniform"`` or ``"importance"``; or pass ``r`` (and ``d``,
         dead-zone thresholds in output units above the output minimum) explicitly.
-    lag : integer samples by which the output lags the input, or ``"auto"`` (0..``max_lag``,
-        chosen by training error).
-    skip : samples of start-up transient left out of the fit (the model still runs over them).
+    delay : the loop delay in seconds (fractional), ``None`` for none, or ``"auto"``: the delay
+        minimising the training residual of the linear stage (eq. 10), found by a coarse grid of
+        whole samples, halving steps and a bounded Brent search to 0.01 sample over
+        ``[0, max_delay]``; the regressors are computed once per candidate and only the winner
+        is refined. Its standard uncertainty comes from the curvature of the residual sum of
+        squares at the minimum, ``s^2 / a`` with ``RSS ~ RSS_0 + a (q - q_0)^2``, inflated by
+        ``(1 + rho) / (1 - rho)`` for the lag-one autocorrelation ``rho`` of the residual (the
+        effective sample size of correlated residuals); see :mod:`pihyst.identification_delay`.
+    lag : alias of ``delay`` in whole samples (``delay = lag * dt``; ``lag="auto"`` is
+        ``delay="auto"``).
+    max_lag, max_delay : the largest delay tried by ``"auto"``, in samples or seconds (default:
+        50 samples or 50 ms, whichever is longer, at most a quarter of the excitation period).
+    creep : time constants (s) of creep operators (first-order low-passes of the delayed input
+        whose weights are solved with the play weights and kept in the refinement), ``None``
+        for none, or ``"auto"``: one creep operator when the training window spans at least 10
+        excitation periods (the period of the input's strongest spectral line), with its time
+        constant the time from the record's start to the end of training (logarithmic creep
+        has no time scale of its own; the training residual hardly depends on tau and slightly
+        prefers short constants that stop predicting the drift, so it does not choose tau, and
+        neither does the hold-out); none below 5 periods, where it would act as a phase term
+        (:func:`pihyst.identification_auto.creep_plan`). The rule used is ``FitResult.creep_rule``.
+    skip : samples of start-up transient left out of the fit (the model still runs over them),
+        or ``"auto"``: until the input has reached both its minimum and its maximum once
+        (within 2 % of its range), after which the loop no longer depends on the power-up
+        state. The rule used is ``FitResult.skip_rule``.
     train_fraction, train_samples : the training window after ``skip`` (fraction of the rest,
         or a number of samples); what follows it is the hold-out.
-    refine : follow the linear solution with a nonlinear least-squares fit of eq. 9's output error.
+    refine : follow the linear solution with a nonlinear least-squares fit of eq. 9's output
+        error (analytic Jacobian; also started from the classical PI, so the modified model is
+        never worse than the classical one on the training window).
     x_offset : input offset; ``"auto"`` uses the input minimum when the input goes negative
         (a bipolar actuator), else 0 (a one-sided actuator starting de-energised).
     z_offset : output offset the dead-zone thresholds ``d`` are measured from in the linear
@@ -261,15 +251,15 @@ def fit(
         A number fixes it.
     y0 : the play states at the record's first sample. ``"zero"`` is the chapter's usual
         ``y0 = 0`` (eq. 2): an actuator that was never driven. ``"loop-bottom"`` is ``y0_i = r_i``,
-        where every play sits after a descent to the input offset: a stack that has been cycled
-        and then switched off rests at the bottom of its major loop. ``"auto"`` keeps whichever
-        describes the record from its first sample to the end of training better; the loop
-        itself, once the input has covered its range, does not depend on it.
+        where every play sits after a descent to the input offset. ``"auto"`` keeps whichever
+        describes the record from its first sample to the end of training better.
+    progress : ``progress(fraction, stage)`` called as the fit proceeds (:mod:`pihyst.progress`).
 
     Returns
     -------
     FitResult
     """
+    prog = Progress(progress)
     x, z = _check_record(x, z)
     if mode not in MODES:
         raise PihystError(f"`mode` must be one of {MODES}; got {mode!r}")
@@ -278,14 +268,13 @@ def fit(
     for name, v in (("n_play", n_play), ("n_deadzone", n_deadzone)):
         if int(v) != v or v < 1:
             raise PihystError(f"`{name}` must be a positive integer; got {v}")
-    if not (np.isfinite(dt) and dt > 0):
+    if not (is_number(dt) and dt > 0):
         raise PihystError(f"`dt` must be positive; got {dt}")
-    if isinstance(skip, bool) or int(skip) != skip or skip < 0:
-        raise PihystError(f"`skip` must be a non-negative number of samples; got {skip}")
     if not 0 < train_fraction <= 1:
         raise PihystError(f"`train_fraction` must be in (0, 1]; got {train_fraction}")
-    skip = int(skip)
-
+    delay_spec = _delay_spec(delay, lag, dt)
+    creep_spec = _creep_spec(creep)
+    skip, skip_rule = _skip_spec(skip, x)
     if isinstance(y0, str) and y0 not in INITIAL_STATES:
         raise PihystError(f"`y0` must be one of {INITIAL_STATES}; got {y0!r}")
     if not (z_offset == "auto" or (isinstance(z_offset, (int, float)) and np.isfinite(z_offset))):
@@ -310,151 +299,149 @@ def fit(
     if r is None:
         r = (thresholds_uniform if spacing == "uniform" else thresholds_importance)(x_span, n_play)
     r = np.asarray(r, dtype=float)
-    lag = parse_lag(lag, max_lag=None)
-    lags = range(max_lag + 1) if lag == AUTO else [lag]
     if isinstance(y0, str):
         states = {"zero": [np.zeros(r.size)], "loop-bottom": [r.copy()]}.get(
             y0, [np.zeros(r.size), r.copy()]
         )
     else:
         states = [np.asarray(y0, dtype=float)]
-    chosen = None
-    for s0 in states:
-        H_full = np.empty((x.size, r.size))
-        kernels.play_bank(x - x_off, r, s0.copy(), H_full)
-        best = None
-        for L in lags:
-            cand = _fit_at_lag(
-                x, z, H_full, r, s0, int(L), skip, train_fraction, train_samples, d, n_deadzone,
-                mode, eps, x_off, z_offset, dt, input_unit, output_unit,
-            )
-            if best is None or cand[0] < best[0]:
-                best = cand
-        _, L, model, train, _ = best
-        # The start-up (skipped samples included) is what tells the initial states apart.
-        early = model(x[: train.stop])[: train.stop - L] - z[L : train.stop]
-        score = float(np.mean(early**2))
-        if chosen is None or score < chosen[0]:
-            chosen = (score, best)
-    _, L, model, train, holdout = chosen[1]
-    xa, za = align(x, z, L)
-    refined = False
-    if refine:
-        model = _refine(model, xa, za, train, mode, eps, free_offset=z_offset == "auto")
-        refined = True
-    fitted = model(xa)
-    return _result(model, mode, L, skip, train, holdout, xa, za, fitted, refined)
+    pb = _Problem(x, z, r, d, n_deadzone, mode, eps, x_off, z_offset, dt, skip, train_fraction,
+                  train_samples)
+    period = excitation_period(xs, dt) if (delay_spec == AUTO or creep_spec == AUTO) else None
 
-
-def _windows(n: int, skip: int, train_fraction: float, train_samples: int | None):
-    rest = n - skip
-    n_train = int(train_samples) if train_samples is not None else round(rest * train_fraction)
-    if train_samples is not None and (int(train_samples) != train_samples or train_samples < 1):
-        raise PihystError(f"`train_samples` must be a positive integer; got {train_samples}")
-    n_train = min(max(n_train, 1), rest)
-    return slice(skip, skip + n_train), slice(skip + n_train, n)
-
-
-def _fit_at_lag(x, z, H_full, r, y0, L, skip, train_fraction, train_samples, d, n_deadzone,
-                mode, eps, x_off, z_offset, dt, input_unit, output_unit):
-    n = x.size - L
-    if n - skip < 4 * (r.size + n_deadzone):
-        raise DataError(f"lag {L} leaves too few samples after the skip")
-    za = align(x, z, L)[1]
-    train, holdout = _windows(n, skip, train_fraction, train_samples)
-    zt = za[train]
-    z_lo = float(zt.min()) if z_offset == "auto" else float(z_offset)
-    z_span = float(np.ptp(zt))
-    if z_span <= 0:
-        raise DataError("the output is constant over the training window; nothing to fit")
-    if d is None:
-        d_inv = deadzone_thresholds_uniform(z_span, n_deadzone)
+    # Creep candidates (the training window is that of the record without delay).
+    tr0 = pb.windows(0.0)[0]
+    if creep_spec == AUTO:
+        plan = creep_plan(period, (tr0.stop - tr0.start) * dt, tr0.stop * dt)
+        candidates, creep_rule = plan.taus, plan.reason
     else:
-        d_inv = np.asarray(d, dtype=float)
-    gain = z_span / max(float(np.ptp(x[train])), 1e-300)
-    lo = eps * gain
-    H = H_full[:n][train]
-    w, dd, ws, z_off = _linear_stage(H, zt, d_inv, z_lo, lo, eps, mode == "invertible",
-                                     z_offset == "auto")
-    model = ModifiedPI(
-        r=r, w=w, y0=y0, d=dd, ws=ws, dt=dt, x_offset=x_off, z_offset=z_off,
-        input_unit=input_unit, output_unit=output_unit,
+        candidates, creep_rule = creep_spec, ("given" if creep_spec else "off")
+
+    # The delay.
+    est = None
+    if delay_spec == AUTO:
+        hi = _max_delay_samples(max_lag, max_delay, dt, period)
+        with prog.stage("delay scan", 0.7) as sub:
+            est = _scan(pb, states[0], candidates, hi, sub)
+        q = est.samples
+        D = round(q) * dt if abs(q - round(q)) < 1e-9 else q * dt
+    else:
+        D = delay_spec
+        if max_lag is not None or max_delay is not None:
+            _max_delay_samples(max_lag, max_delay, dt, None)  # validated, not used
+
+    train, holdout = pb.windows(D)
+    L = pb.lag_of(D)
+    rows = slice(L + train.start, L + train.stop)
+    taus = tuple(candidates)
+
+    # Linear stage at the chosen delay, for each initial state; keep the better start-up.
+    chosen = None
+    with prog.stage("linear stage", 0.1):
+        for s0 in states:
+            b = fs.bank(x, D, dt, x_off, r, s0, taus)
+            w, wc, dd, ws, z_off, _ = pb.linear(b, rows, train)
+            full = fs.predict(b.H, b.C, w, wc, dd, ws, z_off)
+            early = full[L : rows.stop] - z[L : rows.stop]
+            score = float(np.mean(early**2))
+            if chosen is None or score < chosen[0]:
+                chosen = (score, s0, b, (w, wc, dd, ws, z_off))
+    _, s0, b, (w, wc, dd, ws, z_off) = chosen
+
+    sol = None
+    if refine:
+        with prog.stage("refinement", 1.0 - prog.fraction):
+            sol = _refine(pb, b, rows, train, w, wc, dd, ws, z_off)
+            w, wc, ws, z_off = sol.w, sol.wc, sol.ws, sol.z_offset
+    creep_obj = Creep(tau=list(taus), w=wc) if taus else None
+    model = _model(r, w, s0, dd, ws, dt, x_off, z_off, input_unit, output_unit, D, creep_obj)
+    fitted = _fitted(model, b, w, wc, dd, ws, z_off, x)
+    prog.done()
+    e = fitted[L:] - z[L:]
+    tr = _stats(e[train])
+    ho = _stats(e[holdout]) if holdout.stop > holdout.start else (None, None)
+    return FitResult(
+        model=model, mode=mode, lag=round(D / dt), skip=skip, train=train, holdout=holdout,
+        output_range=float(np.ptp(z[L:][skip:])), train_rmse=tr[0], train_max_error=tr[1],
+        holdout_rmse=ho[0], holdout_max_error=ho[1], refined=refine,
+        x=b.xd[L:], measured=z[L:], fitted=fitted[L:],
+        delay=float(D), delay_uncertainty=math.nan if est is None else est.uncertainty * dt,
+        delay_method="given" if est is None else "auto",
+        delay_evaluations=0 if est is None else est.evaluations,
+        creep=creep_obj, creep_rule=creep_rule, skip_rule=skip_rule,
+        solver_status=None if sol is None else sol.status,
+        solver_message="not refined" if sol is None else sol.message,
+        solver_evaluations=0 if sol is None else sol.nfev,
     )
-    err = model(x[:n])[train] - zt
-    return float(np.sqrt(np.mean(err**2))), L, model, train, holdout
 
 
-def _refine(model: ModifiedPI, x, z, train, mode, eps, *, free_offset: bool) -> ModifiedPI:
-    """Nonlinear least squares on the output error of eq. 9 (slopes, saturation, free offset)."""
-    nh = model.n_play
-    zt = z[train]
-    gain = float(np.ptp(zt)) / max(float(np.ptp(x[train])), 1e-300)
-    starts = [model]
-    if model.n_deadzone > 1:
+def _scan(pb: _Problem, s0, taus, hi: int, sub):
+    """The delay scan over ``[0, hi]`` samples on one fixed window of output samples."""
+    n = pb.x.size
+    tr_lo, tr_hi = pb.windows(0.0)[0], pb.windows(hi * pb.dt)[0]
+    rows = slice(tr_lo.start + hi, min(tr_lo.stop, hi + tr_hi.stop))
+    if rows.stop - rows.start < 4 * (pb.r.size + pb.m + len(taus)):
+        raise DataError(f"the delay search up to {hi} samples leaves too few training samples; "
+                        "lower max_delay or give a longer training window")
+    xrows = slice(rows.start - hi, min(rows.stop, n))
+
+    def evaluate(q: float):
+        b = fs.bank(pb.x[: rows.stop], q * pb.dt, pb.dt, pb.x_off, pb.r, s0, taus)
+        res = pb.linear(b, rows, xrows)[-1]
+        return float(res @ res), res
+
+    n_params = pb.r.size + len(taus) + pb.m - 1 + int(pb.free)
+    return scan_delay(evaluate, 0, hi, n_params=n_params, progress=sub)
+
+
+def _refine(pb: _Problem, b: fs.Bank, rows: slice, xrows: slice, w, wc, d, ws, z_off) -> fs.Refined:
+    """Refinement from the linear solution and from the classical PI; the better one."""
+    zt = pb.z[rows]
+    gain = float(np.ptp(zt)) / max(float(np.ptp(pb.x[xrows])), 1e-300)
+    kw = dict(lo_h=pb.eps * gain, lo_s=pb.eps, bounded=pb.bounded, free_offset=pb.free, d=d)
+    H, C = b.H[rows], b.C[rows]
+    starts = [(w, wc, ws, z_off)]
+    if d.size > 1:
         # The classical PI is a special case: starting from it too guarantees that the
         # modified model is never worse than the classical one on the training window.
-        cls = fit_classical_start(model, x, zt, train, free_offset=free_offset)
-        if cls is not None:
-            starts.append(cls)
-
-    n_free = int(free_offset)
-
-    def unpack(p, base):
-        Wh = p[:nh]
-        Ws = np.concatenate([[base.saturation_slopes[0]], p[nh : p.size - n_free]])
-        z_off = float(p[-1]) if free_offset else base.z_offset
-        return base.replace(w=_from_slopes(Wh), ws=_from_slopes(Ws), z_offset=z_off)
-
-    best, best_cost = None, np.inf
-    for base in starts:
-        p0 = np.concatenate([base.slopes, base.saturation_slopes[1:], [base.z_offset] * n_free])
-        if mode == "invertible":
-            lb = np.concatenate(
-                [np.full(nh, eps * gain), np.full(base.n_deadzone - 1, eps), [-np.inf] * n_free]
-            )
-            p0 = np.where(np.isfinite(lb), np.maximum(p0, lb * (1 + 1e-9) + 1e-15), p0)
+        A = np.column_stack([H, C] + ([np.ones(zt.size)] if pb.free else []))
+        p = np.linalg.lstsq(A, zt - (0.0 if pb.free else z_off), rcond=None)[0]
+        if np.all(np.isfinite(p)):
+            nh, nc = H.shape[1], C.shape[1]
+            starts.append((p[:nh], p[nh : nh + nc], fs.from_slopes(np.ones(d.size)),
+                           float(p[-1]) if pb.free else z_off))
+    best = None
+    for w0, wc0, ws0, zo0 in starts:
+        sol = fs.refine(H, C, zt, ws=ws0, w=w0, wc=wc0, z_offset=zo0, **kw)
+        if best is None or sol.cost < best.cost:
+            best = sol if best is None else fs.Refined(**{**sol.__dict__, "nfev": sol.nfev + best.nfev,
+                                                          "njev": sol.njev + best.njev})
         else:
-            lb = np.full(p0.size, -np.inf)
-
-        def resid(p, base=base):
-            return unpack(p, base)(x)[train] - zt
-
-        sol = least_squares(resid, p0, bounds=(lb, np.inf), method="trf", x_scale="jac",
-                            max_nfev=60 * p0.size)
-        cand = unpack(sol.x, base)
-        cost = float(np.mean(resid(sol.x) ** 2))
-        if cost < best_cost:
-            best, best_cost = cand, cost
+            best = fs.Refined(**{**best.__dict__, "nfev": sol.nfev + best.nfev, "njev": sol.njev + best.njev})
     return best
 
 
-def fit_classical_start(model: ModifiedPI, x, zt, train, *, free_offset: bool = True):
-    """Least-squares classical PI (unit saturation) on the same thresholds, as a start point."""
-    H = np.empty((x.size, model.n_play))
-    kernels.play_bank(x - model.x_offset, model.r, model.y0.copy(), H)
-    if free_offset:
-        sol = np.linalg.lstsq(np.column_stack([H[train], np.ones(zt.size)]), zt, rcond=None)[0]
-        w, z_off = sol[:-1], float(sol[-1])
-    else:
-        z_off = model.z_offset
-        w = np.linalg.lstsq(H[train], zt - z_off, rcond=None)[0]
-    if not (np.all(np.isfinite(w)) and np.isfinite(z_off)):
-        return None
-    return model.replace(w=w, z_offset=z_off, ws=_from_slopes(np.ones(model.n_deadzone)))
+def _model(r, w, y0, d, ws, dt, x_off, z_off, input_unit, output_unit, delay, creep) -> ModifiedPI:
+    extra = {}
+    if _MODEL_HAS_DELAY and delay:
+        extra["delay"] = float(delay)
+    if _MODEL_HAS_CREEP and creep is not None:
+        extra["creep"] = creep
+    return ModifiedPI(r=r, w=w, y0=y0, d=d, ws=ws, dt=dt, x_offset=x_off, z_offset=z_off,
+                      input_unit=input_unit, output_unit=output_unit, **extra)
+
+
+def _fitted(model, b, w, wc, d, ws, z_off, x) -> np.ndarray:
+    """The model's output over the whole record (from the model itself when it carries the delay
+    and creep, else from the regressors)."""
+    if (_MODEL_HAS_DELAY or not model_delay_needed(b, x)) and (_MODEL_HAS_CREEP or b.C.shape[1] == 0):
+        return model(x)
+    return fs.predict(b.H, b.C, w, wc, d, ws, z_off)
+
+
+def model_delay_needed(b: fs.Bank, x) -> bool:
+    return not np.array_equal(b.xd, x)
 
 
 def _stats(e: np.ndarray) -> tuple[float, float]:
     return float(np.sqrt(np.mean(e**2))), float(np.max(np.abs(e)))
-
-
-def _result(model, mode, L, skip, train, holdout, xa, za, fitted, refined) -> FitResult:
-    e = fitted - za
-    tr = _stats(e[train])
-    ho = _stats(e[holdout]) if holdout.stop > holdout.start else (None, None)
-    span = float(np.ptp(za[skip:]))
-    return FitResult(
-        model=model, mode=mode, lag=L, skip=skip, train=train, holdout=holdout,
-        output_range=span, train_rmse=tr[0], train_max_error=tr[1],
-        holdout_rmse=ho[0], holdout_max_error=ho[1], refined=refined,
-        x=xa, measured=za, fitted=fitted,
-    )
