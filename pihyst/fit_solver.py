@@ -89,11 +89,14 @@ def _design(H: np.ndarray, C: np.ndarray, S: np.ndarray) -> tuple[np.ndarray, np
     return A, Sd[:, 0]
 
 
-def linear_stage(H, C, z_rows, d_inv, z_off, lo_h, lo_s, bounded, free_offset):
+def linear_stage(H, C, z_rows, d_inv, z_off, lo_h, lo_s, bounded, free_offset, *, fast=False):
     """Eq. 10 by linear least squares.
 
     Returns the play weights, the creep weights, the forward saturation ``(d, ws)``, the output
-    offset and the equation-error residual vector (the identification residual).
+    offset and the equation-error residual vector (the identification residual). ``fast`` solves
+    the same problem on the triangular factor of a QR decomposition (unbounded first, kept when
+    it satisfies the bounds, else bounded-variable least squares): the delay scan's shortcut,
+    equal to the default path up to rounding.
     """
     S = np.empty((z_rows.size, d_inv.size))
     kernels.deadzone_bank(z_rows - z_off, d_inv, S)
@@ -105,7 +108,14 @@ def linear_stage(H, C, z_rows, d_inv, z_off, lo_h, lo_s, bounded, free_offset):
         lb = np.concatenate(
             [np.full(n, lo_h), np.full(nc, -np.inf), np.full(m, lo_s), [-np.inf] * free_offset]
         )
-        p = lsq_linear(A, b, bounds=(lb, np.inf), method="trf", lsmr_tol="auto").x
+        if fast:
+            # The same minimiser on the square triangular factor: ||A p - b|| = ||R p - Q^T b||.
+            Q, R = np.linalg.qr(A)
+            p = np.linalg.solve(R, Q.T @ b)
+            if not np.all(p >= lb):
+                p = lsq_linear(R, Q.T @ b, bounds=(lb, np.inf), method="bvls").x
+        else:
+            p = lsq_linear(A, b, bounds=(lb, np.inf), method="trf", lsmr_tol="auto").x
     else:
         p = np.linalg.lstsq(A, b, rcond=None)[0]
     Wh, wc, Ws_inv = p[:n], p[n : n + nc], p[n + nc : n + nc + m]

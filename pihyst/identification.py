@@ -167,11 +167,11 @@ class _Problem:
         d_inv = deadzone_thresholds_uniform(z_span, self.m) if self.d is None else np.asarray(self.d, float)
         return zt, z_lo, d_inv
 
-    def linear(self, b: fs.Bank, rows: slice, xrows: slice):
+    def linear(self, b: fs.Bank, rows: slice, xrows: slice, *, fast: bool = False):
         zt, z_lo, d_inv = self.targets(rows)
         gain = float(np.ptp(zt)) / max(float(np.ptp(self.x[xrows])), 1e-300)
         return fs.linear_stage(b.H[rows], b.C[rows], zt, d_inv, z_lo, self.eps * gain, self.eps,
-                               self.bounded, self.free)
+                               self.bounded, self.free, fast=fast)
 
 
 @fs.single_thread_blas
@@ -387,7 +387,7 @@ def _scan(pb: _Problem, s0, taus, hi: int, sub):
 
     def evaluate(q: float):
         b = fs.bank(pb.x[: rows.stop], q * pb.dt, pb.dt, pb.x_off, pb.r, s0, taus)
-        res = pb.linear(b, rows, xrows)[-1]
+        res = pb.linear(b, rows, xrows, fast=True)[-1]
         return float(res @ res), res
 
     n_params = pb.r.size + len(taus) + pb.m - 1 + int(pb.free)
