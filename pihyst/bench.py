@@ -146,3 +146,43 @@ def format_report(res: dict) -> str:
         f"{s['reference_us_per_step']:.2f} us (x{s['speedup']:.1f})"
     )
     return "\n".join(lines)
+
+
+def bench_fit(repeats: int = 3) -> dict:
+    """Wall time of the default fit of the NTU P-885 record (``pihyst fit --dataset ntu-p885
+    --train-seconds 20``), best of ``repeats``, after one warm-up fit.
+
+    The reference, timed in the same run, is the same fit with the automatic choices (delay,
+    skip, creep) given as the values the default fit found: what the automatic choices cost.
+    """
+    from . import datasets
+
+    rec = datasets.load("ntu-p885")
+    n_train = round(20.0 / rec.dt)
+    kw = dict(dt=rec.dt, train_samples=n_train, input_unit=rec.input_unit, output_unit=rec.output_unit)
+    res = fit(rec.x, rec.z, **kw)
+    t_default = best_time(lambda: fit(rec.x, rec.z, **kw), repeats)
+    creep = None if res.creep is None else res.creep.tau.tolist()
+    t_given = best_time(lambda: fit(rec.x, rec.z, delay=res.delay, skip=res.skip, creep=creep, **kw),
+                        repeats)
+    return {
+        "record": "ntu-p885",
+        "train_seconds": 20.0,
+        "seconds": t_default,
+        "given_choices_seconds": t_given,
+        "ratio": t_default / t_given,
+        "delay_evaluations": res.delay_evaluations,
+        "solver_evaluations": res.solver_evaluations,
+        "holdout_rmse_pct": res.holdout_rmse_pct,
+        "delay_ms": 1e3 * res.delay,
+    }
+
+
+def format_fit_report(f: dict) -> str:
+    """The fit timing of :func:`bench_fit` as one line."""
+    return (
+        f"default fit of {f['record']} ({f['train_seconds']:g} s training): {f['seconds']:.3f} s "
+        f"({f['delay_evaluations']} delay candidates, {f['solver_evaluations']} refinement "
+        f"evaluations; hold-out {f['holdout_rmse_pct']:.3f} % of range, delay {f['delay_ms']:.3g} ms); "
+        f"with the delay, skip and creep given {f['given_choices_seconds']:.3f} s (x{f['ratio']:.2f})"
+    )

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 
 import numpy as np
@@ -39,6 +40,12 @@ def _lag(s: str) -> int | str:
         raise argparse.ArgumentTypeError(str(e)) from None
 
 
+def _auto_or_seconds(s: str) -> float | str:
+    if s.strip().lower() == "auto":
+        return "auto"
+    return _float_arg(s, '"auto" or a number of seconds >= 0', nonneg=True)
+
+
 def _add_data_args(p: argparse.ArgumentParser, *, output_required: bool) -> None:
     p.add_argument("data", nargs="?", help="CSV or whitespace-separated table (header row optional)")
     p.add_argument("--dataset", metavar="NAME",
@@ -50,7 +57,8 @@ def _add_data_args(p: argparse.ArgumentParser, *, output_required: bool) -> None
         + (" (required)" if output_required else ""),
     )
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--dt", type=_positive_float, help="sample period in seconds (default 0.001)")
+    g.add_argument("--dt", type=_positive_float,
+                   help="sample period in seconds (required unless --time-col or --dataset gives it)")
     g.add_argument("--time-col", help="time column (seconds); the sample period is its median step")
 
 
@@ -69,11 +77,23 @@ def _build_parser() -> argparse.ArgumentParser:
                    help="dead-zone operators, m + 1 (default 4; 1 = classical PI)")
     p.add_argument("--mode", choices=("invertible", "unconstrained"), default="invertible")
     p.add_argument("--spacing", choices=("uniform", "importance"), default="uniform")
-    p.add_argument("--lag", type=_lag, default=0,
-                   help='output lag in samples, or "auto" (default 0)')
-    p.add_argument("--max-lag", type=int, default=50, help="largest lag tried by --lag auto")
-    p.add_argument("--skip", type=_nonneg_float, default=0.0,
-                   help="seconds of start-up transient left out of the fit")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--delay", type=_auto_or_seconds, default="auto",
+                   help='loop delay of the output behind the input in seconds (fractional), or '
+                        '"auto" (default: estimated, with its uncertainty)')
+    g.add_argument("--lag", type=_lag, help='the delay in whole samples, or "auto" (alias of --delay)')
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--max-delay", type=_nonneg_float, help="largest delay tried by auto, seconds "
+                   "(default: 50 samples or 50 ms, whichever is longer, at most a quarter period)")
+    g.add_argument("--max-lag", type=int, help="largest delay tried by auto, in samples")
+    p.add_argument("--skip", type=_auto_or_seconds, default="auto",
+                   help='seconds of start-up transient left out of the fit, or "auto" (default: '
+                        "until the input has reached its minimum and its maximum once)")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--no-creep", action="store_true", help="no creep operator")
+    g.add_argument("--creep-tau", type=_positive_float, action="append", metavar="SECONDS",
+                   help="time constant of a creep operator (repeatable; default: automatic)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--train-seconds", type=_positive_float,
                    help="training window length after --skip; the rest is held out")
@@ -89,8 +109,9 @@ def _build_parser() -> argparse.ArgumentParser:
     p.add_argument("model", help="model file")
     _add_data_args(p, output_required=False)
     p.add_argument("-o", "--output", help="CSV to write (input, model output[, measured, error])")
-    p.add_argument("--lag", type=int, default=0,
-                   help="samples by which the measured output lags the input (as found by fit)")
+    p.add_argument("--lag", type=int,
+                   help="samples by which the measured output lags the input, for a model without "
+                        "its own delay (default: the model's delay, none if it has none)")
     p.add_argument("--skip", type=_nonneg_float, default=0.0,
                    help="seconds of start-up transient left out of the scores")
     p.add_argument("--json", action="store_true", help="print the scores as JSON")
@@ -115,6 +136,8 @@ def _build_parser() -> argparse.ArgumentParser:
     p.add_argument("--reference-samples", type=int, default=50_000,
                    help="samples for the plain-loop reference (timed per sample)")
     p.add_argument("--json", action="store_true")
+    p.add_argument("--no-fit", action="store_true", help="leave out the timing of the default NTU fit")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=_cmd_bench)
 
     p = sub.add_parser("data", help="the real measured records that ship with pihyst")
@@ -163,6 +186,9 @@ def _record(args, *, need_output: bool):
                 setattr(args, unit, getattr(d, unit))
     if source is None:
         raise PihystError("name a data file (or a shipped record with --dataset NAME)")
+    if dt is None and time_col is None:
+        raise PihystError("the sample period is unknown: give --dt SECONDS or --time-col COLUMN "
+                          "(a shipped record with --dataset knows its own)")
     if input_col is None:
         raise PihystError("--input-col is required: the column of the input (1-based number or name)")
     if need_output and output_col is None:
@@ -176,20 +202,31 @@ def _record(args, *, need_output: bool):
     )
 
 
+def _bar(args, description: str):
+    from contextlib import nullcontext
+
+    from .progress import tqdm_bar
+
+    return nullcontext(None) if args.no_progress else tqdm_bar(description)
+
+
 def _cmd_fit(args) -> int:
     from .identification import fit
     from .modelfile import save
 
     rec = _record(args, need_output=True)
-    skip = round(args.skip / rec.dt)
+    skip = "auto" if args.skip == "auto" else round(args.skip / rec.dt)
     train_samples = None if args.train_seconds is None else round(args.train_seconds / rec.dt)
-    res = fit(
-        rec.x, rec.z, n_play=args.n_play, n_deadzone=args.n_deadzone, mode=args.mode,
-        spacing=args.spacing, lag=args.lag, max_lag=args.max_lag, skip=skip,
-        train_fraction=args.train_fraction, train_samples=train_samples,
-        refine=not args.no_refine, dt=rec.dt,
-        input_unit=args.input_unit, output_unit=args.output_unit,
-    )
+    creep = None if args.no_creep else (args.creep_tau or "auto")
+    with _bar(args, "fit") as progress:
+        res = fit(
+            rec.x, rec.z, n_play=args.n_play, n_deadzone=args.n_deadzone, mode=args.mode,
+            spacing=args.spacing, delay=args.delay, lag=args.lag, max_lag=args.max_lag,
+            max_delay=args.max_delay, creep=creep, skip=skip,
+            train_fraction=args.train_fraction, train_samples=train_samples,
+            refine=not args.no_refine, dt=rec.dt,
+            input_unit=args.input_unit, output_unit=args.output_unit, progress=progress,
+        )
     if args.output:
         save(res.model, args.output)
     if args.json:
@@ -208,17 +245,26 @@ def _cmd_apply(args) -> int:
 
     model = load(args.model)
     rec = _record(args, need_output=False)
+    own_delay = float(getattr(model, "delay", 0.0) or 0.0)
+    if args.lag is not None and own_delay:
+        # The lag replaces the model's own delay (scoring against a shifted record).
+        model = model.replace(delay=0.0)
+    lag = args.lag or 0
     out = model(rec.x)
     table = {rec.input_name: rec.x, "model_output": out}
     scores: dict = {"samples": int(rec.x.size), "kind": model.kind}
+    if args.lag is None and own_delay:
+        scores["delay"] = own_delay
     if rec.z is not None:
-        if not 0 <= args.lag < rec.x.size // 2:
-            raise PihystError(f"--lag must be between 0 and half the record; got {args.lag}")
-        measured = np.concatenate([align(rec.x, rec.z, args.lag)[1], np.full(args.lag, np.nan)])
+        if not 0 <= lag < rec.x.size // 2:
+            raise PihystError(f"--lag must be between 0 and half the record; got {lag}")
+        measured = np.concatenate([align(rec.x, rec.z, lag)[1], np.full(lag, np.nan)])
         err = out - measured
         table[rec.output_name] = measured
         table["error"] = err
-        scored = slice(round(args.skip / rec.dt), rec.x.size - args.lag)
+        # With the model's own delay, the first output samples run on the held first input.
+        start = round(args.skip / rec.dt) + (math.ceil(own_delay / rec.dt - 1e-9) if args.lag is None else 0)
+        scored = slice(start, rec.x.size - lag)
         if scored.stop - scored.start < 1:
             raise PihystError("--skip leaves no samples to score")
         span = float(np.ptp(measured[scored])) or 1.0
@@ -235,7 +281,8 @@ def _cmd_apply(args) -> int:
     if args.json:
         print(json.dumps(scores, indent=2))
     else:
-        print(f"{model.kind} on {rec.x.size} samples of {rec.input_name!r}")
+        print(f"{model.kind} on {rec.x.size} samples of {rec.input_name!r}"
+              + (f", with the model's delay {own_delay * 1e3:.4g} ms" if "delay" in scores else ""))
         if rec.z is not None:
             print(f"rmse {scores['rmse']:.4g} ({scores['rmse_pct']:.3f} % of range), "
                   f"max {scores['max_error']:.4g} ({scores['max_error_pct']:.3f} %)")
@@ -274,10 +321,24 @@ def _cmd_export(args) -> int:
 
 
 def _cmd_bench(args) -> int:
-    from .bench import format_report, run_benchmarks
+    from .bench import bench_fit, format_fit_report, format_report, run_benchmarks
 
-    res = run_benchmarks(samples=args.samples, reference_samples=args.reference_samples)
-    print(json.dumps(res, indent=2) if args.json else format_report(res))
+    with _bar(args, "bench") as progress:
+        if progress:
+            progress(0.0, "kernels")
+        res = run_benchmarks(samples=args.samples, reference_samples=args.reference_samples)
+        if not args.no_fit:
+            if progress:
+                progress(0.7, "default NTU fit")
+            res["fit"] = bench_fit()
+        if progress:
+            progress(1.0, "done")
+    if args.json:
+        print(json.dumps(res, indent=2))
+    else:
+        print(format_report(res))
+        if "fit" in res:
+            print(format_fit_report(res["fit"]))
     return 0
 
 

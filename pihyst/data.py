@@ -132,7 +132,11 @@ def load_record(
     dt: float | None = None,
     name: str | None = None,
 ) -> Record:
-    """Read a record: input (and output) columns, and the sample period from ``dt`` or a time column."""
+    """Read a record: input (and output) columns, and the sample period from ``dt`` or a time column.
+
+    One of ``dt`` (seconds) and ``time_col`` is required (both: they must agree): a wrong sample
+    period silently scales every delay, creep time constant and rate.
+    """
     df = read_table(source, name=name)
     x, xn = column(df, input_col, role="input column")
     z, zn = (None, None) if output_col is None else column(df, output_col, role="output column")
@@ -146,7 +150,10 @@ def load_record(
             raise DataError(f"--dt {dt} disagrees with the time column's sample period {dt_t:.6g}")
         dt = dt_t
     if dt is None:
-        dt = 1e-3
+        raise DataError(
+            "the sample period is unknown: give it in seconds (dt=..., CLI --dt SECONDS) or name "
+            "a time column (time_col=..., CLI --time-col COLUMN)"
+        )
     if not (np.isfinite(dt) and dt > 0):
         raise DataError(f"the sample period dt must be positive; got {dt}")
     return Record(x=x, z=z, dt=float(dt), input_name=xn, output_name=zn)

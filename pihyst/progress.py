@@ -23,7 +23,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from contextlib import contextmanager
 
-__all__ = ["Callback", "Progress"]
+__all__ = ["Callback", "Progress", "tqdm_bar"]
 
 #: ``progress(fraction, stage)``.
 Callback = Callable[[float, str], None]
@@ -75,3 +75,27 @@ class Progress:
         """Report ``(1.0, "done")``."""
         self._done = 1.0
         self.report(1.0, "done")
+
+
+@contextmanager
+def tqdm_bar(description: str, *, file=None, delay: float = 1.0, disable: bool | None = None):
+    """A tqdm bar (on stderr) driven by a :data:`Callback`; yields the callback.
+
+    The bar appears only once the work has run for ``delay`` seconds and, with ``disable=None``,
+    only when the stream is a terminal (tqdm's own rule), so quick runs and pipes stay clean.
+    """
+    import sys
+
+    from tqdm import tqdm
+
+    bar = tqdm(total=1000, desc=description, file=file or sys.stderr, delay=delay, disable=disable,
+               leave=False, bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed}")
+
+    def callback(fraction: float, stage: str) -> None:
+        bar.set_description_str(f"{description}: {stage}", refresh=False)
+        bar.update(max(0, round(1000 * fraction) - bar.n))
+
+    try:
+        yield callback
+    finally:
+        bar.close()
