@@ -17,10 +17,14 @@ import numpy as np
 from scipy.optimize import lsq_linear
 
 from . import kernels, rate_kernels
-from .alignment import align
+from .delay import delayed, history_length
 from .errors import DataError, IllConditionedError, PihystError
+from .fit_solver import single_thread_blas
+from .identification_delay import scan_delay
 from .model import ModifiedPI, invert_saturation
+from .progress import Progress
 from .rate_model import RateDependentPI, check_v_max, record_rate
+from .validate import is_number
 
 __all__ = ["RATE_FIT_METHODS", "RateFitResult", "fit_rate"]
 
@@ -55,6 +59,9 @@ class RateFitResult:
     lag: int
     skip: int
     method: str = "lines"
+    delay: float = 0.0
+    delay_uncertainty: float = math.nan
+    delay_method: str = "given"
 
     def line(self, v) -> np.ndarray:
         """The fitted slopes ``W_hat + c v`` at rates ``v`` (rows), for drawing Fig. 11."""
@@ -80,6 +87,9 @@ class RateFitResult:
             "model_c": self.model.c.tolist(),
             "lag_samples": self.lag,
             "skip_samples": self.skip,
+            "delay": self.delay,
+            "delay_uncertainty": self.delay_uncertainty if math.isfinite(self.delay_uncertainty) else None,
+            "delay_method": self.delay_method,
             "well_conditioned": self.model.is_well_conditioned,
         }
 
@@ -94,6 +104,9 @@ class RateFitResult:
             f"rate-dependent modified PI, {m.n_play} play + {m.n_deadzone} dead-zone operators, "
             f"{self.rates.size} records at {self.rates.min():.4g}-{self.rates.max():.4g} {ru}"
             f" (v_max {m.v_max:.4g} {ru})" + (", slopes kept positive" if self.positive else ""),
+            f"delay {self.delay * 1e3:.4g} ms = {self.delay / m.dt:.3g} samples"
+            + (f" +- {self.delay_uncertainty * 1e3:.2g} ms" if math.isfinite(self.delay_uncertainty) else "")
+            + f" ({'estimated' if self.delay_method == 'auto' else 'given'}); records aligned by it",
             "per-rate lines (Fig. 11)" + ("" if self.method == "lines" else
                                             "; model from the joint fit in the last two columns"),
             f"{'i':>3} {'r_i':>10} {'W_hat_i':>11} {'c_i':>12} {'R^2':>8} {'spread':>9}"
@@ -148,6 +161,7 @@ def _parse_records(records, rates, dt) -> list[tuple[np.ndarray, np.ndarray, flo
     return out
 
 
+@single_thread_blas
 def fit_rate(
     records,
     *,
@@ -161,6 +175,8 @@ def fit_rate(
     z_offset: float | None = None,
     dt: float | None = None,
     lag: int = 0,
+    delay: float | str | None = None,
+    max_delay: float | None = None,
     skip: int = 0,
     positive: bool = True,
     eps: float = 1e-3,
@@ -168,6 +184,7 @@ def fit_rate(
     method: str = "lines",
     input_unit: str | None = None,
     output_unit: str | None = None,
+    progress=None,
 ) -> RateFitResult:
     """Identify a rate-dependent modified PI model from constant-rate records (section 4.2).
 
@@ -187,8 +204,17 @@ def fit_rate(
         record's play operators start at the record's first input (at rest).
     rates : one rate per record (input units per second); default :func:`record_rate`.
     x_offset, z_offset, dt, input_unit, output_unit : as for :class:`RateDependentPI`.
-    lag : samples by which the output lags the input. skip : start-up samples of each record
-        left out of the regressions (the play operators still run over them).
+    lag : samples by which the output lags the input (an alias: ``delay = lag * dt``).
+    delay : the loop delay in seconds (fractional), or ``"auto"``: the delay minimising the
+        summed residual of the per-record least-squares fits, by the coarse-to-fine scan of
+        :mod:`pihyst.identification_delay` over ``[0, max_delay]`` (default 50 samples or 50 ms,
+        whichever is longer), with its uncertainty from the curvature of that residual. Default
+        ``None``: ``base.delay`` with a base model, else ``lag * dt``. The records are aligned
+        by the delay (each input delayed by it) before the per-rate fits, and the returned
+        model carries it.
+    skip : start-up samples of each record left out of the regressions (the play operators
+        still run over them).
+    progress : ``progress(fraction, stage)`` (:mod:`pihyst.progress`).
     positive : fit each line by its values at zero rate and at ``v_max``, bounded below by
         ``eps`` times the records' mean gain, so every slope stays positive over ``[0, v_max]``
         and the inverse exists; ``False`` gives plain least-squares lines.
@@ -258,12 +284,25 @@ def fit_rate(
         raise DataError(f"fitting lines against rate needs records at 2 or more rates; got {len(parsed)}")
 
     n = r.size
+    prog = Progress(progress)
+    est = None
+    if delay is None:
+        D = float(getattr(base, "delay", 0.0)) if (base is not None and lag == 0) else lag * dt
+    elif isinstance(delay, str) and delay.strip().lower() == "auto":
+        with prog.stage("delay scan", 0.8) as sub:
+            est = _scan_rate_delay(parsed, r, d_inv, ws_inv, x_off, z_off, dt, skip, max_delay, sub)
+        D = est.samples * dt
+    elif is_number(delay) and delay >= 0 and lag == 0:
+        D = float(delay)
+    else:
+        raise PihystError(f'`delay` must be "auto", None or seconds >= 0 (and not with `lag`); got {delay!r}')
+    L = history_length(D, dt)
     rate_list, slopes, gains, aligned, regressions = [], [], [], [], []
     for k, (x, z, v) in enumerate(parsed):
-        xa, za = align(x, z, lag)
+        xa, za = _aligned(x, z, D, dt)
         if xa.size - skip < 2 * n:
             raise DataError(
-                f"record {k}: {xa.size - skip} samples after lag {lag} and skip {skip}; "
+                f"record {k}: {xa.size - skip} samples after a delay of {L} samples and skip {skip}; "
                 f"need at least {2 * n} for {n} play slopes"
             )
         v = record_rate(xa, dt) if v is None else float(v)
@@ -313,19 +352,57 @@ def fit_rate(
         dt=dt, x_offset=x_off, z_offset=z_off,
         input_unit=pick(input_unit, "input_unit", "um"),
         output_unit=pick(output_unit, "output_unit", "um"), c=c, v_max=top,
+        **({"delay": D} if D else {}),
     )
     record_rmse, line_rmse = [], []
+    undelayed = model.replace(delay=0.0) if D else model
     for (xa, za, _), W in zip(aligned, S, strict=True):
-        start = model.replace(y0=np.full(n, xa[0] - x_off))
+        start = undelayed.replace(y0=np.full(n, xa[0] - x_off))
         frozen = ModifiedPI(r=r, w=np.diff(W, prepend=0.0), y0=start.y0, d=d, ws=ws, dt=dt,
                             x_offset=x_off, z_offset=z_off)
         record_rmse.append(float(np.sqrt(np.mean((frozen(xa) - za)[skip:] ** 2))))
         line_rmse.append(float(np.sqrt(np.mean((start(xa) - za)[skip:] ** 2))))
+    prog.done()
     return RateFitResult(
         model=model, rates=rates_arr, slopes_per_rate=S, intercepts=intercepts,
         coefficients=coefs, r_squared=r2, record_rmse=np.array(record_rmse),
-        line_rmse=np.array(line_rmse), positive=positive, lag=lag, skip=skip, method=method,
+        line_rmse=np.array(line_rmse), positive=positive, lag=round(D / dt), skip=skip, method=method,
+        delay=D, delay_uncertainty=math.nan if est is None else est.uncertainty * dt,
+        delay_method="given" if est is None else "auto",
     )
+
+
+def _aligned(x, z, D: float, dt: float):
+    """The input delayed by ``D`` and the output, cut to the samples after the delay's history
+    (for a whole number of samples exactly :func:`pihyst.alignment.align`)."""
+    L = history_length(D, dt)
+    return delayed(x, D, dt)[L:], z[L:]
+
+
+def _scan_rate_delay(parsed, r, d_inv, ws_inv, x_off, z_off, dt, skip, max_delay, sub):
+    """The delay minimising the summed residual of the per-record slope fits (fixed windows)."""
+    hi = math.ceil(max_delay / dt - 1e-9) if max_delay is not None else max(50, math.ceil(0.05 / dt))
+    if not hi < min(x.size for x, _, _ in parsed) - skip - 2 * r.size:
+        raise DataError(f"the delay search up to {hi} samples leaves too few samples; lower max_delay")
+    targets = []
+    for _, z, _ in parsed:
+        u = np.empty((z.size, d_inv.size))
+        kernels.deadzone_bank(z - z_off, d_inv, u)
+        targets.append((u @ ws_inv)[skip + hi :])
+
+    def evaluate(q: float):
+        res = []
+        for (x, _, _), t in zip(parsed, targets, strict=True):
+            xd = delayed(x, q * dt, dt)
+            H = np.empty((x.size, r.size))
+            kernels.play_bank(xd - x_off, r, np.full(r.size, xd[0] - x_off), H)
+            Q = (H - np.concatenate([H[:, 1:], np.zeros((x.size, 1))], axis=1))[skip + hi :]
+            W = np.linalg.lstsq(Q, t, rcond=None)[0]
+            res.append(Q @ W - t)
+        e = np.concatenate(res)
+        return float(e @ e), e
+
+    return scan_delay(evaluate, 0, hi, n_params=r.size * len(parsed), progress=sub)
 
 
 def _fit_joint(regressions, r: np.ndarray, skip: int, dt: float, top: float, lower: float | None):
