@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.optimize import minimize_scalar
 
 from . import fit_solver as fs
 from .alignment import AUTO, parse_lag
@@ -24,7 +25,7 @@ from .creep import Creep
 from .delay import history_length
 from .errors import DataError, PihystError
 from .fit_result import FitResult
-from .identification_auto import SKIP_RULE, auto_skip, creep_plan, excitation_period
+from .identification_auto import SKIP_RULE, auto_skip, creep_plan, excitation_period, pick_tau
 from .identification_delay import scan_delay
 from .model import ModifiedPI
 from .operators import deadzone_thresholds_uniform, thresholds_importance, thresholds_uniform
@@ -230,11 +231,14 @@ def fit(
         whose weights are solved with the play weights and kept in the refinement), ``None``
         for none, or ``"auto"``: one creep operator when the training window spans at least 10
         excitation periods (the period of the input's strongest spectral line), with its time
-        constant the time from the record's start to the end of training (logarithmic creep
-        has no time scale of its own; the training residual hardly depends on tau and slightly
-        prefers short constants that stop predicting the drift, so it does not choose tau, and
-        neither does the hold-out); none below 5 periods, where it would act as a phase term
-        (:func:`pihyst.identification_auto.creep_plan`). The rule used is ``FitResult.creep_rule``.
+        constant from a log grid (8 per octave) between 5 periods (below, it would act as a
+        phase term) and the time from the record's start to the end of training, chosen by the
+        training residual of eq. 10 (never by the hold-out): the longest whose residual sum of
+        squares is within 5 % of the smallest (logarithmic creep has no time scale of its own
+        and the residual hardly separates such constants, while the short ones stop predicting
+        the drift), refined by a bounded Brent search when it is the smallest itself (a creep
+        with a time constant of its own); :func:`pihyst.identification_auto.creep_plan`. The
+        rule used is ``FitResult.creep_rule``.
     skip : samples of start-up transient left out of the fit (the model still runs over them),
         or ``"auto"``: until the input has reached both its minimum and its maximum once
         (within 2 % of its range), after which the loop no longer depends on the power-up
@@ -322,7 +326,7 @@ def fit(
     if delay_spec == AUTO:
         hi = _max_delay_samples(max_lag, max_delay, dt, period)
         with prog.stage("delay scan", 0.7) as sub:
-            est = _scan(pb, states[0], candidates, hi, sub)
+            est = _scan(pb, states[0], candidates[-1:] if creep_spec == AUTO else candidates, hi, sub)
         q = est.samples
         D = round(q) * dt if abs(q - round(q)) < 1e-9 else q * dt
     else:
@@ -334,6 +338,9 @@ def fit(
     L = pb.lag_of(D)
     rows = slice(L + train.start, L + train.stop)
     taus = tuple(candidates)
+    if creep_spec == AUTO and len(candidates) > 1:
+        with prog.stage("creep time constant", 0.1) as sub:
+            taus = (_choose_tau(pb, D, states[0], rows, train, candidates, sub),)
 
     # Linear stage at the chosen delay, for each initial state; keep the better start-up.
     chosen = None
@@ -373,6 +380,28 @@ def fit(
         solver_message="not refined" if sol is None else sol.message,
         solver_evaluations=0 if sol is None else sol.nfev,
     )
+
+
+def _choose_tau(pb: _Problem, D: float, s0, rows: slice, xrows: slice, candidates, sub) -> float:
+    """The creep time constant by the training residual of eq. 10 (:func:`creep_plan`)."""
+    def rss(tau: float) -> float:
+        b = fs.bank(pb.x[: rows.stop], D, pb.dt, pb.x_off, pb.r, s0, [tau])
+        res = pb.linear(b, rows, xrows, fast=True)[-1]
+        return float(res @ res)
+
+    scores = []
+    for i, tau in enumerate(candidates):
+        scores.append(rss(tau))
+        sub(0.7 * (i + 1) / len(candidates))
+    k = pick_tau(candidates, scores)
+    if scores[k] == min(scores) and 0 < k < len(candidates) - 1:
+        # A time constant of its own: refine the minimum between the neighbouring grid points.
+        lo, hi = math.log(candidates[k - 1]), math.log(candidates[k + 1])
+        sol = minimize_scalar(lambda u: rss(math.exp(u)), bounds=(lo, hi), method="bounded",
+                              options={"xatol": 1e-3})
+        if sol.fun < scores[k]:
+            return float(math.exp(sol.x))
+    return float(candidates[k])
 
 
 def _scan(pb: _Problem, s0, taus, hi: int, sub):

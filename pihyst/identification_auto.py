@@ -11,12 +11,21 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["CREEP_RULE", "SKIP_RULE", "SKIP_TOLERANCE", "CreepPlan", "auto_skip", "creep_plan",
-           "excitation_period"]
+__all__ = [
+    "CREEP_RULE",
+    "SKIP_RULE",
+    "SKIP_TOLERANCE",
+    "CreepPlan",
+    "auto_skip",
+    "creep_plan",
+    "excitation_period",
+    "pick_tau",
+]
 
 #: Fraction of the input range within which the input counts as having reached its extremes.
 SKIP_TOLERANCE = 0.02
@@ -29,9 +38,23 @@ MIN_PERIODS = 10
 #: ... and when the creep time constant is at least this many periods (else it is a phase term).
 MIN_TAU_PERIODS = 5
 
+#: Grid points per octave of the creep time constants tried.
+PER_OCTAVE = 8
+#: A longer time constant is preferred while its training residual sum of squares is within this
+#: fraction of the smallest.
+TAU_TOLERANCE = 0.05
+
 CREEP_RULE = (f"auto: one creep operator when the training window spans >= {MIN_PERIODS} excitation "
-              "periods, with its time constant tau = the time from the record's start to the end of "
-              f"training (>= {MIN_TAU_PERIODS} periods); its weight is solved with the play weights")
+              f"periods; tau from a log grid over [{MIN_TAU_PERIODS} periods, time to the end of "
+              f"training]: the longest whose eq. 10 training residual is within "
+              f"{100 * TAU_TOLERANCE:g} % of the smallest (Brent-refined when that is the smallest)")
+
+
+def pick_tau(taus, rss) -> int:
+    """Index of the longest time constant whose residual is within ``TAU_TOLERANCE`` of the best."""
+    best = min(rss)
+    ok = [i for i, v in enumerate(rss) if v <= (1.0 + TAU_TOLERANCE) * best]
+    return max(ok, key=lambda i: taus[i])
 
 
 def auto_skip(x: np.ndarray, tolerance: float = SKIP_TOLERANCE) -> int:
@@ -87,18 +110,20 @@ class CreepPlan:
 
 
 def creep_plan(period: float | None, train_span: float, train_end: float) -> CreepPlan:
-    """The creep operator for a training window of ``train_span`` seconds ending at ``train_end``.
+    """The creep time constants to try for a training window of ``train_span`` s ending at ``train_end``.
 
-    Creep is on when the training window spans at least ``MIN_PERIODS`` excitation periods.
-    Its time constant is ``train_end``, the time from the record's start (where the creep state
-    starts at 0) to the end of the training window. Creep after a step grows about as the
-    logarithm of time, which has no time scale of its own: the first-order operator that follows
-    it best around a time ``t`` has ``tau ~ t``. A shorter constant saturates within the window
-    and predicts no further drift; the training residual hardly tells them apart (on the NTU
-    P-885 record it differs by 1 % between 5 s and 20 s, slightly favouring 5 s, while the
-    hold-out error with 5 s is 40 % larger), so tau is not chosen by it, and never by the
-    hold-out. Time constants near the period would act as a phase term of the hysteresis
-    instead of creep: below ``MIN_TAU_PERIODS`` periods creep stays off.
+    Creep is on when the training window spans at least ``MIN_PERIODS`` excitation periods. The
+    candidates are ``PER_OCTAVE`` per octave from ``MIN_TAU_PERIODS`` periods (below that a
+    low-pass of the input acts as a phase term of the hysteresis, not creep) up to
+    ``train_end``, the time from the record's start (where the creep state starts at 0) to the
+    end of training. :func:`pick_tau` chooses among them by the training residual: creep after
+    power-up grows about as the logarithm of time, which has no time scale of its own, and the
+    training residual hardly tells such time constants apart (on the NTU P-885 record it
+    differs by 1 % between 5 s and 20 s, slightly favouring 5 s, while the hold-out error with
+    5 s is 40 % larger: a short constant saturates within the window and predicts no further
+    drift). So among the time constants that fit the training window about as well as the best
+    one, the slowest is kept; a creep with a time constant of its own (a clear minimum of the
+    residual) is found as that minimum. The hold-out never enters.
     """
     if period is None:
         return CreepPlan((), "off: the input has no clear excitation period")
@@ -106,9 +131,14 @@ def creep_plan(period: float | None, train_span: float, train_end: float) -> Cre
     if n_periods < MIN_PERIODS:
         return CreepPlan((), f"off: the training window spans {n_periods:.3g} excitation periods "
                              f"(< {MIN_PERIODS})")
-    if train_end < MIN_TAU_PERIODS * period:
-        return CreepPlan((), f"off: a time constant of {train_end:.3g} s would be under "
+    lo, hi = MIN_TAU_PERIODS * period, train_end
+    if hi < lo:
+        return CreepPlan((), f"off: the time to the end of training, {train_end:.3g} s, is under "
                              f"{MIN_TAU_PERIODS} excitation periods")
-    return CreepPlan((float(train_end),), f"auto, on: the training window spans {n_periods:.3g} "
-                                          f"excitation periods (period {period:.4g} s); tau = time "
-                                          "to the end of training")
+    n = max(1, math.floor(PER_OCTAVE * math.log2(hi / lo) + 1e-9) + 1)
+    taus = tuple(float(lo * 2 ** (i / PER_OCTAVE)) for i in range(n))
+    if taus[-1] < hi * (1 - 1e-9):
+        taus = (*taus, float(hi))
+    return CreepPlan(taus, f"auto, on: the training window spans {n_periods:.3g} excitation periods "
+                           f"(period {period:.4g} s); tau by the training residual, longest within "
+                           f"{100 * TAU_TOLERANCE:g} % of the best")

@@ -484,3 +484,27 @@ def test_c_export_refuses_forced_inverses():
         export_c(bad)
     with pytest.raises(PihystError, match="forced"):
         export_c(bad.inverse(force=True))
+
+
+def test_fit_rate_estimates_a_fractional_delay_and_aligns_by_it():
+    m = realistic_model()
+    true_delay = 2.4 * m.dt
+    delayed_m = m.replace(delay=true_delay)
+    records = [(x, delayed_m(x)) for x in (triangle(v, amplitude=12.5) for v in RATES)]
+    seen = []
+    res = fit_rate(records, r=m.r, d=m.d, ws=m.ws, delay="auto", max_delay=10 * m.dt, skip=20,
+                   progress=lambda f, s: seen.append(f))
+    print(f"\nfit_rate delay {res.delay * 1e3:.4f} ms (true {true_delay * 1e3:.4f} ms) "
+          f"+- {res.delay_uncertainty * 1e3:.2g} ms")
+    # The per-record fits hold the slopes constant where the truth's rate dips at the reversals,
+    # which biases the estimate by about a tenth of a sample.
+    assert abs(res.delay - true_delay) < 0.25 * m.dt
+    assert res.model.delay == res.delay and res.lag == round(res.delay / m.dt) and res.delay_method == "auto"
+    np.testing.assert_allclose(res.intercepts, m.W_hat, rtol=0, atol=0.02 * np.max(m.W_hat))
+    assert seen == sorted(seen) and seen[-1] == 1.0
+    assert "delay" in res.report() and res.summary()["delay"] == res.delay
+    # A given delay is used as is; lag is its alias in samples.
+    given = fit_rate(records, r=m.r, d=m.d, ws=m.ws, delay=true_delay, skip=20)
+    assert given.delay == true_delay and given.delay_method == "given"
+    assert np.all(given.line_rmse <= res.line_rmse * 1.5)
+    assert fit_rate(records, r=m.r, d=m.d, ws=m.ws, lag=2, skip=20).delay == 2 * m.dt
