@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 import pihyst
+from pihyst.creep import Creep
 from pihyst.errors import DataError, PihystError
 
 from .conftest import random_input
@@ -67,7 +68,7 @@ def test_lag_is_found_automatically():
     z = truth(x)
     lag = 7
     z_lagged = np.concatenate([np.full(lag, z[0]), z[:-lag]])
-    res = pihyst.fit(x, z_lagged, lag="auto", max_lag=15, n_play=6, refine=False)
+    res = pihyst.fit(x, z_lagged, lag="auto", max_lag=15, n_play=6, refine=False, skip=0)
     assert res.lag == lag
 
 
@@ -76,7 +77,7 @@ def test_offset_skip_and_holdout():
     x = _excitation(6000)
     z = truth(x) + 40.0  # a sensor offset
     z[:300] += np.linspace(3, 0, 300)  # a start-up transient
-    res = pihyst.fit(x, z, skip=300, train_fraction=0.5, n_play=6)
+    res = pihyst.fit(x, z, skip=300, train_fraction=0.5, n_play=6, delay=None)
     assert res.train.start == 300 and res.holdout.stop == 6000
     assert res.holdout_rmse is not None and res.holdout_rmse_pct < 0.5
     assert res.holdout_residuals.size == res.holdout.stop - res.holdout.start
@@ -101,10 +102,18 @@ def test_bipolar_input_uses_an_input_offset():
         ({"x": [0.0, np.nan] * 100, "z": [0.0, 1.0] * 100}, DataError, "non-finite"),
         ({"x": np.zeros(10), "z": np.zeros(11)}, DataError, "same length"),
         ({"x": np.zeros(400), "z": np.zeros(400)}, DataError, "constant"),
-        ({"x": np.arange(20.0), "z": np.arange(20.0)}, DataError, "only 20 samples"),
+        ({"x": np.arange(20.0), "z": np.arange(20.0), "skip": 0}, DataError, "only 20 samples"),
         ({"mode": "fast"}, PihystError, "mode"),
         ({"lag": -1}, PihystError, "lag"),
         ({"skip": 1.5}, PihystError, "skip"),
+        ({"skip": "later"}, PihystError, "skip"),
+        ({"delay": -0.1}, PihystError, "delay"),
+        ({"delay": "soon"}, PihystError, "delay"),
+        ({"delay": 0.01, "lag": 3}, PihystError, "not both"),
+        ({"max_lag": 3, "max_delay": 0.01}, PihystError, "not both"),
+        ({"creep": [0.0]}, PihystError, "creep"),
+        ({"creep": "always"}, PihystError, "creep"),
+        ({"progress": 3}, PihystError, "progress"),
         ({"train_fraction": 0}, PihystError, "train_fraction"),
         ({"n_play": 0}, PihystError, "n_play"),
     ],
@@ -125,12 +134,12 @@ def test_initial_state_is_told_apart_by_the_start_up(kind):
     x = 6 - 5 * np.cos(2 * np.pi * 4 * np.minimum(t, 3.0))  # starts at 1, covers [1, 11]
     x[:200] = np.linspace(0, 1, 200)  # a ramp from rest
     z = truth(x)
-    res = pihyst.fit(x, z, skip=400, n_play=6, n_deadzone=3, refine=False)
+    res = pihyst.fit(x, z, skip=400, n_play=6, n_deadzone=3, refine=False, delay=None)
     expect = np.zeros(6) if kind == "zero" else res.model.r
     assert np.array_equal(res.model.y0, expect)
     assert res.initial_state == kind and res.summary()["initial_state"] == kind
     assert np.max(np.abs(res.residuals[:400])) < 0.5 * np.max(np.abs(
-        pihyst.fit(x, z, skip=400, n_play=6, n_deadzone=3, refine=False,
+        pihyst.fit(x, z, skip=400, n_play=6, n_deadzone=3, refine=False, delay=None,
                    y0="loop-bottom" if kind == "zero" else "zero").residuals[:400]))
 
 
@@ -138,3 +147,105 @@ def test_bad_initial_state_name():
     x = random_input(np.random.default_rng(0), 500)
     with pytest.raises(PihystError, match="`y0` must be one of"):
         pihyst.fit(x, x, y0="virgin")
+
+
+# -- delay, creep, skip, solver report, progress ------------------------------------------------
+def _sine_record(n, dt, *, delay=0.0, creep=None, seed=0, noise=0.0, hz=2.0):
+    truth = _truth().replace(dt=dt, delay=delay, creep=creep)
+    t = np.arange(n) * dt
+    x = 6 - 6 * np.cos(2 * np.pi * hz * t) * (0.7 + 0.3 * np.sin(2 * np.pi * 0.13 * t))
+    z = truth(x) + np.random.default_rng(seed).normal(0, noise, n)
+    return truth, x, z
+
+
+def test_creep_none_and_integer_delay_give_the_lag_fit_bit_for_bit():
+    truth, x, z = _sine_record(5000, 1e-3)
+    z = np.concatenate([np.full(3, z[0]), z[:-3]])
+    kw = dict(n_play=6, n_deadzone=3, skip=100, train_fraction=0.6, refine=False)
+    by_lag = pihyst.fit(x, z, lag=3, creep=None, **kw)
+    by_delay = pihyst.fit(x, z, delay=3e-3, creep=None, **kw)
+    for a, b in ((by_lag.model.w, by_delay.model.w), (by_lag.model.ws, by_delay.model.ws),
+                 (by_lag.model.d, by_delay.model.d), (by_lag.fitted, by_delay.fitted)):
+        assert np.array_equal(a, b)
+    assert by_lag.model.z_offset == by_delay.model.z_offset and by_delay.lag == 3
+    # ... and the pre-delay identification: the model on the record cut by the lag, no creep.
+    cut = pihyst.fit(x[:-3], z[3:], delay=None, creep=None, **kw)
+    assert np.array_equal(cut.model.w, by_lag.model.w) and np.array_equal(cut.model.ws, by_lag.model.ws)
+    assert np.array_equal(cut.fitted, by_lag.fitted) and by_lag.creep is None
+    assert by_lag.model.delay == 3e-3 and by_lag.model.creep is None
+
+
+def test_fractional_delay_is_recovered():
+    # The truth's structure (thresholds), so that the plays cannot take a small delay for a
+    # little more loop width; 10 Hz, so that 0.37 ms is a visible phase.
+    truth, x, z = _sine_record(6000, 1e-3, delay=0.37e-3, noise=0.002, hz=10.0)
+    d_inv, _ = pihyst.model.invert_saturation(truth.d, truth.ws)
+    res = pihyst.fit(x, z, r=truth.r, d=d_inv, n_play=6, n_deadzone=3, creep=None, max_lag=10,
+                     z_offset=0.0)
+    print(f"\nfractional delay: {res.delay * 1e3:.4f} ms +- {res.delay_uncertainty * 1e3:.2g} ms "
+          f"(true 0.37 ms, {res.delay_evaluations} candidates)")
+    assert abs(res.delay - 0.37e-3) < 0.05e-3
+    assert 0 < res.delay_uncertainty < 0.05e-3 and res.delay_method == "auto"
+    assert res.model.delay == res.delay and res.lag == 0
+    assert "0.37" in res.report() or "0.36" in res.report() or "0.38" in res.report()
+
+
+def test_creep_weight_and_time_constant_are_recovered():
+    dt = 5e-3
+    true = Creep(tau=[8.0], w=[0.25])
+    truth, x, z = _sine_record(12000, dt, creep=true, noise=0.001)
+    # The truth's structure: with other thresholds the residual would not single out tau.
+    d_inv, _ = pihyst.model.invert_saturation(truth.d, truth.ws)
+    exact = dict(r=truth.r, d=d_inv, z_offset=0.0)
+    res = pihyst.fit(x, z, n_play=6, n_deadzone=3, dt=dt, delay=None, train_fraction=0.5, **exact)
+    print(f"\ncreep: tau {res.creep.tau[0]:.3f} s (true 8), weight {res.creep.w[0]:.4f} (true 0.25); "
+          f"{res.creep_rule}")
+    assert res.creep.size == 1 and abs(res.creep.tau[0] - 8.0) < 0.2 * 8.0
+    assert abs(res.creep.w[0] - 0.25) < 0.02 * 0.25
+    assert res.creep_rule.startswith("auto, on")
+    # A given time constant is used as is; creep=None fits none.
+    given = pihyst.fit(x, z, n_play=6, n_deadzone=3, dt=dt, delay=None, creep=[8.0], train_fraction=0.5,
+                       **exact)
+    assert given.creep.tau.tolist() == [8.0] and abs(given.creep.w[0] - 0.25) < 0.02 * 0.25
+    assert given.holdout_rmse < 0.01
+    none = pihyst.fit(x, z, n_play=6, n_deadzone=3, dt=dt, delay=None, creep=None, train_fraction=0.5,
+                      **exact)
+    assert none.creep is None and none.holdout_rmse > 3 * given.holdout_rmse
+    # A short training window turns creep off, saying why.
+    short = pihyst.fit(x, z, n_play=6, n_deadzone=3, dt=dt, delay=None, train_samples=800)
+    assert short.creep is None and "periods" in short.creep_rule
+
+
+def test_auto_skip_waits_for_both_extremes():
+    from pihyst.identification_auto import auto_skip
+
+    truth, x, z = _sine_record(4000, 1e-3)
+    x = x.copy()
+    x[:300] = np.linspace(x[300], x[300], 300)  # held before the excitation starts
+    z = truth(x) + np.concatenate([np.linspace(2.0, 0.0, 300), np.zeros(3700)])  # a transient
+    k = auto_skip(x)
+    lo, hi = x.min(), x.max()
+    tol = 0.02 * (hi - lo)
+    assert np.all(x[:k - 1] < hi - tol) or np.all(x[:k - 1] > lo + tol)
+    assert x[k - 1] >= hi - tol or x[k - 1] <= lo + tol
+    res = pihyst.fit(x, z, n_play=6, n_deadzone=3, delay=None, creep=None)
+    assert res.skip == k > 300 and res.skip_rule.startswith("auto")
+    assert res.train.start == k and "auto: until the input" in res.report()
+    assert pihyst.fit(x, z, n_play=6, n_deadzone=3, delay=None, creep=None, skip=10).skip_rule == "given"
+
+
+def test_progress_is_monotone_and_ends_at_one_and_the_solver_is_reported():
+    truth, x, z = _sine_record(4000, 1e-3, delay=2e-3, noise=0.002)
+    seen = []
+    res = pihyst.fit(x, z, n_play=6, n_deadzone=3, max_lag=8, progress=lambda f, s: seen.append((f, s)))
+    fractions = [f for f, _ in seen]
+    assert fractions == sorted(fractions) and fractions[-1] == 1.0 and seen[-1][1] == "done"
+    assert {"delay scan", "linear stage", "refinement"} <= {s for _, s in seen}
+    assert res.refined and res.solver_status in (1, 2, 3, 4) and res.solver_evaluations > 0
+    assert res.solver_message and "refinement: status" in res.report()
+    s = res.summary()
+    for key in ("delay", "delay_uncertainty", "skip_rule", "creep_tau", "creep_w", "solver_status",
+                "solver_message", "solver_evaluations", "lag_samples", "train_rmse_pct"):
+        assert key in s
+    lin = pihyst.fit(x, z, n_play=6, n_deadzone=3, max_lag=8, refine=False)
+    assert lin.solver_status is None and lin.solver_message == "not refined"
