@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import pihyst
+from pihyst import datasets
 from pihyst.data import load_record
 
 DATA = Path(__file__).resolve().parent.parent / "static" / "data"
@@ -46,3 +47,23 @@ def test_ntu_lag_is_small_and_positive():
     rec, opts = _ntu()
     res = pihyst.fit(rec.x, rec.z, n_play=10, n_deadzone=1, refine=False, **opts)
     assert 1 <= res.lag <= 6
+
+
+def test_default_fits_meet_the_bars():
+    """Only the options a user gives (`pihyst fit ... --train-seconds`); the defaults do the rest."""
+    ntu = datasets.load("ntu-p885")
+    res = pihyst.fit(ntu.x, ntu.z, dt=ntu.dt, train_samples=round(20 / ntu.dt))
+    print(f"\nNTU default fit: train {res.train_rmse_pct:.3f} %, hold-out {res.holdout_rmse_pct:.3f} % "
+          f"({res.holdout_rmse:.4g} um), delay {res.delay * 1e3:.3f} +- {res.delay_uncertainty * 1e3:.2g} ms, "
+          f"skip {res.skip}, creep {res.creep.tau.tolist() if res.creep else None} "
+          f"{res.creep.w.tolist() if res.creep else ''}")
+    assert res.holdout_rmse_pct <= 0.30
+    assert res.skip == 142 and res.creep is not None and 10e-3 <= res.delay <= 30e-3
+    smart = load_record(DATA / "smarthysteresis_150v_1hz.csv", input_col=4, output_col=3, dt=0.0002)
+    res = pihyst.fit(smart.x, smart.z, dt=smart.dt, skip=round(4 / smart.dt),
+                     train_samples=round(3 / smart.dt))
+    print(f"SmartHysteresis default fit: train {res.train_rmse_pct:.3f} %, hold-out "
+          f"{res.holdout_rmse_pct:.3f} %, delay {res.delay * 1e3:.3f} +- {res.delay_uncertainty * 1e3:.2g} ms, "
+          f"creep {res.creep}")
+    assert res.holdout_rmse_pct <= 0.14
+    assert 40 <= res.delay / smart.dt <= 60 and res.creep is None
