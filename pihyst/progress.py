@@ -78,7 +78,8 @@ class Progress:
 
 
 @contextmanager
-def tqdm_bar(description: str, *, file=None, delay: float = 1.0, disable: bool | None = None):
+def tqdm_bar(description: str, *, file=None, delay: float = 1.0, disable: bool | None = None,
+             mininterval: float = 0.1):
     """A tqdm bar (on stderr) driven by a :data:`Callback`; yields the callback.
 
     The bar appears only once the work has run for ``delay`` seconds and, with ``disable=None``,
@@ -89,7 +90,7 @@ def tqdm_bar(description: str, *, file=None, delay: float = 1.0, disable: bool |
     from tqdm import tqdm
 
     bar = tqdm(total=1000, desc=description, file=file or sys.stderr, delay=delay, disable=disable,
-               leave=False, bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed}")
+               leave=False, mininterval=mininterval, bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed}")
 
     def callback(fraction: float, stage: str) -> None:
         bar.set_description_str(f"{description}: {stage}", refresh=False)

@@ -159,7 +159,7 @@ def _sine_record(n, dt, *, delay=0.0, creep=None, seed=0, noise=0.0, hz=2.0):
 
 
 def test_creep_none_and_integer_delay_give_the_lag_fit_bit_for_bit():
-    truth, x, z = _sine_record(5000, 1e-3)
+    _, x, z = _sine_record(5000, 1e-3)
     z = np.concatenate([np.full(3, z[0]), z[:-3]])
     kw = dict(n_play=6, n_deadzone=3, skip=100, train_fraction=0.6, refine=False)
     by_lag = pihyst.fit(x, z, lag=3, creep=None, **kw)
@@ -235,7 +235,7 @@ def test_auto_skip_waits_for_both_extremes():
 
 
 def test_progress_is_monotone_and_ends_at_one_and_the_solver_is_reported():
-    truth, x, z = _sine_record(4000, 1e-3, delay=2e-3, noise=0.002)
+    _, x, z = _sine_record(4000, 1e-3, delay=2e-3, noise=0.002)
     seen = []
     res = pihyst.fit(x, z, n_play=6, n_deadzone=3, max_lag=8, progress=lambda f, s: seen.append((f, s)))
     fractions = [f for f, _ in seen]

@@ -54,7 +54,8 @@ def test_default_fits_meet_the_bars():
     ntu = datasets.load("ntu-p885")
     res = pihyst.fit(ntu.x, ntu.z, dt=ntu.dt, train_samples=round(20 / ntu.dt))
     print(f"\nNTU default fit: train {res.train_rmse_pct:.3f} %, hold-out {res.holdout_rmse_pct:.3f} % "
-          f"({res.holdout_rmse:.4g} um), delay {res.delay * 1e3:.3f} +- {res.delay_uncertainty * 1e3:.2g} ms, "
+          f"({res.holdout_rmse:.4g} um), delay {res.delay * 1e3:.3f} "
+          f"+- {res.delay_uncertainty * 1e3:.2g} ms, "
           f"skip {res.skip}, creep {res.creep.tau.tolist() if res.creep else None} "
           f"{res.creep.w.tolist() if res.creep else ''}")
     assert res.holdout_rmse_pct <= 0.30
@@ -63,7 +64,8 @@ def test_default_fits_meet_the_bars():
     res = pihyst.fit(smart.x, smart.z, dt=smart.dt, skip=round(4 / smart.dt),
                      train_samples=round(3 / smart.dt))
     print(f"SmartHysteresis default fit: train {res.train_rmse_pct:.3f} %, hold-out "
-          f"{res.holdout_rmse_pct:.3f} %, delay {res.delay * 1e3:.3f} +- {res.delay_uncertainty * 1e3:.2g} ms, "
+          f"{res.holdout_rmse_pct:.3f} %, delay {res.delay * 1e3:.3f} "
+          f"+- {res.delay_uncertainty * 1e3:.2g} ms, "
           f"creep {res.creep}")
     assert res.holdout_rmse_pct <= 0.14
     assert 40 <= res.delay / smart.dt <= 60 and res.creep is None
