@@ -154,6 +154,9 @@ def _identify(ctx: Context):
         spacing=ident.spacing,
         y0=ident.initial_state,
         dt=dt,
+        # The chapter's identification: no delay or creep terms (fit's defaults now estimate them).
+        delay=None,
+        creep=None,
     )
 
 
