@@ -44,9 +44,6 @@ INITIAL_STATES = ("auto", "zero", "loop-bottom")
 DEFAULT_MAX_LAG = 50
 DEFAULT_MAX_DELAY_S = 0.05
 
-_MODEL_HAS_DELAY = "delay" in ModifiedPI.__dataclass_fields__
-_MODEL_HAS_CREEP = "creep" in ModifiedPI.__dataclass_fields__
-
 
 def _check_record(x, z) -> tuple[np.ndarray, np.ndarray]:
     x = np.asarray(x, dtype=float)
@@ -362,7 +359,7 @@ def fit(
             w, wc, ws, z_off = sol.w, sol.wc, sol.ws, sol.z_offset
     creep_obj = Creep(tau=list(taus), w=wc) if taus else None
     model = _model(r, w, s0, dd, ws, dt, x_off, z_off, input_unit, output_unit, D, creep_obj)
-    fitted = _fitted(model, b, w, wc, dd, ws, z_off, x)
+    fitted = model(x)
     prog.done()
     e = fitted[L:] - z[L:]
     tr = _stats(e[train])
@@ -451,25 +448,8 @@ def _refine(pb: _Problem, b: fs.Bank, rows: slice, xrows: slice, w, wc, d, ws, z
 
 
 def _model(r, w, y0, d, ws, dt, x_off, z_off, input_unit, output_unit, delay, creep) -> ModifiedPI:
-    extra = {}
-    if _MODEL_HAS_DELAY and delay:
-        extra["delay"] = float(delay)
-    if _MODEL_HAS_CREEP and creep is not None:
-        extra["creep"] = creep
     return ModifiedPI(r=r, w=w, y0=y0, d=d, ws=ws, dt=dt, x_offset=x_off, z_offset=z_off,
-                      input_unit=input_unit, output_unit=output_unit, **extra)
-
-
-def _fitted(model, b, w, wc, d, ws, z_off, x) -> np.ndarray:
-    """The model's output over the whole record (from the model itself when it carries the delay
-    and creep, else from the regressors)."""
-    if (_MODEL_HAS_DELAY or not model_delay_needed(b, x)) and (_MODEL_HAS_CREEP or b.C.shape[1] == 0):
-        return model(x)
-    return fs.predict(b.H, b.C, w, wc, d, ws, z_off)
-
-
-def model_delay_needed(b: fs.Bank, x) -> bool:
-    return not np.array_equal(b.xd, x)
+                      input_unit=input_unit, output_unit=output_unit, delay=float(delay), creep=creep)
 
 
 def _stats(e: np.ndarray) -> tuple[float, float]:
