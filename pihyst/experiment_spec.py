@@ -16,7 +16,7 @@ from typing import Any
 from . import controllers as _ctl
 from .actuator import ActuatorParams
 from .errors import ExperimentError, PihystError
-from .signals import SIGNALS, Sine, signal_from_dict, signal_to_dict
+from .signals import SIGNALS, InnerLoops, Sine, signal_from_dict, signal_to_dict
 from .validate import integer, number
 
 __all__ = [
@@ -34,6 +34,31 @@ KINDS = ("tracking", "identification", "rate-identification")
 _finite = functools.partial(number, error=ExperimentError)
 
 
+def _check_delay(value):
+    """``None`` (no delay, the chapter's model), ``"auto"`` (estimated from the record) or seconds."""
+    if value is None or value == "auto":
+        return value
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ExperimentError(f'`delay` must be None, "auto" or seconds >= 0; got {value!r}')
+    return _finite("delay", value, nonneg=True)
+
+
+def _check_flag(name: str, value) -> bool:
+    if not isinstance(value, bool):
+        raise ExperimentError(f"`{name}` must be true or false; got {value!r}")
+    return value
+
+
+def inner_loop_signals(major_hz: float, pp_um: float, mean_um: float, *, major_cycles: int,
+                       duration_s: float) -> tuple[InnerLoops, InnerLoops]:
+    """The two inner-loop records (entered from above and from below) of an identification."""
+    return tuple(
+        InnerLoops(entry, major_hz=major_hz, pp_um=pp_um, mean_um=mean_um, major_cycles=major_cycles,
+                   duration_s=duration_s)
+        for entry in ("above", "below")
+    )
+
+
 @dataclass(frozen=True)
 class IdentificationSpec:
     """How the rate-independent model is identified (chapter section 5: 10 Hz, 12.5 um p-p).
@@ -42,6 +67,12 @@ class IdentificationSpec:
     ``duration_s`` are fitted by :func:`pihyst.fit` with ``x_um = volts * nominal gain``.
     The default amplitude has a 4 % margin over the 12.5 um p-p that is tracked.
     ``initial_state`` is :func:`pihyst.fit`'s ``y0`` (``"auto"``, ``"zero"``, ``"loop-bottom"``).
+
+    ``inner_loops=True`` appends two :class:`~pihyst.signals.InnerLoops` segments of
+    ``duration_s`` each to the record (one major cycle, then a multi-sine entered from above,
+    and the same entered from below), so the fit also sees small loops inside the major one.
+    ``delay`` is :func:`pihyst.fit`'s: ``None`` (default, the chapter's pure hysteresis model),
+    ``"auto"`` (the loop delay estimated from this record) or seconds.
     """
 
     signal: Any = field(default_factory=lambda: Sine(10.0, pp_um=13.0))
@@ -52,12 +83,31 @@ class IdentificationSpec:
     duration_s: float = 2.0
     lead_in_s: float = 1.0
     initial_state: str = "auto"
+    inner_loops: bool = False
+    delay: Any = None
 
     def __post_init__(self) -> None:
         if getattr(self.signal, "kind", None) not in SIGNALS:
             raise ExperimentError(f"unknown identification signal {self.signal!r}")
         _finite("duration_s", self.duration_s, positive=True)
         _finite("lead_in_s", self.lead_in_s, nonneg=True)
+        _check_flag("inner_loops", self.inner_loops)
+        object.__setattr__(self, "delay", _check_delay(self.delay))
+
+    def inner_loop_signals(self) -> tuple:
+        """The :class:`~pihyst.signals.InnerLoops` segments appended to the record (empty unless
+        ``inner_loops``), on the major loop of ``signal`` (its frequency, p-p and mean)."""
+        if not self.inner_loops:
+            return ()
+        s = self.signal
+        return inner_loop_signals(
+            float(getattr(s, "frequency_hz", 10.0)), float(getattr(s, "pp_um", 13.0)),
+            float(getattr(s, "mean_um", 7.5)), major_cycles=1, duration_s=self.duration_s,
+        )
+
+    def replace(self, **changes) -> IdentificationSpec:
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict:
         """Plain JSON-able description (the signal as :func:`~pihyst.signals.signal_to_dict`)."""
@@ -84,6 +134,12 @@ class RateIdentificationSpec:
     (:class:`pihyst.controllers.RateDependent`): ``"predicted"`` (default), the rate of a
     first desired-rate pass's command, estimates the input rate that eq. 16 and the
     identification use; ``"desired"`` is the desired trajectory's rate.
+    ``inner_loops=True`` adds two records of inner loops entered from above and below
+    (:class:`~pihyst.signals.InnerLoops` on a 10 Hz major loop of ``pp_um``, the same lead-in,
+    ``inner_loop_s`` after it); the joint fit uses every sample's own rate, so they are
+    ordinary data for it; the per-rate lines of Fig. 11 do not include them. It needs
+    ``method="joint"``. ``delay`` is :func:`pihyst.rate.fit_rate`'s (``None``: none, the
+    chapter's model; ``"auto"``: estimated from the records; or seconds).
     """
 
     rates_um_s: tuple[float, ...] = (25.0, 100.0, 200.0, 300.0, 400.0, 500.0, 600.0, 750.0)
@@ -93,6 +149,9 @@ class RateIdentificationSpec:
     lead_in_periods: int = 1
     method: str = "joint"
     inverse_rate: str = "predicted"
+    inner_loops: bool = False
+    inner_loop_s: float = 2.0
+    delay: Any = None
 
     def __post_init__(self) -> None:
         rates = tuple(float(v) for v in self.rates_um_s)
@@ -109,6 +168,17 @@ class RateIdentificationSpec:
             raise ExperimentError(
                 f"`inverse_rate` must be one of {_ctl.INVERSE_RATES}; got {self.inverse_rate!r}"
             )
+        _check_flag("inner_loops", self.inner_loops)
+        _finite("inner_loop_s", self.inner_loop_s, positive=True)
+        if self.inner_loops and self.method != "joint":
+            raise ExperimentError(
+                '`inner_loops` needs method="joint": the per-rate lines need constant-rate records'
+            )
+        object.__setattr__(self, "delay", _check_delay(self.delay))
+
+    def replace(self, **changes) -> RateIdentificationSpec:
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict:
         """Plain JSON-able description."""
@@ -141,7 +211,11 @@ class ExperimentSpec:
     actuator : ActuatorParams
         The simulated bench.
     identification, rate_identification : IdentificationSpec, RateIdentificationSpec
-        How the models the controllers need are identified (on the same bench).
+        How the models the chapter's controllers need are identified (on the same bench).
+    delay_identification, delay_rate_identification : IdentificationSpec, RateIdentificationSpec
+        How the models of the delay-aware controllers (``... + delay``) are identified: by
+        default the same records plus inner loops (``inner_loops=True``), the loop delay
+        estimated from them (``delay="auto"``).
     description : str
         One line for listings.
     """
@@ -160,6 +234,12 @@ class ExperimentSpec:
     identification: IdentificationSpec = field(default_factory=IdentificationSpec)
     rate_identification: RateIdentificationSpec = field(default_factory=RateIdentificationSpec)
     description: str = ""
+    delay_identification: IdentificationSpec = field(
+        default_factory=lambda: IdentificationSpec(inner_loops=True, delay="auto")
+    )
+    delay_rate_identification: RateIdentificationSpec = field(
+        default_factory=lambda: RateIdentificationSpec(inner_loops=True, delay="auto")
+    )
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -209,8 +289,13 @@ class ExperimentSpec:
             "actuator": self.actuator.to_dict(),
             "identification": self.identification.to_dict(),
             "rate_identification": self.rate_identification.to_dict(),
+            "delay_identification": self.delay_identification.to_dict(),
+            "delay_rate_identification": self.delay_rate_identification.to_dict(),
         }
 
+
+#: Fields a document may leave out (older files): the defaults apply.
+_OPTIONAL_FIELDS = ("description", "delay_identification", "delay_rate_identification")
 
 _TOP_FIELDS = (
     "name", "kind", "signals", "controllers", "protocols", "repeats", "seed", "duration_s",
@@ -275,19 +360,23 @@ def spec_from_dict(doc: dict) -> ExperimentSpec:
     missing = [k for k in _TOP_FIELDS if k not in doc]
     if missing:
         raise ExperimentError(f"the experiment specification misses field(s) {missing}")
-    unknown = sorted(set(doc) - {*_TOP_FIELDS, "format", "version", "description"})
+    unknown = sorted(set(doc) - {*_TOP_FIELDS, *_OPTIONAL_FIELDS, "format", "version"})
     if unknown:
         raise ExperimentError(f"unknown field(s) {unknown} in the experiment specification")
     act = {
         k: tuple(v) if isinstance(v, list) else v
         for k, v in _section(doc, "actuator", ActuatorParams).items()
     }
-    ident = _section(doc, "identification", IdentificationSpec)
-    if "signal" in ident:
-        ident["signal"] = _build("identification.signal", lambda: signal_from_dict(ident["signal"]))
-    rate = _section(doc, "rate_identification", RateIdentificationSpec)
-    if "rates_um_s" in rate:
-        rate["rates_um_s"] = _sequence(rate, "rates_um_s")
+    extra = {
+        key: _build(key, lambda key=key, cls=cls: cls(**reader(doc, key)))
+        for key, cls, reader in (
+            ("delay_identification", IdentificationSpec, _identification_fields),
+            ("delay_rate_identification", RateIdentificationSpec, _rate_fields),
+        )
+        if key in doc
+    }
+    ident = _identification_fields(doc, "identification")
+    rate = _rate_fields(doc, "rate_identification")
     signals = tuple(
         _build(f"signals[{i}]", lambda s=s: signal_from_dict(s))
         for i, s in enumerate(_sequence(doc, "signals"))
@@ -307,4 +396,19 @@ def spec_from_dict(doc: dict) -> ExperimentSpec:
         actuator=_build("actuator", lambda: ActuatorParams(**act)),
         identification=_build("identification", lambda: IdentificationSpec(**ident)),
         rate_identification=_build("rate_identification", lambda: RateIdentificationSpec(**rate)),
+        **extra,
     )
+
+
+def _identification_fields(doc: dict, key: str) -> dict:
+    ident = _section(doc, key, IdentificationSpec)
+    if "signal" in ident:
+        ident["signal"] = _build(f"{key}.signal", lambda: signal_from_dict(ident["signal"]))
+    return ident
+
+
+def _rate_fields(doc: dict, key: str) -> dict:
+    rate = _section(doc, key, RateIdentificationSpec)
+    if "rates_um_s" in rate:
+        rate["rates_um_s"] = _sequence(rate, "rates_um_s")
+    return rate

@@ -37,6 +37,7 @@ from .actuator import Actuator
 from .chapter_tables import comparison
 from .errors import ExperimentCancelled, ExperimentError
 from .experiment_spec import ExperimentSpec
+from .experiment_spec import inner_loop_signals
 from .signals import Triangle, build_trajectory
 
 __all__ = [
@@ -44,14 +45,21 @@ __all__ = [
     "Cancelled",
     "Context",
     "ControllerEntry",
+    "REQUIREMENTS",
     "ExperimentResult",
     "aggregate",
     "condition_columns",
+    "delay_summary",
+    "identification_trajectory",
     "rate_records",
     "run",
 ]
 
 FIGURE_COLUMNS = ("rmse_um", "rmse_um_std", "max_error_um", "max_error_um_std")
+
+
+#: What a controller factory can ask the context for (each identified on first use).
+REQUIREMENTS = ("model", "rate_model", "delay_model", "delay_rate_model")
 
 
 @dataclass(frozen=True)
@@ -63,7 +71,9 @@ class ControllerEntry:
     factory : callable
         ``factory(context) -> Controller``; ``context`` is a :class:`Context`.
     requires : tuple of str
-        Which of ``"model"`` and ``"rate_model"`` the factory uses (for progress planning).
+        Which of :data:`REQUIREMENTS` the factory uses (for progress planning): ``"model"``,
+        ``"rate_model"`` (the chapter's identification), ``"delay_model"``,
+        ``"delay_rate_model"`` (the delay-aware identification).
     """
 
     factory: Callable[[Any], Any]
@@ -71,9 +81,9 @@ class ControllerEntry:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "requires", tuple(self.requires))
-        bad = [r for r in self.requires if r not in ("model", "rate_model")]
+        bad = [r for r in self.requires if r not in REQUIREMENTS]
         if bad:
-            raise ExperimentError(f"`requires` may name 'model' and 'rate_model'; got {bad}")
+            raise ExperimentError(f"`requires` may name {', '.join(map(repr, REQUIREMENTS))}; got {bad}")
 
 
 def _seed(root: int, *path: int) -> int:
@@ -93,7 +103,14 @@ class Cancelled:
 
 
 class Context:
-    """What controller factories see: the bench, and the models identified on it (lazily)."""
+    """What controller factories see: the bench, and the models identified on it (lazily).
+
+    ``fit``/``model`` and ``rate_fit``/``rate_model`` follow ``spec.identification`` and
+    ``spec.rate_identification`` (the chapter's); ``delay_fit``/``delay_model`` and
+    ``delay_rate_fit``/``delay_rate_model`` follow ``spec.delay_identification`` and
+    ``spec.delay_rate_identification``. A record both identifications share (same command,
+    same seed) is measured once.
+    """
 
     def __init__(self, spec: ExperimentSpec, cancel: Cancelled, step: Callable[[], None] | None = None):
         self.spec = spec
@@ -101,18 +118,31 @@ class Context:
         self.gain_um_per_v = self.actuator.nominal_gain_um_per_v
         self._cancel = cancel
         self._step = step or (lambda: None)
-        self._fit = None
-        self._rate = None
+        self._fits: dict[str, Any] = {}
+        self._measured: dict[tuple, np.ndarray] = {}
         self.records: dict[str, Any] = {}
+
+    def measure(self, volts: np.ndarray, seed: int) -> np.ndarray:
+        """The bench's displacement (um) for a command (V) and noise seed (cached)."""
+        key = (seed, volts.size, hash(volts.tobytes()))
+        if key not in self._measured:
+            self._measured[key] = self.actuator.run(volts, seed=seed).displacement_um
+        return self._measured[key]
+
+    def _get(self, name: str, identify: Callable[[], Any]):
+        if name not in self._fits:
+            self._cancel.check()
+            self._fits[name] = identify()
+        return self._fits[name]
+
+    def identified(self, name: str) -> bool:
+        """Whether the fit ``name`` (``"fit"``, ``"rate_fit"``, ``"delay_fit"``, ``"delay_rate_fit"``) ran."""
+        return name in self._fits
 
     @property
     def fit(self):
         """FitResult of the rate-independent identification (``spec.identification``)."""
-        if self._fit is None:
-            self._cancel.check()
-            self._fit = _identify(self)
-            self._step()
-        return self._fit
+        return self._get("fit", lambda: _identify(self, self.spec.identification, "identification"))
 
     @property
     def model(self):
@@ -122,31 +152,71 @@ class Context:
     @property
     def rate_fit(self):
         """Result of the rate identification (``spec.rate_identification``)."""
-        if self._rate is None:
-            self._rate = _identify_rate(self)
-        return self._rate
+        return self._get(
+            "rate_fit", lambda: _identify_rate(self, self.spec.rate_identification, self.model, "rate")
+        )
 
     @property
     def rate_model(self):
         """The identified rate-dependent model."""
         return self.rate_fit.model
 
+    @property
+    def delay_fit(self):
+        """FitResult of the delay-aware identification (``spec.delay_identification``)."""
+        return self._get(
+            "delay_fit", lambda: _identify(self, self.spec.delay_identification, "delay_identification")
+        )
 
-def _identify(ctx: Context):
+    @property
+    def delay_model(self):
+        """The delay-aware rate-independent model (its ``delay`` the estimate)."""
+        return self.delay_fit.model
+
+    @property
+    def delay_rate_fit(self):
+        """Result of the delay-aware rate identification (``spec.delay_rate_identification``),
+        on the delay-aware model's thresholds and saturation."""
+        return self._get(
+            "delay_rate_fit",
+            lambda: _identify_rate(self, self.spec.delay_rate_identification, self.delay_model, "delay_rate"),
+        )
+
+    @property
+    def delay_rate_model(self):
+        """The delay-aware rate-dependent model."""
+        return self.delay_rate_fit.model
+
+
+def identification_trajectory(ident, *, ramp_s: float, dt: float) -> tuple[np.ndarray, slice]:
+    """The desired trajectory (um) of an identification record and its fitted window.
+
+    The ramp, ``lead_in_s`` of ``ident.signal``, ``duration_s`` of it, then (``inner_loops``)
+    the two :class:`~pihyst.signals.InnerLoops` segments; the window runs to the end.
+    """
+    z, win = build_trajectory(
+        ident.signal, duration_s=ident.duration_s, lead_in_s=ident.lead_in_s, ramp_s=ramp_s, dt=dt
+    )
+    parts = [z[: win.stop]]
+    for seg in ident.inner_loop_signals():
+        parts.append(seg(np.arange(round(seg.length_s / dt)) * dt))
+    z = np.concatenate(parts)
+    return z, slice(win.start, z.size)
+
+
+def _identify(ctx: Context, ident, key: str):
     from .identification import fit
 
-    ident = ctx.spec.identification
     dt = ctx.spec.actuator.dt
-    z, win = build_trajectory(
-        ident.signal, duration_s=ident.duration_s, lead_in_s=ident.lead_in_s, ramp_s=ctx.spec.ramp_s, dt=dt
-    )
+    z, win = identification_trajectory(ident, ramp_s=ctx.spec.ramp_s, dt=dt)
     volts = z / ctx.gain_um_per_v
-    run = ctx.actuator.run(volts, seed=_seed(ctx.spec.seed, 1))
+    measured = ctx.measure(volts, _seed(ctx.spec.seed, 1))
     x_um = volts * ctx.gain_um_per_v
-    ctx.records["identification"] = (x_um, run.displacement_um, win)
-    return fit(
+    ctx.records[key] = (x_um, measured, win)
+    options = {} if ident.delay is None else {"delay": ident.delay}
+    result = fit(
         x_um[: win.stop],
-        run.displacement_um[: win.stop],
+        measured[: win.stop],
         skip=win.start,
         n_play=ident.n_play,
         n_deadzone=ident.n_deadzone,
@@ -154,53 +224,79 @@ def _identify(ctx: Context):
         spacing=ident.spacing,
         y0=ident.initial_state,
         dt=dt,
+        **options,
     )
+    ctx._step()
+    return result
 
 
-def rate_records(ctx: Context, cancel: Cancelled | None = None, step=None):
-    """Constant-rate (triangle) records at every rate of ``spec.rate_identification``.
+def _rate_signals(rid) -> list:
+    signals = [Triangle(rate, pp_um=rid.pp_um) for rate in rid.rates_um_s]
+    lead = rid.lead_in_periods * max(1.0 / s.frequency_hz for s in signals)
+    if rid.inner_loops:
+        # Major 10 Hz cycles fill the lead-in, so the inner loops start right after it.
+        cycles = math.ceil(lead * 10.0 - 1e-9)
+        signals += list(inner_loop_signals(10.0, rid.pp_um, 7.5, major_cycles=cycles, duration_s=rid.inner_loop_s))
+    return signals, lead
+
+
+def rate_records(ctx: Context, cancel: Cancelled | None = None, step=None, rid=None):
+    """Constant-rate (triangle) records at every rate of ``rid`` (default ``spec.rate_identification``),
+    then its inner-loop records if it asks for them.
 
     Every record has the same lead-in (the ramp, then ``lead_in_periods`` periods of the
     slowest triangle), so one ``skip`` serves them all. Returns a list of
-    ``(rate_um_s, x_um, z_um, scored slice)``.
+    ``(rate_um_s, x_um, z_um, scored slice)``; an inner-loop record's rate is its mean rate
+    over the scored window.
     """
-    rid = ctx.spec.rate_identification
+    rid = ctx.spec.rate_identification if rid is None else rid
     dt = ctx.spec.actuator.dt
-    signals = [Triangle(rate, pp_um=rid.pp_um) for rate in rid.rates_um_s]
-    lead = rid.lead_in_periods * max(1.0 / s.frequency_hz for s in signals)
+    signals, lead = _rate_signals(rid)
     out = []
     for i, sig in enumerate(signals):
         if cancel is not None:
             cancel.check()
-        period = 1.0 / sig.frequency_hz
-        duration = math.ceil(max(rid.periods * period, rid.min_duration_s) / period) * period
+        if isinstance(sig, Triangle):
+            period = 1.0 / sig.frequency_hz
+            duration = math.ceil(max(rid.periods * period, rid.min_duration_s) / period) * period
+        else:
+            duration = sig.length_s - lead
         z, win = build_trajectory(sig, duration_s=duration, lead_in_s=lead, ramp_s=ctx.spec.ramp_s, dt=dt)
         volts = z / ctx.gain_um_per_v
-        run = ctx.actuator.run(volts, seed=_seed(ctx.spec.seed, 2, i))
-        out.append((sig.rate_um_s, volts * ctx.gain_um_per_v, run.displacement_um, win))
+        measured = ctx.measure(volts, _seed(ctx.spec.seed, 2, i))
+        x = volts * ctx.gain_um_per_v
+        rate = sig.rate_um_s if isinstance(sig, Triangle) else float(np.mean(np.abs(np.diff(x[win]))) / dt)
+        out.append((rate, x, measured, win))
         if step is not None:
             step()
     return out
 
 
-def _identify_rate(ctx: Context):
+def _identify_rate(ctx: Context, rid, base, key: str):
     """Section 4.2: slopes per rate with the 10 Hz model's thresholds and saturation held
     fixed, then a straight line per slope (:func:`pihyst.rate.fit_rate`)."""
     from .rate import fit_rate
 
-    base = ctx.model
-    records = rate_records(ctx, ctx._cancel, ctx._step)
-    ctx.records["rate"] = records
+    records = rate_records(ctx, ctx._cancel, ctx._step, rid)
+    ctx.records[key] = records
     ctx._cancel.check()
+    options = {} if rid.delay is None else {"delay": rid.delay}
     result = fit_rate(
         [(x[: w.stop], z[: w.stop], rate) for rate, x, z, w in records],
         base=base,
         skip=records[0][3].start,
         dt=ctx.spec.actuator.dt,
-        method=ctx.spec.rate_identification.method,
+        method=rid.method,
+        **options,
     )
     ctx._step()
     return result
+
+
+def delay_summary(fit_result) -> dict:
+    """The loop delay a fit estimated (or was given), JSON-able: ``delay_s``, ``delay_std_s``,
+    ``rule`` (how it was chosen) and ``delay_samples``."""
+    return _delay_summary(fit_result)
 
 
 def _metrics(measured: np.ndarray, desired: np.ndarray) -> tuple[float, float]:
@@ -233,20 +329,31 @@ def aggregate(raw: pd.DataFrame, condition_columns: Sequence[str]) -> pd.DataFra
     return out.reset_index()
 
 
+def _rate_steps(rid) -> int:
+    return len(rid.rates_um_s) + 2 * bool(rid.inner_loops) + 1
+
+
 def _plan_steps(spec: ExperimentSpec, controllers: Mapping[str, ControllerEntry]) -> int:
     if spec.kind == "identification":
         return 1
-    n_rate = len(spec.rate_identification.rates_um_s) + 1
     if spec.kind == "rate-identification":
-        return n_rate + 1
+        return _rate_steps(spec.rate_identification) + 1
     needs: set[str] = set()
     for c in spec.controllers:
         needs.update(_controller_entry(controllers, c).requires)
-    return (
-        ("model" in needs)
-        + ("rate_model" in needs) * (n_rate + ("model" not in needs))
-        + len(spec.signals) * len(spec.controllers) * len(spec.protocols) * spec.repeats
-    )
+    if "rate_model" in needs:
+        needs.add("model")
+    if "delay_rate_model" in needs:
+        needs.add("delay_model")
+    cost = {
+        "model": 1,
+        "delay_model": 1,
+        "rate_model": _rate_steps(spec.rate_identification),
+        "delay_rate_model": _rate_steps(spec.delay_rate_identification),
+    }
+    return sum(cost[n] for n in needs) + len(spec.signals) * len(spec.controllers) * len(
+        spec.protocols
+    ) * spec.repeats
 
 
 def _controller_entry(controllers: Mapping[str, ControllerEntry], name: str) -> ControllerEntry:
@@ -421,12 +528,33 @@ def _run_tracking(spec, controllers, ctx, cancel, step, on_row) -> ExperimentRes
                     step()
     raw = pd.DataFrame(rows)
     cols = condition_columns(spec)
+    return ExperimentResult(spec, aggregate(raw, cols), raw, _fit_info(ctx), traces)
+
+
+#: info keys of the fits a tracking run made, by Context fit name.
+_FIT_KEYS = {
+    "fit": "identification",
+    "rate_fit": "rate_identification",
+    "delay_fit": "delay_identification",
+    "delay_rate_fit": "delay_rate_identification",
+}
+
+
+def _fit_info(ctx: Context) -> dict[str, Any]:
+    """Summaries of the fits made, and ``info["delays"]``: the loop delay each delay-aware fit
+    estimated, with its uncertainty (:func:`delay_summary`)."""
     info: dict[str, Any] = {}
-    if ctx._fit is not None:
-        info["identification"] = ctx.fit.summary()
-    if ctx._rate is not None:
-        info["rate_identification"] = ctx.rate_fit.summary()
-    return ExperimentResult(spec, aggregate(raw, cols), raw, info, traces)
+    for name, key in _FIT_KEYS.items():
+        if ctx.identified(name):
+            info[key] = getattr(ctx, name).summary()
+    delays = {
+        _FIT_KEYS[name]: delay_summary(getattr(ctx, name))
+        for name in ("delay_fit", "delay_rate_fit")
+        if ctx.identified(name)
+    }
+    if delays:
+        info["delays"] = delays
+    return info
 
 
 def _run_identification(spec, ctx) -> ExperimentResult:

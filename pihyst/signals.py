@@ -24,6 +24,7 @@ __all__ = [
     "MultiSine",
     "Sine",
     "Triangle",
+    "InnerLoops",
     "build_trajectory",
     "ramp",
     "signal_from_dict",
@@ -212,7 +213,93 @@ class LinearMotion:
         return {"signal": self.label}
 
 
-SIGNALS: dict[str, type] = {cls.kind: cls for cls in (Sine, Triangle, MultiSine, LinearMotion)}
+#: Inner-loop multi-sine of :class:`InnerLoops` (frequencies away from the tracking tests').
+INNER_LOOP_COMPONENTS = (
+    (1.3, 2.2, 0.0, 0.17, 0.7, 0.0),
+    (4.1, 1.4, 1.0, 0.0, 0.0, 0.0),
+    (8.3, 0.9, 2.0, 0.29, 0.6, 1.3),
+    (15.1, 0.5, 0.5, 0.0, 0.0, 0.0),
+)
+
+
+@dataclass(frozen=True)
+class InnerLoops:
+    """Inner loops entered from above or below: an identification record beyond the major loop.
+
+    ``major_cycles`` cycles of the major loop ``mean - pp/2 cos(2 pi major_hz t)`` (starting at
+    its minimum); for ``entry="above"`` half a cycle more, to the maximum. From that extreme a
+    raised-cosine blend of ``blend_s`` enters a multi-sine around ``mean_um``
+    (:class:`MultiSine` ``components``, which must stay inside the major loop), which lasts
+    ``duration_s`` (counted from the extreme); a last blend returns to the minimum, where the
+    signal then rests. So the plays whose thresholds the inner loops never reach hold the state
+    of the major loop's descending branch (``"above"``) or of its bottom (``"below"``): records of
+    both kinds identify the small-loop behaviour from either side (docs/delay-and-creep.md).
+    """
+
+    entry: str = "below"
+    major_hz: float = 10.0
+    pp_um: float = 13.0
+    mean_um: float = 7.5
+    major_cycles: int = 1
+    duration_s: float = 2.0
+    blend_s: float = 0.05
+    components: tuple = INNER_LOOP_COMPONENTS
+    kind: ClassVar[str] = "inner-loops"
+
+    def __post_init__(self) -> None:
+        if self.entry not in ("above", "below"):
+            raise ExperimentError(f'`entry` must be "above" or "below"; got {self.entry!r}')
+        _finite("major_hz", self.major_hz, positive=True)
+        _finite("pp_um", self.pp_um, positive=True)
+        _finite("mean_um", self.mean_um)
+        _integer("major_cycles", self.major_cycles, minimum=0)
+        _finite("duration_s", self.duration_s, positive=True)
+        _finite("blend_s", self.blend_s, positive=True)
+        if self.duration_s < self.blend_s:
+            raise ExperimentError(f"`duration_s` ({self.duration_s}) must be at least `blend_s` ({self.blend_s})")
+        inner = MultiSine(self.components, mean_um=self.mean_um)
+        object.__setattr__(self, "components", inner.components)
+        reach = sum(a for _, a, *_ in inner.components)
+        if reach >= 0.5 * self.pp_um:
+            raise ExperimentError(
+                f"the inner multi-sine's amplitudes add up to {reach:g} um, which leaves the major "
+                f"loop ({self.pp_um:g} um p-p); make them smaller"
+            )
+
+    @property
+    def entry_s(self) -> float:
+        """When the major-loop part ends at its extreme (s)."""
+        return (self.major_cycles + (0.5 if self.entry == "above" else 0.0)) / self.major_hz
+
+    @property
+    def length_s(self) -> float:
+        """Total length up to the return to the minimum (s)."""
+        return self.entry_s + self.duration_s + self.blend_s
+
+    def __call__(self, t: np.ndarray) -> np.ndarray:
+        t = np.asarray(t, dtype=float)
+        lo = self.mean_um - 0.5 * self.pp_um
+        major = self.mean_um - 0.5 * self.pp_um * np.cos(2 * np.pi * self.major_hz * np.minimum(t, self.entry_s))
+        extreme = lo + self.pp_um if self.entry == "above" else lo
+        tau = t - self.entry_s
+        inner = MultiSine(self.components, mean_um=self.mean_um)(np.maximum(tau, 0.0))
+        b_in = 0.5 * (1 - np.cos(np.pi * np.clip(tau / self.blend_s, 0.0, 1.0)))
+        b_out = 0.5 * (1 - np.cos(np.pi * np.clip((tau - self.duration_s) / self.blend_s, 0.0, 1.0)))
+        loops = extreme + b_in * (inner - extreme)
+        loops = loops + b_out * (lo - loops)
+        return np.where(tau < 0, major, loops)
+
+    @property
+    def label(self) -> str:
+        """The signal's name in result tables."""
+        return f"inner loops from {self.entry}"
+
+    def conditions(self) -> dict:
+        """The columns that name this signal in a result table."""
+        return {"signal": self.label}
+
+
+SIGNALS: dict[str, type] = {cls.kind: cls for cls in (Sine, Triangle, MultiSine, LinearMotion, InnerLoops)}
 
 
 def signal_to_dict(signal) -> dict:
