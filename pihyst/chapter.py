@@ -7,6 +7,17 @@ section 7.2). Nothing registers itself on import; :func:`register_controller` an
 :func:`register_experiment` add a caller's own. :func:`run_experiment` runs a specification
 with these controllers (:func:`pihyst.runner.run`).
 
+``table1``, ``table2`` and ``fig28`` run the chapter's controllers (``rate-independent`` and
+``rate-dependent``, identified as pure hysteresis as in the chapter) beside the delay-aware
+``rate-independent + delay`` and ``rate-dependent + delay``: the same model classes identified
+by ``spec.delay_identification`` / ``spec.delay_rate_identification`` (records with inner loops,
+the loop delay estimated from them, ``delay="auto"``), whose inverses drive the desired
+trajectory advanced by the delay (causal first-order extrapolation, no preview). The estimated
+delays are in ``result.info["delays"]``. Table 5 has no delay-aware rows: on the heavy-load
+record ``delay="auto"`` finds several ms (the loaded mechanism's inertia, not a pure delay) and
+the model it leaves has a falling saturation that neither the mapping nor the exact inverse
+can use.
+
 Examples
 --------
 >>> from pihyst.chapter import get_experiment, run_experiment
@@ -34,6 +45,7 @@ from .signals import MultiSine, Sine
 __all__ = [
     "CONTROLLERS",
     "CONTROLLERS3",
+    "CONTROLLERS5",
     "EXPERIMENTS",
     "FIG28_SIGNAL",
     "TABLE2_SIGNAL",
@@ -72,6 +84,19 @@ def _rate_dependent(ctx: Context):
     )
 
 
+def _rate_independent_delay(ctx: Context):
+    return _ctl.RateIndependent(ctx.delay_model, ctx.gain_um_per_v, name="rate-independent + delay")
+
+
+def _rate_dependent_delay(ctx: Context):
+    return _ctl.RateDependent(
+        ctx.delay_rate_model,
+        ctx.gain_um_per_v,
+        rate=ctx.spec.delay_rate_identification.inverse_rate,
+        name="rate-dependent + delay",
+    )
+
+
 def _without_mapping(ctx: Context):
     return table5.WithoutMapping(ctx.model, ctx.gain_um_per_v)
 
@@ -90,6 +115,8 @@ CONTROLLERS: dict[str, ControllerEntry] = {
     "no-model": ControllerEntry(_no_model),
     "rate-independent": ControllerEntry(_rate_independent, ("model",)),
     "rate-dependent": ControllerEntry(_rate_dependent, ("rate_model",)),
+    "rate-independent + delay": ControllerEntry(_rate_independent_delay, ("delay_model",)),
+    "rate-dependent + delay": ControllerEntry(_rate_dependent_delay, ("delay_rate_model",)),
     "without mapping": ControllerEntry(_without_mapping, ("model",)),
     "with mapping": ControllerEntry(_with_mapping, ("model",)),
     "exact inverse": ControllerEntry(_exact_inverse, ("model",)),
@@ -100,6 +127,8 @@ CONTROLLERS: dict[str, ControllerEntry] = {
 # Experiments
 
 CONTROLLERS3 = ("no-model", "rate-independent", "rate-dependent")
+#: The chapter's three controllers, then the delay-aware two (identified with the loop delay).
+CONTROLLERS5 = (*CONTROLLERS3, "rate-independent + delay", "rate-dependent + delay")
 
 #: Table 2's profile: superimposed modulated 1, 10 and 19 Hz sinusoids (chapter Fig. 15).
 TABLE2_SIGNAL = MultiSine(
@@ -143,9 +172,10 @@ def _table1() -> ExperimentSpec:
     return ExperimentSpec(
         "table1",
         signals=tuple(Sine(f) for f in (1.0, 4.0, 7.0, 10.0, 13.0, 16.0, 19.0)),
-        controllers=CONTROLLERS3,
+        controllers=CONTROLLERS5,
         repeats=3,
-        description="Table 1: 12.5 um p-p sinusoids 1-19 Hz, three controllers, 3 repeats",
+        description="Table 1: 12.5 um p-p sinusoids 1-19 Hz, the chapter's three controllers and "
+        "two delay-aware ones, 3 repeats",
     )
 
 
@@ -153,9 +183,10 @@ def _table2() -> ExperimentSpec:
     return ExperimentSpec(
         "table2",
         signals=(TABLE2_SIGNAL,),
-        controllers=CONTROLLERS3,
+        controllers=CONTROLLERS5,
         repeats=7,
-        description="Table 2: modulated 1, 10, 19 Hz profile, three controllers, 7 repeats",
+        description="Table 2: modulated 1, 10, 19 Hz profile, the chapter's three controllers and "
+        "two delay-aware ones, 7 repeats",
     )
 
 
@@ -163,9 +194,9 @@ def _fig28() -> ExperimentSpec:
     return ExperimentSpec(
         "fig28",
         signals=(FIG28_SIGNAL,),
-        controllers=CONTROLLERS3,
+        controllers=CONTROLLERS5,
         repeats=3,
-        description="Fig. 28: non-periodic superposition of sinusoids",
+        description="Fig. 28: non-periodic superposition of sinusoids, chapter and delay-aware controllers",
     )
 
 
@@ -178,10 +209,14 @@ EXPERIMENTS: dict[str, ExperimentEntry] = {
         _rate_identification, "Fig. 11: PI slopes against actuation rate from 25-750 um/s triangles"
     ),
     "table1": ExperimentEntry(
-        _table1, "Table 1: 12.5 um p-p sinusoids at 1-19 Hz, three controllers, 3 repeats"
+        _table1, "Table 1: 12.5 um p-p sinusoids at 1-19 Hz, chapter and delay-aware controllers, 3 repeats"
     ),
-    "table2": ExperimentEntry(_table2, "Table 2: modulated 1+10+19 Hz nonstationary profile, 7 repeats"),
-    "fig28": ExperimentEntry(_fig28, "Fig. 28: non-periodic superposition of five sinusoids"),
+    "table2": ExperimentEntry(
+        _table2, "Table 2: modulated 1+10+19 Hz nonstationary profile, chapter and delay-aware, 7 repeats"
+    ),
+    "fig28": ExperimentEntry(
+        _fig28, "Fig. 28: non-periodic superposition of five sinusoids, chapter and delay-aware controllers"
+    ),
     "table5": ExperimentEntry(table5.table5_spec, table5.TABLE5_DESCRIPTION),
 }
 
@@ -198,11 +233,13 @@ def register_controller(name: str, factory: Callable[[Any], Any], *, requires: S
     name : str
         The name experiments use (``ExperimentSpec.controllers``).
     factory : callable
-        ``factory(context) -> Controller``; ``context`` has ``actuator``, ``gain_um_per_v``,
-        ``model`` (the identified :class:`~pihyst.ModifiedPI`), ``fit`` (its FitResult),
-        ``rate_model`` and ``rate_fit`` (identified on first use).
+        ``factory(context) -> Controller``; ``context`` (:class:`~pihyst.runner.Context`) has
+        ``actuator``, ``gain_um_per_v``, ``model`` (the identified :class:`~pihyst.ModifiedPI`),
+        ``fit`` (its FitResult), ``rate_model`` and ``rate_fit``, and the delay-aware
+        ``delay_model``, ``delay_fit``, ``delay_rate_model``, ``delay_rate_fit`` (each
+        identified on first use).
     requires : sequence of str
-        Which of ``"model"`` and ``"rate_model"`` the factory uses (for progress planning).
+        Which of :data:`pihyst.runner.REQUIREMENTS` the factory uses (for progress planning).
     """
     CONTROLLERS[name] = ControllerEntry(factory, tuple(requires))
 

@@ -213,7 +213,6 @@ def _identify(ctx: Context, ident, key: str):
     measured = ctx.measure(volts, _seed(ctx.spec.seed, 1))
     x_um = volts * ctx.gain_um_per_v
     ctx.records[key] = (x_um, measured, win)
-    options = {} if ident.delay is None else {"delay": ident.delay}
     result = fit(
         x_um[: win.stop],
         measured[: win.stop],
@@ -224,7 +223,8 @@ def _identify(ctx: Context, ident, key: str):
         spacing=ident.spacing,
         y0=ident.initial_state,
         dt=dt,
-        **options,
+        delay=ident.delay,
+        creep=None,
     )
     ctx._step()
     return result
@@ -296,7 +296,14 @@ def _identify_rate(ctx: Context, rid, base, key: str):
 def delay_summary(fit_result) -> dict:
     """The loop delay a fit estimated (or was given), JSON-able: ``delay_s``, ``delay_std_s``,
     ``rule`` (how it was chosen) and ``delay_samples``."""
-    return _delay_summary(fit_result)
+    u = getattr(fit_result, "delay_uncertainty", math.nan)
+    delay = float(getattr(fit_result, "delay", fit_result.model.delay))
+    return {
+        "delay_s": delay,
+        "delay_uncertainty_s": float(u) if math.isfinite(u) else None,
+        "delay_samples": delay / fit_result.model.dt,
+        "method": getattr(fit_result, "delay_method", "given"),
+    }
 
 
 def _metrics(measured: np.ndarray, desired: np.ndarray) -> tuple[float, float]:
