@@ -8,7 +8,9 @@
 The run happens on a background thread (:mod:`pihyst.background`) while the terminal shows a
 progress bar on standard error; Ctrl-C cancels it within a fraction of a second and saves
 nothing. The table goes to standard output (for ``table1`` beside the chapter's Table 1), or
-as JSON with ``--json``; ``-o DIR`` saves CSV, JSON and the specification in ``DIR``.
+as JSON with ``--json``; ``-o DIR`` saves CSV, JSON and the specification in ``DIR``. The loop
+delay the delay-aware identifications estimated is printed with its uncertainty (and is in
+``info.delays`` of the JSON and of the saved ``info.json``).
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ import pandas as pd
 
 from .errors import PihystError
 
-__all__ = ["add_experiment_parser", "cmd_experiment"]
+__all__ = ["add_experiment_parser", "cmd_experiment", "delay_lines"]
 
 
 def _nonneg_int(s: str) -> int:
@@ -138,10 +140,35 @@ def cmd_experiment(args) -> int:
         if rate is not None:
             r2 = ", ".join(f"{v:.3f}" for v in rate["r_squared"])
             print(f"\nrate identification: R^2 per slope {r2}")
+        for line in delay_lines(result.info):
+            print(line)
         print(f"\nwall time {result.info['wall_time_s']:.1f} s")
         if handle.saved_to is not None:
             print(f"saved to {handle.saved_to}")
     return 0
+
+
+_DELAY_LABELS = {
+    "delay_identification": "delay-aware identification",
+    "delay_rate_identification": "delay-aware rate identification",
+}
+
+
+def delay_lines(info: dict) -> list[str]:
+    """Lines naming the loop delay each delay-aware identification estimated (or took), for
+    ``result.info["delays"]``; empty when there is none."""
+    delays = info.get("delays") or {}
+    lines = ["\nloop delay (the delay-aware controllers):"] if delays else []
+    for key, d in delays.items():
+        u = d.get("delay_uncertainty_s")
+        unc = f" +- {u * 1e3:.3f}" if u is not None else ""
+        how = {
+            "auto": "estimated from its record",
+            "given": "given",
+            "from delay_identification": "the identification's, records aligned by it",
+        }.get(d["method"], d["method"])
+        lines.append(f"  {_DELAY_LABELS.get(key, key)}: {d['delay_s'] * 1e3:.3f}{unc} ms ({how})")
+    return lines
 
 
 def _json_default(v):

@@ -138,8 +138,10 @@ class RateIdentificationSpec:
     (:class:`~pihyst.signals.InnerLoops` on a 10 Hz major loop of ``pp_um``, the same lead-in,
     ``inner_loop_s`` after it); the joint fit uses every sample's own rate, so they are
     ordinary data for it; the per-rate lines of Fig. 11 do not include them. It needs
-    ``method="joint"``. ``delay`` is :func:`pihyst.rate.fit_rate`'s (``None``: none, the
-    chapter's model; ``"auto"``: estimated from the records; or seconds).
+    ``method="joint"``. ``delay`` is :func:`pihyst.rate.fit_rate`'s: ``None`` (default) takes
+    the delay of the rate-independent model whose thresholds it keeps (none for the chapter's;
+    for the delay-aware identification the delay estimated from its record), ``"auto"``
+    estimates it from these records, or seconds. The records are aligned by it before the fit.
     """
 
     rates_um_s: tuple[float, ...] = (25.0, 100.0, 200.0, 300.0, 400.0, 500.0, 600.0, 750.0)
@@ -215,7 +217,10 @@ class ExperimentSpec:
     delay_identification, delay_rate_identification : IdentificationSpec, RateIdentificationSpec
         How the models of the delay-aware controllers (``... + delay``) are identified: by
         default the same records plus inner loops (``inner_loops=True``), the loop delay
-        estimated from them (``delay="auto"``).
+        estimated from the rate-independent identification record (``delay="auto"``) and the
+        rate records aligned by that delay (``delay=None``: the base model's). The rate records
+        are not used to estimate it: at speed, their major loops mix the delay with the rate
+        effect (seed 0: 0.94 ms from them, 0.89 ms from the identification record).
     description : str
         One line for listings.
     """
@@ -238,7 +243,7 @@ class ExperimentSpec:
         default_factory=lambda: IdentificationSpec(inner_loops=True, delay="auto")
     )
     delay_rate_identification: RateIdentificationSpec = field(
-        default_factory=lambda: RateIdentificationSpec(inner_loops=True, delay="auto")
+        default_factory=lambda: RateIdentificationSpec(inner_loops=True)
     )
 
     def __post_init__(self) -> None:

@@ -12,7 +12,14 @@ from .chapter_tables import CHAPTER_TABLE1
 
 __all__ = ["experiment_figure"]
 
-_COLOURS = {"no-model": "#7f7f7f", "rate-independent": "#1f77b4", "rate-dependent": "#d62728"}
+_COLOURS = {
+    "no-model": "#7f7f7f",
+    "rate-independent": "#1f77b4",
+    "rate-dependent": "#d62728",
+    # the delay-aware controllers: the same hue, darker
+    "rate-independent + delay": "#0b3d66",
+    "rate-dependent + delay": "#7a1213",
+}
 
 
 def experiment_figure(result):

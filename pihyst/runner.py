@@ -280,22 +280,22 @@ def _identify_rate(ctx: Context, rid, base, key: str):
     records = rate_records(ctx, ctx._cancel, ctx._step, rid)
     ctx.records[key] = records
     ctx._cancel.check()
-    options = {} if rid.delay is None else {"delay": rid.delay}
     result = fit_rate(
         [(x[: w.stop], z[: w.stop], rate) for rate, x, z, w in records],
         base=base,
         skip=records[0][3].start,
         dt=ctx.spec.actuator.dt,
         method=rid.method,
-        **options,
+        delay=rid.delay,
     )
     ctx._step()
     return result
 
 
 def delay_summary(fit_result) -> dict:
-    """The loop delay a fit estimated (or was given), JSON-able: ``delay_s``, ``delay_std_s``,
-    ``rule`` (how it was chosen) and ``delay_samples``."""
+    """The loop delay a fit estimated (or was given), JSON-able: ``delay_s``,
+    ``delay_uncertainty_s`` (standard uncertainty, ``None`` when given), ``delay_samples`` and
+    ``method`` (``"auto"``: estimated from the record; ``"given"``)."""
     u = getattr(fit_result, "delay_uncertainty", math.nan)
     delay = float(getattr(fit_result, "delay", fit_result.model.delay))
     return {
@@ -554,11 +554,15 @@ def _fit_info(ctx: Context) -> dict[str, Any]:
     for name, key in _FIT_KEYS.items():
         if ctx.identified(name):
             info[key] = getattr(ctx, name).summary()
-    delays = {
-        _FIT_KEYS[name]: delay_summary(getattr(ctx, name))
-        for name in ("delay_fit", "delay_rate_fit")
-        if ctx.identified(name)
-    }
+    delays = {}
+    for name, spec in (("delay_fit", ctx.spec.delay_identification),
+                       ("delay_rate_fit", ctx.spec.delay_rate_identification)):
+        if ctx.identified(name):
+            d = delay_summary(getattr(ctx, name))
+            if name == "delay_rate_fit" and spec.delay is None:
+                d["method"] = "from delay_identification"
+                d["delay_uncertainty_s"] = delays.get("delay_identification", {}).get("delay_uncertainty_s")
+            delays[_FIT_KEYS[name]] = d
     if delays:
         info["delays"] = delays
     return info
