@@ -331,3 +331,143 @@ def test_the_facade_and_the_modules_agree():
     assert experiments.Context is runner.Context
     assert set(chapter.CONTROLLERS) >= {"no-model", "without mapping", "exact inverse"}
     assert "table5" in chapter.EXPERIMENTS
+
+
+# --------------------------------------------------------------------------------------------
+# Delay-aware identification and feedforward (issue "Delay-aware identification and feedforward")
+
+DELAY_ROWS = ("rate-independent + delay", "rate-dependent + delay")
+
+
+@pytest.mark.parametrize("name", ["table1", "table2", "fig28"])
+def test_delay_aware_rows_are_in_the_chapter_experiments(name):
+    spec = get_experiment(name)
+    assert spec.controllers == ("no-model", "rate-independent", "rate-dependent", *DELAY_ROWS)
+    assert spec.identification.delay is None and not spec.identification.inner_loops
+    assert spec.rate_identification.delay is None and not spec.rate_identification.inner_loops
+    assert spec.delay_identification.delay == "auto" and spec.delay_identification.inner_loops
+    assert spec.delay_rate_identification.inner_loops and spec.delay_rate_identification.delay is None
+    assert spec_from_dict(json.loads(json.dumps(spec.to_dict()))) == spec
+
+
+def test_older_spec_files_load_with_the_default_delay_identification():
+    doc = json.loads(json.dumps(get_experiment("table2").to_dict()))
+    for key in ("delay_identification", "delay_rate_identification"):
+        doc.pop(key)
+    for key in ("identification", "rate_identification"):
+        doc[key].pop("inner_loops")
+        doc[key].pop("delay")
+    assert spec_from_dict(doc) == get_experiment("table2")
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (lambda d: d["delay_identification"].update(delay="soon"), "soon"),
+        (lambda d: d["delay_identification"].update(inner_loops="yes"), "inner_loops"),
+        (lambda d: d["delay_rate_identification"].update(delay=-1e-3), "delay"),
+        (lambda d: d["delay_rate_identification"].update(method="lines"), "joint"),
+        (lambda d: d["identification"].update(wobble=1), "wobble"),
+    ],
+)
+def test_delay_identification_fields_are_validated(change, message):
+    doc = json.loads(json.dumps(get_experiment("table1").to_dict()))
+    change(doc)
+    with pytest.raises(ExperimentError, match=message):
+        spec_from_dict(doc)
+
+
+def test_inner_loop_records_enter_from_above_and_below():
+    from pihyst.runner import identification_trajectory
+    from pihyst.signals import InnerLoops
+
+    dt = 1e-3
+    for entry, extreme in (("above", 14.0), ("below", 1.0)):
+        sig = InnerLoops(entry)
+        t = np.arange(round(sig.length_s / dt) + 1) * dt
+        z = sig(t)
+        k = round(sig.entry_s / dt)
+        assert z[0] == pytest.approx(1.0) and z[k] == pytest.approx(extreme) and z[-1] == pytest.approx(1.0)
+        inner = z[k + 100 : k + round(sig.duration_s / dt)]
+        assert 1.0 < inner.min() and inner.max() < 14.0 and np.ptp(inner) > 6.0  # loops inside the major one
+        assert np.max(np.abs(np.diff(z))) < 0.5  # continuous at the joins
+    with pytest.raises(ExperimentError, match="'sideways'"):
+        InnerLoops("sideways")
+    with pytest.raises(ExperimentError, match="leaves the major loop"):
+        InnerLoops(components=((1.0, 7.0, 0, 0, 0, 0),))
+    ident = get_experiment("table1").identification
+    plain, win = identification_trajectory(ident, ramp_s=0.3, dt=dt)
+    rich, win2 = identification_trajectory(ident.replace(inner_loops=True), ramp_s=0.3, dt=dt)
+    np.testing.assert_array_equal(rich[: plain.size], plain)
+    assert win2.start == win.start and win2.stop == rich.size > plain.size + 4000
+    assert np.max(np.abs(np.diff(rich))) < 0.5
+
+
+def test_the_default_bench_delay_estimate_lies_between_0_7_and_1_1_ms():
+    from pihyst.runner import Cancelled, Context
+
+    spec = get_experiment("table2")
+    for ident in (spec.delay_identification, spec.identification.replace(delay="auto")):
+        fit = Context(spec.replace(delay_identification=ident), Cancelled(None)).delay_fit
+        assert 0.7e-3 <= fit.delay <= 1.1e-3, ident
+        assert fit.model.delay == fit.delay and 0 < fit.delay_uncertainty < 0.1e-3
+
+
+@pytest.fixture(scope="module")
+def delay_result():
+    spec = get_experiment("table1").replace(
+        signals=(Sine(1.0),),
+        controllers=("rate-independent", *DELAY_ROWS),
+        protocols=("steady",),
+        repeats=1,
+        duration_s=1.0,
+        lead_in_s=0.5,
+    )
+    return run_experiment(spec)
+
+
+def test_delay_aware_rows_remove_the_delay_offset(delay_result):
+    t = delay_result.table.set_index("controller")["rmse_um"]
+    assert list(t.index) == ["rate-independent", *DELAY_ROWS]
+    assert t["rate-independent"] > 0.15  # the chapter's model: the delay left as a slow offset
+    assert t["rate-independent + delay"] < 0.5 * t["rate-independent"]
+    assert t["rate-dependent + delay"] < 0.06
+
+
+def test_the_estimated_delay_is_in_the_saved_and_printed_results(delay_result, tmp_path, capsys):
+    from pihyst.cli_experiment import delay_lines
+
+    delays = delay_result.info["delays"]
+    ri, rd = delays["delay_identification"], delays["delay_rate_identification"]
+    assert ri["method"] == "auto" and 0.7e-3 <= ri["delay_s"] <= 1.1e-3 and ri["delay_uncertainty_s"] > 0
+    assert rd["method"] == "from delay_identification" and rd["delay_s"] == ri["delay_s"]
+    assert delay_result.info["delay_identification"]["delay"] == ri["delay_s"]
+    saved = json.loads((delay_result.save(tmp_path / "r") / "info.json").read_text())
+    assert saved["delays"] == json.loads(json.dumps(delays))
+    lines = "\n".join(delay_lines(delay_result.info))
+    assert f"{ri['delay_s'] * 1e3:.3f} +- {ri['delay_uncertainty_s'] * 1e3:.3f} ms" in lines
+    assert delay_lines({}) == []
+
+
+def test_delay_zero_paths_are_unchanged():
+    """The chapter's rows do not depend on the delay-aware ones beside them, and a delay-aware
+    identification with delay 0 and no inner loops is the chapter's, bit for bit."""
+    base = small_spec(signals=(Sine(10.0),), protocols=("steady",), repeats=1)
+    alone = run_experiment(base)
+    ident = base.identification.replace(delay=0.0)
+    both = run_experiment(
+        base.replace(controllers=(*base.controllers, "rate-independent + delay"), delay_identification=ident)
+    )
+    t = both.table.set_index("controller")["rmse_um"]
+    pd.testing.assert_series_equal(alone.table.set_index("controller")["rmse_um"], t.iloc[:2])
+    assert t["rate-independent + delay"] == t["rate-independent"]
+    assert "delays" not in alone.info and both.info["delays"]["delay_identification"]["delay_s"] == 0.0
+
+
+@pytest.mark.slow
+def test_table2_delay_aware_rows_track_the_multi_frequency_profile():
+    spec = get_experiment("table2").replace(protocols=("steady",), repeats=1)
+    t = run_experiment(spec).table.set_index("controller")["rmse_um"]
+    assert t["rate-independent"] == pytest.approx(0.2527, rel=0.05)
+    assert t["rate-dependent"] == pytest.approx(0.3601, rel=0.05)
+    assert t["rate-independent + delay"] <= 0.11 and t["rate-dependent + delay"] <= 0.11
