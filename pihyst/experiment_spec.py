@@ -10,13 +10,16 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
 from dataclasses import dataclass, field
 from typing import Any
+
+import numpy as np
 
 from . import controllers as _ctl
 from .actuator import ActuatorParams
 from .errors import ExperimentError, PihystError
-from .signals import SIGNALS, InnerLoops, Sine, signal_from_dict, signal_to_dict
+from .signals import SIGNALS, InnerLoops, Sine, Triangle, build_trajectory, signal_from_dict, signal_to_dict
 from .validate import integer, number
 
 __all__ = [
@@ -25,6 +28,8 @@ __all__ = [
     "ExperimentSpec",
     "IdentificationSpec",
     "RateIdentificationSpec",
+    "identification_trajectory",
+    "inner_loop_signals",
     "spec_from_dict",
 ]
 
@@ -49,12 +54,19 @@ def _check_flag(name: str, value) -> bool:
     return value
 
 
-def inner_loop_signals(major_hz: float, pp_um: float, mean_um: float, *, major_cycles: int,
-                       duration_s: float) -> tuple[InnerLoops, InnerLoops]:
+def inner_loop_signals(
+    major_hz: float, pp_um: float, mean_um: float, *, major_cycles: int, duration_s: float
+) -> tuple[InnerLoops, InnerLoops]:
     """The two inner-loop records (entered from above and from below) of an identification."""
     return tuple(
-        InnerLoops(entry, major_hz=major_hz, pp_um=pp_um, mean_um=mean_um, major_cycles=major_cycles,
-                   duration_s=duration_s)
+        InnerLoops(
+            entry,
+            major_hz=major_hz,
+            pp_um=pp_um,
+            mean_um=mean_um,
+            major_cycles=major_cycles,
+            duration_s=duration_s,
+        )
         for entry in ("above", "below")
     )
 
@@ -101,8 +113,11 @@ class IdentificationSpec:
             return ()
         s = self.signal
         return inner_loop_signals(
-            float(getattr(s, "frequency_hz", 10.0)), float(getattr(s, "pp_um", 13.0)),
-            float(getattr(s, "mean_um", 7.5)), major_cycles=1, duration_s=self.duration_s,
+            float(getattr(s, "frequency_hz", 10.0)),
+            float(getattr(s, "pp_um", 13.0)),
+            float(getattr(s, "mean_um", 7.5)),
+            major_cycles=1,
+            duration_s=self.duration_s,
         )
 
     def replace(self, **changes) -> IdentificationSpec:
@@ -177,6 +192,19 @@ class RateIdentificationSpec:
                 '`inner_loops` needs method="joint": the per-rate lines need constant-rate records'
             )
         object.__setattr__(self, "delay", _check_delay(self.delay))
+
+    def signals(self) -> tuple[list, float]:
+        """The records' desired signals (the triangles, then the inner loops) and their common
+        lead-in (s): ``lead_in_periods`` periods of the slowest triangle."""
+        signals = [Triangle(rate, pp_um=self.pp_um) for rate in self.rates_um_s]
+        lead = self.lead_in_periods * max(1.0 / s.frequency_hz for s in signals)
+        if self.inner_loops:
+            # Major 10 Hz cycles fill the lead-in, so the inner loops start right after it.
+            cycles = math.ceil(lead * 10.0 - 1e-9)
+            signals += inner_loop_signals(
+                10.0, self.pp_um, 7.5, major_cycles=cycles, duration_s=self.inner_loop_s
+            )
+        return signals, lead
 
     def replace(self, **changes) -> RateIdentificationSpec:
         """A copy with some fields changed (validated again)."""
@@ -299,6 +327,22 @@ class ExperimentSpec:
         }
 
 
+def identification_trajectory(ident, *, ramp_s: float, dt: float) -> tuple[np.ndarray, slice]:
+    """The desired trajectory (um) of an identification record and its fitted window.
+
+    The ramp, ``lead_in_s`` of ``ident.signal``, ``duration_s`` of it, then (``inner_loops``)
+    the two :class:`~pihyst.signals.InnerLoops` segments; the window runs to the end.
+    """
+    z, win = build_trajectory(
+        ident.signal, duration_s=ident.duration_s, lead_in_s=ident.lead_in_s, ramp_s=ramp_s, dt=dt
+    )
+    parts = [z[: win.stop]]
+    for seg in ident.inner_loop_signals():
+        parts.append(seg(np.arange(round(seg.length_s / dt)) * dt))
+    z = np.concatenate(parts)
+    return z, slice(win.start, z.size)
+
+
 #: Fields a document may leave out (older files): the defaults apply.
 _OPTIONAL_FIELDS = ("description", "delay_identification", "delay_rate_identification")
 
@@ -373,7 +417,7 @@ def spec_from_dict(doc: dict) -> ExperimentSpec:
         for k, v in _section(doc, "actuator", ActuatorParams).items()
     }
     extra = {
-        key: _build(key, lambda key=key, cls=cls: cls(**reader(doc, key)))
+        key: _build(key, lambda key=key, cls=cls, reader=reader: cls(**reader(doc, key)))
         for key, cls, reader in (
             ("delay_identification", IdentificationSpec, _identification_fields),
             ("delay_rate_identification", RateIdentificationSpec, _rate_fields),

@@ -36,16 +36,15 @@ import pandas as pd
 from .actuator import Actuator
 from .chapter_tables import comparison
 from .errors import ExperimentCancelled, ExperimentError
-from .experiment_spec import ExperimentSpec
-from .experiment_spec import inner_loop_signals
+from .experiment_spec import ExperimentSpec, identification_trajectory
 from .signals import Triangle, build_trajectory
 
 __all__ = [
     "FIGURE_COLUMNS",
+    "REQUIREMENTS",
     "Cancelled",
     "Context",
     "ControllerEntry",
-    "REQUIREMENTS",
     "ExperimentResult",
     "aggregate",
     "condition_columns",
@@ -188,22 +187,6 @@ class Context:
         return self.delay_rate_fit.model
 
 
-def identification_trajectory(ident, *, ramp_s: float, dt: float) -> tuple[np.ndarray, slice]:
-    """The desired trajectory (um) of an identification record and its fitted window.
-
-    The ramp, ``lead_in_s`` of ``ident.signal``, ``duration_s`` of it, then (``inner_loops``)
-    the two :class:`~pihyst.signals.InnerLoops` segments; the window runs to the end.
-    """
-    z, win = build_trajectory(
-        ident.signal, duration_s=ident.duration_s, lead_in_s=ident.lead_in_s, ramp_s=ramp_s, dt=dt
-    )
-    parts = [z[: win.stop]]
-    for seg in ident.inner_loop_signals():
-        parts.append(seg(np.arange(round(seg.length_s / dt)) * dt))
-    z = np.concatenate(parts)
-    return z, slice(win.start, z.size)
-
-
 def _identify(ctx: Context, ident, key: str):
     from .identification import fit
 
@@ -230,16 +213,6 @@ def _identify(ctx: Context, ident, key: str):
     return result
 
 
-def _rate_signals(rid) -> list:
-    signals = [Triangle(rate, pp_um=rid.pp_um) for rate in rid.rates_um_s]
-    lead = rid.lead_in_periods * max(1.0 / s.frequency_hz for s in signals)
-    if rid.inner_loops:
-        # Major 10 Hz cycles fill the lead-in, so the inner loops start right after it.
-        cycles = math.ceil(lead * 10.0 - 1e-9)
-        signals += list(inner_loop_signals(10.0, rid.pp_um, 7.5, major_cycles=cycles, duration_s=rid.inner_loop_s))
-    return signals, lead
-
-
 def rate_records(ctx: Context, cancel: Cancelled | None = None, step=None, rid=None):
     """Constant-rate (triangle) records at every rate of ``rid`` (default ``spec.rate_identification``),
     then its inner-loop records if it asks for them.
@@ -251,7 +224,7 @@ def rate_records(ctx: Context, cancel: Cancelled | None = None, step=None, rid=N
     """
     rid = ctx.spec.rate_identification if rid is None else rid
     dt = ctx.spec.actuator.dt
-    signals, lead = _rate_signals(rid)
+    signals, lead = rid.signals()
     out = []
     for i, sig in enumerate(signals):
         if cancel is not None:
@@ -358,9 +331,10 @@ def _plan_steps(spec: ExperimentSpec, controllers: Mapping[str, ControllerEntry]
         "rate_model": _rate_steps(spec.rate_identification),
         "delay_rate_model": _rate_steps(spec.delay_rate_identification),
     }
-    return sum(cost[n] for n in needs) + len(spec.signals) * len(spec.controllers) * len(
-        spec.protocols
-    ) * spec.repeats
+    return (
+        sum(cost[n] for n in needs)
+        + len(spec.signals) * len(spec.controllers) * len(spec.protocols) * spec.repeats
+    )
 
 
 def _controller_entry(controllers: Mapping[str, ControllerEntry], name: str) -> ControllerEntry:
@@ -555,8 +529,10 @@ def _fit_info(ctx: Context) -> dict[str, Any]:
         if ctx.identified(name):
             info[key] = getattr(ctx, name).summary()
     delays = {}
-    for name, spec in (("delay_fit", ctx.spec.delay_identification),
-                       ("delay_rate_fit", ctx.spec.delay_rate_identification)):
+    for name, spec in (
+        ("delay_fit", ctx.spec.delay_identification),
+        ("delay_rate_fit", ctx.spec.delay_rate_identification),
+    ):
         if ctx.identified(name):
             d = delay_summary(getattr(ctx, name))
             if name == "delay_rate_fit" and spec.delay is None:

@@ -20,11 +20,11 @@ from .validate import integer, number
 
 __all__ = [
     "SIGNALS",
+    "InnerLoops",
     "LinearMotion",
     "MultiSine",
     "Sine",
     "Triangle",
-    "InnerLoops",
     "build_trajectory",
     "ramp",
     "signal_from_dict",
@@ -233,7 +233,7 @@ class InnerLoops:
     ``duration_s`` (counted from the extreme); a last blend returns to the minimum, where the
     signal then rests. So the plays whose thresholds the inner loops never reach hold the state
     of the major loop's descending branch (``"above"``) or of its bottom (``"below"``): records of
-    both kinds identify the small-loop behaviour from either side (docs/delay-and-creep.md).
+    both kinds identify the small-loop behaviour from either side.
     """
 
     entry: str = "below"
@@ -256,7 +256,9 @@ class InnerLoops:
         _finite("duration_s", self.duration_s, positive=True)
         _finite("blend_s", self.blend_s, positive=True)
         if self.duration_s < self.blend_s:
-            raise ExperimentError(f"`duration_s` ({self.duration_s}) must be at least `blend_s` ({self.blend_s})")
+            raise ExperimentError(
+                f"`duration_s` ({self.duration_s}) must be at least `blend_s` ({self.blend_s})"
+            )
         inner = MultiSine(self.components, mean_um=self.mean_um)
         object.__setattr__(self, "components", inner.components)
         reach = sum(a for _, a, *_ in inner.components)
@@ -279,7 +281,8 @@ class InnerLoops:
     def __call__(self, t: np.ndarray) -> np.ndarray:
         t = np.asarray(t, dtype=float)
         lo = self.mean_um - 0.5 * self.pp_um
-        major = self.mean_um - 0.5 * self.pp_um * np.cos(2 * np.pi * self.major_hz * np.minimum(t, self.entry_s))
+        phase = 2 * np.pi * self.major_hz * np.minimum(t, self.entry_s)
+        major = self.mean_um - 0.5 * self.pp_um * np.cos(phase)
         extreme = lo + self.pp_um if self.entry == "above" else lo
         tau = t - self.entry_s
         inner = MultiSine(self.components, mean_um=self.mean_um)(np.maximum(tau, 0.0))

@@ -21,6 +21,13 @@ linear motion with varying velocity and amplitude:
 (``pihyst experiment table5``); the ``linear-motion`` signal is :class:`pihyst.signals.LinearMotion`
 and :func:`pihyst.chapter_tables.table5_comparison` puts a result beside the chapter's numbers
 (both re-exported here).
+
+There are no delay-aware rows here. On this record ``fit(..., delay="auto")`` estimates about
+7.3 ms (seed 0), far above the bench's 0.83 ms of latency and lags: at 8 Hz on the loaded,
+241 Hz mechanism the inertia after each reversal looks like dead time. That model's first slope
+is positive (the negative one was the same effect), but its saturation falls, so the exact
+inverse cannot run and the forced eq. 13 inverse tracks far worse (7.6 um rmse on the triangle,
+against 0.46 um without the delay).
 """
 
 from __future__ import annotations
@@ -137,6 +144,11 @@ TABLE5_DESCRIPTION = (
 
 def table5_spec() -> ExperimentSpec:
     """The ``table5`` experiment: heavy load, identification at speed, two signals, three controllers."""
+    ident = IdentificationSpec(
+        signal=Triangle(2 * 13.0 * 8.0, pp_um=13.0), mode="unconstrained", spacing="importance",
+        # the chapter's mapping (eq. 22) is built from the de-energised state x0 = 0, y0 = 0
+        initial_state="zero",
+    )
     return ExperimentSpec(
         name="table5",
         description=TABLE5_DESCRIPTION,
@@ -146,9 +158,7 @@ def table5_spec() -> ExperimentSpec:
         repeats=3,
         duration_s=3.0,
         actuator=ActuatorParams.heavy_load(),
-        identification=IdentificationSpec(
-            signal=Triangle(2 * 13.0 * 8.0, pp_um=13.0), mode="unconstrained", spacing="importance",
-            # the chapter's mapping (eq. 22) is built from the de-energised state x0 = 0, y0 = 0
-            initial_state="zero",
-        ),
+        identification=ident,
+        # Not used by the table's rows (see the module notes); what a "+ delay" row would use.
+        delay_identification=ident.replace(delay="auto"),
     )

@@ -42,3 +42,16 @@ def test_table5_singularity_aware_inverses_beat_eq13():
     linear = comp[comp["signal"] == "non-periodic linear motion"].set_index("controller")
     assert "does not apply" in linear.loc["with mapping", "note"]
     assert comp["chapter_rmse_um"].iloc[0] == 0.2580
+
+
+def test_table5_has_no_delay_aware_rows_and_says_why():
+    """On the heavy-load record the delay estimate is the loaded mechanism's inertia (several ms,
+    not the bench's 0.83 ms), and the model it leaves has a falling saturation."""
+    from pihyst.runner import Cancelled, Context
+
+    spec = get_experiment("table5")
+    assert not any("delay" in c for c in spec.controllers)
+    assert spec.delay_identification == spec.identification.replace(delay="auto")
+    fit = Context(spec, Cancelled(None)).delay_fit
+    assert fit.delay > 3e-3
+    assert fit.model.slopes[0] > 0 and min(fit.model.saturation_slopes) < 0
