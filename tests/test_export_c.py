@@ -133,9 +133,3 @@ def test_c_singularity_free_with_delay_matches_python(tmp_path):
     z = m(x)
     got = _compile_and_run(tmp_path, export_c(sf), z, forward=False)
     assert np.max(np.abs(got[:, 0] - sf(z))) <= 1e-9
-
-
-def test_rate_export_with_delay_or_creep_is_refused_clearly():
-    m = pihyst.RateDependentPI(r=[0, 1.0], w=[1.0, 0.5], c=[1e-3, 1e-4], v_max=800.0, delay=1e-3)
-    with pytest.raises(PihystError, match="not available yet"):
-        export_c(m)

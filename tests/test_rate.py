@@ -475,6 +475,37 @@ def test_c_export_matches_python(tmp_path, seed):
     assert np.max(np.abs(got[:, 2] - x)) <= 1e-9
 
 
+@needs_cc
+@pytest.mark.parametrize("delay_samples", [0.0, 1.0, 0.3, 2.6])
+@pytest.mark.parametrize("with_creep", [False, True])
+def test_c_export_with_delay_and_creep_matches_python(tmp_path, delay_samples, with_creep):
+    # docs/delay-and-creep.md: the forward header's delay line and creep states, the inverse's
+    # causal predictor and exact per-sample creep solve, against the Python rate models.
+    from pihyst.creep import Creep
+    from pihyst.export import export_c
+
+    rng = np.random.default_rng(700 + int(delay_samples * 10) + 100 * with_creep)
+    base = random_model(rng)
+    creep = Creep([0.01, 0.3], [0.05, -0.03], [0.0, 0.2]) if with_creep else None
+    m = base.replace(delay=delay_samples * DT, creep=creep)
+    x = random_input(rng, 1500)
+    z = m(x)
+    v = m.input_rate(x)
+    lines = [f"{a!r} {b!r}" for a, b in zip(z.tolist(), v.tolist(), strict=True)]
+    inv = m.inverse()
+    x_desired = inv(z)
+    x_rate = inv(z, rate=v)
+    for exported in (m, inv):
+        got = run_c(tmp_path, "model.h", export_c(exported, "rdpi"), C_DRIVER, lines)
+        assert got.shape == (z.size, 3)
+        assert np.max(np.abs(got[:, 0] - x_desired)) <= 1e-9
+        assert np.max(np.abs(got[:, 1] - m(x_desired))) <= 1e-9
+        assert np.max(np.abs(got[:, 2] - x_rate)) <= 1e-9
+    if delay_samples == 0.0:
+        # Without a delay the explicit-rate inverse of the true input rate is exact, creep or not.
+        assert np.max(np.abs(got[:, 2] - x)) <= 1e-9
+
+
 def test_c_export_refuses_forced_inverses():
     from pihyst.errors import PihystError
     from pihyst.export import export_c

@@ -35,25 +35,72 @@ def _creep_data(p: str, tag: str, creep, dt: float) -> str:
     )
 
 
-def predictor_c(p: str, delay: float, dt: float) -> tuple[str, str, str, str]:
-    """Data, fields, init and the statement ``zh = ...`` of the causal predictor (or empties)."""
+def creep_data_c(p: str, creep, dt: float) -> str:
+    """The poles, weights and initial states of one set of creep operators, ``<p>_creep_*``."""
+    return (
+        "/* creep operators: c_j(k) = a_j c_j(k-1) + (1 - a_j) u(k), a_j = exp(-dt/tau_j) */\n"
+        + c_array(f"{p}_creep_a", creep.poles(dt))
+        + c_array(f"{p}_creep_w", creep.w)
+        + c_array(f"{p}_creep_c0", creep.c0)
+    )
+
+
+def creep_memory_c(p: str, cs: str, nc: int) -> str:
+    """``double mem = sum_j w_cj (a_j c_j(k-1))`` in the order of :func:`pihyst.creep.creep_memory`."""
+    return (
+        "    double mem = 0.0;\n"
+        f"    for (int j = 0; j < {nc}; ++j)\n"
+        f"        mem += {p}_creep_w[j] * ({p}_creep_a[j] * {cs}[j]);\n"
+    )
+
+
+def creep_update_c(p: str, cs: str, u: str, nc: int) -> str:
+    """``c_j <- a_j c_j + (1 - a_j) u``, then ``double cr = sum_j w_cj c_j`` (as ``creep_update``)."""
+    return (
+        "    double cr = 0.0;\n"
+        f"    for (int j = 0; j < {nc}; ++j) {{\n"
+        f"        {cs}[j] = {p}_creep_a[j] * {cs}[j] + (1.0 - {p}_creep_a[j]) * {u};\n"
+        f"        cr += {p}_creep_w[j] * {cs}[j];\n    }}\n"
+    )
+
+
+def creep_advance_c(p: str, cs: str, u: str, nc: int) -> str:
+    """``c_j <- a_j c_j + (1 - a_j) u`` once ``u`` is solved (:func:`pihyst.creep.creep_advance`)."""
+    return (
+        f"    for (int j = 0; j < {nc}; ++j)\n"
+        f"        {cs}[j] = {p}_creep_a[j] * {cs}[j] + (1.0 - {p}_creep_a[j]) * {u};\n"
+    )
+
+
+def predictor_c(p: str, delay: float, dt: float, *, prev: str = "z_prev") -> tuple[str, str, str, str]:
+    """Data, fields, init and the statement ``zh = ...`` of the causal predictor (or empties).
+
+    ``prev`` names the state field holding the previous raw desired sample (the rate-dependent
+    header already has a ``z_prev``, the previous advanced sample its rate is taken from).
+    """
     if not delay > 0:
         return "", "", "", ""
     data = (
         f"/* causal predictor of the delay: zh(k) = z(k) + q (z(k) - z(k-1)), q = delay/dt */\n"
         f"static const double {p}_pred_q = {c_double(delay / dt)};\n"
     )
-    fields = "\n    double z_prev;  /* predictor: previous desired sample */\n    int pred_started;"
-    init = "\n    st->z_prev = 0.0;\n    st->pred_started = 0;"
+    fields = f"\n    double {prev};  /* predictor: previous desired sample */\n    int pred_started;"
+    init = f"\n    st->{prev} = 0.0;\n    st->pred_started = 0;"
     stmt = (
-        "    if (!st->pred_started) {\n        st->z_prev = z;\n        st->pred_started = 1;\n    }\n"
-        f"    double zh = z + {p}_pred_q * (z - st->z_prev);\n    st->z_prev = z;\n"
+        f"    if (!st->pred_started) {{\n        st->{prev} = z;\n        st->pred_started = 1;\n    }}\n"
+        f"    double zh = z + {p}_pred_q * (z - st->{prev});\n    st->{prev} = z;\n"
     )
     return data, fields, init, stmt
 
 
-def delay_line_c(p: str, delay: float, dt: float) -> tuple[str, str, str, str]:
-    """Data, fields, init and the statement ``xd = ...`` of the forward delay line (or empties)."""
+def delay_line_c(
+    p: str, delay: float, dt: float, *, started: str = "fwd_started"
+) -> tuple[str, str, str, str]:
+    """Data, fields, init and the statement ``xd = ...`` of the forward delay line (or empties).
+
+    ``started`` names the flag set by the first sample (the rate-dependent header already has a
+    ``fwd_started``, the rate's own).
+    """
     h = history_length(delay, dt)
     if h == 0:
         return "", "", "", ""
@@ -65,9 +112,9 @@ def delay_line_c(p: str, delay: float, dt: float) -> tuple[str, str, str, str]:
     )
     fields = (
         f"\n    double fwd_hist[{h}];  /* delay line: last inputs, ring buffer */"
-        "\n    int fwd_pos;\n    int fwd_started;"
+        f"\n    int fwd_pos;\n    int {started};"
     )
-    init = "\n    st->fwd_pos = 0;\n    st->fwd_started = 0;"
+    init = f"\n    st->fwd_pos = 0;\n    st->{started} = 0;"
     # x(k - j) sits at hist[(pos - j) mod h] for j = 1..h (pos = next slot to write).
     a = "x" if L == 0 else f"st->fwd_hist[(st->fwd_pos + {h - L}) % {h}]"
     interp = (
@@ -80,9 +127,9 @@ def delay_line_c(p: str, delay: float, dt: float) -> tuple[str, str, str, str]:
         )
     )
     stmt = (
-        "    if (!st->fwd_started) {\n"
+        f"    if (!st->{started}) {{\n"
         f"        for (int i = 0; i < {h}; ++i) st->fwd_hist[i] = x;\n"
-        "        st->fwd_started = 1;\n    }\n"
+        f"        st->{started} = 1;\n    }}\n"
         + interp
         + f"    st->fwd_hist[st->fwd_pos] = x;\n    st->fwd_pos = (st->fwd_pos + 1) % {h};\n"
     )
