@@ -9,14 +9,19 @@ from __future__ import annotations
 import io
 import os
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from .errors import DataError
+from .io import check_size, read_bytes
 
 MAX_BYTES = 50 * 1024 * 1024
+MAX_SAMPLES = 4_000_000
+"""Most data rows a record may have (about 67 min at 1 kHz); a table is refused above it, so
+a record loaded anywhere fits a workbench session (see ``app.session.MAX_BYTES``)."""
+MAX_MAGNITUDE = 1e30
+MIN_MAGNITUDE = 1e-200
 
 
 @dataclass(frozen=True, eq=False)
@@ -31,31 +36,51 @@ class Record:
 
 
 def _text(source: str | os.PathLike | bytes, name: str | None) -> tuple[str, str]:
-    if isinstance(source, (bytes, bytearray)):
+    hint = ". Decimate or trim the record first"
+    if isinstance(source, (bytes, bytearray, memoryview)):
         label = name or "upload"
-        if len(source) > MAX_BYTES:
-            raise DataError(
-                f"{label} is {len(source) / 2**20:.1f} MB; the limit is {MAX_BYTES // 2**20} MB. "
-                "Decimate or trim the record first"
-            )
-        raw = bytes(source)
+        raw = check_size(bytes(source), what=label, max_bytes=MAX_BYTES, error=DataError, hint=hint)
     else:
-        path = Path(source)
-        label = name or str(path)
-        try:
-            size = path.stat().st_size
-        except OSError as e:
-            raise DataError(f"cannot read {label}: {e.strerror}") from None
-        if size > MAX_BYTES:
-            raise DataError(
-                f"{label} is {size / 2**20:.1f} MB; the limit is {MAX_BYTES // 2**20} MB. "
-                "Decimate or trim the record first"
-            )
-        raw = path.read_bytes()
+        label = name or str(source)
+        raw = read_bytes(source, what=label, max_bytes=MAX_BYTES, error=DataError, hint=hint)
     try:
         return raw.decode("utf-8-sig"), label
     except UnicodeDecodeError:
         raise DataError(f"{label} is not a text table (it is not UTF-8 text)") from None
+
+
+def check_usable(x, name: str) -> np.ndarray:
+    """``x`` as a float array if its values can be computed with; else a :class:`DataError`.
+
+    Refused: non-finite values, magnitudes over :data:`MAX_MAGNITUDE` (they overflow the
+    float32 decimation of plots and the squares of least squares), and records whose nonzero
+    values are all below :data:`MIN_MAGNITUDE` in magnitude (subnormal-range numbers: every
+    rmse and percentage computed from them is rounding noise). Zeros and constant records
+    pass (identification refuses those with its own message).
+
+    Examples
+    --------
+    >>> check_usable([1e-300, 2e-300], "column 'z'")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    pihyst.errors.DataError: column 'z' has values of magnitude at most 2e-300, below 1e-200: ...
+    """
+    a = np.asarray(x, dtype=float)
+    if a.size == 0:
+        return a
+    bad = np.flatnonzero(~np.isfinite(a))
+    if bad.size:
+        raise DataError(f"{name} has {bad.size} non-finite value(s); first at sample {bad[0]} "
+                        f"({a.flat[bad[0]]})")
+    top = float(np.max(np.abs(a)))
+    if top > MAX_MAGNITUDE:
+        i = int(np.argmax(np.abs(a)))
+        raise DataError(f"{name} has a value of magnitude {top:.3g} (sample {i}), over "
+                        f"{MAX_MAGNITUDE:g}: rescale it (other units) before using it")
+    if 0.0 < top < MIN_MAGNITUDE:
+        raise DataError(f"{name} has values of magnitude at most {top:.3g}, below {MIN_MAGNITUDE:g}: "
+                        "rescale it (other units) before using it")
+    return a
 
 
 def _is_number(tok: str) -> bool:
@@ -93,6 +118,9 @@ def read_table(source: str | os.PathLike | bytes, *, name: str | None = None) ->
         df.columns = [str(c).strip() for c in df.columns]
     if df.shape[0] < 2:
         raise DataError(f"{label} has {df.shape[0]} data row(s); a record needs many samples")
+    if df.shape[0] > MAX_SAMPLES:
+        raise DataError(f"{label} has {df.shape[0]} data rows; the limit is {MAX_SAMPLES}. "
+                        "Decimate or trim the record first")
     return df
 
 
@@ -120,7 +148,7 @@ def column(df: pd.DataFrame, spec: int | str, *, role: str = "column") -> tuple[
             f"{values.size}; first at data row {bad[0] + 1} ({what}). Fix or drop those rows, "
             "or choose another column"
         )
-    return values, key
+    return check_usable(values, f"{role} {key!r}"), key
 
 
 def load_record(

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ModelFileError, PihystError
+from ..io import parse_json, read_bytes
 from .codecs import KINDS
 from .format import FORMAT, VERSION, short
 
@@ -49,7 +50,7 @@ def model_from_dict(doc: Any):
     if version < 1:
         raise ModelFileError(f"unknown model-file version {version}; expected {VERSION}")
     kind = doc.get("kind")
-    if kind not in KINDS:
+    if not isinstance(kind, str) or kind not in KINDS:
         raise ModelFileError(f'unknown model "kind" {short(kind)}; known kinds: {", ".join(kinds())}')
     try:
         return KINDS[kind].decode(doc)
@@ -60,21 +61,28 @@ def model_from_dict(doc: Any):
 
 
 def dumps(model) -> str:
-    """The model file as text (indented JSON)."""
-    return json.dumps(model_to_dict(model), indent=2) + "\n"
+    """The model file as text (indented JSON).
+
+    Raises
+    ------
+    ModelFileError
+        The text would be over :data:`MAX_FILE_BYTES` (a model with hundreds of thousands
+        of operators), which :func:`load` refuses: what is written can always be read back.
+    """
+    text = json.dumps(model_to_dict(model), indent=2) + "\n"
+    if len(text) > MAX_FILE_BYTES:  # JSON text is ASCII: characters are bytes
+        raise ModelFileError(
+            f"this model's file would be {len(text)} bytes, over the {MAX_FILE_BYTES} byte limit "
+            "of model files: use fewer operators"
+        )
+    return text
 
 
 def loads(text: str | bytes):
-    """Build a model from model-file text."""
-    try:
-        doc = json.loads(text)
-    except json.JSONDecodeError as e:
-        raise ModelFileError(
-            f"not valid JSON (line {e.lineno}, column {e.colno}): {e.msg}"
-        ) from None
-    except UnicodeDecodeError:
-        raise ModelFileError("not a text file (it is not valid UTF-8)") from None
-    return model_from_dict(doc)
+    """Build a model from model-file text (strict JSON; deep nesting and huge numbers refused)."""
+    if len(text) > MAX_FILE_BYTES:
+        raise ModelFileError(f"{len(text)} bytes is too large for a model file (limit {MAX_FILE_BYTES})")
+    return model_from_dict(parse_json(text, what="the model file", error=ModelFileError))
 
 
 def save(model, path: str | os.PathLike) -> Path:
@@ -103,13 +111,7 @@ def write_atomic(path: str | os.PathLike, text: str | bytes) -> Path:
 def load(path: str | os.PathLike):
     """Read and validate a model file; returns a callable model with ``.inverse()``."""
     path = Path(path)
-    try:
-        size = path.stat().st_size
-        if size > MAX_FILE_BYTES:
-            raise ModelFileError(f"{path}: {size} bytes is too large for a model file")
-        text = path.read_bytes()
-    except OSError as e:
-        raise ModelFileError(f"cannot read model file {path}: {e.strerror}") from None
+    text = read_bytes(path, what=f"model file {path}", max_bytes=MAX_FILE_BYTES, error=ModelFileError)
     try:
         return loads(text)
     except ModelFileError as e:
