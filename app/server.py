@@ -9,8 +9,8 @@ from pathlib import Path
 import viser
 
 from . import resources
-from .session import SessionError, SessionStore
-from .session import loads as session_loads
+from .session import SessionStore
+from .session import read as session_read
 from .workbench import Workbench
 
 log = logging.getLogger("app")
@@ -35,13 +35,10 @@ class WorkbenchServer:
     def __init__(self, host: str = "127.0.0.1", port: int = 8080, *, session: str | Path | None = None,
                  sessions_dir: str | Path | None = None):
         self.store = SessionStore(sessions_dir or resources.default_sessions_dir(), examples=EXAMPLES)
+        for p in self.store.clean_temporary(older_than_s=60.0):  # left by writes killed mid-way
+            log.info("removed the leftover temporary file %s", p)
         path = Path(session) if session is not None else EXAMPLES / "default.json"
-        try:
-            self.initial = session_loads(path.read_bytes())
-        except OSError as e:
-            raise SessionError(f"cannot read session file {path}: {e.strerror}") from None
-        except SessionError as e:
-            raise SessionError(f"{path}: {e}") from None
+        self.initial = session_read(path)  # regular files only, capped, fully validated
         self.tabs: dict[int, Workbench] = {}
         self._lock = threading.Lock()
         self.server = viser.ViserServer(host=host, port=port, label="pihyst workbench",

@@ -1,10 +1,17 @@
 """Workbench sessions: a JSON schema with a version, safe names, atomic writes.
 
 A session is everything a tab needs to come back as it was: the model (a pihyst model-file
-document, kept opaque here and validated by the workbench through ``pihyst``), the operator
-structure, the excitation, the actuator settings, the loaded data, and the results of the
-experiments run so far. This module knows nothing of ``pihyst``; it checks the shape of the
-document, names and files.
+document, validated through :mod:`pihyst.modelfile`), the operator structure, the excitation,
+the actuator settings, the loaded data, and the results of the experiments run so far. Every
+field is checked at load against one schema (:mod:`app.session_schema`), so a session opens
+fully or is refused with the path of the bad field; files are read through :mod:`pihyst.io`
+(regular files only, size capped, strict JSON with nesting and number limits).
+
+Size: a data record has at most :data:`pihyst.data.MAX_SAMPLES` (4,000,000) rows, stored as
+base64 float64 (10.7 characters a sample), so its two columns take at most
+4e6 x 2 x 8 x 4/3 = 85.3 MB; :data:`MAX_BYTES` (120 MB) leaves 34.7 MB for the model, the
+fits and the experiments. :func:`dumps` refuses a document over the limit, so every session
+written can be read back.
 
 Shape (version 1)::
 
@@ -17,7 +24,8 @@ Shape (version 1)::
                     "frequency_hz": 10.0, "cycles": 2},
      "actuator": {"load_kg": 0.0, "noise_um": 0.003},
      "data": null | {"name", "source", "input_column", "output_column", "dt", "skip",
-                     "lag", "x_offset", "mode", "x": [...], "z": [...]},
+                     "lag", "x_offset", "mode", "x": [...] | {"encoding": "base64-float64-le",
+                     "data": "..."}, "z": (the same)},
      "fit": null | {...},
      "experiments": [{"name", "status", "spec", "table", ...}, ...]}
 """
@@ -29,19 +37,31 @@ import json
 import math
 import os
 import re
+import stat
+import time
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from pihyst.errors import SessionError
+from pihyst.io import parse_json, read_bytes
 from pihyst.modelfile import write_atomic
+
+from . import session_schema
+from .session_schema import SPACINGS, WAVEFORMS, encode_array
 
 FORMAT = "pihyst-workbench-session"
 VERSION = 1
-MAX_BYTES = 50_000_000
-WAVEFORMS = ("sine", "triangle", "sawtooth")
-SPACINGS = ("uniform", "importance")
+MAX_BYTES = 120_000_000
+COMPACT_ABOVE = 1000  # data columns longer than this are written as base64 float64
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")
+# write_atomic's temporary files: ".<file name>.<8 mkstemp characters>.tmp"
+_TMP = re.compile(r"\.[A-Za-z0-9][A-Za-z0-9_.-]{0,200}\.json\.[A-Za-z0-9_]{8}\.tmp")
+
+__all__ = ["FORMAT", "MAX_BYTES", "SPACINGS", "VERSION", "WAVEFORMS", "SessionError", "SessionStore",
+           "check_name", "dumps", "json_ready", "loads", "stamp", "validate"]
 
 
 def check_name(name: str) -> str:
@@ -52,36 +72,18 @@ def check_name(name: str) -> str:
     """
     if not isinstance(name, str) or not _NAME.fullmatch(name) or ".." in name:
         raise SessionError(
-            f"session name {name!r} is not allowed: use 1-64 letters, digits, '_', '-' or '.', "
+            f"session name {repr(name)[:70]} is not allowed: use 1-64 letters, digits, '_', '-' or '.', "
             "starting with a letter or digit (no folders, no '..')"
         )
     return name
 
 
-def _finite(where: str, v: Any, *, positive: bool = False, minimum: float | None = None) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise SessionError(f"{where} must be a finite number; got {v!r}")
-    if positive and not v > 0:
-        raise SessionError(f"{where} must be positive; got {v!r}")
-    if minimum is not None and v < minimum:
-        raise SessionError(f"{where} must be at least {minimum}; got {v!r}")
-    return float(v)
+def validate(doc: Any, *, figures: bool = True) -> dict:
+    """Check a whole session document and return a normalised copy (``data.x``/``data.z`` as
+    float arrays).
 
-
-def _integer(where: str, v: Any, *, minimum: int) -> int:
-    if isinstance(v, bool) or not isinstance(v, int) or v < minimum:
-        raise SessionError(f"{where} must be an integer >= {minimum}; got {v!r}")
-    return v
-
-
-def _obj(where: str, v: Any) -> dict:
-    if not isinstance(v, dict):
-        raise SessionError(f"{where} must be a JSON object; got {type(v).__name__}")
-    return v
-
-
-def validate(doc: Any) -> dict:
-    """Check a session document's shape and return a normalised deep copy.
+    ``figures=False`` skips rebuilding each experiment's stored Plotly figure (for documents
+    the workbench wrote itself).
 
     Raises
     ------
@@ -89,62 +91,32 @@ def validate(doc: Any) -> dict:
         For a document that is not a session, has a version newer than this workbench
         reads, or holds a malformed field (the message names it).
     """
-    doc = _obj("a session", doc)
+    doc = session_schema.obj("a session", doc)
     if doc.get("format") != FORMAT:
         raise SessionError(
-            f'not a workbench session: "format" must be "{FORMAT}"; got {doc.get("format")!r}'
+            f'not a workbench session: "format" must be "{FORMAT}"; got {repr(doc.get("format"))[:60]}'
         )
     version = doc.get("version")
     if isinstance(version, bool) or not isinstance(version, int) or version < 1:
-        raise SessionError(f'"version" must be a positive integer; got {version!r}')
+        raise SessionError(f'"version" must be a positive integer; got {repr(version)[:60]}')
     if version > VERSION:
         raise SessionError(
             f"this session has version {version}, written by a newer workbench; this one reads "
             f"version {VERSION}: upgrade pihyst to open it"
         )
-    out = copy.deepcopy(doc)
-    check_name(out.get("name", ""))
-    if not isinstance(out.get("description", ""), str):
-        raise SessionError('"description" must be text')
-    _obj('"model"', out.get("model"))
-    st = _obj('"structure"', out.get("structure"))
-    _integer('"structure.n_play"', st.get("n_play"), minimum=1)
-    _integer('"structure.n_deadzone"', st.get("n_deadzone"), minimum=1)
-    if st.get("spacing") not in SPACINGS:
-        raise SessionError(f'"structure.spacing" must be one of {SPACINGS}; got {st.get("spacing")!r}')
-    _finite('"mapping_c"', out.get("mapping_c"), positive=True)
-    ex = _obj('"excitation"', out.get("excitation"))
-    if ex.get("waveform") not in WAVEFORMS:
-        raise SessionError(f'"excitation.waveform" must be one of {WAVEFORMS}; got {ex.get("waveform")!r}')
-    _finite('"excitation.amplitude"', ex.get("amplitude"), positive=True)
-    _finite('"excitation.offset"', ex.get("offset"))
-    _finite('"excitation.frequency_hz"', ex.get("frequency_hz"), positive=True)
-    _integer('"excitation.cycles"', ex.get("cycles"), minimum=1)
-    act = _obj('"actuator"', out.get("actuator"))
-    _finite('"actuator.load_kg"', act.get("load_kg"), minimum=0.0)
-    _finite('"actuator.noise_um"', act.get("noise_um"), minimum=0.0)
-    data = out.get("data")
-    if data is not None:
-        data = _obj('"data"', data)
-        for key in ("x", "z"):
-            col = data.get(key)
-            if not isinstance(col, list) or len(col) < 2:
-                raise SessionError(f'"data.{key}" must be a list of at least 2 numbers')
-            for i, v in enumerate(col):
-                _finite(f'"data.{key}[{i}]"', v)
-        if len(data["x"]) != len(data["z"]):
-            raise SessionError(
-                f'"data.x" and "data.z" must have the same length; got {len(data["x"])} and '
-                f'{len(data["z"])}'
-            )
-        _finite('"data.dt"', data.get("dt"), positive=True)
-        _integer('"data.skip"', data.get("skip", 0), minimum=0)
-    if out.get("fit") is not None:
-        _obj('"fit"', out["fit"])
-    exps = out.get("experiments", [])
-    if not isinstance(exps, list) or not all(isinstance(e, dict) for e in exps):
-        raise SessionError('"experiments" must be a list of objects')
-    out["experiments"] = exps
+    check_name(doc.get("name", ""))
+    return session_schema.check(_copy(doc), figures=figures)
+
+
+def _copy(doc: dict) -> dict:
+    """A deep copy, except that the data columns are left for the schema to convert (they
+    become new arrays there; copying millions of numbers twice is what this avoids)."""
+    data = doc.get("data")
+    if not isinstance(data, dict):
+        return copy.deepcopy(doc)
+    rest = {k: v for k, v in doc.items() if k != "data"}
+    out = copy.deepcopy(rest)
+    out["data"] = {k: (v if k in ("x", "z") else copy.deepcopy(v)) for k, v in data.items()}
     return out
 
 
@@ -155,6 +127,8 @@ def json_ready(obj):
         return {str(k): json_ready(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
         return [json_ready(v) for v in obj]
+    if isinstance(obj, np.ndarray) and obj.dtype.kind == "f" and obj.ndim == 1:
+        return [v if math.isfinite(v) else None for v in obj.tolist()]
     if hasattr(obj, "tolist"):  # numpy arrays and scalars
         return json_ready(obj.tolist())
     if isinstance(obj, float):
@@ -172,21 +146,68 @@ def stamp(doc: dict) -> dict:
 
 
 def dumps(doc: dict) -> str:
-    """Session text (validated first, so a bad document is never written)."""
-    return json.dumps(validate(stamp(doc)), indent=1, allow_nan=False) + "\n"
+    """Session text (validated first, so a bad document is never written).
+
+    Data columns longer than :data:`COMPACT_ABOVE` samples are written as base64 float64
+    (lossless). Raises :class:`SessionError` when the text would be over :data:`MAX_BYTES`,
+    which :func:`loads` refuses.
+    """
+    out = validate(stamp(doc), figures=False)
+    data = out.get("data")
+    if data:
+        for k in ("x", "z"):
+            a = data[k]
+            data[k] = encode_array(a) if a.size > COMPACT_ABOVE else a.tolist()
+    text = json.dumps(json_ready(out), indent=1, allow_nan=False) + "\n"
+    if len(text) > MAX_BYTES:  # the text is ASCII (json.dumps escapes the rest)
+        raise SessionError(
+            f"this session would be {len(text) / 1e6:.1f} MB, over the {MAX_BYTES / 1e6:.0f} MB limit "
+            "of session files: delete some experiment results or load a shorter record")
+    return text
 
 
 def loads(text: str | bytes) -> dict:
-    """Parse and validate session text."""
+    """Parse and validate session text (strict JSON; deep nesting and huge numbers refused)."""
     if len(text) > MAX_BYTES:
         raise SessionError(f"a session file of {len(text)} bytes is over the {MAX_BYTES} byte limit")
+    return validate(parse_json(text, what="the session", error=SessionError))
+
+
+def read(path: str | os.PathLike) -> dict:
+    """Read and validate the session file ``path`` (regular files only, at most :data:`MAX_BYTES`)."""
+    path = Path(path)
+    raw = read_bytes(path, what=f"session file {path}", max_bytes=MAX_BYTES, error=SessionError)
     try:
-        doc = json.loads(text)
-    except json.JSONDecodeError as e:
-        raise SessionError(f"not valid JSON (line {e.lineno}, column {e.colno}): {e.msg}") from None
-    except UnicodeDecodeError:
-        raise SessionError("not a text file (it is not valid UTF-8)") from None
-    return validate(doc)
+        return loads(raw)
+    except SessionError as e:
+        raise SessionError(f"{path.name}: {e}") from None
+
+
+def clean_temporary(folder: str | os.PathLike, *, older_than_s: float = 60.0) -> list[Path]:
+    """Delete the temporary files killed writes left in ``folder`` (not in its subfolders).
+
+    Only regular files named as :func:`pihyst.modelfile.write_atomic` names them for a session
+    (``.<name>.json.<8 characters>.tmp``) and last modified more than ``older_than_s`` seconds
+    ago (a write in progress is never touched). Returns the deleted paths.
+    """
+    folder = Path(folder)
+    removed = []
+    now = time.time()
+    try:
+        entries = list(os.scandir(folder))
+    except OSError:
+        return removed
+    for entry in entries:
+        if not _TMP.fullmatch(entry.name):
+            continue
+        try:
+            st = entry.stat(follow_symlinks=False)
+            if stat.S_ISREG(st.st_mode) and now - st.st_mtime > older_than_s:
+                os.unlink(entry.path)
+                removed.append(Path(entry.path))
+        except OSError:
+            continue
+    return removed
 
 
 class SessionStore:
@@ -255,9 +276,11 @@ class SessionStore:
         path = self._path(name)
         if not path.exists() and self.examples is not None:
             path = self.examples / path.name
-        if not path.exists():
+        if not os.path.lexists(path):
             raise SessionError(f"no session named {name!r}; known: {', '.join(self.names()) or 'none'}")
-        try:
-            return loads(path.read_bytes())
-        except SessionError as e:
-            raise SessionError(f"{path.name}: {e}") from None
+        return read(path)
+
+    def clean_temporary(self, *, older_than_s: float = 60.0) -> list[Path]:
+        """Delete leftover temporary files of killed writes in the folder and its autosaves."""
+        return (clean_temporary(self.folder, older_than_s=older_than_s)
+                + clean_temporary(self.autosave_folder, older_than_s=older_than_s))

@@ -70,10 +70,14 @@ def invert_play(r, w, y0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     wp = np.empty_like(w)
     wp[0] = 1.0 / w[0]
     wp[1:] = -w[1:] / (W[1:] * W[:-1])
-    rp = np.array([np.sum(w[: i + 1] * (r[i] - r[: i + 1])) for i in range(r.size)])
-    y0p = np.array(
-        [np.sum(w[: i + 1]) * y0[i] + np.sum(w[i + 1 :] * y0[i + 1 :]) for i in range(r.size)]
-    )
+    # Linear in the number of thresholds: sum_{j<=i} w_j (r_i - r_j) = W_i r_i - sum_{j<=i} w_j r_j,
+    # and the tail sums sum_{j>i} w_j y0_j are a reversed cumulative sum.
+    rp = W * r - np.cumsum(w * r)
+    rp[0] = 0.0  # w_0 (r_0 - r_0), exactly
+    wy = w * y0
+    tail = np.zeros_like(wy)
+    tail[:-1] = np.cumsum(wy[::-1])[::-1][1:]
+    y0p = W * y0 + tail
     return rp, wp, y0p
 
 
