@@ -26,7 +26,7 @@ from typing import Any
 from .errors import PihystError
 
 MAX_DEPTH = 64
-MAX_NUMBER_DIGITS = 400
+MAX_NUMBER_DIGITS = 300  # 10**300 still converts to a float (the limit is about 1.8e308)
 
 _KINDS = (
     (stat.S_ISDIR, "a folder"),
@@ -36,7 +36,7 @@ _KINDS = (
     (stat.S_ISSOCK, "a socket"),
 )
 # A JSON string (with its escapes) or one bracket: the only tokens that matter for nesting.
-_TOKENS = re.compile(r'"(?:[^"\\]|\\.)*"|[\[\]{}]', re.DOTALL)
+_TOKENS = re.compile(r'"[^"\\]*(?:\\.[^"\\]*)*"|[\[\]{}]', re.DOTALL)  # unrolled: fast on long strings
 
 
 def _not_regular(mode: int) -> str:

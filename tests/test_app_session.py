@@ -131,3 +131,75 @@ def test_autosaves_are_per_tab_and_not_listed(tmp_path, doc):
     assert session.loads(a.read_bytes())["description"] == "one"
     assert session.loads(b.read_bytes())["description"] == "two"
     assert "work" not in store.names()
+
+
+def test_session_files_that_are_not_regular_files_are_refused(tmp_path):
+    import os
+
+    zero = tmp_path / "zero.json"
+    zero.symlink_to("/dev/zero")
+    fifo = tmp_path / "fifo.json"
+    os.mkfifo(fifo)
+    for p, message in ((zero, "character device"), (fifo, "named pipe"), (tmp_path, "a folder"),
+                       (tmp_path / "none.json", "does not exist")):
+        with pytest.raises(SessionError, match=message):
+            session.read(p)
+    store = SessionStore(tmp_path / "s")
+    (store.folder / "dev.json").symlink_to("/dev/urandom")
+    with pytest.raises(SessionError, match="character device"):
+        store.load("dev")
+
+
+def test_data_columns_are_stored_compactly_and_losslessly(doc):
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    n = 20_000
+    x = rng.normal(size=n) * 3.0
+    doc["data"] = {"name": "r", "source": "upload", "dt": 1e-3, "skip": 0, "lag": 3,
+                   "x": x.tolist(), "z": (0.5 * x).tolist()}
+    text = session.dumps(doc)
+    assert '"encoding": "base64-float64-le"' in text
+    back = session.loads(text)
+    assert np.array_equal(back["data"]["x"], x) and np.array_equal(back["data"]["z"], 0.5 * x)
+    assert back["data"]["lag"] == 3
+
+
+def test_what_an_upload_under_the_data_cap_produces_can_be_saved_and_loaded(doc):
+    """The arithmetic of MAX_BYTES: a record of MAX_SAMPLES rows plus the largest example fits."""
+    import numpy as np
+
+    from pihyst.data import MAX_SAMPLES
+
+    sizes = {}
+    for n in (2_000, 22_000):
+        x = np.linspace(-1.0, 1.0, n) * np.pi
+        d = dict(doc, data={"name": "r", "dt": 1e-3, "x": x.tolist(), "z": x.tolist()})
+        sizes[n] = len(session.dumps(d))
+    per_sample = (sizes[22_000] - sizes[2_000]) / 20_000  # both columns
+    assert per_sample <= 2 * (8 * 4 / 3) + 0.01
+    largest = max(len(p.read_bytes()) for p in EXAMPLES)
+    assert MAX_SAMPLES * per_sample + largest < session.MAX_BYTES
+
+
+def test_dumps_refuses_what_loads_would_refuse(doc, monkeypatch):
+    monkeypatch.setattr(session, "MAX_BYTES", 1_000)
+    with pytest.raises(SessionError, match="limit of session files"):
+        session.dumps(doc)
+
+
+@pytest.mark.parametrize("path, value, message", [
+    (("structure", "n_deadzone"), 11, "structure.n_deadzone must be an integer between 1 and 10"),
+    (("actuator", "noise_um"), -0.1, "actuator.noise_um must be between 0 and 0.05"),
+    (("excitation", "offset"), 1e300, "excitation.offset must be between"),
+    (("model", "kind"), "inverse-modified-pi", "model.kind must be one of"),
+    (("model", "play", "r"), list(range(61)), "model.play.r has 61 operators"),
+    (("description",), 5, "description must be text"),
+])
+def test_schema_ranges(doc, path, value, message):
+    node = doc
+    for p in path[:-1]:
+        node = node[p]
+    node[path[-1]] = value
+    with pytest.raises(SessionError, match=message):
+        session.validate(session.stamp(doc))

@@ -104,7 +104,7 @@ def test_parse_json_limits():
         pio.parse_json("[" * 100 + "]" * 100, what="d")
     with pytest.raises(PihystError, match="nested 100000 levels"):
         pio.parse_json('{"a":' * 100000 + "1" + "}" * 100000, what="d")
-    with pytest.raises(PihystError, match="an integer of 5000 digits; at most 400"):
+    with pytest.raises(PihystError, match="an integer of 5000 digits; at most 300"):
         pio.parse_json("[" + "7" * 5000 + "]", what="d")
     with pytest.raises(PihystError, match="NaN, which is not JSON"):
         pio.parse_json("[NaN]", what="d")
