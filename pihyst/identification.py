@@ -22,6 +22,7 @@ from scipy.optimize import minimize_scalar
 from . import fit_solver as fs
 from .alignment import AUTO, parse_lag
 from .creep import Creep
+from .data import check_usable
 from .delay import history_length
 from .errors import DataError, PihystError
 from .fit_result import FitResult
@@ -59,6 +60,7 @@ def _check_record(x, z) -> tuple[np.ndarray, np.ndarray]:
                 f"the {name} has {bad.size} non-finite value(s) (NaN or inf), first at sample "
                 f"{bad[0]}; clean or drop those rows"
             )
+        check_usable(a, name)
     return np.ascontiguousarray(x), np.ascontiguousarray(z)
 
 
