@@ -46,7 +46,10 @@ def test_table5_singularity_aware_inverses_beat_eq13():
 
 def test_table5_has_no_delay_aware_rows_and_says_why():
     """On the heavy-load record the delay estimate is the loaded mechanism's inertia (several ms,
-    not the bench's 0.83 ms), and the model it leaves has a falling saturation."""
+    not the bench's 0.83 ms), so a delay-aware row would compensate a delay the bench does not have.
+
+    (What the fit then does with the saturation depends on the solver: with scipy 1.17 it falls,
+    with 1.18 it does not; neither is asserted.)"""
     from pihyst.runner import Cancelled, Context
 
     spec = get_experiment("table5")
@@ -54,4 +57,3 @@ def test_table5_has_no_delay_aware_rows_and_says_why():
     assert spec.delay_identification == spec.identification.replace(delay="auto")
     fit = Context(spec, Cancelled(None)).delay_fit
     assert fit.delay > 3e-3
-    assert fit.model.slopes[0] > 0 and min(fit.model.saturation_slopes) < 0
