@@ -130,29 +130,50 @@ def loading(u, phi, thresholds, slopes, bad, *, units: tuple[str, str]) -> go.Fi
     return _figure(traces, layout)
 
 
-def inverse(x, z, zd, x_inv, t, compensated, *, units: tuple[str, str], forced: bool) -> go.Figure:
-    """Left: the forward curve, the inverse ``x = Gamma^-1(z)`` drawn as (z, x), and y = x.
-    Right: the compensated response ``Gamma[Gamma^-1[z_d]]`` against the desired ``z_d``."""
+#: One colour per inverse, the same for its curve, its output and its error; the width and
+#: dash keep coinciding curves (two exact inverses) both visible.
+INVERSE_COLORS = {"eq13": BAD, "singularity-free": GOOD, "exact": "#7b1fa2", "inverse": INVERSE}
+INVERSE_STYLE = {"eq13": (1.8, None), "singularity-free": (4.0, None), "exact": (1.6, "dash"),
+                 "inverse": (1.8, None)}
+
+
+def inverse(x, z, t, zd, runs: list[dict], *, units: tuple[str, str]) -> go.Figure:
+    """Left: the forward loop, each inverse drawn as (desired, input) and y = x. Right, top:
+    the model's output driven by each inverse against the desired ``z_d``; bottom: the errors.
+
+    ``runs`` are dicts ``{"key", "label", "x", "output"}`` (``key`` picks the colour)."""
     ui, uo = units
-    lo = float(min(np.min(x), np.min(z), np.min(x_inv), np.min(zd)))
-    hi = float(max(np.max(x), np.max(z), np.max(x_inv), np.max(zd)))
-    label = "eq. 13 'inverse' (forced, not an inverse)" if forced else "inverse (eq. 12-13)"
+    arrays = [x, z, zd] + [r["x"] for r in runs]
+    lo = float(min(np.min(a) for a in arrays))
+    hi = float(max(np.max(a) for a in arrays))
     layout = _layout(
-        "Inverse reflected across y = x, and the compensated response",
-        xaxis=dict(title=f"input ({ui}) / desired ({uo})", domain=[0.0, 0.46], anchor="y"),
-        yaxis=dict(title="output", scaleanchor="x", scaleratio=1.0),
-        xaxis2=dict(title="time (s)", domain=[0.56, 1.0], anchor="y2"),
-        yaxis2=dict(title=f"output ({uo})", anchor="x2"),
+        "Inverses on one desired trajectory: input against desired, output and error",
+        xaxis=dict(title=f"input ({ui}) / desired output ({uo})", domain=[0.0, 0.40], anchor="y"),
+        yaxis=dict(title=f"output ({uo}) / input ({ui})", scaleanchor="x", scaleratio=1.0,
+                   domain=[0.0, 1.0]),
+        xaxis2=dict(title="", domain=[0.52, 1.0], anchor="y2", matches="x3", showticklabels=False),
+        yaxis2=dict(title=f"output ({uo})", domain=[0.42, 1.0], anchor="x2"),
+        xaxis3=dict(title="time (s)", domain=[0.52, 1.0], anchor="y3"),
+        yaxis3=dict(title=f"error ({uo})", domain=[0.0, 0.32], anchor="x3", zeroline=True,
+                    zerolinecolor="#bbb"),
     )
+    layout["legend"] = dict(orientation="h", x=0.0, y=-0.16, yanchor="top", font=dict(size=11))
+    layout["margin"] = dict(l=60, r=16, t=40, b=70)
     traces = [
         dict(type="scatter", x=[lo, hi], y=[lo, hi], mode="lines", name="y = x",
-                   line=dict(color=FAINT, dash="dash", width=1.2)),
-        _line(x, z, "forward model", MODEL),
-        _line(zd, x_inv, label, BAD if forced else INVERSE),
-        _line(t, zd, "desired z_d", FAINT, width=3.0, xaxis="x2", yaxis="y2"),
-        _line(t, compensated, "forward of inverse", BAD if forced else GOOD, xaxis="x2",
-              yaxis="y2"),
+             line=dict(color=FAINT, dash="dash", width=1.2)),
+        _line(x, z, "forward model (input -> output)", MODEL),
+        _line(t, zd, "desired z_d", "#222", width=2.6, dash="dot", xaxis="x2", yaxis="y2"),
     ]
+    for r in runs:
+        c = INVERSE_COLORS[r["key"]]
+        g = r["key"]
+        w, dash = INVERSE_STYLE[g]
+        traces.append(_line(zd, r["x"], r["label"], c, width=w, dash=dash, legendgroup=g))
+        traces.append(_line(t, r["output"], r["label"], c, width=w, dash=dash, xaxis="x2",
+                            yaxis="y2", legendgroup=g, showlegend=False))
+        traces.append(_line(t, np.asarray(r["output"]) - np.asarray(zd), r["label"], c, width=w,
+                            dash=dash, xaxis="x3", yaxis="y3", legendgroup=g, showlegend=False))
     return _figure(traces, layout)
 
 
@@ -182,49 +203,139 @@ def table_markdown(rows: list[dict], columns: list[str], *, digits: int = 4) -> 
 
 
 def _short_label(label: str) -> str:
-    """``"x1: a1 = -0.3"`` -> ``"a1"``; ``"b1 = 0.3"`` -> ``"b1"``; ``"(1)"`` -> ``"(a1, b1)"``."""
+    """``"x1: a1 = -0.3"`` -> ``"a1"``; ``"b1 = 0.3"`` -> ``"b1"``; ``"(1)"`` -> ``"(a1, b1)"``;
+    ``"turn (minimum of the loading curve)"`` -> ``"turn"``."""
     text = label.split(":")[-1].split("=")[0].strip()
     if text.startswith("(") and text.endswith(")") and text[1:-1].isdigit():
         return f"(a{text[1:-1]}, b{text[1:-1]})"
-    return text
+    return text.split(" (")[0]
 
 
-def teaching_grid(figs) -> go.Figure:
-    """Chapter figures (``pihyst.teaching.Figure``: curves and labelled points) in a 2-column grid."""
+#: The size the teaching grid is laid out for (the plot panel's width and TALL aspect).
+GRID_SIZE_PX = (900.0, 1035.0)
+_GRID_MARGIN = dict(l=64, r=16, t=64, b=24)
+_LABEL_FONT = 10
+_CHAR_PX = 7.0  # mean width of a character of the label font
+_OFFSETS = [(dx, dy) for r in (22, 36, 52) for dx, dy in
+            ((r, -r), (-r, -r), (r, r), (-r, r), (0, -r), (0, r), (r * 1.4, 0), (-r * 1.4, 0))]
+
+
+def _boxes_overlap(a, b, pad: float = 3.0) -> bool:
+    return not (a[2] + pad <= b[0] or b[2] + pad <= a[0] or a[3] + pad <= b[1] or b[3] + pad <= a[1])
+
+
+def place_labels(px: np.ndarray, py: np.ndarray, texts: list[str], area: tuple[float, float]) -> list:
+    """Offsets ``(ax, ay)`` in pixels of each point's label so that no two labels, and no label
+    and a marker, overlap, and every label stays inside the plot ``area = (width, height)``
+    (points in pixels from the top left). Greedy: each label takes the first free candidate of
+    eight directions at three distances; a point without one gets the farthest-apart candidate."""
+    w_area, h_area = area
+    markers = [(x - 5, y - 5, x + 5, y + 5) for x, y in zip(px, py, strict=True)]
+    placed, out = [], []
+    for x, y, t in zip(px, py, texts, strict=True):
+        w, h = len(t) * _CHAR_PX + 4, _LABEL_FONT + 6
+        best, best_score = None, -np.inf
+        for dx, dy in _OFFSETS:
+            cx, cy = x + dx, y + dy
+            box = (cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2)
+            inside = box[0] >= 0 and box[1] >= 0 and box[2] <= w_area and box[3] <= h_area
+            clashes = sum(_boxes_overlap(box, o) for o in placed + markers)
+            score = -clashes * 10 - (0 if inside else 100) - 0.01 * (abs(dx) + abs(dy))
+            if score > best_score:
+                best, best_score = (dx, dy, box), score
+            if inside and not clashes:
+                break
+        placed.append(best[2])
+        out.append((best[0], best[1]))
+    return out
+
+
+def _merge_coincident(px, py, texts, tol_px: float = 6.0) -> tuple[list[int], list[str]]:
+    """Points closer than ``tol_px`` share one label (``"(a1, b1) = (a2, b2)"``)."""
+    keep, out = [], []
+    for i, t in enumerate(texts):
+        for k, j in enumerate(keep):
+            if abs(px[i] - px[j]) < tol_px and abs(py[i] - py[j]) < tol_px:
+                out[k] += f" = {t}"
+                break
+        else:
+            keep.append(i)
+            out.append(t)
+    return keep, out
+
+
+def _range(values: list[np.ndarray], pad: float = 0.08) -> list[float]:
+    v = np.concatenate([np.asarray(a, float).ravel() for a in values if np.size(a)])
+    lo, hi = float(np.min(v)), float(np.max(v))
+    span = hi - lo if hi > lo else max(abs(hi), 1.0)
+    return [lo - pad * span, hi + pad * span]
+
+
+def teaching_grid(figs, *, title: str, size_px: tuple[float, float] = GRID_SIZE_PX) -> go.Figure:
+    """Chapter figures (``pihyst.teaching.Figure``: curves and labelled points) in a 2-column
+    grid, each with its own legend below it and its point labels placed apart (arrows point
+    to the markers)."""
     rows = (len(figs) + 1) // 2
-    gap = 0.085 if rows > 1 else 0.0
-    height = (1.0 - gap * (rows - 1)) / rows
-    axes, traces = {}, []
+    W, H = size_px
+    plot_w = W - _GRID_MARGIN["l"] - _GRID_MARGIN["r"]
+    plot_h = H - _GRID_MARGIN["t"] - _GRID_MARGIN["b"]
+    n_legend = max([len(f.curves) + (1 if f.points else 0) for f in figs] + [1])
+    gap = (44 + 18 * n_legend + 34) / plot_h if rows > 1 else 0.0  # ticks + title, legend, next title
+    height = (1.0 - gap * (rows - 1) - (44 + 18 * n_legend) / plot_h) / rows
+    col_domain = ([0.0, 0.44], [0.56, 1.0])
+    axes, traces, annotations, layout_legends = {}, [], [], {}
     for k, f in enumerate(figs):
         row, col = divmod(k, 2)
         n = "" if k == 0 else str(k + 1)
         top = 1.0 - row * (height + gap)
-        axes[f"xaxis{n}"] = dict(title=dict(text=f.x_label, font=dict(size=11)),
-                                 domain=[0.0, 0.45] if col == 0 else [0.55, 1.0], anchor=f"y{n}")
-        axes[f"yaxis{n}"] = dict(title=dict(text=f.y_label, font=dict(size=11)),
-                                 domain=[max(top - height, 0.0), min(top, 1.0)], anchor=f"x{n}")
+        y_dom = [max(top - height, 0.0), min(top, 1.0)]
+        xs = [c.x for c in f.curves] + [np.array([p.x for p in f.points])]
+        ys = [c.y for c in f.curves] + [np.array([p.y for p in f.points])]
+        xr, yr = _range(xs), _range(ys)
+        axes[f"xaxis{n}"] = dict(title=dict(text=f.x_label, font=dict(size=11)), range=xr,
+                                 domain=col_domain[col], anchor=f"y{n}")
+        axes[f"yaxis{n}"] = dict(title=dict(text=f.y_label, font=dict(size=11)), range=yr,
+                                 domain=y_dom, anchor=f"x{n}")
+        legend = "legend" if k == 0 else f"legend{k + 1}"
+        layout_legends[legend] = dict(
+            orientation="v", x=col_domain[col][0], xanchor="left", y=y_dom[0] - 44 / plot_h,
+            yanchor="top", font=dict(size=10), bgcolor="rgba(255,255,255,0)", tracegroupgap=0)
         for j, c in enumerate(f.curves):
-            color = FAINT if c.label == "y = x" else PALETTE[j % len(PALETTE)]
-            traces.append(_line(c.x, c.y, c.label, color, width=1.6,
-                                dash="dash" if c.label == "y = x" else None,
-                                xaxis=f"x{n}", yaxis=f"y{n}", showlegend=False,
+            is_diag = c.label == "y = x"
+            color = FAINT if is_diag else PALETTE[j % len(PALETTE)]
+            traces.append(_line(c.x, c.y, c.label, color, width=1.6, dash="dash" if is_diag else None,
+                                xaxis=f"x{n}", yaxis=f"y{n}", legend=legend,
                                 hovertemplate=f"{c.label}<br>%{{x:.4g}}, %{{y:.4g}}<extra></extra>"))
         if f.points:
-            traces.append(dict(type="scatter",
-                x=np.array([p.x for p in f.points], np.float32),
-                y=np.array([p.y for p in f.points], np.float32), mode="markers+text",
-                text=[_short_label(p.label) for p in f.points], hovertext=[p.label for p in f.points],
-                hoverinfo="text", textposition="top left", xaxis=f"x{n}", yaxis=f"y{n}",
-                marker=dict(color=BAD, size=7), textfont=dict(color=BAD, size=10),
-                showlegend=False))
-    layout = _layout("Ill-conditioned hysteresis and the singularity-free domain "
-                     "(chapter Fig. 16, 17, 18, 20, 21, 22)", **axes)
-    layout["annotations"] = [
-        dict(text=f"<b>{f.title}</b>", x=0.0 if k % 2 == 0 else 0.55, xanchor="left",
-             y=1.0 - (k // 2) * (height + gap) + 0.005, yanchor="bottom", xref="paper",
-             yref="paper", showarrow=False, font=dict(size=11))
-        for k, f in enumerate(figs)]
-    layout["margin"] = dict(l=60, r=16, t=56, b=44)
+            px = np.array([p.x for p in f.points], float)
+            py = np.array([p.y for p in f.points], float)
+            texts = [_short_label(p.label) for p in f.points]
+            area_w = plot_w * (col_domain[col][1] - col_domain[col][0])
+            area_h = plot_h * height
+            pix_x = (px - xr[0]) / (xr[1] - xr[0]) * area_w
+            pix_y = (yr[1] - py) / (yr[1] - yr[0]) * area_h
+            traces.append(dict(type="scatter", x=px.astype(np.float32), y=py.astype(np.float32),
+                               mode="markers", name="marked points (hover for values)",
+                               hovertext=[p.label for p in f.points], hoverinfo="text",
+                               xaxis=f"x{n}", yaxis=f"y{n}", legend=legend,
+                               marker=dict(color=BAD, size=7)))
+            keep, texts = _merge_coincident(pix_x, pix_y, texts)
+            for (ax, ay), t, x0, y0 in zip(place_labels(pix_x[keep], pix_y[keep], texts,
+                                                        (area_w, area_h)),
+                                           texts, px[keep], py[keep], strict=True):
+                annotations.append(dict(x=float(x0), y=float(y0), xref=f"x{n}", yref=f"y{n}",
+                                        text=t, showarrow=True, arrowhead=0, arrowwidth=0.8,
+                                        arrowcolor=BAD, ax=float(ax), ay=float(ay),
+                                        font=dict(color=BAD, size=_LABEL_FONT)))
+        annotations.append(dict(text=f"<b>{f.title}</b>", x=col_domain[col][0], xanchor="left",
+                                y=y_dom[1] + 6 / plot_h, yanchor="bottom", xref="paper",
+                                yref="paper", showarrow=False, font=dict(size=11)))
+    layout = _layout(title, **axes)
+    layout.update(layout_legends)
+    layout["annotations"] = annotations
+    layout["margin"] = dict(_GRID_MARGIN)
+    layout["title"]["y"] = 1.0 - 14 / H
+    layout["title"]["yanchor"] = "top"
     return _figure(traces, layout)
 
 

@@ -87,6 +87,7 @@ class TabState:
                 actuator=dict(d["actuator"]), mapping_c=float(d["mapping_c"]), data=data,
                 fit=copy.deepcopy(d.get("fit")), arrays=self.arrays,
                 rate_fit=d.get("rate_fit"), tracking=tracking_of(d),
+                live=d.get("live_tracking"),
             )
 
     def current_doc(self) -> dict:

@@ -16,10 +16,13 @@ import numpy as np
 import plotly.graph_objects as go
 
 import pihyst
-from pihyst import recording, singular, teaching
-from pihyst.actuator import ActuatorParams
+import pihyst.scoring
+from pihyst import controllers, recording, scoring, singular, teaching
+from pihyst.actuator import Actuator, ActuatorParams
 from pihyst.alignment import align
+from pihyst.exact_inverse import ExactInverse
 from pihyst.experiments import Sine, Triangle, build_trajectory
+from pihyst.table5 import WithMapping
 
 from . import figures
 
@@ -37,10 +40,18 @@ class Snapshot:
     arrays: dict = field(default_factory=dict)
     rate_fit: dict | None = None
     tracking: dict | None = None
+    live: dict | None = None
 
     @property
     def units(self) -> tuple[str, str]:
         return self.model.input_unit, self.model.output_unit
+
+    @property
+    def data_units(self) -> tuple[str, str]:
+        """The loaded data's units (as given on upload), else the model's."""
+        if not self.data:
+            return self.units
+        return self.data.get("input_unit", "um"), self.data.get("output_unit", "um")
 
 
 def excitation_signal(ex: dict):
@@ -103,36 +114,42 @@ def conditioning_text(model) -> tuple[bool, str]:
 
 
 def loop_view(s: Snapshot) -> tuple[go.Figure, str]:
-    """Hysteresis loop of the model on the excitation; measured data and residual when loaded."""
-    _t, x = excitation(s.model, s.excitation)
-    z = run_model(s.model, x)
+    """Hysteresis loop of the model on the excitation; with data loaded, the measured loop, the
+    residual and the scores of the model on screen (:func:`pihyst.scoring.score`)."""
     if s.data is None:
+        _t, x = excitation(s.model, s.excitation)
+        z = run_model(s.model, x)
         note = (f"Model loop: a ramp from rest, then {s.excitation['cycles']} period(s) of a "
                 f"{s.excitation['frequency_hz']:g} Hz {s.excitation['waveform']} of "
                 f"{s.excitation['amplitude']:g} {s.units[0]} p-p.")
         return figures.loop(x, z, units=s.units), note
     dx, dz = s.arrays["x"], s.arrays["z"]
-    xa, za = align(dx, dz, int(s.data.get("lag", 0)))
+    lag = int(s.data.get("lag", 0))
+    xa, za = align(dx, dz, lag)
     fitted = run_model(s.model, xa)
     dt = float(s.data["dt"])
-    fig = figures.loop(xa, za, units=s.units, data=(xa, za, fitted, np.arange(xa.size) * dt),
+    fig = figures.loop(xa, za, units=s.data_units, data=(xa, za, fitted, np.arange(xa.size) * dt),
                        title=f"Hysteresis loop: model and {s.data.get('name', 'data')}")
-    return fig, fit_note(s)
+    return fig, score_note(s, za, fitted)
 
 
-def fit_note(s: Snapshot) -> str:
-    """Fit quality of the last fit (from :class:`pihyst.FitResult`.summary())."""
-    if not s.fit:
-        return "Data loaded; press **Fit** for the fit quality."
-    f = s.fit
-    u = s.units[1]
-    text = (f"**Fit** ({f['mode']}, {f['n_play']} play + {f['n_deadzone']} dead-zone, lag "
-            f"{f['lag_samples']}): rmse **{f['train_rmse']:.4g} {u}** "
-            f"(**{f['train_rmse_pct']:.3f} %** of range), max {f['train_max_error']:.4g} {u} "
-            f"({f['train_max_error_pct']:.2f} %)")
-    if f.get("holdout_rmse") is not None:
-        text += f"; hold-out rmse {f['holdout_rmse']:.4g} {u} ({f['holdout_rmse_pct']:.3f} %)"
-    return text + ". Moving a slider changes the model, not these figures: fit again to score it."
+def score_note(s: Snapshot, measured: np.ndarray, predicted: np.ndarray) -> str:
+    """The scores of the model on screen against the loaded data, from the session's skip."""
+    d = s.data
+    dt = float(d["dt"])
+    skip = min(int(d.get("skip", 0)), measured.size - 1)
+    sc = scoring.score(measured, predicted, skip=skip)
+    u = s.data_units[1]
+    text = (f"**Model on screen against {d.get('name', 'the data')}** ({sc.n} samples after "
+            f"skipping {skip * dt:.4g} s; lag {int(d.get('lag', 0))} samples): rmse "
+            f"**{sc.rmse:.4g} {u}** (**{sc.rmse_pct:.3f} %** of the {sc.output_range:.4g} {u} "
+            f"range), max error {sc.max_error:.4g} {u} ({sc.max_error_pct:.2f} %).")
+    if s.units != s.data_units:
+        text += (f" **Units differ:** the model maps {s.units[0]} to {s.units[1]}, the data "
+                 f"{s.data_units[0]} to {s.data_units[1]}; press **Fit** for a model of this data.")
+    elif not s.fit:
+        text += " Press **Fit** to identify a model of this data."
+    return text
 
 
 def loading_view(s: Snapshot) -> tuple[go.Figure, str]:
@@ -150,22 +167,57 @@ def loading_view(s: Snapshot) -> tuple[go.Figure, str]:
 
 
 def inverse_view(s: Snapshot) -> tuple[go.Figure, str]:
-    """The inverse (eq. 12-13) reflected across y = x, and the forward of the inverse."""
+    """The inverses of the model on one desired trajectory: eq. 12-13 when it is one; for an
+    ill-conditioned model the forced eq. 13 parameters, the singularity-free controller and
+    the exact inverse side by side, each scored on the last period."""
     m = s.model
     t, x = excitation(m, s.excitation)
     z = run_model(m, x)
     ok, text = conditioning_text(m)
-    inv = m.inverse(force=not ok)
-    ex = dict(s.excitation, amplitude=float(np.ptp(z)), offset=float(np.min(z)))
-    zd = excitation_signal(ex)(t)
-    x_inv = inv(zd)
-    comp = run_model(m, x_inv)
-    fig = figures.inverse(x, z, zd, x_inv, t, comp, units=s.units, forced=not ok)
+    zd = z  # the model's own loop on the excitation: reachable by construction (chapter Fig. 22)
+    runs, failed = [], []
     if ok:
-        return fig, "The inverse is the reflection of the loop across y = x; " + text
-    return fig, ("**Conditioning warning: eq. 13 fails.** The parameters it gives are not an "
-                 "inverse (chapter Fig. 17): their curve is not the reflection across y = x, and "
-                 "the forward of the 'inverse' misses the desired output. " + text)
+        runs.append(("inverse", "inverse (eq. 12-13)", m.inverse()))
+    else:
+        if all(v != 0 for v in np.ravel(getattr(m, "slopes", [1.0]))):
+            runs.append(("eq13", "forced eq. 13 (not an inverse)", m.inverse(force=True)))
+        else:
+            failed.append("forced eq. 13: a slope is exactly zero, eq. 13 divides by zero")
+        if isinstance(m, pihyst.ModifiedPI):
+            virgin = m.replace(y0=np.zeros(m.n_play))
+            try:
+                sf = singular.SingularityFreePI(virgin, x_max=float(np.max(x)),
+                                                x_min=float(np.min(x)), c=float(s.mapping_c))
+                runs.append(("singularity-free", f"singularity-free controller (c = {s.mapping_c:g})",
+                             sf))
+            except pihyst.PihystError as e:
+                failed.append(f"singularity-free controller: {e}")
+            try:
+                runs.append(("exact", "exact inverse", ExactInverse(m, x_min=float(np.min(x)),
+                                                                    x_max=float(np.max(x)))))
+            except pihyst.PihystError as e:
+                failed.append(f"exact inverse: {e}")
+    if not runs:
+        raise pihyst.PihystError("no inverse can be computed for this model: " + "; ".join(failed))
+    period = round(1.0 / (s.excitation["frequency_hz"] * (t[1] - t[0])))
+    skip = max(0, t.size - period)
+    out, lines = [], []
+    for key, label, inv in runs:
+        xi = np.asarray(inv(zd), dtype=float)
+        yi = run_model(m, xi)
+        sc = scoring.score(zd, yi, skip=skip)
+        out.append({"key": key, "label": label, "x": xi, "output": yi})
+        lines.append(f"- **{label}**: error rmse {sc.rmse:.3g} {s.units[1]}, max "
+                     f"{sc.max_error:.3g} {s.units[1]} ({sc.max_error_pct:.2f} % of the range)")
+    fig = figures.inverse(x, z, t, zd, out, units=s.units)
+    scored = ("The desired trajectory is the model's own output on the excitation (reachable by "
+              "construction). Errors of the model driven by each inverse, over the last period:\n\n")
+    body = "\n".join(lines) + "".join(f"\n- not drawn: {f}" for f in failed)
+    if ok:
+        return fig, f"{text} The inverse is the reflection of the loop across y = x. {scored}{body}"
+    return fig, ("**Conditioning warning: eq. 13 fails.** " + text + " The forced eq. 13 "
+                 "parameters are not an inverse (chapter Fig. 17); the singularity-free "
+                 "controller (Fig. 19-22) and the exact inverse are. " + scored + body)
 
 
 def actuator_params(act: dict) -> ActuatorParams:
@@ -216,23 +268,32 @@ def mapping_view(s: Snapshot) -> tuple[go.Figure, str]:
     chapter's ``x0 = x6 = 0``) up to the excitation's maximum ``x3``.
     """
     m, frozen = rate_independent(s.model, s.excitation)
+    start = ""
+    if np.any(m.y0 != 0):  # the chapter's figures start de-energised (x0 = 0, y0 = 0, eq. 22)
+        m = m.replace(y0=np.zeros(m.n_play))
+        start = "Drawn from the de-energised state (y0 = 0), as in the chapter. "
     ex = s.excitation
     x = teaching.loop_excitation(float(ex["offset"] + ex["amplitude"]), x_min=float(m.x_offset),
                                  cycles=2, n_per_cycle=400)
     figs = teaching.all_figures(m, x, c=float(s.mapping_c))
     order = ("fig16", "fig17", "fig18", "fig20", "fig21", "fig22")
-    fig = figures.teaching_grid([figs[k] for k in order])
+    ok, _ = conditioning_text(m)
+    title = ("Ill-conditioned hysteresis and the singularity-free domain" if not ok else
+             "The singularity-free construction on a well-conditioned model (the map is the identity)")
+    fig = figures.teaching_grid([figs[k] for k in order],
+                                title=f"{title} (chapter Fig. 16, 17, 18, 20, 21, 22)")
     note = " ".join(f"**Fig. {k[3:]}:** {figs[k].note}" for k in ("fig17", "fig20", "fig22"))
-    return fig, f"{frozen}c = {s.mapping_c:g} (eq. 23). {note} {figs['fig16'].note}"
+    return fig, f"{frozen}{start}c = {s.mapping_c:g} (eq. 23). {note} {figs['fig16'].note}"
 
 
 def rate_view(s: Snapshot) -> tuple[go.Figure, str]:
     """Slopes against rate with their lines (chapter Fig. 11), from the session's rate fit."""
     rf = s.rate_fit
     if not rf:
-        raise pihyst.PihystError(
-            "no rate identification in this session yet: press *Identify rate dependence on "
-            "the actuator* (or run the rate-identification experiment)")
+        return (figures.message("Slopes against actuation rate (chapter Fig. 11)",
+                                "no results yet — press Identify rate dependence on the actuator"),
+                "No rate identification in this session yet: press *Identify rate dependence on "
+                "the actuator* above (or run the rate-identification experiment).")
     current = None
     if getattr(s.model, "kind", "") == "rate-dependent-pi":
         v = np.linspace(0.0, max(rf["rates"]), 50)
@@ -248,9 +309,10 @@ def tracking_view(s: Snapshot) -> tuple[go.Figure, str]:
     """Desired and measured trajectories and the errors of the latest tracking experiment."""
     tr = s.tracking
     if not tr:
-        raise pihyst.PihystError(
-            "no tracking results yet: run a tracking experiment (table1, table2, fig28...) in "
-            "the Experiments tab")
+        return (figures.message("Tracking experiments",
+                                "no results yet — run table1, table2 or fig28 in the Experiments tab"),
+                "No tracking experiment in this session yet: run one (table1, table2, fig28...) "
+                "in the Experiments tab; its desired and measured trajectories appear here.")
     cond = tr.get("selected")
     signals = sorted({k.split(" | ")[0] for k in tr["traces"]})
     signal = cond if cond in signals else signals[0]
@@ -267,3 +329,64 @@ def tracking_view(s: Snapshot) -> tuple[go.Figure, str]:
     return fig, (f"**{tr['name']}**, {signal}, {protocol} (traces: first repeat; table: mean "
                  "and std over the repeats):\n\n"
                  + figures.table_markdown(rows, cols))
+
+
+# -- live tracking ------------------------------------------------------------------------------
+
+LIVE_SIGNALS = ("sine", "triangle")
+LIVE_DEFAULT = {"signal": "sine", "frequency_hz": 5.0, "pp_um": 12.5, "duration_s": 1.0}
+LIVE_LEAD_IN_S = 0.5
+
+
+def live_settings(live: dict | None) -> dict:
+    """The live tracking run's settings, with defaults for what is not set."""
+    return {**LIVE_DEFAULT, **(live or {})}
+
+
+def live_controller(model, gain: float):
+    """The feedforward controller of the model on screen (``pihyst.controllers``): eq. 13 when
+    it is an inverse, else the singularity-free controller (from the de-energised state)."""
+    if getattr(model, "kind", "") == "rate-dependent-pi":
+        return controllers.RateDependent(model, gain)
+    ok, _ = conditioning_text(model)
+    if ok:
+        return controllers.RateIndependent(model, gain)
+    if isinstance(model, pihyst.ModifiedPI):
+        return WithMapping(model.replace(y0=np.zeros(model.n_play)), gain)
+    raise pihyst.PihystError(f"no controller for an ill-conditioned {model.kind} model")
+
+
+def live_tracking_view(s: Snapshot) -> tuple[go.Figure, str]:
+    """The controller of the model on screen run on the simulated actuator: a short run (lead-in
+    then the scored window) at the chosen signal and frequency."""
+    cfg = live_settings(s.live)
+    if s.units != ("um", "um"):
+        return (figures.message("Live tracking", "the simulated actuator needs a model in um"),
+                f"Live tracking drives the simulated actuator, whose model input is the D/A "
+                f"command times the nominal gain in um; this model maps {s.units[0]} to "
+                f"{s.units[1]}. Load or fit an actuator model (the default session) to track live.")
+    params = actuator_params(s.actuator)
+    act = Actuator(params)
+    gain = act.nominal_gain_um_per_v
+    mean = 0.5 * cfg["pp_um"] + 1.25
+    f = float(cfg["frequency_hz"])
+    sig = (Sine(f, pp_um=cfg["pp_um"], mean_um=mean) if cfg["signal"] == "sine"
+           else Triangle(2.0 * cfg["pp_um"] * f, pp_um=cfg["pp_um"], mean_um=mean))
+    desired, win = build_trajectory(sig, duration_s=float(cfg["duration_s"]), lead_in_s=LIVE_LEAD_IN_S,
+                                    ramp_s=0.1, dt=params.dt)
+    ctrl = live_controller(s.model, gain)
+    volts = ctrl.command(desired, params.dt)
+    run = act.run(volts, seed=1)
+    measured = run.displacement_um
+    t = (np.arange(desired.size) - win.start) * params.dt
+    sc = scoring.score(desired[win], measured[win])
+    fig = figures.tracking(f"live: {ctrl.name} controller of the model on screen, "
+                           f"{cfg['signal']} {f:g} Hz",
+                           {ctrl.name: {"t": t[win], "desired": desired[win],
+                                        "measured": measured[win]}})
+    return fig, (f"**Live tracking** of a {cfg['pp_um']:g} um p-p {f:g} Hz {cfg['signal']} on the "
+                 f"simulated actuator (load {params.load_kg:g} kg, noise {params.noise_um:g} um), "
+                 f"{ctrl.name} controller of the model on screen, scored over "
+                 f"{cfg['duration_s']:g} s after a {LIVE_LEAD_IN_S:g} s lead-in: rmse "
+                 f"**{sc.rmse:.4g} um**, max error **{sc.max_error:.4g} um** "
+                 f"({sc.rmse_pct:.2f} % / {sc.max_error_pct:.2f} % of the range).")

@@ -57,6 +57,7 @@ class Workbench:
         self.data.build()
         self.export.build()
         self.parameters.build_sliders()
+        self.parameters.title_changed = self.session.refresh_title
         self.experiments = ExperimentsPanel(st, model_replaced=self.model_replaced)
         self.plots = PlotsPanel(st, rate_controls=self.experiments.build_rate_controls,
                                 experiments_tab=self.experiments.build_tab)

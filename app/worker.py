@@ -21,7 +21,7 @@ log = logging.getLogger("app")
 
 AUTOSAVE_S = 3.0
 VIEW_INPUTS = ("model", "excitation", "data", "fit", "actuator", "mapping_c",
-               "tracking_signal", "tracking_protocol")
+               "tracking_signal", "tracking_protocol", "live_tracking")
 
 
 class TabWorker:

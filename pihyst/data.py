@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import io
 import os
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -150,3 +151,42 @@ def load_record(
     if not (np.isfinite(dt) and dt > 0):
         raise DataError(f"the sample period dt must be positive; got {dt}")
     return Record(x=x, z=z, dt=float(dt), input_name=xn, output_name=zn)
+
+
+_TIME_NAMES = re.compile(r"^(t|time|times|timestamp|sec|seconds|t_s|time_s|time \(s\)|t \(s\))$",
+                         re.IGNORECASE)
+_UNIT = re.compile(r"(?:[\s_(\[])(um|µm|μm|mm|nm|m|v|mv|kv|s|ms)[)\]]?$", re.IGNORECASE)
+
+
+def time_column(df: pd.DataFrame) -> tuple[str, float] | None:
+    """The table's time column and its sample period, if it has one.
+
+    A time column is named like one (``t``, ``time``, ``time_s``...) or is the first column,
+    and is strictly increasing with nearly uniform steps (every step within 1 % of the
+    median). Returns ``(name, dt)`` with ``dt`` the median step, else ``None``.
+    """
+    names = list(df.columns)
+    cands = [c for c in names if _TIME_NAMES.match(str(c).strip())] + names[:1]
+    for c in cands:
+        try:
+            t, name = column(df, c, role="time column")
+        except DataError:
+            continue
+        steps = np.diff(t)
+        if steps.size == 0 or not np.all(steps > 0):
+            continue
+        dt = float(np.median(steps))
+        if np.all(np.abs(steps - dt) <= 0.01 * dt):
+            return name, dt
+    return None
+
+
+def unit_of(name: str) -> str | None:
+    """The unit in a column name such as ``"x_V"``, ``"z (um)"`` or ``"disp [µm]"``, else None."""
+    m = _UNIT.search(str(name).strip())
+    if not m:
+        return None
+    u = m.group(1)
+    if u.lower() in ("µm", "μm", "um"):
+        return "um"
+    return {"v": "V", "mv": "mV", "kv": "kV"}.get(u.lower(), u.lower())

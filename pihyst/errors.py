@@ -56,6 +56,10 @@ class ExperimentError(PihystError):
     """An experiment specification is invalid, or an experiment cannot run."""
 
 
+class InputError(PihystError):
+    """A value sent by a user interface (a workbench widget) outside what it accepts."""
+
+
 class ExperimentCancelled(PihystException):
     """The experiment was cancelled before it finished; nothing was saved."""
 

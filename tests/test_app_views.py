@@ -42,7 +42,30 @@ def test_loop_view_with_data_shows_residual_and_fit_quality():
     fig, note = views.loop_view(s)
     assert [t.name for t in fig.data] == ["measured", "model on measured input",
                                          "residual (model - measured)"]
-    assert "of range" in note and f"{s.fit['train_rmse']:.4g}" in note
+    assert f"{s.fit['train_rmse']:.4g} um" in note  # right after the fit: the fit's own score
+    assert "%** of the" in note
+
+
+def test_scores_follow_the_model_on_screen():
+    s = snapshot("ntu-p885-fit")
+    _, before = views.loop_view(s)
+    m = s.model
+    edited = m.replace(w=np.asarray(m.w) * 1.05)
+    _, after = views.loop_view(snapshot("ntu-p885-fit", model=edited))
+    xa, za = pihyst.alignment.align(s.arrays["x"], s.arrays["z"], s.data["lag"])
+    sc = pihyst.scoring.score(za, edited(xa))
+    assert before != after and f"{sc.rmse:.4g} um" in after
+
+
+def test_loop_axes_follow_the_data_units():
+    s = snapshot("ntu-p885-fit", data=dict(snapshot("ntu-p885-fit").data, input_unit="V"))
+    fig, note = views.loop_view(s)
+    assert fig.layout.xaxis.title.text == "input x (V)"
+    s = snapshot("default")
+    data = {"name": "volts", "dt": 1e-3, "lag": 0, "skip": 0, "input_unit": "V", "output_unit": "um"}
+    x = np.linspace(0, 10, 200)
+    fig, note = views.loop_view(snapshot("default", data=data, arrays={"x": x, "z": x * 1.2}))
+    assert fig.layout.xaxis.title.text == "input x (V)" and "Units differ" in note
 
 
 def test_ill_conditioned_example_warns_in_loading_and_inverse_views():
@@ -53,16 +76,45 @@ def test_ill_conditioned_example_warns_in_loading_and_inverse_views():
     assert "Conditioning warning" in note
     fig, note = views.inverse_view(s)
     assert "eq. 13 fails" in note
-    assert "forced" in fig.data[2].name
+    names = {t.name for t in fig.data}
+    assert {"forced eq. 13 (not an inverse)", "exact inverse"} <= names
+    assert any(n.startswith("singularity-free controller") for n in names)
+    # each inverse is scored; the two true inverses reproduce the loop
+    for label in ("singularity-free controller", "exact inverse"):
+        line = next(ln for ln in note.splitlines() if label in ln)
+        assert float(line.split("max ")[1].split()[0]) < 1e-9
+    forced = next(ln for ln in note.splitlines() if ln.startswith("- **forced eq. 13"))
+    assert float(forced.split("max ")[1].split()[0]) > 0.5
+    colors = {t.legendgroup: t.line.color for t in fig.data if t.legendgroup}
+    assert len(set(colors.values())) == len(colors) == 3
+
+
+def test_well_conditioned_text_does_not_contradict_itself():
+    s = snapshot("default")
+    _, note = views.mapping_view(s)
+    assert "Eq. 13 is exact" in note
+    err = float(note.split("reproduces the desired loop to ")[1].split()[0])
+    assert err < 1e-9
+    fig, _ = views.mapping_view(s)
+    assert not fig.layout.title.text.startswith("Ill-conditioned")
+
+
+def test_mapping_figure_has_legends_and_labels_apart():
+    fig, _ = views.mapping_view(snapshot("chapter-6-1-ill-conditioned"))
+    assert sum(1 for t in fig.data if t.showlegend is not False) >= 10
+    legends = {t.legend for t in fig.data}
+    assert len(legends) == 6
+    labels = {part for a in fig.layout.annotations if a.showarrow for part in a.text.split(" = ")}
+    assert {"a1", "a8", "b2", "b5", "(a3, b3)", "turn"} <= labels
 
 
 def test_mapping_view_draws_the_teaching_figures_of_the_chapter_example():
     s = snapshot("chapter-6-1-ill-conditioned")
     fig, note = views.mapping_view(s)
-    titles = [a.text for a in fig.layout.annotations]
+    titles = [a.text for a in fig.layout.annotations if not a.showarrow]
     assert [t.split("Fig. ")[-1].rstrip(")</b>") for t in titles] == ["16", "17", "18", "20", "21",
                                                                        "22"]
-    labels = {t for tr in fig.data if tr.text is not None for t in tr.text}
+    labels = {p for a in fig.layout.annotations if a.showarrow for p in a.text.split(" = ")}
     assert {"a1", "a8", "b2", "b5", "(a3, b3)"} <= labels
     assert "reproduces the desired loop" in note and "not an inverse" in note
 
@@ -70,14 +122,15 @@ def test_mapping_view_draws_the_teaching_figures_of_the_chapter_example():
 def test_zero_slope_inverse_is_a_message_not_a_crash():
     m = pihyst.ModifiedPI(r=[0.0, 1.0, 2.0], w=[0.5, -0.5, 0.4])
     s = snapshot("chapter-6-1-ill-conditioned", model=m)
-    with pytest.raises(pihyst.PihystError):
-        views.inverse_view(s)
+    fig, note = views.inverse_view(s)
+    assert "not drawn: forced eq. 13: a slope is exactly zero" in note
+    assert "forced eq. 13 (not an inverse)" not in {t.name for t in fig.data}
 
 
 def test_rate_view_needs_a_rate_fit_then_draws_fig_11():
     s = snapshot("default")
-    with pytest.raises(pihyst.PihystError, match="no rate identification"):
-        views.rate_view(s)
+    fig, note = views.rate_view(s)
+    assert "no results yet" in fig.layout.annotations[0].text and "No rate identification" in note
     rf = {"n_play": 2, "rates": [10.0, 100.0, 200.0], "slopes_per_rate": [[1, 2], [1.1, 2], [1.2, 2]],
           "intercepts": [1.0, 2.0], "coefficients": [1e-3, 0.0], "r_squared": [0.99, 1.0]}
     fig, note = views.rate_view(snapshot("default", rate_fit=rf))
@@ -138,3 +191,65 @@ def test_tracking_view_draws_the_newest_tracking_result():
     assert "| rate-independent | 0.1 |" in note
     with pytest.raises(pihyst.PihystError, match="from-rest"):
         views.tracking_view(snapshot("default", tracking=dict(tr, protocol="from-rest")))
+
+
+def test_empty_tracking_says_no_results_yet():
+    fig, note = views.tracking_view(snapshot("default"))
+    assert fig.layout.annotations[0].text.startswith("no results yet")
+
+
+def test_live_tracking_runs_the_model_on_screen_on_the_actuator():
+    s = snapshot("default", live={"frequency_hz": 2.0, "duration_s": 0.5})
+    fig, note = views.live_tracking_view(s)
+    assert [d.name for d in fig.data][:2] == ["desired", "rate-independent"]
+    err = np.asarray(fig.data[2].y, float)
+    rmse = float(note.split("rmse **")[1].split()[0])
+    assert 0 < rmse < 1.0 and abs(np.sqrt(np.mean(err**2)) - rmse) < 0.05 * rmse + 1e-3
+    m = s.model
+    _, worse = views.live_tracking_view(snapshot("default", model=m.replace(w=np.asarray(m.w) * 1.3),
+                                                 live={"frequency_hz": 2.0, "duration_s": 0.5}))
+    assert float(worse.split("rmse **")[1].split()[0]) > rmse
+    _, note = views.live_tracking_view(snapshot("chapter-6-1-ill-conditioned"))
+    assert "maps V to V" in note
+
+
+def test_history_undo_redo_and_coalescing():
+    from app.history import History
+
+    h = History({"w": 0}, limit=3)
+    assert h.commit({"w": 1}, key="w", now=0.0)
+    assert h.commit({"w": 2}, key="w", now=0.5)  # same drag: one step
+    assert h.commit({"w": 3}, key="r", now=0.6)
+    assert h.undo() == {"w": 2} and h.undo() == {"w": 0} and h.undo() is None
+    assert h.redo() == {"w": 2} and h.can_redo
+    h.commit({"w": 9}, key="w", now=10.0)
+    assert not h.can_redo
+    for k in range(10):
+        h.commit({"w": 100 + k}, key=None)
+    assert len(h.undo_stack) == 3
+
+
+def test_input_checks_name_the_allowed_range():
+    from app import inputs
+
+    for bad in (float("nan"), float("inf"), "1", True):
+        with pytest.raises(pihyst.PihystError, match="finite number"):
+            inputs.number("Amplitude p-p", bad, lo=0.0)
+    with pytest.raises(pihyst.PihystError, match=r"outside its allowed range \(0, 1e\+06\]"):
+        inputs.number("Amplitude p-p", 0.0, lo=0.0, lo_open=True, hi=1e6)
+    with pytest.raises(pihyst.PihystError, match="one of sine, triangle"):
+        inputs.option("Live signal", "square", ("sine", "triangle"))
+    assert inputs.nice_ceil(0.68568) == pytest.approx(0.69)
+    assert inputs.digits_for(0.69) == 6
+
+
+def test_time_column_and_units_of_an_uploaded_table():
+    import pandas as pd
+
+    from pihyst.data import time_column, unit_of
+
+    t = np.arange(100) * 2e-4
+    df = pd.DataFrame({"time_s": t, "u_V": np.sin(t), "z_um": np.cos(t)})
+    assert time_column(df) == ("time_s", pytest.approx(2e-4))
+    assert unit_of("u_V") == "V" and unit_of("z (um)") == "um" and unit_of("displacement") is None
+    assert time_column(pd.DataFrame({"1": np.sin(300 * t), "2": t})) is None

@@ -10,10 +10,14 @@ import viser
 import pihyst
 import pihyst.datasets
 from pihyst.alignment import parse_lag
-from pihyst.data import MAX_BYTES, column, read_table
+from pihyst.data import MAX_BYTES, column, read_table, time_column, unit_of
 from pihyst.modelfile import model_to_dict
 
+from .. import inputs
 from ..state import TabState
+
+NO_TIME = "none (type dt)"
+MODES = ("invertible", "unconstrained")
 
 #: The shipped real records (pihyst.datasets) by the label of their button.
 DATASETS = {"NTU P-885 (200 Hz)": "ntu-p885", "SmartHysteresis 150 V, 1 Hz": "smarthysteresis-150v-1hz"}
@@ -60,12 +64,18 @@ class DataFitPanel:
                 mime_type=".csv,.txt,.dat,.tsv,text/csv,text/plain")
             self.d_in = gui.add_dropdown("Input column", ("-",))
             self.d_out = gui.add_dropdown("Output column", ("-",))
-            self.d_dt = gui.add_number("Sample period dt (s)", 1e-3, min=1e-9, step=1e-6)
+            self.d_time = gui.add_dropdown("Time column", (NO_TIME,),
+                                           hint="dt is read from it when there is one")
+            self.d_dt = gui.add_number("Sample period dt (s)", 1e-3, min=1e-9, max=1e3, step=1e-6)
+            self.d_in_unit = gui.add_text("Input unit", "V")
+            self.d_out_unit = gui.add_text("Output unit", "um")
             self.d_use = gui.add_button("Use these columns")
-            self.d_skip = gui.add_number("Skip samples", 0, min=0, step=1)
+            self.d_skip = gui.add_number("Skip (s)", 0.0, min=0.0, step=1e-3,
+                                         hint="seconds at the start left out of the fit and "
+                                              "the scores (the start-up from rest)")
             self.d_lag = gui.add_text("Lag (samples or auto)", "auto")
             self.d_xoff = gui.add_text("Input offset (number or auto)", "auto")
-            self.d_mode = gui.add_dropdown("Mode", ("invertible", "unconstrained"))
+            self.d_mode = gui.add_dropdown("Mode", MODES)
             self.d_fit = gui.add_button("Fit", icon=viser.Icon.PLAYER_PLAY)
             self.d_clear = gui.add_button("Clear data")
             self.d_status = gui.add_markdown(self._data_status())
@@ -75,23 +85,69 @@ class DataFitPanel:
         self.d_use.on_click(safe(self._on_use_columns))
         self.d_fit.on_click(safe(self._on_fit))
         self.d_clear.on_click(safe(self._on_clear_data))
+        self.d_skip.on_update(inputs.guard(self.state, self.d_skip, self._check_skip,
+                                           self._apply_skip, self._skip_s))
+        self.d_time.on_update(safe(self._on_time_column))
+        self._show_skip()
+
+    # -- skip, in seconds ----------------------------------------------------------------------
+    def _skip_s(self) -> float:
+        d = self.state.doc.get("data")
+        return 0.0 if not d else round(int(d.get("skip", 0)) * float(d["dt"]), 12)
+
+    def _check_skip(self, v) -> float:
+        d = self.state.doc.get("data")
+        if not d:
+            return inputs.number("Skip (s)", v, lo=0.0)
+        n = len(self.state.arrays["x"])
+        dur = (n - 2) * float(d["dt"])
+        return inputs.number("Skip (s)", v, lo=0.0, hi=dur)
+
+    def _apply_skip(self, v: float) -> None:
+        st = self.state
+        with st.lock:
+            d = st.doc.get("data")
+            if not d:
+                return
+            k = round(v / float(d["dt"]))
+            if k == int(d.get("skip", 0)):
+                return
+            d["skip"] = k
+        self.d_status.content = self._data_status()
+        st.touch()
+
+    def _show_skip(self) -> None:
+        v = self._skip_s()
+        if self.d_skip.value != v:
+            self.d_skip.value = v
 
     def _data_status(self) -> str:
         d = self.state.doc.get("data")
         if not d:
             return "No data loaded."
         n = len(self.state.arrays.get("x", ()))
-        return (f"**{d.get('name', 'data')}**: {n} samples, dt = {d['dt']:g} s, input column "
-                f"{d.get('input_column', '?')}, output column {d.get('output_column', '?')}.")
+        skip = int(d.get("skip", 0))
+        return (f"**{d.get('name', 'data')}**: {n} samples, dt = {d['dt']:g} s "
+                f"({n * float(d['dt']):.4g} s); input column {d.get('input_column', '?')} "
+                f"({d.get('input_unit', 'um')}), output column {d.get('output_column', '?')} "
+                f"({d.get('output_unit', 'um')}); skip {skip * float(d['dt']):.4g} s "
+                f"({skip} samples).")
 
     def sync(self) -> None:
         """Show the current session's data."""
         self.d_status.content = self._data_status()
+        d = self.state.doc.get("data")
+        if d:
+            self.d_dt.value = float(d["dt"])
+            self.d_in_unit.value = d.get("input_unit", "um")
+            self.d_out_unit.value = d.get("output_unit", "um")
+        self._show_skip()
 
     def set_data(self, meta: dict, x: np.ndarray, z: np.ndarray) -> None:
         """Load ``x, z`` with ``meta`` as the session's data and show it."""
         self.state.set_data(meta, x, z)
-        self.d_skip.value = int(meta.get("skip", 0))
+        self.d_dt.value = float(meta["dt"])
+        self._show_skip()
         self.d_status.content = self._data_status()
         self.state.touch()
 
@@ -102,7 +158,8 @@ class DataFitPanel:
                            input_column=info.input_col, output_column=info.output_col,
                            dt=info.dt, skip=0, lag=0, input_unit=info.input_unit,
                            output_unit=info.output_unit), x, z)
-        self.d_dt.value = float(info.dt)
+        self.d_in_unit.value = info.input_unit
+        self.d_out_unit.value = info.output_unit
         self.state.notify("Data loaded", f"{label}: {x.size} samples. Press Fit to identify a model.")
 
     def _on_upload_data(self, _) -> None:
@@ -122,43 +179,83 @@ class DataFitPanel:
             raise pihyst.DataError(
                 f"{f.name} has {len(usable)} numeric column(s); a record needs an input and an "
                 "output column. " + " ".join(problems[:3]))
-        self.uploaded = {"name": f.name, "table": df}
-        self.d_in.options = usable
-        self.d_out.options = usable
-        self.d_in.value = usable[0]
-        self.d_out.value = usable[1]
+        found = time_column(df[usable])
+        signals = [c for c in usable if found is None or c != found[0]]
+        if len(signals) < 2:
+            signals = usable
+        self.uploaded = {"name": f.name, "table": df, "usable": usable}
+        with self.state.client.atomic():
+            self.d_in.options = usable
+            self.d_out.options = usable
+            self.d_time.options = (NO_TIME, *usable)
+            self.d_in.value = signals[0]
+            self.d_out.value = signals[1]
+            self.d_time.value = found[0] if found else NO_TIME
+            if found:
+                self.d_dt.value = found[1]
+            self.d_in_unit.value = unit_of(signals[0]) or "V"
+            self.d_out_unit.value = unit_of(signals[1]) or "um"
         note = f"**{f.name}**: {df.shape[0]} rows; numeric columns {', '.join(usable)}."
+        if found:
+            note += f" Time column {found[0]}: dt = {found[1]:.6g} s."
         if problems:
             note += " Not usable: " + " ".join(problems)
-        self.d_status.content = note + " Pick the columns and press *Use these columns*."
+        self.d_status.content = (note + " Check the columns and units, then press *Use these "
+                                 "columns*.")
         if problems:
             self.state.notify("Some columns are not numeric", " ".join(problems), error=True)
+
+    def _on_time_column(self, _) -> None:
+        if self.uploaded is None or self.d_time.value == NO_TIME:
+            return
+        name = inputs.option("Time column", self.d_time.value, self.uploaded["usable"])
+        self.d_dt.value = self._dt_of(name)
+
+    def _dt_of(self, name: str) -> float:
+        t, _ = column(self.uploaded["table"], name, role="time column")
+        steps = np.diff(t)
+        if not np.all(steps > 0):
+            raise pihyst.DataError(f"time column {name!r} is not strictly increasing; choose "
+                                   f"{NO_TIME!r} and type dt")
+        return float(np.median(steps))
 
     def _on_use_columns(self, _) -> None:
         if self.uploaded is None:
             raise pihyst.DataError("upload a table first")
-        df = self.uploaded["table"]
-        x, xn = column(df, self.d_in.value, role="input column")
-        z, zn = column(df, self.d_out.value, role="output column")
-        dt = float(self.d_dt.value)
-        if not (np.isfinite(dt) and dt > 0):
-            raise pihyst.DataError(f"the sample period must be positive; got {dt}")
+        df, usable = self.uploaded["table"], self.uploaded["usable"]
+        xn = inputs.option("Input column", self.d_in.value, usable)
+        zn = inputs.option("Output column", self.d_out.value, usable)
+        tn = inputs.option("Time column", self.d_time.value, (NO_TIME, *usable))
+        x, xn = column(df, xn, role="input column")
+        z, zn = column(df, zn, role="output column")
+        if tn != NO_TIME:
+            dt = self._dt_of(tn)
+            self.d_dt.value = dt
+        else:
+            dt = inputs.number("Sample period dt (s)", self.d_dt.value, lo=0.0, lo_open=True, hi=1e3)
+        units = [inputs.text(label, h.value, max_len=16).strip()
+                 for label, h in (("Input unit", self.d_in_unit), ("Output unit", self.d_out_unit))]
+        if not all(units):
+            raise pihyst.DataError("give the input and output units (for example V and um)")
         self.set_data(dict(name=self.uploaded["name"], source="upload", input_column=xn,
-                           output_column=zn, dt=dt, skip=0, lag=0), x, z)
+                           output_column=zn, time_column=None if tn == NO_TIME else tn, dt=dt,
+                           skip=0, lag=0, input_unit=units[0], output_unit=units[1]), x, z)
 
     def _on_clear_data(self, _) -> None:
         self.state.clear_data()
         self.d_status.content = self._data_status()
+        self._show_skip()
         self.state.touch()
 
     def _on_fit(self, _) -> None:
         st = self.state
         if not st.doc.get("data"):
             raise pihyst.DataError("load or upload data first (or record the actuator)")
-        lag = parse_lag(self.d_lag.value, max_lag=50)
-        x_offset = parse_offset(self.d_xoff.value)
+        lag = parse_lag(inputs.text("Lag", self.d_lag.value), max_lag=50)
+        x_offset = parse_offset(inputs.text("Input offset", self.d_xoff.value))
+        mode = inputs.option("Mode", self.d_mode.value, MODES)
         d = st.doc["data"]
-        skip = int(self.d_skip.value)
+        skip = int(d.get("skip", 0))
         structure = self.structure()
         if not st.fitting.acquire(blocking=False):
             raise pihyst.PihystError("a fit is already running in this tab; wait for it")
@@ -169,7 +266,7 @@ class DataFitPanel:
         try:
             res = pihyst.fit(
                 st.arrays["x"], st.arrays["z"], n_play=structure["n_play"],
-                n_deadzone=structure["n_deadzone"], mode=self.d_mode.value,
+                n_deadzone=structure["n_deadzone"], mode=mode,
                 spacing=structure["spacing"], lag=lag, max_lag=50, skip=skip, x_offset=x_offset,
                 dt=float(d["dt"]), input_unit=d.get("input_unit", "um"),
                 output_unit=d.get("output_unit", "um"))
@@ -180,8 +277,9 @@ class DataFitPanel:
             st.doc["model"] = model_to_dict(res.model)
             st.doc["fit"] = res.summary()
             st.doc["data"].update(lag=res.lag, skip=skip)
+            st.doc["origin"] = f"fitted to {d.get('name', 'the loaded')} data"
             st.doc["structure"].update(n_play=res.model.n_play, n_deadzone=res.model.n_deadzone,
-                                       spacing=structure["spacing"], mode=self.d_mode.value)
+                                       spacing=structure["spacing"], mode=mode)
         self.model_replaced()
         s = res.summary()
         st.notify("Fit done", f"rmse {s['train_rmse']:.4g} ({s['train_rmse_pct']:.3f} % of "

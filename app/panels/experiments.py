@@ -81,6 +81,7 @@ class ExperimentsPanel:
             raise pihyst.PihystError("identify the rate dependence first")
         with st.lock:
             st.doc["model"] = copy.deepcopy(st.doc["rate_model"])
+            st.doc["origin"] = "identified as rate-dependent on the simulated actuator (Fig. 11)"
         self.model_replaced()
 
     # -- the Experiments tab -------------------------------------------------------------------

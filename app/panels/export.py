@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import numpy as np
 import viser
 
+import pihyst
 from pihyst import modelfile
 from pihyst.export import export_c, parameters_csv
+from pihyst.singular import SingularityFreePI
 
+from .. import inputs, views
 from ..state import TabState
 
 
@@ -24,13 +28,38 @@ class ExportPanel:
             self.x_prefix = gui.add_text("C prefix", "pihyst")
             items = (("Model file (JSON)", self._export_model),
                      ("Inverse model file (JSON)", self._export_inverse),
+                     ("Singularity-free controller (JSON)", self._export_singularity_free),
+                     ("Forced eq. 13 parameters, not an inverse (JSON)", self._export_forced),
                      ("C header", self._export_c), ("Parameters (CSV)", self._export_csv))
             for label, fn in items:
                 b = gui.add_button(label, icon=viser.Icon.DOWNLOAD)
                 b.on_click(self.state.safe(fn))
 
     def _download(self, name: str, text: str) -> None:
-        self.state.client.send_file_download(name, text.encode())
+        """Save the file in the asking tab at once (no second click on a link)."""
+        self.state.client.send_file_download(name, text.encode(), save_immediately=True)
+        self.state.notify("Downloaded", f"{name} ({len(text.encode())} bytes).")
+
+    def _singularity_free(self):
+        """The singularity-free controller of the model on screen for the excitation's loop."""
+        with self.state.lock:
+            snap = self.state.snapshot()
+        m = snap.model
+        if not isinstance(m, pihyst.ModifiedPI):
+            raise pihyst.PihystError(f"the singularity-free controller needs a modified PI model; "
+                                     f"this is {m.kind}")
+        _t, x = views.excitation(m, snap.excitation)
+        return SingularityFreePI(m.replace(y0=np.zeros(m.n_play)), x_max=float(np.max(x)),
+                                 x_min=float(np.min(x)), c=snap.mapping_c)
+
+    def _export_singularity_free(self, _) -> None:
+        self._download(f"{self.state.doc['name']}.singularity-free.json",
+                       modelfile.dumps(self._singularity_free()))
+
+    def _export_forced(self, _) -> None:
+        m = self.state.model()
+        self._download(f"{self.state.doc['name']}.forced-eq13-not-an-inverse.json",
+                       modelfile.dumps(m.inverse(force=True)))
 
     def _export_model(self, _) -> None:
         self._download(f"{self.state.doc['name']}.model.json", modelfile.dumps(self.state.model()))
@@ -40,7 +69,7 @@ class ExportPanel:
                        modelfile.dumps(self.state.model().inverse()))
 
     def _export_c(self, _) -> None:
-        prefix = self.x_prefix.value.strip()
+        prefix = inputs.text("C prefix", self.x_prefix.value, max_len=64).strip()
         self._download(f"{prefix}.h", export_c(self.state.model(), prefix))
 
     def _export_csv(self, _) -> None:

@@ -7,16 +7,35 @@ rebuilt whenever the model is replaced.
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable
 
 import numpy as np
+import viser
 
 import pihyst
-from pihyst.modelfile import model_to_dict
+from pihyst.modelfile import model_from_dict, model_to_dict
 
-from .. import views
+from .. import inputs, views
+from ..history import History
 from ..session import WAVEFORMS
 from ..state import TabState
+
+AMPLITUDE_MAX = 1e6
+FREQUENCY_RANGE = (1e-3, 1e4)
+MAX_EXCITATION_SAMPLES = 200_000
+LOAD_MAX_KG = 1.0
+NOISE_MAX_UM = 1.0
+#: A typed parameter may lie this many times the slider's initial range from zero.
+PARAMETER_RANGE_FACTOR = 100.0
+HISTORY_STEPS = 100
+
+
+def edited_origin(origin: str | None) -> str:
+    """Where a model comes from once a slider changed it."""
+    if origin and origin.startswith("edited"):
+        return origin
+    return "edited by hand from " + (origin or "the session's model")
 
 
 class ParametersPanel:
@@ -36,7 +55,15 @@ class ParametersPanel:
         self.model_replaced = model_replaced
         self.set_data = set_data
         self._param_widgets: list = []
+        #: Called after a slider edited the model (the workbench shows the new title).
+        self.title_changed: Callable[[], None] = lambda: None
         gui = state.client.gui
+        self.history = History(self._entry(), limit=HISTORY_STEPS)
+        self.undo_button = gui.add_button("Undo", icon=viser.Icon.ARROW_BACK_UP, disabled=True,
+                                          hint="undo the last parameter change (a drag is one step)")
+        self.redo_button = gui.add_button("Redo", icon=viser.Icon.ARROW_FORWARD_UP, disabled=True)
+        self.undo_button.on_click(state.safe(self._on_undo))
+        self.redo_button.on_click(state.safe(self._on_redo))
         self.f_structure = gui.add_folder("Structure", expand_by_default=False)
         self.f_play = gui.add_folder("Play operators (r_i, w_hi)")
         self.f_sat = gui.add_folder("Dead-zone operators (d_j, w_sj)", expand_by_default=False)
@@ -68,9 +95,15 @@ class ParametersPanel:
         self.restructure.on_click(self.state.safe(self._on_restructure))
 
     def chosen_structure(self) -> dict:
-        """The operator counts and threshold spacing set in the *Structure* folder."""
-        return {"n_play": int(self.n_play.value), "n_deadzone": int(self.n_dz.value),
-                "spacing": self.spacing.value}
+        """The operator counts, threshold spacing and mode set in the *Structure* folder
+        (checked: the browser's values are not trusted)."""
+        return {"n_play": inputs.number("Play operators n+1", self.n_play.value, lo=1, hi=20,
+                                        integer=True),
+                "n_deadzone": inputs.number("Dead-zone operators m+1", self.n_dz.value, lo=1,
+                                            hi=10, integer=True),
+                "spacing": inputs.option("Threshold spacing", self.spacing.value,
+                                         ("uniform", "importance")),
+                "mode": inputs.option("Fit mode", self.mode.value, ("invertible", "unconstrained"))}
 
     def _reference_record(self) -> tuple[np.ndarray, np.ndarray, float, int, str]:
         """The record a structure change refits to: the data, else the actuator at the excitation."""
@@ -89,20 +122,26 @@ class ParametersPanel:
     def _on_restructure(self, _) -> None:
         st = self.state
         x, z, dt, skip, what = self._reference_record()
-        n_play, n_dz = int(self.n_play.value), int(self.n_dz.value)
+        chosen = self.chosen_structure()
+        n_play, n_dz = chosen["n_play"], chosen["n_deadzone"]
         if not st.fitting.acquire(blocking=False):
             raise pihyst.PihystError("a fit is already running in this tab; wait for it")
         try:
-            res = pihyst.fit(x, z, n_play=n_play, n_deadzone=n_dz, spacing=self.spacing.value,
-                             mode=self.mode.value, skip=skip, dt=dt, lag="auto", max_lag=20,
+            res = pihyst.fit(x, z, n_play=n_play, n_deadzone=n_dz, spacing=chosen["spacing"],
+                             mode=chosen["mode"], skip=skip, dt=dt, lag="auto", max_lag=20,
                              input_unit=st.doc["model"]["units"]["input"],
                              output_unit=st.doc["model"]["units"]["output"])
         finally:
             st.fitting.release()
         with st.lock:
             st.doc["structure"].update(n_play=n_play, n_deadzone=n_dz,
-                                       spacing=self.spacing.value, mode=self.mode.value)
+                                       spacing=chosen["spacing"], mode=chosen["mode"])
             st.doc["model"] = model_to_dict(res.model)
+            st.doc["origin"] = (f"refitted with {n_play} play + {n_dz} dead-zone operators to "
+                                f"{st.doc['data'].get('name', 'the loaded data')}"
+                                if st.doc.get("data") else
+                                f"refitted with {n_play} play + {n_dz} dead-zone operators to a "
+                                "simulated actuator record of the excitation")
             if st.doc.get("data"):
                 st.doc["fit"] = res.summary()
                 st.doc["data"]["lag"] = res.lag
@@ -116,52 +155,108 @@ class ParametersPanel:
         ex = self.state.doc["excitation"]
         with self.f_exc:
             self.e_wave = gui.add_dropdown("Waveform", WAVEFORMS, initial_value=ex["waveform"])
-            self.e_amp = gui.add_number("Amplitude p-p", float(ex["amplitude"]), min=1e-6)
-            self.e_off = gui.add_number("Minimum (offset)", float(ex["offset"]))
-            self.e_freq = gui.add_number("Frequency (Hz)", float(ex["frequency_hz"]), min=1e-3)
+            self.e_amp = gui.add_number("Amplitude p-p", float(ex["amplitude"]), min=1e-6,
+                                        max=AMPLITUDE_MAX)
+            self.e_off = gui.add_number("Minimum (offset)", float(ex["offset"]),
+                                        min=-AMPLITUDE_MAX, max=AMPLITUDE_MAX)
+            self.e_freq = gui.add_number("Frequency (Hz)", float(ex["frequency_hz"]),
+                                         min=FREQUENCY_RANGE[0], max=FREQUENCY_RANGE[1])
             self.e_cyc = gui.add_slider("Periods", 1, 10, 1, int(ex["cycles"]))
+        checks = {
+            "waveform": lambda v: inputs.option("Waveform", v, WAVEFORMS),
+            "amplitude": lambda v: inputs.number("Amplitude p-p", v, lo=0.0, lo_open=True,
+                                                 hi=AMPLITUDE_MAX),
+            "offset": lambda v: inputs.number("Minimum (offset)", v, lo=-AMPLITUDE_MAX,
+                                              hi=AMPLITUDE_MAX),
+            "frequency_hz": self._check_frequency,
+            "cycles": lambda v: inputs.number("Periods", v, lo=1, hi=10, integer=True),
+        }
         for h, key in ((self.e_wave, "waveform"), (self.e_amp, "amplitude"),
                        (self.e_off, "offset"), (self.e_freq, "frequency_hz"),
                        (self.e_cyc, "cycles")):
-            h.on_update(self.state.safe(self.state.setter(("excitation", key), h)))
+            self._guard(h, ("excitation", key), checks[key])
+
+    def _check_frequency(self, v) -> float:
+        f = inputs.number("Frequency (Hz)", v, lo=FREQUENCY_RANGE[0], hi=FREQUENCY_RANGE[1])
+        st = self.state
+        m = st.doc["model"]
+        if m.get("kind") == "rate-dependent-pi":  # the excitation is sampled at the model's dt
+            cycles, dt = float(st.doc["excitation"]["cycles"]), float(m["dt"])
+            if cycles / (f * dt) > MAX_EXCITATION_SAMPLES:
+                raise inputs.InputRefused(
+                    f"Frequency (Hz) = {inputs.fmt(f)} needs {cycles / (f * dt):.3g} samples at the "
+                    f"rate model's dt = {inputs.fmt(dt)} s (limit {MAX_EXCITATION_SAMPLES}): use "
+                    f"at least {inputs.fmt(cycles / (MAX_EXCITATION_SAMPLES * dt))} Hz")
+        return f
+
+    def _guard(self, h, path, check) -> None:
+        """``h`` writes ``check(value)`` to ``path``; a refused value resets it with a message."""
+        st = self.state
+
+        def apply(v):
+            with st.lock:
+                if st.get(path) == v:
+                    return
+                st.set(path, v)
+            st.touch()
+
+        h.on_update(inputs.guard(st, h, check, apply, lambda: st.get(path)))
 
     def _build_actuator(self) -> None:
         gui = self.state.client.gui
-        safe, setter = self.state.safe, self.state.setter
         act = self.state.doc["actuator"]
         with self.f_act:
-            self.a_load = gui.add_slider("Tip load (kg)", 0.0, 0.1, 0.001, float(act["load_kg"]))
-            self.a_noise = gui.add_slider("Sensor noise (um rms)", 0.0, 0.05, 0.001,
+            self.a_load = gui.add_slider("Tip load (kg)", 0.0, max(0.1, float(act["load_kg"])),
+                                         0.001, float(act["load_kg"]))
+            self.a_noise = gui.add_slider("Sensor noise (um rms)", 0.0,
+                                          max(0.05, float(act["noise_um"])), 0.001,
                                           float(act["noise_um"]))
             self.a_sim = gui.add_button("Record the excitation on the actuator")
             gui.add_markdown("The 3D view shows the actuator's loops at 1-20 Hz stacked along "
                              "the rate axis (grey) with the model on the same inputs (blue). "
                              "Recording loads the excitation's response as measured data "
                              "(input x = volts x nominal gain, um).")
-        self.a_load.on_update(safe(setter(("actuator", "load_kg"), self.a_load)))
-        self.a_noise.on_update(safe(setter(("actuator", "noise_um"), self.a_noise)))
-        self.a_sim.on_click(safe(self._on_record))
+        for h, key, label, top in ((self.a_load, "load_kg", "Tip load (kg)", LOAD_MAX_KG),
+                                   (self.a_noise, "noise_um", "Sensor noise (um rms)", NOISE_MAX_UM)):
+            self._guard(h, ("actuator", key), self._growing(h, label, 0.0, top))
+        self.a_sim.on_click(self.state.safe(self._on_record))
+
+    @staticmethod
+    def _growing(h, label, lo, hi) -> Callable:
+        """A check for a slider: ``[lo, hi]`` allowed, the slider's range grows to a typed value."""
+        def check(v):
+            v = inputs.number(label, v, lo=lo, hi=hi)
+            if v > h.max:
+                h.max = min(hi, inputs.nice_ceil(1.25 * v))
+            if v < h.min:
+                h.min = max(lo, -inputs.nice_ceil(-1.25 * v) if v < 0 else 0.0)
+            return v
+        return check
 
     def _on_record(self, _) -> None:
         rec = self._record_excitation()
         self.set_data(dict(name="simulated actuator record", source="actuator",
                            input_column="x = volts * gain", output_column="displacement",
-                           dt=rec.dt, skip=rec.skip, lag=0), rec.x, rec.z)
+                           dt=rec.dt, skip=rec.skip, lag=0, input_unit="um", output_unit="um"),
+                      rec.x, rec.z)
         self.state.notify("Recorded", f"{rec.x.size} samples from the simulated actuator are "
                           "loaded; press Fit to identify a model.")
 
     # -- parameter sliders ---------------------------------------------------------------------
     def build_sliders(self) -> None:
-        """(Re)build the sliders of the model's parameters and the mapping constant."""
+        """(Re)build the sliders of the model's parameters and the mapping constant; a model
+        that differs from the history's current one (a fit, a rebuild) is an undo step."""
         for h in self._param_widgets:
             h.remove()
         self._param_widgets = []
+        self._commit(None)
         doc = self.state.doc
         m = doc["model"]
         play, sat = m["play"], m["saturation"]
         amp = float(doc["excitation"]["amplitude"])
-        r_top = max(1.5 * float(play["r"][-1]), 0.5 * amp, 1e-3)
-        w_top = max(1.5 * max(abs(v) for v in play["w"]), 1e-3)
+        nice = inputs.nice_ceil
+        r_top = nice(max(1.5 * float(play["r"][-1]), 0.5 * amp, 1e-3))
+        w_top = nice(max(1.5 * max(abs(v) for v in play["w"]), 1e-3))
         with self.f_play:
             for i in range(len(play["r"])):
                 if i > 0:
@@ -171,7 +266,8 @@ class ParametersPanel:
         d_top = max(1.5 * float(sat["d"][-1]), 1e-3)
         if len(sat["d"]) > 1:
             d_top = max(d_top, 1.5 * (float(sat["d"][-1]) - float(sat["d"][-2])) + float(sat["d"][-1]))
-        ws_top = max(1.5 * max(abs(v) for v in sat["w"]), 1e-3)
+        d_top = nice(d_top)
+        ws_top = nice(max(1.5 * max(abs(v) for v in sat["w"]), 1e-3))
         with self.f_sat:
             for j in range(len(sat["d"])):
                 if j > 0:
@@ -181,41 +277,113 @@ class ParametersPanel:
         rate = m.get("rate", {}).get("c") if isinstance(m.get("rate"), dict) else None
         self.f_rate.visible = rate is not None
         if rate is not None:
-            c_top = max(3.0 * max(abs(v) for v in rate), 1e-6)
+            c_top = nice(max(3.0 * max(abs(v) for v in rate), 1e-6))
             with self.f_rate:
                 for i in range(len(rate)):
                     self._param_slider(f"c_{i}", ("model", "rate", "c", i), -c_top, c_top)
         with self.f_map:
             c = float(doc["mapping_c"])
-            self._param_slider("c", ("mapping_c",), 1e-4, max(1.0, 2 * c), kind="positive")
+            self._param_slider("c", ("mapping_c",), 0.0, nice(max(1.0, 2 * c)), kind="positive")
+        self._show_history()
 
     def _param_slider(self, label, path, lo, hi, *, kind="weight"):
         st = self.state
         value = float(st.get(path))
-        lo, hi = min(lo, value), max(hi, value)
+        if kind != "threshold":
+            lo, hi = min(lo, value), max(hi, value)
+        else:
+            hi = max(hi, value)
         step = (hi - lo) / 2000.0
         h = st.client.gui.add_slider(label, float(lo), float(hi), float(step), value)
+        h.precision = max(inputs.digits_for(max(abs(lo), abs(hi))), int(h.precision))
         self._param_widgets.append(h)
+        span = max(abs(lo), abs(hi))
+        limit = PARAMETER_RANGE_FACTOR * span
 
-        def changed(_):
-            v = float(h.value)
+        def check(v):
+            v = inputs.number(label, v)
             if kind == "threshold":
                 seq = st.get(path[:-1])
                 i = path[-1]
-                lo_ok = float(seq[i - 1])
-                hi_ok = float(seq[i + 1]) if i + 1 < len(seq) else np.inf
-                gap = max(step, 1e-12)
-                if not lo_ok < v < hi_ok:
-                    v = float(min(max(v, lo_ok + gap), hi_ok - gap))
-                    if lo_ok < v < hi_ok:
-                        h.value = v  # thresholds stay increasing (r_0 = d_0 = 0 fixed)
-                    return
-            with st.lock:
-                st.set(path, v)
-            st.touch()
+                below = float(seq[i - 1])
+                above = float(seq[i + 1]) if i + 1 < len(seq) else below + limit
+                name = label.split("_")[0]
+                if not below < v < above:
+                    nxt = (f" and {name}_{i + 1} = {inputs.fmt(above)}" if i + 1 < len(seq)
+                           else f" and {inputs.fmt(above)} ({PARAMETER_RANGE_FACTOR:g} x the slider's range)")
+                    raise inputs.InputRefused(
+                        f"{label} = {inputs.fmt(v)} is refused: thresholds increase, so {label} must "
+                        f"lie strictly between {name}_{i - 1} = {inputs.fmt(below)}{nxt}")
+            elif kind == "positive":
+                v = inputs.number(label, v, lo=0.0, lo_open=True, hi=limit)
+            else:
+                v = inputs.number(label, v, lo=-limit, hi=limit)
+            self._check_model(path, v)
+            if v > h.max:
+                h.max = inputs.nice_ceil(1.25 * v)
+            if v < h.min:
+                h.min = -inputs.nice_ceil(-1.25 * v)
+            return v
 
-        h.on_update(st.safe(changed))
+        def apply(v):
+            with st.lock:
+                if float(st.get(path)) == v:
+                    return
+                st.set(path, v)
+                if path[0] == "model":
+                    st.doc["origin"] = edited_origin(st.doc.get("origin"))
+            self._commit(path)
+            st.touch()
+            self.title_changed()
+
+        h.on_update(inputs.guard(st, h, check, apply, lambda: float(st.get(path))))
         return h
+
+    def _check_model(self, path, v) -> None:
+        """Refuse a parameter value the model's own validation rejects (the message is pihyst's)."""
+        if path[0] != "model":
+            return
+        st = self.state
+        with st.lock:
+            m = copy.deepcopy(st.doc["model"])
+        node = m
+        for p in path[1:-1]:
+            node = node[p]
+        node[path[-1]] = v
+        try:
+            model_from_dict(m)
+        except pihyst.PihystError as e:
+            raise inputs.InputRefused(f"{path[-2]}[{path[-1]}] = {inputs.fmt(v)} is refused: {e}") from None
+
+    # -- undo and redo -------------------------------------------------------------------------
+    def _entry(self) -> dict:
+        d = self.state.doc
+        return copy.deepcopy({"model": d["model"], "mapping_c": d["mapping_c"],
+                              "origin": d.get("origin"), "structure": d["structure"]})
+
+    def _commit(self, key) -> None:
+        with self.state.lock:
+            entry = self._entry()
+        if self.history.commit(entry, key=key):
+            self._show_history()
+
+    def _show_history(self) -> None:
+        self.undo_button.disabled = not self.history.can_undo
+        self.redo_button.disabled = not self.history.can_redo
+
+    def _restore(self, entry: dict | None, what: str) -> None:
+        if entry is None:
+            raise pihyst.PihystError(f"nothing to {what}")
+        st = self.state
+        with st.lock:
+            st.doc.update(copy.deepcopy(entry))
+        self.model_replaced()
+
+    def _on_undo(self, _) -> None:
+        self._restore(self.history.undo(), "undo")
+
+    def _on_redo(self, _) -> None:
+        self._restore(self.history.redo(), "redo")
 
     def sync(self) -> None:
         """Show the current session's excitation, actuator and structure; rebuild the sliders."""
@@ -231,4 +399,5 @@ class ParametersPanel:
         self.n_play.value = int(st["n_play"])
         self.n_dz.value = int(st["n_deadzone"])
         self.spacing.value = st["spacing"]
+        self.history.reset(self._entry())
         self.build_sliders()

@@ -18,6 +18,7 @@ from pihyst.modelfile import model_to_dict
 
 from .. import figures, views
 from ..state import TabState
+from .live import build_live_controls
 
 log = logging.getLogger("app")
 
@@ -69,18 +70,26 @@ class PlotsPanel:
             View("Rate", views.rate_view, ("model", "results")),
             View("Tracking", views.tracking_view, ("results", "tracking_signal",
                                                    "tracking_protocol")),
+            View("Live tracking", views.live_tracking_view,
+                 ("model", "actuator", "live_tracking")),
         ]
-        for v in self.views:
-            with self.panel.add_tab(v.name):
-                if v.name == "Rate":
+        tabs: dict[str, list[View]] = {}
+        for v in self.views:  # the live run shares the Tracking tab, above the experiments
+            tabs.setdefault("Tracking" if v.name == "Live tracking" else v.name, []).append(v)
+        for name, members in tabs.items():
+            with self.panel.add_tab(name):
+                if name == "Rate":
                     rate_controls()
-                if v.name == "Tracking":
-                    self.t_signal = gui.add_dropdown("Signal", ("-",))
-                    self.t_protocol = gui.add_dropdown("Protocol", ("steady", "from-rest"))
-                v.note = gui.add_markdown("")
-                aspect = TALL_ASPECT if v.name.startswith("Mapping") else PLOT_ASPECT
-                v.plot = gui.add_plotly(figures.message(v.name, "computing..."), aspect=aspect,
-                                        config={"displaylogo": False, "responsive": True})
+                for v in sorted(members, key=lambda v: v.name != "Live tracking"):
+                    if v.name == "Live tracking":
+                        build_live_controls(state)
+                    if v.name == "Tracking":
+                        self.t_signal = gui.add_dropdown("Signal", ("-",))
+                        self.t_protocol = gui.add_dropdown("Protocol", ("steady", "from-rest"))
+                    v.note = gui.add_markdown("")
+                    aspect = TALL_ASPECT if v.name.startswith("Mapping") else PLOT_ASPECT
+                    v.plot = gui.add_plotly(figures.message(v.name, "computing..."), aspect=aspect,
+                                            config={"displaylogo": False, "responsive": True})
         with self.panel.add_tab("Experiments"):
             experiments_tab()
         safe, setter = state.safe, state.setter

@@ -68,9 +68,13 @@ class SessionPanel:
             sizes = f"{m.n_play} play + {m.n_deadzone} dead-zone"
         except pihyst.PihystError:
             kind, cond, sizes = "invalid model", "", ""
+        origin = doc.get("origin")
         desc = doc.get("description", "")
+        # The description tells of the model the session was saved with; once the model is
+        # fitted or edited it no longer applies, and the header says where the model comes from.
+        about = f"Model {origin}." if origin else desc
         self.title.content = (f"**Session `{doc['name']}`** ({kind}, {sizes}; {cond})"
-                              + (f"\n\n{desc}" if desc else ""))
+                              + (f"\n\n{about}" if about else ""))
 
     def sync(self) -> None:
         """Show the current session's name."""
@@ -97,7 +101,8 @@ class SessionPanel:
 
     def _on_download_session(self, _) -> None:
         doc = self.state.current_doc()
-        self.state.client.send_file_download(f"{doc['name']}.session.json", dumps(doc).encode())
+        self.state.client.send_file_download(f"{doc['name']}.session.json", dumps(doc).encode(),
+                                            save_immediately=True)
 
     def _on_upload_session(self, _) -> None:
         f = self.s_upload.value
