@@ -23,7 +23,7 @@ class History:
     coalesce_s : changes of the same key closer than this make one step.
     """
 
-    def __init__(self, current: Any, *, limit: int = 100, coalesce_s: float = 1.0):
+    def __init__(self, current: Any, *, limit: int = 100, coalesce_s: float = 2.0):
         self.current = copy.deepcopy(current)
         self.undo_stack: deque = deque(maxlen=limit)
         self.redo_stack: list = []

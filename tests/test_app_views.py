@@ -81,7 +81,7 @@ def test_ill_conditioned_example_warns_in_loading_and_inverse_views():
     assert any(n.startswith("singularity-free controller") for n in names)
     # each inverse is scored; the two true inverses reproduce the loop
     for label in ("singularity-free controller", "exact inverse"):
-        line = next(ln for ln in note.splitlines() if label in ln)
+        line = next(ln for ln in note.splitlines() if ln.startswith(f"- **{label}"))
         assert float(line.split("max ")[1].split()[0]) < 1e-9
     forced = next(ln for ln in note.splitlines() if ln.startswith("- **forced eq. 13"))
     assert float(forced.split("max ")[1].split()[0]) > 0.5
