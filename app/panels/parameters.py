@@ -38,6 +38,35 @@ def edited_origin(origin: str | None) -> str:
     return "edited by hand from " + (origin or "the session's model")
 
 
+def growing(h, label, lo, hi) -> Callable:
+    """A check for a slider: ``[lo, hi]`` allowed, the slider's range grows to a typed value."""
+    def check(v):
+        v = inputs.number(label, v, lo=lo, hi=hi)
+        if v > h.max:
+            h.max = min(hi, inputs.nice_ceil(1.25 * v))
+        if v < h.min:
+            h.min = max(lo, -inputs.nice_ceil(-1.25 * v) if v < 0 else 0.0)
+        return v
+    return check
+
+
+
+def check_model(st: TabState, path, v) -> None:
+    """Refuse a parameter value the model's own validation rejects (the message is pihyst's)."""
+    if path[0] != "model":
+        return
+    with st.lock:
+        m = copy.deepcopy(st.doc["model"])
+    node = m
+    for p in path[1:-1]:
+        node = node[p]
+    node[path[-1]] = v
+    try:
+        model_from_dict(m)
+    except pihyst.PihystError as e:
+        raise inputs.InputRefused(f"{path[-2]}[{path[-1]}] = {inputs.fmt(v)} is refused: {e}") from None
+
+
 class ParametersPanel:
     """The folders of the model's structure, parameters, excitation and simulated actuator.
 
@@ -218,20 +247,8 @@ class ParametersPanel:
                              "(input x = volts x nominal gain, um).")
         for h, key, label, top in ((self.a_load, "load_kg", "Tip load (kg)", LOAD_MAX_KG),
                                    (self.a_noise, "noise_um", "Sensor noise (um rms)", NOISE_MAX_UM)):
-            self._guard(h, ("actuator", key), self._growing(h, label, 0.0, top))
+            self._guard(h, ("actuator", key), growing(h, label, 0.0, top))
         self.a_sim.on_click(self.state.safe(self._on_record))
-
-    @staticmethod
-    def _growing(h, label, lo, hi) -> Callable:
-        """A check for a slider: ``[lo, hi]`` allowed, the slider's range grows to a typed value."""
-        def check(v):
-            v = inputs.number(label, v, lo=lo, hi=hi)
-            if v > h.max:
-                h.max = min(hi, inputs.nice_ceil(1.25 * v))
-            if v < h.min:
-                h.min = max(lo, -inputs.nice_ceil(-1.25 * v) if v < 0 else 0.0)
-            return v
-        return check
 
     def _on_record(self, _) -> None:
         rec = self._record_excitation()
@@ -318,7 +335,7 @@ class ParametersPanel:
                 v = inputs.number(label, v, lo=0.0, lo_open=True, hi=limit)
             else:
                 v = inputs.number(label, v, lo=-limit, hi=limit)
-            self._check_model(path, v)
+            check_model(st, path, v)
             if v > h.max:
                 h.max = inputs.nice_ceil(1.25 * v)
             if v < h.min:
@@ -338,22 +355,6 @@ class ParametersPanel:
 
         h.on_update(inputs.guard(st, h, check, apply, lambda: float(st.get(path))))
         return h
-
-    def _check_model(self, path, v) -> None:
-        """Refuse a parameter value the model's own validation rejects (the message is pihyst's)."""
-        if path[0] != "model":
-            return
-        st = self.state
-        with st.lock:
-            m = copy.deepcopy(st.doc["model"])
-        node = m
-        for p in path[1:-1]:
-            node = node[p]
-        node[path[-1]] = v
-        try:
-            model_from_dict(m)
-        except pihyst.PihystError as e:
-            raise inputs.InputRefused(f"{path[-2]}[{path[-1]}] = {inputs.fmt(v)} is refused: {e}") from None
 
     # -- undo and redo -------------------------------------------------------------------------
     def _entry(self) -> dict:

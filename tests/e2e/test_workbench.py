@@ -206,9 +206,9 @@ def test_upload_real_data_and_fit(open_tab):
 def test_model_file_downloads_and_loads(open_tab, tmp_path):
     page = open_tab()
     open_folder(page, "Export")
-    click(page, "Model file (JSON)")
-    with page.expect_download() as dl:  # viser offers the file as a link in a notification
-        page.get_by_text("default.model.json").first.click()
+    with page.expect_download() as dl:  # one click saves the file, with its full name
+        click(page, "Model file (JSON)")
+    assert dl.value.suggested_filename == "default.model.json"
     path = tmp_path / dl.value.suggested_filename
     dl.value.save_as(path)
     model = pihyst.load(path)
