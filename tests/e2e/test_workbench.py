@@ -108,7 +108,8 @@ def test_ill_conditioned_example_warns_and_maps(open_tab):
                            timeout=20_000)
     page.get_by_text("reproduces the desired loop").first.wait_for()
     labels = page.evaluate("() => Array.from(document.querySelectorAll('.js-plotly-plot'))"
-                           ".flatMap(d => d.data.map(t => t.text || []).flat())")
+                           ".flatMap(d => (d.layout.annotations || []).filter(a => a.showarrow)"
+                           ".flatMap(a => a.text.split(' = ')))")
     assert {"a1", "a3", "b2", "b5"} <= set(labels)
 
 
@@ -192,13 +193,13 @@ def test_upload_real_data_and_fit(open_tab):
     page = open_tab()
     open_folder(page, "Data and fit")
     upload(page, "Upload CSV / whitespace table", REPO / "static/data/ntu_p885_identification.dat")
-    page.get_by_text("Pick the columns").wait_for(timeout=20_000)
+    page.get_by_text("Check the columns and units").wait_for(timeout=20_000)
     select_option(page, "Output column", "5")
     fill(page, "Sample period dt (s)", "0.005")
     click(page, "Use these columns")
     page.get_by_text("8027 samples").first.wait_for()
     click(page, "Fit")
-    notification(page, "Fit done")
+    notification(page, "Fit done", timeout=180_000)  # about 27 s alone on a loaded 2-core machine
     page.get_by_text("of range").first.wait_for()
     assert page.get_by_text("rmse").count() >= 1
 
