@@ -196,6 +196,7 @@ def test_tracking_view_draws_the_newest_tracking_result():
 def test_empty_tracking_says_no_results_yet():
     fig, note = views.tracking_view(snapshot("default"))
     assert fig.layout.annotations[0].text.startswith("no results yet")
+    assert "not available" not in note and "Experiments tab" in note
 
 
 def test_live_tracking_runs_the_model_on_screen_on_the_actuator():
