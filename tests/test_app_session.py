@@ -190,7 +190,7 @@ def test_dumps_refuses_what_loads_would_refuse(doc, monkeypatch):
 
 @pytest.mark.parametrize("path, value, message", [
     (("structure", "n_deadzone"), 11, "structure.n_deadzone must be an integer between 1 and 10"),
-    (("actuator", "noise_um"), -0.1, "actuator.noise_um must be between 0 and 0.05"),
+    (("actuator", "noise_um"), -0.1, "actuator.noise_um must be between 0 and 1"),
     (("excitation", "offset"), 1e300, "excitation.offset must be between"),
     (("model", "kind"), "inverse-modified-pi", "model.kind must be one of"),
     (("model", "play", "r"), list(range(61)), "model.play.r has 61 operators"),

@@ -172,7 +172,7 @@ def test_the_reported_sessions_are_refused_with_the_field_named():
         (("excitation", "frequency_hz"), 1e-300, "excitation.frequency_hz must be between 0.001 and 1000"),
         (("structure", "n_play"), 10**9, "structure.n_play must be an integer between 1 and 20"),
         (("excitation", "cycles"), 10**6, "excitation.cycles must be an integer between 1 and 10"),
-        (("actuator", "load_kg"), 1e300, "actuator.load_kg must be between 0 and 0.1"),
+        (("actuator", "load_kg"), 1e300, "actuator.load_kg must be between 0 and 1"),
         (("experiments",), [{"table": []}], "experiments\\[0\\].name must be text"),
         (("experiments",), "table", "experiments must be a list"),
         (("data", "lag"), "abc", "data.lag must be an integer"),

@@ -16,16 +16,17 @@ import viser
 import pihyst
 from pihyst.modelfile import model_from_dict, model_to_dict
 
-from .. import inputs, views
+from .. import inputs, session_schema, views
 from ..history import History
 from ..session import WAVEFORMS
 from ..state import TabState
 
-AMPLITUDE_MAX = 1e6
-FREQUENCY_RANGE = (1e-3, 1e4)
+# The widgets accept exactly what a session may hold (one set of ranges, app/session_schema.py).
+AMPLITUDE_MAX = session_schema.AMPLITUDE[1]
+FREQUENCY_RANGE = session_schema.FREQUENCY_HZ
 MAX_EXCITATION_SAMPLES = 200_000
-LOAD_MAX_KG = 1.0
-NOISE_MAX_UM = 1.0
+LOAD_MAX_KG = session_schema.LOAD_KG[1]
+NOISE_MAX_UM = session_schema.NOISE_UM[1]
 #: A typed parameter may lie this many times the slider's initial range from zero.
 PARAMETER_RANGE_FACTOR = 100.0
 HISTORY_STEPS = 100

@@ -8,7 +8,6 @@ import viser
 
 import pihyst
 from pihyst import modelfile
-from pihyst.data import MAX_BYTES
 
 from ..session import SessionError, dumps
 from ..session import loads as session_loads
@@ -106,10 +105,7 @@ class SessionPanel:
 
     def _on_upload_session(self, _) -> None:
         f = self.s_upload.value
-        if len(f.content) > MAX_BYTES:
-            raise SessionError(f"{f.name} is {len(f.content) / 2**20:.1f} MB; the limit is "
-                               f"{MAX_BYTES // 2**20} MB")
-        try:
+        try:  # loads() checks the size against the session limit, which covers any saved session
             doc = session_loads(f.content)
         except SessionError as e:
             raise SessionError(f"{f.name}: {e}. Nothing was changed.") from None
