@@ -52,6 +52,13 @@ def option(label: str, v: Any, options: Sequence[str]) -> str:
     return v
 
 
+def flag(label: str, v: Any) -> bool:
+    """``v`` if it is a checkbox's true or false."""
+    if not isinstance(v, bool):
+        raise InputRefused(f"{label} must be on or off; got {v!r}")
+    return v
+
+
 def text(label: str, v: Any, *, max_len: int = 200) -> str:
     """``v`` as a line of text of at most ``max_len`` characters."""
     if not isinstance(v, str) or len(v) > max_len or "\n" in v:

@@ -224,6 +224,8 @@ def _data(d: Any) -> None:
         v = d.get(key)
         if v is not None and (isinstance(v, bool) or not isinstance(v, (str, int))):
             raise _fail(f"data.{key}", "must be a column name or number", v)
+    if not isinstance(d.get("aligned", False), bool):
+        raise _fail("data.aligned", "must be true or false", d["aligned"])
     if "x_offset" in d and d["x_offset"] != "auto" and d["x_offset"] is not None:
         num("data.x_offset", d["x_offset"], -MAX_PARAMETER, MAX_PARAMETER)
 

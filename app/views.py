@@ -16,6 +16,7 @@ import numpy as np
 import plotly.graph_objects as go
 
 import pihyst
+import pihyst.delay
 import pihyst.scoring
 from pihyst import controllers, recording, scoring, singular, teaching
 from pihyst.actuator import Actuator, ActuatorParams
@@ -128,8 +129,16 @@ def loop_view(s: Snapshot) -> tuple[go.Figure, str]:
     xa, za = align(dx, dz, lag)
     fitted = run_model(s.model, xa)
     dt = float(s.data["dt"])
-    fig = figures.loop(xa, za, units=s.data_units, data=(xa, za, fitted, np.arange(xa.size) * dt),
-                       title=f"Hysteresis loop: model and {s.data.get('name', 'data')}")
+    title = f"Hysteresis loop: model and {s.data.get('name', 'data')}"
+    xs = xa
+    delay = float(getattr(s.model, "delay", 0.0))
+    if s.data.get("aligned") and delay > 0:
+        # The record in the model's own frame: output against the input delayed by the loop
+        # delay, where a pure delay no longer widens the loop.
+        xs = pihyst.delay.delayed(xa, delay, dt)
+        title += f", delay-aligned by {1e3 * delay:.3g} ms"
+    fig = figures.loop(xs, za, units=s.data_units, data=(xs, za, fitted, np.arange(xa.size) * dt),
+                       title=title)
     return fig, score_note(s, za, fitted)
 
 

@@ -75,6 +75,9 @@ class DataFitPanel:
                                               "the scores (the start-up from rest)")
             self.d_lag = gui.add_text("Lag (samples or auto)", "auto")
             self.d_xoff = gui.add_text("Input offset (number or auto)", "auto")
+            self.d_aligned = gui.add_checkbox("Loop delay-aligned", False,
+                                              hint="plot the record against its input delayed by the "
+                                                   "model's loop delay (the model's own frame)")
             self.d_mode = gui.add_dropdown("Mode", MODES)
             self.d_fit = gui.add_button("Fit", icon=viser.Icon.PLAYER_PLAY)
             self.d_clear = gui.add_button("Clear data")
@@ -88,6 +91,7 @@ class DataFitPanel:
         self.d_skip.on_update(inputs.guard(self.state, self.d_skip, self._check_skip,
                                            self._apply_skip, self._skip_s))
         self.d_time.on_update(safe(self._on_time_column))
+        self.d_aligned.on_update(safe(self._on_aligned))
         self._show_skip()
 
     # -- skip, in seconds ----------------------------------------------------------------------
@@ -141,7 +145,17 @@ class DataFitPanel:
             self.d_dt.value = float(d["dt"])
             self.d_in_unit.value = d.get("input_unit", "um")
             self.d_out_unit.value = d.get("output_unit", "um")
+            self.d_aligned.value = bool(d.get("aligned", False))
         self._show_skip()
+
+    def _on_aligned(self, _) -> None:
+        st = self.state
+        aligned = inputs.flag("Loop delay-aligned", self.d_aligned.value)
+        with st.lock:
+            if not st.doc.get("data"):
+                return
+            st.doc["data"]["aligned"] = aligned
+        st.touch()
 
     def set_data(self, meta: dict, x: np.ndarray, z: np.ndarray) -> None:
         """Load ``x, z`` with ``meta`` as the session's data and show it."""
@@ -261,7 +275,7 @@ class DataFitPanel:
             raise pihyst.PihystError("a fit is already running in this tab; wait for it")
         note = st.client.add_notification(
             "Fitting", f"identifying the model on {len(st.arrays['x'])} samples"
-            + (" (automatic lag: one fit per candidate lag)..." if lag == "auto" else "..."),
+            + (" (estimating the loop delay)..." if lag == "auto" else "..."),
             loading=True, with_close_button=False)
         try:
             res = pihyst.fit(
@@ -276,11 +290,14 @@ class DataFitPanel:
         with st.lock:
             st.doc["model"] = model_to_dict(res.model)
             st.doc["fit"] = res.summary()
-            st.doc["data"].update(lag=res.lag, skip=skip)
+            # The model carries the loop delay itself (docs/delay-and-creep.md): the record is
+            # compared to it unshifted, so no lag is applied to the data on top of it.
+            st.doc["data"].update(lag=0, skip=skip)
             st.doc["origin"] = f"fitted to {d.get('name', 'the loaded')} data"
             st.doc["structure"].update(n_play=res.model.n_play, n_deadzone=res.model.n_deadzone,
                                        spacing=structure["spacing"], mode=mode)
         self.model_replaced()
         s = res.summary()
         st.notify("Fit done", f"rmse {s['train_rmse']:.4g} ({s['train_rmse_pct']:.3f} % of "
-                  f"range), max error {s['train_max_error']:.4g}; lag {res.lag} samples.")
+                  f"range), max error {s['train_max_error']:.4g}; loop delay "
+                  f"{1e3 * res.model.delay:.4g} ms.")

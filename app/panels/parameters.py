@@ -99,6 +99,7 @@ class ParametersPanel:
         self.f_sat = gui.add_folder("Dead-zone operators (d_j, w_sj)", expand_by_default=False)
         self.f_rate = gui.add_folder("Rate coefficients (c_i)", expand_by_default=False)
         self.f_map = gui.add_folder("Mapping constant c (eq. 23)", expand_by_default=False)
+        self.f_delay = gui.add_folder("Loop delay", expand_by_default=False)
         self.f_exc = gui.add_folder("Excitation", expand_by_default=False)
         self.f_act = gui.add_folder("Simulated actuator", expand_by_default=False)
 
@@ -174,7 +175,7 @@ class ParametersPanel:
                                 "simulated actuator record of the excitation")
             if st.doc.get("data"):
                 st.doc["fit"] = res.summary()
-                st.doc["data"]["lag"] = res.lag
+                st.doc["data"]["lag"] = 0  # the refitted model carries the loop delay itself
         self.model_replaced()
         st.notify("Structure rebuilt", f"Refitted {n_play} play + {n_dz} dead-zone operators to "
                   f"{what}: rmse {res.train_rmse:.4g} ({res.train_rmse_pct:.3f} % of range).")
@@ -302,6 +303,14 @@ class ParametersPanel:
         with self.f_map:
             c = float(doc["mapping_c"])
             self._param_slider("c", ("mapping_c",), 0.0, nice(max(1.0, 2 * c)), kind="positive")
+        # The model's loop delay (s): applied to the input by the forward model, and compensated
+        # by the inverse and the controllers with the causal predictor (docs/delay-and-creep.md).
+        m.setdefault("delay", 0.0)
+        with self.f_delay:
+            delay = float(m["delay"])
+            dt = float(m.get("dt", 1e-3))
+            self._param_slider("delay (s)", ("model", "delay"), 0.0,
+                               nice(max(3.0 * delay, 20.0 * dt, 1e-3)), kind="nonneg")
         self._show_history()
 
     def _param_slider(self, label, path, lo, hi, *, kind="weight"):
@@ -334,6 +343,8 @@ class ParametersPanel:
                         f"lie strictly between {name}_{i - 1} = {inputs.fmt(below)}{nxt}")
             elif kind == "positive":
                 v = inputs.number(label, v, lo=0.0, lo_open=True, hi=limit)
+            elif kind == "nonneg":
+                v = inputs.number(label, v, lo=0.0, hi=limit)
             else:
                 v = inputs.number(label, v, lo=-limit, hi=limit)
             check_model(st, path, v)
