@@ -10,6 +10,7 @@ from __future__ import annotations
 import copy
 import logging
 import threading
+import time
 import traceback
 from collections.abc import Callable
 
@@ -21,6 +22,7 @@ from pihyst import modelfile
 
 from . import views
 from .session import SessionError, SessionStore
+from .status import StatusLine, Toasts
 
 log = logging.getLogger("app")
 
@@ -70,6 +72,8 @@ class TabState:
         self.wake = threading.Event()
         self.closed = threading.Event()
         self.fitting = threading.Lock()
+        self.status = StatusLine(client.gui)
+        self.toasts = Toasts(client)
 
     # -- reading -------------------------------------------------------------------------------
     def model(self):
@@ -154,10 +158,16 @@ class TabState:
             self.data_rev += 1
 
     # -- safety --------------------------------------------------------------------------------
+    def toast(self, title: str, body: str, *, error: bool = False) -> None:
+        """A notification in this tab that closes itself (:class:`app.status.Toasts`); an error
+        also stays in the status line as the last error until the next one."""
+        self.toasts.show(title, body, error=error)
+        if error:
+            self.status.set("error", f"**{title}** ({time.strftime('%H:%M:%S')}): {body}")
+
     def notify(self, title: str, body: str, *, error: bool = False) -> None:
-        """A notification in this tab; errors stay until closed."""
-        self.client.add_notification(title, body, color="red" if error else "blue",
-                                     auto_close_seconds=None if error else 6.0)
+        """The same as :meth:`toast` (kept for the panels' calls)."""
+        self.toast(title, body, error=error)
 
     def safe(self, fn: Callable) -> Callable:
         """Wrap a callback: errors become a notification; the app keeps running."""

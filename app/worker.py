@@ -1,15 +1,17 @@
 """A tab's background threads: the worker that redraws its views and the autosave loop.
 
-The worker waits to be woken by :meth:`~app.state.TabState.touch`, takes the newest state and
-redraws the views whose inputs changed, fast views first; as soon as a newer state arrives it
-starts over from it (latest wins), so bursts of slider events coalesce and a slow view never
-holds back the others. The 3D rate stack is drawn last, when every view is up to date.
+The worker waits to be woken by :meth:`~app.state.TabState.touch` (or by the plot panel when
+another view is shown), takes the newest state and redraws the view on show if its inputs
+changed; hidden views are drawn when they are shown. As soon as a newer state arrives it starts
+over from it (latest wins), so bursts of slider events coalesce. The 3D rate stack is drawn last,
+when the view on show is up to date. The autosave loop reports in the status line.
 """
 
 from __future__ import annotations
 
 import logging
 import threading
+import time
 
 import pihyst
 
@@ -50,7 +52,7 @@ class TabWorker:
             except pihyst.PihystError as e:
                 st.notify("Model not valid", str(e), error=True)
                 continue
-            for v in self.plots.views:
+            for v in self.plots.shown_views():
                 if st.version != version or st.closed.is_set():
                     break
                 key = state_key(doc_view, v.keys)
@@ -71,7 +73,11 @@ class TabWorker:
             version = st.version
             try:
                 doc = st.current_doc()
-                st.store.autosave(doc["name"], f"tab{st.client.client_id}", doc)
+                path = st.store.autosave(doc["name"], f"tab{st.client.client_id}", doc)
                 st.saved_version = version
+                st.status.set("autosave", f"Autosaved at {time.strftime('%H:%M:%S')} "
+                              f"(autosave/{path.name}).")
             except (pihyst.PihystError, SessionError, OSError) as e:
                 log.warning("autosave failed: %s", e)
+                st.status.set("autosave", f"**Autosave failed** at {time.strftime('%H:%M:%S')}: "
+                              f"{e}. Save the session under a name to keep your changes.")

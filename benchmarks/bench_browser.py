@@ -127,8 +127,14 @@ def main() -> None:
                 page.on("console", lambda m: errors.append(f"console.{m.type}: {m.text}")
                         if m.type == "error" else None)
                 page.on("pageerror", lambda e: errors.append(f"pageerror: {e}"))
-                page.on("websocket", lambda ws: ws.on(
-                    "framereceived", lambda f: frames.append(len(f) if isinstance(f, (bytes, str)) else 0)))
+                arrivals: list[tuple[float, int]] = []
+
+                def frame(f):
+                    n = len(f) if isinstance(f, (bytes, str)) else 0
+                    frames.append(n)
+                    arrivals.append((time.perf_counter(), n))
+
+                page.on("websocket", lambda ws: ws.on("framereceived", frame))
                 page.goto(url)
                 page.get_by_text("Save session").wait_for(timeout=90_000)
                 page.wait_for_function(
@@ -139,10 +145,11 @@ def main() -> None:
                 lab = page.locator("label").filter(has_text=re.compile(f"^{SLIDER}$"))
                 slider = lab.locator("xpath=ancestor::div[.//*[@role='slider']][1]").get_by_role("slider")
                 slider.focus()
-                times, sizes = [], []
+                times, sizes, replies = [], [], []
                 for k in range(args.presses + 2):
                     page.evaluate(WATCH_JS, [LOOP])
                     n0 = len(frames)
+                    t_press = time.perf_counter()
                     page.keyboard.press("ArrowRight")
                     page.wait_for_function("() => window.__bench.changed !== null", timeout=30_000)
                     _quiet(page, frames, QUIET_MS)
@@ -150,6 +157,9 @@ def main() -> None:
                     if k >= 2:  # the first presses warm up the browser's code paths
                         times.append(b["changed"] - b["pressed"])
                         sizes.append(sum(frames[n0:]))
+                        big = [t for t, n in arrivals[n0:] if n > 1000]
+                        if big:
+                            replies.append((big[0] - t_press) * 1e3)
                 # A keyboard drag: 20 presses back to back.
                 page.evaluate(WATCH_JS, [LOOP])
                 for _ in range(20):
@@ -171,6 +181,9 @@ def main() -> None:
           f"max {t.max():.0f} ms   (targets: median <= 100, p90 <= 200)")
     print(f"  bytes per slider step (server -> client): median {np.median(kb):.1f} KB, "
           f"mean {kb.mean():.1f} KB   (target <= 30 KB)")
+    if replies:
+        print(f"  press (Playwright) to the figure's frame arriving: median {np.median(replies):.0f} ms "
+              "(browser input throttle + server + websocket)")
     print(f"  burst of 20 presses: last figure change {burst:.0f} ms after the first press")
     print(f"  page/console errors: {len(errors)}")
     for e in sorted(set(errors))[:10]:

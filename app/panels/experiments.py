@@ -57,15 +57,11 @@ class ExperimentsPanel:
 
     def _on_identify_rate(self, _) -> None:
         st = self.state
-        note = st.client.add_notification("Rate identification", "triangles at 25-750 um/s on "
-                                          "the simulated actuator...", loading=True,
-                                          with_close_button=False)
-        try:
+        with st.status.busy("rate", "Identifying the rate dependence: triangles at 25-750 um/s "
+                            "on the simulated actuator..."):
             spec = get_experiment("rate-identification").replace(
                 actuator=views.actuator_params(st.doc["actuator"]))
             rf = Context(spec, Cancelled(st.closed.is_set)).rate_fit
-        finally:
-            note.remove()
         with st.lock:
             st.doc["rate_fit"] = json_ready(rf.summary())
             st.doc["rate_model"] = model_to_dict(rf.model)
@@ -164,6 +160,7 @@ class ExperimentsPanel:
         self.x_progress.value = 0.0
         self.x_progress.animated = True
         self.x_status.content = f"Running **{spec.name}**..."
+        self.state.status.set("experiment", f"Experiment **{spec.name}** running: 0 %.")
         threading.Thread(target=self._watch, args=(self.experiment,), daemon=True,
                          name=f"exp-{self.state.client.client_id}").start()
 
@@ -186,6 +183,9 @@ class ExperimentsPanel:
                                              f"{100 * handle.progress:.0f} % done, {shown} "
                                              "condition(s) finished.")
                     self.x_table.content = partial_markdown(part)
+                self.state.status.set("experiment", f"Experiment **{handle.spec.name}** running: "
+                                      f"{100 * handle.progress:.0f} %, {shown} condition(s) "
+                                      "finished.")
         if st.closed.is_set():
             handle.cancel()
             return
@@ -198,8 +198,10 @@ class ExperimentsPanel:
             part = handle.partial()
             self.x_status.content = (f"**{handle.spec.name} cancelled** after {len(part)} "
                                      "condition(s); nothing was kept.")
+            st.status.set("experiment", f"Experiment **{handle.spec.name}** cancelled.")
         else:
             self.x_status.content = f"**{handle.spec.name} failed:** {handle.error}"
+            st.status.set("experiment", f"Experiment **{handle.spec.name}** failed.")
             st.notify("Experiment failed", str(handle.error), error=True)
 
     def _keep_result(self, result) -> None:
@@ -230,4 +232,6 @@ class ExperimentsPanel:
         self.x_progress.value = 100.0
         self.x_status.content = (f"**{result.spec.name} done** in "
                                  f"{result.info.get('wall_time_s', 0.0):.1f} s; kept in the session.")
+        st.status.set("experiment", f"Experiment **{result.spec.name}** done in "
+                      f"{result.info.get('wall_time_s', 0.0):.1f} s.")
         st.touch()

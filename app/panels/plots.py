@@ -1,7 +1,13 @@
-"""The plot panel: its tabs of views, the *Tracking* tab's choices, and the 3D rate stack.
+"""The plot panel: its views, the *Tracking* view's choices, and the 3D rate stack.
 
 Every view is a :class:`View`: a function of :mod:`app.views` and the session keys it reads.
-The worker (:mod:`app.worker`) decides when to draw; this panel draws.
+The worker (:mod:`app.worker`) decides when to draw; this panel draws. Only the view on show is
+computed and sent: viser 1.1.1 does not tell the server which tab of a panel the browser shows
+(tab changes stay in the browser), so the panel has one tab and its own row of view buttons
+(:attr:`PlotsPanel.selector`); each view sits in a borderless folder that is visible only while
+selected. A hidden view is not mounted in the browser at all (viser renders nothing for an
+invisible element), and is drawn when it is shown. Figures go out through
+:func:`app.transport.lighten` (only the points the eye can see at the figure's size).
 """
 
 from __future__ import annotations
@@ -13,10 +19,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 import pihyst
 from pihyst.modelfile import model_to_dict
 
-from .. import figures, views
+from .. import figures, transport, views
 from ..state import TabState
 
 log = logging.getLogger("app")
@@ -25,6 +33,8 @@ log = logging.getLogger("app")
 # / height); 0.68 gives a 600 px tall figure in the 900 px panel.
 PLOT_ASPECT = 0.68
 TALL_ASPECT = 1.15
+PLOT_CONFIG = {"displaylogo": False, "responsive": True}
+EXPERIMENTS = "Experiments"
 
 
 def state_key(doc: dict, keys: tuple[str, ...]) -> str:
@@ -41,6 +51,8 @@ class View:
     keys: tuple[str, ...]
     plot: Any = None
     note: Any = None
+    box: Any = None
+    aspect: float = PLOT_ASPECT
     last_key: str | None = None
 
 
@@ -60,7 +72,12 @@ class PlotsPanel:
         self.cache: dict = {}
         client = state.client
         gui = client.gui
+        # Docked and sized before any figure is added: placing a panel remounts its content,
+        # and a Plotly figure purged while its first draw is still pending makes Plotly throw
+        # "Cannot read properties of undefined (reading '_redrawFromAutoMarginCount')".
         self.panel = gui.add_panel()
+        self.panel.dock_right()
+        self.panel.set_width(900)
         self.views: list[View] = [
             View("Loop", views.loop_view, ("model", "excitation", "data", "data_rev", "fit")),
             View("Loading curve", views.loading_view, ("model", "excitation")),
@@ -70,30 +87,56 @@ class PlotsPanel:
             View("Tracking", views.tracking_view, ("results", "tracking_signal",
                                                    "tracking_protocol")),
         ]
-        for v in self.views:
-            with self.panel.add_tab(v.name):
-                if v.name == "Rate":
-                    rate_controls()
-                if v.name == "Tracking":
-                    self.t_signal = gui.add_dropdown("Signal", ("-",))
-                    self.t_protocol = gui.add_dropdown("Protocol", ("steady", "from-rest"))
-                v.note = gui.add_markdown("")
-                aspect = TALL_ASPECT if v.name.startswith("Mapping") else PLOT_ASPECT
-                v.plot = gui.add_plotly(figures.message(v.name, "computing..."), aspect=aspect,
-                                        config={"displaylogo": False, "responsive": True})
-        with self.panel.add_tab("Experiments"):
-            experiments_tab()
+        self.active = self.views[0].name
+        self.boxes: dict[str, Any] = {}
+        with self.panel.add_tab("Plots"):
+            names = [v.name for v in self.views] + [EXPERIMENTS]
+            self.selector = gui.add_button_group(f"Showing: {self.active}", names)
+            for v in self.views:
+                with gui.add_folder(None, visible=v.name == self.active) as v.box:
+                    if v.name == "Rate":
+                        rate_controls()
+                    if v.name == "Tracking":
+                        self.t_signal = gui.add_dropdown("Signal", ("-",))
+                        self.t_protocol = gui.add_dropdown("Protocol", ("steady", "from-rest"))
+                    v.note = gui.add_markdown("")
+                    v.aspect = TALL_ASPECT if v.name.startswith("Mapping") else PLOT_ASPECT
+                    v.plot = gui.add_plotly(self._payload(figures.message(v.name, "computing..."),
+                                                          v.aspect), aspect=v.aspect, config=None)
+                self.boxes[v.name] = v.box
+            with gui.add_folder(None, visible=False) as box:
+                experiments_tab()
+            self.boxes[EXPERIMENTS] = box
         safe, setter = state.safe, state.setter
+        self.selector.on_click(safe(lambda _: self.show(self.selector.value)))
         self.t_signal.on_update(safe(setter(("tracking_signal",), self.t_signal)))
         self.t_protocol.on_update(safe(setter(("tracking_protocol",), self.t_protocol)))
-        self.panel.dock_left()
-        self.panel.set_width(900)
         scene = client.scene
         scene.set_up_direction("+z")
         scene.add_grid("/grid", width=20.0, height=20.0, plane="xy", cell_size=1.0,
                        position=(7.5, 7.5, 0.0))
         client.camera.position = (44.0, -30.0, 28.0)
         client.camera.look_at = (7.5, 7.5, 6.0)
+
+    @staticmethod
+    def _payload(fig, aspect: float) -> transport.Payload:
+        return transport.lighten(fig, aspect=aspect, config=PLOT_CONFIG)
+
+    def show(self, name: str) -> None:
+        """Show the view (or the *Experiments* tab) ``name``, hide the others; the worker draws
+        it if it is out of date."""
+        if name not in self.boxes:
+            raise pihyst.PihystError(f"no view named {name!r}; pick one of {', '.join(self.boxes)}")
+        with self.state.client.atomic():
+            for n, box in self.boxes.items():
+                box.visible = n == name
+            self.selector.label = f"Showing: {name}"
+        self.active = name
+        self.state.wake.set()
+
+    def shown_views(self) -> list[View]:
+        """The views to keep up to date: the one on show (none for *Experiments*)."""
+        return [v for v in self.views if v.name == self.active]
 
     def forget(self) -> None:
         """Draw every view again at the next update."""
@@ -113,31 +156,49 @@ class PlotsPanel:
         except Exception as e:
             log.error("view %s failed:\n%s", v.name, traceback.format_exc())
             fig, note = figures.message(v.name, "failed"), f"**Internal error:** {e}"
+        payload = self._payload(fig, v.aspect)
         with self.state.client.atomic():
-            v.plot.figure = fig
+            v.plot.figure = payload
             v.note.content = note
 
     def draw_stack(self, snap: views.Snapshot) -> None:
-        """Draw the 3D rate stack when the model or the actuator changed since the last one."""
+        """Draw the 3D rate stack: the actuator's loops when its settings changed, the model's
+        when the model or the actuator did."""
+        act_key = state_key({"a": snap.actuator}, ("a",))
         key = state_key({"m": model_to_dict(snap.model), "a": snap.actuator}, ("m", "a"))
         if key == self.cache.get("stack_key"):
             return
         try:
-            self._draw_stack(snap)
+            self._draw_stack(snap, measured=act_key != self.cache.get("stack_act_key"))
             self.cache["stack_key"] = key
+            self.cache["stack_act_key"] = act_key
         except pihyst.PihystError as e:
             log.info("3D stack not drawn: %s", e)
 
-    def _draw_stack(self, s: views.Snapshot) -> None:
+    def _draw_stack(self, s: views.Snapshot, *, measured: bool) -> None:
         loops = views.rate_stack(s, self.cache)
         um = s.units == ("um", "um")
         scale = (1.0, 15.0 / views.stack_top_rate(), 1.0)
-        meas = figures.rate_stack_segments([(r, x, z) for r, x, z, _ in loops], scale=scale)
         scene = self.state.client.scene
-        scene.add_line_segments("/stack/measured", meas, colors=(140, 140, 140), line_width=1.5)
+        if measured:
+            meas = figures.rate_stack_segments(_visible([(r, x, z) for r, x, z, _ in loops]), scale=scale)
+            scene.add_line_segments("/stack/measured", meas, colors=(140, 140, 140), line_width=1.5)
+            for rate, x, _, _ in loops:
+                scene.add_label(f"/stack/label_{int(rate)}", f"{rate:.0f} um/s",
+                                position=(float(x.max()) + 1.0, rate * scale[1], 0.0))
         if um:
-            mod = figures.rate_stack_segments([(r, x, m) for r, x, _, m in loops], scale=scale)
+            mod = figures.rate_stack_segments(_visible([(r, x, m) for r, x, _, m in loops]), scale=scale)
             scene.add_line_segments("/stack/model", mod, colors=(31, 95, 168), line_width=2.5)
-        for rate, x, _, _ in loops:
-            scene.add_label(f"/stack/label_{int(rate)}", f"{rate:.0f} um/s",
-                            position=(float(x.max()) + 1.0, rate * scale[1], 0.0))
+
+
+STACK_TOLERANCE_UM = 0.02
+
+
+def _visible(loops):
+    """The stack's loops with the points within ``STACK_TOLERANCE_UM`` of the kept polyline
+    dropped (:func:`app.transport.simplify`)."""
+    out = []
+    for rate, x, z in loops:
+        keep = transport.simplify(x, z, STACK_TOLERANCE_UM, STACK_TOLERANCE_UM)
+        out.append((rate, np.asarray(x)[keep], np.asarray(z)[keep]))
+    return out
