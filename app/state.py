@@ -69,6 +69,7 @@ class TabState:
         self.results_rev = 0
         self.version = 0
         self.saved_version = 0
+        self.touched_at = time.monotonic()
         self.wake = threading.Event()
         self.closed = threading.Event()
         self.fitting = threading.Lock()
@@ -114,6 +115,7 @@ class TabState:
         """Record that the state changed and wake the worker."""
         with self.lock:
             self.version += 1
+            self.touched_at = time.monotonic()
         self.wake.set()
 
     def set(self, path, value) -> None:
@@ -159,11 +161,11 @@ class TabState:
 
     # -- safety --------------------------------------------------------------------------------
     def toast(self, title: str, body: str, *, error: bool = False) -> None:
-        """A notification in this tab that closes itself (:class:`app.status.Toasts`); an error
-        also stays in the status line as the last error until the next one."""
+        """A notification in this tab that closes itself (:class:`app.status.Toasts`); the
+        message also stays in the status line as the last one (``"message"``) until the next."""
         self.toasts.show(title, body, error=error)
-        if error:
-            self.status.set("error", f"**{title}** ({time.strftime('%H:%M:%S')}): {body}")
+        mark = "Error: " if error else ""
+        self.status.set("message", f"{mark}**{title}** ({time.strftime('%H:%M:%S')}): {body}")
 
     def notify(self, title: str, body: str, *, error: bool = False) -> None:
         """The same as :meth:`toast` (kept for the panels' calls)."""

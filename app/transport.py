@@ -84,11 +84,16 @@ def _axis_name(ref: str | None, letter: str) -> str:
 
 
 def _encoded(a: np.ndarray):
-    """A NumPy array as Plotly.js reads it: numbers base64-encoded (float64 sent as float32),
-    anything else as a list."""
+    """A NumPy array as Plotly.js reads it: numbers base64-encoded (float64 sent as float32,
+    64-bit integers as int32 when they fit, booleans as uint8), anything else as a list."""
     if a.dtype.kind == "f":
         a = a.astype(np.float32, copy=False)
-    elif a.dtype.kind not in "iub":
+    elif a.dtype.kind in "iu" and a.dtype.itemsize == 8:  # Plotly.js has no 64-bit integers
+        small = a.size == 0 or (a.min() >= -2**31 and a.max() < 2**31)
+        a = a.astype(np.int32) if small else a.astype(np.float64)
+    elif a.dtype.kind == "b":
+        a = a.astype(np.uint8)
+    elif a.dtype.kind not in "iu":
         return a.tolist()
     a = np.ascontiguousarray(a)
     return {"dtype": a.dtype.str.lstrip("<|="), "bdata": base64.b64encode(a.tobytes()).decode("ascii")}

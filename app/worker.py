@@ -4,7 +4,8 @@ The worker waits to be woken by :meth:`~app.state.TabState.touch` (or by the plo
 another view is shown), takes the newest state and redraws the view on show if its inputs
 changed; hidden views are drawn when they are shown. As soon as a newer state arrives it starts
 over from it (latest wins), so bursts of slider events coalesce. The 3D rate stack is drawn last,
-when the view on show is up to date. The autosave loop reports in the status line.
+when the view on show is up to date and the state has rested for ``STACK_SETTLE_S`` (during a
+drag the figure on show gets the browser to itself). The autosave loop reports in the status line.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from .state import TabState
 log = logging.getLogger("app")
 
 AUTOSAVE_S = 3.0
+STACK_SETTLE_S = 0.3  # the 3D stack follows once the sliders rest this long
 VIEW_INPUTS = ("model", "excitation", "data", "fit", "actuator", "mapping_c",
                "tracking_signal", "tracking_protocol")
 
@@ -61,8 +63,20 @@ class TabWorker:
                 self.plots.draw(v, snap)
                 v.last_key = key
             else:
-                if st.version == version:
+                if st.version == version and self._settled(version):
                     self.plots.draw_stack(snap)
+
+    def _settled(self, version: int) -> bool:
+        """Wait until the state has not changed for ``STACK_SETTLE_S``; False when it changed
+        meanwhile (the worker then starts over from the newer state)."""
+        st = self.state
+        while not st.closed.is_set():
+            rest = STACK_SETTLE_S - (time.monotonic() - st.touched_at)
+            if rest <= 0:
+                return st.version == version
+            if st.wake.wait(rest) or st.version != version:
+                return False
+        return False
 
     def _autosave(self) -> None:
         """Every few seconds, save what the user changed to this tab's own autosave file."""

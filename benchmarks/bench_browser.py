@@ -10,7 +10,7 @@ websocket has gone quiet. Printed:
   the loop figure's decoded data (``_fullData``) differs, measured in the page with
   ``performance.now()`` (median, 90th percentile, max);
 - bytes per slider step: websocket frames server -> client between a press and quiet
-  (Playwright ``framereceived``), median and mean;
+  (Playwright ``framereceived``), median, and every frame of the series divided by the presses;
 - a burst of 20 presses without waiting (a keyboard drag): time from the first press to the
   last frame that changed the figure;
 - page and console errors seen during the run;
@@ -41,7 +41,7 @@ CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-backg
                  "--disable-component-update", "--disable-sync", "--no-first-run"]
 SLIDER = "w_h1"
 LOOP = "Hysteresis loop"
-QUIET_MS = 250
+QUIET_MS = 700  # longer than the workbench's 0.3 s wait before it redraws the 3D stack
 
 WATCH_JS = """([prefix]) => {
     const find = () => Array.from(document.querySelectorAll('.js-plotly-plot')).find(
@@ -146,6 +146,7 @@ def main() -> None:
                 slider = lab.locator("xpath=ancestor::div[.//*[@role='slider']][1]").get_by_role("slider")
                 slider.focus()
                 times, sizes, replies = [], [], []
+                first = None
                 for k in range(args.presses + 2):
                     page.evaluate(WATCH_JS, [LOOP])
                     n0 = len(frames)
@@ -154,12 +155,15 @@ def main() -> None:
                     page.wait_for_function("() => window.__bench.changed !== null", timeout=30_000)
                     _quiet(page, frames, QUIET_MS)
                     b = page.evaluate("() => window.__bench")
+                    if k == 2:
+                        first = n0
                     if k >= 2:  # the first presses warm up the browser's code paths
                         times.append(b["changed"] - b["pressed"])
                         sizes.append(sum(frames[n0:]))
                         big = [t for t, n in arrivals[n0:] if n > 1000]
                         if big:
                             replies.append((big[0] - t_press) * 1e3)
+                total = sum(frames[first:])
                 # A keyboard drag: 20 presses back to back.
                 page.evaluate(WATCH_JS, [LOOP])
                 for _ in range(20):
@@ -180,7 +184,7 @@ def main() -> None:
     print(f"  press-to-redraw: median {np.median(t):.0f} ms, p90 {np.percentile(t, 90):.0f} ms, "
           f"max {t.max():.0f} ms   (targets: median <= 100, p90 <= 200)")
     print(f"  bytes per slider step (server -> client): median {np.median(kb):.1f} KB, "
-          f"mean {kb.mean():.1f} KB   (target <= 30 KB)")
+          f"all frames of the series / presses {total / 1024 / len(t):.1f} KB   (target <= 30 KB)")
     if replies:
         print(f"  press (Playwright) to the figure's frame arriving: median {np.median(replies):.0f} ms "
               "(browser input throttle + server + websocket)")

@@ -3,6 +3,12 @@
 The server is started as ``python -m app --port 0`` in a subprocess with a temporary sessions
 folder. Without a Chromium the tests skip with the reason, except when
 ``PIHYST_REQUIRE_BROWSER=1`` (set by ``.ci/run``), where a missing browser is a failure.
+
+Every page opened by ``open_tab`` records its uncaught page errors (``pageerror``) and console
+errors (``console`` messages of type ``error``); a test that saw any fails at teardown with
+them listed. Only :data:`HARMLESS` console messages are ignored (none of viser's notices is
+logged as a console error in viser 1.1.1: its "Software WebGL rendering detected" notice is a
+notification, not a console message; the pattern stays in case a build logs it).
 """
 
 from __future__ import annotations
@@ -23,6 +29,7 @@ CHROMIUM_ARGS = [
     "--disable-component-update", "--disable-sync", "--no-first-run",
 ]
 VIEWPORT = {"width": 1600, "height": 1000}
+HARMLESS = (re.compile(r"software webgl", re.I),)
 
 
 def _chromium() -> str | None:
@@ -88,14 +95,27 @@ def server(tmp_path_factory):
 
 
 @pytest.fixture
-def open_tab(browser, server):
-    """``open_tab()`` opens a new browser tab on the workbench and waits for its plots."""
+def page_errors():
+    """Errors seen by the pages of this test (filled by ``open_tab``)."""
+    return []
+
+
+@pytest.fixture
+def open_tab(browser, server, page_errors, request):
+    """``open_tab(viewport=None)`` opens a new browser tab on the workbench and waits for its
+    loop figure; at teardown the test fails if any page saw a page or console error."""
     contexts = []
 
-    def _open():
-        ctx = browser.new_context(viewport=VIEWPORT, accept_downloads=True)
+    def _console(msg):
+        if msg.type == "error" and not any(h.search(msg.text) for h in HARMLESS):
+            page_errors.append(f"console.error: {msg.text}")
+
+    def _open(viewport=None):
+        ctx = browser.new_context(viewport=viewport or VIEWPORT, accept_downloads=True)
         contexts.append(ctx)
         page = ctx.new_page()
+        page.on("console", _console)
+        page.on("pageerror", lambda e: page_errors.append(f"pageerror: {e}"))
         page.goto(server["url"])
         page.get_by_text("Save session").wait_for(timeout=60_000)
         page.wait_for_function(
@@ -107,3 +127,5 @@ def open_tab(browser, server):
     yield _open
     for ctx in contexts:
         ctx.close()
+    if page_errors:
+        pytest.fail("the page reported errors:\n" + "\n".join(page_errors), pytrace=False)

@@ -88,5 +88,24 @@ def fill(page, label: str, text: str) -> None:
     box.press("Enter")
 
 
+VIEWS = ("Loop", "Loading curve", "Inverse", "Mapping (z-y)", "Rate", "Tracking", "Experiments")
+THROTTLE_MS = 60  # viser's client sends GUI messages at most every 50 ms, keeping only the latest
+
+
 def tab(page, name: str) -> None:
-    page.get_by_role("tab", name=name, exact=True).click()
+    """Show the plot panel's view ``name`` (its own row of view buttons, see app/panels/plots.py)
+    and wait until the panel says it shows it."""
+    page.get_by_role("button", name=name, exact=True).first.click()
+    page.get_by_text(f"Showing: {name}", exact=True).wait_for(timeout=15_000)
+
+
+def settle_input(page) -> None:
+    """Let the last widget change leave the browser before the next one: viser's client keeps
+    only the newest of the GUI messages queued within its 50 ms throttle window."""
+    page.wait_for_timeout(THROTTLE_MS)
+
+
+def wait_status(page, text: str, timeout: int = 30_000) -> None:
+    """Wait until the page shows ``text`` (in the status line, or anywhere: the status line
+    keeps the last message after its notification closed)."""
+    page.get_by_text(text).first.wait_for(timeout=timeout)

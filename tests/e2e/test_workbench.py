@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import re
 from pathlib import Path
 
@@ -18,11 +19,13 @@ from .helpers import (
     nudge_slider,
     open_folder,
     select_option,
+    settle_input,
     slider_row,
     slider_value,
     tab,
     upload,
     wait_figure_change,
+    wait_status,
 )
 
 pytestmark = pytest.mark.e2e
@@ -31,7 +34,14 @@ LOOP = "Hysteresis loop"
 
 
 def notification(page, text: str, timeout: int = 30_000):
-    page.get_by_text(text).first.wait_for(timeout=timeout)
+    """A message shown as a self-closing notification and kept in the status line."""
+    wait_status(page, text, timeout=timeout)
+
+
+def has_figure(page, prefix: str, timeout: int = 20_000) -> None:
+    page.wait_for_function("([p]) => Array.from(document.querySelectorAll('.js-plotly-plot'))"
+                           ".some(d => (d.layout.title.text || '').startsWith(p))", arg=[prefix],
+                           timeout=timeout)
 
 
 def test_default_session_loads_with_plots(open_tab):
@@ -39,20 +49,53 @@ def test_default_session_loads_with_plots(open_tab):
     page.get_by_text("Session", exact=False).first.wait_for()
     assert page.get_by_text("modified-pi, 10 play + 4 dead-zone").count() == 1
     y = figure_y(page, LOOP)
-    assert y and len(y) > 100 and max(y) - min(y) > 5.0  # a 12.5 um loop
+    assert y and len(y) > 10 and max(y) - min(y) > 5.0  # a 12.5 um loop (its corners sent, app/transport.py)
     tab(page, "Loading curve")
-    page.wait_for_function("() => Array.from(document.querySelectorAll('.js-plotly-plot'))"
-                           ".some(d => (d.layout.title.text || '').startsWith('Initial loading'))")
+    has_figure(page, "Initial loading")
     tab(page, "Inverse")
-    page.wait_for_function("() => Array.from(document.querySelectorAll('.js-plotly-plot'))"
-                           ".some(d => (d.layout.title.text || '').startsWith('Inverse'))")
+    has_figure(page, "Inverse")
+    # Only the view on show is in the page: hidden views are neither mounted nor sent.
+    assert not any(t.startswith("Initial loading") for t in figure_titles(page))
     tab(page, "Loop")
-    page.wait_for_timeout(1500)
+    has_figure(page, LOOP)
+
+
+@pytest.mark.skipif(os.environ.get("PIHYST_SCREENSHOT") != "1",
+                    reason="refreshes static/workbench.png only when PIHYST_SCREENSHOT=1")
+def test_readme_screenshot(open_tab):
+    page = open_tab()
+    has_figure(page, LOOP)
     close = page.locator("button.mantine-Notification-closeButton")
     for _i in range(close.count()):
         close.nth(0).click()
-    page.wait_for_timeout(1000)
+    page.wait_for_function("() => !document.querySelector('.mantine-Notification-root')")
     page.screenshot(path=str(REPO / "static" / "workbench.png"))
+
+
+def test_notifications_never_cover_the_session_buttons(open_tab):
+    """At 1366x768 the notifications open right of the control panel: they never overlap the
+    Save/Load buttons, and no more than two are on screen however many messages arrive."""
+    page = open_tab(viewport={"width": 1366, "height": 768})
+    for _ in range(4):  # four messages in a row: Save with a bad name, four times
+        fill(page, "Session name", "bad/name")
+        settle_input(page)
+        click(page, "Save session")
+        settle_input(page)
+    page.wait_for_function("() => document.querySelectorAll('.mantine-Notification-root').length >= 2")
+    wait_status(page, "Cannot do that")
+    boxes = page.evaluate("""() => {
+        const r = e => { const b = e.getBoundingClientRect(); return [b.left, b.top, b.right, b.bottom]; };
+        const notes = Array.from(document.querySelectorAll('.mantine-Notification-root')).map(r);
+        const buttons = Array.from(document.querySelectorAll('button')).filter(
+            b => /^(Save session|Load selected session)$/.test(b.innerText.trim())).map(r);
+        return {notes, buttons}; }""")
+    assert len(boxes["buttons"]) == 2
+    for n in boxes["notes"]:
+        for b in boxes["buttons"]:
+            overlap = n[0] < b[2] and b[0] < n[2] and n[1] < b[3] and b[1] < n[3]
+            assert not overlap, f"notification {n} covers a session button {b}"
+    # viser's own Software WebGL notice plus at most two of ours
+    assert len(boxes["notes"]) <= 3
 
 
 def test_weight_slider_changes_loop(open_tab):
@@ -82,13 +125,17 @@ def test_two_tabs_stay_independent(open_tab):
     before_a = figure_y(a, LOOP)
     nudge_slider(a, "w_h2", 30)
     wait_figure_change(a, LOOP, before_a)
-    b.wait_for_timeout(1500)
+    wait_status(a, "Autosaved at")  # a's change has gone through the server and its autosave
     assert slider_value(b, "w_h2") == v_b
     assert figure_y(b, LOOP) == before_b
+    assert b.get_by_text("Autosaved at").count() == 0  # b's state never changed
     open_folder(a, "Export")
     click(a, "Parameters (CSV)")  # a download goes to the tab that asked
     a.get_by_text("default.parameters.csv").first.wait_for()
-    b.wait_for_timeout(1000)
+    # A round trip in b after a's download was sent: whatever the server had queued for b
+    # before (a broadcast download) has arrived once b shows the view it asked for.
+    tab(b, "Loading curve")
+    has_figure(b, "Initial loading")
     assert b.get_by_text("default.parameters.csv").count() == 0
 
 
@@ -103,9 +150,7 @@ def test_ill_conditioned_example_warns_and_maps(open_tab):
     page.get_by_text("eq. 13 fails").first.wait_for(timeout=20_000)
     assert any(t.startswith("Inverse") for t in figure_titles(page))
     tab(page, "Mapping (z-y)")
-    page.wait_for_function("() => Array.from(document.querySelectorAll('.js-plotly-plot'))"
-                           ".some(d => (d.layout.title.text || '').startsWith('Ill-conditioned hysteresis'))",
-                           timeout=20_000)
+    has_figure(page, "Ill-conditioned hysteresis")
     page.get_by_text("reproduces the desired loop").first.wait_for()
     labels = page.evaluate("() => Array.from(document.querySelectorAll('.js-plotly-plot'))"
                            ".flatMap(d => d.data.map(t => t.text || []).flat())")
@@ -117,30 +162,30 @@ def _checkbox(page, label: str, checked: bool) -> None:
     box = lab.locator("xpath=ancestor::div[.//input[@type='checkbox']][1]").locator(
         "input[type=checkbox]")
     box.set_checked(checked)
-    page.wait_for_timeout(300)  # the value reaches the server before the next click
+    settle_input(page)  # the value leaves the browser before the next widget's message
 
 
+@pytest.mark.slow
 def test_experiment_runs_to_a_table_and_cancel_stops_one(open_tab):
     page = open_tab()
     tab(page, "Experiments")
     _checkbox(page, "Quick run", True)
     click(page, "Start experiment")
-    page.get_by_text("table1 done").wait_for(timeout=120_000)
+    page.get_by_text("table1 done").first.wait_for(timeout=120_000)
     assert page.get_by_role("progressbar").first.get_attribute("aria-valuenow") == "100"
     page.get_by_text("rate-independent").first.wait_for()
     assert page.get_by_role("cell", name="rate-dependent").count() >= 1
     assert page.evaluate("() => Array.from(document.querySelectorAll('.js-plotly-plot'))"
                          ".some(d => (d.layout.title.text || '').startsWith('table1'))")
     tab(page, "Tracking")
-    page.wait_for_function("() => Array.from(document.querySelectorAll('.js-plotly-plot'))"
-                           ".some(d => (d.layout.title.text || '').startsWith('Tracking'))",
-                           timeout=20_000)
+    has_figure(page, "Tracking")
 
     tab(page, "Experiments")
     _checkbox(page, "Quick run", False)
     # The full table1 with 300 repeats: minutes of simulation, cancelled below. (With its own 3
     # repeats it can finish before a click arrives: the simulator runs ~900x real time.)
     fill(page, "Repeats", "300")
+    settle_input(page)
     click(page, "Start experiment")
     page.get_by_text("condition(s) finished").first.wait_for(timeout=30_000)
     page.wait_for_function(  # the progress bar moves while the run goes on
@@ -148,15 +193,17 @@ def test_experiment_runs_to_a_table_and_cancel_stops_one(open_tab):
         "e => { const v = parseFloat(e.getAttribute('aria-valuenow')); return v > 0 && v < 100; })",
         timeout=60_000)
     click(page, "Cancel experiment")
-    page.get_by_text("table1 cancelled").wait_for(timeout=15_000)
+    page.get_by_text("table1 cancelled").first.wait_for(timeout=15_000)
     names = page.evaluate("() => document.body.innerText")
     assert "2: table1" not in names  # a cancelled run is not kept
 
 
 def test_session_saved_restores_in_a_fresh_tab(open_tab, server):
     page = open_tab()
+    before = figure_y(page, LOOP)
     nudge_slider(page, "w_h3", 40)
-    page.wait_for_timeout(800)
+    wait_figure_change(page, LOOP, before)
+    wait_status(page, "Autosaved at")
     value = slider_value(page, "w_h3")
     folder = server["sessions"] / "autosave"  # this tab's own autosave, within a few seconds
 
@@ -173,7 +220,7 @@ def test_session_saved_restores_in_a_fresh_tab(open_tab, server):
     assert autosaved()
     assert "autosave" not in " ".join(p.name for p in server["sessions"].glob("*.json"))
     fill(page, "Session name", "e2e-saved")
-    page.wait_for_timeout(300)
+    settle_input(page)
     click(page, "Save session")
     notification(page, "Saved as e2e-saved.json")
     saved = json.loads((server["sessions"] / "e2e-saved.json").read_text())
@@ -184,17 +231,24 @@ def test_session_saved_restores_in_a_fresh_tab(open_tab, server):
     select_option(fresh, "Saved sessions", "e2e-saved")
     click(fresh, "Load selected session")
     fresh.get_by_text("Session e2e-saved").first.wait_for()
-    fresh.wait_for_timeout(800)
+    fresh.wait_for_function(  # the rebuilt sliders show the saved value
+        "([v]) => { const l = Array.from(document.querySelectorAll('label')).find("
+        "e => e.textContent === 'w_h3'); const s = l && l.closest('div').parentElement"
+        ".querySelector('[role=slider]'); return s && Math.abs(parseFloat("
+        "s.getAttribute('aria-valuenow')) - v) < 1e-9; }", arg=[value], timeout=15_000)
     assert slider_value(fresh, "w_h3") == pytest.approx(value, abs=1e-9)
 
 
+@pytest.mark.slow
 def test_upload_real_data_and_fit(open_tab):
     page = open_tab()
     open_folder(page, "Data and fit")
     upload(page, "Upload CSV / whitespace table", REPO / "static/data/ntu_p885_identification.dat")
     page.get_by_text("Pick the columns").wait_for(timeout=20_000)
     select_option(page, "Output column", "5")
+    settle_input(page)
     fill(page, "Sample period dt (s)", "0.005")
+    settle_input(page)
     click(page, "Use these columns")
     page.get_by_text("8027 samples").first.wait_for()
     click(page, "Fit")
@@ -232,6 +286,7 @@ def test_malformed_upload_shows_an_error(open_tab, tmp_path):
     assert page.get_by_text("Session default").count() == 1
 
 
+@pytest.mark.slow
 def test_oversized_upload_is_refused_and_the_app_keeps_running(open_tab, tmp_path):
     page = open_tab()
     big = tmp_path / "big.csv"
@@ -248,6 +303,7 @@ def test_structure_change_rebuilds_the_sliders(open_tab):
     page = open_tab()
     open_folder(page, "Structure")
     nudge_slider(page, "Play operators n+1", 4, key="ArrowLeft")
+    settle_input(page)
     click(page, "Rebuild: refit with this structure")
     notification(page, "Structure rebuilt")
     page.get_by_text("modified-pi, 6 play + 4 dead-zone").first.wait_for()
