@@ -43,8 +43,7 @@ class Workbench:
             titlebar_content=titlebar(), control_width="large", show_logo=False,
             show_share_button=False, brand_color=(31, 95, 168),
         )
-        gui.main_panel.dock_right()  # the plot panel docks inside it; nothing docks left, so
-        # notifications open at the viewport's left edge, over the 3D view, never over the controls
+        gui.main_panel.dock_left()  # notifications open right of it, over the plots
         gui.main_panel.set_width(400)
         gui.set_panel_label("pihyst workbench")
         self.session = SessionPanel(st, forget_views=self._forget_views,

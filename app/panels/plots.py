@@ -57,7 +57,7 @@ class View:
 
 
 class PlotsPanel:
-    """The plot panel (docked right, inside the control panel), and the 3D scene.
+    """The plot panel docked left, and the 3D scene.
 
     Parameters
     ----------

@@ -73,19 +73,16 @@ def test_readme_screenshot(open_tab):
 
 
 def test_notifications_never_cover_the_session_buttons(open_tab):
-    """At 1366x768 the notifications open at the left edge, away from the control panel docked
-    right: they never overlap the Save/Load buttons (nor when they slide out to the left), and
-    no more than two of ours are on screen however many messages arrive."""
+    """At 1366x768 the notifications open right of the control panel: they never overlap the
+    Save/Load buttons, and no more than two are on screen however many messages arrive."""
     page = open_tab(viewport={"width": 1366, "height": 768})
     for _ in range(4):  # four messages in a row: Save with a bad name, four times
         fill(page, "Session name", "bad/name")
         settle_input(page)
         click(page, "Save session")
         settle_input(page)
+    page.wait_for_function("() => document.querySelectorAll('.mantine-Notification-root').length >= 2")
     wait_status(page, "Cannot do that")
-    # viser's own Software WebGL notice plus at most two of ours, once the closed ones are gone
-    page.wait_for_function("() => { const n = document.querySelectorAll('.mantine-Notification-root')"
-                           ".length; return n >= 2 && n <= 3; }", timeout=15_000)
     boxes = page.evaluate("""() => {
         const r = e => { const b = e.getBoundingClientRect(); return [b.left, b.top, b.right, b.bottom]; };
         const notes = Array.from(document.querySelectorAll('.mantine-Notification-root')).map(r);
@@ -97,6 +94,8 @@ def test_notifications_never_cover_the_session_buttons(open_tab):
         for b in boxes["buttons"]:
             overlap = n[0] < b[2] and b[0] < n[2] and n[1] < b[3] and b[1] < n[3]
             assert not overlap, f"notification {n} covers a session button {b}"
+    # viser's own Software WebGL notice plus at most two of ours
+    assert len(boxes["notes"]) <= 3
 
 
 def test_weight_slider_changes_loop(open_tab):
