@@ -16,7 +16,7 @@ from .panels.data_fit import DataFitPanel
 from .panels.experiments import ExperimentsPanel
 from .panels.export import ExportPanel
 from .panels.parameters import ParametersPanel
-from .panels.plots import PlotsPanel
+from .panels.plots import CONTROL_WIDTH, PlotsPanel
 from .panels.session_panel import SessionPanel
 from .resources import titlebar
 from .session import SessionStore
@@ -43,8 +43,8 @@ class Workbench:
             titlebar_content=titlebar(), control_width="large", show_logo=False,
             show_share_button=False, brand_color=(31, 95, 168),
         )
-        gui.main_panel.dock_left()  # notifications open right of it, over the plots
-        gui.main_panel.set_width(400)
+        gui.main_panel.dock_right()
+        gui.main_panel.set_width(CONTROL_WIDTH)
         gui.set_panel_label("pihyst workbench")
         self.session = SessionPanel(st, forget_views=self._forget_views,
                                     sync_widgets=self._sync_widgets)

@@ -34,6 +34,18 @@ log = logging.getLogger("app")
 PLOT_ASPECT = 0.68
 TALL_ASPECT = 1.15
 PLOT_CONFIG = {"displaylogo": False, "responsive": True}
+CONTROL_WIDTH = 400
+# viser opens notifications (20em = 320 px wide) 1em right of the panel docked left: the plot
+# panel leaves room for them left of the control panel docked right, so they never cover it.
+NOTIFICATIONS_PX = 320 + 2 * 16
+MAX_PLOT_WIDTH, MIN_PLOT_WIDTH = 900, 520
+
+
+def plot_width(viewport_px: float) -> int:
+    """Width of the plot panel for a browser viewport ``viewport_px`` wide (at least 1272 px
+    keeps the notifications clear of the controls)."""
+    room = viewport_px - CONTROL_WIDTH - NOTIFICATIONS_PX
+    return int(min(MAX_PLOT_WIDTH, max(MIN_PLOT_WIDTH, room)))
 EXPERIMENTS = "Experiments"
 
 
@@ -76,8 +88,11 @@ class PlotsPanel:
         # and a Plotly figure purged while its first draw is still pending makes Plotly throw
         # "Cannot read properties of undefined (reading '_redrawFromAutoMarginCount')".
         self.panel = gui.add_panel()
-        self.panel.dock_right()
-        self.panel.set_width(900)
+        self.panel.dock_left()
+        # On connect nothing is docked yet: the 3D canvas spans the viewport. Set once per tab
+        # (a reload follows a resized window); the user may drag the panel wider afterwards.
+        self.width = plot_width(client.camera.image_width or 1600)
+        self.panel.set_width(self.width)
         self.views: list[View] = [
             View("Loop", views.loop_view, ("model", "excitation", "data", "data_rev", "fit")),
             View("Loading curve", views.loading_view, ("model", "excitation")),
@@ -118,9 +133,9 @@ class PlotsPanel:
         client.camera.position = (44.0, -30.0, 28.0)
         client.camera.look_at = (7.5, 7.5, 6.0)
 
-    @staticmethod
-    def _payload(fig, aspect: float) -> transport.Payload:
-        return transport.lighten(fig, aspect=aspect, config=PLOT_CONFIG)
+    def _payload(self, fig, aspect: float) -> transport.Payload:
+        return transport.lighten(fig, aspect=aspect, config=PLOT_CONFIG,
+                                 width_px=getattr(self, "width", MAX_PLOT_WIDTH) - 40)
 
     def show(self, name: str) -> None:
         """Show the view (or the *Experiments* tab) ``name``, hide the others; the worker draws

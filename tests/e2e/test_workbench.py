@@ -73,29 +73,38 @@ def test_readme_screenshot(open_tab):
 
 
 def test_notifications_never_cover_the_session_buttons(open_tab):
-    """At 1366x768 the notifications open right of the control panel: they never overlap the
-    Save/Load buttons, and no more than two are on screen however many messages arrive."""
+    """At 1366x768 no notification overlaps the Save/Load buttons at any animation frame
+    (sliding in, shown, or sliding out), and no more than two of ours are on screen however
+    many messages arrive."""
     page = open_tab(viewport={"width": 1366, "height": 768})
+    page.evaluate("""() => {
+        const r = e => e.getBoundingClientRect();
+        const w = window.__cover = {frames: 0, hits: [], most: 0};
+        const tick = () => {
+            const buttons = Array.from(document.querySelectorAll('button')).filter(
+                b => /^(Save session|Load selected session)$/.test(b.innerText.trim())).map(r);
+            const notes = Array.from(document.querySelectorAll('.mantine-Notification-root'));
+            w.most = Math.max(w.most, notes.length);
+            for (const n of notes.map(r)) for (const b of buttons)
+                if (n.left < b.right && b.left < n.right && n.top < b.bottom && b.top < n.bottom)
+                    w.hits.push([n.left, n.top, n.right, n.bottom, b.left, b.top]);
+            w.frames++; w.buttons = buttons.length;
+            if (!w.stop) requestAnimationFrame(tick);
+        };
+        requestAnimationFrame(tick); }""")
     for _ in range(4):  # four messages in a row: Save with a bad name, four times
         fill(page, "Session name", "bad/name")
         settle_input(page)
         click(page, "Save session")
         settle_input(page)
-    page.wait_for_function("() => document.querySelectorAll('.mantine-Notification-root').length >= 2")
     wait_status(page, "Cannot do that")
-    boxes = page.evaluate("""() => {
-        const r = e => { const b = e.getBoundingClientRect(); return [b.left, b.top, b.right, b.bottom]; };
-        const notes = Array.from(document.querySelectorAll('.mantine-Notification-root')).map(r);
-        const buttons = Array.from(document.querySelectorAll('button')).filter(
-            b => /^(Save session|Load selected session)$/.test(b.innerText.trim())).map(r);
-        return {notes, buttons}; }""")
-    assert len(boxes["buttons"]) == 2
-    for n in boxes["notes"]:
-        for b in boxes["buttons"]:
-            overlap = n[0] < b[2] and b[0] < n[2] and n[1] < b[3] and b[1] < n[3]
-            assert not overlap, f"notification {n} covers a session button {b}"
-    # viser's own Software WebGL notice plus at most two of ours
-    assert len(boxes["notes"]) <= 3
+    # all of ours have closed themselves (viser's Software WebGL notice stays until closed)
+    page.wait_for_function("() => document.querySelectorAll('.mantine-Notification-root').length <= 1",
+                           timeout=30_000)
+    cover = page.evaluate("() => { window.__cover.stop = true; return window.__cover; }")
+    assert cover["buttons"] == 2 and cover["frames"] > 10
+    assert not cover["hits"], f"a notification covered a session button: {cover['hits'][:3]}"
+    assert 2 <= cover["most"] <= 1 + 2 + 1  # WebGL notice + two of ours (+ one sliding out)
 
 
 def test_weight_slider_changes_loop(open_tab):
