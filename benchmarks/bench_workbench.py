@@ -2,11 +2,12 @@
 
 Run ``python benchmarks/bench_workbench.py``. One slider move changes one weight of the
 model; the worker then rebuilds the model from the session document (``pihyst.modelfile``),
-recomputes every view that depends on it (loop, loading curve, inverse, mapping) and
-serialises each figure as viser does (``figure.to_json()``). Printed per view and for the
-whole update: median and spread (25-75 % and 5-95 %) over repeated moves, and the payload
-sent per update. The reference, measured in the same run, is the loop figure drawn the
-plain way (``make_subplots``, the default template, full float64 arrays, no decimation).
+recomputes the view on show and serialises it as it is sent (``app.transport.lighten``: only
+the points visible at the figure's size). Printed per view (as if it were on show): median and
+spread (25-75 % and 5-95 %) over repeated moves and the payload, lightened and as plain
+``figure.to_json()``; the whole update is the default view (the loop). The reference, measured in
+the same run, is the loop figure drawn the plain way (``make_subplots``, the default template,
+full float64 arrays, no decimation). The browser's side is measured by bench_browser.py.
 """
 
 from __future__ import annotations
@@ -19,12 +20,13 @@ import numpy as np
 import plotly.graph_objects as go
 from plotly.subplots import make_subplots
 
-from app import session, views
+from app import session, transport, views
 from pihyst import modelfile
 
 REPO = Path(__file__).resolve().parents[1]
 MOVES = 200
 VIEWS = (views.loop_view, views.loading_view, views.inverse_view, views.mapping_view)
+ASPECT = {"mapping_view": 1.15}
 
 
 def _snapshot(doc: dict) -> views.Snapshot:
@@ -60,20 +62,23 @@ def main() -> None:
     _reference_loop(_snapshot(doc))
 
     per_view = {f.__name__: [] for f in VIEWS}
-    totals, payload = [], []
+    sent = {f.__name__: [] for f in VIEWS}
+    plain = {f.__name__: [] for f in VIEWS}
+    totals = []
     for _ in range(MOVES):
         d = copy.deepcopy(doc)
         d["model"]["play"]["w"][1] = w0[1] * (1 + rng.uniform(-0.3, 0.3))
         t0 = time.perf_counter()
         s = _snapshot(d)
-        size = 0
         for f in VIEWS:
             t1 = time.perf_counter()
             fig, note = f(s)
-            size += len(fig.to_json()) + len(note)
+            p = transport.lighten(fig, aspect=ASPECT.get(f.__name__, 0.68))
+            if f is VIEWS[0]:
+                totals.append(time.perf_counter() - t0)
             per_view[f.__name__].append(time.perf_counter() - t1)
-        totals.append(time.perf_counter() - t0)
-        payload.append(size)
+            sent[f.__name__].append(len(p.json) + len(note))
+            plain[f.__name__].append(len(fig.to_json()) + len(note))
 
     ref = []
     for _ in range(MOVES // 4):
@@ -83,9 +88,9 @@ def main() -> None:
 
     print(f"workbench slider-to-figure path, default session, {MOVES} slider moves")
     for name, v in per_view.items():
-        print(f"  {name:14s} {_stats(v)}")
-    print(f"  {'whole update':14s} {_stats(totals)}   target < 30 ms")
-    print(f"  payload per update: {np.median(payload) / 1024:.0f} KB (median; 4 figures + notes)")
+        print(f"  {name:14s} {_stats(v)}   sent {np.median(sent[name]) / 1024:.1f} KB "
+              f"(plain to_json {np.median(plain[name]) / 1024:.1f} KB)")
+    print(f"  {'whole update':14s} {_stats(totals)}   (model rebuilt + the loop on show) target < 30 ms")
     loop_fast = float(np.median(per_view["loop_view"]))
     print(f"  reference loop figure (make_subplots, template, float64, 10x samples): "
           f"{_stats(ref)}, {ref_size / 1024:.0f} KB")

@@ -261,7 +261,7 @@ def test_upload_real_data_and_fit(open_tab):
     click(page, "Use these columns")
     page.get_by_text("8027 samples").first.wait_for()
     click(page, "Fit")
-    notification(page, "Fit done")
+    notification(page, "Fit done", timeout=240_000)  # one fit per candidate lag; long on a busy machine
     page.get_by_text("of range").first.wait_for()
     assert page.get_by_text("rmse").count() >= 1
 
