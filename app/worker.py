@@ -1,15 +1,18 @@
 """A tab's background threads: the worker that redraws its views and the autosave loop.
 
-The worker waits to be woken by :meth:`~app.state.TabState.touch`, takes the newest state and
-redraws the views whose inputs changed, fast views first; as soon as a newer state arrives it
-starts over from it (latest wins), so bursts of slider events coalesce and a slow view never
-holds back the others. The 3D rate stack is drawn last, when every view is up to date.
+The worker waits to be woken by :meth:`~app.state.TabState.touch` (or by the plot panel when
+another view is shown), takes the newest state and redraws the view on show if its inputs
+changed; hidden views are drawn when they are shown. As soon as a newer state arrives it starts
+over from it (latest wins), so bursts of slider events coalesce. The 3D rate stack is drawn last,
+when the view on show is up to date and the state has rested for ``STACK_SETTLE_S`` (during a
+drag the figure on show gets the browser to itself). The autosave loop reports in the status line.
 """
 
 from __future__ import annotations
 
 import logging
 import threading
+import time
 
 import pihyst
 
@@ -20,6 +23,7 @@ from .state import TabState
 log = logging.getLogger("app")
 
 AUTOSAVE_S = 3.0
+STACK_SETTLE_S = 0.3  # the 3D stack follows once the sliders rest this long
 VIEW_INPUTS = ("model", "excitation", "data", "fit", "actuator", "mapping_c",
                "tracking_signal", "tracking_protocol", "live_tracking")
 
@@ -50,7 +54,7 @@ class TabWorker:
             except pihyst.PihystError as e:
                 st.notify("Model not valid", str(e), error=True)
                 continue
-            for v in self.plots.views:
+            for v in self.plots.shown_views():
                 if st.version != version or st.closed.is_set():
                     break
                 key = state_key(doc_view, v.keys)
@@ -59,8 +63,20 @@ class TabWorker:
                 self.plots.draw(v, snap)
                 v.last_key = key
             else:
-                if st.version == version:
+                if st.version == version and self._settled(version):
                     self.plots.draw_stack(snap)
+
+    def _settled(self, version: int) -> bool:
+        """Wait until the state has not changed for ``STACK_SETTLE_S``; False when it changed
+        meanwhile (the worker then starts over from the newer state)."""
+        st = self.state
+        while not st.closed.is_set():
+            rest = STACK_SETTLE_S - (time.monotonic() - st.touched_at)
+            if rest <= 0:
+                return st.version == version
+            if st.wake.wait(rest) or st.version != version:
+                return False
+        return False
 
     def _autosave(self) -> None:
         """Every few seconds, save what the user changed to this tab's own autosave file."""
@@ -71,7 +87,11 @@ class TabWorker:
             version = st.version
             try:
                 doc = st.current_doc()
-                st.store.autosave(doc["name"], f"tab{st.client.client_id}", doc)
+                path = st.store.autosave(doc["name"], f"tab{st.client.client_id}", doc)
                 st.saved_version = version
+                st.status.set("autosave", f"Autosaved at {time.strftime('%H:%M:%S')} "
+                              f"(autosave/{path.name}).")
             except (pihyst.PihystError, SessionError, OSError) as e:
                 log.warning("autosave failed: %s", e)
+                st.status.set("autosave", f"**Autosave failed** at {time.strftime('%H:%M:%S')}: "
+                              f"{e}. Save the session under a name to keep your changes.")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable
 
 import numpy as np
@@ -11,6 +12,7 @@ import pihyst
 import pihyst.datasets
 from pihyst.alignment import parse_lag
 from pihyst.data import MAX_BYTES, column, read_table, time_column, unit_of
+from pihyst.errors import ExperimentCancelled
 from pihyst.modelfile import model_to_dict
 
 from .. import inputs
@@ -49,6 +51,7 @@ class DataFitPanel:
         self.structure = structure
         self.model_replaced = model_replaced
         self.uploaded: dict | None = None
+        self._cancel = threading.Event()  # set by *Cancel fit*, read by the fit's progress
         self.f_data = state.client.gui.add_folder("Data and fit", expand_by_default=False)
 
     def build(self) -> None:
@@ -80,6 +83,8 @@ class DataFitPanel:
                                                    "model's loop delay (the model's own frame)")
             self.d_mode = gui.add_dropdown("Mode", MODES)
             self.d_fit = gui.add_button("Fit", icon=viser.Icon.PLAYER_PLAY)
+            self.d_progress = gui.add_progress_bar(0.0, visible=False)
+            self.d_cancel = gui.add_button("Cancel fit", visible=False)
             self.d_clear = gui.add_button("Clear data")
             self.d_status = gui.add_markdown(self._data_status())
         for label, btn in self.d_quick.items():
@@ -87,6 +92,7 @@ class DataFitPanel:
         self.d_upload.on_upload(safe(self._on_upload_data))
         self.d_use.on_click(safe(self._on_use_columns))
         self.d_fit.on_click(safe(self._on_fit))
+        self.d_cancel.on_click(safe(lambda _: self._cancel.set()))
         self.d_clear.on_click(safe(self._on_clear_data))
         self.d_skip.on_update(inputs.guard(self.state, self.d_skip, self._check_skip,
                                            self._apply_skip, self._skip_s))
@@ -273,19 +279,29 @@ class DataFitPanel:
         structure = self.structure()
         if not st.fitting.acquire(blocking=False):
             raise pihyst.PihystError("a fit is already running in this tab; wait for it")
-        note = st.client.add_notification(
-            "Fitting", f"identifying the model on {len(st.arrays['x'])} samples"
-            + (" (estimating the loop delay)..." if lag == "auto" else "..."),
-            loading=True, with_close_button=False)
+        n = len(st.arrays["x"])
+        self._cancel.clear()
+
+        def progress(fraction: float, stage: str) -> None:
+            if self._cancel.is_set() or st.closed.is_set():
+                raise ExperimentCancelled("the fit was cancelled")
+            self.d_progress.value = 100.0 * fraction
+            st.status.set("fit", f"Fitting {n} samples: {stage} ({100 * fraction:.0f} %)")
+
+        self.d_progress.value, self.d_progress.visible, self.d_cancel.visible = 0.0, True, True
         try:
             res = pihyst.fit(
                 st.arrays["x"], st.arrays["z"], n_play=structure["n_play"],
                 n_deadzone=structure["n_deadzone"], mode=mode,
                 spacing=structure["spacing"], lag=lag, max_lag=50, skip=skip, x_offset=x_offset,
                 dt=float(d["dt"]), input_unit=d.get("input_unit", "um"),
-                output_unit=d.get("output_unit", "um"))
+                output_unit=d.get("output_unit", "um"), progress=progress)
+        except ExperimentCancelled:
+            st.toast("Fit cancelled", "the model is unchanged")
+            return
         finally:
-            note.remove()
+            self.d_progress.visible = self.d_cancel.visible = False
+            st.status.clear("fit")
             st.fitting.release()
         with st.lock:
             st.doc["model"] = model_to_dict(res.model)
