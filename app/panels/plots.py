@@ -213,9 +213,21 @@ class PlotsPanel:
         if measured:
             meas = figures.rate_stack_segments(_visible([(r, x, z) for r, x, z, _ in loops]), scale=scale)
             scene.add_line_segments("/stack/measured", meas, colors=(140, 140, 140), line_width=1.5)
-            for rate, x, _, _ in loops:
-                scene.add_label(f"/stack/label_{int(rate)}", f"{rate:.0f} um/s",
-                                position=(float(x.max()) + 1.0, rate * scale[1], 0.0))
+            # Rate labels on their own axis beside the loops, thinned so that neighbours are at
+            # least 2.5 scene units apart (the bottom rates crowd together otherwise), and the
+            # three axes named.
+            x_axis = max(float(x.max()) for _, x, _, _ in loops) + 1.5
+            last = -np.inf
+            for rate, _, _, _ in loops:
+                y = rate * scale[1]
+                if y - last >= 2.5:
+                    scene.add_label(f"/stack/label_{int(rate)}", f"{rate:.0f} um/s",
+                                    position=(x_axis, y, 0.0))
+                    last = y
+            top = views.stack_top_rate() * scale[1]
+            scene.add_label("/stack/axis_x", "input x (um)", position=(7.5, -2.0, 0.0))
+            scene.add_label("/stack/axis_rate", "peak rate (um/s)", position=(x_axis, top + 2.0, 0.0))
+            scene.add_label("/stack/axis_z", "output z (um)", position=(-1.5, 0.0, 16.0))
         if um:
             mod = figures.rate_stack_segments(_visible([(r, x, m) for r, x, _, m in loops]), scale=scale)
             scene.add_line_segments("/stack/model", mod, colors=(31, 95, 168), line_width=2.5)
