@@ -21,22 +21,29 @@ REF = Path(__file__).parent / "data" / "pre_delay_outputs.npz"
 
 def test_delay_zero_reproduces_the_outputs_of_the_code_before_delay_and_creep():
     # tests/data/pre_delay_outputs.npz was computed by the commit before delay and creep existed,
-    # with the same seeded models and inputs.
+    # with the same seeded models and inputs. Forward outputs are compared bit for bit. The
+    # inverses are compared to rounding: since then eq. 13's parameters are computed by cumulative
+    # sums (linear in the number of thresholds) instead of the printed double sums, which moves
+    # them by at most a few ulps.
     ref = np.load(REF)
+
+    def same(a, b):
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-12 * max(1.0, float(np.max(np.abs(b)))))
+
     rng = np.random.default_rng(2024)
     for i in range(6):
         m = random_model(rng)
         x = random_input(rng, 800)
         z = m(x)
         assert np.array_equal(z, ref[f"fwd{i}"]), i
-        assert np.array_equal(m.replace(delay=0.0, creep=None).inverse()(z), ref[f"inv{i}"]), i
+        same(m.replace(delay=0.0, creep=None).inverse()(z), ref[f"inv{i}"])
         c = rng.uniform(0, 3e-4, m.n_play)
         rm = pihyst.RateDependentPI.from_rate_independent(m, c, v_max=5000.0)
         assert np.array_equal(rm(x), ref[f"rfwd{i}"]), i
-        assert np.array_equal(rm.inverse()(rm(x)), ref[f"rinv{i}"]), i
+        same(rm.inverse()(rm(x)), ref[f"rinv{i}"])
     m = pihyst.ModifiedPI(r=[0, 1, 2, 3, 4, 5], w=[-0.2, 0.1, 0.2, 0.2, 0.2, 0.2])
     x = np.concatenate([np.linspace(0, 10, 101), np.linspace(10, 0, 101)[1:]] * 2)
-    assert np.array_equal(SingularityFreePI(m, x_max=10.0)(m(x)), ref["sf"])
+    same(SingularityFreePI(m, x_max=10.0)(m(x)), ref["sf"])
 
 
 def test_delay_zero_state_is_the_play_state_and_runs_the_plain_kernel(rng):

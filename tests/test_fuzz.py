@@ -36,15 +36,25 @@ WEIRD = st.one_of(
 )
 
 
+MAX_PATH_DEPTH = 8  # mutations below that add nothing: the readers refuse deep nesting as a whole
+
+
 def _paths(doc, prefix=()):
-    """Every (path, value) in a document, lists cut to their first three entries."""
-    yield prefix, doc
-    if isinstance(doc, dict):
-        for k, v in doc.items():
-            yield from _paths(v, (*prefix, k))
-    elif isinstance(doc, list):
-        for i, v in enumerate(doc[:3]):
-            yield from _paths(v, (*prefix, i))
+    """Every (path, value) in a document down to MAX_PATH_DEPTH, lists cut to their first three
+    entries (iterative, in document order, so the draws do not depend on the stack)."""
+    stack = [(prefix, doc)]
+    while stack:
+        path, node = stack.pop()
+        yield path, node
+        if len(path) >= MAX_PATH_DEPTH:
+            continue
+        if isinstance(node, dict):
+            children = [((*path, k), v) for k, v in node.items()]
+        elif isinstance(node, list):
+            children = [((*path, i), v) for i, v in enumerate(node[:3])]
+        else:
+            children = []
+        stack.extend(reversed(children))
 
 
 def _set(doc, path, value):
@@ -68,7 +78,9 @@ def mutated(draw, bases: dict):
         paths = [p for p, _ in _paths(doc) if p]
         if not paths:
             break
-        path = draw(st.sampled_from(paths))
+        # An index with fixed bounds, not sampled_from(paths): the number of paths depends on
+        # earlier draws, and hypothesis wants every draw's constraints to replay identically.
+        path = paths[draw(st.integers(0, 2**16)) % len(paths)]
         action = draw(st.sampled_from(["replace", "replace", "delete", "extra", "nest", "grow"]))
         if action == "replace":
             _set(doc, path, draw(WEIRD))
