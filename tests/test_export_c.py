@@ -86,11 +86,10 @@ def test_parameter_csv_of_a_rate_dependent_inverse():
 def test_headers_without_delay_or_creep_are_identical_to_before():
     # tests/data/pre_delay_headers.json: written by the exporters before delay and creep existed.
     import json
+    import re
     from pathlib import Path
 
     from pihyst.singular import SingularityFreePI
-
-    import re
 
     # Byte for byte up to the last digits of numbers: eq. 13's parameters (in every header) are
     # now computed by cumulative sums, which moves them by a few ulps.
