@@ -225,9 +225,12 @@ def run_benchmarks(*, samples: int = 1_000_000, reference_samples: int = 50_000,
     n_id = 100_000
     x = inputs(n_id, rng)["sinusoid"] + 0.3 * np.sin(np.arange(n_id) * 2e-3)
     z = model(x) + rng.normal(0.0, 0.005, n_id)
-    fit(x[:2000], z[:2000], refine=False)
-    t_lin = best_time(lambda: fit(x, z, refine=False), 3)
-    t_full = best_time(lambda: fit(x, z, refine=True), 1)
+    # The identification stages themselves, on a record with no delay or creep: the automatic
+    # delay scan and creep choice are timed on a real record by bench_fit.
+    given = dict(delay=None, creep=None, skip=0)
+    fit(x[:2000], z[:2000], refine=False, **given)
+    t_lin = best_time(lambda: fit(x, z, refine=False, **given), 3)
+    t_full = best_time(lambda: fit(x, z, refine=True, **given), 1)
     n_ref = min(ref_n, n_id)
     t_bank_fast = best_time(lambda: kernels.play_bank(x, model.r, np.zeros(10), np.empty((n_id, 10))), 3)
     t_bank_ref = best_time(lambda: _numpy_play_bank(x[:n_ref], model.r), 1) * (n_id / n_ref)
@@ -300,7 +303,8 @@ def format_report(res: dict) -> str:
         lines.append(f"  worst kernel / C ratio {c['worst_ratio']:.3f}")
     i = res["identification"]
     lines.append(
-        f"identification, {i['samples']:,} samples: linear {i['linear_seconds'] * 1e3:.0f} ms "
+        f"identification, {i['samples']:,} samples (delay, skip and creep given): "
+        f"linear {i['linear_seconds'] * 1e3:.0f} ms "
         f"(with the plain-loop play bank {i['linear_with_reference_bank_seconds'] * 1e3:.0f} ms, "
         f"x{i['speedup']:.1f}); play bank x{i['play_bank_speedup']:.0f}; with nonlinear "
         f"refinement {i['refined_seconds']:.2f} s"
