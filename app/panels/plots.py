@@ -226,7 +226,7 @@ class PlotsPanel:
                     last = y
             top = views.stack_top_rate() * scale[1]
             scene.add_label("/stack/axis_x", "input x (um)", position=(7.5, -2.0, 0.0))
-            scene.add_label("/stack/axis_rate", "peak rate (um/s)", position=(x_axis, top + 2.0, 0.0))
+            scene.add_label("/stack/axis_rate", "peak rate (um/s)", position=(7.5, top + 3.0, 0.0))
             scene.add_label("/stack/axis_z", "output z (um)", position=(-1.5, 0.0, 16.0))
         if um:
             mod = figures.rate_stack_segments(_visible([(r, x, m) for r, x, _, m in loops]), scale=scale)
