@@ -25,6 +25,7 @@ from numba import njit
 from scipy.signal import lfilter
 
 from .errors import ModelValidationError
+from .kernels import _play_sum_step, _saturation
 from .validate import vector
 
 __all__ = ["Creep", "check_creep", "lowpass_bank", "per_sample_gain"]
@@ -104,34 +105,8 @@ def per_sample_gain(creep: Creep | None, dt: float) -> float:
 
 
 # -- compiled per-sample kernels of a modified PI model with creep (docs/delay-and-creep.md) ------
-# They repeat the plain kernels' play sum and saturation (pihyst.kernels) operation by operation
-# and add the creep operators inside the sample, before the saturation.
-
-
-@njit(cache=True, fastmath=False)
-def _play_sum(xk, r, w, s):
-    acc = 0.0
-    for i in range(r.shape[0]):
-        p = s[i]
-        hi = xk + r[i]
-        if p > hi:
-            p = hi
-        lo = xk - r[i]
-        if p < lo:
-            p = lo
-        s[i] = p
-        acc += w[i] * p
-    return acc
-
-
-@njit(cache=True, fastmath=False)
-def _sat(y, d, ws):
-    acc = ws[0] * y
-    for j in range(1, d.shape[0]):
-        v = y - d[j]
-        if v > 0.0:
-            acc += ws[j] * v
-    return acc
+# The plain kernels' play sum and saturation (pihyst.kernels), with the creep operators added
+# inside the sample, before the saturation.
 
 
 @njit(cache=True, fastmath=False)
@@ -166,9 +141,9 @@ def forward_creep(x, r, w, s, d, ws, x_off, z_off, a, wc, cs, out):
     """Modified PI with creep: ``z = S[w^T H_r[u] + w_c^T c] + z_off``, ``u = x - x_off``."""
     for k in range(x.shape[0]):
         u = x[k] - x_off
-        y = _play_sum(u, r, w, s)
+        y = _play_sum_step(u, r, w, s)
         y = y + creep_update(u, a, wc, cs)
-        out[k] = _sat(y, d, ws) + z_off
+        out[k] = _saturation(y, d, ws) + z_off
 
 
 @njit(cache=True, fastmath=False)
@@ -180,8 +155,8 @@ def inverse_creep(z, r, w, s, d, ws, z_off, x_off, a, wc, cs, out):
     then the creep states advance with ``u(k)``.
     """
     for k in range(z.shape[0]):
-        y = _sat(z[k] - z_off, d, ws)
-        u = _play_sum(y - creep_memory(a, wc, cs), r, w, s)
+        y = _saturation(z[k] - z_off, d, ws)
+        u = _play_sum_step(y - creep_memory(a, wc, cs), r, w, s)
         creep_advance(u, a, cs)
         out[k] = u + x_off
 
