@@ -8,7 +8,7 @@ from pathlib import Path
 
 import viser
 
-from . import resources
+from . import resources, upload_guard
 from .session import SessionStore
 from .session import read as session_read
 from .workbench import Workbench
@@ -16,6 +16,7 @@ from .workbench import Workbench
 log = logging.getLogger("app")
 
 EXAMPLES = resources.examples_dir()
+upload_guard.install()  # before any client's GUI exists: viser binds its handlers then
 LOOPBACK = ("127.0.0.1", "localhost", "::1")
 
 

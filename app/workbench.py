@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 import viser
 
+from . import upload_guard
 from .panels.data_fit import DataFitPanel
 from .panels.experiments import ExperimentsPanel
 from .panels.export import ExportPanel
@@ -93,6 +94,8 @@ class Workbench:
         self.session.apply_session(doc, how)
 
     def close(self) -> None:
-        """Stop the tab's threads (the tab was closed)."""
+        """Stop the tab's threads (the tab was closed) and drop its upload limits."""
         self.state.closed.set()
         self.state.wake.set()
+        upload_guard.forget(self.data.d_upload)
+        upload_guard.forget(self.session.s_upload)

@@ -15,7 +15,7 @@ from pihyst.data import MAX_BYTES, column, read_table, time_column, unit_of
 from pihyst.errors import ExperimentCancelled
 from pihyst.modelfile import model_to_dict
 
-from .. import inputs
+from .. import inputs, upload_guard
 from ..state import TabState
 
 NO_TIME = "none (type dt)"
@@ -90,6 +90,9 @@ class DataFitPanel:
         for label, btn in self.d_quick.items():
             btn.on_click(safe(lambda _, label=label: self._load_dataset(label)))
         self.d_upload.on_upload(safe(self._on_upload_data))
+        upload_guard.limit(self.d_upload, MAX_BYTES, lambda name, size: self.state.notify(
+            "Upload refused", f"{name} is {size / 2**20:.1f} MB; uploads are limited to "
+            f"{MAX_BYTES // 2**20} MB. Decimate or trim it. Nothing was changed.", error=True))
         self.d_use.on_click(safe(self._on_use_columns))
         self.d_fit.on_click(safe(self._on_fit))
         self.d_cancel.on_click(safe(lambda _: self._cancel.set()))

@@ -9,6 +9,8 @@ import viser
 import pihyst
 from pihyst import modelfile
 
+from .. import upload_guard
+from ..session import MAX_BYTES as SESSION_MAX_BYTES
 from ..session import SessionError, dumps
 from ..session import loads as session_loads
 from ..session import validate as session_validate
@@ -48,6 +50,9 @@ class SessionPanel:
         self.s_load.on_click(safe(self._on_load))
         self.s_download.on_click(safe(self._on_download_session))
         self.s_upload.on_upload(safe(self._on_upload_session))
+        upload_guard.limit(self.s_upload, SESSION_MAX_BYTES, lambda name, size: self.state.notify(
+            "Upload refused", f"{name} is {size / 2**20:.1f} MB; session files are limited to "
+            f"{SESSION_MAX_BYTES // 2**20} MB. Nothing was changed.", error=True))
         self.s_reset.on_click(safe(lambda _: self.apply_session(self.state.baseline, "reset")))
 
     def _session_names(self) -> list[str]:
