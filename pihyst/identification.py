@@ -127,11 +127,22 @@ def _max_delay_samples(max_lag, max_delay, dt: float, period: float | None) -> i
     return hi
 
 
+#: Operator counts beyond which identification is refused (the chapter uses 10 and 4).
+MAX_PLAY = 200
+MAX_DEADZONE = 50
+
+
 def _windows(n: int, skip: int, train_fraction: float, train_samples: int | None):
     rest = n - skip
     n_train = int(train_samples) if train_samples is not None else round(rest * train_fraction)
     if train_samples is not None and (int(train_samples) != train_samples or train_samples < 1):
         raise PihystError(f"`train_samples` must be a positive integer; got {train_samples}")
+    if train_samples is not None and n_train > rest:
+        raise DataError(
+            f"the training window of {n_train} samples is longer than the {rest} samples after the "
+            "skip: no hold-out would be left. Shorten it, or train on everything with "
+            "train_fraction=1"
+        )
     n_train = min(max(n_train, 1), rest)
     return slice(skip, skip + n_train), slice(skip + n_train, n)
 
@@ -268,9 +279,14 @@ def fit(
         raise PihystError(f"`mode` must be one of {MODES}; got {mode!r}")
     if spacing not in SPACINGS:
         raise PihystError(f"`spacing` must be one of {SPACINGS}; got {spacing!r}")
-    for name, v in (("n_play", n_play), ("n_deadzone", n_deadzone)):
+    for name, v, cap in (("n_play", n_play, MAX_PLAY), ("n_deadzone", n_deadzone, MAX_DEADZONE)):
         if int(v) != v or v < 1:
             raise PihystError(f"`{name}` must be a positive integer; got {v}")
+        if v > cap:
+            raise PihystError(
+                f"`{name}` = {v} is more than {cap} operators: the least squares become "
+                f"ill-posed and slow long before that; use at most {cap}"
+            )
     if not (is_number(dt) and dt > 0):
         raise PihystError(f"`dt` must be positive; got {dt}")
     if not 0 < train_fraction <= 1:

@@ -249,3 +249,15 @@ def test_progress_is_monotone_and_ends_at_one_and_the_solver_is_reported():
         assert key in s
     lin = pihyst.fit(x, z, n_play=6, n_deadzone=3, max_lag=8, refine=False)
     assert lin.solver_status is None and lin.solver_message == "not refined"
+
+
+def test_work_is_bounded_by_the_inputs():
+    rng = np.random.default_rng(5)
+    x = 3 + 3 * np.sin(np.linspace(0, 40 * np.pi, 5000)) + 0.01 * rng.normal(size=5000)
+    z = 0.8 * x
+    with pytest.raises(pihyst.PihystError, match="more than 50 operators"):
+        pihyst.fit(x, z, dt=1e-3, n_deadzone=1000)
+    with pytest.raises(pihyst.PihystError, match="more than 200 operators"):
+        pihyst.fit(x, z, dt=1e-3, n_play=100_000)
+    with pytest.raises(pihyst.DataError, match="no hold-out would be left"):
+        pihyst.fit(x, z, dt=1e-3, train_samples=10**6)
