@@ -58,7 +58,15 @@ class WorkbenchServer:
         return f"http://{shown}:{self.port}"
 
     def _connect(self, client: viser.ClientHandle) -> None:
-        wb = Workbench(client, self.store, self.initial)
+        try:
+            wb = Workbench(client, self.store, self.initial)
+        except Exception as e:  # a bug: tell this tab and the log, keep serving the others
+            log.exception("tab %s could not be built", client.client_id)
+            client.gui.add_markdown(
+                f"**The workbench could not open this tab:** {type(e).__name__}: {e}. The server "
+                "and the other tabs keep running; reload to try again."
+            )
+            return
         with self._lock:
             self.tabs[client.client_id] = wb
 
