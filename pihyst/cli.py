@@ -166,36 +166,30 @@ def _cmd_data(args) -> int:
 
 
 def _record(args, *, need_output: bool):
+    """The record named on the command line (a file, or a shipped one with --dataset); main()
+    has already refused a missing file or column as a usage error."""
     from .data import load_record
 
     source, input_col, output_col, time_col, dt = args.data, args.input_col, args.output_col, \
         args.time_col, args.dt
+    shipped = None
     if args.dataset is not None:
         from . import datasets
 
         if args.data is not None:
             raise PihystError("give a data file or --dataset, not both")
-        d = datasets.info(args.dataset)
+        shipped = datasets.info(args.dataset)
         source = datasets.path(args.dataset)
-        input_col = input_col or d.input_col
-        output_col = output_col or d.output_col
+        input_col = input_col or shipped.input_col
+        output_col = output_col or shipped.output_col
         if dt is None and time_col is None:
-            time_col, dt = d.time_col, (None if d.time_col else d.dt)
-        for unit in ("input_unit", "output_unit"):
-            if getattr(args, unit, None) is None:
-                setattr(args, unit, getattr(d, unit))
-    if source is None:
-        raise PihystError("name a data file (or a shipped record with --dataset NAME)")
+            time_col, dt = shipped.time_col, (None if shipped.time_col else shipped.dt)
     if dt is None and time_col is None:
         raise PihystError("the sample period is unknown: give --dt SECONDS or --time-col COLUMN "
                           "(a shipped record with --dataset knows its own)")
-    if input_col is None:
-        raise PihystError("--input-col is required: the column of the input (1-based number or name)")
-    if need_output and output_col is None:
-        raise PihystError("--output-col is required: the column of the measured output")
     for unit in ("input_unit", "output_unit"):
         if hasattr(args, unit) and getattr(args, unit) is None:
-            setattr(args, unit, "um")
+            setattr(args, unit, getattr(shipped, unit) if shipped else "um")
     return load_record(
         source, input_col=input_col, output_col=output_col if (need_output or output_col) else None,
         time_col=time_col, dt=dt,
