@@ -186,11 +186,8 @@ class DataFitPanel:
         self.state.notify("Data loaded", f"{label}: {x.size} samples. Press Fit to identify a model.")
 
     def _on_upload_data(self, _) -> None:
-        f = self.d_upload.value
-        if len(f.content) > MAX_BYTES:
-            raise pihyst.DataError(f"{f.name} is {len(f.content) / 2**20:.1f} MB; uploads are "
-                                   f"limited to {MAX_BYTES // 2**20} MB. Decimate or trim it.")
-        df = read_table(f.content, name=f.name)
+        f = self.d_upload.value  # the upload guard refused it already if it is over the limit
+        df = read_table(f.content, name=f.name)  # checks the size against MAX_BYTES again
         usable, problems = [], []
         for c in df.columns:
             try:
