@@ -276,23 +276,13 @@ class ParametersPanel:
         nice = inputs.nice_ceil
         r_top = nice(max(1.5 * float(play["r"][-1]), 0.5 * amp, 1e-3))
         w_top = nice(max(1.5 * max(abs(v) for v in play["w"]), 1e-3))
-        with self.f_play:
-            for i in range(len(play["r"])):
-                if i > 0:
-                    self._param_slider(f"r_{i}", ("model", "play", "r", i), 0.0, r_top,
-                                       kind="threshold")
-                self._param_slider(f"w_h{i}", ("model", "play", "w", i), -w_top, w_top)
+        self._operator_sliders(self.f_play, "play", ("r", "r_"), ("w", "w_h"), r_top, w_top)
         d_top = max(1.5 * float(sat["d"][-1]), 1e-3)
         if len(sat["d"]) > 1:
             d_top = max(d_top, 1.5 * (float(sat["d"][-1]) - float(sat["d"][-2])) + float(sat["d"][-1]))
         d_top = nice(d_top)
         ws_top = nice(max(1.5 * max(abs(v) for v in sat["w"]), 1e-3))
-        with self.f_sat:
-            for j in range(len(sat["d"])):
-                if j > 0:
-                    self._param_slider(f"d_{j}", ("model", "saturation", "d", j), 0.0, d_top,
-                                       kind="threshold")
-                self._param_slider(f"w_s{j}", ("model", "saturation", "w", j), -ws_top, ws_top)
+        self._operator_sliders(self.f_sat, "saturation", ("d", "d_"), ("w", "w_s"), d_top, ws_top)
         rate = m.get("rate", {}).get("c") if isinstance(m.get("rate"), dict) else None
         self.f_rate.visible = rate is not None
         if rate is not None:
@@ -312,6 +302,17 @@ class ParametersPanel:
             self._param_slider("delay (s)", ("model", "delay"), 0.0,
                                nice(max(3.0 * delay, 20.0 * dt, 1e-3)), kind="nonneg")
         self._show_history()
+
+    def _operator_sliders(self, folder, part, thresholds, weights, t_top, w_top) -> None:
+        """A threshold slider (but for the fixed first, 0) and a weight slider per operator of
+        ``model[part]``; ``thresholds`` and ``weights`` are (key, label prefix)."""
+        (t_key, t_label), (w_key, w_label) = thresholds, weights
+        with folder:
+            for i in range(len(self.state.doc["model"][part][t_key])):
+                if i > 0:
+                    self._param_slider(f"{t_label}{i}", ("model", part, t_key, i), 0.0, t_top,
+                                       kind="threshold")
+                self._param_slider(f"{w_label}{i}", ("model", part, w_key, i), -w_top, w_top)
 
     def _param_slider(self, label, path, lo, hi, *, kind="weight"):
         st = self.state
