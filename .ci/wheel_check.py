@@ -11,18 +11,15 @@ Run from the repository root: ``python .ci/wheel_check.py``.
 from __future__ import annotations
 
 import json
-import re
 import subprocess
 import sys
 import tempfile
-import threading
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-CHROMIUM_ARGS = [
-    "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-    "--disable-component-update", "--disable-sync", "--no-first-run",
-]
+sys.path.insert(0, str(REPO))
+
+from tests.e2e.serving import CHROMIUM_ARGS, NotStarted, start_workbench, stop_workbench  # noqa: E402
 
 
 def run(*cmd, cwd=None, **kw) -> str:
@@ -40,24 +37,13 @@ def check(cond: bool, what: str) -> None:
 def serve_and_look(venv: Path, work: Path) -> None:
     from playwright.sync_api import sync_playwright
 
-    proc = subprocess.Popen(
-        [venv / "bin" / "pihyst-workbench", "--port", "0", "--sessions-dir", work / "sessions"],
-        cwd=work, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1,
-    )
-    url, lines, found = None, [], threading.Event()
-
-    def read():
-        nonlocal url
-        for line in proc.stdout:
-            lines.append(line)
-            m = re.search(r"open (http://\S+)", line)
-            if m and url is None:
-                url = m.group(1)
-                found.set()
-
-    threading.Thread(target=read, daemon=True).start()
     try:
-        check(found.wait(120), "pihyst-workbench starts and prints its URL:\n" + "".join(lines))
+        proc, url, _log = start_workbench(work / "sessions", command=[venv / "bin" / "pihyst-workbench"],
+                                          cwd=work, timeout_s=120)
+    except NotStarted as e:
+        sys.exit(f"wheel check FAILED: pihyst-workbench did not start: {e}")
+    check(True, "pihyst-workbench starts and prints its URL")
+    try:
         with sync_playwright() as p:
             b = p.chromium.launch(executable_path="/usr/bin/chromium", args=CHROMIUM_ARGS)
             page = b.new_page(viewport={"width": 1600, "height": 1000})
@@ -79,8 +65,7 @@ def serve_and_look(venv: Path, work: Path) -> None:
             check(not errors, f"no page errors ({errors})")
             b.close()
     finally:
-        proc.terminate()
-        proc.wait(20)
+        stop_workbench(proc, 20)
     check(not (work / "sessions").exists() or all(
         p.suffix == ".json" for p in (work / "sessions").rglob("*") if p.is_file()), "sessions folder sane")
 

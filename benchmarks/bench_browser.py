@@ -26,10 +26,8 @@ import argparse
 import copy
 import os
 import re
-import subprocess
 import sys
 import tempfile
-import threading
 import time
 from pathlib import Path
 
@@ -37,8 +35,10 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
-CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-                 "--disable-component-update", "--disable-sync", "--no-first-run"]
+
+from tests.e2e.conftest import CHROMIUM_ARGS  # noqa: E402
+from tests.e2e.serving import NotStarted, start_workbench, stop_workbench  # noqa: E402
+
 SLIDER = "w_h1"
 LOOP = "Hysteresis loop"
 QUIET_MS = 700  # longer than the workbench's 0.3 s wait before it redraws the 3D stack
@@ -69,23 +69,11 @@ WATCH_JS = """([prefix]) => {
 
 
 def start_server(sessions: str):
-    proc = subprocess.Popen([sys.executable, "-m", "app", "--port", "0", "--sessions-dir", sessions],
-                            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            bufsize=1, env=dict(os.environ, PYTHONPATH=str(REPO)))
-    found, box = threading.Event(), {}
-
-    def read():
-        for line in proc.stdout:
-            m = re.search(r"open (http://\S+)", line)
-            if m and "url" not in box:
-                box["url"] = m.group(1)
-                found.set()
-
-    threading.Thread(target=read, daemon=True).start()
-    if not found.wait(90):
-        proc.kill()
-        raise SystemExit("the workbench did not start")
-    return proc, box["url"]
+    try:
+        proc, url, _log = start_workbench(sessions, env=dict(os.environ, PYTHONPATH=str(REPO)))
+    except NotStarted as e:
+        raise SystemExit(str(e)) from None
+    return proc, url
 
 
 def server_reference(moves: int = 60) -> float:
@@ -173,8 +161,7 @@ def main() -> None:
                 burst = (b["last"] - b["pressed"]) if b["last"] else float("nan")
                 browser.close()
         finally:
-            proc.terminate()
-            proc.wait(10)
+            stop_workbench(proc)
     load1 = os.getloadavg()
     ref = server_reference()
     t = np.asarray(times)

@@ -17,11 +17,8 @@ pages take them, for the duration. Printed:
 from __future__ import annotations
 
 import argparse
-import re
-import subprocess
 import sys
 import tempfile
-import threading
 import time
 from pathlib import Path
 
@@ -30,6 +27,7 @@ sys.path.insert(0, str(REPO))
 
 from tests.e2e.conftest import CHROMIUM_ARGS, VIEWPORT, _chromium  # noqa: E402
 from tests.e2e.helpers import figure_y, nudge_slider, wait_figure_change  # noqa: E402
+from tests.e2e.serving import NotStarted, start_workbench, stop_workbench  # noqa: E402
 
 LOOP = "Hysteresis loop"
 
@@ -42,24 +40,10 @@ def rss_mb(pid: int) -> float:
 
 
 def start_server(sessions: str):
-    proc = subprocess.Popen([sys.executable, "-m", "app", "--port", "0", "--sessions-dir", sessions],
-                            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            bufsize=1)
-    lines, found, url = [], threading.Event(), []
-
-    def read():
-        for line in proc.stdout:
-            lines.append(line)
-            m = re.search(r"open (http://\S+)", line)
-            if m and not url:
-                url.append(m.group(1))
-                found.set()
-
-    threading.Thread(target=read, daemon=True).start()
-    if not found.wait(90):
-        proc.kill()
-        raise SystemExit("the workbench did not start:\n" + "".join(lines))
-    return proc, url[0], lines
+    try:
+        return start_workbench(sessions)
+    except NotStarted as e:
+        raise SystemExit(str(e)) from None
 
 
 def open_tab(browser, url):
@@ -120,11 +104,7 @@ def main(argv=None) -> int:
                     ctx.close()
                 browser.close()
         finally:
-            proc.terminate()
-            try:
-                proc.wait(10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
+            stop_workbench(proc)
         text = "".join(log)
     tracebacks = text.count("Traceback (most recent call last)")
     print(f"tabs {args.tabs}, {args.seconds:.0f} s of slider moves")

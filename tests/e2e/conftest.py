@@ -16,18 +16,13 @@ from __future__ import annotations
 import os
 import re
 import shutil
-import subprocess
-import sys
-import threading
 from pathlib import Path
 
 import pytest
 
+from .serving import CHROMIUM_ARGS, NotStarted, start_workbench, stop_workbench
+
 REPO = Path(__file__).resolve().parents[2]
-CHROMIUM_ARGS = [
-    "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-    "--disable-component-update", "--disable-sync", "--no-first-run",
-]
 VIEWPORT = {"width": 1600, "height": 1000}
 HARMLESS = (re.compile(r"software webgl", re.I),)
 
@@ -66,32 +61,12 @@ def browser():
 def server(tmp_path_factory):
     """URL and sessions folder of a workbench server on a free port."""
     sessions = tmp_path_factory.mktemp("sessions")
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "app", "--port", "0", "--sessions-dir", str(sessions)],
-        cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1,
-    )
-    url, lines = None, []
-    found = threading.Event()
-
-    def read():
-        nonlocal url
-        for line in proc.stdout:
-            lines.append(line)
-            m = re.search(r"open (http://\S+)", line)
-            if m and url is None:
-                url = m.group(1)
-                found.set()
-
-    threading.Thread(target=read, daemon=True).start()
-    if not found.wait(60):
-        proc.kill()
-        pytest.fail("the workbench did not start:\n" + "".join(lines))
-    yield {"url": url, "sessions": sessions, "log": lines}
-    proc.terminate()
     try:
-        proc.wait(10)
-    except subprocess.TimeoutExpired:
-        proc.kill()
+        proc, url, lines = start_workbench(sessions, timeout_s=60)
+    except NotStarted as e:
+        pytest.fail(str(e))
+    yield {"url": url, "sessions": sessions, "log": lines}
+    stop_workbench(proc)
 
 
 @pytest.fixture
