@@ -137,12 +137,6 @@ def _windows(n: int, skip: int, train_fraction: float, train_samples: int | None
     n_train = int(train_samples) if train_samples is not None else round(rest * train_fraction)
     if train_samples is not None and (int(train_samples) != train_samples or train_samples < 1):
         raise PihystError(f"`train_samples` must be a positive integer; got {train_samples}")
-    if train_samples is not None and n_train > rest:
-        raise DataError(
-            f"the training window of {n_train} samples is longer than the {rest} samples after the "
-            "skip: no hold-out would be left. Shorten it, or train on everything with "
-            "train_fraction=1"
-        )
     n_train = min(max(n_train, 1), rest)
     return slice(skip, skip + n_train), slice(skip + n_train, n)
 
@@ -294,6 +288,14 @@ def fit(
     delay_spec = _delay_spec(delay, lag, dt)
     creep_spec = _creep_spec(creep)
     skip, skip_rule = _skip_spec(skip, x)
+    # Against the record, once: a candidate delay shortens the aligned record by a few samples,
+    # and the window is then cut to fit it, as before.
+    if train_samples is not None and is_number(train_samples) and train_samples > x.size - skip:
+        raise DataError(
+            f"the training window of {int(train_samples)} samples is longer than the "
+            f"{x.size - skip} samples after the skip: no hold-out would be left. Shorten it, or "
+            "train on everything with train_fraction=1"
+        )
     if isinstance(y0, str) and y0 not in INITIAL_STATES:
         raise PihystError(f"`y0` must be one of {INITIAL_STATES}; got {y0!r}")
     if not (z_offset == "auto" or (isinstance(z_offset, (int, float)) and np.isfinite(z_offset))):
