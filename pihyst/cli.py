@@ -93,6 +93,9 @@ def _build_parser() -> argparse.ArgumentParser:
     g.add_argument("--no-creep", action="store_true", help="no creep operator")
     g.add_argument("--creep-tau", type=_positive_float, action="append", metavar="SECONDS",
                    help="time constant of a creep operator (repeatable; default: automatic)")
+    p.add_argument("--period", type=_positive_float, metavar="SECONDS",
+                   help="excitation period for the automatic delay range and creep rule (default: "
+                        "the input's strongest spectral line; give it for a record of mixed kinds)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--train-seconds", type=_positive_float,
@@ -216,7 +219,7 @@ def _cmd_fit(args) -> int:
         res = fit(
             rec.x, rec.z, n_play=args.n_play, n_deadzone=args.n_deadzone, mode=args.mode,
             spacing=args.spacing, delay=args.delay, lag=args.lag, max_lag=args.max_lag,
-            max_delay=args.max_delay, creep=creep, skip=skip,
+            max_delay=args.max_delay, creep=creep, period=args.period, skip=skip,
             train_fraction=args.train_fraction, train_samples=train_samples,
             refine=not args.no_refine, dt=rec.dt,
             input_unit=args.input_unit, output_unit=args.output_unit, progress=progress,

@@ -168,6 +168,11 @@ def delay_lines(info: dict) -> list[str]:
             "from delay_identification": "the identification's, records aligned by it",
         }.get(d["method"], d["method"])
         lines.append(f"  {_DELAY_LABELS.get(key, key)}: {d['delay_s'] * 1e3:.3f}{unc} ms ({how})")
+    ident = info.get("delay_identification") or {}
+    if delays and ident.get("creep_tau"):
+        pairs = zip(ident["creep_tau"], ident["creep_w"], strict=True)
+        ops = ", ".join(f"tau {t:.3g} s, weight {w:.3g}" for t, w in pairs)
+        lines.append(f"  delay-aware identification creep: {ops} ({ident.get('creep_rule', 'given')})")
     return lines
 
 

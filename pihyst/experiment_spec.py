@@ -19,7 +19,16 @@ import numpy as np
 from . import controllers as _ctl
 from .actuator import ActuatorParams
 from .errors import ExperimentError, PihystError
-from .signals import SIGNALS, InnerLoops, Sine, Triangle, build_trajectory, signal_from_dict, signal_to_dict
+from .signals import (
+    SIGNALS,
+    InnerLoops,
+    Sine,
+    Sweep,
+    Triangle,
+    build_trajectory,
+    signal_from_dict,
+    signal_to_dict,
+)
 from .validate import integer, number
 
 __all__ = [
@@ -46,6 +55,15 @@ def _check_delay(value):
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ExperimentError(f'`delay` must be None, "auto" or seconds >= 0; got {value!r}')
     return _finite("delay", value, nonneg=True)
+
+
+def _check_creep(value):
+    """``None`` (no creep operators), ``"auto"`` (:func:`pihyst.fit`'s rule) or time constants (s)."""
+    if value is None or value == "auto":
+        return value
+    if isinstance(value, (str, bytes, bool)) or not isinstance(value, (list, tuple)) or not value:
+        raise ExperimentError(f'`creep` must be None, "auto" or a list of time constants (s); got {value!r}')
+    return tuple(_finite("creep", v, positive=True) for v in value)
 
 
 def _check_flag(name: str, value) -> bool:
@@ -83,8 +101,12 @@ class IdentificationSpec:
     ``inner_loops=True`` appends two :class:`~pihyst.signals.InnerLoops` segments of
     ``duration_s`` each to the record (one major cycle, then a multi-sine entered from above,
     and the same entered from below), so the fit also sees small loops inside the major one.
+    ``sweep`` (a :class:`~pihyst.signals.Sweep`, default none) is appended last, from the
+    minimum where the record then rests, so the fit also sees the band the controllers track.
     ``delay`` is :func:`pihyst.fit`'s: ``None`` (default, the chapter's pure hysteresis model),
-    ``"auto"`` (the loop delay estimated from this record) or seconds.
+    ``"auto"`` (the loop delay estimated from this record) or seconds; so is ``creep``
+    (``None``: no creep operators, the chapter's model; ``"auto"``; or time constants in s).
+    The fit's excitation period is that of ``signal`` (its major loop) when it has a frequency.
     """
 
     signal: Any = field(default_factory=lambda: Sine(10.0, pp_um=13.0))
@@ -96,7 +118,9 @@ class IdentificationSpec:
     lead_in_s: float = 1.0
     initial_state: str = "auto"
     inner_loops: bool = False
+    sweep: Any = None
     delay: Any = None
+    creep: Any = None
 
     def __post_init__(self) -> None:
         if getattr(self.signal, "kind", None) not in SIGNALS:
@@ -104,7 +128,17 @@ class IdentificationSpec:
         _finite("duration_s", self.duration_s, positive=True)
         _finite("lead_in_s", self.lead_in_s, nonneg=True)
         _check_flag("inner_loops", self.inner_loops)
+        if self.sweep is not None and not isinstance(self.sweep, Sweep):
+            raise ExperimentError(f"`sweep` must be a sweep signal or None; got {self.sweep!r:.80}")
         object.__setattr__(self, "delay", _check_delay(self.delay))
+        object.__setattr__(self, "creep", _check_creep(self.creep))
+
+    @property
+    def period_s(self) -> float | None:
+        """The excitation period the fit's delay and creep rules use: ``signal``'s, when it has a
+        frequency (the major loop), else ``None`` (found from the record)."""
+        f = getattr(self.signal, "frequency_hz", None)
+        return None if f is None else 1.0 / float(f)
 
     def inner_loop_signals(self) -> tuple:
         """The :class:`~pihyst.signals.InnerLoops` segments appended to the record (empty unless
@@ -128,6 +162,8 @@ class IdentificationSpec:
         """Plain JSON-able description (the signal as :func:`~pihyst.signals.signal_to_dict`)."""
         d = dataclasses.asdict(self)
         d["signal"] = signal_to_dict(self.signal)
+        d["sweep"] = None if self.sweep is None else signal_to_dict(self.sweep)
+        d["creep"] = list(self.creep) if isinstance(self.creep, tuple) else self.creep
         return d
 
 
@@ -268,7 +304,9 @@ class ExperimentSpec:
     rate_identification: RateIdentificationSpec = field(default_factory=RateIdentificationSpec)
     description: str = ""
     delay_identification: IdentificationSpec = field(
-        default_factory=lambda: IdentificationSpec(inner_loops=True, delay="auto")
+        default_factory=lambda: IdentificationSpec(
+            inner_loops=True, sweep=Sweep(), delay="auto", creep="auto"
+        )
     )
     delay_rate_identification: RateIdentificationSpec = field(
         default_factory=lambda: RateIdentificationSpec(inner_loops=True)
@@ -331,13 +369,15 @@ def identification_trajectory(ident, *, ramp_s: float, dt: float) -> tuple[np.nd
     """The desired trajectory (um) of an identification record and its fitted window.
 
     The ramp, ``lead_in_s`` of ``ident.signal``, ``duration_s`` of it, then (``inner_loops``)
-    the two :class:`~pihyst.signals.InnerLoops` segments; the window runs to the end.
+    the two :class:`~pihyst.signals.InnerLoops` segments and the ``sweep``; the window runs to
+    the end.
     """
     z, win = build_trajectory(
         ident.signal, duration_s=ident.duration_s, lead_in_s=ident.lead_in_s, ramp_s=ramp_s, dt=dt
     )
     parts = [z[: win.stop]]
-    for seg in ident.inner_loop_signals():
+    sweep = () if ident.sweep is None else (ident.sweep,)
+    for seg in (*ident.inner_loop_signals(), *sweep):
         parts.append(seg(np.arange(round(seg.length_s / dt)) * dt))
     z = np.concatenate(parts)
     return z, slice(win.start, z.size)
@@ -453,6 +493,8 @@ def _identification_fields(doc: dict, key: str) -> dict:
     ident = _section(doc, key, IdentificationSpec)
     if "signal" in ident:
         ident["signal"] = _build(f"{key}.signal", lambda: signal_from_dict(ident["signal"]))
+    if ident.get("sweep") is not None:
+        ident["sweep"] = _build(f"{key}.sweep", lambda: signal_from_dict(ident["sweep"]))
     return ident
 
 

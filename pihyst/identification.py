@@ -195,6 +195,7 @@ def fit(
     max_lag: int | None = None,
     max_delay: float | None = None,
     creep="auto",
+    period: float | None = None,
     skip: int | str = "auto",
     train_fraction: float = 1.0,
     train_samples: int | None = None,
@@ -243,6 +244,11 @@ def fit(
         the drift), refined by a bounded Brent search when it is the smallest itself (a creep
         with a time constant of its own); :func:`pihyst.identification_auto.creep_plan`. The
         rule used is ``FitResult.creep_rule``.
+    period : the excitation period (s) these two rules use; default ``None``: the period of the
+        input's strongest spectral line after the skip
+        (:func:`pihyst.identification_auto.excitation_period`). Give it for a record that joins
+        several kinds of excitation (a major loop, inner loops, a sweep), where no single line
+        holds a quarter of the variance and the rules would otherwise find no period.
     skip : samples of start-up transient left out of the fit (the model still runs over them),
         or ``"auto"``: until the input has reached both its minimum and its maximum once
         (within 2 % of its range), after which the loop no longer depends on the power-up
@@ -328,7 +334,10 @@ def fit(
         states = [np.asarray(y0, dtype=float)]
     pb = _Problem(x, z, r, d, n_deadzone, mode, eps, x_off, z_offset, dt, skip, train_fraction,
                   train_samples)
-    period = excitation_period(xs, dt) if (delay_spec == AUTO or creep_spec == AUTO) else None
+    if period is not None and not (is_number(period) and period > 0):
+        raise PihystError(f"`period` must be a positive number of seconds or None; got {period!r}")
+    if period is None and (delay_spec == AUTO or creep_spec == AUTO):
+        period = excitation_period(xs, dt)
 
     # Creep candidates (the training window is that of the record without delay).
     tr0 = pb.windows(0.0)[0]

@@ -207,7 +207,8 @@ def _identify(ctx: Context, ident, key: str):
         y0=ident.initial_state,
         dt=dt,
         delay=ident.delay,
-        creep=None,
+        creep=ident.creep,
+        period=ident.period_s,
     )
     ctx._step()
     return result

@@ -24,6 +24,7 @@ __all__ = [
     "LinearMotion",
     "MultiSine",
     "Sine",
+    "Sweep",
     "Triangle",
     "build_trajectory",
     "ramp",
@@ -302,7 +303,59 @@ class InnerLoops:
         return {"signal": self.label}
 
 
-SIGNALS: dict[str, type] = {cls.kind: cls for cls in (Sine, Triangle, MultiSine, LinearMotion, InnerLoops)}
+@dataclass(frozen=True)
+class Sweep:
+    """Logarithmic sine sweep ``z = mean - pp/2 cos(phi(t))`` from ``f0_hz`` to ``f1_hz`` (um).
+
+    ``phi(t) = 2 pi f0 (exp(k t) - 1) / k`` with ``k = ln(f1 / f0) / duration_s``: the
+    instantaneous frequency ``f0 exp(k t)`` rises from ``f0_hz`` to ``f1_hz`` over
+    ``duration_s``, spending the same time in every octave, so a record of it weighs the whole
+    band alike. It starts at its minimum; after ``duration_s`` it stays at ``f1_hz``. As an
+    identification record it excites the rate and slow (creep) behaviour over the band a
+    controller will track, where a single-frequency record sees one rate.
+    """
+
+    f0_hz: float = 0.5
+    f1_hz: float = 25.0
+    duration_s: float = 8.0
+    pp_um: float = 13.0
+    mean_um: float = 7.5
+    kind: ClassVar[str] = "sweep"
+
+    def __post_init__(self) -> None:
+        for name in ("f0_hz", "f1_hz", "duration_s", "pp_um"):
+            _finite(name, getattr(self, name), positive=True)
+        _finite("mean_um", self.mean_um)
+        if not self.f1_hz > self.f0_hz:
+            raise ExperimentError(
+                f"a sweep needs f1_hz > f0_hz; got f0_hz={self.f0_hz}, f1_hz={self.f1_hz}"
+            )
+
+    @property
+    def length_s(self) -> float:
+        """The sweep's length (s)."""
+        return float(self.duration_s)
+
+    def __call__(self, t: np.ndarray) -> np.ndarray:
+        t = np.asarray(t, dtype=float)
+        k = np.log(self.f1_hz / self.f0_hz) / self.duration_s
+        ts = np.clip(t, 0.0, self.duration_s)
+        phase = 2 * np.pi * self.f0_hz * np.expm1(k * ts) / k + 2 * np.pi * self.f1_hz * (t - ts)
+        return self.mean_um - 0.5 * self.pp_um * np.cos(phase)
+
+    @property
+    def label(self) -> str:
+        """The signal's name in result tables."""
+        return f"sweep {self.f0_hz:g}-{self.f1_hz:g} Hz"
+
+    def conditions(self) -> dict:
+        """The columns that name this signal in a result table."""
+        return {"signal": self.label}
+
+
+SIGNALS: dict[str, type] = {
+    cls.kind: cls for cls in (Sine, Triangle, MultiSine, LinearMotion, InnerLoops, Sweep)
+}
 
 
 def signal_to_dict(signal) -> dict:

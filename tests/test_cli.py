@@ -87,6 +87,9 @@ def test_fit_text_report(tmp_path, run):
             "--creep-tau", 15, "--delay", 0.02, "--no-refine")
     assert "tau 15 s" in p.stdout and "delay 20 ms = 4 samples, given" in p.stdout
     assert "auto: until the input has reached" in p.stdout
+    p = run("fit", NTU, "--input-col", 1, "--output-col", 5, "--dt", 0.005, "--train-seconds", 20,
+            "--period", 1.5, "--delay", 0.02, "--no-refine")
+    assert "(period 1.5 s)" in p.stdout
 
 
 def test_apply_scores_and_writes_csv(fitted, tmp_path, run):

@@ -346,6 +346,8 @@ def test_delay_aware_rows_are_in_the_chapter_experiments(name):
     assert spec.identification.delay is None and not spec.identification.inner_loops
     assert spec.rate_identification.delay is None and not spec.rate_identification.inner_loops
     assert spec.delay_identification.delay == "auto" and spec.delay_identification.inner_loops
+    assert spec.delay_identification.creep == "auto" and spec.delay_identification.sweep is not None
+    assert spec.identification.creep is None and spec.identification.sweep is None
     assert spec.delay_rate_identification.inner_loops and spec.delay_rate_identification.delay is None
     assert spec_from_dict(json.loads(json.dumps(spec.to_dict()))) == spec
 
@@ -357,6 +359,8 @@ def test_older_spec_files_load_with_the_default_delay_identification():
     for key in ("identification", "rate_identification"):
         doc[key].pop("inner_loops")
         doc[key].pop("delay")
+    doc["identification"].pop("sweep")
+    doc["identification"].pop("creep")
     assert spec_from_dict(doc) == get_experiment("table2")
 
 
@@ -368,6 +372,11 @@ def test_older_spec_files_load_with_the_default_delay_identification():
         (lambda d: d["delay_rate_identification"].update(delay=-1e-3), "delay"),
         (lambda d: d["delay_rate_identification"].update(method="lines"), "joint"),
         (lambda d: d["identification"].update(wobble=1), "wobble"),
+        (lambda d: d["delay_identification"].update(creep="sometimes"), "creep"),
+        (lambda d: d["delay_identification"].update(creep=[0.5, -1.0]), "creep"),
+        (lambda d: d["delay_identification"].update(creep=[]), "creep"),
+        (lambda d: d["delay_identification"].update(sweep={"kind": "sine", "frequency_hz": 3.0}), "sweep"),
+        (lambda d: d["delay_identification"]["sweep"].update(f1_hz=0.1), "f1_hz > f0_hz"),
     ],
 )
 def test_delay_identification_fields_are_validated(change, message):
@@ -401,6 +410,33 @@ def test_inner_loop_records_enter_from_above_and_below():
     np.testing.assert_array_equal(rich[: plain.size], plain)
     assert win2.start == win.start and win2.stop == rich.size > plain.size + 4000
     assert np.max(np.abs(np.diff(rich))) < 0.5
+
+
+def test_a_sweep_spans_its_band_from_its_minimum():
+    from pihyst.runner import identification_trajectory
+    from pihyst.signals import Sweep, signal_from_dict, signal_to_dict
+
+    dt = 1e-4
+    sw = Sweep(0.5, 25.0, duration_s=8.0, pp_um=13.0, mean_um=7.5)
+    t = np.arange(round(9.0 / dt)) * dt
+    z = sw(t)
+    assert z[0] == pytest.approx(1.0) and z.min() >= 1.0 - 1e-12 and z.max() <= 14.0 + 1e-12
+    # The instantaneous frequency, from the spacing of the minima, is f0 exp(k t): the same time
+    # in every octave, f1 at the end and after it.
+    lows = t[1:-1][(z[1:-1] < z[:-2]) & (z[1:-1] <= z[2:])]
+    mid, f = 0.5 * (lows[1:] + lows[:-1]), 1.0 / np.diff(lows)
+    k = np.log(50.0) / 8.0
+    inside = mid < 8.0
+    np.testing.assert_allclose(f[inside], 0.5 * np.exp(k * mid[inside]), rtol=0.05)
+    assert f[~inside] == pytest.approx(25.0, rel=1e-3)
+    assert signal_from_dict(signal_to_dict(sw)) == sw and sw.label == "sweep 0.5-25 Hz"
+    ident = get_experiment("table1").delay_identification
+    rich, win = identification_trajectory(ident, ramp_s=0.3, dt=1e-3)
+    plain, _ = identification_trajectory(ident.replace(sweep=None), ramp_s=0.3, dt=1e-3)
+    np.testing.assert_array_equal(rich[: plain.size], plain)
+    np.testing.assert_allclose(rich[plain.size :], ident.sweep(np.arange(rich.size - plain.size) * 1e-3))
+    assert win.stop == rich.size and np.max(np.abs(np.diff(rich))) < 1.1
+    assert ident.period_s == pytest.approx(0.1)
 
 
 def test_the_default_bench_delay_estimate_lies_between_0_7_and_1_1_ms():
@@ -471,3 +507,18 @@ def test_table2_delay_aware_rows_track_the_multi_frequency_profile():
     assert t["rate-independent"] == pytest.approx(0.2527, rel=0.05)
     assert t["rate-dependent"] == pytest.approx(0.3601, rel=0.05)
     assert t["rate-independent + delay"] <= 0.11 and t["rate-dependent + delay"] <= 0.11
+
+
+@pytest.mark.slow
+def test_table1_delay_aware_rows_stay_under_0_05_um_at_every_frequency():
+    spec = get_experiment("table1").replace(protocols=("steady",), repeats=1)
+    result = run_experiment(spec)
+    t = result.table.set_index(["frequency_hz", "controller"])["rmse_um"]
+    assert sorted({f for f, _ in t.index}) == [1.0, 4.0, 7.0, 10.0, 13.0, 16.0, 19.0]
+    for (f, name), v in t.items():
+        if name in DELAY_ROWS:
+            assert v <= 0.05, (f, name, v)
+        elif name == "rate-independent":
+            assert v > 0.06, (f, name, v)  # the chapter's model, the delay left in its memory
+    ident = result.info["delay_identification"]
+    assert len(ident["creep_tau"]) == 1 and ident["creep_rule"].startswith("auto, on")

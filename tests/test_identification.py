@@ -216,6 +216,33 @@ def test_creep_weight_and_time_constant_are_recovered():
     assert short.creep is None and "periods" in short.creep_rule
 
 
+def test_a_given_excitation_period_turns_creep_on_for_a_composite_record():
+    """A record joining two excitations (a 2 Hz loop, then a multi-tone) has no spectral line
+    with a quarter of the variance, so creep="auto" finds no period; given one, it fits creep."""
+    from pihyst.identification_auto import excitation_period
+
+    dt = 5e-3
+    truth = _truth().replace(dt=dt, creep=Creep(tau=[8.0], w=[0.25]))
+    t = np.arange(9000) * dt
+    loop = 6 - 6 * np.cos(2 * np.pi * 2.0 * t[:3000])
+    tones = 6 + sum(1.4 * np.sin(2 * np.pi * f * t + f) for f in (0.9, 1.7, 3.1, 4.3))
+    x = np.concatenate([loop, tones + (loop[-1] - tones[0]) * np.exp(-t / 0.05)])
+    z = truth(x) + np.random.default_rng(1).normal(0, 0.001, x.size)
+    d_inv, _ = pihyst.model.invert_saturation(truth.d, truth.ws)
+    kw = dict(r=truth.r, d=d_inv, z_offset=0.0, n_play=6, n_deadzone=3, dt=dt, delay=None, train_fraction=0.7)
+    assert excitation_period(x[200:], dt) is None
+    found = pihyst.fit(x, z, **kw)
+    assert found.creep is None and "no clear excitation period" in found.creep_rule
+    given = pihyst.fit(x, z, period=0.5, **kw)
+    assert given.creep_rule.startswith("auto, on") and "period 0.5 s" in given.creep_rule
+    print(f"\ncomposite record: creep tau {given.creep.tau[0]:.3g} s, weight {given.creep.w[0]:.4f}; "
+          f"hold-out {given.holdout_rmse:.4f} with the period given, {found.holdout_rmse:.4f} without")
+    assert abs(given.creep.w[0] - 0.25) < 0.05 * 0.25 and given.holdout_rmse < 0.5 * found.holdout_rmse
+    for bad in (0.0, -1.0, "soon", float("nan")):
+        with pytest.raises(pihyst.PihystError, match="period"):
+            pihyst.fit(x, z, period=bad, **kw)
+
+
 def test_auto_skip_waits_for_both_extremes():
     from pihyst.identification_auto import auto_skip
 
