@@ -10,13 +10,12 @@ with these controllers (:func:`pihyst.runner.run`).
 ``table1``, ``table2`` and ``fig28`` run the chapter's controllers (``rate-independent`` and
 ``rate-dependent``, identified as pure hysteresis as in the chapter) beside the delay-aware
 ``rate-independent + delay`` and ``rate-dependent + delay``: the same model classes identified
-by ``spec.delay_identification`` / ``spec.delay_rate_identification`` (records with inner loops,
-the loop delay estimated from them, ``delay="auto"``), whose inverses drive the desired
-trajectory advanced by the delay (causal first-order extrapolation, no preview). The estimated
-delays are in ``result.info["delays"]``. Table 5 has no delay-aware rows: on the heavy-load
-record ``delay="auto"`` finds several ms (the loaded mechanism's inertia, not a pure delay) and
-the model it leaves has a falling saturation that neither the mapping nor the exact inverse
-can use.
+by ``spec.delay_identification`` / ``spec.delay_rate_identification`` (records with inner loops
+and, for the rate-independent model, a 0.5-25 Hz sweep; the loop delay estimated from them,
+``delay="auto"``, and creep, ``creep="auto"``), whose inverses drive the desired trajectory
+advanced by the delay (the causal predictor of :func:`pihyst.delay.predict_ahead`, no preview).
+``table5`` adds ``rate-independent + delay`` beside its three (:mod:`pihyst.table5`). The
+estimated delays are in ``result.info["delays"]``.
 
 Examples
 --------

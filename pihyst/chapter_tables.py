@@ -72,6 +72,8 @@ def table5_comparison(result) -> pd.DataFrame:
             )
         elif r["controller"] == "exact inverse":
             note = "not in the chapter"
+        elif r["controller"].endswith("+ delay"):
+            note = "not in the chapter: identified with the loop delay; well-conditioned, no mapping"
         rows.append(
             {
                 "signal": r["signal"],

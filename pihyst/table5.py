@@ -22,12 +22,18 @@ linear motion with varying velocity and amplitude:
 and :func:`pihyst.chapter_tables.table5_comparison` puts a result beside the chapter's numbers
 (both re-exported here).
 
-There are no delay-aware rows here. On this record ``fit(..., delay="auto")`` estimates about
-7.3 ms (seed 0), far above the bench's 0.83 ms of latency and lags: at 8 Hz on the loaded,
-241 Hz mechanism the inertia after each reversal looks like dead time. That model's first slope
-is positive (the negative one was the same effect), but its saturation falls, so the exact
-inverse cannot run and the forced eq. 13 inverse tracks far worse (7.6 um rmse on the triangle,
-against 0.46 um without the delay).
+``rate-independent + delay`` (the delay-aware row, :mod:`pihyst.chapter`)
+    the inverse of a model identified with the loop delay as a parameter, from the same 8 Hz
+    triangle followed by inner loops and a 0.5-25 Hz sweep (``delay="auto"``, ``creep="auto"``,
+    still ``mode="unconstrained"``), driven by the desired trajectory advanced by the delay.
+
+Why the delay-aware identification needs the richer record: on the 8 Hz triangle alone,
+``fit(..., delay="auto")`` estimates about 7.3 ms (seed 0), far above the bench's 0.83 ms of
+latency and lags: at 8 Hz on the loaded 241 Hz mechanism the inertia after each reversal looks
+like dead time, and the model it leaves is no better conditioned. With the sweep and the inner
+loops the estimate is the bench's latency (0.9 ms) and the unconstrained fit is
+well-conditioned: the negative first slope of the chapter's identification was the delay and
+the mechanism's lag taken as hysteresis memory, so this row needs no mapping at all.
 """
 
 from __future__ import annotations
@@ -44,7 +50,7 @@ from .errors import ControllerError
 from .exact_inverse import ExactInverse
 from .experiment_spec import ExperimentSpec, IdentificationSpec
 from .model import ModifiedPI
-from .signals import LinearMotion, Triangle
+from .signals import LinearMotion, Sweep, Triangle
 from .singular import SingularityFreePI
 from .validate import number
 
@@ -138,12 +144,13 @@ class ExactInverseController:
 #: One line for listings.
 TABLE5_DESCRIPTION = (
     "Table 5: ill-conditioned hysteresis (heavy load, 8 Hz triangle and non-periodic "
-    "linear motion), without mapping, with mapping, exact inverse"
+    "linear motion), without mapping, with mapping, exact inverse, and the delay-aware inverse"
 )
 
 
 def table5_spec() -> ExperimentSpec:
-    """The ``table5`` experiment: heavy load, identification at speed, two signals, three controllers."""
+    """The ``table5`` experiment: heavy load, identification at speed, two signals, three
+    controllers on the chapter's model and the delay-aware one."""
     ident = IdentificationSpec(
         signal=Triangle(2 * 13.0 * 8.0, pp_um=13.0), mode="unconstrained", spacing="importance",
         # the chapter's mapping (eq. 22) is built from the de-energised state x0 = 0, y0 = 0
@@ -153,12 +160,12 @@ def table5_spec() -> ExperimentSpec:
         name="table5",
         description=TABLE5_DESCRIPTION,
         signals=(Triangle(2 * 12.5 * 8.0), LinearMotion()),
-        controllers=("without mapping", "with mapping", "exact inverse"),
+        controllers=("without mapping", "with mapping", "exact inverse", "rate-independent + delay"),
         protocols=("steady",),
         repeats=3,
         duration_s=3.0,
         actuator=ActuatorParams.heavy_load(),
         identification=ident,
-        # Not used by the table's rows (see the module notes); what a "+ delay" row would use.
-        delay_identification=ident.replace(delay="auto"),
+        # The delay-aware row's: the same triangle, then inner loops and a sweep (module notes).
+        delay_identification=ident.replace(delay="auto", creep="auto", inner_loops=True, sweep=Sweep()),
     )

@@ -6,6 +6,8 @@ import pytest
 from pihyst.experiments import get_experiment, list_experiments, run_experiment, spec_from_dict
 from pihyst.table5 import LinearMotion, table5_comparison
 
+CHAPTER_ROWS = ("without mapping", "with mapping", "exact inverse")
+
 
 def test_linear_motion_is_deterministic_non_periodic_and_bounded():
     sig = LinearMotion()
@@ -24,16 +26,16 @@ def test_linear_motion_is_deterministic_non_periodic_and_bounded():
 def test_table5_is_registered_and_round_trips():
     assert "table5" in list_experiments()
     spec = get_experiment("table5")
-    assert spec.controllers == ("without mapping", "with mapping", "exact inverse")
+    assert spec.controllers == (*CHAPTER_ROWS, "rate-independent + delay")
     assert spec_from_dict(spec.to_dict()) == spec
 
 
 def test_table5_singularity_aware_inverses_beat_eq13():
-    spec = get_experiment("table5").replace(duration_s=1.0, repeats=1)
+    spec = get_experiment("table5").replace(duration_s=1.0, repeats=1, controllers=CHAPTER_ROWS)
     result = run_experiment(spec)
     assert result.info["identification"]["slopes"][0] < 0  # identified at speed: negative first slope
     comp = table5_comparison(result)
-    assert list(comp["controller"]) == ["without mapping", "with mapping", "exact inverse"] * 2
+    assert list(comp["controller"]) == list(CHAPTER_ROWS) * 2
     assert set(comp["signal"]) == {"triangle 200 um/s", "non-periodic linear motion"}
     for signal, rows in comp.groupby("signal"):
         rows = rows.set_index("controller")
@@ -44,16 +46,23 @@ def test_table5_singularity_aware_inverses_beat_eq13():
     assert comp["chapter_rmse_um"].iloc[0] == 0.2580
 
 
-def test_table5_has_no_delay_aware_rows_and_says_why():
-    """On the heavy-load record the delay estimate is the loaded mechanism's inertia (several ms,
-    not the bench's 0.83 ms), so a delay-aware row would compensate a delay the bench does not have.
-
-    (What the fit then does with the saturation depends on the solver: with scipy 1.17 it falls,
-    with 1.18 it does not; neither is asserted.)"""
+def test_table5_delay_aware_row_is_well_conditioned_and_tracks_best():
+    """On the 8 Hz triangle alone the delay estimate is the loaded mechanism's inertia (several ms,
+    not the bench's 0.83 ms); with inner loops and a sweep in the record it is the bench's latency,
+    and the unconstrained fit is then well-conditioned: its plain inverse needs no mapping."""
     from pihyst.runner import Cancelled, Context
 
     spec = get_experiment("table5")
-    assert not any("delay" in c for c in spec.controllers)
-    assert spec.delay_identification == spec.identification.replace(delay="auto")
-    fit = Context(spec, Cancelled(None)).delay_fit
-    assert fit.delay > 3e-3
+    alone = Context(spec.replace(delay_identification=spec.identification.replace(delay="auto")),
+                    Cancelled(None)).delay_fit
+    assert alone.delay > 3e-3
+    ctx = Context(spec, Cancelled(None))
+    assert 0.7e-3 <= ctx.delay_fit.delay <= 1.1e-3 and ctx.delay_fit.mode == "unconstrained"
+    assert ctx.delay_model.is_well_conditioned and not ctx.model.is_well_conditioned
+    result = run_experiment(spec.replace(duration_s=1.0, repeats=1))
+    comp = table5_comparison(result).set_index(["signal", "controller"])
+    for signal in ("triangle 200 um/s", "non-periodic linear motion"):
+        row = comp.loc[(signal, "rate-independent + delay")]
+        assert row["rmse_reduction_pct"] > 60 and "loop delay" in row["note"], signal
+        assert row["rmse_um"] < comp.loc[(signal, "without mapping"), "rmse_um"]
+    assert result.info["delays"]["delay_identification"]["method"] == "auto"
