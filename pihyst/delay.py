@@ -12,9 +12,29 @@ as false memory (docs/delay-and-creep.md).
   Before the first sample the signal is taken to have held its first value (or the given
   history), so a delay line in a streaming loop starts from rest.
 - :func:`predict_ahead` is the compensator a feedforward controller needs: it advances the
-  desired trajectory by ``delay`` using only past and present samples (first-order linear
-  extrapolation, ``z(k) + (delay/T) (z(k) - z(k-1))``), so the command does not depend on the
-  future.
+  desired trajectory by ``delay`` using only past and present samples, so the command does not
+  depend on the future. It is second-order (quadratic) extrapolation through the last three
+  samples, with ``q = delay / T``::
+
+      zhat(k) = (q+1)(q+2)/2 z(k) - q(q+2) z(k-1) + q(q+1)/2 z(k-2)
+              = z(k) + q d1(k) + q(q+1)/2 (d1(k) - d1(k-1)),   d1(k) = z(k) - z(k-1)
+
+  The second form (Newton's backward differences) is the one computed: it returns a constant
+  exactly. It is exact for polynomials of degree <= 2; its error is the Lagrange remainder,
+  at most ``q(q+1)(q+2)/6 T^3 max |z'''|``. On the simulated bench (1 kHz, delay 0.893 ms,
+  q = 0.893) its gain error at 19 Hz is +0.023 %, against +1.2 % for the first-order
+  extrapolation ``z(k) + q d1(k)`` it replaced (0.056 um rms on a 12.5 um p-p sine by itself).
+  The trade-off: it amplifies the high-frequency content of the desired trajectory (noise,
+  steps, sharp corners) more. Its gain at the Nyquist frequency is
+  ``(q+1)(q+2)/2 + q(q+2) + q(q+1)/2 = 1 + 4q + 2q^2`` against ``1 + 2q`` for first order:
+  6.22 against 2.8 at q = 0.9, and 49 against 9 at q = 4 (the NTU record's delay is about 4
+  samples), so a desired trajectory should be smooth at the sample scale (filter a measured
+  one first).
+  Its history is the two samples before the first, ``(z(-2), z(-1))``; missing history is
+  ``z(0)`` (the trajectory at rest before it starts), so a signal constant from rest is
+  returned unchanged and a run from rest starts with ``zhat(0) = z(0)``.
+  :func:`predictor_history` gives the history the next chunk needs, so chunked calls equal one
+  call on the whole signal.
 
 ``delay = 0`` returns the input unchanged (the same array values, bit for bit).
 """
@@ -28,7 +48,13 @@ import numpy as np
 from .errors import ModelValidationError
 from .validate import number
 
-__all__ = ["DelayLine", "check_delay", "delayed", "history_length", "predict_ahead", "split_delay"]
+__all__ = [
+    "PREDICTOR_HISTORY", "DelayLine", "check_delay", "delayed", "history_length", "predict_ahead",
+    "predictor_history", "split_delay",
+]
+
+#: Number of past samples :func:`predict_ahead` uses (and a run state keeps for it).
+PREDICTOR_HISTORY = 2
 
 
 def check_delay(delay) -> float:
@@ -114,18 +140,55 @@ class DelayLine:
         return None if self._hist is None else self._hist.copy()
 
 
-def predict_ahead(z: np.ndarray, delay: float, dt: float, previous: float | None = None) -> np.ndarray:
-    """The causal estimate of ``z(t + delay)``: first-order linear extrapolation.
+def _predictor_pair(previous, first: float) -> np.ndarray:
+    """``previous`` as the array ``[z(-2), z(-1)]`` (see :func:`predict_ahead`)."""
+    if previous is None:
+        return np.array([first, first])
+    h = np.asarray(previous, dtype=float).reshape(-1)
+    if h.size == 1:
+        h = np.array([h[0], h[0]])
+    if h.size != PREDICTOR_HISTORY or not np.all(np.isfinite(h)):
+        raise ModelValidationError(
+            f"`previous` must be None, z(-1), or the two finite samples (z(-2), z(-1)) before the "
+            f"first, oldest first; got {h.tolist()}"
+        )
+    return h
 
-    ``zhat(k) = z(k) + (delay / dt) (z(k) - z(k-1))``; ``previous`` is ``z(-1)`` (default
-    ``z(0)``: the trajectory at rest before it starts). Only past and present samples are used,
-    so changing a future sample never changes an earlier prediction.
+
+def predict_ahead(z: np.ndarray, delay: float, dt: float, previous=None) -> np.ndarray:
+    """The causal estimate of ``z(t + delay)``: second-order (quadratic) extrapolation.
+
+    ``zhat(k) = z(k) + q d1(k) + q (q+1)/2 (d1(k) - d1(k-1))`` with ``q = delay / dt`` and
+    ``d1(k) = z(k) - z(k-1)``: the parabola through ``z(k-2), z(k-1), z(k)`` evaluated ``q``
+    samples ahead (module notes). Only past and present samples are used, so changing a future
+    sample never changes an earlier prediction. ``delay = 0`` returns ``z`` itself.
+
+    Parameters
+    ----------
+    z : 1-D signal.
+    delay, dt : delay and sample period, seconds.
+    previous : the samples before ``z[0]``: ``None`` (the trajectory at rest at ``z(0)``: both
+        are ``z(0)``), the pair ``(z(-2), z(-1))`` oldest first (:func:`predictor_history` of
+        the previous chunk), or one number ``z(-1)``, taken as at rest there (``z(-2) = z(-1)``).
     """
     z = np.asarray(z, dtype=float)
     if delay == 0.0 or z.size == 0:
         return z
     q = check_delay(delay) / dt
-    prev = np.empty_like(z)
-    prev[0] = z[0] if previous is None else float(previous)
-    prev[1:] = z[:-1]
-    return z + q * (z - prev)
+    ext = np.concatenate([_predictor_pair(previous, z[0]), z])
+    p1 = ext[1:-1]  # z(k-1)
+    d1 = z - p1
+    d0 = p1 - ext[:-2]  # z(k-1) - z(k-2)
+    return z + q * d1 + (q * (q + 1.0) / 2.0) * (d1 - d0)
+
+
+def predictor_history(z: np.ndarray, previous=None) -> np.ndarray | None:
+    """The history :func:`predict_ahead` needs after ``z``: ``[z(n-2), z(n-1)]``, oldest first.
+
+    ``previous`` is the history before ``z`` (as in :func:`predict_ahead`); with an empty ``z``
+    it is returned as a pair (``None`` stays ``None``).
+    """
+    z = np.asarray(z, dtype=float).reshape(-1)
+    if z.size == 0:
+        return None if previous is None else _predictor_pair(previous, 0.0)
+    return np.concatenate([_predictor_pair(previous, z[0]), z])[-PREDICTOR_HISTORY:]

@@ -104,8 +104,8 @@ class _TwoStage:
     an inverse advances its desired trajectory by the delay (causal predictor) and solves the
     creep exactly per sample. The run state is one flat array: the base state (play states, for
     rate models followed by the previous sample), then the creep states, then the delay history
-    (forward), then the predictor's previous sample (inverse); with ``delay = 0`` and no creep it
-    is the base state alone.
+    (forward), then the predictor's two previous desired samples ``z(k-2), z(k-1)`` (inverse,
+    both NaN before the first sample); with ``delay = 0`` and no creep it is the base state alone.
     """
 
     r: np.ndarray
@@ -206,7 +206,7 @@ class _TwoStage:
 
     def initial_state(self) -> np.ndarray:
         """The state before the first sample: ``y0`` (then creep ``c0``, NaN delay history, NaN
-        predictor sample when the model has creep or a delay; see the class notes)."""
+        predictor history when the model has creep or a delay; see the class notes)."""
         base = self._base_initial()
         if self._plain:
             return base
@@ -431,8 +431,8 @@ class InverseModifiedPI(_TwoStage):
     ``creep`` (the forward model's operators) ``r, w, y0`` are eq. 13 of the play part whose
     first weight carries the creep gain ``g``, and each sample is solved exactly:
     ``u(k) = PI'^{-1}[y_d(k) - sum_j w_cj a_j c_j(k-1)]``, then ``c_j(k)`` advances with ``u(k)``.
-    The run state is the inverse play states, the creep states, then the predictor's previous
-    desired sample (NaN before the first).
+    The run state is the inverse play states, the creep states, then the predictor's two previous
+    desired samples ``z(k-2), z(k-1)``, oldest first (both NaN before the first sample).
     """
 
     forced: bool = False

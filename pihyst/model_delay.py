@@ -1,7 +1,7 @@
 """Running a model with a loop delay and creep operators (docs/delay-and-creep.md).
 
 Shared by :mod:`pihyst.model` and :mod:`pihyst.rate_model`: the layout of the flat run state
-(base state, creep states, delay history, predictor sample) and the run that applies the delay
+(base state, creep states, delay history, predictor history) and the run that applies the delay
 line (forward models) or the causal predictor (inverses) around the compiled kernels. A model
 with ``delay = 0`` and no creep never comes here: it runs its plain kernel, bit for bit as
 before these parameters existed.
@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .delay import delayed, history_length, predict_ahead
+from .delay import PREDICTOR_HISTORY, delayed, history_length, predict_ahead, predictor_history
 from .errors import ModelValidationError
 from .validate import signal as as_signal
 
@@ -28,7 +28,7 @@ def _setup_delay_creep(m) -> None:
     nb = m.r.size + m._extra_base
     nc = 0 if creep is None else creep.size
     nh = 0 if m._is_inverse else history_length(m.delay, m.dt)
-    npred = 1 if (m._is_inverse and m.delay > 0) else 0
+    npred = PREDICTOR_HISTORY if (m._is_inverse and m.delay > 0) else 0
     for name, v in (
         ("_plain", m.delay == 0.0 and creep is None), ("_n_base", nb), ("_n_creep", nc),
         ("_n_hist", nh), ("_n_pred", npred), ("_n_tail", nc + nh + npred),
@@ -52,10 +52,26 @@ def _check_tail(m, s: np.ndarray) -> None:
             f"got {hist.tolist()}"
         )
     i += m._n_hist
-    if m._n_pred and np.isinf(s[i]):
+    check_predictor_history(s[i : i + m._n_pred])
+
+
+def check_predictor_history(h: np.ndarray) -> None:
+    """Refuse a predictor history (``[z(k-2), z(k-1)]``) that is neither all finite nor all NaN."""
+    if h.size and not (np.all(np.isnan(h)) or np.all(np.isfinite(h))):
         raise ModelValidationError(
-            f"the predictor's previous sample in `state` must be finite (or NaN for none); got {s[i]}"
+            f"the predictor's two previous samples in `state` must be finite (or both NaN before the "
+            f"first sample); got {h.tolist()}"
         )
+
+
+def advance_predictor(x: np.ndarray, h: np.ndarray, delay: float, dt: float, advance: bool) -> np.ndarray:
+    """``x`` advanced by :func:`pihyst.delay.predict_ahead` from the history ``h`` (a state view:
+    NaN before the first sample), which is then updated in place to the last two samples."""
+    prev = None if np.isnan(h[0]) else h.copy()
+    out = predict_ahead(x, delay, dt, prev) if advance else x
+    if x.size:
+        h[:] = predictor_history(x, prev)
+    return out
 
 
 def _as_checked(x, checked: bool) -> np.ndarray:
@@ -104,13 +120,7 @@ def _shifted_input(m, x: np.ndarray, s: np.ndarray, advance: bool) -> np.ndarray
             s[i : i + h] = np.concatenate([past, x])[-h:]
         return xin
     if m._n_pred:
-        prev = s[i]
-        xin = x
-        if advance:
-            xin = predict_ahead(x, m.delay, m.dt, None if np.isnan(prev) else float(prev))
-        if x.size:
-            s[i] = x[-1]
-        return xin
+        return advance_predictor(x, s[i : i + m._n_pred], m.delay, m.dt, advance)
     return x
 
 

@@ -34,7 +34,7 @@ from typing import ClassVar
 import numpy as np
 
 from . import rate_kernels
-from .delay import predict_ahead
+from .delay import PREDICTOR_HISTORY
 from .errors import DataError, IllConditionedError, ModelValidationError
 from .model import (
     InverseModifiedPI,
@@ -45,7 +45,7 @@ from .model import (
     invert_play,
     invert_saturation,
 )
-from .model_delay import _as_checked, _out_array
+from .model_delay import _as_checked, _out_array, advance_predictor, check_predictor_history
 from .validate import number
 from .validate import signal as as_signal
 from .validate import vector as as_vector
@@ -412,13 +412,14 @@ class InverseRateDependentPI:
     # -- running --------------------------------------------------------------------------------
     def initial_state(self) -> np.ndarray:
         """The forward model's ``y0`` followed by ``NaN`` (no previous desired sample yet), then
-        the creep states ``c0`` and ``NaN`` for the predictor's previous sample when present."""
+        the creep states ``c0`` and, with a delay, ``NaN, NaN`` for the predictor's two previous
+        desired samples (none yet)."""
         m = self.model
         base = np.concatenate([m.y0, [np.nan]])
         if m._plain:
             return base
         cs = m.creep.c0 if m.creep is not None else np.zeros(0)
-        return np.concatenate([base, cs, [np.nan] * (m.delay > 0)])
+        return np.concatenate([base, cs, np.full(PREDICTOR_HISTORY * (m.delay > 0), np.nan)])
 
     def _state(self, state) -> np.ndarray:
         if state is None:
@@ -426,12 +427,12 @@ class InverseRateDependentPI:
         m = self.model
         if m._plain:
             return _state_vector(state, m.r.size, "desired output")
-        n, nc, npred = m.r.size, m._n_creep, int(m.delay > 0)
+        n, nc, npred = m.r.size, m._n_creep, PREDICTOR_HISTORY * (m.delay > 0)
         s = np.array(state, dtype=float).reshape(-1)
         if s.size != n + 1 + nc + npred:
             raise ModelValidationError(
                 f"`state` must hold {n + 1 + nc + npred} values (the {n} play states, the previous "
-                f"advanced desired output, {nc} creep states, {npred} predictor sample: from "
+                f"advanced desired output, {nc} creep states, {npred} predictor history: from "
                 f"initial_state() or run()); got {s.size}"
             )
         _state_vector(s[: n + 1], n, "desired output")
@@ -439,10 +440,7 @@ class InverseRateDependentPI:
             raise ModelValidationError(
                 f"the creep states in `state` must be finite; got {s[n + 1 : n + 1 + nc].tolist()}"
             )
-        if npred and np.isinf(s[-1]):
-            raise ModelValidationError(
-                f"the predictor's previous sample in `state` must be finite (or NaN); got {s[-1]}"
-            )
+        check_predictor_history(s[n + 1 + nc :])
         return s
 
     def _kernel_params(self) -> tuple:
@@ -456,11 +454,7 @@ class InverseRateDependentPI:
         m = self.model
         n1 = m.r.size + 1
         if m.delay > 0:
-            prev = s[-1]
-            if z.size:
-                s[-1] = z[-1]
-            if advance:
-                z = predict_ahead(z, m.delay, m.dt, None if np.isnan(prev) else float(prev))
+            z = advance_predictor(z, s[-PREDICTOR_HISTORY:], m.delay, m.dt, advance)
         if m.creep is None:
             rate_kernels.rate_inverse(z, v, mode, *self._kernel_params(), s[:n1], *self._tail_params(), out)
             return

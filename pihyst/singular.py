@@ -41,9 +41,10 @@ import numpy as np
 from numba import njit
 
 from .conditioning import ZERO_RTOL, Conditioning, classify, diagnose
-from .delay import check_delay, predict_ahead
+from .delay import PREDICTOR_HISTORY, check_delay
 from .errors import IllConditionedError, ModelValidationError
 from .model import ModifiedPI, invert_saturation
+from .model_delay import advance_predictor, check_predictor_history
 from .operators import loading_curve, saturation
 from .validate import is_number, number
 from .validate import signal as as_signal
@@ -348,8 +349,8 @@ class SingularityFreePI:
     delay : float, optional
         Loop delay in seconds, compensated by advancing the command causally
         (:func:`pihyst.delay.predict_ahead` on the output of ``Gamma2^{-1}``); default the
-        model's ``delay``. The state then ends with the predictor's previous sample (NaN before
-        the first).
+        model's ``delay``. The state then ends with the predictor's two previous commands
+        ``(x(k-2), x(k-1))`` (both NaN before the first sample).
 
     Notes
     -----
@@ -500,7 +501,7 @@ class SingularityFreePI:
 
     # -- running ------------------------------------------------------------------------------
     def initial_state(self) -> np.ndarray:
-        """The state before the first sample: map state then ``Gamma2^{-1}``'s play states."""
+        """Before the first sample: map state, ``Gamma2^{-1}``'s play states, predictor history."""
         _, D, has_mirror, _ = self._consts
         st = np.zeros(_STATE_SIZE)
         st[0] = _MIRROR if has_mirror else _DIRECT
@@ -508,24 +509,26 @@ class SingularityFreePI:
         st[2] = 1.0
         st[5] = 0.0 if has_mirror else D
         st[7:9] = self._first_turns
-        return np.concatenate([st, self._inverse2.initial_state(), [np.nan] * (self.delay > 0)])
+        pred = np.full(PREDICTOR_HISTORY * (self.delay > 0), np.nan)  # x(k-2), x(k-1): none yet
+        return np.concatenate([st, self._inverse2.initial_state(), pred])
 
     def _split(self, state) -> tuple[np.ndarray, np.ndarray]:
         s = self._split3(state)[0]
         return s[:_STATE_SIZE].copy(), s[_STATE_SIZE : _STATE_SIZE + self.model.n_play].copy()
 
-    def _split3(self, state) -> tuple[np.ndarray, float]:
+    def _split3(self, state) -> tuple[np.ndarray, np.ndarray]:
         if state is None:
             state = self.initial_state()
         s = np.array(state, dtype=float).reshape(-1)
-        size = _STATE_SIZE + self.model.n_play + (1 if self.delay > 0 else 0)
+        npred = PREDICTOR_HISTORY * (self.delay > 0)  # the predictor's (x(k-2), x(k-1))
+        size = _STATE_SIZE + self.model.n_play + npred
         if s.size != size:
             raise ModelValidationError(
                 f"`state` must have {size} values (from initial_state() or run()); got {s.size}"
             )
-        if self.delay > 0 and np.isinf(s[-1]):
-            raise ModelValidationError(f"the predictor's previous sample in `state` must be finite: {s[-1]}")
-        return s, (float(s[-1]) if self.delay > 0 else np.nan)
+        tail = s[s.size - npred :].copy()
+        check_predictor_history(tail)
+        return s, tail
 
     def desired_play_output(self, desired) -> np.ndarray:
         """``y = S^{-1}[desired - z_offset]``: the play output that gives the desired output (eq. 13)."""
@@ -541,7 +544,7 @@ class SingularityFreePI:
         y = as_signal(y)
         z = np.empty_like(y)
         _map_kernel(y, self._turns(y, plan), *self._consts, st, z)
-        return z, np.concatenate([st, s2, [self._split3(state)[1]] if self.delay > 0 else []])
+        return z, np.concatenate([st, s2, self._split3(state)[1]])
 
     def run(self, desired, state=None, *, plan: bool = False,
             advance: bool = True) -> tuple[np.ndarray, np.ndarray]:
@@ -551,10 +554,10 @@ class SingularityFreePI:
         ``plan=True`` (a feedforward controller that knows the whole desired trajectory) takes
         the input turns from the trajectory's own extremes, :func:`plan_turns`: the mapping then
         holds for any sequence of swings larger than the mirror depth ``2 |phi(x1)|``, whatever
-        their amplitudes. With a ``delay`` the command is advanced by it (causal first-order
-        prediction of the command, which the delay commutes with): advancing the desired output
-        instead would move ``y`` past the turns the map detects (docs/delay-and-creep.md);
-        ``advance=False`` skips that.
+        their amplitudes. With a ``delay`` the command is advanced by it (causal second-order
+        prediction of the command, :func:`pihyst.delay.predict_ahead`, which the delay commutes
+        with): advancing the desired output instead would move ``y`` past the turns the map
+        detects (docs/delay-and-creep.md); ``advance=False`` skips that.
         """
         st, s2 = self._split(state)
         y = self.desired_play_output(desired)
@@ -563,9 +566,8 @@ class SingularityFreePI:
         x, s2 = self._inverse2.run(z, s2)
         if not self.delay > 0:
             return x, np.concatenate([st, s2])
-        prev = self._split3(state)[1]
-        tail, x = [x[-1] if x.size else prev], (predict_ahead(
-            x, self.delay, self.dt, None if np.isnan(prev) else prev) if advance else x)
+        tail = self._split3(state)[1]
+        x = advance_predictor(x, tail, self.delay, self.dt, advance)
         return x, np.concatenate([st, s2, tail])
 
     def __call__(self, desired, *, plan: bool = False, advance: bool = True) -> np.ndarray:

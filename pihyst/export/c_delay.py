@@ -2,10 +2,10 @@
 
 Forward: a ring buffer of the last ``history_length`` inputs and the two-tap fractional
 interpolation of :func:`pihyst.delay.delayed` (the input held at its first value before the
-first sample), then the creep states updated inside the sample. Inverse: the causal predictor
-of :func:`pihyst.delay.predict_ahead` and the exact per-sample creep solve. Every operation
-is in the order of the Python kernels. For a model with ``delay = 0`` and no creep nothing is
-emitted, so those headers stay as they were.
+first sample), then the creep states updated inside the sample. Inverse: the causal
+second-order predictor of :func:`pihyst.delay.predict_ahead` (two previous samples) and the
+exact per-sample creep solve. Every operation is in the order of the Python kernels. For a
+model with ``delay = 0`` and no creep nothing is emitted, so those headers stay as they were.
 """
 
 from __future__ import annotations
@@ -72,23 +72,41 @@ def creep_advance_c(p: str, cs: str, u: str, nc: int) -> str:
     )
 
 
-def predictor_c(p: str, delay: float, dt: float, *, prev: str = "z_prev") -> tuple[str, str, str, str]:
-    """Data, fields, init and the statement ``zh = ...`` of the causal predictor (or empties).
+def predictor_c(
+    p: str, delay: float, dt: float, *, prev: str = "z_prev", u: str = "z", out: str = "zh",
+    what: str = "desired samples",
+) -> tuple[str, str, str, str]:
+    """Data, fields, init and the statement ``double <out> = ...`` of the causal predictor (or empties).
 
-    ``prev`` names the state field holding the previous raw desired sample (the rate-dependent
-    header already has a ``z_prev``, the previous advanced sample its rate is taken from).
+    The second-order extrapolation of :func:`pihyst.delay.predict_ahead`, in its order of
+    operations: ``d1 = u - u(k-1)``, ``d0 = u(k-1) - u(k-2)``, ``out = u + q d1 + c (d1 - d0)``
+    with ``q = delay/dt`` and ``c = q (q + 1) / 2``. ``prev`` names the state field holding the two
+    previous samples of ``u``, oldest first (the rate-dependent header already has a ``z_prev``,
+    the previous advanced sample its rate is taken from); both are ``u`` itself before the first
+    sample (at rest). ``what`` names ``u`` in the field's comment.
     """
     if not delay > 0:
         return "", "", "", ""
+    q = delay / dt
     data = (
-        f"/* causal predictor of the delay: zh(k) = z(k) + q (z(k) - z(k-1)), q = delay/dt */\n"
-        f"static const double {p}_pred_q = {c_double(delay / dt)};\n"
+        "/* causal predictor of the delay (second-order extrapolation, q = delay/dt, c = q(q+1)/2):\n"
+        f" * {out}(k) = {u}(k) + q d1(k) + c (d1(k) - d1(k-1)), d1(k) = {u}(k) - {u}(k-1) */\n"
+        f"static const double {p}_pred_q = {c_double(q)};\n"
+        f"static const double {p}_pred_c = {c_double(q * (q + 1.0) / 2.0)};\n"
     )
-    fields = f"\n    double {prev};  /* predictor: previous desired sample */\n    int pred_started;"
-    init = f"\n    st->{prev} = 0.0;\n    st->pred_started = 0;"
+    fields = (
+        f"\n    double {prev}[2];  /* predictor: the two previous {what}, oldest first */"
+        "\n    int pred_started;"
+    )
+    init = f"\n    st->{prev}[0] = 0.0;\n    st->{prev}[1] = 0.0;\n    st->pred_started = 0;"
+    h = f"st->{prev}"
     stmt = (
-        f"    if (!st->pred_started) {{\n        st->{prev} = z;\n        st->pred_started = 1;\n    }}\n"
-        f"    double zh = z + {p}_pred_q * (z - st->{prev});\n    st->{prev} = z;\n"
+        f"    if (!st->pred_started) {{\n        {h}[0] = {u};\n        {h}[1] = {u};\n"
+        f"        st->pred_started = 1;\n    }}\n"
+        f"    double pred_d1 = {u} - {h}[1];\n"
+        f"    double pred_d0 = {h}[1] - {h}[0];\n"
+        f"    double {out} = {u} + {p}_pred_q * pred_d1 + {p}_pred_c * (pred_d1 - pred_d0);\n"
+        f"    {h}[0] = {h}[1];\n    {h}[1] = {u};\n"
     )
     return data, fields, init, stmt
 

@@ -44,23 +44,21 @@ def export_c_header(sf: SingularityFreePI, prefix: str) -> str:
     out.append(c_array(f"{p}_fwd_ws", m.ws))
     out.append(f"static const double {p}_x_offset = {c_double(m.x_offset)};\n")
     out.append(f"static const double {p}_z_offset = {c_double(m.z_offset)};\n")
-    pdata, pfield, pinit, _ = predictor_c(p, sf.delay, sf.dt)
-    out.append(pdata.replace("desired sample", "command").replace("zh(k) = z(k) + q (z(k) - z(k-1))",
-                                                                   "xh(k) = x(k) + q (x(k) - x(k-1))"))
+    pdata, pfield, pinit, pstmt = predictor_c(p, sf.delay, sf.dt, u="x", out="xh", what="commands")
+    out.append(pdata)
     out.append(c_kernels(p))
     ret = f"return {p}_play_sum(z, {p}_inv_r, {p}_inv_w, st->inv_s, {n}) + {p}_x_offset;"
     if sf.delay > 0:
         ret = (
             f"double x = {p}_play_sum(z, {p}_inv_r, {p}_inv_w, st->inv_s, {n}) + {p}_x_offset;\n"
-            "    if (!st->pred_started) {\n        st->z_prev = x;\n        st->pred_started = 1;\n    }\n"
-            f"    double xh = x + {p}_pred_q * (x - st->z_prev);\n    st->z_prev = x;\n    return xh;"
+            + pstmt + "    return xh;"
         )
     out.append(
         f"""
 typedef struct {{
     double map[{_STATE_SIZE}];  /* phase, sigma, f, y anchor, z anchor, K, y extreme, turn up, turn down */
     double inv_s[{n}];  /* Gamma2^-1 play states */
-    double fwd_s[{n}];  /* forward play states */{pfield.replace("desired sample", "command")}
+    double fwd_s[{n}];  /* forward play states */{pfield}
 }} {p}_state;
 
 static inline void {p}_init({p}_state *st)
