@@ -10,7 +10,7 @@ import pytest
 import pihyst
 from pihyst import kernels
 from pihyst.creep import Creep
-from pihyst.delay import delayed, predict_ahead
+from pihyst.delay import PREDICTOR_HISTORY, delayed, predict_ahead, predictor_history
 from pihyst.errors import ModelValidationError
 from pihyst.singular import SingularityFreePI
 
@@ -102,9 +102,98 @@ def test_predictor_is_causal(rng):
         assert not np.array_equal(a[200:], b[200:])
 
 
+def test_predict_ahead_is_exact_on_a_quadratic_after_two_samples():
+    # Dyadic coefficients and q: every operation is exact, so the prediction is bit for bit.
+    k = np.arange(40.0)
+    quad = lambda t: 3.0 - 0.25 * t + 0.125 * t * t  # noqa: E731
+    for q in (0.5, 1.25, 4.0):
+        zhat = predict_ahead(quad(k), q * 1e-3, 1e-3)
+        assert np.array_equal(zhat[2:], quad(k + q)[2:]), q
+        assert zhat[0] == quad(0.0)  # from rest: the first command is z(0), as before
+        # with the true history the first two are exact too
+        assert np.array_equal(predict_ahead(quad(k), q * 1e-3, 1e-3, (quad(-2.0), quad(-1.0))), quad(k + q))
+    # Any q: exact to rounding.
+    z = 1.7 + 0.31 * k - 0.023 * k * k
+    q = 0.893
+    exact = 1.7 + 0.31 * (k + q) - 0.023 * (k + q) ** 2
+    np.testing.assert_allclose(predict_ahead(z, q * 1e-3, 1e-3)[2:], exact[2:], rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("q", [0.4, 0.893, 2.5, 4.0])
+def test_predict_ahead_error_is_the_lagrange_remainder(q):
+    # |z(k + q) - zhat(k)| <= q(q+1)(q+2)/6 dt^3 max|z'''|, and on a sine the bound is reached.
+    dt, f, a = 1e-3, 19.0, 6.25
+    w = 2 * np.pi * f
+    t = np.arange(2000) * dt
+    z = a * np.sin(w * t)
+    err = np.abs(predict_ahead(z, q * dt, dt) - a * np.sin(w * (t + q * dt)))[2:]
+    bound = q * (q + 1) * (q + 2) / 6 * dt**3 * a * w**3
+    assert err.max() <= bound * (1 + 1e-6), (err.max(), bound)
+    assert err.max() > 0.9 * bound, (err.max(), bound)
+    # the first-order extrapolation it replaced misses that bound
+    first = z + q * (z - np.concatenate([[z[0]], z[:-1]]))
+    assert np.abs(first - a * np.sin(w * (t + q * dt)))[2:].max() > 3 * bound
+
+
+def test_predict_ahead_at_rest_delay_zero_and_nyquist_gain():
+    z = np.full(50, 2.75)
+    assert np.array_equal(predict_ahead(z, 2.3e-3, 1e-3), z)
+    x = np.random.default_rng(0).normal(size=30)
+    assert predict_ahead(x, 0.0, 1e-3, (1.0, 2.0)) is x  # delay 0: the input itself
+    # The gain at the Nyquist frequency, 1 + 4q + 2q^2 (module notes): 6.22 at q = 0.9, 49 at q = 4.
+    alt = (-1.0) ** np.arange(20)
+    for q, gain in ((0.9, 6.22), (4.0, 49.0)):
+        zhat = predict_ahead(alt, q * 1e-3, 1e-3, (1.0, -1.0))
+        np.testing.assert_allclose(zhat, gain * alt, rtol=1e-12)
+
+
+def test_predict_ahead_in_chunks_equals_whole_with_the_two_sample_history(rng):
+    z = np.cumsum(rng.normal(size=500))
+    whole = predict_ahead(z, 2.6e-3, 1e-3)
+    parts, h = [], None
+    for a, b in ((0, 1), (1, 1), (1, 2), (2, 3), (3, 250), (250, 499), (499, 500)):
+        parts.append(predict_ahead(z[a:b], 2.6e-3, 1e-3, h))
+        h = predictor_history(z[a:b], h)
+    assert np.array_equal(np.concatenate(parts), whole)
+    assert np.array_equal(h, z[-2:]) and PREDICTOR_HISTORY == 2
+    assert np.array_equal(predictor_history(z[:1]), [z[0], z[0]])  # at rest before the first
+    # One number is z(-1) with the trajectory at rest there.
+    assert np.array_equal(predict_ahead(z, 2.6e-3, 1e-3, 0.5), predict_ahead(z, 2.6e-3, 1e-3, (0.5, 0.5)))
+    for bad in ((1.0, 2.0, 3.0), (np.nan, 1.0), (0.0, np.inf)):
+        with pytest.raises(ModelValidationError, match="previous"):
+            predict_ahead(z, 2.6e-3, 1e-3, bad)
+
+
+def test_inverse_states_keep_the_predictors_two_previous_samples(rng):
+    m = random_model(rng, n_play=4)
+    creep = Creep([0.05], [0.02])
+    rate = pihyst.RateDependentPI.from_rate_independent(m, np.full(4, 1e-5), v_max=5000.0)
+    sf = SingularityFreePI(pihyst.ModifiedPI(r=[0, 1, 2], w=[0.5, 0.2, 0.3], delay=2e-3), x_max=12.0)
+    z = m(random_input(rng, 60))
+    models = {m.replace(delay=1.5e-3).inverse(): 4, m.replace(delay=1.5e-3, creep=creep).inverse(): 4 + 1,
+              rate.replace(delay=1.5e-3).inverse(): 4 + 1, sf: 9 + 3}
+    for model, n_before in models.items():
+        s0 = model.initial_state()
+        assert s0.size == n_before + 2 and np.all(np.isnan(s0[-2:])), type(model).__name__
+        _, s = model.run(z)
+        raw = z if not isinstance(model, SingularityFreePI) else model.run(z, advance=False)[0]
+        assert np.array_equal(s[-2:], raw[-2:])  # the predictor's input, oldest first
+        _, s1 = model.run(z[:1])
+        assert np.array_equal(s1[-2:], [raw[0], raw[0]])  # at rest before the first sample
+        assert s.size == s0.size and np.array_equal(model.run(z, s0)[1], s)
+        half = s0.copy()
+        half[-1] = 1.0
+        with pytest.raises(ModelValidationError, match="predictor"):
+            model.run(z, half)
+
+
 def test_advanced_inverse_compensates_the_delay_with_error_shrinking_with_the_rate():
-    # A delay of 2.5 samples: the predictor's error D^2/2 |z''| + D dt/2 |z''| (and D times the
-    # slope change at the loop's corners) falls with dt. A fixed delay in seconds keeps its D^2 part.
+    # A delay of q = 2.5 samples. The desired trajectory is a PI output: smooth between the kinks
+    # where a play starts moving, where the second-order predictor's error is the Lagrange
+    # remainder q(q+1)(q+2)/6 dt^3 |z'''|; at a kink of slope change s it is about -q dt s, then
+    # +q(q+1)/2 dt s at the next sample. Both fall with dt (measured rms 0.0080 at 2 kHz, 0.0012
+    # at 8 kHz on a span of 9.4; the first-order predictor gave 0.0062 and 0.00078: a trajectory
+    # with kinks is where the second-order one is worse).
     errs = []
     for n in (2000, 8000):
         t = np.linspace(0.0, 1.0, n, endpoint=False)
@@ -152,9 +241,11 @@ def test_singularity_free_delay_is_a_causal_advance_of_the_command():
         assert np.max(np.abs(m(sf(m(x), advance=False)) - m(x))) < 1e-12
         errs.append(np.max(np.abs(md(sf(m(x))) - m(x))))
         whole = sf(m(x))
-        a, s = sf.run(m(x)[:150])
-        b, _ = sf.run(m(x)[150:], s)
-        assert np.array_equal(np.concatenate([a, b]), whole)
+        parts, s = [], None
+        for a, b in ((0, 1), (1, 2), (2, 150), (150, 150), (150, x.size)):
+            xk, s = sf.run(m(x)[a:b], s)
+            parts.append(xk)
+        assert np.array_equal(np.concatenate(parts), whole)
     assert errs[1] < errs[0] / 5 and errs[1] < 0.05, errs
     with pytest.raises(ModelValidationError, match="creep"):
         SingularityFreePI(m.replace(creep=Creep([1.0], [0.1])), x_max=10.0)

@@ -44,7 +44,8 @@ def export_c_header(sf: SingularityFreePI, prefix: str) -> str:
     out.append(c_array(f"{p}_fwd_ws", m.ws))
     out.append(f"static const double {p}_x_offset = {c_double(m.x_offset)};\n")
     out.append(f"static const double {p}_z_offset = {c_double(m.z_offset)};\n")
-    pdata, pfield, pinit, pstmt = predictor_c(p, sf.delay, sf.dt, u="x", out="xh", what="commands")
+    pdata, pfield, pinit, pstmt = predictor_c(p, sf.delay, sf.dt, prev="x_prev", u="x", out="xh",
+                                              what="commands")
     out.append(pdata)
     out.append(c_kernels(p))
     ret = f"return {p}_play_sum(z, {p}_inv_r, {p}_inv_w, st->inv_s, {n}) + {p}_x_offset;"
