@@ -12,7 +12,7 @@ with these controllers (:func:`pihyst.runner.run`).
 ``rate-independent + delay`` and ``rate-dependent + delay``: the same model classes identified
 by ``spec.delay_identification`` / ``spec.delay_rate_identification`` (records with inner loops,
 the loop delay estimated from them, ``delay="auto"``), whose inverses drive the desired
-trajectory advanced by the delay (causal first-order extrapolation, no preview). The estimated
+trajectory advanced by the delay (causal second-order extrapolation, no preview). The estimated
 delays are in ``result.info["delays"]``. Table 5 has no delay-aware rows: on the heavy-load
 record ``delay="auto"`` finds several ms (the loaded mechanism's inertia, not a pure delay) and
 the model it leaves has a falling saturation that neither the mapping nor the exact inverse

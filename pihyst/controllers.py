@@ -117,8 +117,8 @@ class RateIndependent:
         The nominal gain the model's input was expressed with.
     advance : bool
         With a model ``delay``, drive the inverse with the desired trajectory advanced by it
-        (causal first-order prediction, default); False gives the pure inverse, whose output
-        lags the desired trajectory by the delay.
+        (causal second-order prediction, :func:`pihyst.delay.predict_ahead`; default); False
+        gives the pure inverse, whose output lags the desired trajectory by the delay.
     """
 
     model: Any
