@@ -280,11 +280,12 @@ class ExperimentSpec:
         How the models the chapter's controllers need are identified (on the same bench).
     delay_identification, delay_rate_identification : IdentificationSpec, RateIdentificationSpec
         How the models of the delay-aware controllers (``... + delay``) are identified: by
-        default the same records plus inner loops (``inner_loops=True``), the loop delay
+        default the same records plus inner loops (``inner_loops=True``; for the rate-independent
+        model also a :class:`~pihyst.signals.Sweep` and ``creep="auto"``), the loop delay
         estimated from the rate-independent identification record (``delay="auto"``) and the
         rate records aligned by that delay (``delay=None``: the base model's). The rate records
         are not used to estimate it: at speed, their major loops mix the delay with the rate
-        effect (seed 0: 0.94 ms from them, 0.89 ms from the identification record).
+        effect (seed 0: 0.94 ms from them, 0.83 ms from the identification record).
     description : str
         One line for listings.
     """

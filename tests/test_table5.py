@@ -46,7 +46,7 @@ def test_table5_singularity_aware_inverses_beat_eq13():
     assert comp["chapter_rmse_um"].iloc[0] == 0.2580
 
 
-def test_table5_delay_aware_row_is_well_conditioned_and_tracks_best():
+def test_table5_delay_aware_row_is_well_conditioned_and_needs_no_mapping():
     """On the 8 Hz triangle alone the delay estimate is the loaded mechanism's inertia (several ms,
     not the bench's 0.83 ms); with inner loops and a sweep in the record it is the bench's latency,
     and the unconstrained fit is then well-conditioned: its plain inverse needs no mapping."""
