@@ -22,8 +22,9 @@ as false memory (docs/delay-and-creep.md).
   The second form (Newton's backward differences) is the one computed: it returns a constant
   exactly. It is exact for polynomials of degree <= 2; its error is the Lagrange remainder,
   at most ``q(q+1)(q+2)/6 T^3 max |z'''|``. At 1 kHz and a delay of 0.893 ms (q = 0.893,
-  the bench's delay as estimated from a 10 Hz record with inner loops) its gain error at 19 Hz is +0.023 %, against +1.2 % for the first-order
-  extrapolation ``z(k) + q d1(k)`` it replaced (0.056 um rms on a 12.5 um p-p sine by itself).
+  the bench's delay as estimated from a 10 Hz record with inner loops) its gain error at 19 Hz
+  is +0.023 %, against +1.2 % for the first-order extrapolation ``z(k) + q d1(k)`` it replaced
+  (0.056 um rms on a 12.5 um p-p sine by itself).
   The trade-off: it amplifies the high-frequency content of the desired trajectory (noise,
   steps, sharp corners) more. Its gain at the Nyquist frequency is
   ``(q+1)(q+2)/2 + q(q+2) + q(q+1)/2 = 1 + 4q + 2q^2`` against ``1 + 2q`` for first order:
