@@ -84,7 +84,10 @@ def _rate_dependent(ctx: Context):
 
 
 def _rate_independent_delay(ctx: Context):
-    return _ctl.RateIndependent(ctx.delay_model, ctx.gain_um_per_v, name="rate-independent + delay")
+    return _ctl.RateIndependent(
+        ctx.delay_model, ctx.gain_um_per_v, name="rate-independent + delay",
+        predictor=ctx.spec.delay_predictor,
+    )
 
 
 def _rate_dependent_delay(ctx: Context):
@@ -93,6 +96,7 @@ def _rate_dependent_delay(ctx: Context):
         ctx.gain_um_per_v,
         rate=ctx.spec.delay_rate_identification.inverse_rate,
         name="rate-dependent + delay",
+        predictor=ctx.spec.delay_predictor,
     )
 
 

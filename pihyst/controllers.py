@@ -25,7 +25,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from .delay import predict_ahead
+from .delay import PREDICTORS, predict_ahead
 from .errors import ControllerError
 from .validate import number, signal
 
@@ -119,16 +119,22 @@ class RateIndependent:
         With a model ``delay``, drive the inverse with the desired trajectory advanced by it
         (causal second-order prediction, :func:`pihyst.delay.predict_ahead`; default); False
         gives the pure inverse, whose output lags the desired trajectory by the delay.
+    predictor : {"second-order", "first-order"}
+        The extrapolation that advances the desired trajectory (:data:`pihyst.delay.PREDICTORS`):
+        second order (default) for smooth trajectories, first order for trajectories made of
+        straight segments, on which it is exact between corners.
     """
 
     model: Any
     gain_um_per_v: float
     name: str = "rate-independent"
     advance: bool = True
+    predictor: str = "second-order"
     _inverse: Any = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         number("gain_um_per_v", self.gain_um_per_v, positive=True, error=ControllerError)
+        _check_predictor(self.predictor)
         if not hasattr(self.model, "inverse"):
             raise ControllerError(
                 f"`model` must be a ModifiedPI (with .inverse()); got {type(self.model).__name__}"
@@ -138,11 +144,19 @@ class RateIndependent:
     def command(self, desired_um: np.ndarray, dt: float) -> np.ndarray:
         """D/A command for a desired trajectory, the inverse starting from its initial state."""
         z = check_desired(desired_um, dt)
-        if getattr(self.model, "delay", 0.0) > 0:
+        if getattr(self.model, "delay", 0.0) > 0 and self.advance and self.predictor != "second-order":
+            zr = predict_ahead(z, self.model.delay, dt, order=PREDICTORS[self.predictor])
+            x_um, _ = self._inverse.run(zr, advance=False)
+        elif getattr(self.model, "delay", 0.0) > 0:
             x_um, _ = self._inverse.run(z, advance=self.advance)
         else:
             x_um, _ = self._inverse.run(z)
         return np.asarray(x_um) / self.gain_um_per_v
+
+
+def _check_predictor(name) -> None:
+    if name not in PREDICTORS:
+        raise ControllerError(f"`predictor` must be one of {list(PREDICTORS)}; got {name!r}")
 
 
 #: The rates :class:`RateDependent` can drive its inverse with.
@@ -175,6 +189,8 @@ class RateDependent:
         With a model ``delay``, drive the inverse with the desired trajectory advanced by it
         (default; the desired rate is then that of the advanced trajectory); False gives the
         pure inverse.
+    predictor : {"second-order", "first-order"}
+        The extrapolation that advances it, as for :class:`RateIndependent`.
 
     Notes
     -----
@@ -194,10 +210,12 @@ class RateDependent:
     rate: str = "desired"
     name: str = "rate-dependent"
     advance: bool = True
+    predictor: str = "second-order"
     _inverse: Any = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         number("gain_um_per_v", self.gain_um_per_v, positive=True, error=ControllerError)
+        _check_predictor(self.predictor)
         if not hasattr(self.model, "inverse"):
             raise ControllerError(
                 f"`model` must be a RateDependentPI (with .inverse()); got {type(self.model).__name__}"
@@ -209,6 +227,12 @@ class RateDependent:
     def command(self, desired_um: np.ndarray, dt: float) -> np.ndarray:
         """D/A command for a desired trajectory."""
         z = check_desired(desired_um, dt)
+        if getattr(self.model, "delay", 0.0) > 0 and self.advance and self.predictor != "second-order":
+            zr = predict_ahead(z, self.model.delay, dt, order=PREDICTORS[self.predictor])
+            x_um, _ = self._inverse.run(zr, rate=desired_rate(zr, dt), advance=False)
+            if self.rate == "predicted":
+                x_um, _ = self._inverse.run(zr, rate=self.model.input_rate(x_um), advance=False)
+            return np.asarray(x_um) / self.gain_um_per_v
         if getattr(self.model, "delay", 0.0) > 0:
             zr = predict_ahead(z, self.model.delay, dt) if self.advance else z
             x_um, _ = self._inverse.run(z, rate=desired_rate(zr, dt), advance=self.advance)

@@ -36,6 +36,12 @@ as false memory (docs/delay-and-creep.md).
   returned unchanged and a run from rest starts with ``zhat(0) = z(0)``.
   :func:`predictor_history` gives the history the next chunk needs, so chunked calls equal one
   call on the whole signal.
+  ``order=1`` gives the first-order extrapolation instead, for desired trajectories made of
+  straight segments (triangles, linear motion): it is exact on them between corners, where the
+  second-order one overshoots each corner by ``q(q+1)/2`` times the change of slope per sample
+  (on ``table5``'s 8 Hz triangle: 0.127 um rms and 0.70 um max with second order, 0.098 and
+  0.39 with first order). The inverse models and the C export always use second order; the
+  controllers (:mod:`pihyst.controllers`) take a ``predictor`` name from :data:`PREDICTORS`.
 
 ``delay = 0`` returns the input unchanged (the same array values, bit for bit).
 """
@@ -50,8 +56,8 @@ from .errors import ModelValidationError
 from .validate import number
 
 __all__ = [
-    "PREDICTOR_HISTORY", "DelayLine", "check_delay", "delayed", "history_length", "predict_ahead",
-    "predictor_history", "split_delay",
+    "PREDICTORS", "PREDICTOR_HISTORY", "DelayLine", "check_delay", "delayed", "history_length",
+    "predict_ahead", "predictor_history", "predictor_order", "split_delay",
 ]
 
 #: Number of past samples :func:`predict_ahead` uses (and a run state keeps for it).
@@ -156,7 +162,18 @@ def _predictor_pair(previous, first: float) -> np.ndarray:
     return h
 
 
-def predict_ahead(z: np.ndarray, delay: float, dt: float, previous=None) -> np.ndarray:
+#: The predictors :func:`predict_ahead` offers, by polynomial order.
+PREDICTORS = {"second-order": 2, "first-order": 1}
+
+
+def predictor_order(name: str) -> int:
+    """The polynomial order of a predictor named in :data:`PREDICTORS`."""
+    if name not in PREDICTORS:
+        raise ModelValidationError(f"`predictor` must be one of {list(PREDICTORS)}; got {name!r}")
+    return PREDICTORS[name]
+
+
+def predict_ahead(z: np.ndarray, delay: float, dt: float, previous=None, order: int = 2) -> np.ndarray:
     """The causal estimate of ``z(t + delay)``: second-order (quadratic) extrapolation.
 
     ``zhat(k) = z(k) + q d1(k) + q (q+1)/2 (d1(k) - d1(k-1))`` with ``q = delay / dt`` and
@@ -171,14 +188,22 @@ def predict_ahead(z: np.ndarray, delay: float, dt: float, previous=None) -> np.n
     previous : the samples before ``z[0]``: ``None`` (the trajectory at rest at ``z(0)``: both
         are ``z(0)``), the pair ``(z(-2), z(-1))`` oldest first (:func:`predictor_history` of
         the previous chunk), or one number ``z(-1)``, taken as at rest there (``z(-2) = z(-1)``).
+    order : 2 (default) or 1: ``order=1`` drops the curvature term, ``zhat(k) = z(k) + q d1(k)``
+        (first-order extrapolation: exact on straight lines, no overshoot after a corner of a
+        piecewise-linear trajectory, but a gain error of about ``q(q+1)/2 (omega T)^2`` on a
+        sine; module notes).
     """
     z = np.asarray(z, dtype=float)
+    if order not in (1, 2):
+        raise ModelValidationError(f"the predictor's `order` must be 1 or 2; got {order!r}")
     if delay == 0.0 or z.size == 0:
         return z
     q = check_delay(delay) / dt
     ext = np.concatenate([_predictor_pair(previous, z[0]), z])
     p1 = ext[1:-1]  # z(k-1)
     d1 = z - p1
+    if order == 1:
+        return z + q * d1
     d0 = p1 - ext[:-2]  # z(k-1) - z(k-2)
     return z + q * d1 + (q * (q + 1.0) / 2.0) * (d1 - d0)
 

@@ -18,6 +18,7 @@ import numpy as np
 
 from . import controllers as _ctl
 from .actuator import ActuatorParams
+from .delay import PREDICTORS
 from .errors import ExperimentError, PihystError
 from .signals import (
     SIGNALS,
@@ -286,6 +287,10 @@ class ExperimentSpec:
         rate records aligned by that delay (``delay=None``: the base model's). The rate records
         are not used to estimate it: at speed, their major loops mix the delay with the rate
         effect (seed 0: 0.94 ms from them, 0.83 ms from the identification record).
+    delay_predictor : {"second-order", "first-order"}
+        The extrapolation the delay-aware controllers advance the desired trajectory with
+        (:data:`pihyst.delay.PREDICTORS`): second order (default) for smooth trajectories,
+        first order for ones made of straight segments (``table5``).
     description : str
         One line for listings.
     """
@@ -312,10 +317,15 @@ class ExperimentSpec:
     delay_rate_identification: RateIdentificationSpec = field(
         default_factory=lambda: RateIdentificationSpec(inner_loops=True)
     )
+    delay_predictor: str = "second-order"
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
             raise ExperimentError(f"`kind` must be one of {KINDS}; got {self.kind!r}")
+        if self.delay_predictor not in PREDICTORS:
+            raise ExperimentError(
+                f"`delay_predictor` must be one of {list(PREDICTORS)}; got {self.delay_predictor!r}"
+            )
         object.__setattr__(self, "signals", tuple(self.signals))
         object.__setattr__(self, "controllers", tuple(self.controllers))
         object.__setattr__(self, "protocols", tuple(self.protocols))
@@ -363,6 +373,7 @@ class ExperimentSpec:
             "rate_identification": self.rate_identification.to_dict(),
             "delay_identification": self.delay_identification.to_dict(),
             "delay_rate_identification": self.delay_rate_identification.to_dict(),
+            "delay_predictor": self.delay_predictor,
         }
 
 
@@ -385,7 +396,7 @@ def identification_trajectory(ident, *, ramp_s: float, dt: float) -> tuple[np.nd
 
 
 #: Fields a document may leave out (older files): the defaults apply.
-_OPTIONAL_FIELDS = ("description", "delay_identification", "delay_rate_identification")
+_OPTIONAL_FIELDS = ("description", "delay_identification", "delay_rate_identification", "delay_predictor")
 
 _TOP_FIELDS = (
     "name", "kind", "signals", "controllers", "protocols", "repeats", "seed", "duration_s",
@@ -486,6 +497,7 @@ def spec_from_dict(doc: dict) -> ExperimentSpec:
         actuator=_build("actuator", lambda: ActuatorParams(**act)),
         identification=_build("identification", lambda: IdentificationSpec(**ident)),
         rate_identification=_build("rate_identification", lambda: RateIdentificationSpec(**rate)),
+        delay_predictor=doc.get("delay_predictor", "second-order"),
         **extra,
     )
 

@@ -26,6 +26,10 @@ and :func:`pihyst.chapter_tables.table5_comparison` puts a result beside the cha
     the inverse of a model identified with the loop delay as a parameter, from the same 8 Hz
     triangle followed by inner loops and a 0.5-25 Hz sweep (``delay="auto"``, ``creep="auto"``,
     still ``mode="unconstrained"``), driven by the desired trajectory advanced by the delay.
+    Both desired trajectories are made of straight segments, so the advance is first-order
+    extrapolation (``delay_predictor="first-order"``), exact on them between corners; the
+    default second-order one overshoots each corner (seed 0, triangle: 0.127 um rms and 0.70 um
+    max, against 0.098 and 0.39; linear motion: 0.104 and 0.70, against 0.083 and 0.46).
 
 Why the delay-aware identification needs the richer record: on the 8 Hz triangle alone,
 ``fit(..., delay="auto")`` estimates about 7.3 ms (seed 0), far above the bench's 0.83 ms of
@@ -168,4 +172,7 @@ def table5_spec() -> ExperimentSpec:
         identification=ident,
         # The delay-aware row's: the same triangle, then inner loops and a sweep (module notes).
         delay_identification=ident.replace(delay="auto", creep="auto", inner_loops=True, sweep=Sweep()),
+        # Both desired trajectories are straight segments: first-order extrapolation is exact
+        # on them, where the second-order one overshoots every corner (module notes).
+        delay_predictor="first-order",
     )

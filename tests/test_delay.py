@@ -301,3 +301,50 @@ def test_controllers_drive_the_inverse_with_the_delay_advance():
     x = np.concatenate([np.linspace(0, 10, 101), np.linspace(10, 0, 101)[1:]] * 2)
     ctl = controllers.SingularityFree(sf, 2.0)
     assert np.array_equal(ctl.command(sfm.replace(delay=0.0)(x), sfm.dt), sf(sfm.replace(delay=0.0)(x)) / 2.0)
+
+
+def test_first_order_predictor_is_exact_on_lines_and_chosen_by_the_controllers():
+    from pihyst import controllers
+    from pihyst.errors import ControllerError
+
+    # A triangle: first order is exact on its segments (the corner costs ceil(q) samples), where
+    # second order overshoots each corner by q(q+1)/2 times the change of slope.
+    q, dt = 1.5, 1e-3
+    z = np.concatenate([np.linspace(0, 5, 51), np.linspace(5, 0, 51)[1:]])
+    t = np.arange(z.size)
+    exact = np.interp(t + q, t, z)  # the future, known here only to score
+    one, two = (predict_ahead(z, q * dt, dt, order=k) for k in (1, 2))
+    k = 50  # the corner
+    far = (np.abs(t - k) > 3) & (t < z.size - 2)
+    np.testing.assert_allclose(one[far & (t > 2)], exact[far & (t > 2)], atol=1e-12)
+    assert np.max(np.abs(one - exact)) < np.max(np.abs(two - exact))
+    # One sample past the corner the slope has changed by -0.2 per sample: first order is back on
+    # the line, second order overshoots by q(q+1)/2 times that change.
+    assert one[k + 1] == pytest.approx(exact[k + 1], abs=1e-12)
+    assert two[k + 1] - exact[k + 1] == pytest.approx(-0.2 * q * (q + 1) / 2, rel=1e-9)
+    np.testing.assert_array_equal(one, z + q * (z - np.concatenate([[z[0]], z[:-1]])))
+    with pytest.raises(ModelValidationError, match="order"):
+        predict_ahead(z, q * dt, dt, order=3)
+
+    m = random_model(np.random.default_rng(11), n_play=5)
+    md = m.replace(delay=2e-3)
+    zd = m(random_input(np.random.default_rng(12), 400))
+    for cls, model in ((controllers.RateIndependent, md),
+                       (controllers.RateDependent,
+                        pihyst.RateDependentPI.from_rate_independent(md, np.full(5, 1e-5), v_max=5000.0))):
+        first = cls(model, 2.0, predictor="first-order").command(zd, md.dt)
+        ahead = predict_ahead(zd, md.delay, md.dt, order=1)
+        inv = model.inverse()
+        if cls is controllers.RateIndependent:
+            want = inv.run(ahead, advance=False)[0]
+        else:
+            want = inv.run(ahead, rate=controllers.desired_rate(ahead, md.dt), advance=False)[0]
+        np.testing.assert_array_equal(first, np.asarray(want) / 2.0)
+        assert not np.array_equal(first, cls(model, 2.0).command(zd, md.dt))
+        np.testing.assert_array_equal(cls(model, 2.0, predictor="second-order").command(zd, md.dt),
+                                      cls(model, 2.0).command(zd, md.dt))
+        with pytest.raises(ControllerError, match="predictor"):
+            cls(model, 2.0, predictor="clairvoyant")
+    # Without a delay the predictor has nothing to do.
+    plain = controllers.RateIndependent(m, 2.0, predictor="first-order").command(zd, m.dt)
+    np.testing.assert_array_equal(plain, controllers.RateIndependent(m, 2.0).command(zd, m.dt))

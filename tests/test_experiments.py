@@ -354,7 +354,7 @@ def test_delay_aware_rows_are_in_the_chapter_experiments(name):
 
 def test_older_spec_files_load_with_the_default_delay_identification():
     doc = json.loads(json.dumps(get_experiment("table2").to_dict()))
-    for key in ("delay_identification", "delay_rate_identification"):
+    for key in ("delay_identification", "delay_rate_identification", "delay_predictor"):
         doc.pop(key)
     for key in ("identification", "rate_identification"):
         doc[key].pop("inner_loops")
@@ -373,6 +373,7 @@ def test_older_spec_files_load_with_the_default_delay_identification():
         (lambda d: d["delay_rate_identification"].update(method="lines"), "joint"),
         (lambda d: d["identification"].update(wobble=1), "wobble"),
         (lambda d: d["delay_identification"].update(creep="sometimes"), "creep"),
+        (lambda d: d.update(delay_predictor="psychic"), "delay_predictor"),
         (lambda d: d["delay_identification"].update(creep=[0.5, -1.0]), "creep"),
         (lambda d: d["delay_identification"].update(creep=[]), "creep"),
         (lambda d: d["delay_identification"].update(sweep={"kind": "sine", "frequency_hz": 3.0}), "sweep"),

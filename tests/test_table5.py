@@ -59,6 +59,7 @@ def test_table5_delay_aware_row_is_well_conditioned_and_needs_no_mapping():
     ctx = Context(spec, Cancelled(None))
     assert 0.7e-3 <= ctx.delay_fit.delay <= 1.1e-3 and ctx.delay_fit.mode == "unconstrained"
     assert ctx.delay_model.is_well_conditioned and not ctx.model.is_well_conditioned
+    assert spec.delay_predictor == "first-order"  # both trajectories are straight segments
     result = run_experiment(spec.replace(duration_s=1.0, repeats=1))
     comp = table5_comparison(result).set_index(["signal", "controller"])
     for signal in ("triangle 200 um/s", "non-periodic linear motion"):
