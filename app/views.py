@@ -343,7 +343,10 @@ def tracking_view(s: Snapshot) -> tuple[go.Figure, str]:
 # -- live tracking ------------------------------------------------------------------------------
 
 LIVE_SIGNALS = ("sine", "triangle")
-LIVE_DEFAULT = {"signal": "sine", "frequency_hz": 5.0, "pp_um": 12.5, "duration_s": 1.0}
+#: The predictors that advance the desired trajectory by a model's loop delay.
+LIVE_PREDICTORS = tuple(pihyst.delay.PREDICTORS)
+LIVE_DEFAULT = {"signal": "sine", "frequency_hz": 5.0, "pp_um": 12.5, "duration_s": 1.0,
+                "predictor": "second-order"}
 LIVE_LEAD_IN_S = 0.5
 
 
@@ -352,14 +355,16 @@ def live_settings(live: dict | None) -> dict:
     return {**LIVE_DEFAULT, **(live or {})}
 
 
-def live_controller(model, gain: float):
+def live_controller(model, gain: float, predictor: str = "second-order"):
     """The feedforward controller of the model on screen (``pihyst.controllers``): eq. 13 when
-    it is an inverse, else the singularity-free controller (from the de-energised state)."""
+    it is an inverse, else the singularity-free controller (from the de-energised state).
+    ``predictor`` advances the desired trajectory by the model's delay (eq. 13 controllers; the
+    singularity-free one always advances its command by second-order extrapolation)."""
     if getattr(model, "kind", "") == "rate-dependent-pi":
-        return controllers.RateDependent(model, gain)
+        return controllers.RateDependent(model, gain, predictor=predictor)
     ok, _ = conditioning_text(model)
     if ok:
-        return controllers.RateIndependent(model, gain)
+        return controllers.RateIndependent(model, gain, predictor=predictor)
     if isinstance(model, pihyst.ModifiedPI):
         return WithMapping(model.replace(y0=np.zeros(model.n_play)), gain)
     raise pihyst.PihystError(f"no controller for an ill-conditioned {model.kind} model")
@@ -383,7 +388,7 @@ def live_tracking_view(s: Snapshot) -> tuple[go.Figure, str]:
            else Triangle(2.0 * cfg["pp_um"] * f, pp_um=cfg["pp_um"], mean_um=mean))
     desired, win = build_trajectory(sig, duration_s=float(cfg["duration_s"]), lead_in_s=LIVE_LEAD_IN_S,
                                     ramp_s=0.1, dt=params.dt)
-    ctrl = live_controller(s.model, gain)
+    ctrl = live_controller(s.model, gain, cfg["predictor"])
     volts = ctrl.command(desired, params.dt)
     run = act.run(volts, seed=1)
     measured = run.displacement_um
@@ -398,4 +403,15 @@ def live_tracking_view(s: Snapshot) -> tuple[go.Figure, str]:
                  f"{ctrl.name} controller of the model on screen, scored over "
                  f"{cfg['duration_s']:g} s after a {LIVE_LEAD_IN_S:g} s lead-in: rmse "
                  f"**{sc.rmse:.4g} um**, max error **{sc.max_error:.4g} um** "
-                 f"({sc.rmse_pct:.2f} % / {sc.max_error_pct:.2f} % of the range).")
+                 f"({sc.rmse_pct:.2f} % / {sc.max_error_pct:.2f} % of the range)."
+                 + _advance_note(s.model, cfg["predictor"]))
+
+
+def _advance_note(model, predictor: str) -> str:
+    delay = float(getattr(model, "delay", 0.0))
+    if delay <= 0:
+        return " The model has no loop delay, so nothing is advanced."
+    how = ("its command advanced by second-order extrapolation" if isinstance(model, pihyst.ModifiedPI)
+           and not conditioning_text(model)[0] else f"the desired trajectory advanced by {predictor} "
+           "extrapolation")
+    return f" The model's loop delay is {delay * 1e3:.3g} ms: {how} (causal, no preview)."

@@ -214,6 +214,23 @@ def test_live_tracking_runs_the_model_on_screen_on_the_actuator():
     assert "maps V to V" in note
 
 
+def test_live_tracking_advances_a_delay_with_the_chosen_predictor():
+    """With a loop delay the live controller advances the desired trajectory; on a triangle the
+    first-order predictor is exact between corners, the second-order one overshoots them."""
+    m = snapshot("default").model.replace(delay=0.83e-3)
+    max_err = {}
+    for pred in views.LIVE_PREDICTORS:
+        _, note = views.live_tracking_view(snapshot("default", model=m, live={
+            "signal": "triangle", "frequency_hz": 8.0, "duration_s": 0.5, "predictor": pred}))
+        assert f"0.83 ms: the desired trajectory advanced by {pred} extrapolation" in note
+        max_err[pred] = float(note.split("max error **")[1].split()[0])
+    assert max_err["first-order"] < 0.8 * max_err["second-order"]
+    _, note = views.live_tracking_view(snapshot("default", live={"duration_s": 0.5}))
+    assert "no loop delay, so nothing is advanced" in note
+    with pytest.raises(pihyst.PihystError, match="predictor"):
+        views.live_controller(m, 2.0, "psychic")
+
+
 def test_history_undo_redo_and_coalescing():
     from app.history import History
 

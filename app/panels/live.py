@@ -1,6 +1,6 @@
 """The *Tracking* tab's live run: the controller of the model on screen on the simulated actuator.
 
-The settings (signal, frequency, amplitude, scored duration) are kept in the session as
+The settings (signal, predictor, frequency, amplitude, scored duration) are kept in the session as
 ``live_tracking``; the view (:func:`app.views.live_tracking_view`) is redrawn by the worker
 like the others, from the newest state, whenever the model, the actuator or these change.
 """
@@ -24,6 +24,9 @@ def build_live_controls(state: TabState) -> None:
     widgets = {
         "signal": (gui.add_dropdown("Live signal", views.LIVE_SIGNALS, initial_value=cfg["signal"]),
                    lambda v: inputs.option("Live signal", v, views.LIVE_SIGNALS)),
+        "predictor": (gui.add_dropdown("Live predictor", views.LIVE_PREDICTORS,
+                                       initial_value=cfg["predictor"]),
+                      lambda v: inputs.option("Live predictor", v, views.LIVE_PREDICTORS)),
         "frequency_hz": (gui.add_number("Live frequency (Hz)", float(cfg["frequency_hz"]),
                                         min=FREQUENCY_HZ[0], max=FREQUENCY_HZ[1], step=0.1),
                          lambda v: inputs.number("Live frequency (Hz)", v, lo=FREQUENCY_HZ[0],

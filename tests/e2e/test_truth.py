@@ -198,3 +198,22 @@ def test_mapping_figure_labels_do_not_overlap(open_tab):
     assert res["n"] > 40, res
     assert res["overlaps"] == [], res["overlaps"]
     assert res["cut"] == [], res["cut"]
+
+
+NOTE_HAS = """([start, text]) => Array.from(document.querySelectorAll('p, div')).some(
+    e => e.offsetParent !== null && e.textContent.startsWith(start) && e.children.length < 40
+         && e.textContent.includes(text))"""
+
+
+def test_live_tracking_advances_the_loop_delay_with_the_chosen_predictor(open_tab):
+    page = open_tab()
+    tab(page, "Tracking")
+    page.wait_for_function(NOTE_HAS, arg=["Live tracking", "no loop delay"], timeout=T)
+    open_folder(page, "Loop delay")
+    nudge_slider(page, "delay (s)", 5)
+    page.wait_for_function(NOTE_HAS, arg=["Live tracking", "advanced by second-order extrapolation"],
+                           timeout=T)
+    select_option(page, "Live predictor", "first-order")
+    page.wait_for_function(NOTE_HAS, arg=["Live tracking", "advanced by first-order extrapolation"],
+                           timeout=T)
+    assert "loop delay is" in (note_text(page, "Live tracking") or "")
