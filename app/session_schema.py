@@ -23,6 +23,7 @@ import numpy as np
 
 from pihyst import modelfile
 from pihyst.data import MAX_SAMPLES, check_usable
+from pihyst.delay import PREDICTORS
 from pihyst.errors import PihystError, SessionError
 
 WAVEFORMS = ("sine", "triangle", "sawtooth")
@@ -40,6 +41,10 @@ CYCLES = (1, 10)  # "Periods" slider
 LOAD_KG = (0.0, 1.0)  # "Tip load" slider (its range grows to 1 kg)
 NOISE_UM = (0.0, 1.0)  # "Sensor noise" slider (its range grows to 1 um)
 MAPPING_C = (1e-6, 1e3)
+LIVE_SIGNALS = ("sine", "triangle")  # the live tracking run (app/panels/live.py)
+LIVE_FREQUENCY_HZ = (0.1, 50.0)
+LIVE_PP_UM = (0.5, 14.0)
+LIVE_DURATION_S = (0.2, 2.0)
 DT = (1e-9, 1e3)
 MAX_PARAMETER = 1e30  # |model numbers|: slider bounds 1.5 x value stay finite
 MAX_EXPERIMENTS = 200
@@ -327,6 +332,23 @@ def _experiment(where: str, e: Any, *, figures: bool) -> None:
             numbers(f"{w}.measured", tr.get("measured"), length=t.size, limit=MAX_TRACE_SAMPLES)
 
 
+def _live(live: Any) -> None:
+    """The live tracking run's settings: any of its keys, each within its widget's range."""
+    live = obj("live_tracking", live)
+    known = ("signal", "predictor", "frequency_hz", "pp_um", "duration_s")
+    unknown = sorted(set(live) - set(known))
+    if unknown:
+        raise SessionError(f"live_tracking has unknown field(s) {unknown}; known: {list(known)}")
+    if "signal" in live:
+        choice("live_tracking.signal", live["signal"], LIVE_SIGNALS)
+    if "predictor" in live:
+        choice("live_tracking.predictor", live["predictor"], tuple(PREDICTORS))
+    for key, (lo, hi) in (("frequency_hz", LIVE_FREQUENCY_HZ), ("pp_um", LIVE_PP_UM),
+                          ("duration_s", LIVE_DURATION_S)):
+        if key in live:
+            num(f"live_tracking.{key}", live[key], lo, hi)
+
+
 def check(out: dict, *, figures: bool = True) -> dict:
     """Validate the session fields of ``out`` (a copy the caller owns) in place and return it.
 
@@ -356,6 +378,8 @@ def check(out: dict, *, figures: bool = True) -> dict:
     for i, e in enumerate(exps):
         _experiment(f"experiments[{i}]", e, figures=figures)
     out["experiments"] = exps
+    if out.get("live_tracking") is not None:
+        _live(out["live_tracking"])
     for k in ("tracking_signal", "tracking_protocol", "saved_at"):
         if k in out:
             text(k, out[k], optional=True)

@@ -25,7 +25,7 @@ from pihyst.exact_inverse import ExactInverse
 from pihyst.experiments import Sine, Triangle, build_trajectory
 from pihyst.table5 import WithMapping
 
-from . import figures
+from . import figures, session_schema
 
 
 @dataclass(frozen=True, eq=False)
@@ -342,7 +342,7 @@ def tracking_view(s: Snapshot) -> tuple[go.Figure, str]:
 
 # -- live tracking ------------------------------------------------------------------------------
 
-LIVE_SIGNALS = ("sine", "triangle")
+LIVE_SIGNALS = session_schema.LIVE_SIGNALS
 #: The predictors that advance the desired trajectory by a model's loop delay.
 LIVE_PREDICTORS = tuple(pihyst.delay.PREDICTORS)
 LIVE_DEFAULT = {"signal": "sine", "frequency_hz": 5.0, "pp_um": 12.5, "duration_s": 1.0,

@@ -79,6 +79,11 @@ def test_future_version_is_refused_with_a_clear_message(doc):
         (lambda d: d.update(data={"x": [1.0, float("nan")], "z": [1.0, 2.0], "dt": 1e-3}),
          r"data.x\[1\]"),
         (lambda d: d.update(model=[1, 2]), "model"),
+        (lambda d: d.update(live_tracking={"predictor": "psychic"}), "live_tracking.predictor"),
+        (lambda d: d.update(live_tracking={"signal": "square"}), "live_tracking.signal"),
+        (lambda d: d.update(live_tracking={"frequency_hz": 500.0}), "live_tracking.frequency_hz"),
+        (lambda d: d.update(live_tracking={"wobble": 1}), "unknown field"),
+        (lambda d: d.update(live_tracking=[1]), "live_tracking"),
     ],
 )
 def test_malformed_fields_are_named(doc, change, message):
@@ -203,3 +208,11 @@ def test_schema_ranges(doc, path, value, message):
     node[path[-1]] = value
     with pytest.raises(SessionError, match=message):
         session.validate(session.stamp(doc))
+
+
+def test_live_tracking_settings_round_trip(doc):
+    doc = session.stamp(doc)
+    doc["live_tracking"] = {"signal": "triangle", "predictor": "first-order", "frequency_hz": 8.0,
+                            "pp_um": 12.5, "duration_s": 1.0}
+    back = session.loads(session.dumps(doc))
+    assert back["live_tracking"] == doc["live_tracking"]

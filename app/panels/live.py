@@ -8,11 +8,10 @@ like the others, from the newest state, whenever the model, the actuator or thes
 from __future__ import annotations
 
 from .. import inputs, views
+from ..session_schema import LIVE_DURATION_S as DURATION_S
+from ..session_schema import LIVE_FREQUENCY_HZ as FREQUENCY_HZ
+from ..session_schema import LIVE_PP_UM as PP_UM
 from ..state import TabState
-
-FREQUENCY_HZ = (0.1, 50.0)
-PP_UM = (0.5, 14.0)
-DURATION_S = (0.2, 2.0)
 
 
 def build_live_controls(state: TabState) -> None:
