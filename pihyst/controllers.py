@@ -144,11 +144,9 @@ class RateIndependent:
     def command(self, desired_um: np.ndarray, dt: float) -> np.ndarray:
         """D/A command for a desired trajectory, the inverse starting from its initial state."""
         z = check_desired(desired_um, dt)
-        if getattr(self.model, "delay", 0.0) > 0 and self.advance and self.predictor != "second-order":
-            zr = predict_ahead(z, self.model.delay, dt, order=PREDICTORS[self.predictor])
-            x_um, _ = self._inverse.run(zr, advance=False)
-        elif getattr(self.model, "delay", 0.0) > 0:
-            x_um, _ = self._inverse.run(z, advance=self.advance)
+        if getattr(self.model, "delay", 0.0) > 0:
+            # The advance the inverse's own run would make (advance=True), with the chosen order.
+            x_um, _ = self._inverse.run(_advanced(self, z, dt), advance=False)
         else:
             x_um, _ = self._inverse.run(z)
         return np.asarray(x_um) / self.gain_um_per_v
@@ -157,6 +155,14 @@ class RateIndependent:
 def _check_predictor(name) -> None:
     if name not in PREDICTORS:
         raise ControllerError(f"`predictor` must be one of {list(PREDICTORS)}; got {name!r}")
+
+
+def _advanced(ctl, z: np.ndarray, dt: float) -> np.ndarray:
+    """``z`` advanced by the model's delay with the controller's predictor (``z`` itself when
+    ``ctl.advance`` is false)."""
+    if not ctl.advance:
+        return z
+    return predict_ahead(z, ctl.model.delay, dt, order=PREDICTORS[ctl.predictor])
 
 
 #: The rates :class:`RateDependent` can drive its inverse with.
@@ -227,21 +233,13 @@ class RateDependent:
     def command(self, desired_um: np.ndarray, dt: float) -> np.ndarray:
         """D/A command for a desired trajectory."""
         z = check_desired(desired_um, dt)
-        if getattr(self.model, "delay", 0.0) > 0 and self.advance and self.predictor != "second-order":
-            zr = predict_ahead(z, self.model.delay, dt, order=PREDICTORS[self.predictor])
-            x_um, _ = self._inverse.run(zr, rate=desired_rate(zr, dt), advance=False)
-            if self.rate == "predicted":
-                x_um, _ = self._inverse.run(zr, rate=self.model.input_rate(x_um), advance=False)
-            return np.asarray(x_um) / self.gain_um_per_v
-        if getattr(self.model, "delay", 0.0) > 0:
-            zr = predict_ahead(z, self.model.delay, dt) if self.advance else z
-            x_um, _ = self._inverse.run(z, rate=desired_rate(zr, dt), advance=self.advance)
-            if self.rate == "predicted":
-                x_um, _ = self._inverse.run(z, rate=self.model.input_rate(x_um), advance=self.advance)
-            return np.asarray(x_um) / self.gain_um_per_v
-        x_um, _ = self._inverse.run(z, rate=desired_rate(z, dt))
+        # With a delay, the trajectory is advanced here (the rate is the advanced one's) and the
+        # inverse runs without its own advance; without one, the plain inverse runs.
+        delayed = getattr(self.model, "delay", 0.0) > 0
+        zr, kw = (_advanced(self, z, dt), {"advance": False}) if delayed else (z, {})
+        x_um, _ = self._inverse.run(zr, rate=desired_rate(zr, dt), **kw)
         if self.rate == "predicted":
-            x_um, _ = self._inverse.run(z, rate=self.model.input_rate(x_um))
+            x_um, _ = self._inverse.run(zr, rate=self.model.input_rate(x_um), **kw)
         return np.asarray(x_um) / self.gain_um_per_v
 
 

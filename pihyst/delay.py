@@ -57,7 +57,7 @@ from .validate import number
 
 __all__ = [
     "PREDICTORS", "PREDICTOR_HISTORY", "DelayLine", "check_delay", "delayed", "history_length",
-    "predict_ahead", "predictor_history", "predictor_order", "split_delay",
+    "predict_ahead", "predictor_history", "split_delay",
 ]
 
 #: Number of past samples :func:`predict_ahead` uses (and a run state keeps for it).
@@ -164,13 +164,6 @@ def _predictor_pair(previous, first: float) -> np.ndarray:
 
 #: The predictors :func:`predict_ahead` offers, by polynomial order.
 PREDICTORS = {"second-order": 2, "first-order": 1}
-
-
-def predictor_order(name: str) -> int:
-    """The polynomial order of a predictor named in :data:`PREDICTORS`."""
-    if name not in PREDICTORS:
-        raise ModelValidationError(f"`predictor` must be one of {list(PREDICTORS)}; got {name!r}")
-    return PREDICTORS[name]
 
 
 def predict_ahead(z: np.ndarray, delay: float, dt: float, previous=None, order: int = 2) -> np.ndarray:
