@@ -404,14 +404,13 @@ def live_tracking_view(s: Snapshot) -> tuple[go.Figure, str]:
                  f"{cfg['duration_s']:g} s after a {LIVE_LEAD_IN_S:g} s lead-in: rmse "
                  f"**{sc.rmse:.4g} um**, max error **{sc.max_error:.4g} um** "
                  f"({sc.rmse_pct:.2f} % / {sc.max_error_pct:.2f} % of the range)."
-                 + _advance_note(s.model, cfg["predictor"]))
+                 + _advance_note(s.model, ctrl, cfg["predictor"]))
 
 
-def _advance_note(model, predictor: str) -> str:
+def _advance_note(model, ctrl, predictor: str) -> str:
     delay = float(getattr(model, "delay", 0.0))
     if delay <= 0:
         return " The model has no loop delay, so nothing is advanced."
-    how = ("its command advanced by second-order extrapolation" if isinstance(model, pihyst.ModifiedPI)
-           and not conditioning_text(model)[0] else f"the desired trajectory advanced by {predictor} "
-           "extrapolation")
+    how = ("its command advanced by second-order extrapolation" if isinstance(ctrl, WithMapping)
+           else f"the desired trajectory advanced by {predictor} extrapolation")
     return f" The model's loop delay is {delay * 1e3:.3g} ms: {how} (causal, no preview)."
