@@ -202,8 +202,9 @@ def inverse_view(s: Snapshot) -> tuple[go.Figure, str]:
             except pihyst.PihystError as e:
                 failed.append(f"singularity-free controller: {e}")
             try:
-                runs.append(("exact", "exact inverse", ExactInverse(m, x_min=float(np.min(x)),
-                                                                    x_max=float(np.max(x)))))
+                late = " (the loop delay not compensated)" if m.delay > 0 else ""
+                runs.append(("exact", "exact inverse" + late,
+                             ExactInverse(m, x_min=float(np.min(x)), x_max=float(np.max(x)))))
             except pihyst.PihystError as e:
                 failed.append(f"exact inverse: {e}")
     if not runs:

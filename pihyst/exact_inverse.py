@@ -19,6 +19,12 @@ The saturation (eq. 8) is static; when it is increasing (every ``W_si > 0``) it 
 first, on the desired output, by eq. 13. A saturation that is not increasing has no inverse
 (several play outputs give the same output), and :class:`ExactInverse` refuses it with an
 :class:`~pihyst.errors.IllConditionedError`.
+
+It inverts the hysteresis (plays and saturation) only. A model's loop delay commutes with it
+and is not compensated here: the model driven by the result reaches the target ``delay`` late,
+as the other inverses do with ``advance=False`` (advance the target first,
+:func:`pihyst.delay.predict_ahead`, to compensate it). Creep operators make the play output
+depend on the input's past beyond the play states, and are refused.
 """
 
 from __future__ import annotations
@@ -196,7 +202,7 @@ def exact_inverse_reference(target, model: ModifiedPI, *, x_min=-math.inf, x_max
     Returns ``(x, achieved_output)`` from the initial state.
     """
     r, w = model.r, model.w
-    s = model.initial_state()
+    s = np.array(model.y0, dtype=float)
     dp, wsp = invert_saturation(model.d, model.ws)
     lo, hi = x_min - model.x_offset, x_max - model.x_offset
     u0, dirn = float(s[0]), 1.0
@@ -315,6 +321,12 @@ class ExactInverse:
                 indices=bad,
                 slopes=Ws[bad],
             )
+        if m.creep is not None:
+            raise ModelValidationError(
+                f"the exact inverse covers the play and saturation parts; this model also has "
+                f"{m.creep.size} creep operator(s): use model.inverse(), which solves them exactly "
+                "per sample, or a model without creep"
+            )
         _check_history(m.y0, m.r, "the initial play states `y0`")
         dp, wsp = invert_saturation(m.d, m.ws)
         object.__setattr__(self, "_sat_inverse", (np.ascontiguousarray(dp), np.ascontiguousarray(wsp)))
@@ -325,7 +337,7 @@ class ExactInverse:
         The last play input is ``y0_0``, the state of the operator with ``r_0 = 0`` (0 for the
         de-energised actuator, the input ``x_offset``).
         """
-        y0 = self.model.initial_state()
+        y0 = np.array(self.model.y0, dtype=float)  # the play states (no delay history)
         return np.concatenate([y0, [y0[0], 1.0]])
 
     def _state(self, state) -> np.ndarray:

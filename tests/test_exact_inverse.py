@@ -118,3 +118,24 @@ def test_invalid_input_raises():
         ExactInverse(ModifiedPI(r=[0, 1], w=[0.5, 0.5], y0=[0.0, 3.0]))
     with pytest.raises(ModelValidationError, match="`state`"):
         ExactInverse(chapter_model()).run([1.0], state=[0.0])
+
+
+def test_a_models_delay_is_left_to_the_caller_and_creep_is_refused():
+    """The exact inverse inverts the hysteresis: with a loop delay it gives the delay-free
+    model's inverse (the model driven by it is the target, delayed), never NaN; creep is refused."""
+    from pihyst.creep import Creep
+    from pihyst.delay import delayed
+
+    m = ModifiedPI(r=[0, 1, 2, 3, 4, 5], w=[-0.2, 0.1, 0.2, 0.2, 0.2, 0.2])
+    md = m.replace(delay=2e-3)  # whole samples: then it commutes with the hysteresis exactly
+    x = np.concatenate([np.linspace(0, 10, 101), np.linspace(10, 0, 101)[1:]] * 2)
+    target = m(x)
+    inv = ExactInverse(md, x_min=0.0, x_max=10.0)
+    xi = inv(target)
+    np.testing.assert_array_equal(xi, ExactInverse(m, x_min=0.0, x_max=10.0)(target))
+    np.testing.assert_array_equal(inv.initial_state(), ExactInverse(m).initial_state())
+    np.testing.assert_allclose(md(xi), delayed(target, md.delay, md.dt), atol=1e-9)
+    np.testing.assert_array_equal(exact_inverse_reference(target, md, x_min=0.0, x_max=10.0)[0],
+                                  exact_inverse_reference(target, m, x_min=0.0, x_max=10.0)[0])
+    with pytest.raises(ModelValidationError, match="creep operator"):
+        ExactInverse(m.replace(creep=Creep(tau=[5.0], w=[0.1])))
