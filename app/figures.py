@@ -4,12 +4,19 @@ Nothing here computes a model quantity; the arrays come from ``pihyst`` calls ma
 :mod:`app.views`. Figures are laid out by hand (axis domains instead of
 ``make_subplots``, no named template) because building them is on the slider-to-screen
 path; traces are decimated and sent as float32.
+
+Every text a figure carries (titles, axis titles, legend names, hover text, annotations) may hold
+outside strings (units, data names, experiment and controller names from a session), so the
+functions here pass it through :func:`app.markup.plot_text` where it enters the figure: callers
+give plain strings, never escaped ones.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import plotly.graph_objects as go
+
+from . import markup
 
 MAX_POINTS = 1200
 MODEL = "#1f5fa8"
@@ -42,7 +49,7 @@ def decimate(*arrays: np.ndarray, n: int = MAX_POINTS) -> list[np.ndarray]:
 
 def _layout(title: str, **axes) -> dict:
     out = dict(
-        title=dict(text=title, x=0.01, xanchor="left", font=dict(size=14)),
+        title=dict(text=markup.plot_text(title), x=0.01, xanchor="left", font=dict(size=14)),
         margin=dict(l=60, r=16, t=40, b=44),
         paper_bgcolor="white", plot_bgcolor="white",
         font=dict(family="Inter, Helvetica, Arial, sans-serif", size=12, color="#222"),
@@ -53,6 +60,8 @@ def _layout(title: str, **axes) -> dict:
         spec = {**_AXIS, **spec}
         if isinstance(spec.get("title"), str):  # plotly.js wants {"text": ...}
             spec["title"] = {"text": spec["title"]}
+        if isinstance(spec.get("title"), dict):
+            spec["title"] = {**spec["title"], "text": markup.plot_text(spec["title"]["text"])}
         out[name] = spec
     return out
 
@@ -60,7 +69,7 @@ def _layout(title: str, **axes) -> dict:
 def _line(x, y, name, color, *, width=2.0, dash=None, xaxis="x", yaxis="y", **kw) -> dict:
     x, y = decimate(x, y)
     return dict(type="scatter",
-        x=x, y=y, name=name, mode="lines", xaxis=xaxis, yaxis=yaxis,
+        x=x, y=y, name=markup.plot_text(name), mode="lines", xaxis=xaxis, yaxis=yaxis,
         line=dict(color=color, width=width, dash=dash), **kw,
     )
 
@@ -75,7 +84,7 @@ def _figure(traces: list[dict], layout: dict) -> go.Figure:
 def message(title: str, text: str) -> go.Figure:
     """An empty figure carrying a message (a view with nothing to draw yet)."""
     layout = _layout(title, xaxis=dict(visible=False), yaxis=dict(visible=False))
-    layout["annotations"] = [dict(text=text, x=0.5, y=0.5, xref="paper", yref="paper",
+    layout["annotations"] = [dict(text=markup.plot_text(text), x=0.5, y=0.5, xref="paper", yref="paper",
                                   showarrow=False, font=dict(size=13, color="#555"))]
     return _figure([], layout)
 
@@ -190,15 +199,17 @@ def rate_stack_segments(loops: list[tuple[float, np.ndarray, np.ndarray]], *,
 
 
 def table_markdown(rows: list[dict], columns: list[str], *, digits: int = 4) -> str:
-    """A markdown table of ``rows`` (numbers rounded to ``digits`` significant figures)."""
+    """A markdown table of ``rows`` (numbers rounded to ``digits`` significant figures); the
+    column names and text cells (from a session's results) are shown as text."""
     def fmt(v):
         if v is None:
             return ""
         if isinstance(v, float):
             return "nan" if v != v else f"{v:.{digits}g}"
-        return str(v)
+        return markup.text(v)
 
-    head = "| " + " | ".join(columns) + " |\n|" + "---|" * len(columns) + "\n"
+    head = ("| " + " | ".join(markup.text(c) for c in columns) + " |\n|" + "---|" * len(columns)
+            + "\n")
     return head + "".join("| " + " | ".join(fmt(r.get(c, "")) for c in columns) + " |\n" for r in rows)
 
 
@@ -305,7 +316,8 @@ def teaching_grid(figs, *, title: str, size_px: tuple[float, float] = GRID_SIZE_
             color = FAINT if is_diag else PALETTE[j % len(PALETTE)]
             traces.append(_line(c.x, c.y, c.label, color, width=1.6, dash="dash" if is_diag else None,
                                 xaxis=f"x{n}", yaxis=f"y{n}", legend=legend,
-                                hovertemplate=f"{c.label}<br>%{{x:.4g}}, %{{y:.4g}}<extra></extra>"))
+                                hovertemplate=f"{markup.plot_text(c.label)}<br>%{{x:.4g}}, "
+                                              "%{y:.4g}<extra></extra>"))
         if f.points:
             px = np.array([p.x for p in f.points], float)
             py = np.array([p.y for p in f.points], float)
@@ -316,7 +328,7 @@ def teaching_grid(figs, *, title: str, size_px: tuple[float, float] = GRID_SIZE_
             pix_y = (yr[1] - py) / (yr[1] - yr[0]) * area_h
             traces.append(dict(type="scatter", x=px.astype(np.float32), y=py.astype(np.float32),
                                mode="markers", name="marked points (hover for values)",
-                               hovertext=[p.label for p in f.points], hoverinfo="text",
+                               hovertext=[markup.plot_text(p.label) for p in f.points], hoverinfo="text",
                                xaxis=f"x{n}", yaxis=f"y{n}", legend=legend,
                                marker=dict(color=BAD, size=7)))
             keep, texts = _merge_coincident(pix_x, pix_y, texts)
@@ -324,10 +336,11 @@ def teaching_grid(figs, *, title: str, size_px: tuple[float, float] = GRID_SIZE_
                                                         (area_w, area_h)),
                                            texts, px[keep], py[keep], strict=True):
                 annotations.append(dict(x=float(x0), y=float(y0), xref=f"x{n}", yref=f"y{n}",
-                                        text=t, showarrow=True, arrowhead=0, arrowwidth=0.8,
+                                        text=markup.plot_text(t), showarrow=True, arrowhead=0, arrowwidth=0.8,
                                         arrowcolor=BAD, ax=float(ax), ay=float(ay),
                                         font=dict(color=BAD, size=_LABEL_FONT)))
-        annotations.append(dict(text=f"<b>{f.title}</b>", x=col_domain[col][0], xanchor="left",
+        annotations.append(dict(text=f"<b>{markup.plot_text(f.title)}</b>", x=col_domain[col][0],
+                                xanchor="left",
                                 y=y_dom[1] + 6 / plot_h, yanchor="bottom", xref="paper",
                                 yref="paper", showarrow=False, font=dict(size=11)))
     layout = _layout(title, **axes)

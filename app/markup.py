@@ -6,7 +6,8 @@ that contains ``<iframe srcdoc=...>``, ``<style>`` or ``[x](javascript:...)`` wo
 of the page. Every string that did not come from this package's own source goes through
 :func:`text` before it reaches a markdown element, and through :func:`plot_text` before it
 reaches a Plotly title, axis label, legend entry or hover text. Both are the only escaping the
-app has; the panels call them, never their own replacements.
+app has; the panels call them, never their own replacements. Notifications are plain text in
+viser's client (Mantine renders their title and body as text), so they take :func:`plain`.
 
 >>> text("<iframe srcdoc='x'>")
 '&#60;iframe srcdoc&#61;&#39;x&#39;&#62;'
@@ -40,6 +41,12 @@ def _clean(s: object, max_chars: int) -> str:
 def text(s: object, *, max_chars: int = MAX_CHARS) -> str:
     """``s`` escaped for a viser markdown element: shown exactly as written, one line."""
     return "".join(f"&#{ord(c)};" if c in _MARKUP else c for c in _clean(s, max_chars))
+
+
+def plain(s: object, *, max_chars: int = MAX_CHARS) -> str:
+    """``s`` for an element viser shows as plain text (a notification's title and body): one
+    line of printable characters, nothing escaped, since entities would show literally there."""
+    return _clean(s, max_chars)
 
 
 def plot_text(s: object, *, max_chars: int = MAX_CHARS) -> str:

@@ -3,6 +3,12 @@
 The state is the session document (without its data samples), the samples as arrays, and the
 counters that tell the worker and the autosave loop what changed. Callbacks change it under
 :attr:`TabState.lock` and then call :meth:`TabState.touch`, which wakes the worker.
+
+viser runs every tab's callbacks on one shared pool of threads, so a button whose work takes
+longer than a moment (a fit, the rate identification, an export, parsing an upload) is wired
+with :meth:`TabState.job`: the click hands the work to a thread of the tab's own and returns at
+once, and a click while that tab's job runs is ignored and said so in the status line. One tab's
+flood of clicks then neither queues work nor delays the other tabs.
 """
 
 from __future__ import annotations
@@ -73,6 +79,9 @@ class TabState:
         self.wake = threading.Event()
         self.closed = threading.Event()
         self.fitting = threading.Lock()
+        self._job_lock = threading.Lock()
+        #: The label of this tab's job running now (:meth:`job`), or None.
+        self.running_job: str | None = None
         self.status = StatusLine(client.gui)
         self.toasts = Toasts(client)
 
@@ -163,14 +172,46 @@ class TabState:
     # -- safety --------------------------------------------------------------------------------
     def toast(self, title: str, body: str, *, error: bool = False) -> None:
         """A notification in this tab that closes itself (:class:`app.status.Toasts`); the
-        message also stays in the status line as the last one (``"message"``) until the next."""
+        message also stays in the status line as the last one (``"message"``) until the next.
+
+        ``title`` and ``body`` are plain text, shown as written wherever they appear: pass
+        names, units and error messages as they are, never escaped (:mod:`app.status`)."""
         self.toasts.show(title, body, error=error)
-        mark = "Error: " if error else ""
-        self.status.set("message", f"{mark}**{title}** ({time.strftime('%H:%M:%S')}): {body}")
+        self.status.set("message", ("Error: " if error else "") + "**{title}** ({at}): {body}",
+                        title=title, at=time.strftime("%H:%M:%S"), body=body)
 
     def notify(self, title: str, body: str, *, error: bool = False) -> None:
         """The same as :meth:`toast` (kept for the panels' calls)."""
         self.toast(title, body, error=error)
+
+    def job(self, label: str, fn: Callable) -> Callable:
+        """A callback that runs ``fn(event)`` (wrapped by :meth:`safe`) on a thread of this tab,
+        off viser's callback pool that all tabs share; while one of this tab's jobs runs, a
+        click is ignored and the status line names the job that runs."""
+        run = self.safe(fn)
+
+        def click(event=None):
+            with self._job_lock:
+                running = self.running_job
+                if running is None:
+                    self.running_job = label
+            if running is not None:
+                self.status.set("job", "**{running}** is still running: the click on **{label}** "
+                                "was ignored; try again when it is done.", running=running,
+                                label=label)
+                return
+            self.status.set("job", "**{label}** running...", label=label)
+            threading.Thread(target=self._run_job, args=(run, event), daemon=True,
+                             name=f"job-{self.client.client_id}").start()
+        return click
+
+    def _run_job(self, run: Callable, event) -> None:
+        try:
+            run(event)
+        finally:
+            with self._job_lock:
+                self.running_job = None
+            self.status.clear("job")
 
     def safe(self, fn: Callable) -> Callable:
         """Wrap a callback: errors become a notification; the app keeps running."""

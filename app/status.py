@@ -5,6 +5,12 @@ last error) lives in :class:`StatusLine`, one markdown element at the top of the
 one line per key, updated in place. Events (saved, loaded, fit done, an error) are shown by
 :class:`Toasts` as notifications that close themselves; at most :data:`MAX_TOASTS` are on
 screen at once (the oldest is closed first), so they never pile up.
+
+Text from outside (names, units, column headers, file names, error messages) cannot become
+markup here: the status line takes a template written in this package's source and the outside
+values separately, and escapes every value with :func:`app.markup.text`; a notification's title
+and body are plain text (viser's client shows them as text), cleaned by :func:`app.markup.plain`.
+Callers never escape what they pass.
 """
 
 from __future__ import annotations
@@ -16,10 +22,22 @@ from collections.abc import Iterator
 
 import viser
 
+from . import markup
+
 MAX_TOASTS = 2
 INFO_SECONDS = 4.0
 ERROR_SECONDS = 10.0
 IDLE = "Ready."
+#: Longest outside value (an error message, say) shown in one status line or notification.
+MAX_VALUE_CHARS = 600
+
+
+def fill(template: str, values: dict) -> str:
+    """``template.format(**values)`` with every value that is not a number escaped for markdown
+    (:func:`app.markup.text`); numbers keep their format specs (``{rmse:.4g}``)."""
+    safe = {k: v if isinstance(v, (int, float)) and not isinstance(v, bool)
+            else markup.text(v, max_chars=MAX_VALUE_CHARS) for k, v in values.items()}
+    return template.format_map(safe)
 
 
 class StatusLine:
@@ -36,10 +54,16 @@ class StatusLine:
         self._shown = IDLE
         self.handle = gui.add_markdown(f"<small>{IDLE}</small>", order=order)
 
-    def set(self, key: str, text: str) -> None:
-        """Show ``text`` (markdown, one line) for ``key``, replacing that key's previous text."""
+    def set(self, key: str, template: str, /, **values) -> None:
+        """Show ``template`` for ``key``, replacing that key's previous line.
+
+        ``template`` is markdown written in this package (one line, ``{name}`` fields);
+        ``values`` fill its fields and are shown as text, whatever they contain
+        (:func:`fill`): pass every string from outside as a value, never inside the template.
+        """
+        line = " ".join(fill(template, values).split())
         with self._lock:
-            self._lines[key] = " ".join(str(text).split())
+            self._lines[key] = line
             self._render()
 
     def clear(self, key: str) -> None:
@@ -59,9 +83,10 @@ class StatusLine:
             return self._shown
 
     @contextlib.contextmanager
-    def busy(self, key: str, text: str) -> Iterator[None]:
-        """``with status.busy("fit", "Fitting..."):`` shows ``text`` while the block runs."""
-        self.set(key, text)
+    def busy(self, key: str, template: str, /, **values) -> Iterator[None]:
+        """``with status.busy("fit", "Fitting..."):`` shows the line (as :meth:`set`) while the
+        block runs."""
+        self.set(key, template, **values)
         try:
             yield
         finally:
@@ -84,7 +109,10 @@ class Toasts:
 
     def show(self, title: str, body: str, *, error: bool = False) -> None:
         """A notification that closes itself (errors after ``ERROR_SECONDS``, else
-        ``INFO_SECONDS``); the oldest on screen closes when a third would open."""
+        ``INFO_SECONDS``); the oldest on screen closes when a third would open. ``title`` and
+        ``body`` are plain text, shown as written (:func:`app.markup.plain`)."""
+        title = markup.plain(title)
+        body = markup.plain(body, max_chars=MAX_VALUE_CHARS)
         seconds = ERROR_SECONDS if error else INFO_SECONDS
         with self._lock:
             now = time.monotonic()

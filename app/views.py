@@ -5,6 +5,12 @@ its loading curve, its eq. 13 inverse, the simulated actuator, the experiments' 
 :mod:`app.figures` only draws the arrays. A view raises :class:`pihyst.PihystError` when its
 input does not allow it (for example an inverse that does not exist); the worker shows the
 message in place of the figure.
+
+A note is markdown written here; every string in it that comes from outside this package's
+source (units, data and experiment names, signal and controller names from a session, and
+pihyst's own explanations and messages, which quote them) is passed through
+:func:`app.markup.text`, here called ``esc``. Figures take plain strings (:mod:`app.figures`
+escapes them).
 """
 
 from __future__ import annotations
@@ -26,6 +32,7 @@ from pihyst.experiments import Sine, Triangle, build_trajectory
 from pihyst.table5 import WithMapping
 
 from . import figures, session_schema
+from .markup import text as esc
 
 
 @dataclass(frozen=True, eq=False)
@@ -95,20 +102,20 @@ def rate_independent(model, ex: dict) -> tuple[Any, str]:
     if hasattr(model, "at_rate"):
         v = float(np.max(model.input_rate(excitation(model, ex)[1])))
         return model.at_rate(v), (f"Rate-dependent model frozen at the excitation's peak rate "
-                                  f"{v:.4g} {model.input_unit}/s. ")
+                                  f"{v:.4g} {esc(model.input_unit)}/s. ")
     raise pihyst.PihystError(f"this view needs a modified PI model; this is {model.kind}")
 
 
 def conditioning_text(model) -> tuple[bool, str]:
-    """Whether eq. 13 is a true inverse for ``model`` and the explanation to show
+    """Whether eq. 13 is a true inverse for ``model`` and the explanation to show, as markdown
     (:func:`pihyst.singular.diagnose` for a modified PI model)."""
     if isinstance(model, pihyst.ModifiedPI):
         d = singular.diagnose(model)
-        return d.eq13_usable, d.explanation
+        return d.eq13_usable, esc(d.explanation, max_chars=2000)
     problems = model.conditioning_problems()
     if not problems:
         return True, "Every slope is positive: the eq. 13 inverse is exact."
-    return False, "Ill-conditioned: " + "; ".join(problems) + "."
+    return False, "Ill-conditioned: " + esc("; ".join(problems), max_chars=2000) + "."
 
 
 # -- views ------------------------------------------------------------------------------------
@@ -122,7 +129,7 @@ def loop_view(s: Snapshot) -> tuple[go.Figure, str]:
         z = run_model(s.model, x)
         note = (f"Model loop: a ramp from rest, then {s.excitation['cycles']} period(s) of a "
                 f"{s.excitation['frequency_hz']:g} Hz {s.excitation['waveform']} of "
-                f"{s.excitation['amplitude']:g} {s.units[0]} p-p.")
+                f"{s.excitation['amplitude']:g} {esc(s.units[0])} p-p.")
         return figures.loop(x, z, units=s.units), note
     dx, dz = s.arrays["x"], s.arrays["z"]
     lag = int(s.data.get("lag", 0))
@@ -148,14 +155,15 @@ def score_note(s: Snapshot, measured: np.ndarray, predicted: np.ndarray) -> str:
     dt = float(d["dt"])
     skip = min(int(d.get("skip", 0)), measured.size - 1)
     sc = scoring.score(measured, predicted, skip=skip)
-    u = s.data_units[1]
-    text = (f"**Model on screen against {d.get('name', 'the data')}** ({sc.n} samples after "
+    u = esc(s.data_units[1])
+    text = (f"**Model on screen against {esc(d.get('name', 'the data'))}** ({sc.n} samples after "
             f"skipping {skip * dt:.4g} s; lag {int(d.get('lag', 0))} samples): rmse "
             f"**{sc.rmse:.4g} {u}** (**{sc.rmse_pct:.3f} %** of the {sc.output_range:.4g} {u} "
             f"range), max error {sc.max_error:.4g} {u} ({sc.max_error_pct:.2f} %).")
     if s.units != s.data_units:
-        text += (f" **Units differ:** the model maps {s.units[0]} to {s.units[1]}, the data "
-                 f"{s.data_units[0]} to {s.data_units[1]}; press **Fit** for a model of this data.")
+        text += (f" **Units differ:** the model maps {esc(s.units[0])} to {esc(s.units[1])}, the "
+                 f"data {esc(s.data_units[0])} to {esc(s.data_units[1])}; press **Fit** for a "
+                 "model of this data.")
     elif not s.fit:
         text += " Press **Fit** to identify a model of this data."
     return text
@@ -212,17 +220,18 @@ def inverse_view(s: Snapshot) -> tuple[go.Figure, str]:
     period = round(1.0 / (s.excitation["frequency_hz"] * (t[1] - t[0])))
     skip = max(0, t.size - period)
     out, lines = [], []
+    uo = esc(s.units[1])
     for key, label, inv in runs:
         xi = np.asarray(inv(zd), dtype=float)
         yi = run_model(m, xi)
         sc = scoring.score(zd, yi, skip=skip)
         out.append({"key": key, "label": label, "x": xi, "output": yi})
-        lines.append(f"- **{label}**: error rmse {sc.rmse:.3g} {s.units[1]}, max "
-                     f"{sc.max_error:.3g} {s.units[1]} ({sc.max_error_pct:.2f} % of the range)")
+        lines.append(f"- **{label}**: error rmse {sc.rmse:.3g} {uo}, max "
+                     f"{sc.max_error:.3g} {uo} ({sc.max_error_pct:.2f} % of the range)")
     fig = figures.inverse(x, z, t, zd, out, units=s.units)
     scored = ("The desired trajectory is the model's own output on the excitation (reachable by "
               "construction). Errors of the model driven by each inverse, over the last period:\n\n")
-    body = "\n".join(lines) + "".join(f"\n- not drawn: {f}" for f in failed)
+    body = "\n".join(lines) + "".join(f"\n- not drawn: {esc(f)}" for f in failed)
     if ok:
         return fig, f"{text} The inverse is the reflection of the loop across y = x. {scored}{body}"
     return fig, ("**Conditioning warning: eq. 13 fails.** " + text + " The forced eq. 13 "
@@ -292,8 +301,10 @@ def mapping_view(s: Snapshot) -> tuple[go.Figure, str]:
              "The singularity-free construction on a well-conditioned model (the map is the identity)")
     fig = figures.teaching_grid([figs[k] for k in order],
                                 title=f"{title} (chapter Fig. 16, 17, 18, 20, 21, 22)")
-    note = " ".join(f"**Fig. {k[3:]}:** {figs[k].note}" for k in ("fig17", "fig20", "fig22"))
-    return fig, f"{frozen}{start}c = {s.mapping_c:g} (eq. 23). {note} {figs['fig16'].note}"
+    note = " ".join(f"**Fig. {k[3:]}:** {esc(figs[k].note, max_chars=2000)}"
+                    for k in ("fig17", "fig20", "fig22"))
+    return fig, (f"{frozen}{start}c = {s.mapping_c:g} (eq. 23). {note} "
+                 f"{esc(figs['fig16'].note, max_chars=2000)}")
 
 
 def rate_view(s: Snapshot) -> tuple[go.Figure, str]:
@@ -336,8 +347,8 @@ def tracking_view(s: Snapshot) -> tuple[go.Figure, str]:
             if r.get("signal", signal) == signal and r.get("protocol", protocol) == protocol]
     cols = [c for c in ("controller", "rmse_um", "rmse_um_std", "max_error_um",
                         "max_error_um_std", "repeats") if rows and c in rows[0]]
-    return fig, (f"**{tr['name']}**, {signal}, {protocol} (traces: first repeat; table: mean "
-                 "and std over the repeats):\n\n"
+    return fig, (f"**{esc(tr['name'])}**, {esc(signal)}, {esc(protocol)} (traces: first "
+                 "repeat; table: mean and std over the repeats):\n\n"
                  + figures.table_markdown(rows, cols))
 
 
@@ -378,8 +389,8 @@ def live_tracking_view(s: Snapshot) -> tuple[go.Figure, str]:
     if s.units != ("um", "um"):
         return (figures.message("Live tracking", "the simulated actuator needs a model in um"),
                 f"Live tracking drives the simulated actuator, whose model input is the D/A "
-                f"command times the nominal gain in um; this model maps {s.units[0]} to "
-                f"{s.units[1]}. Load or fit an actuator model (the default session) to track live.")
+                f"command times the nominal gain in um; this model maps {esc(s.units[0])} to "
+                f"{esc(s.units[1])}. Load or fit an actuator model (the default session) to track live.")
     params = actuator_params(s.actuator)
     act = Actuator(params)
     gain = act.nominal_gain_um_per_v

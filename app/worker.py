@@ -89,9 +89,10 @@ class TabWorker:
                 doc = st.current_doc()
                 path = st.store.autosave(doc["name"], f"tab{st.client.client_id}", doc)
                 st.saved_version = version
-                st.status.set("autosave", f"Autosaved at {time.strftime('%H:%M:%S')} "
-                              f"(autosave/{path.name}).")
+                st.status.set("autosave", "Autosaved at {at} (autosave/{file}).",
+                              at=time.strftime("%H:%M:%S"), file=path.name)
             except (pihyst.PihystError, SessionError, OSError) as e:
                 log.warning("autosave failed: %s", e)
-                st.status.set("autosave", f"**Autosave failed** at {time.strftime('%H:%M:%S')}: "
-                              f"{e}. Save the session under a name to keep your changes.")
+                st.status.set("autosave", "**Autosave failed** at {at}: {error}. Save the session "
+                              "under a name to keep your changes.", at=time.strftime("%H:%M:%S"),
+                              error=str(e))

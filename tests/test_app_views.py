@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from html import unescape
 from pathlib import Path
 
 import numpy as np
@@ -92,6 +93,7 @@ def test_ill_conditioned_example_warns_in_loading_and_inverse_views():
 def test_well_conditioned_text_does_not_contradict_itself():
     s = snapshot("default")
     _, note = views.mapping_view(s)
+    note = unescape(note)  # outside and library text is escaped for markdown (app.markup)
     assert "Eq. 13 is exact" in note
     err = float(note.split("reproduces the desired loop to ")[1].split()[0])
     assert err < 1e-9
@@ -123,7 +125,7 @@ def test_zero_slope_inverse_is_a_message_not_a_crash():
     m = pihyst.ModifiedPI(r=[0.0, 1.0, 2.0], w=[0.5, -0.5, 0.4])
     s = snapshot("chapter-6-1-ill-conditioned", model=m)
     fig, note = views.inverse_view(s)
-    assert "not drawn: forced eq. 13: a slope is exactly zero" in note
+    assert "not drawn: forced eq. 13: a slope is exactly zero" in unescape(note)
     assert "forced eq. 13 (not an inverse)" not in {t.name for t in fig.data}
 
 
@@ -188,7 +190,7 @@ def test_tracking_view_draws_the_newest_tracking_result():
     go.Figure(fig.to_plotly_json())
     assert [d.name for d in fig.data][:3] == ["desired", "no-model", "no-model"]
     assert np.allclose(np.asarray(fig.data[2].y, float), [0.1, 0.0, -0.2], atol=1e-6)
-    assert "| rate-independent | 0.1 |" in note
+    assert "| rate&#45;independent | 0.1 |" in note  # a session's text cell, escaped
     with pytest.raises(pihyst.PihystError, match="from-rest"):
         views.tracking_view(snapshot("default", tracking=dict(tr, protocol="from-rest")))
 
@@ -271,3 +273,174 @@ def test_time_column_and_units_of_an_uploaded_table():
     assert time_column(df) == ("time_s", pytest.approx(2e-4))
     assert unit_of("u_V") == "V" and unit_of("z (um)") == "um" and unit_of("displacement") is None
     assert time_column(pd.DataFrame({"1": np.sin(300 * t), "2": t})) is None
+
+
+# -- outside text is text, and expensive buttons run off the shared callback pool -------------
+
+PAYLOADS = ('<iframe srcdoc="<script>parent.pwned=1</script>">', "<style>*{color:red}</style>",
+            "<img src=x onerror=alert(1)>", "[x](javascript:alert(1))", "**bold**")
+
+
+def inert_markdown(md: str) -> bool:
+    """True when ``md`` holds no HTML tag, link, emphasis or code a markdown renderer would act on
+    (what :func:`app.markup.text` leaves of an outside string)."""
+    return not any(m in md for m in ("<i", "<s", "<b", "](", "**bold", "`"))
+
+
+def test_outside_strings_in_view_notes_are_text():
+    s = snapshot("ntu-p885-fit")
+    for p in PAYLOADS:
+        data = dict(s.data, name=p, input_unit=p, output_unit=p)
+        fig, note = views.loop_view(snapshot("ntu-p885-fit", data=data))
+        assert "<" not in note and "](" not in note and "**bold**" not in note
+        assert p in unescape(note)
+        title = fig.layout.title.text + fig.layout.xaxis.title.text + fig.layout.yaxis.title.text
+        assert "<" not in title and p.replace("<", "&lt;").replace(">", "&gt;") in title
+
+
+def test_session_names_in_tracking_notes_tables_and_legends_are_text():
+    p = PAYLOADS[0]
+    t = [0.0, 0.1, 0.2]
+    traces = {f"{p} | steady | {p}": {"t": t, "desired": [1.0, 2.0, 3.0], "measured": [1.1, 2.0, 2.8]}}
+    table = [{"signal": p, "controller": p, "protocol": "steady", "rmse_um": 0.1, p: "x"}]
+    tr = {"name": "<style>*{color:red}</style>", "table": table, "traces": traces,
+          "selected": None, "protocol": "steady"}
+    fig, note = views.tracking_view(snapshot("default", tracking=tr))
+    assert "<" not in note and "<style>" in unescape(note) and p in unescape(note)
+    assert all("<" not in d.name for d in fig.data) and "<" not in fig.layout.title.text
+    md = figures.table_markdown(table, ["signal", p])
+    assert "<" not in md and md.count("|") == 3 * 3  # a | in a cell cannot add a column
+    assert figures.table_markdown([{"c": "a|b"}], ["c"]).count("|") == 3 * 2
+
+
+def test_view_errors_shown_in_place_of_a_figure_are_text():
+    from app.panels.plots import PlotsPanel, View
+
+    def failing(_s):
+        raise pihyst.PihystError(PAYLOADS[0])
+
+    class Note:
+        content = ""
+
+    class Plot:
+        figure = None
+
+    class Client:
+        def atomic(self):
+            import contextlib
+            return contextlib.nullcontext()
+
+    panel = PlotsPanel.__new__(PlotsPanel)
+    panel.state = type("S", (), {"client": Client()})()
+    panel.width = 900
+    v = View("Loop", failing, ())
+    v.note, v.plot = Note(), Plot()
+    panel.draw(v, snapshot("default"))
+    assert "<" not in v.note.content and PAYLOADS[0] in unescape(v.note.content)
+
+
+class FakeHandle:
+    def __init__(self, content=""):
+        self.content = content
+
+    def remove(self):
+        pass
+
+
+class FakeClient:
+    """What TabState, StatusLine and Toasts use of a viser client."""
+
+    def __init__(self, client_id=0):
+        self.client_id = client_id
+        self.notifications = []
+        self.gui = self
+
+    def add_markdown(self, content, order=None):
+        return FakeHandle(content)
+
+    def add_notification(self, title, body, *, color, auto_close_seconds):
+        self.notifications.append((title, body))
+        return FakeHandle()
+
+
+def tab_state(client_id=0):
+    from app.state import TabState
+
+    doc = session.loads((REPO / "sessions" / "default.json").read_bytes())
+    return TabState(FakeClient(client_id), store=None, initial=doc)
+
+
+def test_status_line_and_notifications_show_outside_values_as_text():
+    st = tab_state()
+    for p in PAYLOADS:
+        st.status.set("autosave", "**Autosave failed** at {at}: {error}.", at="12:00", error=p)
+        line = st.status.get("autosave")
+        assert unescape(line).startswith("**Autosave failed** at 12:00: ") and "<" not in line
+        assert p in unescape(line) and inert_markdown(line.replace("**Autosave failed**", ""))
+        st.notify(f"Session opened from {p}", f"value refused: got {p!r}", error=True)
+        title, body = st.client.notifications[-1]
+        # viser's client shows notifications as plain text: no entities, shown as written
+        assert title == f"Session opened from {p}" and body == f"value refused: got {p!r}"
+        shown = st.status.get("message")
+        assert "<" not in shown and p in unescape(shown)
+    st.status.set("fit", "Fitting {n} samples ({pct:.0f} %)", n=10, pct=12.34)
+    assert st.status.get("fit") == "Fitting 10 samples (12 %)"
+    st.notify("lone surrogate", "unit \ud800 and a\nnew line")
+    assert st.client.notifications[-1][1] == "unit and a new line"
+
+
+def test_a_flood_of_clicks_runs_one_job_off_the_shared_pool():
+    """400 clicks on a slow button of one tab, dispatched by a pool like viser's (32 threads
+    shared by all tabs), run one job; another tab's callback on that pool is served at once."""
+    import threading
+    import time
+    from concurrent.futures import ThreadPoolExecutor
+
+    busy, other = tab_state(0), tab_state(1)
+    runs, release = [], threading.Event()
+
+    def slow(_):
+        runs.append(time.monotonic())
+        release.wait(10.0)
+
+    click = busy.job("Identify rate dependence", slow)
+    with ThreadPoolExecutor(max_workers=32) as pool:
+        t0 = time.monotonic()
+        for f in [pool.submit(click, None) for _ in range(400)]:
+            f.result(timeout=5.0)
+        clicks_s = time.monotonic() - t0
+        served = pool.submit(lambda: time.monotonic()).result(timeout=5.0) - t0
+        moved = pool.submit(other.setter(("mapping_c",), type("H", (), {"value": 2.5})()), None)
+        moved.result(timeout=5.0)
+        assert len(runs) == 1 and busy.running_job == "Identify rate dependence"
+        assert clicks_s < 2.0 and served < 2.5 and other.doc["mapping_c"] == 2.5
+        shown = unescape(busy.status.get("job"))
+        assert "Identify rate dependence is still running" in shown.replace("**", "")
+        assert "was ignored" in shown
+        release.set()
+    deadline = time.monotonic() + 5.0
+    while busy.running_job is not None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert busy.running_job is None and busy.status.get("job") is None
+    click(None)  # free again: the next click runs
+    deadline = time.monotonic() + 5.0
+    while len(runs) < 2 and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert len(runs) == 2
+
+
+def test_a_failing_job_is_reported_and_frees_the_tab():
+    import time
+
+    st = tab_state()
+
+    def bad(_):
+        raise pihyst.PihystError(PAYLOADS[2])
+
+    st.job("Fit", bad)(None)
+    deadline = time.monotonic() + 5.0
+    while st.running_job is not None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert st.running_job is None
+    assert st.client.notifications[-1] == ("Cannot do that", PAYLOADS[2])
+    assert "<" not in st.status.get("message")

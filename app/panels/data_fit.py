@@ -16,6 +16,7 @@ from pihyst.errors import ExperimentCancelled
 from pihyst.modelfile import model_to_dict
 
 from .. import inputs, upload_guard
+from ..markup import text as esc
 from ..state import TabState
 
 NO_TIME = "none (type dt)"
@@ -57,7 +58,7 @@ class DataFitPanel:
     def build(self) -> None:
         """Fill the folder."""
         gui = self.state.client.gui
-        safe = self.state.safe
+        safe, job = self.state.safe, self.state.job
         with self.f_data:
             self.d_quick = {}
             for label in DATASETS:
@@ -88,13 +89,13 @@ class DataFitPanel:
             self.d_clear = gui.add_button("Clear data")
             self.d_status = gui.add_markdown(self._data_status())
         for label, btn in self.d_quick.items():
-            btn.on_click(safe(lambda _, label=label: self._load_dataset(label)))
-        self.d_upload.on_upload(safe(self._on_upload_data))
+            btn.on_click(job(f"Load {label}", lambda _, label=label: self._load_dataset(label)))
+        self.d_upload.on_upload(job("Reading the uploaded table", self._on_upload_data))
         upload_guard.limit(self.d_upload, MAX_BYTES, lambda name, size: self.state.notify(
             "Upload refused", f"{name} is {size / 2**20:.1f} MB; uploads are limited to "
             f"{MAX_BYTES // 2**20} MB. Decimate or trim it. Nothing was changed.", error=True))
-        self.d_use.on_click(safe(self._on_use_columns))
-        self.d_fit.on_click(safe(self._on_fit))
+        self.d_use.on_click(job("Use these columns", self._on_use_columns))
+        self.d_fit.on_click(job("Fit", self._on_fit))
         self.d_cancel.on_click(safe(lambda _: self._cancel.set()))
         self.d_clear.on_click(safe(self._on_clear_data))
         self.d_skip.on_update(inputs.guard(self.state, self.d_skip, self._check_skip,
@@ -140,11 +141,11 @@ class DataFitPanel:
             return "No data loaded."
         n = len(self.state.arrays.get("x", ()))
         skip = int(d.get("skip", 0))
-        return (f"**{d.get('name', 'data')}**: {n} samples, dt = {d['dt']:g} s "
-                f"({n * float(d['dt']):.4g} s); input column {d.get('input_column', '?')} "
-                f"({d.get('input_unit', 'um')}), output column {d.get('output_column', '?')} "
-                f"({d.get('output_unit', 'um')}); skip {skip * float(d['dt']):.4g} s "
-                f"({skip} samples).")
+        return (f"**{esc(d.get('name', 'data'))}**: {n} samples, dt = {d['dt']:g} s "
+                f"({n * float(d['dt']):.4g} s); input column {esc(d.get('input_column', '?'))} "
+                f"({esc(d.get('input_unit', 'um'))}), output column "
+                f"{esc(d.get('output_column', '?'))} ({esc(d.get('output_unit', 'um'))}); skip "
+                f"{skip * float(d['dt']):.4g} s ({skip} samples).")
 
     def sync(self) -> None:
         """Show the current session's data."""
@@ -215,11 +216,12 @@ class DataFitPanel:
                 self.d_dt.value = found[1]
             self.d_in_unit.value = unit_of(signals[0]) or "V"
             self.d_out_unit.value = unit_of(signals[1]) or "um"
-        note = f"**{f.name}**: {df.shape[0]} rows; numeric columns {', '.join(usable)}."
+        note = (f"**{esc(f.name)}**: {df.shape[0]} rows; numeric columns "
+                f"{', '.join(esc(c) for c in usable)}.")
         if found:
-            note += f" Time column {found[0]}: dt = {found[1]:.6g} s."
+            note += f" Time column {esc(found[0])}: dt = {found[1]:.6g} s."
         if problems:
-            note += " Not usable: " + " ".join(problems)
+            note += " Not usable: " + " ".join(esc(p) for p in problems)
         self.d_status.content = (note + " Check the columns and units, then press *Use these "
                                  "columns*.")
         if problems:
@@ -286,7 +288,8 @@ class DataFitPanel:
             if self._cancel.is_set() or st.closed.is_set():
                 raise ExperimentCancelled("the fit was cancelled")
             self.d_progress.value = 100.0 * fraction
-            st.status.set("fit", f"Fitting {n} samples: {stage} ({100 * fraction:.0f} %)")
+            st.status.set("fit", "Fitting {n} samples: {stage} ({pct:.0f} %)", n=n, stage=stage,
+                          pct=100 * fraction)
 
         self.d_progress.value, self.d_progress.visible, self.d_cancel.visible = 0.0, True, True
         try:

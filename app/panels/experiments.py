@@ -18,6 +18,7 @@ from pihyst.experiments import Cancelled, Context, get_experiment, list_experime
 from pihyst.modelfile import model_to_dict
 
 from .. import figures, views
+from ..markup import text as esc
 from ..session import json_ready
 from ..state import TabState
 from .plots import PLOT_ASPECT
@@ -52,7 +53,7 @@ class ExperimentsPanel:
         self.r_identify = gui.add_button("Identify rate dependence on the actuator")
         self.r_use = gui.add_button("Use the identified rate-dependent model",
                                     disabled=not self.state.doc.get("rate_model"))
-        self.r_identify.on_click(self.state.safe(self._on_identify_rate))
+        self.r_identify.on_click(self.state.job("Identify rate dependence", self._on_identify_rate))
         self.r_use.on_click(self.state.safe(self._on_use_rate_model))
 
     def _on_identify_rate(self, _) -> None:
@@ -134,8 +135,9 @@ class ExperimentsPanel:
             self.x_table.content = ""
             return
         e = exps[int(sel.split(":")[0]) - 1]
-        self.x_table.content = f"**{e['name']}** ({e['finished_at']}):\n\n" + figures.table_markdown(
-            e["table"], [c for c in e["table"][0] if c != "experiment"] if e["table"] else [])
+        cols = [c for c in e["table"][0] if c != "experiment"] if e["table"] else []
+        self.x_table.content = (f"**{esc(e['name'])}** ({esc(e['finished_at'])}):\n\n"
+                                + figures.table_markdown(e["table"], cols))
         if e.get("figure"):
             self.x_plot.figure = go.Figure(e["figure"])
 
@@ -160,8 +162,8 @@ class ExperimentsPanel:
         self.x_cancel.disabled = False
         self.x_progress.value = 0.0
         self.x_progress.animated = True
-        self.x_status.content = f"Running **{spec.name}**..."
-        self.state.status.set("experiment", f"Experiment **{spec.name}** running: 0 %.")
+        self.x_status.content = f"Running **{esc(spec.name)}**..."
+        self.state.status.set("experiment", "Experiment **{name}** running: 0 %.", name=spec.name)
         threading.Thread(target=self._watch, args=(self.experiment,), daemon=True,
                          name=f"exp-{self.state.client.client_id}").start()
 
@@ -180,13 +182,13 @@ class ExperimentsPanel:
                 self.x_progress.value = round(100.0 * handle.progress, 1)
                 if len(part) != shown:
                     shown = len(part)
-                    self.x_status.content = (f"Running **{handle.spec.name}**: "
+                    self.x_status.content = (f"Running **{esc(handle.spec.name)}**: "
                                              f"{100 * handle.progress:.0f} % done, {shown} "
                                              "condition(s) finished.")
                     self.x_table.content = partial_markdown(part)
-                self.state.status.set("experiment", f"Experiment **{handle.spec.name}** running: "
-                                      f"{100 * handle.progress:.0f} %, {shown} condition(s) "
-                                      "finished.")
+                self.state.status.set("experiment", "Experiment **{name}** running: {pct:.0f} %, "
+                                      "{shown} condition(s) finished.", name=handle.spec.name,
+                                      pct=100 * handle.progress, shown=shown)
         if st.closed.is_set():
             handle.cancel()
             return
@@ -197,12 +199,13 @@ class ExperimentsPanel:
             self._keep_result(handle.result())
         elif handle.status == "cancelled":
             part = handle.partial()
-            self.x_status.content = (f"**{handle.spec.name} cancelled** after {len(part)} "
+            self.x_status.content = (f"**{esc(handle.spec.name)} cancelled** after {len(part)} "
                                      "condition(s); nothing was kept.")
-            st.status.set("experiment", f"Experiment **{handle.spec.name}** cancelled.")
+            st.status.set("experiment", "Experiment **{name}** cancelled.", name=handle.spec.name)
         else:
-            self.x_status.content = f"**{handle.spec.name} failed:** {handle.error}"
-            st.status.set("experiment", f"Experiment **{handle.spec.name}** failed.")
+            self.x_status.content = (f"**{esc(handle.spec.name)} failed:** "
+                                     f"{esc(handle.error, max_chars=1000)}")
+            st.status.set("experiment", "Experiment **{name}** failed.", name=handle.spec.name)
             st.notify("Experiment failed", str(handle.error), error=True)
 
     def _keep_result(self, result) -> None:
@@ -231,8 +234,8 @@ class ExperimentsPanel:
         self.x_results.value = self._result_names()[-1]
         self._show_result()
         self.x_progress.value = 100.0
-        self.x_status.content = (f"**{result.spec.name} done** in "
-                                 f"{result.info.get('wall_time_s', 0.0):.1f} s; kept in the session.")
-        st.status.set("experiment", f"Experiment **{result.spec.name}** done in "
-                      f"{result.info.get('wall_time_s', 0.0):.1f} s.")
+        wall = float(result.info.get("wall_time_s", 0.0))
+        self.x_status.content = f"**{esc(result.spec.name)} done** in {wall:.1f} s; kept in the session."
+        st.status.set("experiment", "Experiment **{name}** done in {wall:.1f} s.",
+                      name=result.spec.name, wall=wall)
         st.touch()

@@ -33,7 +33,7 @@ class ExportPanel:
                      ("C header", self._export_c), ("Parameters (CSV)", self._export_csv))
             for label, fn in items:
                 b = gui.add_button(label, icon=viser.Icon.DOWNLOAD)
-                b.on_click(self.state.safe(fn))
+                b.on_click(self.state.job(f"Export: {label}", fn))
 
     def _download(self, name: str, text: str) -> None:
         """Save the file in the asking tab at once (no second click on a link)."""

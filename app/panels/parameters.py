@@ -123,7 +123,8 @@ class ParametersPanel:
             self.restructure = gui.add_button("Rebuild: refit with this structure")
             gui.add_markdown("Refits to the loaded data, or to a simulated actuator record of "
                              "the excitation when no data is loaded, and rebuilds the sliders.")
-        self.restructure.on_click(self.state.safe(self._on_restructure))
+        self.restructure.on_click(self.state.job("Rebuild: refit with this structure",
+                                                 self._on_restructure))
 
     def chosen_structure(self) -> dict:
         """The operator counts, threshold spacing and mode set in the *Structure* folder
@@ -250,7 +251,7 @@ class ParametersPanel:
         for h, key, label, top in ((self.a_load, "load_kg", "Tip load (kg)", LOAD_MAX_KG),
                                    (self.a_noise, "noise_um", "Sensor noise (um rms)", NOISE_MAX_UM)):
             self._guard(h, ("actuator", key), growing(h, label, 0.0, top))
-        self.a_sim.on_click(self.state.safe(self._on_record))
+        self.a_sim.on_click(self.state.job("Record the excitation on the actuator", self._on_record))
 
     def _on_record(self, _) -> None:
         rec = self._record_excitation()

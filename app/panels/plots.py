@@ -25,6 +25,7 @@ import pihyst
 from pihyst.modelfile import model_to_dict
 
 from .. import figures, transport, views
+from ..markup import text as esc
 from ..state import TabState
 from .live import build_live_controls
 
@@ -182,10 +183,11 @@ class PlotsPanel:
         try:
             fig, note = v.compute(snap)
         except pihyst.PihystError as e:
-            fig, note = figures.message(v.name, "not available for this model"), f"**{e}**"
+            fig = figures.message(v.name, "not available for this model")
+            note = f"**{esc(e, max_chars=1000)}**"
         except Exception as e:
             log.error("view %s failed:\n%s", v.name, traceback.format_exc())
-            fig, note = figures.message(v.name, "failed"), f"**Internal error:** {e}"
+            fig, note = figures.message(v.name, "failed"), f"**Internal error:** {esc(e)}"
         payload = self._payload(fig, v.aspect)
         with self.state.client.atomic():
             v.plot.figure = payload
