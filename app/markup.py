@@ -33,7 +33,7 @@ def _clean(s: object, max_chars: int) -> str:
     out = []
     for c in str(s):
         cat = unicodedata.category(c)
-        out.append(" " if cat[0] in "CZ" and c != " " or cat == "Cs" else c)
+        out.append(" " if (cat[0] in "CZ" and c != " ") or cat == "Cs" else c)
     one = " ".join("".join(out).split())
     return one if len(one) <= max_chars else one[: max_chars - 1] + "…"
 
