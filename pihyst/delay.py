@@ -44,6 +44,12 @@ as false memory (docs/delay-and-creep.md).
   controllers (:mod:`pihyst.controllers`) take a ``predictor`` name from :data:`PREDICTORS`.
 
 ``delay = 0`` returns the input unchanged (the same array values, bit for bit).
+
+The delay is bounded (:func:`max_delay`): at most :data:`MAX_DELAY_S` seconds and at most
+:data:`MAX_DELAY_SAMPLES` sample periods, whichever is smaller. The real records' delays are
+10-20 ms; a delay line keeps one sample per period of delay, so without a bound a typo (1e6 s
+for 1e-6 s) asks for gigabytes per evaluation, and in a C header for a static state of that size.
+At 1 kHz the bound is 1 s (1000 samples); at 1 MHz it is 65.5 ms (65536 samples).
 """
 
 from __future__ import annotations
@@ -56,17 +62,39 @@ from .errors import ModelValidationError
 from .validate import number
 
 __all__ = [
-    "PREDICTORS", "PREDICTOR_HISTORY", "DelayLine", "check_delay", "delayed", "history_length",
-    "predict_ahead", "predictor_history", "split_delay",
+    "MAX_DELAY_S", "MAX_DELAY_SAMPLES", "PREDICTORS", "PREDICTOR_HISTORY", "DelayLine", "check_delay",
+    "delayed", "history_length", "max_delay", "predict_ahead", "predictor_history", "split_delay",
 ]
 
 #: Number of past samples :func:`predict_ahead` uses (and a run state keeps for it).
 PREDICTOR_HISTORY = 2
 
 
-def check_delay(delay) -> float:
-    """``delay`` as a float number of seconds >= 0."""
-    return number("delay", delay, nonneg=True, error=ModelValidationError)
+#: Longest loop delay in seconds (module notes).
+MAX_DELAY_S = 1.0
+#: Longest loop delay in sample periods (module notes).
+MAX_DELAY_SAMPLES = 65536
+
+
+def max_delay(dt: float) -> float:
+    """The longest delay (s) a model with sample period ``dt`` accepts (module notes)."""
+    return min(MAX_DELAY_S, MAX_DELAY_SAMPLES * float(dt))
+
+
+def check_delay(delay, dt: float | None = None, *, error=ModelValidationError) -> float:
+    """``delay`` as a float number of seconds >= 0, at most :func:`max_delay` of ``dt``.
+
+    Without ``dt`` only :data:`MAX_DELAY_S` is checked.
+    """
+    d = number("delay", delay, nonneg=True, error=error)
+    hi = MAX_DELAY_S if dt is None else max_delay(dt)
+    if d > hi:
+        per = "" if dt is None else f" and {MAX_DELAY_SAMPLES} samples of dt = {float(dt):g} s"
+        raise error(
+            f"`delay` must be at most {hi:g} s (the bound is {MAX_DELAY_S:g} s{per}); got {delay!r}. "
+            "Give the loop delay in seconds (for example 0.015 for 15 ms)"
+        )
+    return d
 
 
 def split_delay(delay: float, dt: float) -> tuple[int, float]:
@@ -75,7 +103,7 @@ def split_delay(delay: float, dt: float) -> tuple[int, float]:
     A delay within 1e-9 samples of a whole number is taken as whole, so an integer lag given in
     seconds (``lag * dt``) is applied as an exact shift.
     """
-    q = check_delay(delay) / dt
+    q = check_delay(delay, dt) / dt
     L = round(q)
     if abs(q - L) > 1e-9:
         L = math.floor(q)
@@ -126,8 +154,8 @@ class DelayLine:
     __slots__ = ("_dt", "_h", "_hist", "delay")
 
     def __init__(self, delay: float, dt: float, history: np.ndarray | None = None):
-        self.delay = check_delay(delay)
         self._dt = float(dt)
+        self.delay = check_delay(delay, self._dt)
         self._h = history_length(self.delay, self._dt)
         self._hist = None if history is None else np.asarray(history, dtype=float).reshape(-1)[-self._h :]
 
@@ -191,7 +219,7 @@ def predict_ahead(z: np.ndarray, delay: float, dt: float, previous=None, order: 
         raise ModelValidationError(f"the predictor's `order` must be 1 or 2; got {order!r}")
     if delay == 0.0 or z.size == 0:
         return z
-    q = check_delay(delay) / dt
+    q = check_delay(delay, dt) / dt
     ext = np.concatenate([_predictor_pair(previous, z[0]), z])
     p1 = ext[1:-1]  # z(k-1)
     d1 = z - p1

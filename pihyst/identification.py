@@ -27,11 +27,11 @@ from .delay import history_length
 from .errors import DataError, PihystError
 from .fit_result import FitResult
 from .identification_auto import SKIP_RULE, auto_skip, creep_plan, excitation_period, pick_tau
-from .identification_delay import scan_delay
+from .identification_delay import check_fit_delay, delay_bound, scan_delay
 from .model import ModifiedPI
 from .operators import deadzone_thresholds_uniform, thresholds_importance, thresholds_uniform
 from .progress import Progress
-from .validate import is_number
+from .validate import is_number, sample_period, unit_label
 
 __all__ = ["FitResult", "fit"]
 
@@ -110,21 +110,25 @@ def _creep_spec(creep):
     return taus
 
 
-def _max_delay_samples(max_lag, max_delay, dt: float, period: float | None) -> int:
+def _max_delay_samples(max_lag, max_delay, dt: float, period: float | None, n: int) -> int:
+    """The top of the delay scan in samples; a given bound beyond :func:`delay_bound` is refused,
+    the default is cut to it."""
     if max_delay is not None:
         if not (is_number(max_delay) and max_delay >= 0):
             raise PihystError(f"`max_delay` must be a number of seconds >= 0; got {max_delay!r}")
         if max_lag is not None:
             raise PihystError("give `max_delay` (seconds) or `max_lag` (samples), not both")
+        check_fit_delay(float(max_delay), dt, n, name="max_delay")
         return math.ceil(max_delay / dt - 1e-9)
     if max_lag is not None:
         if isinstance(max_lag, bool) or not is_number(max_lag) or int(max_lag) != max_lag or max_lag < 0:
             raise PihystError(f"`max_lag` must be a whole number of samples >= 0; got {max_lag!r}")
+        check_fit_delay(int(max_lag) * dt, dt, n, name="max_lag * dt")
         return int(max_lag)
     hi = max(DEFAULT_MAX_LAG, math.ceil(DEFAULT_MAX_DELAY_S / dt))
     if period is not None:
         hi = min(hi, max(1, math.floor(0.25 * period / dt)))
-    return hi
+    return max(0, min(hi, math.floor(delay_bound(dt, n) / dt + 1e-9)))
 
 
 #: Operator counts beyond which identification is refused (the chapter uses 10 and 4).
@@ -287,11 +291,14 @@ def fit(
                 f"`{name}` = {v} is more than {cap} operators: the least squares become "
                 f"ill-posed and slow long before that; use at most {cap}"
             )
-    if not (is_number(dt) and dt > 0):
-        raise PihystError(f"`dt` must be positive; got {dt}")
+    dt = sample_period(dt, error=PihystError)
+    for name, unit in (("input_unit", input_unit), ("output_unit", output_unit)):
+        unit_label(name, unit, error=PihystError)
     if not 0 < train_fraction <= 1:
         raise PihystError(f"`train_fraction` must be in (0, 1]; got {train_fraction}")
     delay_spec = _delay_spec(delay, lag, dt)
+    if delay_spec != AUTO:
+        check_fit_delay(delay_spec, dt, x.size, name="delay" if lag is None else "lag * dt")
     creep_spec = _creep_spec(creep)
     skip, skip_rule = _skip_spec(skip, x)
     # Against the record, once: a candidate delay shortens the aligned record by a few samples,
@@ -350,7 +357,7 @@ def fit(
     # The delay.
     est = None
     if delay_spec == AUTO:
-        hi = _max_delay_samples(max_lag, max_delay, dt, period)
+        hi = _max_delay_samples(max_lag, max_delay, dt, period, x.size)
         with prog.stage("delay scan", 0.7) as sub:
             est = _scan(pb, states[0], candidates[-1:] if creep_spec == AUTO else candidates, hi, sub)
         q = est.samples
@@ -358,7 +365,7 @@ def fit(
     else:
         D = delay_spec
         if max_lag is not None or max_delay is not None:
-            _max_delay_samples(max_lag, max_delay, dt, None)  # validated, not used
+            _max_delay_samples(max_lag, max_delay, dt, None, x.size)  # validated, not used
 
     train, holdout = pb.windows(D)
     L = pb.lag_of(D)

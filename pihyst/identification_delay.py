@@ -29,7 +29,32 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-__all__ = ["DelayEstimate", "scan_delay", "uncertainty"]
+from .delay import MAX_DELAY_S, MAX_DELAY_SAMPLES, max_delay
+from .errors import PihystError
+
+__all__ = ["RECORD_FRACTION", "DelayEstimate", "check_fit_delay", "delay_bound", "scan_delay", "uncertainty"]
+
+#: A fitted delay is at most this fraction of the shortest record's duration: beyond it, the
+#: aligned record loses most of its samples and a delay of a whole period cannot be told from 0.
+RECORD_FRACTION = 0.25
+
+
+def delay_bound(dt: float, n_samples: int) -> float:
+    """The longest delay (s) a fit accepts: :func:`pihyst.delay.max_delay`, and at most
+    :data:`RECORD_FRACTION` of a record of ``n_samples`` samples."""
+    return min(max_delay(dt), RECORD_FRACTION * n_samples * dt)
+
+
+def check_fit_delay(delay: float, dt: float, n_samples: int, *, name: str = "delay") -> float:
+    """``delay`` (s) if it is within :func:`delay_bound`, else :class:`PihystError` naming the bound."""
+    hi = delay_bound(dt, n_samples)
+    if delay > hi:
+        raise PihystError(
+            f"`{name}` must be at most {hi:.6g} s: the smaller of {MAX_DELAY_S:g} s, {MAX_DELAY_SAMPLES} "
+            f"samples of dt = {dt:g} s and a quarter of the {n_samples}-sample record "
+            f"({RECORD_FRACTION * n_samples * dt:.6g} s); got {delay!r} s ({delay / dt:.6g} samples)"
+        )
+    return delay
 
 
 @dataclass(frozen=True)

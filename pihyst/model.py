@@ -22,6 +22,8 @@ from .delay import check_delay
 from .errors import IllConditionedError, ModelValidationError
 from .model_delay import _as_checked, _check_tail, _out_array, _run_delay_creep, _setup_delay_creep
 from .operators import check_thresholds, cumulative_slopes, loading_curve
+from .validate import number as as_number
+from .validate import sample_period, unit_label
 from .validate import vector as as_vector
 
 __all__ = [
@@ -95,6 +97,24 @@ def _nonpositive(W: np.ndarray) -> np.ndarray:
     return np.flatnonzero(~(W > 0))
 
 
+def creep_only_problems(W_play: np.ndarray, W_inverse: np.ndarray) -> list[str]:
+    """Slopes that are positive only through the creep's per-sample gain ``g``.
+
+    ``g = sum_j w_cj (1 - a_j)`` is about ``dt / tau`` of the creep weights: an inverse whose
+    slope rests on it alone divides by that small number, so play weights that are all zero
+    (or a play part that does not rise) with creep would command thousands of times the
+    input range for an ordinary target. Those slopes are reported like non-positive ones.
+    """
+    out = []
+    for i in np.flatnonzero(~(W_play > 0) & (W_inverse > 0)):
+        out.append(
+            f"play slope W_h{i} = {W_play[i]:.6g} is not positive without the creep's per-sample gain "
+            f"(it is {W_inverse[i]:.6g} with it): the inverse would rest on the creep alone and "
+            "command inputs far outside the range"
+        )
+    return out
+
+
 @dataclass(frozen=True, eq=False)
 class _TwoStage:
     """Shared machinery of the forward and inverse models (fields, validation, running).
@@ -144,20 +164,14 @@ class _TwoStage:
                 f"saturation `d` and `ws` must have the same length; got {d.size} and {ws.size}"
             )
         self._check_thresholds(r, d)
-        for name in ("dt", "x_offset", "z_offset"):
-            v = getattr(self, name)
-            if not isinstance(v, (int, float, np.floating, np.integer)) or not np.isfinite(v):
-                raise ModelValidationError(f"`{name}` must be a finite number; got {v!r}")
-        if not self.dt > 0:
-            raise ModelValidationError(f"`dt` must be positive; got {self.dt}")
+        for name in ("x_offset", "z_offset"):
+            object.__setattr__(self, name, as_number(name, getattr(self, name)))
+        object.__setattr__(self, "dt", sample_period(self.dt))
         for name in ("input_unit", "output_unit"):
-            if not isinstance(getattr(self, name), str):
-                raise ModelValidationError(f"`{name}` must be a string; got {getattr(self, name)!r}")
+            unit_label(name, getattr(self, name))
         for name, v in (("r", r), ("w", w), ("y0", y0), ("d", d), ("ws", ws)):
             object.__setattr__(self, name, _frozen_array(v))
-        for name in ("dt", "x_offset", "z_offset"):
-            object.__setattr__(self, name, float(getattr(self, name)))
-        object.__setattr__(self, "delay", check_delay(self.delay))
+        object.__setattr__(self, "delay", check_delay(self.delay, self.dt))
         object.__setattr__(self, "creep", check_creep(self.creep))
         _setup_delay_creep(self)
 
@@ -367,6 +381,7 @@ class ModifiedPI(_TwoStage):
                 f"play slope W_h{i}{extra} = {W[i]:.6g} is {sign} on input interval [{self.r[i]:g}, "
                 f"{hi}): the output does not rise with the input there"
             )
+        out += creep_only_problems(self.slopes, W)
         Ws = self.saturation_slopes
         for i in _nonpositive(Ws):
             out.append(
@@ -387,13 +402,14 @@ class ModifiedPI(_TwoStage):
         """
         problems = self.conditioning_problems()
         if problems and not force:
-            W = np.concatenate([self._inverse_slopes(), self.saturation_slopes])
+            Wp = np.minimum(self._inverse_slopes(), self.slopes)
+            W = np.concatenate([Wp, self.saturation_slopes])
             bad = _nonpositive(W)
             raise IllConditionedError(
                 "the model is ill-conditioned, so its analytic inverse (eq. 13) is not an "
                 "inverse: " + "; ".join(problems) + ". Pass force=True (CLI: --force) for the eq. "
                 "13 parameters anyway, or use the singularity-free mapping.",
-                part="play" if np.any(self._inverse_slopes() <= 0) else "saturation",
+                part="play" if np.any(~(Wp > 0)) else "saturation",
                 indices=bad,
                 slopes=W[bad],
             )

@@ -20,11 +20,11 @@ from . import kernels, rate_kernels
 from .delay import delayed, history_length
 from .errors import DataError, IllConditionedError, PihystError
 from .fit_solver import single_thread_blas
-from .identification_delay import scan_delay
+from .identification_delay import check_fit_delay, delay_bound, scan_delay
 from .model import ModifiedPI, invert_saturation
 from .progress import Progress
 from .rate_model import RateDependentPI, check_v_max, record_rate
-from .validate import is_number
+from .validate import is_number, sample_period
 
 __all__ = ["RATE_FIT_METHODS", "RateFitResult", "fit_rate"]
 
@@ -255,11 +255,9 @@ def fit_rate(
     ws = pick(ws, "ws", np.ones(1))
     if r is None:
         raise PihystError("pass the play thresholds `r` (or a `base` model to take them from)")
-    dt = float(pick(dt, "dt", 1e-3))
+    dt = sample_period(pick(dt, "dt", 1e-3), error=PihystError)
     x_off = float(pick(x_offset, "x_offset", 0.0))
     z_off = float(pick(z_offset, "z_offset", 0.0))
-    if not (np.isfinite(dt) and dt > 0):
-        raise PihystError(f"`dt` must be a positive number of seconds; got {dt}")
     for name, v in (("lag", lag), ("skip", skip)):
         if isinstance(v, bool) or int(v) != v or v < 0:
             raise PihystError(f"`{name}` must be a non-negative number of samples; got {v!r}")
@@ -286,6 +284,11 @@ def fit_rate(
     n = r.size
     prog = Progress(progress)
     est = None
+    shortest = min(x.size for x, _, _ in parsed)
+    if max_delay is not None:
+        if not (is_number(max_delay) and max_delay >= 0):
+            raise PihystError(f"`max_delay` must be a number of seconds >= 0; got {max_delay!r}")
+        check_fit_delay(float(max_delay), dt, shortest, name="max_delay")
     if delay is None:
         D = float(getattr(base, "delay", 0.0)) if (base is not None and lag == 0) else lag * dt
     elif isinstance(delay, str) and delay.strip().lower() == "auto":
@@ -296,6 +299,7 @@ def fit_rate(
         D = float(delay)
     else:
         raise PihystError(f'`delay` must be "auto", None or seconds >= 0 (and not with `lag`); got {delay!r}')
+    check_fit_delay(D, dt, shortest, name="lag * dt" if delay is None and lag else "delay")
     L = history_length(D, dt)
     rate_list, slopes, gains, aligned, regressions = [], [], [], [], []
     for k, (x, z, v) in enumerate(parsed):
@@ -381,7 +385,11 @@ def _aligned(x, z, D: float, dt: float):
 
 def _scan_rate_delay(parsed, r, d_inv, ws_inv, x_off, z_off, dt, skip, max_delay, sub):
     """The delay minimising the summed residual of the per-record slope fits (fixed windows)."""
-    hi = math.ceil(max_delay / dt - 1e-9) if max_delay is not None else max(50, math.ceil(0.05 / dt))
+    shortest = min(x.size for x, _, _ in parsed)
+    if max_delay is not None:
+        hi = math.ceil(max_delay / dt - 1e-9)
+    else:
+        hi = min(max(50, math.ceil(0.05 / dt)), math.floor(delay_bound(dt, shortest) / dt + 1e-9))
     if not hi < min(x.size for x, _, _ in parsed) - skip - 2 * r.size:
         raise DataError(f"the delay search up to {hi} samples leaves too few samples; lower max_delay")
     targets = []

@@ -42,6 +42,7 @@ from .model import (
     _frozen_array,
     _nonpositive,
     _TwoStage,
+    creep_only_problems,
     invert_play,
     invert_saturation,
 )
@@ -234,6 +235,8 @@ class RateDependentPI(_TwoStage):
             W = self.slopes_at(v) + g if self.creep is not None else self.slopes_at(v)
             for i in _nonpositive(W):
                 out.append(f"play slope W_h{i}(v = {v:g}) = {W[i]:.6g} is not positive")
+            if self.creep is not None:
+                out += [f"at v = {v:g}: {p}" for p in creep_only_problems(self.slopes_at(v), W)]
         if not np.isfinite(self.v_max):
             for i in np.flatnonzero(self.c < 0):
                 out.append(
@@ -324,7 +327,8 @@ class InverseRateDependentPI:
         problems = self.model.conditioning_problems()
         if problems and not self.forced:
             m = self.model
-            W = np.min([m.slopes_at(v) for v in m._rate_ends()], axis=0) + m.creep_gain
+            W_play = np.min([m.slopes_at(v) for v in m._rate_ends()], axis=0)
+            W = np.minimum(W_play + m.creep_gain, W_play)
             if not np.isfinite(m.v_max):
                 W = np.where(m.c < 0, -np.inf, W)
             part = "play" if np.any(W <= 0) else "saturation"

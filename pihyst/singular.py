@@ -395,7 +395,7 @@ class SingularityFreePI:
                 "the singularity-free mapping has no creep operators: pass the model without "
                 "`creep` (model.replace(creep=None)) or use the exact inverse"
             )
-        object.__setattr__(self, "delay", m.delay if self.delay is None else check_delay(self.delay))
+        object.__setattr__(self, "delay", m.delay if self.delay is None else check_delay(self.delay, m.dt))
         cond = diagnose(m)
         if not cond.mapping_applicable:
             raise IllConditionedError(

@@ -7,6 +7,7 @@ raises the error class the caller names (a :class:`pihyst.errors.PihystError` su
 from __future__ import annotations
 
 import math
+import unicodedata
 from typing import Any
 
 import numpy as np
@@ -14,6 +15,18 @@ import numpy as np
 from .errors import ModelValidationError, PihystError
 
 _REAL = (int, float, np.integer, np.floating)
+
+#: Sample periods a model accepts, seconds: from 1 ns (1 GHz) to 1000 s. Every constant derived
+#: from ``dt`` (rates ``1/dt``, the predictor's ``q = delay/dt`` and ``q (q+1)/2``, creep poles
+#: ``exp(-dt/tau)``) is then a finite double, so an exported C header always compiles.
+MIN_DT = 1e-9
+MAX_DT = 1e3
+
+#: Longest unit label, characters.
+MAX_UNIT_CHARS = 32
+
+#: Characters a unit label may hold besides letters (any script, e.g. ``µ``) and digits.
+UNIT_SYMBOLS = " %/._^-()°·²³+*"
 
 
 def is_number(v: Any) -> bool:
@@ -97,3 +110,34 @@ def signal(
         bad = int(np.flatnonzero(~np.isfinite(a))[0])
         raise error(f"{name} must be finite; sample {bad} is {a[bad]}")
     return a
+
+
+def sample_period(v: Any, *, name: str = "dt", error: type[PihystError] = ModelValidationError) -> float:
+    """``v`` as a sample period in seconds, within [:data:`MIN_DT`, :data:`MAX_DT`]."""
+    f = number(name, v, positive=True, error=error)
+    if not MIN_DT <= f <= MAX_DT:
+        raise error(
+            f"`{name}` must be a sample period between {MIN_DT:g} s and {MAX_DT:g} s; got {v!r}"
+        )
+    return f
+
+
+def unit_label(name: str, v: Any, *, error: type[PihystError] = ModelValidationError) -> str:
+    """``v`` as a unit label: at most :data:`MAX_UNIT_CHARS` letters, digits and :data:`UNIT_SYMBOLS`.
+
+    A unit is written into page text, C comments and CSV files; holding it to this set keeps it
+    text everywhere (no markup, comment ends, line breaks, formulas or lone surrogates), while
+    ``µm``, ``°C``, ``m/s²``, ``V (amp)`` and ``%`` stay possible.
+    """
+    if not isinstance(v, str):
+        raise error(f"`{name}` must be a string; got {type(v).__name__}")
+    if len(v) > MAX_UNIT_CHARS:
+        raise error(f"`{name}` must be at most {MAX_UNIT_CHARS} characters; got {len(v)} ({v[:40]!r}...)")
+    for i, c in enumerate(v):
+        cat = unicodedata.category(c)
+        if not (cat[0] in "LN" or c in UNIT_SYMBOLS):
+            raise error(
+                f"`{name}` must hold only letters, digits, spaces and {UNIT_SYMBOLS.strip()!s}; "
+                f"got {c!a} at position {i} of {v!a}"
+            )
+    return v

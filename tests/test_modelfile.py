@@ -176,7 +176,7 @@ def test_delay_and_creep_round_trip_on_every_kind_that_carries_them():
         ({"creep": {"tau": [1.0, 2.0], "w": [0.1]}}, r'"creep.w" must have one value per time constant'),
         ({"creep": {"tau": [1.0], "w": [0.1], "c0": [0.0, 1.0]}}, r'"creep.c0" must have one value'),
         ({"creep": {"tau": [1.0], "w": [float("nan")]}}, r'"creep.w"\[0\] must be finite'),
-        ({"creep": {"tau": [1.0], "w": [0.1], "gain": 2}}, r'unknown key\(s\) gain'),
+        ({"creep": {"tau": [1.0], "w": [0.1], "gain": 2}}, r'unknown key\(s\) "gain"'),
         ({"creep": [1.0]}, r'needs a "creep" object'),
     ],
 )

@@ -12,7 +12,8 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-from ..delay import history_length, split_delay
+from ..delay import check_delay, history_length, split_delay
+from ..errors import PihystError
 from .c_common import c_array, c_double
 
 
@@ -33,6 +34,12 @@ def _creep_data(p: str, tag: str, creep, dt: float) -> str:
         + c_array(f"{p}_{tag}_creep_w", creep.w)
         + c_array(f"{p}_{tag}_creep_c0", creep.c0)
     )
+
+
+def _checked_delay(delay: float, dt: float) -> float:
+    """``delay`` within :func:`pihyst.delay.max_delay` of ``dt``: the header's delay line is a static
+    array of one double per sample of delay, so an unbounded delay would declare gigabytes."""
+    return check_delay(delay, dt, error=PihystError)
 
 
 def creep_data_c(p: str, creep, dt: float) -> str:
@@ -87,7 +94,7 @@ def predictor_c(
     """
     if not delay > 0:
         return "", "", "", ""
-    q = delay / dt
+    q = _checked_delay(delay, dt) / dt
     data = (
         "/* causal predictor of the delay (second-order extrapolation, q = delay/dt, c = q(q+1)/2):\n"
         f" * {out}(k) = {u}(k) + q d1(k) + c (d1(k) - d1(k-1)), d1(k) = {u}(k) - {u}(k-1) */\n"
@@ -119,7 +126,7 @@ def delay_line_c(
     ``started`` names the flag set by the first sample (the rate-dependent header already has a
     ``fwd_started``, the rate's own).
     """
-    h = history_length(delay, dt)
+    h = history_length(_checked_delay(delay, dt), dt)
     if h == 0:
         return "", "", "", ""
     L, f = split_delay(delay, dt)

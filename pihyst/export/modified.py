@@ -8,6 +8,7 @@ from ..errors import PihystError
 from ..model import InverseModifiedPI, ModifiedPI
 from .c_common import c_array, c_double, c_kernels, header_close, header_open
 from .c_delay import delay_creep_c
+from .text import c_comment
 
 
 def export_c_modified(model, prefix: str) -> str:
@@ -35,7 +36,8 @@ def export_c_modified(model, prefix: str) -> str:
     n, m = inv.n_play, inv.n_deadzone
     out.write(f"#define {p.upper()}_N_PLAY {n}\n#define {p.upper()}_N_DEADZONE {m}\n\n")
     out.write(
-        f"/* inverse parameters (eq. 13): input z in {inv.input_unit}, output x in {inv.output_unit} */\n"
+        f"/* inverse parameters (eq. 13): input z in {c_comment(inv.input_unit)}, output x in "
+        f"{c_comment(inv.output_unit)} */\n"
     )
     out.write(c_array(f"{p}_inv_r", inv.r))
     out.write(c_array(f"{p}_inv_w", inv.w))

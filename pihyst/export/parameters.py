@@ -1,8 +1,16 @@
-"""The parameter table of a model (one row per operator), as CSV for controllers and notebooks."""
+"""The parameter table of a model (one row per operator), as CSV for controllers and notebooks.
+
+Text that comes from the model (its kind and unit labels) enters the file only through
+:func:`pihyst.export.text.csv_text`: one line, never read as a formula. The comment lines above
+the table hold the kind, ``dt``, units, offsets, the loop delay and (for a model with creep) the
+creep operators; the table's columns are those it always had.
+"""
 
 from __future__ import annotations
 
 import numpy as np
+
+from .text import csv_text
 
 
 def parameters_table(model):
@@ -25,15 +33,35 @@ def parameters_table(model):
     return table
 
 
+def _comment_text(s: object) -> str:
+    # A comment line is one cell to a spreadsheet only while it holds no separator or quote.
+    return csv_text(s).replace(",", ";").replace('"', "'")
+
+
 def parameters_csv(model) -> str:
-    """:func:`parameters_table` as CSV text, with the kind, dt, units and offsets as comments."""
+    """:func:`parameters_table` as CSV text, with the kind, dt, units, offsets, delay and creep as comments.
+
+    The first line is ``# pihyst <kind>; dt=...; units input=... output=...; x_offset=...;
+    z_offset=...; delay=...`` (then, for a singularity-free controller, its ``c`` and loop); a
+    model with creep adds ``# creep tau=[...]; w=[...]; c0=[...]`` (seconds, output units per input
+    unit, input units).
+    """
     kind = model.kind
     extra = ""
     if np.ndim(getattr(model, "c", None)) == 0 and hasattr(model, "x_max"):
         extra = f"; c={model.c!r}; loop x_min={model.x_min!r} x_max={model.x_max!r}"
+    delay = float(getattr(model, "delay", 0.0))
     model = getattr(model, "model", model)
     head = (
-        f"# pihyst {kind}; dt={model.dt!r}; units input={model.input_unit} "
-        f"output={model.output_unit}; x_offset={model.x_offset!r}; z_offset={model.z_offset!r}{extra}\n"
+        f"# pihyst {_comment_text(kind)}; dt={model.dt!r}; units input={_comment_text(model.input_unit)} "
+        f"output={_comment_text(model.output_unit)}; x_offset={model.x_offset!r}; "
+        f"z_offset={model.z_offset!r}; delay={delay!r}{extra}\n"
     )
+    creep = getattr(model, "creep", None)
+    if creep is not None:
+        vals = "; ".join(
+            f"{name}=[{' '.join(repr(float(v)) for v in arr)}]"
+            for name, arr in (("tau", creep.tau), ("w", creep.w), ("c0", creep.c0))
+        )
+        head += f"# creep {vals}\n"
     return head + parameters_table(model).to_csv(index=False)

@@ -11,6 +11,7 @@ from ..errors import PihystError
 from ..rate_model import RateDependentPI
 from .c_common import c_array, c_double, c_kernels, header_close, header_open
 from .c_delay import creep_advance_c, creep_data_c, creep_memory_c, creep_update_c, delay_line_c, predictor_c
+from .text import c_comment
 
 
 def _c_clip(p: str) -> str:
@@ -139,8 +140,8 @@ def export_c_rate(model, prefix: str) -> str:
     out = [
         header_open(p, model, "rate-dependent modified PI feedforward controller (eq. 16-21)"),
         f"#define {p.upper()}_N_PLAY {n}\n#define {p.upper()}_N_DEADZONE {nd}\n\n",
-        f"/* forward model (eq. 17-19): x in {m.input_unit}, z in {m.output_unit}, rate in "
-        f"{m.input_unit}/s */\n",
+        f"/* forward model (eq. 17-19): x in {c_comment(m.input_unit)}, z in {c_comment(m.output_unit)}, "
+        f"rate in {c_comment(m.input_unit + '/s')} */\n",
         c_array(f"{p}_r", m.r),
         c_array(f"{p}_w_hat", m.w),
         c_array(f"{p}_W_hat", m.W_hat),
@@ -202,7 +203,7 @@ static inline double {p}_inverse_step({p}_state *st, double z)
     return {p}_inverse_at({inv_s}, {zn}, v);
 }}
 
-/* The same with an explicit rate v ({m.input_unit}/s, clipped to [0, v_max]). */
+/* The same with an explicit rate v ({c_comment(m.input_unit + '/s')}, clipped to [0, v_max]). */
 static inline double {p}_inverse_step_rate({p}_state *st, double z, double v)
 {{
 {e.pred}    if (v < 0.0) v = 0.0;

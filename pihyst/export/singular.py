@@ -5,6 +5,7 @@ from __future__ import annotations
 from ..singular import _STATE_SIZE, SingularityFreePI
 from .c_common import c_array, c_double, c_kernels, header_close, header_open
 from .c_delay import predictor_c
+from .text import c_comment
 
 
 def export_c_header(sf: SingularityFreePI, prefix: str) -> str:
@@ -23,7 +24,7 @@ def export_c_header(sf: SingularityFreePI, prefix: str) -> str:
     st0 = sf.initial_state()[:_STATE_SIZE]
     out = [header_open(p, sf, "singularity-free feedforward controller (chapter section 6-7, eq. 22-33)")]
     out.append(f"#define {p.upper()}_N_PLAY {n}\n#define {p.upper()}_N_DEADZONE {nd}\n\n")
-    out.append(f"/* saturation inverse (eq. 13) of the desired output, in {m.output_unit} */\n")
+    out.append(f"/* saturation inverse (eq. 13) of the desired output, in {c_comment(m.output_unit)} */\n")
     out.append(c_array(f"{p}_sat_inv_d", sf._sat_inverse[0]))
     out.append(c_array(f"{p}_sat_inv_ws", sf._sat_inverse[1]))
     out.append(f"/* Gamma2^-1 (eq. 13 of the transformed model, eq. 23 with c = {sf.c!r}) */\n")

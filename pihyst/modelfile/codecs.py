@@ -17,7 +17,7 @@ from ..errors import ModelFileError
 from ..model import InverseModifiedPI, ModifiedPI
 from ..rate_model import InverseRateDependentPI, RateDependentPI
 from ..singular import SingularityFreePI
-from .format import common_fields, common_kwargs, number, numbers, section, short
+from .format import COMMON_KEYS, check_keys, common_fields, common_kwargs, number, numbers, section, short
 
 
 class Codec(NamedTuple):
@@ -37,6 +37,7 @@ def _forced(doc: dict) -> bool:
 
 # -- modified PI (eq. 9) and its inverse (eq. 12-13) -------------------------------------------
 def _decode_modified(doc: dict) -> ModifiedPI:
+    check_keys(doc, COMMON_KEYS)
     return ModifiedPI(**common_kwargs(doc))
 
 
@@ -45,6 +46,7 @@ def _encode_inverse_modified(m: InverseModifiedPI) -> dict:
 
 
 def _decode_inverse_modified(doc: dict) -> InverseModifiedPI:
+    check_keys(doc, COMMON_KEYS | {"forced"})
     return InverseModifiedPI(**common_kwargs(doc), forced=_forced(doc))
 
 
@@ -55,6 +57,7 @@ def _rate_section(m: RateDependentPI) -> dict:
 
 def _read_rate(doc: dict) -> dict:
     rate = section(doc, "rate")
+    check_keys(rate, {"c", "v_max"}, where="rate")
     if rate.get("v_max") is None:
         v_max = math.inf
     else:
@@ -67,6 +70,7 @@ def _encode_rate(m: RateDependentPI) -> dict:
 
 
 def _decode_rate(doc: dict) -> RateDependentPI:
+    check_keys(doc, COMMON_KEYS | {"rate"})
     return RateDependentPI(**common_kwargs(doc), **_read_rate(doc))
 
 
@@ -84,6 +88,7 @@ def _encode_inverse_rate(inv: InverseRateDependentPI) -> dict:
 
 
 def _decode_inverse_rate(doc: dict) -> InverseRateDependentPI:
+    check_keys(doc, COMMON_KEYS | {"rate", "forced"})
     forced = _forced(doc)
     kw = common_kwargs(doc)
     kw["input_unit"], kw["output_unit"] = kw["output_unit"], kw["input_unit"]
@@ -106,7 +111,9 @@ def _encode_singular(sf: SingularityFreePI) -> dict:
 
 
 def _decode_singular(doc: dict) -> SingularityFreePI:
+    check_keys(doc, COMMON_KEYS | {"c", "loop"})
     loop = section(doc, "loop")
+    check_keys(loop, {"x_min", "x_max"}, where="loop")
     if doc.get("creep") is not None:
         raise ModelFileError('a singularity-free-pi model has no "creep" block; remove it')
     return SingularityFreePI(

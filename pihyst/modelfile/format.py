@@ -1,19 +1,44 @@
 """The model-file document: its format name, version and the keys every kind shares.
 
 Readers of each key validate it and raise :class:`~pihyst.errors.ModelFileError` with a
-message that names the key and quotes the bad value.
+message that names the key and quotes the bad value. Keys are strict at every level: an unknown
+or misspelt key (``"Delay"`` for ``"delay"``) is refused with its name and the known keys, since
+ignoring it would silently load a different model than the file's author meant.
 """
 
 from __future__ import annotations
 
+import difflib
 import json
 import math
 
 from ..creep import Creep
 from ..errors import ModelFileError
+from ..validate import unit_label
 
 FORMAT = "pihyst-model"
 VERSION = 1
+
+#: The top-level keys every kind shares; each codec adds its own (:mod:`pihyst.modelfile.codecs`).
+COMMON_KEYS = frozenset(
+    {"format", "version", "kind", "play", "saturation", "dt", "units", "offset", "delay", "creep"}
+)
+
+
+def check_keys(obj: dict, known, *, where: str = "") -> None:
+    """Refuse keys of ``obj`` outside ``known``, naming them, a close match and the known keys."""
+    unknown = [k for k in obj if k not in known]
+    if not unknown:
+        return
+    label = f'"{where}"' if where else "the model file"
+    names = []
+    for k in unknown[:5]:
+        close = difflib.get_close_matches(str(k).lower(), sorted(known), n=1, cutoff=0.6)
+        names.append(short(k) + (f' (did you mean "{close[0]}"?)' if close else ""))
+    more = f" and {len(unknown) - 5} more" if len(unknown) > 5 else ""
+    raise ModelFileError(
+        f"{label} has unknown key(s) {', '.join(names)}{more}; known keys: {', '.join(sorted(known))}"
+    )
 
 
 def common_fields(model) -> dict:
@@ -60,9 +85,7 @@ def read_creep(doc: dict):
     if "creep" not in doc or doc["creep"] is None:
         return None
     block = section(doc, "creep")
-    unknown = sorted(set(block) - {"tau", "w", "c0"})
-    if unknown:
-        raise ModelFileError(f'"creep" has unknown key(s) {", ".join(unknown)}; expected tau, w, c0')
+    check_keys(block, {"tau", "w", "c0"}, where="creep")
     tau = numbers(block, "tau", where="creep")
     w = numbers(block, "w", where="creep")
     c0 = numbers(block, "c0", where="creep") if "c0" in block else None
@@ -81,15 +104,21 @@ def read_creep(doc: dict):
 def common_kwargs(doc: dict) -> dict:
     """Constructor keywords shared by every kind, read from a document."""
     play = section(doc, "play")
+    check_keys(play, {"r", "w", "y0"}, where="play")
     sat = section(doc, "saturation")
+    check_keys(sat, {"d", "w"}, where="saturation")
     units = doc.get("units", {"input": "um", "output": "um"})
     if not isinstance(units, dict) or not all(
         isinstance(units.get(k, ""), str) for k in ("input", "output")
     ):
         raise ModelFileError('"units" must be {"input": "...", "output": "..."}')
+    check_keys(units, {"input", "output"}, where="units")
+    for k in ("input", "output"):
+        unit_label(f"units.{k}", units.get(k, "um"), error=ModelFileError)
     offset = doc.get("offset", {"input": 0.0, "output": 0.0})
     if not isinstance(offset, dict):
         raise ModelFileError('"offset" must be {"input": number, "output": number}')
+    check_keys(offset, {"input", "output"}, where="offset")
     off_in = number(offset, "input", default=0.0, where="offset")
     off_out = number(offset, "output", default=0.0, where="offset")
     inverse_like = str(doc.get("kind", "")).startswith("inverse")
