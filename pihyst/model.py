@@ -98,21 +98,21 @@ def _nonpositive(W: np.ndarray) -> np.ndarray:
 
 
 def creep_only_problems(W_play: np.ndarray, W_inverse: np.ndarray) -> list[str]:
-    """Slopes that are positive only through the creep's per-sample gain ``g``.
+    """The play part never rises, and its inverse's slopes are positive only through the creep.
 
-    ``g = sum_j w_cj (1 - a_j)`` is about ``dt / tau`` of the creep weights: an inverse whose
-    slope rests on it alone divides by that small number, so play weights that are all zero
-    (or a play part that does not rise) with creep would command thousands of times the
-    input range for an ordinary target. Those slopes are reported like non-positive ones.
+    The creep's per-sample gain ``g = sum_j w_cj (1 - a_j)`` may lift a falling first slope (a
+    fast creep operator acts within the sample, docs/delay-and-creep.md), but when no play slope
+    is positive (all play weights zero, say) the inverse would rest on ``g`` alone: about
+    ``dt / tau`` of the creep weights, a division that commands thousands of times the input
+    range for an ordinary target. Such a model is reported like one with non-positive slopes.
     """
-    out = []
-    for i in np.flatnonzero(~(W_play > 0) & (W_inverse > 0)):
-        out.append(
-            f"play slope W_h{i} = {W_play[i]:.6g} is not positive without the creep's per-sample gain "
-            f"(it is {W_inverse[i]:.6g} with it): the inverse would rest on the creep alone and "
-            "command inputs far outside the range"
-        )
-    return out
+    if np.any(W_play > 0) or not np.any(W_inverse > 0):
+        return []
+    return [
+        f"no play slope is positive (W_h = {np.array2string(W_play[:4], precision=4)}"
+        f"{'...' if W_play.size > 4 else ''}): the inverse would rest on the creep's per-sample gain "
+        "alone and command inputs far outside the range"
+    ]
 
 
 @dataclass(frozen=True, eq=False)
@@ -402,7 +402,9 @@ class ModifiedPI(_TwoStage):
         """
         problems = self.conditioning_problems()
         if problems and not force:
-            Wp = np.minimum(self._inverse_slopes(), self.slopes)
+            Wp = self._inverse_slopes()
+            if not np.any(self.slopes > 0):
+                Wp = np.minimum(Wp, self.slopes)
             W = np.concatenate([Wp, self.saturation_slopes])
             bad = _nonpositive(W)
             raise IllConditionedError(

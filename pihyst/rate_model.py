@@ -328,7 +328,9 @@ class InverseRateDependentPI:
         if problems and not self.forced:
             m = self.model
             W_play = np.min([m.slopes_at(v) for v in m._rate_ends()], axis=0)
-            W = np.minimum(W_play + m.creep_gain, W_play)
+            W = W_play + m.creep_gain
+            if not np.any(W_play > 0):
+                W = np.minimum(W, W_play)
             if not np.isfinite(m.v_max):
                 W = np.where(m.c < 0, -np.inf, W)
             part = "play" if np.any(W <= 0) else "saturation"
