@@ -84,7 +84,7 @@ def no_unit_check(monkeypatch):
     is then all that stands between a label and the file."""
     import pihyst.model
 
-    monkeypatch.setattr(pihyst.model, "unit_label", lambda name, v, **kw: v)
+    monkeypatch.setattr(pihyst.model, "unit_label", lambda name, v, **kw: v, raising=False)
 
 
 # -- unit labels ----------------------------------------------------------------------------------
