@@ -11,7 +11,9 @@ Minimal shape (every kind adds its own keys beside these)::
 ``units`` and ``offset`` name the input and output of the file's own kind: for
 ``inverse-modified-pi`` the input is the desired actuator output z. Every kind and its
 codec is listed in :data:`pihyst.modelfile.codecs.KINDS`; loading validates everything and
-raises :class:`~pihyst.errors.ModelFileError` with a message that says what to fix.
+raises :class:`~pihyst.errors.ModelFileError` with a message that says what to fix. Keys are
+strict at every level (:func:`~pihyst.modelfile.format.check_keys`): an unknown or misspelt key
+is refused with its name and the known keys, never ignored.
 
 The package has three parts: :mod:`~pihyst.modelfile.format` (the document and its shared
 keys), :mod:`~pihyst.modelfile.codecs` (one codec per kind) and
@@ -30,14 +32,26 @@ from .files import (
     save,
     write_atomic,
 )
-from .format import FORMAT, VERSION, common_fields, common_kwargs, number, numbers, section
+from .format import (
+    COMMON_KEYS,
+    FORMAT,
+    VERSION,
+    check_keys,
+    common_fields,
+    common_kwargs,
+    number,
+    numbers,
+    section,
+)
 
 __all__ = [
+    "COMMON_KEYS",
     "FORMAT",
     "KINDS",
     "MAX_FILE_BYTES",
     "VERSION",
     "Codec",
+    "check_keys",
     "common_fields",
     "common_kwargs",
     "dumps",
