@@ -52,6 +52,39 @@ MAX_TRACE_SAMPLES = 100_000
 MAX_TABLE_ROWS = 10_000
 MAX_TEXT = 100_000
 ENCODING = "base64-float64-le"
+#: The loop delay a session's model may have: at most this many seconds, and this many samples
+#: of its sample period (the delay line a tab keeps, and the C export's state, grow with it).
+MAX_DELAY_S = 1.0
+MAX_DELAY_SAMPLES = 65536
+
+#: The keys each part of a session may have; any other is refused with its path, so a misspelt
+#: key is never silently ignored. A field the workbench starts writing is added here (and to
+#: the shipped sessions' test) in the same change. The model documents are checked by
+#: :mod:`pihyst.modelfile`; ``fit`` and ``rate_fit`` are summaries pihyst computes, shown only.
+KEYS = {
+    "": ("format", "version", "name", "description", "saved_at", "origin", "model", "structure",
+         "mapping_c", "excitation", "actuator", "data", "fit", "rate_fit", "rate_model",
+         "experiments", "live_tracking", "tracking_signal", "tracking_protocol"),
+    "structure": ("n_play", "n_deadzone", "spacing", "mode"),
+    "excitation": ("waveform", "amplitude", "offset", "frequency_hz", "cycles"),
+    "actuator": ("load_kg", "noise_um"),
+    "data": ("name", "source", "input_column", "output_column", "time_column", "input_unit",
+             "output_unit", "dt", "skip", "lag", "x_offset", "mode", "aligned", "x", "z"),
+    "experiments[]": ("name", "status", "finished_at", "spec", "table", "info", "figure", "traces"),
+    "traces[]": ("t", "desired", "measured"),
+    "live_tracking": ("signal", "predictor", "frequency_hz", "pp_um", "duration_s"),
+}
+
+
+def known_keys(where: str, v: dict, part: str | None = None) -> None:
+    """Refuse a key of the object ``v`` (at path ``where``) that :data:`KEYS` does not list for
+    its part (``part``, default ``where``), naming it and the known keys."""
+    known = KEYS[where if part is None else part]
+    unknown = [k for k in v if k not in known]
+    if unknown:
+        paths = ", ".join(f"`{where + '.' if where else ''}{str(k)[:40]}`" for k in unknown[:5])
+        raise SessionError(f"unknown key{'s' if len(unknown) > 1 else ''} {paths}; known keys"
+                           f"{' of ' + where if where else ''}: {', '.join(known)}")
 
 
 def _fail(where: str, what: str, v: Any) -> SessionError:
@@ -183,11 +216,23 @@ def _model(where: str, doc: Any, kinds: tuple = MODEL_KINDS) -> dict:
     if top > MAX_PARAMETER:
         raise SessionError(f"{where} has a parameter of magnitude {top:.3g}; the workbench's sliders "
                            f"take at most {MAX_PARAMETER:g}")
+    check_delay(where, float(getattr(m, "delay", 0.0) or 0.0), float(m.dt))
     return doc
+
+
+def check_delay(where: str, delay: float, dt: float) -> None:
+    """Refuse a loop delay over :data:`MAX_DELAY_S` seconds or :data:`MAX_DELAY_SAMPLES` samples
+    of ``dt`` (a delay line that long would take gigabytes)."""
+    if delay > MAX_DELAY_S:
+        raise SessionError(f"{where}.delay must be at most {MAX_DELAY_S:g} s; got {delay:.6g} s")
+    if dt > 0 and delay / dt > MAX_DELAY_SAMPLES:
+        raise SessionError(f"{where}.delay must be at most {MAX_DELAY_SAMPLES} samples of dt = {dt:.6g} s "
+                           f"({MAX_DELAY_SAMPLES * dt:.6g} s); got {delay:.6g} s ({delay / dt:.6g} samples)")
 
 
 def _structure(st: Any) -> None:
     st = obj("structure", st)
+    known_keys("structure", st)
     integer("structure.n_play", st.get("n_play"), *N_PLAY)
     integer("structure.n_deadzone", st.get("n_deadzone"), *N_DEADZONE)
     choice("structure.spacing", st.get("spacing"), SPACINGS)
@@ -197,6 +242,7 @@ def _structure(st: Any) -> None:
 
 def _excitation(ex: Any) -> None:
     ex = obj("excitation", ex)
+    known_keys("excitation", ex)
     choice("excitation.waveform", ex.get("waveform"), WAVEFORMS)
     num("excitation.amplitude", ex.get("amplitude"), *AMPLITUDE)
     num("excitation.offset", ex.get("offset"), *OFFSET)
@@ -206,12 +252,14 @@ def _excitation(ex: Any) -> None:
 
 def _actuator(act: Any) -> None:
     act = obj("actuator", act)
+    known_keys("actuator", act)
     num("actuator.load_kg", act.get("load_kg"), *LOAD_KG)
     num("actuator.noise_um", act.get("noise_um"), *NOISE_UM)
 
 
 def _data(d: Any) -> None:
     d = obj("data", d)
+    known_keys("data", d)
     x = check_column("data.x", d.get("x"))
     z = check_column("data.z", d.get("z"))
     if x.size != z.size:
@@ -225,7 +273,7 @@ def _data(d: Any) -> None:
     for key in ("name", "source", "input_unit", "output_unit", "mode"):
         if key in d:
             text(f"data.{key}", d[key], optional=key not in ("input_unit", "output_unit"))
-    for key in ("input_column", "output_column"):
+    for key in ("input_column", "output_column", "time_column"):
         v = d.get(key)
         if v is not None and (isinstance(v, bool) or not isinstance(v, (str, int))):
             raise _fail(f"data.{key}", "must be a column name or number", v)
@@ -293,6 +341,7 @@ def _scalar(where: str, v: Any) -> None:
 
 def _experiment(where: str, e: Any, *, figures: bool) -> None:
     e = obj(where, e)
+    known_keys(where, e, "experiments[]")
     text(f"{where}.name", e.get("name"))
     if not e["name"]:
         raise SessionError(f"{where}.name must not be empty")
@@ -327,6 +376,7 @@ def _experiment(where: str, e: Any, *, figures: bool) -> None:
             if len(key.split(" | ")) != 3:
                 raise SessionError(f"{w}: a trace key is 'signal | protocol | controller'")
             tr = obj(w, tr)
+            known_keys(w, tr, "traces[]")
             t = numbers(f"{w}.t", tr.get("t"), limit=MAX_TRACE_SAMPLES)
             numbers(f"{w}.desired", tr.get("desired"), length=t.size, limit=MAX_TRACE_SAMPLES)
             numbers(f"{w}.measured", tr.get("measured"), length=t.size, limit=MAX_TRACE_SAMPLES)
@@ -335,10 +385,7 @@ def _experiment(where: str, e: Any, *, figures: bool) -> None:
 def _live(live: Any) -> None:
     """The live tracking run's settings: any of its keys, each within its widget's range."""
     live = obj("live_tracking", live)
-    known = ("signal", "predictor", "frequency_hz", "pp_um", "duration_s")
-    unknown = sorted(set(live) - set(known))
-    if unknown:
-        raise SessionError(f"live_tracking has unknown field(s) {unknown}; known: {list(known)}")
+    known_keys("live_tracking", live)
     if "signal" in live:
         choice("live_tracking.signal", live["signal"], LIVE_SIGNALS)
     if "predictor" in live:
@@ -355,6 +402,7 @@ def check(out: dict, *, figures: bool = True) -> dict:
     ``data.x`` and ``data.z`` become float arrays. ``figures=False`` skips building each
     experiment's stored Plotly figure (the documents the workbench writes itself).
     """
+    known_keys("", out)
     text("description", out.get("description", ""))
     out["model"] = _model("model", out.get("model"))
     _structure(out.get("structure"))
@@ -363,6 +411,8 @@ def check(out: dict, *, figures: bool = True) -> dict:
     _actuator(out.get("actuator"))
     if out.get("data") is not None:
         _data(out["data"])
+        model = modelfile.model_from_dict(out["model"])
+        check_delay("model", float(getattr(model, "delay", 0.0) or 0.0), float(out["data"]["dt"]))
     if out.get("fit") is not None:
         _fit(out["fit"])
     if out.get("rate_fit") is not None:
@@ -380,7 +430,7 @@ def check(out: dict, *, figures: bool = True) -> dict:
     out["experiments"] = exps
     if out.get("live_tracking") is not None:
         _live(out["live_tracking"])
-    for k in ("tracking_signal", "tracking_protocol", "saved_at"):
+    for k in ("tracking_signal", "tracking_protocol", "saved_at", "origin"):
         if k in out:
             text(k, out[k], optional=True)
     return out

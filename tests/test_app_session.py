@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
+import errno
 import json
+import os
+import subprocess
+import sys
+import threading
 from pathlib import Path
 
 import pytest
@@ -82,7 +87,7 @@ def test_future_version_is_refused_with_a_clear_message(doc):
         (lambda d: d.update(live_tracking={"predictor": "psychic"}), "live_tracking.predictor"),
         (lambda d: d.update(live_tracking={"signal": "square"}), "live_tracking.signal"),
         (lambda d: d.update(live_tracking={"frequency_hz": 500.0}), "live_tracking.frequency_hz"),
-        (lambda d: d.update(live_tracking={"wobble": 1}), "unknown field"),
+        (lambda d: d.update(live_tracking={"wobble": 1}), "unknown key `live_tracking.wobble`"),
         (lambda d: d.update(live_tracking=[1]), "live_tracking"),
     ],
 )
@@ -106,10 +111,10 @@ def test_a_failed_write_keeps_the_old_file(tmp_path, doc, monkeypatch):
     before = (tmp_path / "keep.json").read_text()
 
     def boom(*a, **k):
-        raise OSError("disk full")
+        raise OSError(errno.ENOSPC, "No space left on device")
 
     monkeypatch.setattr(session.os, "replace", boom)
-    with pytest.raises(OSError):
+    with pytest.raises(SessionError, match=f"sessions folder {tmp_path} is full .*nothing was saved"):
         store.save("keep", {**doc, "description": "new"})
     assert (tmp_path / "keep.json").read_text() == before
     assert not list(tmp_path.glob(".*.tmp"))
@@ -129,6 +134,7 @@ def test_examples_folder_is_read_only(tmp_path, doc):
 
 
 def test_autosaves_are_per_tab_and_not_listed(tmp_path, doc):
+    """(Two tabs of one run.)"""
     store = SessionStore(tmp_path / "user")
     a = store.autosave("work", "tab1", {**doc, "description": "one"})
     b = store.autosave("work", "tab2", {**doc, "description": "two"})
@@ -216,3 +222,271 @@ def test_live_tracking_settings_round_trip(doc):
                             "pp_um": 12.5, "duration_s": 1.0}
     back = session.loads(session.dumps(doc))
     assert back["live_tracking"] == doc["live_tracking"]
+
+
+# -- issue 17: concurrent saves, autosaves, restore, unusable folders, unknown keys ------------
+def _chain_saves(store, tab: str, rounds: int, base: dict, ok: list, refused: list, barrier=None):
+    """A tab that, each round, loads the shared session (as it is now) and saves it with its
+    own marker appended to the description: a save that lands holds every marker saved before."""
+    seen = store.versions()
+    for r in range(rounds):
+        if barrier is not None:
+            barrier.wait()
+        try:
+            current = store.load("shared", seen=seen)
+        except SessionError:  # not saved by anyone yet
+            current = base
+        marker = f"{tab}-{r}"
+        try:
+            store.save("shared", {**current, "description": f"{current['description']} {marker}"},
+                       seen=seen)
+        except session.SessionConflict as e:
+            assert "was saved by another tab at" in str(e) and "save under another name" in str(e)
+            refused.append(marker)
+        else:
+            ok.append(marker)
+
+
+def _markers(doc) -> list[str]:
+    return doc["description"].split()[1:]
+
+
+def test_concurrent_saves_to_one_name_never_lose_a_reported_save(tmp_path, doc):
+    """10 tabs x 10 rounds, all saving one name at the same moment: each save is either reported
+    saved and kept (in order) in the file, or refused and reported; none is saved-but-lost."""
+    store = SessionStore(tmp_path)
+    base = {**doc, "description": "start"}
+    ok, refused = [], []
+    barrier = threading.Barrier(10)
+    threads = [threading.Thread(target=_chain_saves, args=(store, f"t{i}", 10, base, ok, refused, barrier))
+               for i in range(10)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(120)
+    assert len(ok) + len(refused) == 100
+    assert len(ok) >= 10 and refused  # every round one landed; the others were told
+    assert _markers(store.load("shared")) == ok  # every reported save is in the file, in order
+
+
+PROCESS_TAB = """
+import json, sys
+from app.session import SessionStore
+sys.path.insert(0, sys.argv[3])
+from tests.test_app_session import _chain_saves
+store = SessionStore(sys.argv[1])
+ok, refused = [], []
+_chain_saves(store, sys.argv[2], 15, json.loads(open(sys.argv[4]).read()), ok, refused)
+print(json.dumps(ok))
+"""
+
+
+def test_concurrent_saves_from_other_processes_are_detected_too(tmp_path, doc):
+    """Three workbench processes on one folder: the OS lock keeps the check and the write together."""
+    base = tmp_path / "base.json"
+    base.write_text(session.dumps({**doc, "description": "start"}))
+    folder = tmp_path / "s"
+    SessionStore(folder)
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    procs = [subprocess.Popen([sys.executable, "-c", PROCESS_TAB, str(folder), f"p{i}", str(REPO),
+                               str(base)], stdout=subprocess.PIPE, env=env, cwd=REPO, text=True)
+             for i in range(3)]
+    landed = set()
+    for p in procs:
+        out, _ = p.communicate(timeout=300)
+        assert p.returncode == 0
+        landed |= set(json.loads(out))
+    final = _markers(session.read(folder / "shared.json"))
+    assert set(final) == landed and len(final) == len(landed)
+
+
+def test_a_save_over_a_file_another_tab_saved_is_refused(tmp_path, doc):
+    store = SessionStore(tmp_path)
+    store.save("work", {**doc, "description": "v1"})
+    a, b = store.versions(), store.versions()  # two tabs open now
+    store.save("work", {**doc, "description": "from a"}, seen=a)
+    with pytest.raises(session.SessionConflict, match=r"'work' was saved by another tab at \d\d:\d\d:\d\d"):
+        store.save("work", {**doc, "description": "from b"}, seen=b)
+    assert store.load("work")["description"] == "from a"
+    store.load("work", seen=b)  # b loads it again: it knows this version now
+    store.save("work", {**doc, "description": "from b"}, seen=b)
+    assert store.load("work")["description"] == "from b"
+    # a session created after a tab opened is not overwritten by that tab either
+    c = store.versions()
+    store.save("new", {**doc, "description": "first"}, seen=store.versions())
+    with pytest.raises(session.SessionConflict):
+        store.save("new", {**doc, "description": "second"}, seen=c)
+    # a session file that is not a regular file is never replaced
+    os.symlink(tmp_path / "work.json", tmp_path / "link.json")
+    with pytest.raises(SessionError, match="symbolic link, not a session file; nothing was saved"):
+        store.save("link", doc, seen=store.versions())
+    assert (tmp_path / "link.json").is_symlink()
+
+
+def test_autosaves_are_unique_per_run_and_restorable(tmp_path, doc):
+    first = SessionStore(tmp_path)
+    a = first.autosave("work", "tab0", {**doc, "description": "run one"})
+    second = SessionStore(tmp_path)  # the server restarted: tab ids start at 0 again
+    b = second.autosave("work", "tab0", {**doc, "description": "run two"})
+    assert a != b and a.exists() and b.exists()
+    listed = second.autosaves()
+    assert {x.path for x in listed} == {a, b}
+    assert {(x.name, x.tab) for x in listed} == {("work", "tab0")}
+    assert {x.run for x in listed} == {first.run_id, second.run_id}
+    old = next(x for x in listed if x.run == first.run_id)
+    assert second.load_autosave(old)["description"] == "run one"
+    with pytest.raises(SessionError, match="not an autosave"):
+        second.load_autosave(session.Autosave(tmp_path / "work.json", "work", "tab0", None, 0.0))
+    assert "work" not in second.names()
+
+
+def test_autosaves_are_pruned_to_the_newest_per_session(tmp_path, doc):
+    store = SessionStore(tmp_path)
+    paths = []
+    for i in range(session.KEEP_AUTOSAVES + 5):
+        p = store.autosave("work", f"tab{i}", doc)
+        os.utime(p, (1_000_000 + i, 1_000_000 + i))  # i-th oldest
+        paths.append(p)
+    other = store.autosave("other", "tab1", doc)
+    store.autosave("work", "tab99", doc)  # prunes "work" down to the newest KEEP_AUTOSAVES
+    kept = {a.path for a in store.autosaves() if a.name == "work"}
+    assert len(kept) == session.KEEP_AUTOSAVES
+    assert not any(p in kept for p in paths[:6]) and paths[-1] in kept
+    assert other.exists()
+
+
+def test_autosave_leaves_room_for_an_explicit_save(tmp_path, doc, monkeypatch):
+    store = SessionStore(tmp_path)
+    monkeypatch.setattr(session.shutil, "disk_usage",
+                        lambda p: type("U", (), {"free": 10 * 2**20})())
+    with pytest.raises(SessionError, match=r"not autosaved: .* MB free"):
+        store.autosave("work", "tab1", doc)
+    assert not store.autosaves()
+    store.save("work", doc)  # an explicit save is not held back
+
+
+@pytest.mark.parametrize("code, words", [(errno.ENOSPC, "is full"), (errno.EROFS, "is read-only"),
+                                         (errno.EACCES, "is read-only"), (errno.EIO, "cannot be written")])
+def test_write_errors_name_the_folder_and_the_cause(tmp_path, doc, monkeypatch, code, words):
+    store = SessionStore(tmp_path)
+    store.save("keep", doc)
+
+    def fail(fd):
+        raise OSError(code, os.strerror(code))
+
+    monkeypatch.setattr(session.os, "fsync", fail)
+    with pytest.raises(SessionError, match=f"sessions folder {tmp_path} {words}"):
+        store.save("keep", {**doc, "description": "lost?"})
+    with pytest.raises(SessionError, match=f"sessions folder {tmp_path} {words}.*not autosaved"):
+        store.autosave("keep", "tab1", doc)
+    assert store.load("keep")["description"] == doc["description"]
+    assert not list(tmp_path.rglob(".*.tmp"))
+
+
+def test_unusable_sessions_folders_are_refused_at_start(tmp_path, monkeypatch):
+    f = tmp_path / "file"
+    f.write_text("notes")
+    with pytest.raises(SessionError, match=f"sessions folder {f} is a file, not a folder: choose another "
+                                           "with --sessions-dir"):
+        SessionStore(f)
+    with pytest.raises(SessionError, match="cannot be created"):
+        SessionStore(f / "sub")
+    assert f.read_text() == "notes"
+    with pytest.raises(SessionError, match="not a usable path"):
+        SessionStore(tmp_path / "a\0b")
+
+    def read_only(*a, **k):
+        raise OSError(errno.EROFS, "Read-only file system")
+
+    monkeypatch.setattr(session.tempfile, "mkstemp", read_only)
+    with pytest.raises(SessionError, match=f"sessions folder {tmp_path} is read-only"):
+        SessionStore(tmp_path)
+
+
+@pytest.fixture
+def tiny_mount(tmp_path):
+    """A 1 MB tmpfs (root with the right to mount only; skipped elsewhere): ``mount(options)``."""
+    mounted = []
+
+    def mount(options: str) -> Path:
+        d = tmp_path / f"mnt{len(mounted)}"
+        d.mkdir()
+        r = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size=1m,{options}", "tmpfs", str(d)],
+                           capture_output=True)
+        if r.returncode:
+            pytest.skip(f"cannot mount a tmpfs here: {r.stderr.decode().strip()}")
+        mounted.append(d)
+        return d
+
+    yield mount
+    for d in mounted:
+        subprocess.run(["umount", str(d)], check=False)
+
+
+def test_a_real_read_only_folder_and_a_real_full_disk(tiny_mount, doc):
+    ro = tiny_mount("ro")
+    with pytest.raises(SessionError, match=f"sessions folder {ro} is read-only.*--sessions-dir"):
+        SessionStore(ro)
+    full = tiny_mount("rw")
+    store = SessionStore(full)
+    store.save("keep", doc)
+    before = (full / "keep.json").read_bytes()
+    (full / "filler").write_bytes(b"\0" * (2**20 - 3 * len(before)))  # nearly all the space
+    import numpy as np
+
+    big = dict(doc, data={"name": "r", "dt": 1e-3, "x": np.linspace(0, 1, 50_000).tolist(),
+                          "z": np.linspace(0, 1, 50_000).tolist()})
+    with pytest.raises(SessionError, match=f"sessions folder {full} is full"):
+        store.save("keep", big)
+    assert (full / "keep.json").read_bytes() == before
+    assert not list(full.glob(".*.tmp"))
+    with pytest.raises(SessionError, match="not autosaved"):  # the reserve, before any write
+        store.autosave("keep", "tab1", doc)
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda d: d.update(descripton="typo"), "unknown key `descripton`; known keys: format"),
+    (lambda d: d["excitation"].update(frequncy_hz=5.0), "unknown key `excitation.frequncy_hz`"),
+    (lambda d: d["structure"].update(N_play=3), "unknown key `structure.N_play`"),
+    (lambda d: d["actuator"].update(load=1), "unknown key `actuator.load`"),
+    (lambda d: d.update(data={"x": [1.0, 2.0], "z": [1.0, 2.0], "dt": 1e-3, "delay": 0.1}),
+     "unknown key `data.delay`"),
+    (lambda d: d.update(experiments=[{"name": "e", "finished_at": "x", "table": [], "colour": 1}]),
+     r"unknown key `experiments\[0\].colour`"),
+])
+def test_unknown_keys_are_refused_with_their_path(doc, change, message):
+    doc = session.stamp(doc)
+    change(doc)
+    with pytest.raises(SessionError, match=message):
+        session.validate(doc)
+
+
+@pytest.mark.parametrize("delay, dt, message", [
+    (2.0, 1e-3, r"model.delay must be at most 1 s; got 2 s"),
+    (0.1, 1e-6, r"model.delay must be at most 65536 samples"),
+])
+def test_the_loop_delay_of_a_session_is_bounded(doc, delay, dt, message):
+    doc = session.stamp(doc)
+    doc["model"] = dict(doc["model"], delay=delay, dt=dt)
+    with pytest.raises(SessionError, match=message):
+        session.validate(doc)
+    doc["model"] = dict(doc["model"], delay=0.01, dt=1e-3)
+    session.validate(doc)  # a delay of 10 samples is fine
+
+
+def test_the_data_period_bounds_the_delay_too(doc):
+    doc = session.stamp(doc)
+    doc["model"] = dict(doc["model"], delay=0.5, dt=1e-3)
+    doc["data"] = {"x": [1.0, 2.0, 3.0], "z": [1.0, 2.0, 3.0], "dt": 1e-6}
+    with pytest.raises(SessionError, match="65536 samples of dt = 1e-06"):
+        session.validate(doc)
+
+
+def test_saved_sessions_get_the_users_usual_permissions(tmp_path, doc):
+    store = SessionStore(tmp_path)
+    p = store.save("perm", doc)
+    a = store.autosave("perm", "tab1", doc)
+    umask = os.umask(0)
+    os.umask(umask)
+    for f in (p, a):
+        assert f.stat().st_mode & 0o777 == 0o666 & ~umask

@@ -1,4 +1,11 @@
-"""The title and the *Session* folder: save, load, download, open and reset a session."""
+"""The title and the *Session* folder: save, load, download, open, reset and restore a session.
+
+Every string from outside shown here in markdown (session names, descriptions, where the model
+came from) goes through :func:`app.markup.text`; notifications take plain text
+(:meth:`app.state.TabState.notify`). Saves are checked against what this tab last loaded or
+saved (:meth:`app.session.SessionStore.save` with the tab's ``seen`` versions), so a save never
+silently replaces another tab's.
+"""
 
 from __future__ import annotations
 
@@ -9,12 +16,16 @@ import viser
 import pihyst
 from pihyst import modelfile
 
-from .. import upload_guard
+from .. import markup, upload_guard
 from ..session import MAX_BYTES as SESSION_MAX_BYTES
-from ..session import SessionError, dumps
+from ..session import Autosave, SessionError, dumps
 from ..session import loads as session_loads
 from ..session import validate as session_validate
 from ..state import TabState
+
+NO_AUTOSAVES = "(no autosaves)"
+LISTED_AUTOSAVES = 20  # the newest autosaves offered for restoring
+DESCRIPTION_CHARS = 2000
 
 
 class SessionPanel:
@@ -35,6 +46,10 @@ class SessionPanel:
         self.sync_widgets = sync_widgets
         gui = state.client.gui
         safe = state.safe
+        #: The version of each saved session as this tab knows it: those in the folder when the
+        #: tab opened, and each one it loads or saves since (see SessionStore.save).
+        self.seen = state.store.versions()
+        self.autosave_choices: dict[str, Autosave] = {}
         self.title = gui.add_markdown("")
         with gui.add_folder("Session"):
             self.s_name = gui.add_text("Session name", state.doc["name"])
@@ -46,6 +61,13 @@ class SessionPanel:
             self.s_upload = gui.add_upload_button("Open a session file", icon=viser.Icon.UPLOAD,
                                                   mime_type=".json,application/json")
             self.s_reset = gui.add_button("Reset to the loaded session", icon=viser.Icon.RESTORE)
+            options = self._autosave_options()
+            self.s_autosaves = gui.add_dropdown("Autosaves", options, initial_value=options[0])
+            self.s_autosave_note = gui.add_markdown(self._autosave_note())
+            self.s_restore = gui.add_button("Restore autosave", icon=viser.Icon.HISTORY)
+            self.s_refresh = gui.add_button("Refresh the autosave list", icon=viser.Icon.REFRESH)
+        self.s_restore.on_click(safe(self._on_restore))
+        self.s_refresh.on_click(safe(lambda _: self.refresh_autosaves()))
         self.s_save.on_click(safe(self._on_save))
         self.s_load.on_click(safe(self._on_load))
         self.s_download.on_click(safe(self._on_download_session))
@@ -62,6 +84,41 @@ class SessionPanel:
         names = self._session_names()
         return self.state.doc["name"] if self.state.doc["name"] in names else names[0]
 
+    def _autosave_options(self) -> tuple[str, ...]:
+        """Labels of the newest autosaves (time, session, tab, which run), newest first; each
+        label maps to its file in :attr:`autosave_choices` (a restore reads only those)."""
+        store = self.state.store
+        choices: dict[str, Autosave] = {}
+        for a in store.autosaves()[:LISTED_AUTOSAVES]:
+            run = ("this run" if a.run == store.run_id else
+                   f"earlier run {a.run}" if a.run else "an older workbench")
+            label = f"{a.when} · {a.name} · {a.tab}, {run}"
+            choices[label if label not in choices else f"{label} · {a.path.name}"] = a
+        self.autosave_choices = choices
+        return tuple(choices) or (NO_AUTOSAVES,)
+
+    def _autosave_note(self) -> str:
+        if not self.autosave_choices:
+            return "<small>No autosaves to restore.</small>"
+        newest = next(iter(self.autosave_choices.values()))
+        return (f"<small>Newest autosave: session {markup.text(newest.name)} at {newest.when}. "
+                "Choose one and press *Restore autosave* to open it in this tab.</small>")
+
+    def refresh_autosaves(self) -> None:
+        """List the autosaves in the folder now (the newest chosen)."""
+        options = self._autosave_options()
+        self.s_autosaves.options = options
+        self.s_autosaves.value = options[0]
+        self.s_autosave_note.content = self._autosave_note()
+
+    def _on_restore(self, _) -> None:
+        a = self.autosave_choices.get(self.s_autosaves.value)
+        if a is None:
+            raise SessionError("no autosave is chosen: there are none in this sessions folder, or "
+                               "press *Refresh the autosave list* and choose one")
+        doc = self.state.store.load_autosave(a)
+        self.apply_session(doc, f"restored from its autosave of {a.when}")
+
     def refresh_title(self) -> None:
         """Show the session's name, its model's kind, size and conditioning, and its description."""
         doc = self.state.doc
@@ -76,8 +133,9 @@ class SessionPanel:
         desc = doc.get("description", "")
         # The description tells of the model the session was saved with; once the model is
         # fitted or edited it no longer applies, and the header says where the model comes from.
-        about = f"Model {origin}." if origin else desc
-        self.title.content = (f"**Session `{doc['name']}`** ({kind}, {sizes}; {cond})"
+        about = (f"Model {markup.text(origin)}." if origin
+                 else markup.text(desc, max_chars=DESCRIPTION_CHARS))
+        self.title.content = (f"**Session {markup.text(doc['name'])}** ({kind}, {sizes}; {cond})"
                               + (f"\n\n{about}" if about else ""))
 
     def sync(self) -> None:
@@ -90,17 +148,18 @@ class SessionPanel:
         doc = st.current_doc()
         doc["name"] = name
         st.model()  # refuse to save a model pihyst cannot load
-        path = st.store.save(name, doc)
+        path = st.store.save(name, doc, seen=self.seen)
         with st.lock:
             st.doc["name"] = name
             st.saved_version = st.version
         self.s_list.options = self._session_names()
         self.s_list.value = name
         self.refresh_title()
+        self.refresh_autosaves()
         st.notify("Session saved", f"Saved as {path.name}.")
 
     def _on_load(self, _) -> None:
-        doc = self.state.store.load(self.s_list.value)
+        doc = self.state.store.load(self.s_list.value, seen=self.seen)
         self.apply_session(doc, "loaded")
 
     def _on_download_session(self, _) -> None:
