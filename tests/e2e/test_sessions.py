@@ -1,0 +1,96 @@
+"""Sessions in a real browser: planted markup shows as text, autosaves restore, and a save over
+another tab's is refused (issue 17)."""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+
+import pytest
+
+from app import session
+
+from .helpers import click, fill, select_option, settle_input, wait_status
+
+pytestmark = pytest.mark.e2e
+REPO = Path(__file__).resolve().parents[2]
+PAYLOADS = ('<iframe srcdoc="<script>parent.__pwned=1</script>"></iframe>',
+            "<style>*{color:rgb(255, 0, 0) !important}</style>",
+            "<img src=x onerror=window.__pwned=2>",
+            "[click](javascript:window.__pwned=3)", "**bold**")
+#: What a payload above would have put in the page.
+INJECTED = """() => ({
+    iframe: document.querySelectorAll('iframe[srcdoc]').length,
+    img: document.querySelectorAll('img[onerror], img[src="x"]').length,
+    style: Array.from(document.querySelectorAll('style')).some(s => s.textContent.includes('255, 0, 0')),
+    red: getComputedStyle(document.body).color === 'rgb(255, 0, 0)',
+    js: document.querySelectorAll('a[href^="javascript"]').length,
+    pwned: window.__pwned === undefined ? null : window.__pwned,
+})"""
+CLEAN = {"iframe": 0, "img": 0, "style": False, "red": False, "js": 0, "pwned": None}
+
+
+def _default() -> dict:
+    return json.loads((REPO / "sessions" / "default.json").read_text())
+
+
+def test_markup_planted_in_a_session_description_shows_as_text(open_tab, server):
+    description = " ".join(PAYLOADS)
+    doc = dict(_default(), name="planted", description=description)
+    (server["sessions"] / "planted.json").write_text(json.dumps(doc))
+    page = open_tab()  # lists the planted session
+    select_option(page, "Saved sessions", "planted")
+    click(page, "Load selected session")
+    page.get_by_text("Session planted").first.wait_for()
+    page.get_by_text("<img src=x onerror=window.__pwned=2>", exact=False).first.wait_for()
+    body = page.evaluate("() => document.body.innerText")
+    for p in PAYLOADS:
+        assert p in body  # the literal text, as written
+    assert page.evaluate(INJECTED) == CLEAN
+
+
+def test_a_planted_session_with_a_markup_name_is_refused_as_text(open_tab, server):
+    doc = dict(_default(), name="<img src=x onerror=window.__pwned=4>")
+    (server["sessions"] / "badname.json").write_text(json.dumps(doc))
+    page = open_tab()
+    select_option(page, "Saved sessions", "badname")
+    click(page, "Load selected session")
+    wait_status(page, "is not allowed")
+    assert page.evaluate(INJECTED) == CLEAN
+    assert "onerror=window.__pwned=4" in page.evaluate("() => document.body.innerText")
+
+
+def test_an_earlier_runs_autosave_is_offered_and_restored(open_tab, server):
+    folder = server["sessions"] / "autosave"
+    folder.mkdir(exist_ok=True)
+    run = "20200101T000000-1-abcdef"  # a run before this server: its tab ids were the same
+    path = folder / f"restoreme.tab0.{run}.json"
+    path.write_text(session.dumps(dict(_default(), name="restoreme",
+                                       description="unsaved work from the crashed run")))
+    future = time.time() + 3600  # the newest autosave in the folder, so it is the one offered
+    os.utime(path, (future, future))
+    page = open_tab()
+    when = time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(future))
+    page.get_by_text("Newest autosave: session restoreme").first.wait_for()
+    select_option(page, "Autosaves", f"{when} · restoreme · tab0, earlier run {run}")
+    click(page, "Restore autosave")
+    page.get_by_text("Session restoreme").first.wait_for()
+    page.get_by_text("unsaved work from the crashed run").first.wait_for()
+    wait_status(page, "restored from its autosave")
+    path.unlink()
+
+
+def test_a_save_over_another_tabs_save_is_refused_and_said(open_tab, server):
+    a, b = open_tab(), open_tab()  # both open before either saves
+    for page in (a, b):
+        fill(page, "Session name", "e2e-race")
+        settle_input(page)
+    click(a, "Save session")
+    wait_status(a, "Saved as e2e-race.json")
+    saved = (server["sessions"] / "e2e-race.json").read_text()
+    click(b, "Save session")
+    wait_status(b, "was saved by another tab at")
+    assert b.get_by_text("Saved as e2e-race.json").count() == 0
+    assert (server["sessions"] / "e2e-race.json").read_text() == saved  # a's save is kept
