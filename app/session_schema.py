@@ -23,7 +23,7 @@ import numpy as np
 
 from pihyst import modelfile
 from pihyst.data import MAX_SAMPLES, check_usable
-from pihyst.delay import PREDICTORS
+from pihyst.delay import MAX_DELAY_S, MAX_DELAY_SAMPLES, PREDICTORS  # the library's bound on the loop delay
 from pihyst.errors import PihystError, SessionError
 
 WAVEFORMS = ("sine", "triangle", "sawtooth")
@@ -52,10 +52,6 @@ MAX_TRACE_SAMPLES = 100_000
 MAX_TABLE_ROWS = 10_000
 MAX_TEXT = 100_000
 ENCODING = "base64-float64-le"
-#: The loop delay a session's model may have: at most this many seconds, and this many samples
-#: of its sample period (the delay line a tab keeps, and the C export's state, grow with it).
-MAX_DELAY_S = 1.0
-MAX_DELAY_SAMPLES = 65536
 
 #: The keys each part of a session may have; any other is refused with its path, so a misspelt
 #: key is never silently ignored. A field the workbench starts writing is added here (and to
