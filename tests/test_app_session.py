@@ -462,8 +462,8 @@ def test_unknown_keys_are_refused_with_their_path(doc, change, message):
 
 
 @pytest.mark.parametrize("delay, dt, message", [
-    (2.0, 1e-3, r"model.delay must be at most 1 s; got 2 s"),
-    (0.1, 1e-6, r"model.delay must be at most 65536 samples"),
+    (2.0, 1e-3, r"model: .*`delay` must be at most 1 s .*got 2\.0"),
+    (0.1, 1e-6, r"model: .*`delay` must be at most 0\.065536 s .*65536 samples"),
 ])
 def test_the_loop_delay_of_a_session_is_bounded(doc, delay, dt, message):
     doc = session.stamp(doc)
