@@ -11,7 +11,9 @@ memory blow-up or a traceback:
 - at most ``max_bytes + 1`` bytes are ever read, so the cap holds whatever ``stat`` said;
 - JSON nested deeper than ``max_depth`` and integers longer than ``max_number_digits`` digits
   are refused with a message (no ``RecursionError``, no "Exceeds the limit (4300 digits)"),
-  and so are the non-JSON constants ``NaN`` and ``Infinity``.
+  and so are the non-JSON constants ``NaN`` and ``Infinity``;
+- a key that appears twice in one object is refused with its name and the object's path
+  (``json`` would keep the last one silently, so a document could say two things at once).
 """
 
 from __future__ import annotations
@@ -154,6 +156,61 @@ def nesting_depth(text: str) -> int:
     return deepest
 
 
+class _DuplicateKey(Exception):
+    def __init__(self, key: str):
+        super().__init__(key)
+        self.key = key
+
+
+def _unique_keys(pairs: list[tuple[str, Any]]) -> dict:
+    d = dict(pairs)
+    if len(d) != len(pairs):
+        seen = set()
+        for k, _ in pairs:
+            if k in seen:
+                raise _DuplicateKey(k)
+            seen.add(k)
+    return d
+
+
+class _Pairs(list):
+    """An object's (key, value) pairs as parsed, repeats kept (to find where a key repeats)."""
+
+
+def _find_duplicate(text: str) -> tuple[str, str] | None:
+    """The path of the first object (in document order) with a repeated key, and that key.
+
+    Only called once a repeat is known: the text is parsed again keeping every pair and the
+    tree is walked without recursion.
+    """
+    tree = json.loads(text, object_pairs_hook=_Pairs, parse_constant=float, parse_int=float)
+    stack: list[tuple[str, Any]] = [("", tree)]
+    while stack:
+        path, node = stack.pop()
+        children = []
+        if isinstance(node, _Pairs):
+            seen = set()
+            for k, v in node:
+                if k in seen:
+                    return path, k
+                seen.add(k)
+                step = k if _PLAIN_KEY.match(k) else f"[{_show(k)}]"
+                children.append((f"{path}.{step}" if path and step[0] != "[" else path + step, v))
+        elif isinstance(node, list):
+            children = [(f"{path}[{i}]", v) for i, v in enumerate(node) if isinstance(v, list)]
+        stack.extend(reversed(children))
+    return None
+
+
+_PLAIN_KEY = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,39}\Z")
+
+
+def _show(key: str) -> str:
+    """A key for a one-line message: quoted, escaped (no newline gets through), at most 40 characters."""
+    shown = json.dumps(key[:40])
+    return shown if len(key) <= 40 else shown[:-1] + '..."'
+
+
 def parse_json(text: str | bytes, *, what: str, error: type[PihystError] = PihystError,
                max_depth: int = MAX_DEPTH, max_number_digits: int = MAX_NUMBER_DIGITS) -> Any:
     """Parse strict JSON, answering every malformed or abusive document with ``error``.
@@ -191,7 +248,12 @@ def parse_json(text: str | bytes, *, what: str, error: type[PihystError] = Pihys
         raise error(f"{what} holds {s}, which is not JSON: write a finite number or null")
 
     try:
-        return json.loads(text, parse_int=parse_int, parse_constant=parse_constant)
+        return json.loads(text, parse_int=parse_int, parse_constant=parse_constant,
+                          object_pairs_hook=_unique_keys)
+    except _DuplicateKey as e:
+        path, key = _find_duplicate(text) or ("", e.key)
+        where = f"in {path}" if path else "at the top level"
+        raise error(f"{what} has the key {_show(key)} twice {where}; each key may appear once") from None
     except json.JSONDecodeError as e:
         raise error(f"{what} is not valid JSON (line {e.lineno}, column {e.colno}): {e.msg}") from None
     except RecursionError:

@@ -46,11 +46,11 @@ def test_too_large_and_not_text():
         read_table(b"\xff\xfe\x00\x01" * 10)
     with pytest.raises(DataError, match="empty"):
         read_table(b"\n\n")
-    with pytest.raises(DataError, match="not a well-formed table"):
+    with pytest.raises(DataError, match="line 2 has 4 fields but the first row has 2"):
         read_table(b"1,2\n3,4,5,6\n7,8\n")
 
 
 def test_time_column_must_increase():
     text = "\n".join(f"{t},{t}" for t in [0, 1, 2, 1, 3])
-    with pytest.raises(DataError, match="strictly increasing"):
+    with pytest.raises(DataError, match="does not increase at data row 4 \(from 2 to 1 s\)"):
         load_record(text.encode(), input_col=2, time_col=1)

@@ -94,7 +94,10 @@ def mutated(draw, bases: dict):
                 node[draw(st.text(min_size=1, max_size=6))] = draw(WEIRD)
         elif action == "nest":
             nested = []
-            for _ in range(draw(st.sampled_from([2, 50, 70, 600]))):  # deeper: test_hostile_json_text
+            # Past the readers' limit of 64, well short of the depth at which hypothesis's
+            # pretty-printer recurses out when it reports a failing example (600 did). Deeper
+            # documents are test_hostile_json_text's, as text.
+            for _ in range(draw(st.sampled_from([2, 50, 70]))):
                 nested = [nested]
             _set(doc, path, nested)
         else:  # a long list of one value
@@ -208,3 +211,17 @@ def test_every_example_session_draws():
         out = session.loads(_text(doc))
         _draw_all_views(out)
         assert math.isfinite(out["excitation"]["amplitude"])
+
+
+@settings(max_examples=100, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@given(mutated({**MODELS, **SESSION_BASES}))
+def test_mutated_documents_stay_printable(doc):
+    """A failing example must be printable: hypothesis's pretty-printer recursed out on a
+    600-deep document (and the run then took 19 minutes)."""
+    from hypothesis.vendor.pretty import pretty
+
+    from pihyst.io import nesting_depth
+
+    assert nesting_depth(_text(doc)) <= 100
+    pretty(doc)

@@ -169,7 +169,7 @@ def test_row_cap(tmp_path, monkeypatch):
     monkeypatch.setattr(data, "MAX_SAMPLES", 100)
     csv = tmp_path / "long.csv"
     csv.write_text("\n".join(f"{i},{i}" for i in range(101)))
-    with pytest.raises(DataError, match="101 data rows; the limit is 100"):
+    with pytest.raises(DataError, match="more than 100 data rows; the limit is 100"):
         read_table(csv)
 
 

@@ -11,7 +11,7 @@ import viser
 import pihyst
 import pihyst.datasets
 from pihyst.alignment import parse_lag
-from pihyst.data import MAX_BYTES, column, read_table, time_column, unit_of
+from pihyst.data import MAX_BYTES, column, read_table, sample_period, time_column, unit_of
 from pihyst.errors import ExperimentCancelled
 from pihyst.modelfile import model_to_dict
 
@@ -232,12 +232,8 @@ class DataFitPanel:
         self.d_dt.value = self._dt_of(name)
 
     def _dt_of(self, name: str) -> float:
-        t, _ = column(self.uploaded["table"], name, role="time column")
-        steps = np.diff(t)
-        if not np.all(steps > 0):
-            raise pihyst.DataError(f"time column {name!r} is not strictly increasing; choose "
-                                   f"{NO_TIME!r} and type dt")
-        return float(np.median(steps))
+        t, name = column(self.uploaded["table"], name, role="time column")
+        return sample_period(t, name=name)
 
     def _on_use_columns(self, _) -> None:
         if self.uploaded is None:
