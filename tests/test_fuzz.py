@@ -31,8 +31,10 @@ MODELS = {
 WEIRD = st.one_of(
     st.none(), st.booleans(), st.integers(-10**6, 10**6), st.just(10**299), st.just(-10**299),
     st.floats(allow_nan=True, allow_infinity=True), st.sampled_from([1e-300, 1e300, 1e308, -0.0, 5e-324]),
-    st.text(max_size=8), st.just([]), st.just({}), st.lists(st.integers(-3, 3), max_size=4),
-    st.just([[1.0]]), st.just({"a": [1, 2]}), st.just("abc"),
+    # builds, not just: a mutable value drawn twice must be two objects, or a later mutation
+    # can put a list inside itself (a circular document: json.dumps raises ValueError)
+    st.text(max_size=8), st.builds(list), st.builds(dict), st.lists(st.integers(-3, 3), max_size=4),
+    st.builds(lambda: [[1.0]]), st.builds(lambda: {"a": [1, 2]}), st.just("abc"),
 )
 
 
@@ -101,7 +103,8 @@ def mutated(draw, bases: dict):
                 nested = [nested]
             _set(doc, path, nested)
         else:  # a long list of one value
-            _set(doc, path, [draw(WEIRD)] * draw(st.sampled_from([0, 1, 61, 5000])))
+            value = draw(WEIRD)
+            _set(doc, path, [copy.deepcopy(value) for _ in range(draw(st.sampled_from([0, 1, 61, 5000])))])
     return doc
 
 
