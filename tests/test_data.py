@@ -52,5 +52,5 @@ def test_too_large_and_not_text():
 
 def test_time_column_must_increase():
     text = "\n".join(f"{t},{t}" for t in [0, 1, 2, 1, 3])
-    with pytest.raises(DataError, match="does not increase at data row 4 \(from 2 to 1 s\)"):
+    with pytest.raises(DataError, match=r"does not increase at data row 4 \(from 2 to 1 s\)"):
         load_record(text.encode(), input_col=2, time_col=1)
