@@ -31,8 +31,10 @@ MODELS = {
 WEIRD = st.one_of(
     st.none(), st.booleans(), st.integers(-10**6, 10**6), st.just(10**299), st.just(-10**299),
     st.floats(allow_nan=True, allow_infinity=True), st.sampled_from([1e-300, 1e300, 1e308, -0.0, 5e-324]),
-    st.text(max_size=8), st.just([]), st.just({}), st.lists(st.integers(-3, 3), max_size=4),
-    st.just([[1.0]]), st.just({"a": [1, 2]}), st.just("abc"),
+    # builds, not just: a mutable value drawn twice must be two objects, or a later mutation
+    # can put a list inside itself (a circular document: json.dumps raises ValueError)
+    st.text(max_size=8), st.builds(list), st.builds(dict), st.lists(st.integers(-3, 3), max_size=4),
+    st.builds(lambda: [[1.0]]), st.builds(lambda: {"a": [1, 2]}), st.just("abc"),
 )
 
 
@@ -94,11 +96,15 @@ def mutated(draw, bases: dict):
                 node[draw(st.text(min_size=1, max_size=6))] = draw(WEIRD)
         elif action == "nest":
             nested = []
-            for _ in range(draw(st.sampled_from([2, 50, 70, 600]))):  # deeper: test_hostile_json_text
+            # Past the readers' limit of 64, well short of the depth at which hypothesis's
+            # pretty-printer recurses out when it reports a failing example (600 did). Deeper
+            # documents are test_hostile_json_text's, as text.
+            for _ in range(draw(st.sampled_from([2, 50, 70]))):
                 nested = [nested]
             _set(doc, path, nested)
         else:  # a long list of one value
-            _set(doc, path, [draw(WEIRD)] * draw(st.sampled_from([0, 1, 61, 5000])))
+            value = draw(WEIRD)
+            _set(doc, path, [copy.deepcopy(value) for _ in range(draw(st.sampled_from([0, 1, 61, 5000])))])
     return doc
 
 
@@ -208,3 +214,17 @@ def test_every_example_session_draws():
         out = session.loads(_text(doc))
         _draw_all_views(out)
         assert math.isfinite(out["excitation"]["amplitude"])
+
+
+@settings(max_examples=100, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@given(mutated({**MODELS, **SESSION_BASES}))
+def test_mutated_documents_stay_printable(doc):
+    """A failing example must be printable: hypothesis's pretty-printer recursed out on a
+    600-deep document (and the run then took 19 minutes)."""
+    from hypothesis.vendor.pretty import pretty
+
+    from pihyst.io import nesting_depth
+
+    assert nesting_depth(_text(doc)) <= 100
+    pretty(doc)
