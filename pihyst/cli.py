@@ -1,21 +1,40 @@
 """The ``pihyst`` command line: fit, apply, invert, export, bench, experiment.
 
-Errors print one line (``pihyst: error: ...``) and exit with status 1; usage errors exit 2.
+Errors print one line (``pihyst: error: ...``) and exit with status 1; usage errors exit 2;
+an interrupt (Ctrl-C) exits 130 and a SIGTERM 143, both after removing their temporary files.
+
+Output paths never destroy anything (:mod:`pihyst.outputs`): ``-o`` writes a new file, replaces
+an existing regular file only with ``--force``, and refuses the input file itself and anything
+that is not a regular file.
 """
 
 from __future__ import annotations
 
 import argparse
+import errno
 import json
 import math
+import signal
 import sys
+import warnings
 
 import numpy as np
 
 from .alignment import align, parse_lag
 from .cli_experiment import add_experiment_parser
 from .errors import PihystError
+from .outputs import check_output, write_output
 from .validate import number
+
+# Sample periods the command line takes: 1 ns (1 GHz) to an hour. Outside that a number is a
+# typing or unit mistake (a time column in ms read as seconds), and every delay, creep constant
+# and rate computed from it would be off by the same factor.
+DT_MIN, DT_MAX = 1e-9, 3600.0
+# Creep constants and excitation periods beyond this many record durations cannot be told from a
+# constant offset; the least squares become singular long before 1e300.
+LONG_FACTOR = 1000.0
+MAX_BENCH_SAMPLES = 20_000_000
+MAX_UNIT_CHARS = 40
 
 
 def _float_arg(s: str, what: str, **checks) -> float:
@@ -31,6 +50,39 @@ def _positive_float(s: str) -> float:
 
 def _nonneg_float(s: str) -> float:
     return _float_arg(s, "a number >= 0", nonneg=True)
+
+
+def _dt(s: str) -> float:
+    return _float_arg(s, f"a sample period between {DT_MIN:g} and {DT_MAX:g} s", minimum=DT_MIN,
+                      maximum=DT_MAX)
+
+
+def _unit(s: str) -> str:
+    """A unit label: printable text of at most 40 characters (it ends up in files and pages)."""
+    shown = repr(s).encode("ascii", "backslashreplace").decode("ascii")
+    if any(0xD800 <= ord(c) <= 0xDFFF for c in s):
+        raise argparse.ArgumentTypeError(f"expected a unit in valid UTF-8 text; got {shown} "
+                                         "(undecodable bytes)")
+    if not s.strip() or not s.isprintable() or len(s) > MAX_UNIT_CHARS:
+        raise argparse.ArgumentTypeError(
+            f"expected a unit of 1 to {MAX_UNIT_CHARS} printable characters (e.g. um, V); got {shown:.80}")
+    return s.strip()
+
+
+def _bench_samples(s: str) -> int:
+    try:
+        v = int(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer; got {s!r}") from None
+    if not 1000 <= v <= MAX_BENCH_SAMPLES:
+        raise argparse.ArgumentTypeError(
+            f"expected an integer between 1000 and {MAX_BENCH_SAMPLES}; got {s!r}")
+    return v
+
+
+def _add_force(p: argparse.ArgumentParser, also: str = "") -> None:
+    p.add_argument("--force", action="store_true",
+                   help="replace the -o file if it exists (a regular file only; never the input)" + also)
 
 
 def _lag(s: str) -> int | str:
@@ -57,7 +109,7 @@ def _add_data_args(p: argparse.ArgumentParser, *, output_required: bool) -> None
         + (" (required)" if output_required else ""),
     )
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--dt", type=_positive_float,
+    g.add_argument("--dt", type=_dt,
                    help="sample period in seconds (required unless --time-col or --dataset gives it)")
     g.add_argument("--time-col", help="time column (seconds); the sample period is its median step")
 
@@ -103,9 +155,10 @@ def _build_parser() -> argparse.ArgumentParser:
     g.add_argument("--train-fraction", type=float, default=1.0,
                    help="fraction of the record after --skip used for training (default 1)")
     p.add_argument("--no-refine", action="store_true", help="skip the nonlinear refinement")
-    p.add_argument("--input-unit", help="unit of the input (default um, or the data set's)")
-    p.add_argument("--output-unit", help="unit of the output (default um, or the data set's)")
+    p.add_argument("--input-unit", type=_unit, help="unit of the input (default um, or the data set's)")
+    p.add_argument("--output-unit", type=_unit, help="unit of the output (default um, or the data set's)")
     p.add_argument("--json", action="store_true", help="print the fit report as JSON")
+    _add_force(p)
     p.set_defaults(func=_cmd_fit)
 
     p = sub.add_parser("apply", help="run a model (forward or inverse) on a column of a table")
@@ -118,13 +171,15 @@ def _build_parser() -> argparse.ArgumentParser:
     p.add_argument("--skip", type=_nonneg_float, default=0.0,
                    help="seconds of start-up transient left out of the scores")
     p.add_argument("--json", action="store_true", help="print the scores as JSON")
+    _add_force(p)
     p.set_defaults(func=_cmd_apply)
 
     p = sub.add_parser("invert", help="write the analytic inverse of a model (eq. 13)")
     p.add_argument("model", help="model file")
     p.add_argument("-o", "--output", required=True, help="inverse model file to write")
     p.add_argument("--force", action="store_true",
-                   help="write eq. 13 parameters even for an ill-conditioned model (teaching)")
+                   help="write eq. 13 parameters even for an ill-conditioned model (teaching), and "
+                        "replace the -o file if it exists (a regular file only; never the input)")
     p.set_defaults(func=_cmd_invert)
 
     p = sub.add_parser("export", help="export a model for controllers (C header, CSV parameters)")
@@ -132,11 +187,13 @@ def _build_parser() -> argparse.ArgumentParser:
     p.add_argument("--format", choices=("c", "csv"), default="c")
     p.add_argument("--prefix", default="pihyst", help="C identifier prefix (default pihyst)")
     p.add_argument("-o", "--output", required=True, help="file to write")
+    _add_force(p)
     p.set_defaults(func=_cmd_export)
 
     p = sub.add_parser("bench", help="benchmark the compiled kernels against plain numpy loops")
-    p.add_argument("--samples", type=int, default=1_000_000, help="samples for the forward runs")
-    p.add_argument("--reference-samples", type=int, default=50_000,
+    p.add_argument("--samples", type=_bench_samples, default=1_000_000,
+                   help="samples for the forward runs")
+    p.add_argument("--reference-samples", type=_bench_samples, default=50_000,
                    help="samples for the plain-loop reference (timed per sample)")
     p.add_argument("--json", action="store_true")
     p.add_argument("--no-fit", action="store_true", help="leave out the timing of the default NTU fit")
@@ -193,10 +250,54 @@ def _record(args, *, need_output: bool):
     for unit in ("input_unit", "output_unit"):
         if hasattr(args, unit) and getattr(args, unit) is None:
             setattr(args, unit, getattr(shipped, unit) if shipped else "um")
-    return load_record(
+    rec = load_record(
         source, input_col=input_col, output_col=output_col if (need_output or output_col) else None,
         time_col=time_col, dt=dt,
     )
+    if not DT_MIN <= rec.dt <= DT_MAX:
+        raise PihystError(
+            f"the sample period must be between {DT_MIN:g} and {DT_MAX:g} s; the time column "
+            f"{time_col!r} gives {rec.dt:.6g} s: is it in seconds? (else give --dt SECONDS)"
+        )
+    _check_seconds(args, rec)
+    return rec
+
+
+def _check_seconds(args, rec) -> None:
+    """Refuse durations on the command line that cannot fit the record (before any work)."""
+    duration = rec.x.size * rec.dt
+    within = {"skip": "--skip", "train_seconds": "--train-seconds", "delay": "--delay",
+              "max_delay": "--max-delay"}
+    for key, option in within.items():
+        v = getattr(args, key, None)
+        if isinstance(v, float) and v >= duration:
+            raise PihystError(f"`{option}` must be shorter than the record ({rec.x.size} samples, "
+                              f"{duration:.6g} s); got {v:g} s")
+    longest = LONG_FACTOR * duration
+    for key, option, shortest, why in (
+        ("creep_tau", "--creep-tau", rec.dt, "one sample"),
+        ("period", "--period", 2 * rec.dt, "two samples"),
+    ):
+        values = getattr(args, key, None)
+        for v in values if isinstance(values, list) else [values]:
+            if v is not None and not shortest <= v <= longest:
+                raise PihystError(
+                    f"`{option}` must be between {why} ({shortest:.6g} s) and {LONG_FACTOR:g} times "
+                    f"the record ({longest:.6g} s); got {v:g} s"
+                )
+
+
+def _input_file(args) -> str | None:
+    """The data file a command reads (a shipped record's path with --dataset)."""
+    if getattr(args, "dataset", None) is not None and getattr(args, "data", None) is None:
+        from . import datasets
+
+        return str(datasets.path(args.dataset))
+    return getattr(args, "data", None)
+
+
+def _inputs(args) -> tuple:
+    return tuple(p for p in (getattr(args, "model", None), _input_file(args)) if p is not None)
 
 
 def _bar(args, description: str):
@@ -209,8 +310,10 @@ def _bar(args, description: str):
 
 def _cmd_fit(args) -> int:
     from .identification import fit
-    from .modelfile import save
+    from .modelfile import dumps
 
+    if args.output:
+        check_output(args.output, inputs=_inputs(args), force=args.force)
     rec = _record(args, need_output=True)
     skip = "auto" if args.skip == "auto" else round(args.skip / rec.dt)
     train_samples = None if args.train_seconds is None else round(args.train_seconds / rec.dt)
@@ -225,7 +328,7 @@ def _cmd_fit(args) -> int:
             input_unit=args.input_unit, output_unit=args.output_unit, progress=progress,
         )
     if args.output:
-        save(res.model, args.output)
+        write_output(args.output, dumps(res.model), inputs=_inputs(args), force=args.force)
     if args.json:
         print(json.dumps({**res.summary(), "model_file": args.output and str(args.output)}, indent=2))
     else:
@@ -238,8 +341,11 @@ def _cmd_fit(args) -> int:
 def _cmd_apply(args) -> int:
     import pandas as pd
 
+    from .export.text import csv_text
     from .modelfile import load
 
+    if args.output:
+        check_output(args.output, inputs=_inputs(args), force=args.force)
     model = load(args.model)
     rec = _record(args, need_output=False)
     own_delay = float(getattr(model, "delay", 0.0) or 0.0)
@@ -248,7 +354,7 @@ def _cmd_apply(args) -> int:
         model = model.replace(delay=0.0)
     lag = args.lag or 0
     out = model(rec.x)
-    table = {rec.input_name: rec.x, "model_output": out}
+    columns = [(rec.input_name, rec.x), ("model_output", out)]
     scores: dict = {"samples": int(rec.x.size), "kind": model.kind}
     if args.lag is None and own_delay:
         scores["delay"] = own_delay
@@ -257,8 +363,7 @@ def _cmd_apply(args) -> int:
             raise PihystError(f"--lag must be between 0 and half the record; got {lag}")
         measured = np.concatenate([align(rec.x, rec.z, lag)[1], np.full(lag, np.nan)])
         err = out - measured
-        table[rec.output_name] = measured
-        table["error"] = err
+        columns += [(rec.output_name, measured), ("error", err)]
         # With the model's own delay, the first output samples run on the held first input.
         start = round(args.skip / rec.dt) + (math.ceil(own_delay / rec.dt - 1e-9) if args.lag is None else 0)
         scored = slice(start, rec.x.size - lag)
@@ -271,9 +376,16 @@ def _cmd_apply(args) -> int:
         scores.update(rmse=rmse, rmse_pct=100 * rmse / span, max_error=float(np.max(np.abs(err))))
         scores["max_error_pct"] = 100 * scores["max_error"] / span
     if args.output:
-        from .modelfile import write_atomic
-
-        write_atomic(args.output, pd.DataFrame(table).to_csv(index=False))
+        # Header cells come from the data file: written as text, never as a spreadsheet formula,
+        # and made unique (a data column named "error" must not replace the error column).
+        names: list[str] = []
+        for name, _ in columns:
+            cell, n = csv_text(name), 2
+            while cell in names:
+                cell, n = f"{csv_text(name)}_{n}", n + 1
+            names.append(cell)
+        table = pd.DataFrame({name: values for name, (_, values) in zip(names, columns, strict=True)})
+        write_output(args.output, table.to_csv(index=False), inputs=_inputs(args), force=args.force)
         scores["output_file"] = str(args.output)
     if args.json:
         print(json.dumps(scores, indent=2))
@@ -289,8 +401,9 @@ def _cmd_apply(args) -> int:
 
 
 def _cmd_invert(args) -> int:
-    from .modelfile import load, save
+    from .modelfile import dumps, load
 
+    check_output(args.output, inputs=_inputs(args), force=args.force)
     model = load(args.model)
     if not hasattr(model, "inverse"):
         raise PihystError(
@@ -298,7 +411,7 @@ def _cmd_invert(args) -> int:
             "it has no separate inverse file. Use `pihyst export` for its C header"
         )
     inv = model.inverse(force=True) if args.force else model.inverse()
-    save(inv, args.output)
+    write_output(args.output, dumps(inv), inputs=_inputs(args), force=args.force)
     if getattr(inv, "forced", False):
         print("warning: the model is ill-conditioned; wrote the eq. 13 parameters, which are NOT "
               "an inverse (chapter Fig. 17)", file=sys.stderr)
@@ -308,11 +421,12 @@ def _cmd_invert(args) -> int:
 
 def _cmd_export(args) -> int:
     from .export import export_c, parameters_csv
-    from .modelfile import load, write_atomic
+    from .modelfile import load
 
+    check_output(args.output, inputs=_inputs(args), force=args.force)
     model = load(args.model)
     text = export_c(model, args.prefix) if args.format == "c" else parameters_csv(model)
-    write_atomic(args.output, text)
+    write_output(args.output, text, inputs=_inputs(args), force=args.force)
     print(f"wrote {args.output}")
     return 0
 
@@ -339,6 +453,36 @@ def _cmd_bench(args) -> int:
     return 0
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where the program is, so every ``finally`` removes its temporary files."""
+
+
+def _on_sigterm(signum, frame):
+    raise Terminated()
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """Warnings for users: one line each, without numpy's floating-point noise.
+
+    NumPy's RuntimeWarnings (overflow, invalid value, mean of an empty slice) are about
+    intermediate numbers the library checks itself; they say nothing a user can act on. A
+    warning pihyst issues on purpose (its own category) is printed as one line.
+    """
+    if issubclass(category, RuntimeWarning) and not category.__module__.startswith("pihyst"):
+        return
+    print(f"pihyst: warning: {message}", file=sys.stderr)
+
+
+def _tolerant_streams() -> None:
+    # A path from argv can hold undecodable bytes (surrogates); printing it must not crash.
+    for stream in (sys.stdout, sys.stderr):
+        if getattr(stream, "errors", None) == "strict" and hasattr(stream, "reconfigure"):
+            try:
+                stream.reconfigure(errors="backslashreplace")
+            except (ValueError, OSError):
+                pass
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = _build_parser()
     args = parser.parse_args(argv)
@@ -349,17 +493,55 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(f"{args.command}: --input-col is required with a data file")
         if args.command == "fit" and args.output_col is None:
             parser.error("fit: --output-col is required with a data file")
+    _tolerant_streams()
+    previous = None
     try:
-        return int(args.func(args) or 0)
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    except ValueError:  # not the main thread (an embedding program): leave its handler alone
+        pass
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("default")
+            warnings.showwarning = _show_warning
+            return int(args.func(args) or 0)
     except PihystError as e:
         print(f"pihyst: error: {e}", file=sys.stderr)
     except OSError as e:
-        where = f" {e.filename}" if getattr(e, "filename", None) else ""
-        print(f"pihyst: error: cannot access{where}: {e.strerror or e}", file=sys.stderr)
+        print(f"pihyst: error: {_os_error(e)}", file=sys.stderr)
+    except MemoryError:
+        print("pihyst: error: out of memory: use a shorter record or fewer operators or samples",
+              file=sys.stderr)
+    except Terminated:
+        print("pihyst: terminated", file=sys.stderr)
+        return 143
     except KeyboardInterrupt:
         print("pihyst: interrupted", file=sys.stderr)
         return 130
+    except np.linalg.LinAlgError as e:
+        print(f"pihyst: error: the least squares cannot be solved for these settings ({e}): use "
+              "fewer operators or other time constants", file=sys.stderr)
+    except Exception as e:  # a bug: still one line for the user, and what to report
+        print(f"pihyst: internal error: {type(e).__name__}: {_one_line(e)}; please report it with "
+              "the command line", file=sys.stderr)
+        return 70
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
     return 1
+
+
+def _one_line(e: BaseException) -> str:
+    return " ".join(str(e).split())[:300]
+
+
+def _os_error(e: OSError) -> str:
+    where = f" {e.filename}" if getattr(e, "filename", None) else ""
+    reason = e.strerror or _one_line(e)
+    hint = {errno.ENOSPC: ": the disk is full, free space or write elsewhere",
+            errno.EROFS: ": the file system is read-only, write elsewhere",
+            errno.EACCES: ": no permission, write elsewhere",
+            errno.EDQUOT: ": over the disk quota, free space or write elsewhere"}.get(e.errno, "")
+    return f"cannot access{where}: {reason}{hint}"
 
 
 if __name__ == "__main__":

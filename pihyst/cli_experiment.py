@@ -8,7 +8,9 @@
 The run happens on a background thread (:mod:`pihyst.background`) while the terminal shows a
 progress bar on standard error; Ctrl-C cancels it within a fraction of a second and saves
 nothing. The table goes to standard output (for ``table1`` beside the chapter's Table 1), or
-as JSON with ``--json``; ``-o DIR`` saves CSV, JSON and the specification in ``DIR``. The loop
+as JSON with ``--json``; ``-o DIR`` saves CSV, JSON and the specification in ``DIR`` when it
+does not exist yet, else in a new subfolder ``DIR/NAME-YYYYmmdd-HHMMSS`` (nothing in ``DIR`` is
+replaced; a file at ``DIR`` is refused before the run starts). The loop
 delay the delay-aware identifications estimated is printed with its uncertainty (and is in
 ``info.delays`` of the JSON and of the saved ``info.json``).
 """
@@ -24,6 +26,7 @@ import numpy as np
 import pandas as pd
 
 from .errors import PihystError
+from .outputs import check_result_folder
 
 __all__ = ["add_experiment_parser", "cmd_experiment", "delay_lines"]
 
@@ -38,10 +41,13 @@ def _nonneg_int(s: str) -> int:
     return v
 
 
-def _positive_int(s: str) -> int:
+MAX_REPEATS = 1000  # as the workbench's Repeats field: more is hours of simulation, not more insight
+
+
+def _repeats(s: str) -> int:
     v = _nonneg_int(s)
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1; got {s!r}")
+    if not 1 <= v <= MAX_REPEATS:
+        raise argparse.ArgumentTypeError(f"expected an integer between 1 and {MAX_REPEATS}; got {s!r}")
     return v
 
 
@@ -62,9 +68,11 @@ def add_experiment_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("name", nargs="?", help="experiment name, e.g. table1 (see --list)")
     p.add_argument("--list", action="store_true", help="list the experiments and exit")
     p.add_argument("--seed", type=_nonneg_int, help="root seed (default: the experiment's)")
-    p.add_argument("--repeats", type=_positive_int, help="runs per condition")
+    p.add_argument("--repeats", type=_repeats, help=f"runs per condition (1 to {MAX_REPEATS})")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
-    p.add_argument("-o", "--output", metavar="DIR", help="folder to save CSV, JSON and spec in")
+    p.add_argument("-o", "--output", metavar="DIR",
+                   help="folder to save CSV, JSON and spec in (created; if it exists, a new "
+                        "subfolder NAME-YYYYmmdd-HHMMSS of it)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_experiment)
     return p
@@ -101,6 +109,8 @@ def cmd_experiment(args) -> int:
     if not args.name:
         raise PihystError("name an experiment (e.g. `pihyst experiment table1`) or use --list")
     spec = get_experiment(args.name, seed=args.seed, repeats=args.repeats)
+    if args.output is not None:
+        check_result_folder(args.output)  # before the run, not after minutes of it
     show_bar = not args.no_progress and sys.stderr.isatty()
     started = time.perf_counter()
     handle = start(spec, out_dir=args.output)
@@ -126,6 +136,8 @@ def cmd_experiment(args) -> int:
             "table": json.loads(result.table.to_json(orient="records")),
             "info": result.info,
         }
+        if handle.saved_to is not None:
+            doc["saved_to"] = str(handle.saved_to)
         if comparison is not None:
             doc["chapter_comparison"] = json.loads(comparison.to_json(orient="records"))
         print(json.dumps(doc, indent=2, default=_json_default))

@@ -22,8 +22,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import shutil
-import tempfile
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -37,6 +35,7 @@ from .actuator import Actuator
 from .chapter_tables import comparison
 from .errors import ExperimentCancelled, ExperimentError
 from .experiment_spec import ExperimentSpec, identification_trajectory
+from .outputs import new_result_folder
 from .signals import Triangle, build_trajectory
 
 __all__ = [
@@ -382,35 +381,29 @@ class ExperimentResult:
 
     def save(self, out_dir: str | os.PathLike) -> Path:
         """Write ``table.csv``, ``table.json``, ``runs.csv``, ``spec.json``, ``info.json`` and
-        ``figure.json`` into ``out_dir`` (created if needed).
+        ``figure.json`` into a new folder; returns it.
 
-        All files are written into a temporary folder beside ``out_dir`` that then replaces it,
-        so a crash leaves the previous complete result or the new one, never a mixture.
+        The folder is ``out_dir`` when that does not exist yet, else a new subfolder
+        ``out_dir/NAME-YYYYmmdd-HHMMSS[-n]`` of it (:func:`pihyst.outputs.new_result_folder`):
+        nothing already there is replaced, moved or deleted. The files are written into a
+        temporary folder that is renamed once complete, so a crash leaves no partial result;
+        they get the user's usual permissions.
+
+        Raises
+        ------
+        OutputError
+            ``out_dir`` exists and is not a folder (a file, a device, a dangling link).
         """
-        out = Path(out_dir)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.", suffix=".tmp"))
-        try:
+
+        def fill(tmp: Path) -> None:
             self.table.to_csv(tmp / "table.csv", index=False)
             (tmp / "table.json").write_text(self.table.to_json(orient="records", indent=1))
             self.raw.to_csv(tmp / "runs.csv", index=False)
             (tmp / "spec.json").write_text(json.dumps(self.spec.to_dict(), indent=2) + "\n")
             (tmp / "info.json").write_text(json.dumps(self.info, indent=2, default=float) + "\n")
             (tmp / "figure.json").write_text(self.figure().to_json())
-            for f in tmp.iterdir():
-                with open(f, "rb") as fh:
-                    os.fsync(fh.fileno())
-            old = None
-            if out.exists():
-                old = out.parent / f".{out.name}.old-{os.getpid()}-{time.monotonic_ns()}"
-                os.replace(out, old)
-            os.replace(tmp, out)
-            if old is not None:
-                shutil.rmtree(old, ignore_errors=True)
-        except BaseException:
-            shutil.rmtree(tmp, ignore_errors=True)
-            raise
-        return out
+
+        return new_result_folder(out_dir, self.spec.name, fill)
 
 
 def run(

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 from ..errors import ModelFileError, PihystError
 from ..io import parse_json, read_bytes
+from ..outputs import write_output
 from .codecs import KINDS
 from .format import FORMAT, VERSION, short
 
@@ -91,21 +91,14 @@ def save(model, path: str | os.PathLike) -> Path:
 
 
 def write_atomic(path: str | os.PathLike, text: str | bytes) -> Path:
-    """Write ``text`` to ``path`` so a crash leaves either the old file or the new one."""
-    path = Path(path)
-    data = text.encode() if isinstance(text, str) else text
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        os.fchmod(fd, 0o644)  # mkstemp creates 0600, which would hide the file from other users
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    """Write ``text`` to ``path`` so a crash leaves either the old file or the new one.
+
+    A new path is created with the user's usual permissions (umask); an existing regular file
+    is replaced and keeps its permission bits. Anything else at ``path`` (a folder, a symbolic
+    link, a device, a FIFO, a socket) is refused with :class:`pihyst.outputs.OutputError`
+    rather than replaced, and so is text that cannot be encoded (a lone surrogate).
+    """
+    return write_output(path, text, force=True, option="path")
 
 
 def load(path: str | os.PathLike):
