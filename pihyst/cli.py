@@ -377,12 +377,14 @@ def _cmd_apply(args) -> int:
         scores["max_error_pct"] = 100 * scores["max_error"] / span
     if args.output:
         # Header cells come from the data file: written as text, never as a spreadsheet formula,
-        # and made unique (a data column named "error" must not replace the error column).
+        # and kept apart from pihyst's own column names (a data column named "error" must
+        # neither replace the error column nor take its name).
         names: list[str] = []
-        for name, _ in columns:
-            cell, n = csv_text(name), 2
-            while cell in names:
-                cell, n = f"{csv_text(name)}_{n}", n + 1
+        for i, (name, _) in enumerate(columns):
+            cell = name if i % 2 else csv_text(name)  # odd positions are pihyst's own names
+            base, n = cell, 2
+            while cell in names or (i % 2 == 0 and cell in ("model_output", "error")):
+                cell, n = f"{base}_{n}", n + 1
             names.append(cell)
         table = pd.DataFrame({name: values for name, (_, values) in zip(names, columns, strict=True)})
         write_output(args.output, table.to_csv(index=False), inputs=_inputs(args), force=args.force)

@@ -1,6 +1,8 @@
 """The pihyst command line, in-process (``pihyst.cli.main``), and two real-subprocess smoke tests."""
 
 import json
+import os
+import stat
 import subprocess
 import sys
 from pathlib import Path
@@ -244,3 +246,276 @@ def test_subprocess_fit(tmp_path):
     p = run_subprocess("fit", "--dataset", "ntu-p885", "--train-seconds", 20, "-o", tmp_path / "m.json")
     assert p.returncode == 0, p.stderr
     assert "holdout" in p.stdout and "Traceback" not in p.stderr and (tmp_path / "m.json").exists()
+
+
+# Outputs never destroy (issue 17): the input itself, anything not a regular file, and an existing
+# file without --force are refused before any work; results go to new folders.
+
+def _listing(folder):
+    return {p.name: (os.lstat(p).st_mode, p.read_bytes() if p.is_file() and not p.is_symlink() else None)
+            for p in folder.iterdir()}
+
+
+@pytest.fixture
+def cli_files(fitted, tmp_path):
+    _, model, _ = fitted
+    m = tmp_path / "m.json"
+    m.write_bytes(model.read_bytes())
+    rec = tmp_path / "rec.dat"
+    rec.write_bytes(NTU.read_bytes())
+    os.link(rec, tmp_path / "hard.dat")
+    (tmp_path / "rec-link").symlink_to(rec)
+    (tmp_path / "m-link.json").symlink_to(m)
+    os.mkfifo(tmp_path / "fifo")
+    (tmp_path / "folder").mkdir()
+    (tmp_path / "kept.txt").write_text("keep me\n")
+    return tmp_path
+
+
+FIT = ("fit", "--input-col", 1, "--output-col", 5, "--dt", 0.005, "--no-refine", "--no-creep", "--lag", 4,
+       "--train-seconds", 20)
+
+
+def _commands(d):
+    """(arguments before -o, inputs) of every command with -o, reading d/rec.dat and d/m.json."""
+    return {
+        "fit": [*FIT[:1], d / "rec.dat", *FIT[1:]],
+        "apply": ["apply", d / "m.json", d / "rec.dat", "--input-col", 1, "--output-col", 5, "--dt", 0.005],
+        "invert": ["invert", d / "m.json"],
+        "export": ["export", d / "m.json"],
+        "export-csv": ["export", d / "m.json", "--format", "csv"],
+    }
+
+
+@pytest.mark.parametrize("command", ["fit", "apply", "invert", "export", "export-csv"])
+def test_output_never_destroys_an_input_or_a_non_regular_file(cli_files, run, command):
+    d = cli_files
+    args = _commands(d)[command]
+    before = _listing(d)
+    own = (["m.json"] if command != "fit" else []) + (["rec.dat", "hard.dat"] if command in ("fit", "apply")
+                                                     else [])
+    for target, message in [*[(n, "reads") for n in own], ("fifo", "FIFO"), ("folder", "a folder"),
+                            ("rec-link", "symbolic link"), ("m-link.json", "symbolic link")]:
+        p = run(*args, "-o", d / target, "--force", check=False)
+        assert_one_line_error(p, message)
+    p = run(*args, "-o", d / "kept.txt", check=False)
+    assert_one_line_error(p, "--force")
+    assert _listing(d) == before  # nothing replaced, nothing hidden, no temporary file left
+    run(*args, "-o", d / "kept.txt", "--force")
+    assert (d / "kept.txt").read_text() != "keep me\n"
+    assert (d / "rec.dat").read_bytes() == NTU.read_bytes()
+    run(*args, "-o", d / "new.out")
+    assert (d / "new.out").stat().st_size > 0
+
+
+def test_fit_over_its_own_input_through_a_symlink_is_refused(cli_files, run):
+    d = cli_files
+    p = run(*FIT[:1], d / "rec-link", *FIT[1:], "-o", d / "rec.dat", "--force", check=False)
+    assert_one_line_error(p, "under another name")
+    assert (d / "rec.dat").read_bytes() == NTU.read_bytes()
+
+
+def test_output_of_a_device_is_refused(fitted, tmp_path, run):
+    if os.geteuid() != 0:
+        pytest.skip("making a device node needs root")
+    _, model, _ = fitted
+    os.mknod(tmp_path / "full", 0o666 | stat.S_IFCHR, os.makedev(1, 7))
+    p = run("export", model, "-o", tmp_path / "full", "--force", check=False)
+    assert_one_line_error(p, "character device")
+    assert stat.S_ISCHR(os.lstat(tmp_path / "full").st_mode)
+
+
+def test_new_outputs_follow_the_umask(fitted, tmp_path, run):
+    _, model, _ = fitted
+    old = os.umask(0o077)
+    try:
+        run("export", model, "-o", tmp_path / "m.h")
+        run("invert", model, "-o", tmp_path / "inv.json")
+    finally:
+        os.umask(old)
+    for name in ("m.h", "inv.json"):
+        assert stat.S_IMODE((tmp_path / name).stat().st_mode) == 0o600
+    run("export", model, "-o", tmp_path / "m2.h")
+    assert stat.S_IMODE((tmp_path / "m2.h").stat().st_mode) == 0o666 & ~old
+
+
+def test_apply_writes_data_headers_as_text_not_formulas(fitted, tmp_path, run):
+    _, model, _ = fitted
+    csv = tmp_path / "hostile.csv"
+    rows = [f"{5 + 5 * np.sin(i / 30):.6f},{10 + 10 * np.sin(i / 30):.6f}" for i in range(600)]
+    csv.write_text('"=HYPERLINK(""http://evil.example"",""x"")",error\n' + "\n".join(rows) + "\n")
+    out = tmp_path / "out.csv"
+    run("apply", model, csv, "--input-col", 1, "--output-col", 2, "--dt", 0.005, "-o", out)
+    import pandas as pd
+
+    table = pd.read_csv(out)
+    assert list(table.columns) == ["'=HYPERLINK(\"http://evil.example\",\"x\")", "model_output", "error_2",
+                                   "error"]
+    assert not any(str(c).startswith(("=", "+", "-", "@")) for c in table.columns)
+    np.testing.assert_allclose(table["error"], table["model_output"] - table["error_2"])
+
+
+def test_experiment_output_keeps_what_was_in_the_folder(tmp_path, run):
+    results = tmp_path / "results"
+    (results / "thesis").mkdir(parents=True)
+    (results / "thesis" / "chapter1.tex").write_text("years of work")
+    (results / "notes.txt").write_text("notes")
+    old = os.umask(0o022)
+    try:
+        p = run("experiment", "table1", "--repeats", 1, "--no-progress", "-o", results)
+    finally:
+        os.umask(old)
+    saved = Path(p.stdout.strip().splitlines()[-1].removeprefix("saved to "))
+    assert saved.parent == results and saved.name.startswith("table1-")
+    assert (saved / "table.csv").exists()
+    assert (results / "thesis" / "chapter1.tex").read_text() == "years of work"
+    assert (results / "notes.txt").read_text() == "notes"
+    assert sorted(p.name for p in results.iterdir()) == sorted(["thesis", "notes.txt", saved.name])
+    assert stat.S_IMODE(saved.stat().st_mode) == 0o755
+    assert stat.S_IMODE((saved / "table.csv").stat().st_mode) == 0o644
+    new = tmp_path / "fresh"
+    p = run("experiment", "table1", "--repeats", 1, "--no-progress", "--json", "-o", new)
+    assert json.loads(p.stdout)["saved_to"] == str(new) and (new / "spec.json").exists()
+
+
+def test_experiment_output_on_a_file_is_refused_before_the_run(tmp_path, run):
+    (tmp_path / "file").write_text("keep")
+    os.mkfifo(tmp_path / "fifo")
+    for target, message in (("file", "is a regular file"), ("fifo", "FIFO"), ("file/sub", "under a folder")):
+        p = run("experiment", "table1", "--repeats", 1, "--no-progress", "-o", tmp_path / target,
+                check=False)
+        assert_one_line_error(p, message)
+        assert "wall time" not in p.stdout  # refused before the run
+    assert (tmp_path / "file").read_text() == "keep"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fifo", "file"]
+
+
+@pytest.mark.parametrize("args, message", [
+    (("--dt", "1e-300"), "between 1e-09 and 3600"),
+    (("--dt", "1e300"), "between 1e-09 and 3600"),
+    (("--dt", "nan"), "between 1e-09 and 3600"),
+    (("--creep-tau", "1e300"), "`--creep-tau` must be between one sample"),
+    (("--creep-tau", "1e-300"), "`--creep-tau` must be between one sample"),
+    (("--period", "1e-300"), "`--period` must be between two samples"),
+    (("--skip", "1e300"), "`--skip` must be shorter than the record"),
+    (("--delay", "1e300"), "`--delay` must be shorter than the record"),
+    (("--max-delay", "1e300"), "`--max-delay` must be shorter than the record"),
+    (("--train-seconds", "1e300"), "`--train-seconds` must be shorter than the record"),
+    (("--input-unit", "\udcff"), "undecodable bytes"),
+    (("--output-unit", "a\nb"), "printable characters"),
+    (("--input-unit", ""), "printable characters"),
+])
+def test_absurd_values_are_one_line_refusals(tmp_path, run, args, message):
+    base = ["fit", NTU, "--input-col", 1, "--output-col", 5, "--no-refine"]
+    if args[0] != "--dt":
+        base += ["--dt", 0.005]
+    p = run(*base, *args, "-o", tmp_path / "m.json", check=False)
+    assert_one_line_error(p, message)
+    assert not (tmp_path / "m.json").exists()
+
+
+def test_a_time_column_in_milliseconds_beyond_the_dt_bounds_is_refused(tmp_path, run):
+    csv = tmp_path / "ms.csv"
+    csv.write_text("t,u,y\n" + "\n".join(f"{i * 5e6},{i % 7},{i % 5}" for i in range(300)))
+    assert_one_line_error(run("fit", csv, "--input-col", "u", "--output-col", "y", "--time-col", "t",
+                              check=False), "is it in seconds")
+
+
+def test_undecodable_unit_in_a_model_file_is_refused_on_export(tmp_path, run):
+    from pihyst.modelfile import dumps
+
+    doc = json.loads(dumps(pihyst.ModifiedPI(r=[0, 1, 2], w=[1, 0.5, 0.2])))
+    doc["input_unit"] = "\udcff"
+    m = tmp_path / "m.json"
+    m.write_text(json.dumps(doc))
+    for fmt in ("c", "csv"):
+        p = run("export", m, "--format", fmt, "-o", tmp_path / f"out.{fmt}", check=False)
+        assert "Traceback" not in p.stderr
+        if p.returncode == 0:  # the exporter escaped or left out the unit: the file is valid UTF-8
+            (tmp_path / f"out.{fmt}").read_bytes().decode("utf-8")
+        else:
+            assert_one_line_error(p, "udcff")
+
+
+def test_bench_and_experiment_sizes_are_bounded(run):
+    for args in (("bench", "--samples", 0), ("bench", "--samples", -5), ("bench", "--samples", 10**12),
+                 ("bench", "--reference-samples", 0), ("experiment", "table1", "--repeats", 10**8),
+                 ("experiment", "table1", "--repeats", 0)):
+        p = run(*args, check=False)
+        assert p.returncode == 2 and "Traceback" not in p.stderr and "between" in p.stderr, args
+
+
+def test_numpy_runtime_warnings_do_not_reach_the_user(fitted, tmp_path, run, monkeypatch):
+    import warnings
+
+    import pihyst.cli as cli
+
+    def noisy(args):
+        np.log(np.zeros(1))  # numpy's divide-by-zero RuntimeWarning
+        warnings.warn("mean of empty slice", RuntimeWarning, stacklevel=1)
+        warnings.warn("a warning pihyst means", UserWarning, stacklevel=1)
+        return 0
+
+    monkeypatch.setattr(cli, "_cmd_data", noisy)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # as pytest may: main() must still keep them off stderr
+        p = run("data", "list")
+    assert "RuntimeWarning" not in p.stderr and "divide" not in p.stderr and "empty" not in p.stderr
+    assert p.stderr.strip() == "pihyst: warning: a warning pihyst means"
+
+
+def test_internal_errors_are_one_line(run, monkeypatch):
+    import pihyst.cli as cli
+
+    def broken(args):
+        raise np.linalg.LinAlgError("Singular matrix")
+
+    monkeypatch.setattr(cli, "_cmd_data", broken)
+    assert_one_line_error(run("data", "list", check=False), "least squares")
+
+    def bug(args):
+        raise KeyError("x")
+
+    monkeypatch.setattr(cli, "_cmd_data", bug)
+    p = run("data", "list", check=False)
+    assert_one_line_error(p, "internal error: KeyError")
+    assert p.returncode == 70
+
+
+def test_invert_refuses_all_zero_play_weights_unless_forced(tmp_path, run):
+    """All-zero play weights with creep: the inverse rests on the creep gain alone (issue 17)."""
+    from pihyst.creep import Creep
+
+    m = tmp_path / "zero.json"
+    pihyst.save(pihyst.ModifiedPI(r=[0, 1, 2, 3], w=[0, 0, 0, 0], dt=0.005,
+                                  creep=Creep(tau=[10.0], w=[0.5])), m)
+    p = run("invert", m, "-o", tmp_path / "inv.json", check=False)
+    assert_one_line_error(p, "ill-conditioned")
+    assert not (tmp_path / "inv.json").exists()
+    pihyst.save(pihyst.ModifiedPI(r=[0, 1, 2, 3], w=[0, 0, 0, 0]), tmp_path / "plain.json")
+    assert_one_line_error(run("invert", tmp_path / "plain.json", "-o", tmp_path / "inv.json", check=False),
+                          "ill-conditioned")
+
+
+def test_sigterm_ends_in_one_line_and_leaves_no_temporary_files(tmp_path):
+    import signal
+
+    out = tmp_path / "m.json"
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parent.parent)}
+    proc = subprocess.Popen([sys.executable, "-m", "pihyst.cli", "fit", "--dataset", "ntu-p885", "-o", out],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+    # Signal once the process has installed its SIGTERM handler (its own state, in /proc).
+    status = Path(f"/proc/{proc.pid}/status")
+    if not status.exists():
+        proc.kill()
+        pytest.skip("needs /proc to see the handler")
+    while proc.poll() is None:
+        caught = next((ln for ln in status.read_text().splitlines() if ln.startswith("SigCgt:")), "0")
+        if int(caught.split()[-1], 16) >> (signal.SIGTERM - 1) & 1:
+            break
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    err = err.decode()
+    assert proc.returncode == 143, err
+    assert "pihyst: terminated" in err and "Traceback" not in err
+    assert list(tmp_path.iterdir()) == []
