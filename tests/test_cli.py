@@ -425,7 +425,7 @@ def test_undecodable_unit_in_a_model_file_is_refused_on_export(tmp_path, run):
     from pihyst.modelfile import dumps
 
     doc = json.loads(dumps(pihyst.ModifiedPI(r=[0, 1, 2], w=[1, 0.5, 0.2])))
-    doc["input_unit"] = "\udcff"
+    doc["units"]["input"] = "\udcff"
     m = tmp_path / "m.json"
     m.write_text(json.dumps(doc))
     for fmt in ("c", "csv"):
