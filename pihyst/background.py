@@ -11,8 +11,8 @@ This is the API the workbench uses::
 
 Cancellation is cooperative: the run checks a flag between steps, and every step (one
 identification record or one 5 s simulated run) takes a fraction of a second. A cancelled or
-failed run saves nothing; results already saved are replaced only by a complete new set
-(:meth:`ExperimentResult.save` swaps whole folders).
+failed run saves nothing; a complete result goes to a new folder and never replaces one
+(:meth:`ExperimentResult.save`).
 
 Examples
 --------
@@ -149,7 +149,8 @@ def start(spec: ExperimentSpec | str, *, out_dir: str | Path | None = None) -> R
     spec : ExperimentSpec or str
         A specification, or the name of a registered experiment.
     out_dir : path, optional
-        Folder to save the complete result in (replaced atomically when the run ends well).
+        Folder to save the complete result in when the run ends well: created if new, else a new
+        subfolder of it (nothing there is replaced).
 
     Returns
     -------
