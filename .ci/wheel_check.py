@@ -1,6 +1,6 @@
 """CI: build the wheel, install it non-editable in a fresh venv, and use it as a user would.
 
-Checks, in order: no top-level ``app`` package lands in site-packages; ``pihyst.datasets`` lists
+Checks, in order: no top-level ``app`` package lands in site-packages; ``pihyst.files.datasets`` lists
 the real records; ``pihyst data list`` and a default ``pihyst fit`` on a packaged record work;
 ``pihyst-workbench`` serves the default session with its logo and data buttons (checked in
 Chromium). Everything is written to a temporary folder; the checkout is left untouched.
@@ -85,9 +85,9 @@ def main() -> None:
         site = Path(run(py, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])").strip())
         check(not (site / "app").exists(), "no top-level `app` package in site-packages")
         check((site / "pihyst_workbench").is_dir(), "the workbench installs as pihyst_workbench")
-        names = json.loads(run(py, "-c", "import json, pihyst.datasets as d; print(json.dumps(d.names()))",
-                               cwd=work))
-        check(set(names) >= {"ntu-p885", "smarthysteresis-150v-1hz"}, f"pihyst.datasets.names() = {names}")
+        script = "import json; from pihyst.files import datasets as d; print(json.dumps(d.names()))"
+        names = json.loads(run(py, "-c", script, cwd=work))
+        check(set(names) >= {"ntu-p885", "smarthysteresis-150v-1hz"}, f"datasets.names() = {names}")
         listing = run(venv / "bin" / "pihyst", "data", "list", cwd=work)
         check("ntu-p885" in listing, "`pihyst data list` names the records")
         report = run(venv / "bin" / "pihyst", "fit", "--dataset", "ntu-p885", "--train-seconds", "20",

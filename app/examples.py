@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 
 import pihyst
-import pihyst.datasets
+import pihyst.files
 from pihyst.experiments import Cancelled, Context, get_experiment
-from pihyst.modelfile import model_to_dict
+from pihyst.files.modelfile import model_to_dict
 
 from .server import EXAMPLES
 from .session import SessionStore, json_ready
@@ -80,7 +80,7 @@ def sessions() -> list[dict]:
         excitation={"waveform": "triangle", "amplitude": 10.0, "offset": 0.0,
                     "frequency_hz": 1.0, "cycles": 2}))
 
-    rec = pihyst.datasets.load("ntu-p885")
+    rec = pihyst.files.datasets.load("ntu-p885")
     xn, zn = rec.x, rec.z
     ntu = pihyst.fit(xn, zn, n_play=10, n_deadzone=4, lag="auto", max_lag=20, dt=1 / 200,
                      input_unit="V", output_unit="um")

@@ -283,7 +283,7 @@ def _range(values: list[np.ndarray], pad: float = 0.08) -> list[float]:
 
 
 def teaching_grid(figs, *, title: str, size_px: tuple[float, float] = GRID_SIZE_PX) -> go.Figure:
-    """Chapter figures (``pihyst.teaching.Figure``: curves and labelled points) in a 2-column
+    """Chapter figures (``pihyst.ill_conditioned.Figure``: curves and labelled points) in a 2-column
     grid, each with its own legend below it and its point labels placed apart (arrows point
     to the markers)."""
     rows = (len(figs) + 1) // 2

@@ -1,13 +1,13 @@
 """Workbench sessions: a JSON schema with a version, safe names, atomic writes.
 
 A session is everything a tab needs to come back as it was: the model (a pihyst model-file
-document, validated through :mod:`pihyst.modelfile`), the operator structure, the excitation,
+document, validated through :mod:`pihyst.files.modelfile`), the operator structure, the excitation,
 the actuator settings, the loaded data, and the results of the experiments run so far. Every
 field is checked at load against one schema (:mod:`app.session_schema`), so a session opens
-fully or is refused with the path of the bad field; files are read through :mod:`pihyst.io`
+fully or is refused with the path of the bad field; files are read through :mod:`pihyst.files`
 (regular files only, size capped, strict JSON with nesting and number limits).
 
-Size: a data record has at most :data:`pihyst.data.MAX_SAMPLES` (4,000,000) rows, stored as
+Size: a data record has at most :data:`pihyst.files._tables.MAX_SAMPLES` (4,000,000) rows, stored as
 base64 float64 (10.7 characters a sample), so its two columns take at most
 4e6 x 2 x 8 x 4/3 = 85.3 MB; :data:`MAX_BYTES` (120 MB) leaves 34.7 MB for the model, the
 fits and the experiments. :func:`dumps` refuses a document over the limit, so every session
@@ -54,7 +54,7 @@ from typing import Any
 import numpy as np
 
 from pihyst.errors import SessionError
-from pihyst.io import parse_json, read_bytes
+from pihyst.files._safe_read import parse_json, read_bytes
 
 try:  # the OS lock that keeps other processes' saves out of a check-and-write (not on Windows)
     import fcntl
@@ -77,7 +77,7 @@ MAX_AUTOSAVES = 100
 #: the autosave's own size again, room for the explicit save it stands in for).
 AUTOSAVE_RESERVE_BYTES = 64 * 2**20
 # Temporary files of this module's writes: ".<file name>.<writer's pid>.<8 mkstemp characters>.tmp";
-# those of pihyst.modelfile.write_atomic (older workbenches): ".<file name>.<8 characters>.tmp".
+# those of pihyst.files.modelfile.write_atomic (older workbenches): ".<file name>.<8 characters>.tmp".
 _TMP_PID = re.compile(r"\.[A-Za-z0-9][A-Za-z0-9_.-]{0,200}\.json\.(\d{1,10})\.[A-Za-z0-9_]{8}\.tmp")
 _TMP = re.compile(r"\.[A-Za-z0-9][A-Za-z0-9_.-]{0,200}\.json\.[A-Za-z0-9_]{8}\.tmp")
 _PROBE = re.compile(r"\.pihyst-probe\.(\d{1,10})\.[A-Za-z0-9_]{8}\.tmp")
@@ -352,7 +352,7 @@ def clean_temporary(folder: str | os.PathLike, *, older_than_s: float = 60.0) ->
     process ``pid`` no longer exists, or is this one and is not writing that file now, whatever
     their age; when ``pid`` is another live process (another workbench on this folder, or a
     reused pid) only once last modified more than ``older_than_s`` seconds ago. Files named as
-    :func:`pihyst.modelfile.write_atomic` names them (``.<name>.json.<8 characters>.tmp``, older
+    :func:`pihyst.files.modelfile.write_atomic` names them (``.<name>.json.<8 characters>.tmp``, older
     workbenches) keep that age rule alone. Returns the deleted paths.
     """
     folder = Path(folder)

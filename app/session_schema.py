@@ -21,10 +21,10 @@ from typing import Any
 
 import numpy as np
 
-from pihyst import modelfile
-from pihyst.data import MAX_SAMPLES, check_usable
-from pihyst.delay import MAX_DELAY_S, MAX_DELAY_SAMPLES, PREDICTORS  # the library's bound on the loop delay
 from pihyst.errors import PihystError, SessionError
+from pihyst.files import modelfile
+from pihyst.files._tables import MAX_SAMPLES, check_usable
+from pihyst.model._delay import MAX_DELAY_S, MAX_DELAY_SAMPLES, PREDICTORS
 
 WAVEFORMS = ("sine", "triangle", "sawtooth")
 SPACINGS = ("uniform", "importance")
@@ -56,7 +56,7 @@ ENCODING = "base64-float64-le"
 #: The keys each part of a session may have; any other is refused with its path, so a misspelt
 #: key is never silently ignored. A field the workbench starts writing is added here (and to
 #: the shipped sessions' test) in the same change. The model documents are checked by
-#: :mod:`pihyst.modelfile`; ``fit`` and ``rate_fit`` are summaries pihyst computes, shown only.
+#: :mod:`pihyst.files.modelfile`; ``fit`` and ``rate_fit`` are summaries pihyst computes, shown only.
 KEYS = {
     "": ("format", "version", "name", "description", "saved_at", "origin", "model", "structure",
          "mapping_c", "excitation", "actuator", "data", "fit", "rate_fit", "rate_model",
@@ -280,7 +280,7 @@ def _data(d: Any) -> None:
 
 
 def check_column(where: str, v: Any) -> np.ndarray:
-    """A data column: finite numbers the library can compute with (:func:`pihyst.data.check_usable`)."""
+    """A data column: finite numbers the library can compute with (:func:`pihyst.files.check_usable`)."""
     a = numbers(where, v)
     try:
         return check_usable(a, where)

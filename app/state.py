@@ -24,7 +24,7 @@ import numpy as np
 import viser
 
 import pihyst
-from pihyst import modelfile
+from pihyst.files import modelfile
 
 from . import views
 from .session import SessionError, SessionStore
@@ -87,7 +87,7 @@ class TabState:
 
     # -- reading -------------------------------------------------------------------------------
     def model(self):
-        """The pihyst model of the current session (validated by ``pihyst.modelfile``)."""
+        """The pihyst model of the current session (validated by ``pihyst.files.modelfile``)."""
         return modelfile.model_from_dict(self.doc["model"])
 
     def snapshot(self) -> views.Snapshot:

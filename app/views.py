@@ -22,14 +22,18 @@ import numpy as np
 import plotly.graph_objects as go
 
 import pihyst
-import pihyst.delay
+import pihyst.model
 import pihyst.scoring
-from pihyst import controllers, recording, scoring, singular, teaching
-from pihyst.actuator import Actuator, ActuatorParams
-from pihyst.alignment import align
-from pihyst.exact_inverse import ExactInverse
+from pihyst import scoring
+from pihyst.actuator import _recording as recording
+from pihyst.actuator._simulator import Actuator, ActuatorParams
 from pihyst.experiments import Sine, Triangle, build_trajectory
-from pihyst.table5 import WithMapping
+from pihyst.experiments import _controllers as controllers
+from pihyst.experiments._table5 import WithMapping
+from pihyst.identification._alignment import align
+from pihyst.ill_conditioned import _singularity_free as singular
+from pihyst.ill_conditioned import _teaching_examples as teaching
+from pihyst.ill_conditioned._exact_inverse import ExactInverse
 
 from . import figures, session_schema
 from .markup import text as esc
@@ -108,7 +112,7 @@ def rate_independent(model, ex: dict) -> tuple[Any, str]:
 
 def conditioning_text(model) -> tuple[bool, str]:
     """Whether eq. 13 is a true inverse for ``model`` and the explanation to show, as markdown
-    (:func:`pihyst.singular.diagnose` for a modified PI model)."""
+    (:func:`pihyst.ill_conditioned.diagnose` for a modified PI model)."""
     if isinstance(model, pihyst.ModifiedPI):
         d = singular.diagnose(model)
         return d.eq13_usable, esc(d.explanation, max_chars=2000)
@@ -142,7 +146,7 @@ def loop_view(s: Snapshot) -> tuple[go.Figure, str]:
     if s.data.get("aligned") and delay > 0:
         # The record in the model's own frame: output against the input delayed by the loop
         # delay, where a pure delay no longer widens the loop.
-        xs = pihyst.delay.delayed(xa, delay, dt)
+        xs = pihyst.model.delayed(xa, delay, dt)
         title += f", delay-aligned by {1e3 * delay:.3g} ms"
     fig = figures.loop(xs, za, units=s.data_units, data=(xs, za, fitted, np.arange(xa.size) * dt),
                        title=title)
@@ -275,13 +279,13 @@ def stack_top_rate() -> float:
 
 def record_excitation(actuator: dict, ex: dict) -> recording.Recording:
     """The session's excitation recorded on the simulated actuator with the session's load and
-    noise (:func:`pihyst.recording.record_excitation`)."""
+    noise (:func:`pihyst.actuator.record_excitation`)."""
     return recording.record_excitation(actuator_params(actuator), excitation_signal(ex),
                                        cycles=int(ex["cycles"]), frequency_hz=ex["frequency_hz"], seed=1)
 
 
 def mapping_view(s: Snapshot) -> tuple[go.Figure, str]:
-    """The chapter's teaching sequence Fig. 16, 17, 18, 20, 21, 22 (:mod:`pihyst.teaching`).
+    """The chapter's teaching sequence Fig. 16, 17, 18, 20, 21, 22 (:mod:`pihyst.ill_conditioned`).
 
     The loop is a periodic triangle from the model's ``x_offset`` (the de-energised start, the
     chapter's ``x0 = x6 = 0``) up to the excitation's maximum ``x3``.
@@ -356,7 +360,7 @@ def tracking_view(s: Snapshot) -> tuple[go.Figure, str]:
 
 LIVE_SIGNALS = session_schema.LIVE_SIGNALS
 #: The predictors that advance the desired trajectory by a model's loop delay.
-LIVE_PREDICTORS = tuple(pihyst.delay.PREDICTORS)
+LIVE_PREDICTORS = tuple(pihyst.model.PREDICTORS)
 LIVE_DEFAULT = {"signal": "sine", "frequency_hz": 5.0, "pp_um": 12.5, "duration_s": 1.0,
                 "predictor": "second-order"}
 LIVE_LEAD_IN_S = 0.5
@@ -368,7 +372,7 @@ def live_settings(live: dict | None) -> dict:
 
 
 def live_controller(model, gain: float, predictor: str = "second-order"):
-    """The feedforward controller of the model on screen (``pihyst.controllers``): eq. 13 when
+    """The feedforward controller of the model on screen (``pihyst.experiments``): eq. 13 when
     it is an inverse, else the singularity-free controller (from the de-energised state).
     ``predictor`` advances the desired trajectory by the model's delay (eq. 13 controllers; the
     singularity-free one always advances its command by second-order extrapolation)."""

@@ -10,7 +10,7 @@ import time
 
 import numpy as np
 
-from pihyst.actuator import Actuator, ActuatorParams
+from pihyst.actuator._simulator import Actuator, ActuatorParams
 
 
 def main() -> None:

@@ -79,7 +79,7 @@ def start_server(sessions: str):
 def server_reference(moves: int = 60) -> float:
     """Median seconds of the server-side path of one slider step (loop view only)."""
     from app import session, views
-    from pihyst import modelfile
+    from pihyst.files import modelfile
 
     doc = session.loads((REPO / "sessions" / "default.json").read_bytes())
     w1 = float(doc["model"]["play"]["w"][1])

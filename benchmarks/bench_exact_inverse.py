@@ -12,9 +12,9 @@ from __future__ import annotations
 import numpy as np
 
 from pihyst import ModifiedPI
-from pihyst.bench import best_time
-from pihyst.exact_inverse import ExactInverse, exact_inverse_reference
-from pihyst.singular import SingularityFreePI
+from pihyst.cli._speed import best_time
+from pihyst.ill_conditioned._exact_inverse import ExactInverse, exact_inverse_reference
+from pihyst.ill_conditioned._singularity_free import SingularityFreePI
 
 
 def main() -> None:

@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 
-from pihyst.model import invert_play
+from pihyst.model._modified import invert_play
 
 
 def printed(r, w, y0):

@@ -1,7 +1,7 @@
 """Speed of the rate-dependent kernels (eq. 19 forward, eq. 20-21 inverse) on 10^6 samples.
 
 Run ``python benchmarks/bench_rate.py``. Each compiled kernel is timed on 10^6 samples and
-compared with the plain per-sample numpy loop of :mod:`pihyst.rate_kernels` measured in
+compared with the plain per-sample numpy loop of :mod:`pihyst.rate` measured in
 the same run (on fewer samples, per sample, since it is slow); the real-time step of the
 inverse is reported as a share of a 1 ms control period.
 """
@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from pihyst import rate_kernels as rk
-from pihyst.bench import best_time
-from pihyst.operators import thresholds_uniform
+from pihyst.cli._speed import best_time
+from pihyst.model._operators import thresholds_uniform
 from pihyst.rate import RateDependentPI
+from pihyst.rate import _kernels as rk
 
 SAMPLES = 1_000_000
 REFERENCE_SAMPLES = 20_000

@@ -1,7 +1,7 @@
 """Speed of the workbench's slider-to-figure path for the default session.
 
 Run ``python benchmarks/bench_workbench.py``. One slider move changes one weight of the
-model; the worker then rebuilds the model from the session document (``pihyst.modelfile``),
+model; the worker then rebuilds the model from the session document (``pihyst.files.modelfile``),
 recomputes the view on show and serialises it as it is sent (``app.transport.lighten``: only
 the points visible at the figure's size). Printed per view (as if it were on show): median and
 spread (25-75 % and 5-95 %) over repeated moves and the payload, lightened and as plain
@@ -21,7 +21,7 @@ import plotly.graph_objects as go
 from plotly.subplots import make_subplots
 
 from app import session, transport, views
-from pihyst import modelfile
+from pihyst.files import modelfile
 
 REPO = Path(__file__).resolve().parents[1]
 MOVES = 200

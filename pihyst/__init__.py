@@ -29,17 +29,12 @@ Examples
 True
 """
 
-from .errors import (
-    DataError,
-    IllConditionedError,
-    ModelFileError,
-    ModelValidationError,
-    PihystError,
-)
-from .identification import FitResult, fit
-from .model import InverseModifiedPI, ModifiedPI, Stepper
-from .modelfile import load, save
-from .operators import (
+from . import _compat
+from .errors import DataError, IllConditionedError, ModelFileError, ModelValidationError, PihystError
+from .files.modelfile import load, save
+from .identification._fit import FitResult, fit
+from .model._modified import InverseModifiedPI, ModifiedPI, Stepper
+from .model._operators import (
     deadzone,
     loading_curve,
     pi,
@@ -49,6 +44,8 @@ from .operators import (
     thresholds_uniform,
 )
 from .rate import InverseRateDependentPI, RateDependentPI, RateFitResult, fit_rate
+
+_compat.install()
 
 __version__ = "0.1.0"
 

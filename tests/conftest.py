@@ -18,7 +18,7 @@ def random_model(rng: np.random.Generator, *, n_play=None, n_deadzone=None, well
     # Initial states must be reachable (left by some input history), as eq. 13's y0' assumes.
     y0 = np.zeros(n)
     if rng.random() < 0.5:
-        y0 = pihyst.operators.play_outputs(random_input(rng, 50, span=r[-1] * 3 + 1), r)[-1]
+        y0 = pihyst.model.play_outputs(random_input(rng, 50, span=r[-1] * 3 + 1), r)[-1]
     return pihyst.ModifiedPI(
         r=r, w=np.diff(W, prepend=0.0), y0=y0, d=d, ws=np.diff(Ws, prepend=0.0),
         x_offset=float(rng.uniform(-1, 1)), z_offset=float(rng.uniform(-1, 1)),

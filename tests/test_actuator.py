@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pihyst.actuator import (
+from pihyst.actuator._simulator import (
     Actuator,
     ActuatorError,
     ActuatorParams,

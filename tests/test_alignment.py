@@ -1,10 +1,10 @@
-"""Lag parsing and output-follows-input alignment (pihyst.alignment)."""
+"""Lag parsing and output-follows-input alignment (pihyst.identification)."""
 
 import numpy as np
 import pytest
 
-from pihyst.alignment import align, parse_lag
 from pihyst.errors import DataError
+from pihyst.identification._alignment import align, parse_lag
 
 
 def test_align_pairs_each_input_with_the_output_lag_samples_later():

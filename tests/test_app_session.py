@@ -25,13 +25,13 @@ def test_example_sessions_are_valid_and_hold_loadable_models():
     assert {"default", "micron-10hz", "chapter-6-1-ill-conditioned", "ntu-p885-fit"} <= names
     for p in EXAMPLES:
         doc = session.loads(p.read_bytes())
-        model = pihyst.modelfile.model_from_dict(doc["model"])
+        model = pihyst.files.modelfile.model_from_dict(doc["model"])
         assert model.n_play == doc["structure"]["n_play"]
 
 
 def test_chapter_example_is_the_section_6_1_model():
     doc = session.loads((REPO / "sessions" / "chapter-6-1-ill-conditioned.json").read_bytes())
-    m = pihyst.modelfile.model_from_dict(doc["model"])
+    m = pihyst.files.modelfile.model_from_dict(doc["model"])
     assert m.w.tolist() == [-0.2, 0.1, 0.2, 0.2, 0.2, 0.2]
     assert m.r.tolist() == [0.0, 1.0, 2.0, 3.0, 4.0, 5.0]
     assert not m.is_well_conditioned
@@ -180,7 +180,7 @@ def test_what_an_upload_under_the_data_cap_produces_can_be_saved_and_loaded(doc)
     """The arithmetic of MAX_BYTES: a record of MAX_SAMPLES rows plus the largest example fits."""
     import numpy as np
 
-    from pihyst.data import MAX_SAMPLES
+    from pihyst.files._tables import MAX_SAMPLES
 
     sizes = {}
     for n in (2_000, 22_000):

@@ -61,7 +61,7 @@ def test_simplify_keeps_gaps():
 
 def test_lightened_loop_is_smaller_and_draws_the_same_curve():
     doc = session.loads((REPO / "sessions" / "default.json").read_bytes())
-    s = views.Snapshot(model=pihyst.modelfile.model_from_dict(doc["model"]),
+    s = views.Snapshot(model=pihyst.files.modelfile.model_from_dict(doc["model"]),
                        excitation=doc["excitation"], actuator=doc["actuator"],
                        mapping_c=doc["mapping_c"])
     fig, _ = views.loop_view(s)

@@ -22,7 +22,7 @@ def snapshot(name: str, **changes) -> views.Snapshot:
     arrays = {}
     if data:
         arrays = {"x": np.asarray(data["x"]), "z": np.asarray(data["z"])}
-    kw = dict(model=pihyst.modelfile.model_from_dict(doc["model"]), excitation=doc["excitation"],
+    kw = dict(model=pihyst.files.modelfile.model_from_dict(doc["model"]), excitation=doc["excitation"],
               actuator=doc["actuator"], mapping_c=doc["mapping_c"], data=data, fit=doc["fit"],
               arrays=arrays, rate_fit=doc.get("rate_fit"))
     kw.update(changes)
@@ -53,7 +53,7 @@ def test_scores_follow_the_model_on_screen():
     m = s.model
     edited = m.replace(w=np.asarray(m.w) * 1.05)
     _, after = views.loop_view(snapshot("ntu-p885-fit", model=edited))
-    xa, za = pihyst.alignment.align(s.arrays["x"], s.arrays["z"], s.data["lag"])
+    xa, za = pihyst.identification.align(s.arrays["x"], s.arrays["z"], s.data["lag"])
     sc = pihyst.scoring.score(za, edited(xa))
     assert before != after and f"{sc.rmse:.4g} um" in after
 
@@ -158,7 +158,7 @@ def test_every_view_draws_every_example_session(name):
     doc = session.loads((REPO / "sessions" / f"{name}.json").read_bytes())
     models = [doc["model"]] + ([doc["rate_model"]] if doc.get("rate_model") else [])
     for m in models:
-        s = snapshot(name, model=pihyst.modelfile.model_from_dict(m))
+        s = snapshot(name, model=pihyst.files.modelfile.model_from_dict(m))
         for view in (views.loop_view, views.loading_view, views.inverse_view, views.mapping_view):
             fig, note = view(s)
             assert len(fig.data) >= 1 and note
@@ -167,7 +167,7 @@ def test_every_view_draws_every_example_session(name):
 
 def test_rate_model_views_freeze_it_at_the_peak_rate():
     doc = session.loads((REPO / "sessions" / "micron-10hz.json").read_bytes())
-    m = pihyst.modelfile.model_from_dict(doc["rate_model"])
+    m = pihyst.files.modelfile.model_from_dict(doc["rate_model"])
     s = snapshot("micron-10hz", model=m)
     frozen, note = views.rate_independent(m, s.excitation)
     v = float(np.max(m.input_rate(views.excitation(m, s.excitation)[1])))
@@ -266,7 +266,7 @@ def test_input_checks_name_the_allowed_range():
 def test_time_column_and_units_of_an_uploaded_table():
     import pandas as pd
 
-    from pihyst.data import time_column, unit_of
+    from pihyst.files._tables import time_column, unit_of
 
     t = np.arange(100) * 2e-4
     df = pd.DataFrame({"time_s": t, "u_V": np.sin(t), "z_um": np.cos(t)})

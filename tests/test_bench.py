@@ -5,8 +5,8 @@ import math
 
 import pytest
 
-from pihyst import bench
-from pihyst.cli import main
+from pihyst.cli import _speed as bench
+from pihyst.cli._commands import main
 
 from .c_driver import needs_cc
 
@@ -47,8 +47,8 @@ def test_c_comparison_rejects_disagreeing_outputs(monkeypatch):
     # A kernel that returns a wrong output must be caught by the 1e-9 agreement check.
     import numpy as np
 
-    from pihyst import kernels
     from pihyst.errors import PihystError
+    from pihyst.model import _kernels as kernels
 
     real = kernels.forward
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import pihyst
-from pihyst.cli import main
+from pihyst.cli._commands import main
 
 DATA = Path(__file__).resolve().parent.parent / "static" / "data"
 NTU = DATA / "ntu_p885_identification.dat"
@@ -173,7 +173,7 @@ def test_bench_runs_small(run):
 
 
 def test_invert_and_export_other_kinds(tmp_path, run):
-    from pihyst.singular import SingularityFreePI
+    from pihyst.ill_conditioned._singularity_free import SingularityFreePI
 
     rate = tmp_path / "rate.json"
     pihyst.save(pihyst.RateDependentPI(r=[0, 1.0, 2.0], w=[1, 0.5, 0.2], c=[1e-3, 1e-4, 0],
@@ -191,7 +191,7 @@ def test_invert_and_export_other_kinds(tmp_path, run):
 
 
 def test_bench_times_the_default_fit():
-    from pihyst.bench import bench_fit, format_fit_report
+    from pihyst.cli._speed import bench_fit, format_fit_report
 
     f = bench_fit(repeats=1)
     assert f["seconds"] > 0 and f["holdout_rmse_pct"] < 0.3 and f["delay_evaluations"] > 0
@@ -418,11 +418,11 @@ def test_a_time_column_in_milliseconds_beyond_the_dt_bounds_is_refused(tmp_path,
     csv = tmp_path / "ms.csv"
     csv.write_text("t,u,y\n" + "\n".join(f"{i * 5e6},{i % 7},{i % 5}" for i in range(300)))
     assert_one_line_error(run("fit", csv, "--input-col", "u", "--output-col", "y", "--time-col", "t",
-                              check=False), "is it in seconds")
+                              check=False), "divide them by 1000")
 
 
 def test_undecodable_unit_in_a_model_file_is_refused_on_export(tmp_path, run):
-    from pihyst.modelfile import dumps
+    from pihyst.files.modelfile import dumps
 
     doc = json.loads(dumps(pihyst.ModifiedPI(r=[0, 1, 2], w=[1, 0.5, 0.2])))
     doc["units"]["input"] = "\udcff"
@@ -448,7 +448,7 @@ def test_bench_and_experiment_sizes_are_bounded(run):
 def test_numpy_runtime_warnings_do_not_reach_the_user(fitted, tmp_path, run, monkeypatch):
     import warnings
 
-    import pihyst.cli as cli
+    from pihyst.cli import _commands as cli
 
     def noisy(args):
         np.log(np.zeros(1))  # numpy's divide-by-zero RuntimeWarning
@@ -465,7 +465,7 @@ def test_numpy_runtime_warnings_do_not_reach_the_user(fitted, tmp_path, run, mon
 
 
 def test_internal_errors_are_one_line(run, monkeypatch):
-    import pihyst.cli as cli
+    from pihyst.cli import _commands as cli
 
     def broken(args):
         raise np.linalg.LinAlgError("Singular matrix")
@@ -484,7 +484,7 @@ def test_internal_errors_are_one_line(run, monkeypatch):
 
 def test_invert_refuses_all_zero_play_weights_unless_forced(tmp_path, run):
     """All-zero play weights with creep: the inverse rests on the creep gain alone (issue 17)."""
-    from pihyst.creep import Creep
+    from pihyst.model._creep import Creep
 
     m = tmp_path / "zero.json"
     pihyst.save(pihyst.ModifiedPI(r=[0, 1, 2, 3], w=[0, 0, 0, 0], dt=0.005,

@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 import pihyst
-from pihyst.creep import Creep, lowpass_bank, per_sample_gain
-from pihyst.delay import delayed
 from pihyst.errors import IllConditionedError, ModelValidationError
+from pihyst.model._creep import Creep, lowpass_bank, per_sample_gain
+from pihyst.model._delay import delayed
 
 from .conftest import random_input, random_model
 
@@ -26,7 +26,7 @@ def test_forward_adds_the_weighted_lowpass_outputs_before_the_saturation(rng):
     play = pihyst.ModifiedPI(r=m.r, w=m.w, y0=m.y0, dt=m.dt)(u)
     c, last = lowpass_bank(u, cr.tau, m.dt, cr.c0)
     y = play + c @ cr.w
-    expect = pihyst.operators.saturation(y, m.d, m.ws) + m.z_offset
+    expect = pihyst.model.saturation(y, m.d, m.ws) + m.z_offset
     z, state = mc.run(x)
     assert np.max(np.abs(z - expect)) <= 1e-10
     n, h = m.n_play, 2

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from pihyst.data import MAX_BYTES, column, load_record, read_table
 from pihyst.errors import DataError
+from pihyst.files._tables import MAX_BYTES, column, load_record, read_table
 
 
 @pytest.mark.parametrize("sep", [",", ";", "\t", "  "])

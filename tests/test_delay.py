@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 import pihyst
-from pihyst import kernels
-from pihyst.creep import Creep
-from pihyst.delay import PREDICTOR_HISTORY, delayed, predict_ahead, predictor_history
 from pihyst.errors import ModelValidationError
-from pihyst.singular import SingularityFreePI
+from pihyst.ill_conditioned._singularity_free import SingularityFreePI
+from pihyst.model import _kernels as kernels
+from pihyst.model._creep import Creep
+from pihyst.model._delay import PREDICTOR_HISTORY, delayed, predict_ahead, predictor_history
 
 from .conftest import random_input, random_model
 
@@ -283,7 +283,7 @@ def test_out_and_checked(rng):
 
 
 def test_controllers_drive_the_inverse_with_the_delay_advance():
-    from pihyst import controllers
+    from pihyst.experiments import _controllers as controllers
 
     m = random_model(np.random.default_rng(11), n_play=5)
     md = m.replace(delay=2e-3)
@@ -304,8 +304,8 @@ def test_controllers_drive_the_inverse_with_the_delay_advance():
 
 
 def test_first_order_predictor_is_exact_on_lines_and_chosen_by_the_controllers():
-    from pihyst import controllers
     from pihyst.errors import ControllerError
+    from pihyst.experiments import _controllers as controllers
 
     # A triangle: first order is exact on its segments (the corner costs ceil(q) samples), where
     # second order overshoots each corner by q(q+1)/2 times the change of slope.

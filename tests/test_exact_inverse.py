@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from pihyst import IllConditionedError, ModelValidationError, ModifiedPI
-from pihyst.exact_inverse import ExactInverse, exact_inverse_reference
+from pihyst.ill_conditioned._exact_inverse import ExactInverse, exact_inverse_reference
 from tests.conftest import random_input, random_model
 from tests.test_singular import chapter_model, periodic, random_pattern_model
 
@@ -123,8 +123,8 @@ def test_invalid_input_raises():
 def test_a_models_delay_is_left_to_the_caller_and_creep_is_refused():
     """The exact inverse inverts the hysteresis: with a loop delay it gives the delay-free
     model's inverse (the model driven by it is the target, delayed), never NaN; creep is refused."""
-    from pihyst.creep import Creep
-    from pihyst.delay import delayed
+    from pihyst.model._creep import Creep
+    from pihyst.model._delay import delayed
 
     m = ModifiedPI(r=[0, 1, 2, 3, 4, 5], w=[-0.2, 0.1, 0.2, 0.2, 0.2, 0.2])
     md = m.replace(delay=2e-3)  # whole samples: then it commutes with the hysteresis exactly

@@ -10,9 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pihyst import cli
-from pihyst.background import start
-from pihyst.controllers import ControllerError, NoModel, RateDependent, RateIndependent, desired_rate
+from pihyst.cli import _commands as cli
 from pihyst.errors import PihystError
 from pihyst.experiments import (
     ExperimentCancelled,
@@ -27,6 +25,14 @@ from pihyst.experiments import (
     register_experiment,
     run_experiment,
     spec_from_dict,
+)
+from pihyst.experiments._background import start
+from pihyst.experiments._controllers import (
+    ControllerError,
+    NoModel,
+    RateDependent,
+    RateIndependent,
+    desired_rate,
 )
 
 
@@ -95,7 +101,7 @@ def test_failed_save_leaves_the_previous_result(small_result, tmp_path, monkeypa
     def broken(_):
         raise RuntimeError("disk full")
 
-    monkeypatch.setattr("pihyst.figures.experiment_figure", broken)
+    monkeypatch.setattr("pihyst.experiments._figures.experiment_figure", broken)
     with pytest.raises(RuntimeError, match="disk full"):
         small_result.save(out)
     assert (out / "table.csv").read_text() == before
@@ -324,7 +330,12 @@ def test_cancelling_is_not_a_value_error():
 
 
 def test_the_facade_and_the_modules_agree():
-    from pihyst import chapter, experiment_spec, experiments, runner, signals, table5
+    from pihyst import experiments
+    from pihyst.experiments import _chapter as chapter
+    from pihyst.experiments import _runner as runner
+    from pihyst.experiments import _spec as experiment_spec
+    from pihyst.experiments import _table5 as table5
+    from pihyst.experiments import _trajectories as signals
 
     assert experiments.Sine is signals.Sine and table5.LinearMotion is signals.LinearMotion
     assert experiments.ExperimentSpec is experiment_spec.ExperimentSpec
@@ -388,8 +399,8 @@ def test_delay_identification_fields_are_validated(change, message):
 
 
 def test_inner_loop_records_enter_from_above_and_below():
-    from pihyst.runner import identification_trajectory
-    from pihyst.signals import InnerLoops
+    from pihyst.experiments._runner import identification_trajectory
+    from pihyst.experiments._trajectories import InnerLoops
 
     dt = 1e-3
     for entry, extreme in (("above", 14.0), ("below", 1.0)):
@@ -414,8 +425,8 @@ def test_inner_loop_records_enter_from_above_and_below():
 
 
 def test_a_sweep_spans_its_band_from_its_minimum():
-    from pihyst.runner import identification_trajectory
-    from pihyst.signals import Sweep, signal_from_dict, signal_to_dict
+    from pihyst.experiments._runner import identification_trajectory
+    from pihyst.experiments._trajectories import Sweep, signal_from_dict, signal_to_dict
 
     dt = 1e-4
     sw = Sweep(0.5, 25.0, duration_s=8.0, pp_um=13.0, mean_um=7.5)
@@ -441,7 +452,7 @@ def test_a_sweep_spans_its_band_from_its_minimum():
 
 
 def test_the_default_bench_delay_estimate_lies_between_0_7_and_1_1_ms():
-    from pihyst.runner import Cancelled, Context
+    from pihyst.experiments._runner import Cancelled, Context
 
     spec = get_experiment("table2")
     for ident in (spec.delay_identification, spec.identification.replace(delay="auto")):
@@ -472,7 +483,7 @@ def test_delay_aware_rows_remove_the_delay_offset(delay_result):
 
 
 def test_the_estimated_delay_is_in_the_saved_and_printed_results(delay_result, tmp_path, capsys):
-    from pihyst.cli_experiment import delay_lines
+    from pihyst.cli._experiment import delay_lines
 
     delays = delay_result.info["delays"]
     ri, rd = delays["delay_identification"], delays["delay_rate_identification"]

@@ -5,7 +5,7 @@ import pytest
 
 import pihyst
 from pihyst.errors import IllConditionedError, PihystError
-from pihyst.export import export_c, parameters_csv
+from pihyst.files.export import export_c, parameters_csv
 
 from .c_driver import needs_cc, run_c
 from .conftest import random_input, random_model
@@ -89,7 +89,7 @@ def test_headers_without_delay_or_creep_are_identical_to_before():
     import re
     from pathlib import Path
 
-    from pihyst.singular import SingularityFreePI
+    from pihyst.ill_conditioned._singularity_free import SingularityFreePI
 
     # Byte for byte up to the last digits of numbers: eq. 13's parameters (in every header) are
     # now computed by cumulative sums, which moves them by a few ulps.
@@ -112,7 +112,7 @@ def test_headers_without_delay_or_creep_are_identical_to_before():
 @pytest.mark.parametrize("delay_samples", [0.0, 1.0, 0.3, 2.6])
 @pytest.mark.parametrize("with_creep", [False, True])
 def test_c_delay_and_creep_match_python(tmp_path, delay_samples, with_creep):
-    from pihyst.creep import Creep
+    from pihyst.model._creep import Creep
 
     if delay_samples == 0.0 and not with_creep:
         return  # the plain header, tested above
@@ -132,7 +132,7 @@ def test_c_delay_and_creep_match_python(tmp_path, delay_samples, with_creep):
 
 @needs_cc
 def test_c_singularity_free_with_delay_matches_python(tmp_path):
-    from pihyst.singular import SingularityFreePI
+    from pihyst.ill_conditioned._singularity_free import SingularityFreePI
 
     m = pihyst.ModifiedPI(r=[0, 1, 2, 3, 4, 5], w=[-0.2, 0.1, 0.2, 0.2, 0.2, 0.2])
     sf = SingularityFreePI(m, x_max=10.0, delay=2.5e-3)

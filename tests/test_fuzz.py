@@ -16,8 +16,8 @@ from hypothesis import strategies as st
 
 import pihyst
 from app import session, views
-from pihyst import modelfile
 from pihyst.errors import PihystError, SessionError
+from pihyst.files import modelfile
 
 REPO = Path(__file__).resolve().parents[1]
 SESSIONS = {p.stem: json.loads(p.read_text()) for p in sorted((REPO / "sessions").glob("*.json"))}
@@ -224,7 +224,7 @@ def test_mutated_documents_stay_printable(doc):
     600-deep document (and the run then took 19 minutes)."""
     from hypothesis.vendor.pretty import pretty
 
-    from pihyst.io import nesting_depth
+    from pihyst.files._safe_read import nesting_depth
 
     assert nesting_depth(_text(doc)) <= 100
     pretty(doc)

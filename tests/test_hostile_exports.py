@@ -22,13 +22,13 @@ import numpy as np
 import pytest
 
 import pihyst
-from pihyst.creep import Creep
-from pihyst.delay import MAX_DELAY_S, MAX_DELAY_SAMPLES, max_delay
 from pihyst.errors import IllConditionedError, ModelFileError, ModelValidationError, PihystError
-from pihyst.export import export_c, parameters_csv
-from pihyst.modelfile import loads, model_from_dict, model_to_dict
-from pihyst.rate_model import RateDependentPI
-from pihyst.singular import SingularityFreePI
+from pihyst.files.export import export_c, parameters_csv
+from pihyst.files.modelfile import loads, model_from_dict, model_to_dict
+from pihyst.ill_conditioned._singularity_free import SingularityFreePI
+from pihyst.model._creep import Creep
+from pihyst.model._delay import MAX_DELAY_S, MAX_DELAY_SAMPLES, max_delay
+from pihyst.rate._model import RateDependentPI
 from pihyst.validate import MAX_DT, MIN_DT
 
 from .c_driver import CC, needs_cc, run_c
@@ -82,9 +82,9 @@ def _plant(model, **fields):
 def no_unit_check(monkeypatch):
     """Models built without the unit validator, as if it were missing: the exporters' own escaping
     is then all that stands between a label and the file."""
-    import pihyst.model
+    from pihyst.model import _modified
 
-    monkeypatch.setattr(pihyst.model, "unit_label", lambda name, v, **kw: v, raising=False)
+    monkeypatch.setattr(_modified, "unit_label", lambda name, v, **kw: v, raising=False)
 
 
 # -- unit labels ----------------------------------------------------------------------------------
@@ -310,7 +310,7 @@ def test_fit_refuses_a_delay_over_a_quarter_of_the_record():
 
 
 def test_fit_rate_refuses_an_unbounded_delay():
-    from pihyst.rate_identification import fit_rate
+    from pihyst.rate._fit import fit_rate
 
     x, z = _record()
     records = [(x, z), (x[::2].copy(), z[::2].copy())]
@@ -350,7 +350,7 @@ def test_headers_at_the_extremes_of_dt_compile_and_match_python(tmp_path, dt):
 
 
 def test_c_double_refuses_a_non_finite_constant():
-    from pihyst.export.c_common import c_double
+    from pihyst.files.export.c_common import c_double
 
     for v in (float("inf"), float("-inf"), float("nan")):
         with pytest.raises(PihystError, match="non-finite"):
@@ -417,7 +417,7 @@ def test_committed_model_files_and_sessions_still_load():
 
 # -- singular play weights ----------------------------------------------------------------------------
 def test_all_zero_play_weights_are_ill_conditioned_even_with_creep():
-    from pihyst.conditioning import diagnose
+    from pihyst.ill_conditioned._conditioning import diagnose
 
     for creep in (None, Creep(tau=[1.0], w=[0.5])):
         m = pihyst.ModifiedPI(r=[0.0, 1.0, 2.0], w=[0.0, 0.0, 0.0], creep=creep)
@@ -448,7 +448,7 @@ def test_rate_models_with_zero_play_weights_and_creep_are_ill_conditioned():
 
 def test_cli_invert_refuses_zero_play_weights_with_creep(tmp_path):
     m = pihyst.ModifiedPI(r=[0.0, 1.0, 2.0], w=[0.0, 0.0, 0.0], creep=Creep(tau=[1.0], w=[0.5]))
-    (tmp_path / "m.json").write_text(pihyst.modelfile.dumps(m))
+    (tmp_path / "m.json").write_text(pihyst.files.modelfile.dumps(m))
     p = _cli("invert", tmp_path / "m.json", "-o", tmp_path / "i.json")
     assert p.returncode != 0
     assert "Traceback" not in p.stderr and "ill-conditioned" in p.stderr

@@ -14,9 +14,10 @@ import numpy as np
 import pytest
 
 import pihyst
-from pihyst import datasets
-from pihyst import io as pio
-from pihyst.data import (
+from pihyst.errors import DataError, ModelFileError, PihystError
+from pihyst.files import _datasets as datasets
+from pihyst.files import _safe_read as pio
+from pihyst.files._tables import (
     MAX_COLUMNS,
     load_record,
     read_table,
@@ -24,7 +25,6 @@ from pihyst.data import (
     time_column,
     time_unit,
 )
-from pihyst.errors import DataError, ModelFileError, PihystError
 
 ROWS = "\n".join(f"{i},{i % 7},{i % 5}" for i in range(15000))
 
@@ -199,11 +199,11 @@ def test_parse_json_refuses_repeated_keys_with_their_path():
 
 
 def test_a_model_file_with_a_repeated_key_is_refused():
-    doc = pihyst.modelfile.model_to_dict(pihyst.ModifiedPI(r=[0, 1], w=[1.0, 0.5]))
+    doc = pihyst.files.modelfile.model_to_dict(pihyst.ModifiedPI(r=[0, 1], w=[1.0, 0.5]))
     text = json.dumps(doc)
     twice = text[:-1] + ', "kind": ' + json.dumps(doc["kind"]) + "}"
     with pytest.raises(ModelFileError, match='the model file has the key "kind" twice at the top level'):
-        pihyst.modelfile.loads(twice)
+        pihyst.files.modelfile.loads(twice)
 
 
 def test_a_session_with_a_repeated_key_is_refused():

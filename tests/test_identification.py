@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 import pihyst
-from pihyst.creep import Creep
 from pihyst.errors import DataError, PihystError
+from pihyst.model._creep import Creep
 
 from .conftest import random_input
 
@@ -219,7 +219,7 @@ def test_creep_weight_and_time_constant_are_recovered():
 def test_a_given_excitation_period_turns_creep_on_for_a_composite_record():
     """A record joining two excitations (a 2 Hz loop, then a multi-tone) has no spectral line
     with a quarter of the variance, so creep="auto" finds no period; given one, it fits creep."""
-    from pihyst.identification_auto import excitation_period
+    from pihyst.identification._auto import excitation_period
 
     dt = 5e-3
     truth = _truth().replace(dt=dt, creep=Creep(tau=[8.0], w=[0.25]))
@@ -244,7 +244,7 @@ def test_a_given_excitation_period_turns_creep_on_for_a_composite_record():
 
 
 def test_auto_skip_waits_for_both_extremes():
-    from pihyst.identification_auto import auto_skip
+    from pihyst.identification._auto import auto_skip
 
     truth, x, z = _sine_record(4000, 1e-3)
     x = x.copy()

@@ -1,4 +1,4 @@
-"""pihyst.io: regular files only, the cap on the bytes read, strict JSON with limits; and the
+"""pihyst.files: regular files only, the cap on the bytes read, strict JSON with limits; and the
 linear-time eq. 13 (invert_play) against the printed formula."""
 
 from __future__ import annotations
@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 
 import pihyst
-from pihyst import io as pio
-from pihyst.data import check_usable, load_record, read_table
 from pihyst.errors import DataError, ModelFileError, PihystError
-from pihyst.model import invert_play
+from pihyst.files import _safe_read as pio
+from pihyst.files._tables import check_usable, load_record, read_table
+from pihyst.model._modified import invert_play
 
 
 def test_regular_file_is_read(tmp_path):
@@ -119,7 +119,7 @@ def test_parse_json_limits():
 
 def test_model_file_abuse_is_a_model_file_error(tmp_path):
     p = tmp_path / "m.json"
-    good = pihyst.modelfile.model_to_dict(pihyst.ModifiedPI(r=[0, 1], w=[1.0, 0.5]))
+    good = pihyst.files.modelfile.model_to_dict(pihyst.ModifiedPI(r=[0, 1], w=[1.0, 0.5]))
     for bad in ('{"a":' * 50000 + "1" + "}" * 50000,
                 '{"format": "pihyst-model", "version": ' + "9" * 5000 + "}",
                 '{"format": "pihyst-model", "version": 1, "kind": ["modified-pi"]}',
@@ -130,11 +130,11 @@ def test_model_file_abuse_is_a_model_file_error(tmp_path):
     import json
     doc = dict(good, kind=["modified-pi"])
     with pytest.raises(ModelFileError, match='unknown model "kind"'):
-        pihyst.modelfile.loads(json.dumps(doc))
+        pihyst.files.modelfile.loads(json.dumps(doc))
 
 
 def test_save_refuses_what_load_refuses(tmp_path, monkeypatch):
-    from pihyst.modelfile import files
+    from pihyst.files.modelfile import files
     monkeypatch.setattr(files, "MAX_FILE_BYTES", 2000)
     n = 60
     m = pihyst.ModifiedPI(r=np.linspace(0, 10, n), w=np.full(n, 0.1))
@@ -165,7 +165,7 @@ def test_check_usable_refuses_overflowing_and_subnormal_scale_values(tmp_path):
 
 
 def test_row_cap(tmp_path, monkeypatch):
-    from pihyst import data
+    from pihyst.files import _tables as data
     monkeypatch.setattr(data, "MAX_SAMPLES", 100)
     csv = tmp_path / "long.csv"
     csv.write_text("\n".join(f"{i},{i}" for i in range(101)))

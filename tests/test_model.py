@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 import pihyst
-from pihyst import kernels
 from pihyst.errors import IllConditionedError, ModelValidationError
-from pihyst.model import invert_play
+from pihyst.model import _kernels as kernels
+from pihyst.model._modified import invert_play
 
 from .conftest import random_input, random_model
 

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 import pihyst
-from pihyst import modelfile
 from pihyst.errors import ModelFileError
-from pihyst.singular import SingularityFreePI
+from pihyst.files import modelfile
+from pihyst.ill_conditioned._singularity_free import SingularityFreePI
 
 from .conftest import random_input, random_model
 
@@ -44,7 +44,7 @@ def test_round_trip_is_exact(tmp_path):
             assert type(back) is type(model)
             x = random_input(rng, 300)
             assert np.array_equal(back(x), model(x))
-            assert pihyst.modelfile.model_to_dict(back) == pihyst.modelfile.model_to_dict(model)
+            assert pihyst.files.modelfile.model_to_dict(back) == pihyst.files.modelfile.model_to_dict(model)
 
 
 def test_forced_inverse_round_trips_and_is_marked(tmp_path):
@@ -148,7 +148,7 @@ def test_files_with_and_without_delay_and_creep_load_and_round_trip(tmp_path):
 
 
 def test_delay_and_creep_round_trip_on_every_kind_that_carries_them():
-    from pihyst.creep import Creep
+    from pihyst.model._creep import Creep
 
     m = random_model(np.random.default_rng(8)).replace(delay=3.3e-3, creep=Creep([0.1, 1.0], [0.02, 0.01]))
     rm = pihyst.RateDependentPI.from_rate_independent(m, np.full(m.n_play, 1e-5), v_max=900.0)

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 import pihyst
-from pihyst import kernels
 from pihyst.errors import ModelValidationError
-from pihyst.operators import deadzone_thresholds_uniform, play_outputs
+from pihyst.model import _kernels as kernels
+from pihyst.model._operators import deadzone_thresholds_uniform, play_outputs
 
 from .conftest import random_input
 

@@ -1,4 +1,4 @@
-"""Output paths that never destroy (pihyst.outputs), and the result folders of experiments."""
+"""Output paths that never destroy (pihyst.files), and the result folders of experiments."""
 
 import os
 import socket
@@ -6,8 +6,8 @@ import stat
 
 import pytest
 
-from pihyst.modelfile import write_atomic
-from pihyst.outputs import OutputError, check_output, new_result_folder, write_output
+from pihyst.files._outputs import OutputError, check_output, new_result_folder, write_output
+from pihyst.files.modelfile import write_atomic
 
 
 @pytest.fixture
@@ -91,8 +91,7 @@ def test_a_new_file_follows_the_umask(tmp_path, umask_027):
 
 
 def test_a_path_that_appears_while_writing_is_not_replaced(tmp_path, monkeypatch):
-    import pihyst.outputs as outputs
-
+    from pihyst.files import _outputs as outputs
     real = outputs._temporary
 
     def and_meanwhile(path, data, mode):

@@ -5,7 +5,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import pihyst
-from pihyst import kernels
+from pihyst.model import _kernels as kernels
 
 
 @st.composite
@@ -65,7 +65,7 @@ def test_kernel_equals_reference_loop(model, x):
 @given(models(), signals, st.floats(0.0, 4.0), st.integers(0, 300),
        st.lists(st.floats(0.002, 5.0), min_size=0, max_size=3))
 def test_delay_and_creep_chunked_equals_whole_and_inverse_is_exact(model, x, delay_samples, cut, taus):
-    from pihyst.creep import Creep
+    from pihyst.model._creep import Creep
 
     creep = Creep(taus, [0.01] * len(taus)) if taus else None
     m = model.replace(delay=delay_samples * model.dt, creep=creep)

@@ -7,18 +7,12 @@ import json
 import numpy as np
 import pytest
 
-from pihyst import modelfile
-from pihyst import rate_kernels as rk
-from pihyst.errors import (
-    DataError,
-    IllConditionedError,
-    ModelFileError,
-    ModelValidationError,
-    PihystError,
-)
-from pihyst.model import ModifiedPI
-from pihyst.operators import thresholds_uniform
+from pihyst.errors import DataError, IllConditionedError, ModelFileError, ModelValidationError, PihystError
+from pihyst.files import modelfile
+from pihyst.model._modified import ModifiedPI
+from pihyst.model._operators import thresholds_uniform
 from pihyst.rate import InverseRateDependentPI, RateDependentPI, fit_rate, record_rate
+from pihyst.rate import _kernels as rk
 
 from .c_driver import needs_cc, run_c
 
@@ -455,7 +449,7 @@ int main(void) {
 @needs_cc
 @pytest.mark.parametrize("seed", range(3))
 def test_c_export_matches_python(tmp_path, seed):
-    from pihyst.export import export_c
+    from pihyst.files.export import export_c
 
     rng = np.random.default_rng(500 + seed)
     m = random_model(rng)
@@ -481,8 +475,8 @@ def test_c_export_matches_python(tmp_path, seed):
 def test_c_export_with_delay_and_creep_matches_python(tmp_path, delay_samples, with_creep):
     # docs/delay-and-creep.md: the forward header's delay line and creep states, the inverse's
     # causal predictor and exact per-sample creep solve, against the Python rate models.
-    from pihyst.creep import Creep
-    from pihyst.export import export_c
+    from pihyst.files.export import export_c
+    from pihyst.model._creep import Creep
 
     rng = np.random.default_rng(700 + int(delay_samples * 10) + 100 * with_creep)
     base = random_model(rng)
@@ -508,7 +502,7 @@ def test_c_export_with_delay_and_creep_matches_python(tmp_path, delay_samples, w
 
 def test_c_export_refuses_forced_inverses():
     from pihyst.errors import PihystError
-    from pihyst.export import export_c
+    from pihyst.files.export import export_c
 
     bad = realistic_model().replace(c=realistic_model().c * 20)
     with pytest.raises(IllConditionedError):

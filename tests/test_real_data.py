@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import pihyst
-from pihyst import datasets
-from pihyst.data import load_record
+from pihyst.files import _datasets as datasets
+from pihyst.files._tables import load_record
 
 DATA = Path(__file__).resolve().parent.parent / "static" / "data"
 

@@ -1,12 +1,12 @@
-"""Records of the simulated actuator (pihyst.recording) and the peak rate of a sinusoid."""
+"""Records of the simulated actuator (pihyst.actuator) and the peak rate of a sinusoid."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from pihyst import recording
-from pihyst.actuator import ActuatorParams
+from pihyst.actuator import _recording as recording
+from pihyst.actuator._simulator import ActuatorParams
 from pihyst.experiments import Sine
 
 

@@ -7,7 +7,7 @@ import pytest
 
 import pihyst
 from pihyst import IllConditionedError, ModelValidationError, ModifiedPI
-from pihyst.singular import (
+from pihyst.ill_conditioned._singularity_free import (
     SingularityFreePI,
     _map_kernel,
     diagnose,
@@ -277,17 +277,17 @@ def test_error_is_a_value_error():
 def test_model_file_round_trip(tmp_path):
     m = chapter_model(d=[0.0, 3.0], ws=[1.0, 0.2], x_offset=0.25, z_offset=0.5, dt=2e-3)
     sf = SingularityFreePI(m, x_max=10.25, c=0.3)
-    assert "singularity-free-pi" in pihyst.modelfile.kinds()
+    assert "singularity-free-pi" in pihyst.files.modelfile.kinds()
     path = pihyst.save(sf, tmp_path / "sf.json")
     back = pihyst.load(path)
     assert isinstance(back, SingularityFreePI)
     assert (back.c, back.x_min, back.x_max, back.model.dt) == (0.3, 0.25, 10.25, 2e-3)
     target = m(periodic(50, 2, lo=0.25, hi=10.25))
     np.testing.assert_array_equal(back(target), sf(target))
-    doc = pihyst.modelfile.model_to_dict(sf)
+    doc = pihyst.files.modelfile.model_to_dict(sf)
     doc["c"] = -1
     with pytest.raises(pihyst.ModelFileError, match="`c`"):
-        pihyst.modelfile.model_from_dict(doc)
+        pihyst.files.modelfile.model_from_dict(doc)
 
 
 # -- C export ------------------------------------------------------------------------------------
@@ -310,7 +310,7 @@ int main(void) {
 
 @needs_cc
 def test_c_export_matches_python(tmp_path, rng):
-    from pihyst.export import export_c
+    from pihyst.files.export import export_c
 
     models = [(chapter_model(d=[0.0, 2.0], ws=[1.0, 0.4], x_offset=0.5, z_offset=0.1), 10.5, 137)]
     for _ in range(3):

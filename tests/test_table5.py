@@ -1,10 +1,10 @@
-"""Chapter Table 5 on the simulated heavy-load actuator (pihyst.table5)."""
+"""Chapter Table 5 on the simulated heavy-load actuator (pihyst.experiments)."""
 
 import numpy as np
 import pytest
 
 from pihyst.experiments import get_experiment, list_experiments, run_experiment, spec_from_dict
-from pihyst.table5 import LinearMotion, table5_comparison
+from pihyst.experiments._table5 import LinearMotion, table5_comparison
 
 CHAPTER_ROWS = ("without mapping", "with mapping", "exact inverse")
 
@@ -50,7 +50,7 @@ def test_table5_delay_aware_row_is_well_conditioned_and_needs_no_mapping():
     """On the 8 Hz triangle alone the delay estimate is the loaded mechanism's inertia (several ms,
     not the bench's 0.83 ms); with inner loops and a sweep in the record it is the bench's latency,
     and the unconstrained fit is then well-conditioned: its plain inverse needs no mapping."""
-    from pihyst.runner import Cancelled, Context
+    from pihyst.experiments._runner import Cancelled, Context
 
     spec = get_experiment("table5")
     alone = Context(spec.replace(delay_identification=spec.identification.replace(delay="auto")),

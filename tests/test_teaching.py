@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from pihyst import ModelValidationError, ModifiedPI
-from pihyst.teaching import (
+from pihyst.ill_conditioned._teaching_examples import (
     Curve,
     all_figures,
     chapter_example,

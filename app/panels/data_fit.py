@@ -9,11 +9,11 @@ import numpy as np
 import viser
 
 import pihyst
-import pihyst.datasets
-from pihyst.alignment import parse_lag
-from pihyst.data import MAX_BYTES, column, read_table, sample_period, time_column, unit_of
+import pihyst.files
 from pihyst.errors import ExperimentCancelled
-from pihyst.modelfile import model_to_dict
+from pihyst.files._tables import MAX_BYTES, column, read_table, sample_period, time_column, unit_of
+from pihyst.files.modelfile import model_to_dict
+from pihyst.identification._alignment import parse_lag
 
 from .. import inputs, upload_guard
 from ..markup import text as esc
@@ -22,7 +22,7 @@ from ..state import TabState
 NO_TIME = "none (type dt)"
 MODES = ("invertible", "unconstrained")
 
-#: The shipped real records (pihyst.datasets) by the label of their button.
+#: The shipped real records (pihyst.files.datasets) by the label of their button.
 DATASETS = {"NTU P-885 (200 Hz)": "ntu-p885", "SmartHysteresis 150 V, 1 Hz": "smarthysteresis-150v-1hz"}
 
 
@@ -176,7 +176,7 @@ class DataFitPanel:
         self.state.touch()
 
     def _load_dataset(self, label: str) -> None:
-        rec = pihyst.datasets.load(DATASETS[label])
+        rec = pihyst.files.datasets.load(DATASETS[label])
         x, z, info = rec.x, rec.z, rec.info
         self.set_data(dict(name=label, source=f"static/data/{info.file}",
                            input_column=info.input_col, output_column=info.output_col,

@@ -13,9 +13,9 @@ import plotly.graph_objects as go
 import viser
 
 import pihyst
-from pihyst import background
 from pihyst.experiments import Cancelled, Context, get_experiment, list_experiments
-from pihyst.modelfile import model_to_dict
+from pihyst.experiments import _background as background
+from pihyst.files.modelfile import model_to_dict
 
 from .. import figures, views
 from ..markup import text as esc

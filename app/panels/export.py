@@ -6,9 +6,9 @@ import numpy as np
 import viser
 
 import pihyst
-from pihyst import modelfile
-from pihyst.export import export_c, parameters_csv
-from pihyst.singular import SingularityFreePI
+from pihyst.files import modelfile
+from pihyst.files.export import export_c, parameters_csv
+from pihyst.ill_conditioned._singularity_free import SingularityFreePI
 
 from .. import inputs, views
 from ..state import TabState

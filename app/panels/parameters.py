@@ -14,7 +14,7 @@ import numpy as np
 import viser
 
 import pihyst
-from pihyst.modelfile import model_from_dict, model_to_dict
+from pihyst.files.modelfile import model_from_dict, model_to_dict
 
 from .. import inputs, session_schema, views
 from ..history import History

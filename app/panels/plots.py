@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 import pihyst
-from pihyst.modelfile import model_to_dict
+from pihyst.files.modelfile import model_to_dict
 
 from .. import figures, transport, views
 from ..markup import text as esc

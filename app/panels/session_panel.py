@@ -14,7 +14,7 @@ from collections.abc import Callable
 import viser
 
 import pihyst
-from pihyst import modelfile
+from pihyst.files import modelfile
 
 from .. import markup, upload_guard
 from ..session import MAX_BYTES as SESSION_MAX_BYTES

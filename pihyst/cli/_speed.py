@@ -1,0 +1,358 @@
+"""``pihyst bench``: speed of the compiled kernels against plain per-sample numpy loops.
+
+Every figure comes with a ratio against a reference measured in the same run, since
+these machines are shared and noisy; no figure is asserted in a test.
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import PihystError
+from ..identification._fit import fit
+from ..model import _kernels as kernels
+from ..model._modified import ModifiedPI
+
+
+def bench_model() -> ModifiedPI:
+    """The chapter's structure: 10 play and 4 dead-zone operators, well-conditioned."""
+    r = np.linspace(0.0, 6.0, 10)
+    w = np.array([0.6, 0.12, 0.1, 0.08, 0.07, 0.06, 0.05, 0.04, 0.03, 0.02])
+    return ModifiedPI(r=r, w=w, d=[0.0, 3.0, 6.0, 9.0], ws=[1.0, -0.05, -0.08, -0.1])
+
+
+def inputs(n: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
+    """A smooth 10 Hz sinusoid and a noisy random walk, both over about 0-12.5 um at 1 kHz."""
+    t = np.arange(n) * 1e-3
+    walk = np.cumsum(rng.normal(0.0, 0.2, n))
+    walk = 6.25 + 6.25 * np.sin(walk / max(np.std(walk), 1e-9))
+    return {"sinusoid": 6.25 - 6.25 * np.cos(2 * np.pi * 10 * t), "random-walk": walk}
+
+
+def best_time(fn, repeats: int) -> float:
+    """The shortest of ``repeats`` wall-clock timings of ``fn()``, in seconds."""
+    best = np.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def _numpy_play_bank(x, r):
+    s = np.zeros_like(r)
+    out = np.empty((x.size, r.size))
+    for k, xk in enumerate(x):
+        s = np.maximum(xk - r, np.minimum(xk + r, s))
+        out[k] = s
+    return out
+
+
+# -- the model's own exported C header, compiled with the system compiler ------------------
+#: The driver: reads the input samples (raw float64) from a file, runs the forward or inverse
+#: step loop ``repeats`` times from the initial state, keeps the best CPU time
+#: (CLOCK_PROCESS_CPUTIME_ID) and writes the last run's output, so no work can be optimised away.
+C_DRIVER = r"""
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+#include "model.h"
+
+static double cpu_seconds(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+int main(int argc, char **argv)
+{
+    if (argc != 5) return 2;
+    int inverse = argv[1][0] == 'i';
+    int repeats = atoi(argv[4]);
+    FILE *f = fopen(argv[2], "rb");
+    if (!f) return 3;
+    fseek(f, 0, SEEK_END);
+    long n = ftell(f) / (long)sizeof(double);
+    fseek(f, 0, SEEK_SET);
+    double *in = malloc((size_t)(n > 0 ? n : 1) * sizeof(double));
+    double *out = malloc((size_t)(n > 0 ? n : 1) * sizeof(double));
+    if (!in || !out || fread(in, sizeof(double), (size_t)n, f) != (size_t)n) return 4;
+    fclose(f);
+    double best = 1e300;
+    for (int r = 0; r < repeats; ++r) {
+        pihyst_state st;
+        pihyst_init(&st);
+        double t0 = cpu_seconds();
+        if (inverse)
+            for (long k = 0; k < n; ++k) out[k] = pihyst_inverse_step(&st, in[k]);
+        else
+            for (long k = 0; k < n; ++k) out[k] = pihyst_forward_step(&st, in[k]);
+        double t = cpu_seconds() - t0;
+        if (t < best) best = t;
+    }
+    f = fopen(argv[3], "wb");
+    if (!f || fwrite(out, sizeof(double), (size_t)n, f) != (size_t)n) return 5;
+    fclose(f);
+    printf("%.9e\n", best);
+    return 0;
+}
+"""
+
+
+def c_compiler() -> str | None:
+    """The C compiler on PATH (``cc``, else ``gcc``), or None."""
+    return shutil.which("cc") or shutil.which("gcc")
+
+
+def best_cpu_time(fn, repeats: int) -> float:
+    """The shortest of ``repeats`` CPU-time (``time.process_time``) timings of ``fn()``, in s."""
+    best = np.inf
+    for _ in range(repeats):
+        t0 = time.process_time()
+        fn()
+        best = min(best, time.process_time() - t0)
+    return best
+
+
+def c_comparison(model: ModifiedPI, signals: dict[str, np.ndarray], *, repeats: int = 7) -> dict:
+    """Time the model's exported C header (``cc -O2``) and the numba kernels on the same inputs.
+
+    For each named input ``x`` of ``signals``: the forward step loop on ``x`` and the inverse
+    step loop on ``z = model(x)``, both from the initial state; both sides are CPU time, best of
+    ``repeats``. Returns ``{"available": False, "reason": ...}`` without a working C compiler,
+    else the compiler, its flags and ``signals[name][direction]`` (``"forward"``, ``"inverse"``)
+    with ``c_ns_per_sample``, ``kernel_ns_per_sample``, ``ratio`` (kernel / C) and
+    ``max_abs_diff`` between the two outputs, and ``worst_ratio`` over all of them.
+
+    Raises
+    ------
+    PihystError
+        When the C and kernel outputs differ by more than 1e-9.
+    """
+    from ..files.export import export_c
+
+    cc = c_compiler()
+    if cc is None:
+        return {"available": False, "reason": "no C compiler (cc or gcc) on PATH"}
+    inv = model.inverse()
+    flags = ["-std=c99", "-O2", "-D_POSIX_C_SOURCE=199309L"]
+    res: dict = {"available": True, "compiler": cc, "flags": " ".join(flags), "repeats": repeats,
+                 "timer": "CPU time, best of repeats", "signals": {}}
+    with tempfile.TemporaryDirectory(prefix="pihyst-bench-") as tmp:
+        folder = Path(tmp)
+        (folder / "model.h").write_text(export_c(model))
+        (folder / "driver.c").write_text(C_DRIVER)
+        exe = folder / "driver"
+        build = subprocess.run([cc, *flags, "-o", str(exe), str(folder / "driver.c")],
+                               capture_output=True, text=True)
+        if build.returncode != 0:
+            return {"available": False,
+                    "reason": f"{cc} failed on the exported header: {build.stderr.strip()[:300]}"}
+        for sig, x in signals.items():
+            x = np.ascontiguousarray(x, dtype=float)
+            z = model(x)
+            out = np.empty_like(x)
+            cases = {
+                "forward": (x, lambda x=x, out=out: kernels.forward(
+                    x, model.r, model.w, model.initial_state(), model.d, model.ws, model.x_offset,
+                    model.z_offset, out)),
+                "inverse": (z, lambda z=z, out=out: kernels.inverse(
+                    z, inv.r, inv.w, inv.initial_state(), inv.d, inv.ws, inv.z_offset,
+                    inv.x_offset, out)),
+            }
+            rows = {}
+            for name, (data, run_kernel) in cases.items():
+                src, dst = folder / f"{name}.in", folder / f"{name}.out"
+                data.tofile(src)
+                proc = subprocess.run([str(exe), name[0], str(src), str(dst), str(repeats)],
+                                      capture_output=True, text=True, check=True)
+                t_c = float(proc.stdout)
+                c_out = np.fromfile(dst, dtype=float)
+                t_k = best_cpu_time(run_kernel, repeats)
+                diff = float(np.max(np.abs(c_out - out))) if x.size else 0.0
+                if not diff <= 1e-9:
+                    raise PihystError(f"the compiled C header and the kernel disagree on the {sig} "
+                                      f"{name} run by {diff:.3g} (more than 1e-9)")
+                per = max(x.size, 1)
+                rows[name] = {
+                    "c_ns_per_sample": 1e9 * t_c / per,
+                    "kernel_ns_per_sample": 1e9 * t_k / per,
+                    "ratio": t_k / t_c if t_c > 0 else float("nan"),
+                    "max_abs_diff": diff,
+                }
+                # The public call (validation, state copy, fresh output array) for comparison.
+                call = (lambda x=x: model(x)) if name == "forward" else (lambda z=z: inv(z))
+                rows[name]["call_ns_per_sample"] = 1e9 * best_cpu_time(call, repeats) / per
+            res["signals"][sig] = rows
+    res["worst_ratio"] = max(r["ratio"] for rows in res["signals"].values() for r in rows.values())
+    return res
+
+
+def run_benchmarks(*, samples: int = 1_000_000, reference_samples: int = 50_000,
+                   seed: int = 0) -> dict:
+    """Measure forward, identification and step speed; return the figures as a dict."""
+    kernels.warm_up()
+    rng = np.random.default_rng(seed)
+    model = bench_model()
+    out: dict = {"samples": samples, "reference_samples": reference_samples, "forward": {}}
+    ref_n = min(reference_samples, samples)
+    signals = inputs(samples, rng)
+    for name, x in signals.items():
+        model(x[:1000])
+        t_fast = best_time(lambda x=x: model(x), 5)
+        xr = x[:ref_n]
+        t_ref = best_time(
+            lambda xr=xr: kernels.forward_reference(xr, model.r, model.w, model.y0, model.d, model.ws), 1
+        )
+        per_fast = t_fast / samples
+        per_ref = t_ref / ref_n
+        out["forward"][name] = {
+            "seconds": t_fast,
+            "ns_per_sample": 1e9 * per_fast,
+            "reference_ns_per_sample": 1e9 * per_ref,
+            "speedup": per_ref / per_fast,
+        }
+
+    out["c_header"] = c_comparison(model, signals)
+
+    n_id = 100_000
+    x = inputs(n_id, rng)["sinusoid"] + 0.3 * np.sin(np.arange(n_id) * 2e-3)
+    z = model(x) + rng.normal(0.0, 0.005, n_id)
+    # The identification stages themselves, on a record with no delay or creep: the automatic
+    # delay scan and creep choice are timed on a real record by bench_fit.
+    given = dict(delay=None, creep=None, skip=0)
+    fit(x[:2000], z[:2000], refine=False, **given)
+    t_lin = best_time(lambda: fit(x, z, refine=False, **given), 3)
+    t_full = best_time(lambda: fit(x, z, refine=True, **given), 1)
+    n_ref = min(ref_n, n_id)
+    t_bank_fast = best_time(lambda: kernels.play_bank(x, model.r, np.zeros(10), np.empty((n_id, 10))), 3)
+    t_bank_ref = best_time(lambda: _numpy_play_bank(x[:n_ref], model.r), 1) * (n_id / n_ref)
+    out["identification"] = {
+        "samples": n_id,
+        "linear_seconds": t_lin,
+        "refined_seconds": t_full,
+        "play_bank_seconds": t_bank_fast,
+        "reference_play_bank_seconds": t_bank_ref,
+        "play_bank_speedup": t_bank_ref / t_bank_fast,
+        "linear_with_reference_bank_seconds": t_lin - t_bank_fast + t_bank_ref,
+        "speedup": (t_lin - t_bank_fast + t_bank_ref) / t_lin,
+    }
+
+    inv = model.inverse()
+    steps = 20_000
+    xs = inputs(steps, rng)["sinusoid"]
+    stepper = inv.stepper()
+
+    def run_steps():
+        for v in xs:
+            stepper.step(v)
+
+    t_step = best_time(run_steps, 3) / steps
+    s = inv.initial_state()
+
+    def numpy_step(v, s):
+        y = float(inv.ws @ np.concatenate([[v], np.maximum(v - inv.d[1:], 0.0)]))
+        s[:] = np.maximum(y - inv.r, np.minimum(y + inv.r, s))
+        return float(inv.w @ s)
+
+    t_np = best_time(lambda: [numpy_step(v, s) for v in xs[:5000]], 3) / 5000
+    out["step"] = {
+        "us_per_step": 1e6 * t_step,
+        "percent_of_1ms": 100 * t_step / 1e-3,
+        "reference_us_per_step": 1e6 * t_np,
+        "speedup": t_np / t_step,
+    }
+    return out
+
+
+def format_report(res: dict) -> str:
+    """The benchmark figures as aligned text."""
+    lines = [
+        f"forward modified PI, 10 play + 4 dead-zone operators, {res['samples']:,} samples "
+        f"(reference: plain per-sample numpy loop on {res['reference_samples']:,} samples, "
+        "timed per sample)"
+    ]
+    for name, f in res["forward"].items():
+        lines.append(
+            f"  {name:12s} {f['seconds'] * 1e3:8.1f} ms  {f['ns_per_sample']:7.1f} ns/sample  "
+            f"reference {f['reference_ns_per_sample']:9.1f} ns/sample  x{f['speedup']:.0f}"
+        )
+    c = res.get("c_header")
+    if c is not None and not c["available"]:
+        lines.append(f"the exported C header (cc -O2): skipped, {c['reason']}")
+    elif c is not None:
+        lines.append(
+            f"the model's exported C header, {c['compiler']} {c['flags']}, against the numba kernels on "
+            f"the same inputs ({c['timer']} of {c['repeats']}; outputs agree to 1e-9)"
+        )
+        for sig, rows in c["signals"].items():
+            for name, f in rows.items():
+                lines.append(
+                    f"  {sig:12s} {name:8s} C {f['c_ns_per_sample']:6.2f} ns/sample  kernel "
+                    f"{f['kernel_ns_per_sample']:6.2f} ns/sample  ratio {f['ratio']:.3f}  "
+                    f"(max |diff| {f['max_abs_diff']:.1e}); whole call "
+                    f"{f['call_ns_per_sample']:6.2f} ns/sample"
+                )
+        lines.append(f"  worst kernel / C ratio {c['worst_ratio']:.3f}")
+    i = res["identification"]
+    lines.append(
+        f"identification, {i['samples']:,} samples (delay, skip and creep given): "
+        f"linear {i['linear_seconds'] * 1e3:.0f} ms "
+        f"(with the plain-loop play bank {i['linear_with_reference_bank_seconds'] * 1e3:.0f} ms, "
+        f"x{i['speedup']:.1f}); play bank x{i['play_bank_speedup']:.0f}; with nonlinear "
+        f"refinement {i['refined_seconds']:.2f} s"
+    )
+    s = res["step"]
+    lines.append(
+        f"inverse step (Stepper.step, called from Python): {s['us_per_step']:.2f} us "
+        f"= {s['percent_of_1ms']:.2f} % of a 1 ms period; plain numpy step "
+        f"{s['reference_us_per_step']:.2f} us (x{s['speedup']:.1f})"
+    )
+    return "\n".join(lines)
+
+
+def bench_fit(repeats: int = 3) -> dict:
+    """Wall time of the default fit of the NTU P-885 record (``pihyst fit --dataset ntu-p885
+    --train-seconds 20``), best of ``repeats``, after one warm-up fit.
+
+    The reference, timed in the same run, is the same fit with the automatic choices (delay,
+    skip, creep) given as the values the default fit found: what the automatic choices cost.
+    """
+    from ..files import _datasets as datasets
+
+    rec = datasets.load("ntu-p885")
+    n_train = round(20.0 / rec.dt)
+    kw = dict(dt=rec.dt, train_samples=n_train, input_unit=rec.input_unit, output_unit=rec.output_unit)
+    res = fit(rec.x, rec.z, **kw)
+    t_default = best_time(lambda: fit(rec.x, rec.z, **kw), repeats)
+    creep = None if res.creep is None else res.creep.tau.tolist()
+    t_given = best_time(lambda: fit(rec.x, rec.z, delay=res.delay, skip=res.skip, creep=creep, **kw),
+                        repeats)
+    return {
+        "record": "ntu-p885",
+        "train_seconds": 20.0,
+        "seconds": t_default,
+        "given_choices_seconds": t_given,
+        "ratio": t_default / t_given,
+        "delay_evaluations": res.delay_evaluations,
+        "solver_evaluations": res.solver_evaluations,
+        "holdout_rmse_pct": res.holdout_rmse_pct,
+        "delay_ms": 1e3 * res.delay,
+    }
+
+
+def format_fit_report(f: dict) -> str:
+    """The fit timing of :func:`bench_fit` as one line."""
+    return (
+        f"default fit of {f['record']} ({f['train_seconds']:g} s training): {f['seconds']:.3f} s "
+        f"({f['delay_evaluations']} delay candidates, {f['solver_evaluations']} refinement "
+        f"evaluations; hold-out {f['holdout_rmse_pct']:.3f} % of range, delay {f['delay_ms']:.3g} ms); "
+        f"with the delay, skip and creep given {f['given_choices_seconds']:.3f} s (x{f['ratio']:.2f})"
+    )

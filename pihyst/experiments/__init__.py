@@ -1,0 +1,124 @@
+"""The chapter's experiments as data (chapter section 5): the public names in one import.
+
+A facade over the modules that hold them, each with one idea:
+
+:mod:`pihyst.experiments`
+    the desired trajectories (:class:`Sine`, :class:`Triangle`, :class:`MultiSine`,
+    :class:`~pihyst.experiments._trajectories.LinearMotion`) and :func:`build_trajectory`;
+:mod:`pihyst.experiments`
+    :class:`ExperimentSpec` and its parts, :func:`spec_from_dict`;
+:mod:`pihyst.experiments`
+    :class:`Context`, :class:`Cancelled`, :class:`ExperimentResult`, :func:`aggregate`;
+:mod:`pihyst.experiments`
+    the registry of the chapter's experiments and controllers, :func:`run_experiment`;
+:mod:`pihyst.experiments`
+    the chapter's reference numbers and :func:`chapter_comparison`;
+:mod:`pihyst.experiments`
+    the Plotly figures of results.
+
+Examples
+--------
+>>> from pihyst.experiments import Sine, get_experiment, run_experiment
+>>> spec = get_experiment("table1").replace(signals=(Sine(10.0),), controllers=("no-model",),
+...                                         protocols=("steady",), duration_s=1.0)
+>>> result = run_experiment(spec)
+>>> bool(0.8 < result.table["rmse_um"].iloc[0] < 1.6)
+True
+"""
+
+from __future__ import annotations
+
+from ..errors import ExperimentCancelled, ExperimentError
+from ._background import RunHandle, start
+from ._chapter import (
+    CONTROLLERS3,
+    FIG28_SIGNAL,
+    TABLE2_SIGNAL,
+    get_experiment,
+    list_experiments,
+    register_controller,
+    register_experiment,
+    run_experiment,
+)
+from ._chapter_numbers import CHAPTER_TABLE1, chapter_comparison, table5_comparison
+from ._controllers import (
+    Controller,
+    ControllerError,
+    NoModel,
+    RateDependent,
+    RateIndependent,
+    SingularityFree,
+    desired_rate,
+)
+from ._runner import FIGURE_COLUMNS, Cancelled, Context, ExperimentResult, aggregate, rate_records
+from ._spec import (
+    KINDS,
+    PROTOCOLS,
+    ExperimentSpec,
+    IdentificationSpec,
+    RateIdentificationSpec,
+    spec_from_dict,
+)
+from ._table5 import ExactInverseController, WithMapping, WithoutMapping
+from ._trajectories import (
+    SIGNALS,
+    InnerLoops,
+    LinearMotion,
+    MultiSine,
+    Sine,
+    Sweep,
+    Triangle,
+    build_trajectory,
+    signal_from_dict,
+    signal_to_dict,
+)
+
+__all__ = [
+    "CHAPTER_TABLE1",
+    "CONTROLLERS3",
+    "FIG28_SIGNAL",
+    "FIGURE_COLUMNS",
+    "KINDS",
+    "PROTOCOLS",
+    "SIGNALS",
+    "TABLE2_SIGNAL",
+    "Cancelled",
+    "Context",
+    "Controller",
+    "ControllerError",
+    "ExactInverseController",
+    "ExperimentCancelled",
+    "ExperimentError",
+    "ExperimentResult",
+    "ExperimentSpec",
+    "IdentificationSpec",
+    "InnerLoops",
+    "LinearMotion",
+    "MultiSine",
+    "NoModel",
+    "RateDependent",
+    "RateIdentificationSpec",
+    "RateIndependent",
+    "RunHandle",
+    "Sine",
+    "SingularityFree",
+    "Sweep",
+    "Triangle",
+    "WithMapping",
+    "WithoutMapping",
+    "aggregate",
+    "build_trajectory",
+    "chapter_comparison",
+    "desired_rate",
+    "get_experiment",
+    "list_experiments",
+    "rate_records",
+    "register_controller",
+    "register_experiment",
+    "run_experiment",
+    "signal_from_dict",
+    "signal_to_dict",
+    "spec_from_dict",
+    "start",
+    "table5_comparison",
+]

@@ -1,0 +1,509 @@
+"""The modified Prandtl-Ishlinskii model (eq. 9) and its analytic inverse (eq. 11-14).
+
+A model is a frozen value: its parameters are validated once, in ``__post_init__``,
+and variants are derived (:meth:`ModifiedPI.inverse`, :func:`dataclasses.replace`).
+The play states are explicit, so a signal run whole, in chunks, or sample by sample
+gives the same output.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+import numpy as np
+
+from ..errors import IllConditionedError, ModelValidationError
+from ..validate import number as as_number
+from ..validate import sample_period, unit_label
+from ..validate import vector as as_vector
+from . import _kernels as kernels
+from ._creep import Creep, check_creep, per_sample_gain
+from ._creep import forward_creep as _forward_creep
+from ._creep import inverse_creep as _inverse_creep
+from ._delay import check_delay
+from ._delay_state import _as_checked, _check_tail, _out_array, _run_delay_creep, _setup_delay_creep
+from ._operators import check_thresholds, cumulative_slopes, loading_curve
+
+__all__ = [
+    "InverseModifiedPI",
+    "ModifiedPI",
+    "Stepper",
+    "invert_play",
+    "invert_saturation",
+]
+
+
+def _frozen_array(a: np.ndarray) -> np.ndarray:
+    a = np.array(a, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
+def invert_play(r, w, y0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Inverse PI parameters ``(r', w', y0')`` by the chapter's eq. 13 (printed as (14)).
+
+    ``w'_0 = 1/w_0``, ``w'_i = -w_i / (W_i W_{i-1})``, ``r'_i = sum_{j<=i} w_j (r_i - r_j)``,
+    ``y'_0i = sum_{j<=i} w_j y_0i + sum_{j>i} w_j y_0j``. The formula is applied as printed;
+    it is a true inverse only when every cumulative slope ``W_i`` is positive.
+
+    Examples
+    --------
+    The chapter's worked example (section 6.1):
+
+    >>> rp, wp, _ = invert_play([0, 1, 2, 3, 4, 5], [-0.2, 0.1, 0.2, 0.2, 0.2, 0.2], [0] * 6)
+    >>> wp.round(4).tolist()
+    [-5.0, -5.0, 20.0, -6.6667, -1.3333, -0.5714]
+    >>> (rp.round(4) + 0.0).tolist()
+    [0.0, -0.2, -0.3, -0.2, 0.1, 0.6]
+    """
+    r = np.asarray(r, dtype=float)
+    w = np.asarray(w, dtype=float)
+    y0 = np.asarray(y0, dtype=float)
+    W = np.cumsum(w)
+    zero = np.flatnonzero(W == 0)
+    if zero.size:
+        i = int(zero[0])
+        raise IllConditionedError(
+            f"eq. 13 divides by the cumulative slope W_{i} = 0 (input interval starting at "
+            f"{r[i]:g}); the inverse parameters do not exist even when forced. Use the "
+            "singularity-free mapping or the exact inverse instead.",
+            part="play",
+            indices=zero,
+            slopes=W[zero],
+        )
+    wp = np.empty_like(w)
+    wp[0] = 1.0 / w[0]
+    wp[1:] = -w[1:] / (W[1:] * W[:-1])
+    # Linear in the number of thresholds: sum_{j<=i} w_j (r_i - r_j) = W_i r_i - sum_{j<=i} w_j r_j,
+    # and the tail sums sum_{j>i} w_j y0_j are a reversed cumulative sum.
+    rp = W * r - np.cumsum(w * r)
+    rp[0] = 0.0  # w_0 (r_0 - r_0), exactly
+    wy = w * y0
+    tail = np.zeros_like(wy)
+    tail[:-1] = np.cumsum(wy[::-1])[::-1][1:]
+    y0p = W * y0 + tail
+    return rp, wp, y0p
+
+
+def invert_saturation(d, ws) -> tuple[np.ndarray, np.ndarray]:
+    """Inverse saturation parameters ``(d', w_s')`` by eq. 13 (same form as the play part)."""
+    dp, wsp, _ = invert_play(d, ws, np.zeros(len(d)))
+    return dp, wsp
+
+
+def _nonpositive(W: np.ndarray) -> np.ndarray:
+    return np.flatnonzero(~(W > 0))
+
+
+def creep_only_problems(W_play: np.ndarray, W_inverse: np.ndarray) -> list[str]:
+    """The play part never rises, and its inverse's slopes are positive only through the creep.
+
+    The creep's per-sample gain ``g = sum_j w_cj (1 - a_j)`` may lift a falling first slope (a
+    fast creep operator acts within the sample, docs/delay-and-creep.md), but when no play slope
+    is positive (all play weights zero, say) the inverse would rest on ``g`` alone: about
+    ``dt / tau`` of the creep weights, a division that commands thousands of times the input
+    range for an ordinary target. Such a model is reported like one with non-positive slopes.
+    """
+    if np.any(W_play > 0) or not np.any(W_inverse > 0):
+        return []
+    return [
+        f"no play slope is positive (W_h = {np.array2string(W_play[:4], precision=4)}"
+        f"{'...' if W_play.size > 4 else ''}): the inverse would rest on the creep's per-sample gain "
+        "alone and command inputs far outside the range"
+    ]
+
+
+@dataclass(frozen=True, eq=False)
+class _TwoStage:
+    """Shared machinery of the forward and inverse models (fields, validation, running).
+
+    ``delay`` (s) and ``creep`` (:class:`~pihyst.model.Creep`) follow docs/delay-and-creep.md:
+    a forward model plays on the delayed input and adds the creep operators to the play output;
+    an inverse advances its desired trajectory by the delay (causal predictor) and solves the
+    creep exactly per sample. The run state is one flat array: the base state (play states, for
+    rate models followed by the previous sample), then the creep states, then the delay history
+    (forward), then the predictor's two previous desired samples ``z(k-2), z(k-1)`` (inverse,
+    both NaN before the first sample); with ``delay = 0`` and no creep it is the base state alone.
+    """
+
+    r: np.ndarray
+    w: np.ndarray
+    y0: np.ndarray | None = None
+    d: np.ndarray = field(default_factory=lambda: np.zeros(1))
+    ws: np.ndarray = field(default_factory=lambda: np.ones(1))
+    dt: float = 1e-3
+    x_offset: float = 0.0
+    z_offset: float = 0.0
+    input_unit: str = "um"
+    output_unit: str = "um"
+    delay: float = 0.0
+    creep: Creep | None = None
+
+    kind: ClassVar[str] = ""
+    _is_inverse: ClassVar[bool] = False
+    _extra_base: ClassVar[int] = 0
+    _run_kernel: ClassVar = None
+    _step_kernel: ClassVar = None
+    _creep_kernel: ClassVar = None
+
+    def __post_init__(self) -> None:
+        r = as_vector("r", self.r)
+        w = as_vector("w", self.w)
+        y0 = np.zeros_like(r) if self.y0 is None else as_vector("y0", self.y0)
+        d = as_vector("d", self.d)
+        ws = as_vector("ws", self.ws)
+        if not (w.size == r.size == y0.size):
+            raise ModelValidationError(
+                "play `r`, `w` and `y0` must have the same length; got "
+                f"{r.size}, {w.size} and {y0.size}"
+            )
+        if d.size != ws.size:
+            raise ModelValidationError(
+                f"saturation `d` and `ws` must have the same length; got {d.size} and {ws.size}"
+            )
+        self._check_thresholds(r, d)
+        for name in ("x_offset", "z_offset"):
+            object.__setattr__(self, name, as_number(name, getattr(self, name)))
+        object.__setattr__(self, "dt", sample_period(self.dt))
+        for name in ("input_unit", "output_unit"):
+            unit_label(name, getattr(self, name))
+        for name, v in (("r", r), ("w", w), ("y0", y0), ("d", d), ("ws", ws)):
+            object.__setattr__(self, name, _frozen_array(v))
+        object.__setattr__(self, "delay", check_delay(self.delay, self.dt))
+        object.__setattr__(self, "creep", check_creep(self.creep))
+        _setup_delay_creep(self)
+
+    def _check_thresholds(self, r: np.ndarray, d: np.ndarray) -> None:
+        check_thresholds("r", r)
+        check_thresholds("d", d)
+
+    # -- sizes and slopes -------------------------------------------------------------------
+    @property
+    def n_play(self) -> int:
+        """Number of play operators (the chapter's ``n + 1``)."""
+        return int(self.r.size)
+
+    @property
+    def n_deadzone(self) -> int:
+        """Number of dead-zone operators, the identity term included (the chapter's ``m + 1``)."""
+        return int(self.d.size)
+
+    @property
+    def slopes(self) -> np.ndarray:
+        """Cumulative play slopes ``W_hi`` (eq. 6)."""
+        return cumulative_slopes(self.w)
+
+    @property
+    def saturation_slopes(self) -> np.ndarray:
+        """Cumulative saturation slopes ``W_si``."""
+        return cumulative_slopes(self.ws)
+
+    @property
+    def creep_gain(self) -> float:
+        """``g = sum_j w_cj (1 - a_j)``, what the creep adds to the first play slope within a sample."""
+        return per_sample_gain(self.creep, self.dt)
+
+    @property
+    def is_well_conditioned(self) -> bool:
+        """True when every play and saturation slope is positive, so eq. 13 is exact."""
+        return bool(np.all(self.slopes > 0) and np.all(self.saturation_slopes > 0))
+
+    # -- running ------------------------------------------------------------------------------
+    def _base_initial(self) -> np.ndarray:
+        return np.array(self.y0, dtype=float)
+
+    def _check_base(self, s: np.ndarray) -> None:
+        if not np.all(np.isfinite(s)):
+            raise ModelValidationError(f"`state` must be finite; got {s.tolist()}")
+
+    def initial_state(self) -> np.ndarray:
+        """The state before the first sample: ``y0`` (then creep ``c0``, NaN delay history, NaN
+        predictor history when the model has creep or a delay; see the class notes)."""
+        base = self._base_initial()
+        if self._plain:
+            return base
+        return np.concatenate([base, self._tail_initial()])
+
+    def _tail_initial(self) -> np.ndarray:
+        cs = self.creep.c0 if self.creep is not None else np.zeros(0)
+        return np.concatenate([cs, np.full(self._n_hist + self._n_pred, np.nan)])
+
+    def _kernel_args(self) -> tuple:
+        raise NotImplementedError
+
+    def run(self, x, state=None, *, out=None, checked: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """Run a signal from ``state`` (default: the initial state); return ``(output, state)``.
+
+        Running a signal in chunks, passing each returned state to the next call, gives
+        exactly the output of one call on the whole signal. ``out``: a preallocated float64
+        array of the signal's length to write into. ``checked=True``: ``x`` is already a
+        validated contiguous 1-D float64 array of finite samples (the finiteness scan is
+        skipped; anything else is validated as usual).
+        """
+        x = _as_checked(x, checked)
+        s = self._state(state)
+        out = _out_array(out, x.size)
+        self._run_into(x, s, out)
+        return out, s
+
+    def __call__(self, x, *, out=None, checked: bool = False) -> np.ndarray:
+        """Output for a whole 1-D signal, from the initial state (``out``, ``checked`` as in :meth:`run`)."""
+        return self.run(x, out=out, checked=checked)[0]
+
+    def _run_into(self, x: np.ndarray, s: np.ndarray, out: np.ndarray) -> None:
+        if self._plain:
+            type(self)._run_kernel(x, *self._kernel_args(s), out)
+            return
+        _run_delay_creep(self, x, s, out)
+
+    def step(self, x: float, state) -> tuple[float, np.ndarray]:
+        """One sample: return ``(output, new_state)``; ``state`` is not modified."""
+        s = self._state(state)
+        if self._plain:
+            return float(type(self)._step_kernel(float(x), *self._kernel_args(s))), s
+        out = np.empty(1)
+        self._run_into(np.array([float(x)]), s, out)
+        return float(out[0]), s
+
+    def stepper(self, state=None) -> Stepper:
+        """A sample-by-sample evaluator for real-time loops (keeps its own state copy)."""
+        return Stepper(self, self._state(state))
+
+    def _state(self, state) -> np.ndarray:
+        if state is None:
+            return self.initial_state()
+        s = np.array(state, dtype=float).reshape(-1)
+        nb = self._n_base
+        size = nb + self._n_tail
+        if s.size != size:
+            if self._plain and nb == self.r.size:
+                raise ModelValidationError(
+                    f"`state` must hold one value per play operator ({self.r.size}); got {s.size}"
+                )
+            raise ModelValidationError(
+                f"`state` must hold {size} values (base {nb}, creep {self._n_creep}, delay history "
+                f"{self._n_hist}, predictor {self._n_pred}: from initial_state() or run()); got {s.size}"
+            )
+        self._check_base(s[:nb])
+        _check_tail(self, s)
+        return s
+
+    def replace(self, **changes) -> _TwoStage:
+        """A copy with some fields changed (validated like a new model)."""
+        return dataclasses.replace(self, **changes)
+
+
+class Stepper:
+    """Sample-by-sample evaluation with the play state carried along (for 1 kHz loops)."""
+
+    __slots__ = ("_args", "_buf", "_model", "_out", "_s", "_step")
+
+    def __init__(self, model: _TwoStage, state: np.ndarray):
+        self._s = np.array(state, dtype=float)
+        self._model = model
+        self._step = type(model)._step_kernel if model._plain else None
+        self._args = model._kernel_args(self._s) if model._plain else None
+        self._buf = np.empty(1)
+        self._out = np.empty(1)
+
+    def step(self, x: float) -> float:
+        """Advance one sample and return the output."""
+        if self._step is not None:
+            return self._step(x, *self._args)
+        self._buf[0] = x
+        self._model._run_into(self._buf, self._s, self._out)
+        return float(self._out[0])
+
+    @property
+    def state(self) -> np.ndarray:
+        """A copy of the current state."""
+        return self._s.copy()
+
+
+@dataclass(frozen=True, eq=False)
+class ModifiedPI(_TwoStage):
+    """Modified PI model ``z = w_s^T S_d[w_h^T H_r[x - x_offset, y0]] + z_offset`` (eq. 9).
+
+    Parameters
+    ----------
+    r, w, y0 : play thresholds (``0 = r_0 < ... < r_n``), weights ``w_h`` and initial states.
+    d, ws : dead-zone thresholds (``0 = d_0 < ... < d_m``) and weights ``w_s``; the default
+        ``d = [0], ws = [1]`` is the classical PI model.
+    dt : sample period in seconds. x_offset, z_offset : input and output offsets.
+    input_unit, output_unit : unit labels of x and z.
+    delay : pure loop delay in seconds (fractional; default 0): the plays act on
+        ``x(t - delay)`` (:func:`pihyst.model.delayed`, linear interpolation between samples,
+        the input held at its first value before the record).
+    creep : :class:`pihyst.model.Creep` or None: low-pass creep operators of the delayed input
+        (less ``x_offset``), weighted into the play output before the saturation.
+
+    The run state is the play states, then the creep states, then the last delay-history
+    samples (NaN before the first sample); see :meth:`initial_state`.
+
+    Examples
+    --------
+    >>> m = ModifiedPI(r=[0.0, 1.0], w=[0.6, 0.4])
+    >>> m([0.0, 2.0, 1.0]).round(3).tolist()
+    [0.0, 1.6, 1.0]
+    >>> np.allclose(m.inverse()(m([0.0, 2.0, 1.0])), [0.0, 2.0, 1.0])
+    True
+    """
+
+    kind: ClassVar[str] = "modified-pi"
+    _extra_base: ClassVar[int] = 0
+    _run_kernel: ClassVar = kernels.forward
+    _step_kernel: ClassVar = kernels.forward_step
+    _creep_kernel: ClassVar = _forward_creep
+
+    def _kernel_args(self, s):
+        return (self.r, self.w, s, self.d, self.ws, self.x_offset, self.z_offset)
+
+    @classmethod
+    def classical(cls, r, w, **kw) -> ModifiedPI:
+        """Classical PI model (no dead-zone operators)."""
+        return cls(r=r, w=w, **kw)
+
+    def loading_curve(self, u) -> np.ndarray:
+        """Initial loading curve ``phi`` of the play part (eq. 5)."""
+        return loading_curve(u, self.r, self.w)
+
+    def conditioning_problems(self) -> list[str]:
+        """Plain-language reasons why eq. 13 is not a true inverse (empty when it is)."""
+        out = []
+        W = self._inverse_slopes()
+        extra = "" if self.creep is None else f" (with the creep's per-sample gain g = {self.creep_gain:.6g})"
+        for i in _nonpositive(W):
+            hi = f"{self.r[i + 1]:g}" if i + 1 < self.r.size else "the end of the input range"
+            sign = "zero" if W[i] == 0 else "negative"
+            out.append(
+                f"play slope W_h{i}{extra} = {W[i]:.6g} is {sign} on input interval [{self.r[i]:g}, "
+                f"{hi}): the output does not rise with the input there"
+            )
+        out += creep_only_problems(self.slopes, W)
+        Ws = self.saturation_slopes
+        for i in _nonpositive(Ws):
+            out.append(
+                f"saturation slope W_s{i} = {Ws[i]:.6g} is not positive from y = {self.d[i]:g}: "
+                "the saturation is not monotone there"
+            )
+        return out
+
+    def inverse(self, *, force: bool = False) -> InverseModifiedPI:
+        """Analytic inverse (eq. 11-14), with the initial states ``y0'`` and saturation inverse.
+
+        Raises
+        ------
+        IllConditionedError
+            When a cumulative slope is zero or negative: eq. 13 then gives parameters whose
+            model is not an inverse (chapter Fig. 17). ``force=True`` returns those
+            parameters anyway (marked ``forced``), for teaching; a zero slope cannot be forced.
+        """
+        problems = self.conditioning_problems()
+        if problems and not force:
+            Wp = self._inverse_slopes()
+            if not np.any(self.slopes > 0):
+                Wp = np.minimum(Wp, self.slopes)
+            W = np.concatenate([Wp, self.saturation_slopes])
+            bad = _nonpositive(W)
+            raise IllConditionedError(
+                "the model is ill-conditioned, so its analytic inverse (eq. 13) is not an "
+                "inverse: " + "; ".join(problems) + ". Pass force=True (CLI: --force) for the eq. "
+                "13 parameters anyway, or use the singularity-free mapping.",
+                part="play" if np.any(~(Wp > 0)) else "saturation",
+                indices=bad,
+                slopes=W[bad],
+            )
+        rp, wp, y0p = invert_play(self.r, self._inverse_weights(), self.y0)
+        dp, wsp = invert_saturation(self.d, self.ws)
+        return InverseModifiedPI(
+            r=rp, w=wp, y0=y0p, d=dp, ws=wsp, dt=self.dt,
+            x_offset=self.x_offset, z_offset=self.z_offset,
+            input_unit=self.output_unit, output_unit=self.input_unit,
+            delay=self.delay, creep=self.creep, forced=bool(problems),
+        )
+
+    def _inverse_weights(self) -> np.ndarray:
+        """The play weights ``PI'`` inverted by eq. 13: ``w`` with the creep gain ``g`` on ``w_0``."""
+        if self.creep is None:
+            return self.w
+        w = np.array(self.w)
+        w[0] += self.creep_gain
+        return w
+
+    def _inverse_slopes(self) -> np.ndarray:
+        return self.slopes if self.creep is None else cumulative_slopes(self._inverse_weights())
+
+
+@dataclass(frozen=True, eq=False)
+class InverseModifiedPI(_TwoStage):
+    """Inverse modified PI ``x = w_h'^T H_r'[w_s'^T S_d'[z - z_offset], y0'] + x_offset`` (eq. 12).
+
+    Its input is the desired output z, its output the actuator input x. Made by
+    :meth:`ModifiedPI.inverse`. ``forced`` marks eq. 13 parameters of an ill-conditioned model,
+    whose thresholds need not be increasing and whose output is not an inverse.
+
+    With a ``delay`` the desired trajectory is first advanced by it, causally
+    (:func:`pihyst.model.predict_ahead`; ``advance=False`` in :meth:`run` skips that). With a
+    ``creep`` (the forward model's operators) ``r, w, y0`` are eq. 13 of the play part whose
+    first weight carries the creep gain ``g``, and each sample is solved exactly:
+    ``u(k) = PI'^{-1}[y_d(k) - sum_j w_cj a_j c_j(k-1)]``, then ``c_j(k)`` advances with ``u(k)``.
+    The run state is the inverse play states, the creep states, then the predictor's two previous
+    desired samples ``z(k-2), z(k-1)``, oldest first (both NaN before the first sample).
+    """
+
+    forced: bool = False
+
+    kind: ClassVar[str] = "inverse-modified-pi"
+    _is_inverse: ClassVar[bool] = True
+    _extra_base: ClassVar[int] = 0
+    _run_kernel: ClassVar = kernels.inverse
+    _step_kernel: ClassVar = kernels.inverse_step
+    _creep_kernel: ClassVar = _inverse_creep
+
+    def _check_thresholds(self, r, d) -> None:
+        if not self.forced:
+            super()._check_thresholds(r, d)
+
+    def _kernel_args(self, s):
+        return (self.r, self.w, s, self.d, self.ws, self.z_offset, self.x_offset)
+
+    def run(self, z, state=None, *, advance: bool = True, out=None,
+            checked: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """Invert a desired output signal from ``state``; return ``(x, state)``.
+
+        ``advance=False`` drives the pure inverse with ``z`` itself (no delay compensation);
+        ``out`` and ``checked`` as in :meth:`ModifiedPI.run`. Chunked runs equal one whole run.
+        """
+        z = _as_checked(z, checked)
+        s = self._state(state)
+        out = _out_array(out, z.size)
+        if self._plain:
+            type(self)._run_kernel(z, *self._kernel_args(s), out)
+        else:
+            _run_delay_creep(self, z, s, out, advance)
+        return out, s
+
+    def __call__(self, z, *, advance: bool = True, out=None, checked: bool = False) -> np.ndarray:
+        """Actuator input for a whole desired output signal, from the initial state."""
+        return self.run(z, advance=advance, out=out, checked=checked)[0]
+
+    def inverse(self, *, force: bool = False) -> ModifiedPI:
+        """The forward model back (eq. 13 is its own inverse), with the same delay and creep."""
+        if self.forced:
+            raise IllConditionedError(
+                "this inverse was forced from an ill-conditioned model; its inverse is not the "
+                "original model. Keep the original model file instead."
+            )
+        rp, wp, y0p = invert_play(self.r, self.w, self.y0)
+        if self.creep is not None:
+            wp = np.array(wp)
+            wp[0] -= self.creep_gain
+        dp, wsp = invert_saturation(self.d, self.ws)
+        return ModifiedPI(
+            r=rp, w=wp, y0=y0p, d=dp, ws=wsp, dt=self.dt,
+            x_offset=self.x_offset, z_offset=self.z_offset,
+            input_unit=self.output_unit, output_unit=self.input_unit,
+            delay=self.delay, creep=self.creep,
+        )

@@ -1,0 +1,292 @@
+"""Compiled kernels of the rate-dependent modified PI model (eq. 16-21) and their reference loops.
+
+The state of a forward run is one float64 array ``st`` of ``n + 1`` values: the ``n`` play
+states, then the previous input sample (``NaN`` before the first sample, so that
+``v(0) = 0``, eq. 16). The inverse keeps the same play states (those of the *forward* model
+it inverts) and, last, the previous desired output (for the desired-trajectory rate).
+Kernels update ``st`` in place; :mod:`pihyst.rate` copies it first.
+
+The rate is clipped to ``[0, v_max]``: beyond the identified range the straight lines of
+eq. 17 are an extrapolation that can turn slopes negative, and forward and inverse must use
+the same rule for the inverse to be exact.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ..model._creep import creep_advance, creep_memory, creep_update
+from ..model._kernels import _saturation, play_clamp
+
+
+@njit(cache=True, fastmath=False)
+def _rate(xk, prev, dt, v_max):
+    """``v = |x(k) - x(k-1)| / T`` (eq. 16 with magnitude), 0 when there is no previous sample."""
+    if prev != prev:
+        return 0.0
+    v = abs(xk - prev) / dt
+    return v if v < v_max else v_max
+
+
+@njit(cache=True, fastmath=False)
+def _clip_rate(v, v_max):
+    if v < 0.0:
+        return 0.0
+    return v if v < v_max else v_max
+
+
+@njit(cache=True, fastmath=False)
+def _rate_play_sum(xk, v, r, w, dc, s):
+    """``w_h(v)^T H_r[x]`` with ``w_h(v) = w_hat + v dc`` (eq. 17-18, ``dc`` = differenced c)."""
+    acc = 0.0
+    acc_c = 0.0
+    for i in range(r.shape[0]):
+        p = play_clamp(xk, r[i], s[i])
+        s[i] = p
+        acc += w[i] * p
+        acc_c += dc[i] * p
+    # With c = 0 this adds an exact zero, so the rate-independent model is reproduced bit for bit.
+    return acc + v * acc_c
+
+
+@njit(cache=True, fastmath=False)
+def rate_forward(x, r, w, dc, v_max, dt, st, d, ws, x_off, z_off, out):
+    """Rate-dependent modified PI, eq. 19: ``z = w_s^T S_d[w_h(v)^T H_r[x - x_off]] + z_off``."""
+    n = r.shape[0]
+    s = st[:n]
+    prev = st[n]
+    for k in range(x.shape[0]):
+        xk = x[k]
+        v = _rate(xk, prev, dt, v_max)
+        out[k] = _saturation(_rate_play_sum(xk - x_off, v, r, w, dc, s), d, ws) + z_off
+        prev = xk
+    st[n] = prev
+
+
+@njit(cache=True, fastmath=False)
+def rate_forward_step(xk, r, w, dc, v_max, dt, st, d, ws, x_off, z_off):
+    """One sample of :func:`rate_forward`; ``st`` is updated in place."""
+    n = r.shape[0]
+    v = _rate(xk, st[n], dt, v_max)
+    st[n] = xk
+    return _saturation(_rate_play_sum(xk - x_off, v, r, w, dc, st[:n]), d, ws) + z_off
+
+
+MODE_RATE = 0
+MODE_DESIRED = 1
+
+
+@njit(cache=True, fastmath=False, error_model="numpy")
+def _inverse_x(u, v, r, Wh, c, s, work):
+    """Eq. 20-21 for one sample at rate ``v``: the input (offset removed) that gives ``u``.
+
+    ``u`` is the saturation inverse of the desired output; ``s`` holds the forward play states
+    (not modified). The inverse parameters are recomputed from ``w_h(v)``: slopes
+    ``W(v) = W_hat + c v``, weights by differencing, ``r'_i = sum_{j<=i} w_j (r_i - r_j)``,
+    ``w'_0 = 1/w_0``, ``w'_i = -w_i / (W_i W_{i-1})``. The inverse play states are the
+    ``y'_0`` formula of eq. 21 applied to the current forward play states, so when ``r'``
+    changes they stay the states the forward model would have. Zero slopes (only in forced
+    inverses) give inf or NaN instead of an exception.
+    """
+    n = r.shape[0]
+    W = work[0]
+    wv = work[1]
+    sp = work[2]
+    W_prev = 0.0
+    for i in range(n):
+        Wi = Wh[i] + c[i] * v
+        W[i] = Wi
+        wv[i] = Wi - W_prev
+        W_prev = Wi
+    tail = 0.0
+    for i in range(n - 1, -1, -1):
+        sp[i] = W[i] * s[i] + tail
+        tail += wv[i] * s[i]
+    acc = u / wv[0]  # r'_0 = 0: the first inverse play is the identity
+    wr = wv[0] * r[0]
+    for i in range(1, n):
+        wr += wv[i] * r[i]
+        rp = W[i] * r[i] - wr
+        p = sp[i]
+        if p > u + rp:
+            p = u + rp
+        if p < u - rp:
+            p = u - rp
+        acc -= wv[i] / (W[i] * W[i - 1]) * p
+    return acc
+
+
+@njit(cache=True, fastmath=False)
+def _advance(s, r, x):
+    """The forward play states after input ``x`` (eq. 1-2)."""
+    for i in range(r.shape[0]):
+        s[i] = play_clamp(x, r[i], s[i])
+
+
+@njit(cache=True, fastmath=False)
+def _inverse_sample(zk, z_prev, vk, mode, r, Wh, c, v_max, dt, s, dsp, wsp, z_off, x_off, work):
+    u = _saturation(zk - z_off, dsp, wsp)
+    v = _clip_rate(vk, v_max) if mode == MODE_RATE else _rate(zk, z_prev, dt, v_max)
+    x = _inverse_x(u, v, r, Wh, c, s, work)
+    _advance(s, r, x)
+    return x + x_off
+
+
+@njit(cache=True, fastmath=False)
+def rate_inverse(z, rate, mode, r, Wh, c, v_max, dt, st, dsp, wsp, z_off, x_off, out):
+    """Inverse rate-dependent modified PI (eq. 20-21) over a signal.
+
+    The rate of sample k: ``mode`` 0 (``MODE_RATE``), ``rate[k]`` (clipped to ``[0, v_max]``);
+    1 (``MODE_DESIRED``), the desired output's own rate ``|z(k) - z(k-1)| / T``, with ``v = 0``
+    for the first sample of a run from rest.
+    """
+    n = r.shape[0]
+    s = st[:n]
+    prev = st[n]
+    work = np.empty((3, n))
+    for k in range(z.shape[0]):
+        zk = z[k]
+        out[k] = _inverse_sample(zk, prev, rate[k], mode, r, Wh, c, v_max, dt, s, dsp, wsp,
+                                 z_off, x_off, work)
+        prev = zk
+    st[n] = prev
+
+
+@njit(cache=True, fastmath=False)
+def rate_inverse_step(zk, vk, mode, r, Wh, c, v_max, dt, st, dsp, wsp, z_off, x_off, work):
+    """One sample of :func:`rate_inverse` (``vk`` is used in mode 0 only)."""
+    n = r.shape[0]
+    prev = st[n]
+    st[n] = zk
+    return _inverse_sample(zk, prev, vk, mode, r, Wh, c, v_max, dt, st[:n], dsp, wsp, z_off,
+                           x_off, work)
+
+
+# -- with creep operators (docs/delay-and-creep.md): additive kernels, same steps plus the creep -----
+@njit(cache=True, fastmath=False)
+def rate_forward_creep(x, r, w, dc, v_max, dt, st, d, ws, x_off, z_off, a, wc, cs, out):
+    """:func:`rate_forward` with creep: ``z = S[w_h(v)^T H_r[u] + w_c^T c] + z_off``, ``u = x - x_off``."""
+    n = r.shape[0]
+    s = st[:n]
+    prev = st[n]
+    for k in range(x.shape[0]):
+        xk = x[k]
+        v = _rate(xk, prev, dt, v_max)
+        u = xk - x_off
+        y = _rate_play_sum(u, v, r, w, dc, s)
+        y = y + creep_update(u, a, wc, cs)
+        out[k] = _saturation(y, d, ws) + z_off
+        prev = xk
+    st[n] = prev
+
+
+@njit(cache=True, fastmath=False)
+def rate_inverse_creep(z, rate, mode, r, Wg, c, v_max, dt, st, dsp, wsp, z_off, x_off, a, wc, cs, out):
+    """Exact per-sample inverse of :func:`rate_forward_creep` (eq. 20-21 on ``PI'``).
+
+    ``Wg = W_hat + g``: the creep's per-sample gain ``g`` added to every reference slope, so
+    eq. 21 inverts ``PI'(v)`` applied to ``S^{-1}[z] - sum_j w_cj a_j c_j(k-1)``; the forward
+    play states and the creep states then advance with the solved input.
+    """
+    n = r.shape[0]
+    s = st[:n]
+    prev = st[n]
+    work = np.empty((3, n))
+    for k in range(z.shape[0]):
+        zk = z[k]
+        u = _saturation(zk - z_off, dsp, wsp) - creep_memory(a, wc, cs)
+        v = _clip_rate(rate[k], v_max) if mode == MODE_RATE else _rate(zk, prev, dt, v_max)
+        xk = _inverse_x(u, v, r, Wg, c, s, work)
+        _advance(s, r, xk)
+        creep_advance(xk, a, cs)
+        out[k] = xk + x_off
+        prev = zk
+    st[n] = prev
+
+
+# -- plain reference loops (tests and benchmarks) --------------------------------------------
+def _reference_rates(x, prev, dt, v_max):
+    x = np.asarray(x, dtype=float)
+    before = np.concatenate([[prev], x[:-1]])
+    v = np.abs(x - before) / dt
+    v[np.isnan(before)] = 0.0
+    return np.minimum(v, v_max)
+
+
+def _reference_saturation(y, d, ws):
+    dz = np.maximum(y - d, 0.0)
+    dz[0] = y
+    return float(ws @ dz)
+
+
+def rate_forward_reference(x, r, w_hat, c, v_max, dt, st, d, ws, x_off=0.0, z_off=0.0):
+    """Plain per-sample numpy loop of eq. 16-19; returns ``(z, st)``, arguments untouched."""
+    r, w_hat, c, d, ws = (np.asarray(a, dtype=float) for a in (r, w_hat, c, d, ws))
+    st = np.array(st, dtype=float)
+    n = r.size
+    s = st[:n]
+    W_hat = np.cumsum(w_hat)
+    v_all = _reference_rates(x, st[n], dt, v_max)
+    out = np.empty(len(x))
+    for k, xk in enumerate(np.asarray(x, dtype=float)):
+        w_v = np.diff(W_hat + c * v_all[k], prepend=0.0)
+        s = np.maximum(xk - x_off - r, np.minimum(xk - x_off + r, s))
+        out[k] = _reference_saturation(float(w_v @ s), d, ws) + z_off
+    if len(x):
+        st[n] = float(x[-1])
+    st[:n] = s
+    return out, st
+
+
+def _reference_inverse_x(u, W, r, s):
+    w = np.diff(W, prepend=0.0)
+    n = r.size
+    rp = np.array([np.sum(w[: i + 1] * (r[i] - r[: i + 1])) for i in range(n)])
+    wp = np.concatenate([[1.0 / w[0]], -w[1:] / (W[1:] * W[:-1])])
+    sp = np.array([W[i] * s[i] + np.sum(w[i + 1 :] * s[i + 1 :]) for i in range(n)])
+    return float(wp @ np.maximum(u - rp, np.minimum(u + rp, sp)))
+
+
+def rate_inverse_reference(z, rate, r, w_hat, c, v_max, dt, st, dsp, wsp, z_off=0.0, x_off=0.0):
+    """Plain loop of eq. 20-21; returns ``(x, st)``, arguments untouched.
+
+    ``rate``: an array, or ``"desired"`` for the desired output's own rate.
+    """
+    r, w_hat, c, dsp, wsp = (np.asarray(a, dtype=float) for a in (r, w_hat, c, dsp, wsp))
+    st = np.array(st, dtype=float)
+    z = np.asarray(z, dtype=float)
+    n = r.size
+    s = st[:n]
+    if isinstance(rate, str) and rate == "desired":
+        v_all = _reference_rates(z, st[n], dt, v_max)
+    else:
+        v_all = np.clip(np.asarray(rate, dtype=float), 0.0, v_max)
+    W_hat = np.cumsum(w_hat)
+    out = np.empty(z.size)
+    for k, zk in enumerate(z):
+        u = _reference_saturation(zk - z_off, dsp, wsp)
+        v = v_all[k]
+        xk = _reference_inverse_x(u, W_hat + c * v, r, s)
+        s = np.maximum(xk - r, np.minimum(xk + r, s))
+        out[k] = xk + x_off
+    if z.size:
+        st[n] = float(z[-1])
+    st[:n] = s
+    return out, st
+
+
+def warm_up() -> None:
+    """Compile (or load from the on-disk cache) every kernel once."""
+    x = np.zeros(2)
+    one = np.ones(1)
+    zero = np.zeros(1)
+    st = np.array([0.0, np.nan])
+    out = np.empty(2)
+    rate_forward(x, zero, one, zero, np.inf, 1e-3, st.copy(), zero, one, 0.0, 0.0, out)
+    rate_forward_step(0.0, zero, one, zero, np.inf, 1e-3, st.copy(), zero, one, 0.0, 0.0)
+    for mode in (MODE_RATE, MODE_DESIRED):
+        rate_inverse(x, x, mode, zero, one, zero, np.inf, 1e-3, st.copy(), zero, one, 0.0, 0.0,
+                     out)
+        rate_inverse_step(0.0, 0.0, mode, zero, one, zero, np.inf, 1e-3, st.copy(), zero, one,
+                          0.0, 0.0, np.empty((3, 1)))
