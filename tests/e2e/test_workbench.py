@@ -298,7 +298,7 @@ def test_malformed_upload_shows_an_error(open_tab, tmp_path):
     bad_session.write_text(json.dumps({"format": "pihyst-workbench-session", "version": 99}))
     upload(page, "Open a session file", bad_session)
     page.get_by_text("written by a newer workbench").first.wait_for()
-    assert page.get_by_text("Session default").count() == 1
+    assert page.get_by_text("Session default", exact=True).count() == 1
 
 
 @pytest.mark.slow
