@@ -8,11 +8,13 @@
 ``Stepper``                      sample-by-sample evaluation with explicit state
 ``Creep``                        the creep operator (a bank of first-order lags), a model part
 ``delayed``, ``predict_ahead``   the loop delay: fractional delay line and causal predictor
+``Tare``, ``tare``, ``rezero``,  re-zeroing: least-squares gain and offset of a model's
+``with_tare``                    output on a new run, applied to a model of any kind
 =============================  ==========================================================
 
 Implementation: ``_operators`` (eq. 1-8), ``_kernels`` (compiled loops), ``_modified`` (the
 model classes), ``_delay`` and ``_delay_state`` (the delay line and its streaming state),
-``_creep``. See docs/delay-and-creep.md.
+``_creep``, ``_tare``. See docs/delay-and-creep.md.
 """
 
 from __future__ import annotations
@@ -40,6 +42,19 @@ from ._operators import (
     thresholds_importance,
     thresholds_uniform,
 )
+from ._tare import (
+    Rezeroed,
+    Tare,
+    TaredModel,
+    TaredStepper,
+    forward_of,
+    is_controller,
+    rezero,
+    tare,
+    tare_of,
+    untared,
+    with_tare,
+)
 
 __all__ = [
     "PREDICTORS",
@@ -47,7 +62,11 @@ __all__ = [
     "Creep",
     "InverseModifiedPI",
     "ModifiedPI",
+    "Rezeroed",
     "Stepper",
+    "Tare",
+    "TaredModel",
+    "TaredStepper",
     "check_delay",
     "creep_advance",
     "creep_memory",
@@ -55,9 +74,11 @@ __all__ = [
     "deadzone",
     "deadzone_thresholds_uniform",
     "delayed",
+    "forward_of",
     "history_length",
     "invert_play",
     "invert_saturation",
+    "is_controller",
     "loading_curve",
     "lowpass_bank",
     "per_sample_gain",
@@ -66,8 +87,13 @@ __all__ = [
     "play_outputs",
     "predict_ahead",
     "predictor_history",
+    "rezero",
     "saturation",
     "split_delay",
+    "tare",
+    "tare_of",
     "thresholds_importance",
     "thresholds_uniform",
+    "untared",
+    "with_tare",
 ]
