@@ -8,14 +8,16 @@ from ...errors import PihystError
 from ...model._modified import InverseModifiedPI, ModifiedPI
 from .c_common import c_array, c_double, c_kernels, header_close, header_open
 from .c_delay import delay_creep_c
+from .c_tare import step_name, tare_c, tare_steps_c
 from .text import c_comment
 
 
-def export_c_modified(model, prefix: str) -> str:
+def export_c_modified(model, prefix: str, tare=None) -> str:
     """C header of a :class:`~pihyst.model.ModifiedPI` or its :class:`~pihyst.model.InverseModifiedPI`.
 
     ``<prefix>_inverse_step`` is the feedforward controller (eq. 12, parameters of eq. 13);
-    for a forward model ``<prefix>_forward_step`` (eq. 9) is included too.
+    for a forward model ``<prefix>_forward_step`` (eq. 9) is included too. With a ``tare``
+    (:class:`pihyst.model.Tare`) the steps are re-zeroed (:mod:`pihyst.files.export.c_tare`).
 
     Raises
     ------
@@ -32,7 +34,8 @@ def export_c_modified(model, prefix: str) -> str:
             "not an inverse. Export the singularity-free model instead."
         )
     out = io.StringIO()
-    out.write(header_open(p, model, "inverse modified PI feedforward controller (eq. 12-14)"))
+    t = tare_c(p, tare, c_comment(inv.input_unit))
+    out.write(header_open(p, model, "inverse modified PI feedforward controller (eq. 12-14)", t.note))
     n, m = inv.n_play, inv.n_deadzone
     out.write(f"#define {p.upper()}_N_PLAY {n}\n#define {p.upper()}_N_DEADZONE {m}\n\n")
     out.write(
@@ -56,10 +59,11 @@ def export_c_modified(model, prefix: str) -> str:
         out.write(c_array(f"{p}_fwd_ws", fwd.ws))
     dc = delay_creep_c(p, inv, fwd)
     out.write(dc.data)
+    out.write(t.data)
     out.write(c_kernels(p))
     fwd_field = f"\n    double fwd_s[{n}];  /* forward play states */" if fwd is not None else ""
     fwd_init = f"\n        st->fwd_s[i] = {p}_fwd_y0[i];" if fwd is not None else ""
-    fwd_field += dc.fields
+    fwd_field += dc.fields + t.fields
     inv_body = dc.inverse_body or (
         f"\n    double y = {p}_saturation(z - {p}_z_offset, {p}_inv_d, {p}_inv_ws, {m});\n"
         f"    return {p}_play_sum(y, {p}_inv_r, {p}_inv_w, st->inv_s, {n}) + {p}_x_offset;\n"
@@ -78,11 +82,11 @@ static inline void {p}_init({p}_state *st)
 {{
     for (int i = 0; i < {n}; ++i) {{
         st->inv_s[i] = {p}_inv_y0[i];{fwd_init}
-    }}{dc.init}
+    }}{dc.init}{t.init}
 }}
 
 /* Feedforward controller: desired output z -> actuator input x (eq. 12). */
-static inline double {p}_inverse_step({p}_state *st, double z)
+static inline double {step_name(p, "inverse_step", tare)}({p}_state *st, double z)
 {{{inv_body}}}
 """
     )
@@ -90,9 +94,11 @@ static inline double {p}_inverse_step({p}_state *st, double z)
         out.write(
             f"""
 /* Forward model: actuator input x -> predicted output z (eq. 9). */
-static inline double {p}_forward_step({p}_state *st, double x)
+static inline double {step_name(p, "forward_step", tare)}({p}_state *st, double x)
 {{{fwd_body}}}
 """
         )
+    steps = ("inverse_step", "forward_step") if fwd is not None else ("inverse_step",)
+    out.write(tare_steps_c(p, tare, steps))
     out.write(header_close(p))
     return out.getvalue()

@@ -18,6 +18,7 @@ from .c_delay import (
     delay_line_c,
     predictor_c,
 )
+from .c_tare import TareC, step_name, tare_c, tare_steps_c
 from .text import c_comment
 
 
@@ -117,35 +118,13 @@ def _forward_return(p: str, nd: int, e: _Extras) -> str:
     )
 
 
-def export_c_rate(model, prefix: str) -> str:
-    """C header of the rate-dependent inverse (eq. 20-21) and forward model (eq. 19).
-
-    The step functions repeat the compiled kernels operation by operation: the desired-rate
-    inverse ``<prefix>_inverse_step``, the explicit-rate ``<prefix>_inverse_step_rate`` and
-    the forward ``<prefix>_forward_step``, each recomputing ``W(v)``, ``w(v)``, ``r'(k)`` and
-    ``w'(k)`` every sample; :func:`pihyst.files.export.export_c` dispatches here. A model's loop delay
-    and creep (docs/delay-and-creep.md) are included: the forward model's delay line (its rate is
-    that of the delayed input), the inverse's causal predictor (its rate is that of the advanced
-    desired output) and the creep states with the inverse's exact per-sample solve.
-    """
-    inv = model.inverse() if isinstance(model, RateDependentPI) else model
-    if inv.forced:
-        raise PihystError(
-            "refusing to export a forced rate-dependent inverse of an ill-conditioned model: it "
-            "is not an inverse. Refit with positive slopes (fit_rate(positive=True)) or lower v_max."
-        )
+def _rate_data(p: str, inv, e: _Extras) -> list[str]:
+    """The header's static data: forward parameters, the saturation inverse, rate and offsets."""
     m = inv.model
-    p = prefix
     n, nd = m.n_play, m.n_deadzone
     d_inv, ws_inv = inv.saturation_inverse
     finite = bool(np.isfinite(m.v_max))
-    e = _Extras(p, m)
-    zn, xn = e.zn, e.xn
-    inv_s = "st->inv_s, st->inv_c" if e.nc else "st->inv_s"
-    z_what = "previous advanced desired output" if e.pred else "previous desired output"
-    x_what = "previous delayed input" if e.line else "previous forward input"
-    out = [
-        header_open(p, model, "rate-dependent modified PI feedforward controller (eq. 16-21)"),
+    return [
         f"#define {p.upper()}_N_PLAY {n}\n#define {p.upper()}_N_DEADZONE {nd}\n\n",
         f"/* forward model (eq. 17-19): x in {c_comment(m.input_unit)}, z in {c_comment(m.output_unit)}, "
         f"rate in {c_comment(m.input_unit + '/s')} */\n",
@@ -166,15 +145,21 @@ def export_c_rate(model, prefix: str) -> str:
         f"static const double {p}_x_offset = {c_double(m.x_offset)};\n",
         f"static const double {p}_z_offset = {c_double(m.z_offset)};\n",
         e.data,
-        c_kernels(p),
-        f"""
+    ]
+
+
+def _rate_state(p: str, n: int, e: _Extras, t: TareC) -> str:
+    """The state struct, ``<p>_init`` and the rate of eq. 16."""
+    z_what = "previous advanced desired output" if e.pred else "previous desired output"
+    x_what = "previous delayed input" if e.line else "previous forward input"
+    return f"""
 typedef struct {{
     double inv_s[{n}];  /* forward play states as tracked by the inverse */
     double z_prev;      /* {z_what} */
     int inv_started;
     double fwd_s[{n}];  /* forward model play states */
     double x_prev;      /* {x_what} */
-    int fwd_started;{e.fields}
+    int fwd_started;{e.fields}{t.fields}
 }} {p}_state;
 
 static inline void {p}_init({p}_state *st)
@@ -186,7 +171,7 @@ static inline void {p}_init({p}_state *st)
     st->z_prev = 0.0;
     st->x_prev = 0.0;
     st->inv_started = 0;
-    st->fwd_started = 0;{e.init}
+    st->fwd_started = 0;{e.init}{t.init}
 }}
 
 /* v = |a(k) - a(k-1)| / T (eq. 16), 0 for the first sample, clipped to v_max. */
@@ -198,11 +183,18 @@ static inline double {p}_rate(double a, double prev, int started)
     {_c_clip(p)}
     return v;
 }}
-""",
-        _inverse_at(p, n, nd, e),
-        f"""
+"""
+
+
+def _rate_steps(p: str, m, e: _Extras, tare) -> str:
+    """The model's steps: desired-rate and explicit-rate inverse (eq. 20-21), forward (eq. 19)."""
+    n, nd = m.n_play, m.n_deadzone
+    zn, xn = e.zn, e.xn
+    inv_s = "st->inv_s, st->inv_c" if e.nc else "st->inv_s"
+    name = {s: step_name(p, s, tare) for s in ("inverse_step", "inverse_step_rate", "forward_step")}
+    return f"""
 /* Feedforward controller with the desired trajectory's rate: desired z -> actuator input x. */
-static inline double {p}_inverse_step({p}_state *st, double z)
+static inline double {name["inverse_step"]}({p}_state *st, double z)
 {{
 {e.pred}    double v = {p}_rate({zn}, st->z_prev, st->inv_started);
     st->z_prev = {zn};
@@ -211,7 +203,7 @@ static inline double {p}_inverse_step({p}_state *st, double z)
 }}
 
 /* The same with an explicit rate v ({c_comment(m.input_unit + '/s')}, clipped to [0, v_max]). */
-static inline double {p}_inverse_step_rate({p}_state *st, double z, double v)
+static inline double {name["inverse_step_rate"]}({p}_state *st, double z, double v)
 {{
 {e.pred}    if (v < 0.0) v = 0.0;
     {_c_clip(p)}
@@ -221,7 +213,7 @@ static inline double {p}_inverse_step_rate({p}_state *st, double z, double v)
 }}
 
 /* Forward model (eq. 19): actuator input x -> predicted output z. */
-static inline double {p}_forward_step({p}_state *st, double x)
+static inline double {name["forward_step"]}({p}_state *st, double x)
 {{
 {e.line}    double v = {p}_rate({xn}, st->x_prev, st->fwd_started);
     st->x_prev = {xn};
@@ -236,7 +228,40 @@ static inline double {p}_forward_step({p}_state *st, double x)
         acc_c += {p}_dc[i] * q;
     }}
 {_forward_return(p, nd, e)}}}
-""",
+"""
+
+
+def export_c_rate(model, prefix: str, tare=None) -> str:
+    """C header of the rate-dependent inverse (eq. 20-21) and forward model (eq. 19).
+
+    The step functions repeat the compiled kernels operation by operation: the desired-rate
+    inverse ``<prefix>_inverse_step``, the explicit-rate ``<prefix>_inverse_step_rate`` and
+    the forward ``<prefix>_forward_step``, each recomputing ``W(v)``, ``w(v)``, ``r'(k)`` and
+    ``w'(k)`` every sample; :func:`pihyst.files.export.export_c` dispatches here. A model's loop delay
+    and creep (docs/delay-and-creep.md) are included: the forward model's delay line (its rate is
+    that of the delayed input), the inverse's causal predictor (its rate is that of the advanced
+    desired output) and the creep states with the inverse's exact per-sample solve. With a
+    ``tare`` (:class:`pihyst.model.Tare`) the steps are re-zeroed (:mod:`pihyst.files.export.c_tare`).
+    """
+    inv = model.inverse() if isinstance(model, RateDependentPI) else model
+    if inv.forced:
+        raise PihystError(
+            "refusing to export a forced rate-dependent inverse of an ill-conditioned model: it "
+            "is not an inverse. Refit with positive slopes (fit_rate(positive=True)) or lower v_max."
+        )
+    m = inv.model
+    p = prefix
+    e = _Extras(p, m)
+    t = tare_c(p, tare, c_comment(m.output_unit))
+    out = [
+        header_open(p, model, "rate-dependent modified PI feedforward controller (eq. 16-21)", t.note),
+        *_rate_data(p, inv, e),
+        t.data,
+        c_kernels(p),
+        _rate_state(p, m.n_play, e, t),
+        _inverse_at(p, m.n_play, m.n_deadzone, e),
+        _rate_steps(p, m, e, tare),
+        tare_steps_c(p, tare, ("inverse_step", "inverse_step_rate", "forward_step")),
         header_close(p),
     ]
     return "".join(out)

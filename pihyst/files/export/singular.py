@@ -5,25 +5,18 @@ from __future__ import annotations
 from ...ill_conditioned._singularity_free import _STATE_SIZE, SingularityFreePI
 from .c_common import c_array, c_double, c_kernels, header_close, header_open
 from .c_delay import predictor_c
+from .c_tare import TareC, step_name, tare_c, tare_steps_c
 from .text import c_comment
 
 
-def export_c_header(sf: SingularityFreePI, prefix: str) -> str:
-    """A self-contained C99 header of the controller (``pihyst.files.export.export_c`` calls this).
-
-    ``<prefix>_inverse_step(&st, z)`` is the whole chain of :meth:`SingularityFreePI.run`
-    (saturation inverse, the z-y map, ``Gamma2^{-1}``), in the kernels' order of operations;
-    ``<prefix>_forward_step(&st, x)`` is the forward model, for simulation and checks (without
-    the delay). With a ``delay`` the command is advanced by the causal predictor.
-    """
-    p = prefix
+def _singular_data(p: str, sf: SingularityFreePI) -> list[str]:
+    """Static data: the saturation inverse, Gamma2^-1, the map's constants, the forward model."""
     m = sf.model
     inv = sf.transformed_inverse
     m1, D, has_mirror, band = sf._consts
     n, nd = m.n_play, m.n_deadzone
     st0 = sf.initial_state()[:_STATE_SIZE]
-    out = [header_open(p, sf, "singularity-free feedforward controller (chapter section 6-7, eq. 22-33)")]
-    out.append(f"#define {p.upper()}_N_PLAY {n}\n#define {p.upper()}_N_DEADZONE {nd}\n\n")
+    out = [f"#define {p.upper()}_N_PLAY {n}\n#define {p.upper()}_N_DEADZONE {nd}\n\n"]
     out.append(f"/* saturation inverse (eq. 13) of the desired output, in {c_comment(m.output_unit)} */\n")
     out.append(c_array(f"{p}_sat_inv_d", sf._sat_inverse[0]))
     out.append(c_array(f"{p}_sat_inv_ws", sf._sat_inverse[1]))
@@ -45,22 +38,16 @@ def export_c_header(sf: SingularityFreePI, prefix: str) -> str:
     out.append(c_array(f"{p}_fwd_ws", m.ws))
     out.append(f"static const double {p}_x_offset = {c_double(m.x_offset)};\n")
     out.append(f"static const double {p}_z_offset = {c_double(m.z_offset)};\n")
-    pdata, pfield, pinit, pstmt = predictor_c(p, sf.delay, sf.dt, prev="x_prev", u="x", out="xh",
-                                              what="commands")
-    out.append(pdata)
-    out.append(c_kernels(p))
-    ret = f"return {p}_play_sum(z, {p}_inv_r, {p}_inv_w, st->inv_s, {n}) + {p}_x_offset;"
-    if sf.delay > 0:
-        ret = (
-            f"double x = {p}_play_sum(z, {p}_inv_r, {p}_inv_w, st->inv_s, {n}) + {p}_x_offset;\n"
-            + pstmt + "    return xh;"
-        )
-    out.append(
-        f"""
+    return out
+
+
+def _singular_state(p: str, n: int, pfield: str, pinit: str, t: TareC) -> str:
+    """The state struct and ``<p>_init``."""
+    return f"""
 typedef struct {{
     double map[{_STATE_SIZE}];  /* phase, sigma, f, y anchor, z anchor, K, y extreme, turn up, turn down */
     double inv_s[{n}];  /* Gamma2^-1 play states */
-    double fwd_s[{n}];  /* forward play states */{pfield}
+    double fwd_s[{n}];  /* forward play states */{pfield}{t.fields}
 }} {p}_state;
 
 static inline void {p}_init({p}_state *st)
@@ -69,9 +56,14 @@ static inline void {p}_init({p}_state *st)
     for (int i = 0; i < {n}; ++i) {{
         st->inv_s[i] = {p}_inv_y0[i];
         st->fwd_s[i] = 0.0;
-    }}{pinit}
+    }}{pinit}{t.init}
 }}
+"""
 
+
+def _map_step(p: str) -> str:
+    """``<p>_map_step``: one sample of the z-y map, in the steps of the compiled map kernel."""
+    return f"""
 /* One sample of the z-y map (same steps as pihyst.singular._map_kernel). */
 static inline double {p}_map_step(double *q, double yk)
 {{
@@ -128,9 +120,22 @@ static inline double {p}_map_step(double *q, double yk)
     q[7] = turn_up; q[8] = turn_down;
     return zk;
 }}
+"""
 
+
+def _singular_steps(p: str, sf: SingularityFreePI, pstmt: str, tare) -> str:
+    """The controller's step (saturation inverse, map, Gamma2^-1, the delay's predictor) and forward step."""
+    m = sf.model
+    n, nd = m.n_play, m.n_deadzone
+    ret = f"return {p}_play_sum(z, {p}_inv_r, {p}_inv_w, st->inv_s, {n}) + {p}_x_offset;"
+    if sf.delay > 0:
+        ret = (
+            f"double x = {p}_play_sum(z, {p}_inv_r, {p}_inv_w, st->inv_s, {n}) + {p}_x_offset;\n"
+            + pstmt + "    return xh;"
+        )
+    return f"""
 /* Feedforward controller: desired output -> S^-1 -> y -> z (map) -> Gamma2^-1 -> input x. */
-static inline double {p}_inverse_step({p}_state *st, double target)
+static inline double {step_name(p, "inverse_step", tare)}({p}_state *st, double target)
 {{
     double y = {p}_saturation(target - {p}_z_offset, {p}_sat_inv_d, {p}_sat_inv_ws, {nd});
     double z = {p}_map_step(st->map, y);
@@ -138,12 +143,30 @@ static inline double {p}_inverse_step({p}_state *st, double target)
 }}
 
 /* Forward model: actuator input x -> predicted output (eq. 9). */
-static inline double {p}_forward_step({p}_state *st, double x)
+static inline double {step_name(p, "forward_step", tare)}({p}_state *st, double x)
 {{
     double y = {p}_play_sum(x - {p}_x_offset, {p}_fwd_r, {p}_fwd_w, st->fwd_s, {n});
     return {p}_saturation(y, {p}_fwd_d, {p}_fwd_ws, {nd}) + {p}_z_offset;
 }}
 """
-    )
-    out.append(header_close(p))
+
+
+def export_c_header(sf: SingularityFreePI, prefix: str, tare=None) -> str:
+    """A self-contained C99 header of the controller (``pihyst.files.export.export_c`` calls this).
+
+    ``<prefix>_inverse_step(&st, z)`` is the whole chain of :meth:`SingularityFreePI.run`
+    (saturation inverse, the z-y map, ``Gamma2^{-1}``), in the kernels' order of operations;
+    ``<prefix>_forward_step(&st, x)`` is the forward model, for simulation and checks (without
+    the delay). With a ``delay`` the command is advanced by the causal predictor. With a ``tare``
+    (:class:`pihyst.model.Tare`) both steps are re-zeroed (:mod:`pihyst.files.export.c_tare`).
+    """
+    p = prefix
+    t = tare_c(p, tare, c_comment(sf.model.output_unit))
+    pdata, pfield, pinit, pstmt = predictor_c(p, sf.delay, sf.dt, prev="x_prev", u="x", out="xh",
+                                              what="commands")
+    what = "singularity-free feedforward controller (chapter section 6-7, eq. 22-33)"
+    out = [header_open(p, sf, what, t.note), *_singular_data(p, sf), pdata, t.data, c_kernels(p),
+           _singular_state(p, sf.model.n_play, pfield, pinit, t), _map_step(p),
+           _singular_steps(p, sf, pstmt, tare), tare_steps_c(p, tare, ("inverse_step", "forward_step")),
+           header_close(p)]
     return "".join(out)
