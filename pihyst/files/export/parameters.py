@@ -3,13 +3,14 @@
 Text that comes from the model (its kind and unit labels) enters the file only through
 :func:`pihyst.files.export.text.csv_text`: one line, never read as a formula. The comment lines above
 the table hold the kind, ``dt``, units, offsets, the loop delay and (for a model with creep) the
-creep operators; the table's columns are those it always had.
+creep operators and (for a tared model) its tare; the table's columns are those it always had.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from ...model._tare import TaredModel, untared
 from .text import csv_text
 
 
@@ -44,14 +45,15 @@ def parameters_csv(model) -> str:
     The first line is ``# pihyst <kind>; dt=...; units input=... output=...; x_offset=...;
     z_offset=...; delay=...`` (then, for a singularity-free controller, its ``c`` and loop); a
     model with creep adds ``# creep tau=[...]; w=[...]; c0=[...]`` (seconds, output units per input
-    unit, input units).
+    unit, input units) and a tared model ``# tare gain=...; offset=...`` (output units).
     """
     kind = model.kind
     extra = ""
     if np.ndim(getattr(model, "c", None)) == 0 and hasattr(model, "x_max"):
         extra = f"; c={model.c!r}; loop x_min={model.x_min!r} x_max={model.x_max!r}"
     delay = float(getattr(model, "delay", 0.0))
-    model = getattr(model, "model", model)
+    tare = model.tare if isinstance(model, TaredModel) else None
+    model = getattr(untared(model), "model", untared(model))
     head = (
         f"# pihyst {_comment_text(kind)}; dt={model.dt!r}; units input={_comment_text(model.input_unit)} "
         f"output={_comment_text(model.output_unit)}; x_offset={model.x_offset!r}; "
@@ -64,4 +66,6 @@ def parameters_csv(model) -> str:
             for name, arr in (("tau", creep.tau), ("w", creep.w), ("c0", creep.c0))
         )
         head += f"# creep {vals}\n"
+    if tare is not None:
+        head += f"# tare gain={tare.gain!r}; offset={tare.offset!r}\n"
     return head + parameters_table(model).to_csv(index=False)

@@ -8,6 +8,10 @@ Minimal shape (every kind adds its own keys beside these)::
      "dt": 0.001, "units": {"input": "um", "output": "um"},
      "offset": {"input": 0.0, "output": 0.0}}
 
+Every kind may add ``"tare": {"gain": g, "offset": o}``, the re-zeroing of the model's output
+(:mod:`pihyst.model._tare`): a forward model outputs ``g * model(x) + o``, a controller is driven by
+``(z - o) / g``; absent, the model has no tare (files written before it load unchanged).
+
 ``units`` and ``offset`` name the input and output of the file's own kind: for
 ``inverse-modified-pi`` the input is the desired actuator output z. Every kind and its
 codec is listed in :data:`pihyst.files.modelfile.codecs.KINDS`; loading validates everything and

@@ -8,10 +8,11 @@ from pathlib import Path
 from typing import Any
 
 from ...errors import ModelFileError, PihystError
+from ...model._tare import TaredModel, untared, with_tare
 from .._outputs import write_output
 from .._safe_read import parse_json, read_bytes
 from .codecs import KINDS
-from .format import FORMAT, VERSION, short
+from .format import FORMAT, VERSION, read_tare, short
 
 MAX_FILE_BYTES = 10_000_000
 
@@ -24,11 +25,15 @@ def kinds() -> list[str]:
 
 
 def model_to_dict(model) -> dict:
-    """The model-file document of a model."""
-    kind = _KIND_OF_CLASS.get(type(model))
+    """The model-file document of a model (with its ``"tare"`` block when it has a tare)."""
+    base = untared(model)
+    kind = _KIND_OF_CLASS.get(type(base))
     if kind is None:
-        raise ModelFileError(f"cannot write a {type(model).__name__} as a model file")
-    return KINDS[kind].encode(model)
+        raise ModelFileError(f"cannot write a {type(base).__name__} as a model file")
+    doc = KINDS[kind].encode(base)
+    if isinstance(model, TaredModel):
+        doc["tare"] = model.tare.to_dict()
+    return doc
 
 
 def model_from_dict(doc: Any):
@@ -53,7 +58,7 @@ def model_from_dict(doc: Any):
     if not isinstance(kind, str) or kind not in KINDS:
         raise ModelFileError(f'unknown model "kind" {short(kind)}; known kinds: {", ".join(kinds())}')
     try:
-        return KINDS[kind].decode(doc)
+        return with_tare(KINDS[kind].decode(doc), read_tare(doc))
     except ModelFileError:
         raise
     except PihystError as e:

@@ -14,6 +14,7 @@ import math
 
 from ...errors import ModelFileError
 from ...model._creep import Creep
+from ...model._tare import Tare
 from ...validate import unit_label
 
 FORMAT = "pihyst-model"
@@ -21,7 +22,7 @@ VERSION = 1
 
 #: The top-level keys every kind shares; each codec adds its own (:mod:`pihyst.files.modelfile.codecs`).
 COMMON_KEYS = frozenset(
-    {"format", "version", "kind", "play", "saturation", "dt", "units", "offset", "delay", "creep"}
+    {"format", "version", "kind", "play", "saturation", "dt", "units", "offset", "delay", "creep", "tare"}
 )
 
 
@@ -99,6 +100,22 @@ def read_creep(doc: dict):
     if bad:
         raise ModelFileError(f'"creep.tau" must be time constants > 0 s; got {bad[0]!r}')
     return Creep(tau=tau, w=w, c0=c0)
+
+
+def read_tare(doc: dict):
+    """The optional ``"tare"`` block ``{"gain": g, "offset": o}`` as a Tare, or None (absent: no tare).
+
+    ``gain`` is nonzero (default 1), ``offset`` in the forward model's output units (default 0):
+    see :mod:`pihyst.model._tare`.
+    """
+    if "tare" not in doc or doc["tare"] is None:
+        return None
+    block = section(doc, "tare")
+    check_keys(block, {"gain", "offset"}, where="tare")
+    gain = number(block, "gain", default=1.0, where="tare")
+    if gain == 0.0:
+        raise ModelFileError('"tare.gain" must be nonzero; got 0')
+    return Tare(gain, number(block, "offset", default=0.0, where="tare"))
 
 
 def common_kwargs(doc: dict) -> dict:
