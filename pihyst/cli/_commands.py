@@ -17,6 +17,7 @@ import math
 import signal
 import sys
 import warnings
+from typing import NamedTuple
 
 import numpy as np
 
@@ -67,6 +68,18 @@ def _unit(s: str) -> str:
         raise argparse.ArgumentTypeError(
             f"expected a unit of 1 to {MAX_UNIT_CHARS} printable characters (e.g. um, V); got {shown:.80}")
     return s.strip()
+
+
+def _tare_window(s: str) -> tuple[float, float]:
+    """``T0:T1`` in seconds, 0 <= T0 < T1: the window ``pihyst apply --tare`` re-zeroes on."""
+    t0, sep, t1 = s.partition(":")
+    if not sep:
+        raise argparse.ArgumentTypeError(f"expected T0:T1 in seconds (e.g. 1:5); got {s!r}")
+    a = _float_arg(t0, "T0:T1 with T0 a number of seconds >= 0", nonneg=True)
+    b = _float_arg(t1, "T0:T1 with T1 a number of seconds >= 0", nonneg=True)
+    if not b > a:
+        raise argparse.ArgumentTypeError(f"--tare T0:T1 must end after it starts; got {s!r}")
+    return a, b
 
 
 def _bench_samples(s: str) -> int:
@@ -170,6 +183,9 @@ def _build_parser() -> argparse.ArgumentParser:
                         "its own delay (default: the model's delay, none if it has none)")
     p.add_argument("--skip", type=_nonneg_float, default=0.0,
                    help="seconds of start-up transient left out of the scores")
+    p.add_argument("--tare", type=_tare_window, metavar="T0:T1",
+                   help="re-zero the model's output (least-squares gain and offset) on [T0, T1) "
+                        "seconds of the record, then score from T1 on, with and without it")
     p.add_argument("--json", action="store_true", help="print the scores as JSON")
     _add_force(p)
     p.set_defaults(func=_cmd_apply)
@@ -353,6 +369,14 @@ def _cmd_apply(args) -> int:
         # The lag replaces the model's own delay (scoring against a shifted record).
         model = model.replace(delay=0.0)
     lag = args.lag or 0
+    raw_model, tared = model, None
+    if args.tare is not None:
+        if rec.z is None:
+            raise PihystError("--tare needs the measured output: give --output-col")
+        if not 0 <= lag < rec.x.size // 2:
+            raise PihystError(f"--lag must be between 0 and half the record; got {lag}")
+        tared = _apply_tare(model, rec, lag, args.tare)
+        model = tared.model
     out = model(rec.x)
     columns = [(rec.input_name, rec.x), ("model_output", out)]
     scores: dict = {"samples": int(rec.x.size), "kind": model.kind}
@@ -366,15 +390,19 @@ def _cmd_apply(args) -> int:
         columns += [(rec.output_name, measured), ("error", err)]
         # With the model's own delay, the first output samples run on the held first input.
         start = round(args.skip / rec.dt) + (math.ceil(own_delay / rec.dt - 1e-9) if args.lag is None else 0)
+        if tared is not None:
+            start = max(start, tared.scored_from)
         scored = slice(start, rec.x.size - lag)
         if scored.stop - scored.start < 1:
-            raise PihystError("--skip leaves no samples to score")
-        span = float(np.ptp(measured[scored])) or 1.0
-        err = err[scored]
+            raise PihystError("--skip leaves no samples to score" if tared is None else
+                              "--tare T0:T1 (with --skip) leaves no samples to score after T1")
         scores["scored_samples"] = scored.stop - scored.start
-        rmse = float(np.sqrt(np.mean(err**2)))
-        scores.update(rmse=rmse, rmse_pct=100 * rmse / span, max_error=float(np.max(np.abs(err))))
-        scores["max_error_pct"] = 100 * scores["max_error"] / span
+        scores.update(_error_scores(err[scored], measured[scored]))
+        if tared is not None:
+            scores["tare"] = {**tared.tare.to_dict(), "window_s": list(args.tare),
+                              "fitted_samples": tared.fitted}
+            scores["without_tare"] = _error_scores(raw_model(rec.x)[scored] - measured[scored],
+                                                   measured[scored])
     if args.output:
         # Header cells come from the data file: written as text, never as a spreadsheet formula,
         # and kept apart from pihyst's own column names (a data column named "error" must
@@ -394,12 +422,56 @@ def _cmd_apply(args) -> int:
     else:
         print(f"{model.kind} on {rec.x.size} samples of {rec.input_name!r}"
               + (f", with the model's delay {own_delay * 1e3:.4g} ms" if "delay" in scores else ""))
+        if "tare" in scores:
+            t = scores["tare"]
+            print(f"tare on [{args.tare[0]:g}, {args.tare[1]:g}) s ({t['fitted_samples']} samples): "
+                  f"gain {t['gain']:.6g}, offset {t['offset']:.6g}; scored from {args.tare[1]:g} s on")
+            w = scores["without_tare"]
+            print(f"without tare: rmse {w['rmse']:.4g} ({w['rmse_pct']:.3f} % of range), "
+                  f"max {w['max_error']:.4g} ({w['max_error_pct']:.3f} %)")
         if rec.z is not None:
-            print(f"rmse {scores['rmse']:.4g} ({scores['rmse_pct']:.3f} % of range), "
+            print(("with tare:    " if "tare" in scores else "")
+                  + f"rmse {scores['rmse']:.4g} ({scores['rmse_pct']:.3f} % of range), "
                   f"max {scores['max_error']:.4g} ({scores['max_error_pct']:.3f} %)")
         if args.output:
             print(f"wrote {args.output}")
     return 0
+
+
+def _error_scores(err: np.ndarray, measured: np.ndarray) -> dict:
+    """rmse and max error, in output units and % of the measured range (1 when flat)."""
+    span = float(np.ptp(measured)) or 1.0
+    rmse, worst = float(np.sqrt(np.mean(err**2))), float(np.max(np.abs(err)))
+    return {"rmse": rmse, "rmse_pct": 100 * rmse / span, "max_error": worst,
+            "max_error_pct": 100 * worst / span}
+
+
+class _Tared(NamedTuple):
+    model: object
+    tare: object
+    fitted: int
+    scored_from: int
+
+
+def _apply_tare(model, rec, lag: int, window: tuple[float, float]) -> _Tared:
+    """The model re-zeroed on ``window`` (s) of the record (:func:`pihyst.model.tare`).
+
+    A forward model's output is fitted to the measured output; for a controller (its input the
+    desired output, its output the actuator input) the tare of its forward model is fitted with
+    the two columns' roles swapped, and the controller is then driven by ``(z - o) / g``.
+    """
+    from ..model import is_controller, tare, with_tare
+
+    n = rec.x.size - lag
+    x, z = rec.x[:n], align(rec.x, rec.z, lag)[1][:n]
+    start, stop = round(window[0] / rec.dt), round(window[1] / rec.dt)
+    if stop > n:
+        raise PihystError(f"--tare {window[0]:g}:{window[1]:g} ends after the record "
+                          f"({n * rec.dt:g} s scored)")
+    if is_controller(model):
+        x, z = z, x
+    t = tare(model, x, z, window=slice(start, stop))
+    return _Tared(with_tare(model, t), t, stop - start, stop)
 
 
 def _cmd_invert(args) -> int:
