@@ -140,3 +140,83 @@ def test_c_singularity_free_with_delay_matches_python(tmp_path):
     z = m(x)
     got = _compile_and_run(tmp_path, export_c(sf), z, forward=False)
     assert np.max(np.abs(got[:, 0] - sf(z))) <= 1e-9
+
+
+# -- re-zeroing (tare): pihyst.model.with_tare, <prefix>_set_tare -------------------------------
+
+TARE_DRIVER = r"""
+#include <stdio.h>
+#include "model.h"
+int main(int argc, char **argv) {
+    pihyst_state st;
+    pihyst_init(&st);
+#ifdef SET_TARE
+    if (pihyst_set_tare(&st, 0.0, 1.0) != -1) return 3;
+    if (pihyst_set_tare(&st, 1.0 / 0.0, 1.0) != -1) return 3;
+    if (pihyst_set_tare(&st, SET_TARE) != 0) return 4;
+#endif
+    double v;
+    while (scanf("%lf", &v) == 1) {
+        double x = pihyst_inverse_step(&st, v);
+#ifdef WITH_FORWARD
+        printf("%.17g %.17g\n", x, pihyst_forward_step(&st, x));
+#else
+        printf("%.17g\n", x);
+#endif
+    }
+    return 0;
+}
+"""
+
+
+def _tare_kinds():
+    from pihyst.ill_conditioned import SingularityFreePI
+    from pihyst.model import Creep
+
+    rng = np.random.default_rng(77)
+    m = random_model(rng, n_play=6, n_deadzone=3)
+    md = m.replace(delay=2.6 * m.dt, creep=Creep([0.01, 0.3], [0.05, 0.03], [0.0, 0.2]))
+    rm = pihyst.RateDependentPI.from_rate_independent(md, np.linspace(1e-4, 0.0, 6), v_max=800.0)
+    sf_m = pihyst.ModifiedPI(r=[0, 1, 2, 3, 4, 5], w=[-0.2, 0.1, 0.2, 0.2, 0.2, 0.2])
+    return {"modified": (m, True), "modified-delay-creep": (md, True), "inverse": (md.inverse(), False),
+            "rate": (rm, True), "inverse-rate": (rm.inverse(), True),
+            "singular": (SingularityFreePI(sf_m, x_max=10.0, delay=2.5e-3), True)}
+
+
+@needs_cc
+@pytest.mark.parametrize("kind", list(_tare_kinds()))
+def test_c_header_with_tare_equals_python_bit_for_bit(tmp_path, kind):
+    from pihyst.model import Tare, forward_of, is_controller, with_tare
+
+    model, forward = _tare_kinds()[kind]
+    fwd = forward_of(model)
+    controller = model if is_controller(model) else model.inverse()
+    x = np.concatenate([np.linspace(0, 10, 101), np.linspace(10, 0, 101)[1:]] * 3)
+    z = 1.013 * fwd(x if kind == "singular" else random_input(np.random.default_rng(5), 1200)) - 0.37
+    tared = with_tare(model, Tare(1.013, -0.37))
+    header = export_c(tared)
+    assert "pihyst_set_tare" in header and "pihyst_inverse_raw" in header
+    lines = [repr(float(v)) for v in z]
+    flags = ["-DWITH_FORWARD"] if forward else []
+    # The forward step of a tared header is the tared forward model (without the controller's
+    # delay for the singularity-free one, as its header always was).
+    tared_fwd = with_tare(fwd.replace(delay=0.0) if kind == "singular" else fwd, tared.tare)
+    for t, extra in ((tared.tare, []), (Tare(0.9, 0.25), ["-DSET_TARE=0.9,0.25"])):
+        got = run_c(tmp_path, "model.h", header, TARE_DRIVER, lines, flags + extra)
+        x_py = with_tare(controller, t)(z)
+        assert np.array_equal(got[:, 0], x_py), t
+        if forward:
+            assert np.array_equal(got[:, 1], with_tare(tared_fwd, t)(x_py)), t
+
+
+def test_headers_without_a_tare_are_unchanged_and_an_identity_tare_adds_set_tare():
+    from pihyst.model import Tare, with_tare
+
+    m = random_model(np.random.default_rng(3))
+    plain = export_c(m)
+    assert "tare" not in plain
+    ident = export_c(with_tare(m, Tare()))
+    assert "pihyst_set_tare(pihyst_state *st, double gain, double offset)" in ident
+    assert "pihyst_tare_gain0 = 1.0;" in ident and "pihyst_tare_offset0 = 0.0;" in ident
+    assert "<prefix>_set_tare(&st, gain, offset)" in ident
+    assert "# tare gain=1.0; offset=0.0" in parameters_csv(with_tare(m, Tare()))

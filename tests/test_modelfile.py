@@ -183,3 +183,41 @@ def test_delay_and_creep_round_trip_on_every_kind_that_carries_them():
 def test_bad_delay_and_creep_give_clear_errors(over, match):
     with pytest.raises(ModelFileError, match=match):
         modelfile.model_from_dict(_doc(**over))
+
+
+def test_every_kind_round_trips_with_a_tare(tmp_path):
+    from pihyst.model import Tare, TaredModel, with_tare
+
+    m = random_model(np.random.default_rng(8), n_play=4, n_deadzone=2)
+    rm = pihyst.RateDependentPI.from_rate_independent(m, [1e-4, 5e-5, 0.0, 0.0], v_max=800.0)
+    sf = SingularityFreePI(pihyst.ModifiedPI(r=[0, 1, 2, 3, 4, 5], w=[-0.2, 0.1, 0.2, 0.2, 0.2, 0.2]),
+                           x_max=10.0)
+    x = random_input(np.random.default_rng(9), 600, span=10.0)
+    for base in (m, m.inverse(), rm, rm.inverse(), sf):
+        tm = with_tare(base, Tare(1.0123456789, -0.987654321))
+        p = tmp_path / f"{base.kind}.json"
+        modelfile.save(tm, p)
+        assert json.loads(p.read_text())["tare"] == {"gain": 1.0123456789, "offset": -0.987654321}
+        back = modelfile.load(p)
+        assert isinstance(back, TaredModel) and back.tare == tm.tare and back.kind == base.kind
+        assert np.array_equal(back(x), tm(x))
+        assert modelfile.dumps(back) == modelfile.dumps(tm)
+        # Without a tare the file has no "tare" key and loads as the plain kind, as before.
+        assert "tare" not in modelfile.model_to_dict(base)
+        assert type(modelfile.loads(modelfile.dumps(base))) is type(base)
+
+
+@pytest.mark.parametrize("tare, match", [
+    ({"gain": 0.0, "offset": 1.0}, "nonzero"),
+    ({"gain": "1", "offset": 1.0}, "tare.gain"),
+    ({"gain": 1.0, "ofset": 1.0}, 'did you mean "offset"'),
+    ([1.0, 0.0], '"tare"'),
+])
+def test_bad_tare_blocks_say_what_to_fix(tare, match):
+    with pytest.raises(ModelFileError, match=match):
+        modelfile.model_from_dict(_doc(tare=tare))
+
+
+def test_a_partial_tare_block_takes_the_identity_for_what_is_missing():
+    assert modelfile.model_from_dict(_doc(tare={"offset": 0.5})).tare.gain == 1.0
+    assert modelfile.model_from_dict(_doc(tare={"gain": 2.0})).tare.offset == 0.0

@@ -254,7 +254,8 @@ class TaredModel:
 
     def stepper(self, state=None) -> TaredStepper:
         """A sample-by-sample evaluator whose tare can be set at start-up (:meth:`TaredStepper.set_tare`)."""
-        return TaredStepper(self.base.stepper(state), self.tare, controller=self.controller)
+        inner = self.base.stepper(state) if hasattr(self.base, "stepper") else _RunStepper(self.base, state)
+        return TaredStepper(inner, self.tare, controller=self.controller)
 
     def inverse(self, **options) -> TaredModel:
         """The inverse of the tared model: the base's inverse (or forward) with the same tare."""
@@ -265,6 +266,25 @@ class TaredModel:
     def replace(self, **changes) -> TaredModel:
         """The base with some fields changed (``base.replace``), keeping the tare."""
         return TaredModel(self.base.replace(**changes), self.tare)
+
+
+class _RunStepper:
+    """Sample by sample through ``run`` and its returned state, for a kind without a stepper
+    (the singularity-free controller: chunked runs equal one whole run)."""
+
+    __slots__ = ("_model", "_s")
+
+    def __init__(self, model, state):
+        self._model = model
+        self._s = model.run(np.zeros(0), state)[1]
+
+    def step(self, x: float, **options) -> float:
+        y, self._s = self._model.run(np.array([float(x)]), self._s, **options)
+        return float(y[0])
+
+    @property
+    def state(self) -> np.ndarray:
+        return self._s.copy()
 
 
 class TaredStepper:
