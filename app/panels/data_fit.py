@@ -13,7 +13,8 @@ import pihyst.files
 from pihyst.errors import ExperimentCancelled
 from pihyst.files._tables import MAX_BYTES, column, read_table, sample_period, time_column, unit_of
 from pihyst.files.modelfile import model_to_dict
-from pihyst.identification._alignment import parse_lag
+from pihyst.identification._alignment import align, parse_lag
+from pihyst.model import rezero
 
 from .. import inputs, upload_guard
 from ..markup import text as esc
@@ -88,6 +89,12 @@ class DataFitPanel:
             self.d_cancel = gui.add_button("Cancel fit", visible=False)
             self.d_clear = gui.add_button("Clear data")
             self.d_status = gui.add_markdown(self._data_status())
+            self.d_tare_t0 = gui.add_number("Re-zero from (s)", 0.0, min=0.0, step=0.1)
+            self.d_tare_t1 = gui.add_number("Re-zero to (s)", 4.0, min=0.0, step=0.1)
+            self.d_tare = gui.add_button("Re-zero on this window",
+                                         hint="least-squares gain and offset of the model's output "
+                                              "on [from, to); scores after it, with and without")
+            self.d_tare_result = gui.add_markdown("")
         for label, btn in self.d_quick.items():
             btn.on_click(job(f"Load {label}", lambda _, label=label: self._load_dataset(label)))
         self.d_upload.on_upload(job("Reading the uploaded table", self._on_upload_data))
@@ -98,6 +105,7 @@ class DataFitPanel:
         self.d_fit.on_click(job("Fit", self._on_fit))
         self.d_cancel.on_click(safe(lambda _: self._cancel.set()))
         self.d_clear.on_click(safe(self._on_clear_data))
+        self.d_tare.on_click(job("Re-zero", self._on_tare))
         self.d_skip.on_update(inputs.guard(self.state, self.d_skip, self._check_skip,
                                            self._apply_skip, self._skip_s))
         self.d_time.on_update(safe(self._on_time_column))
@@ -264,6 +272,27 @@ class DataFitPanel:
         self.d_status.content = self._data_status()
         self._show_skip()
         self.state.touch()
+
+    def _on_tare(self, _) -> None:
+        st = self.state
+        if not st.doc.get("data"):
+            raise pihyst.DataError("load or upload data first (or record the actuator)")
+        t0 = inputs.number("Re-zero from (s)", self.d_tare_t0.value, lo=0.0)
+        t1 = inputs.number("Re-zero to (s)", self.d_tare_t1.value, lo=0.0)
+        if not t1 > t0:
+            raise pihyst.DataError(f"re-zero: 'to' must be after 'from'; got {t0:g} s and {t1:g} s")
+        with st.lock:
+            model, lag = st.model(), int(st.doc["data"].get("lag", 0) or 0)
+            dt = float(st.doc["data"]["dt"])
+            x, z = align(st.arrays["x"], st.arrays["z"], lag)
+        res = rezero(model, x, z, window=slice(round(t0 / dt), round(t1 / dt)))
+        unit = esc(st.doc["data"].get("output_unit", "um"))
+        self.d_tare_result.content = (
+            f"Re-zeroed on [{t0:.4g}, {t1:.4g}) s: gain {res.tare.gain:.6g}, offset "
+            f"{res.tare.offset:.6g} {unit}. From {t1:.4g} s on: without rmse {res.raw.rmse:.4g} {unit} "
+            f"({res.raw.rmse_pct:.3f} %), max {res.raw.max_error:.4g}; with rmse {res.tared.rmse:.4g} "
+            f"{unit} ({res.tared.rmse_pct:.3f} %), max {res.tared.max_error:.4g}. The model is unchanged."
+        )
 
     def _on_fit(self, _) -> None:
         st = self.state
