@@ -1,8 +1,8 @@
 """Re-zeroing (tare): the gain and offset of a model's output fitted to a new run.
 
 A model identified in one session meets another: the sensor's offset and gain drift, so the
-measured output is close to ``g * model(x) + o`` with ``g`` near 1 and ``o`` a session offset
-(docs/mathematics.md, "Re-zeroing"). :func:`tare` fits ``g`` and ``o`` by least squares over a
+measured output is close to ``g * model(x) + o`` with ``g`` near 1 and ``o`` a session offset.
+:func:`tare` fits ``g`` and ``o`` by least squares over a
 window of the new run; :func:`with_tare` gives the model with them applied, of any kind:
 
 - a forward model (``ModifiedPI``, ``RateDependentPI``, eq. 9 and 19) outputs ``g * model(x) + o``;
