@@ -24,6 +24,7 @@ from ..errors import PihystError
 from ..files._outputs import check_output, write_output
 from ..identification._alignment import align, parse_lag
 from ..validate import number
+from ._excitation import add_excitation_parser
 from ._experiment import add_experiment_parser
 
 # Sample periods the command line takes: 1 ns (1 GHz) to an hour. Outside that a number is a
@@ -206,6 +207,7 @@ def _build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_data)
 
     add_experiment_parser(sub)
+    add_excitation_parser(sub)
     return ap
 
 

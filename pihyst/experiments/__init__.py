@@ -14,7 +14,10 @@ A facade over the modules that hold them, each with one idea:
 :mod:`pihyst.experiments`
     the chapter's reference numbers and :func:`chapter_comparison`;
 :mod:`pihyst.experiments`
-    the Plotly figures of results.
+    the Plotly figures of results;
+:mod:`pihyst.experiments`
+    the designed identification record :func:`identification_excitation`
+    (:class:`IdentificationExcitation`, its named :class:`Segment` windows).
 
 Examples
 --------
@@ -49,6 +52,12 @@ from ._controllers import (
     RateIndependent,
     SingularityFree,
     desired_rate,
+)
+from ._excitation import (
+    IdentificationExcitation,
+    Segment,
+    excitation_design,
+    identification_excitation,
 )
 from ._runner import FIGURE_COLUMNS, Cancelled, Context, ExperimentResult, aggregate, rate_records
 from ._spec import (
@@ -91,6 +100,7 @@ __all__ = [
     "ExperimentError",
     "ExperimentResult",
     "ExperimentSpec",
+    "IdentificationExcitation",
     "IdentificationSpec",
     "InnerLoops",
     "LinearMotion",
@@ -100,6 +110,7 @@ __all__ = [
     "RateIdentificationSpec",
     "RateIndependent",
     "RunHandle",
+    "Segment",
     "Sine",
     "SingularityFree",
     "Sweep",
@@ -110,7 +121,9 @@ __all__ = [
     "build_trajectory",
     "chapter_comparison",
     "desired_rate",
+    "excitation_design",
     "get_experiment",
+    "identification_excitation",
     "list_experiments",
     "rate_records",
     "register_controller",
