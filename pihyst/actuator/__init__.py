@@ -2,13 +2,16 @@
 
 ``Actuator`` and ``ActuatorParams`` (Preisach hysteresis, rate effect, creep, amplifier,
 spring-mass-damper, latency, noisy 16-bit converters), and ``record_excitation`` for recordings
-made on it. Implementation: ``_simulator``, ``_recording``.
+made on it; ``new_session`` (also ``ActuatorParams.new_session``) for another run of the same
+stack, with the sensor's zero and scale moved, another history before the record and new noise.
+Implementation: ``_simulator``, ``_session``, ``_recording``.
 """
 
 from __future__ import annotations
 
 from ._recording import Recording, peak_rate_um_s, record, record_excitation
+from ._session import SESSION_GAIN, SESSION_OFFSET_UM, new_session
 from ._simulator import Actuator, ActuatorError, ActuatorParams
 
-__all__ = ["Actuator", "ActuatorError", "ActuatorParams", "Recording", "peak_rate_um_s", "record",
-           "record_excitation"]
+__all__ = ["SESSION_GAIN", "SESSION_OFFSET_UM", "Actuator", "ActuatorError", "ActuatorParams", "Recording",
+           "new_session", "peak_rate_um_s", "record", "record_excitation"]

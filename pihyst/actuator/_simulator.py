@@ -46,6 +46,10 @@ from ..validate import integer, number
 
 __all__ = ["Actuator", "ActuatorError", "ActuatorParams", "ActuatorRun"]
 
+#: Limits of a pre-history: holds, and their total length (s).
+MAX_PRE_HISTORY_HOLDS = 1000
+MAX_PRE_HISTORY_S = 3600.0
+
 
 @dataclass(frozen=True)
 class ActuatorParams:
@@ -104,6 +108,18 @@ class ActuatorParams:
         Standard deviation of the interferometer's white noise.
     adc_bits, sensor_range_um : int, (float, float)
         A/D resolution and the displacement range it covers.
+    sensor_offset_um, sensor_gain : float
+        The interferometer's zero and scale on this session: it reads
+        ``sensor_offset_um + sensor_gain * position + noise`` (then clipped and quantised).
+        A new session of the same stack (:meth:`new_session`) has other values.
+    pre_history : tuple of (float, float)
+        Holds ``(volts, seconds)`` played on the D/A, in order, before the record starts: the
+        stack's history on this session (its creep, amplifier and mechanism state carry into the
+        record; the hysteresis memory too, unless the last hold is at 0 V long enough for the
+        switching to relax). Not recorded: a run's samples start after it.
+    session : int
+        Session number, mixed into the noise seed (``default_rng((seed, session))``; session 0
+        keeps ``default_rng(seed)``), so another session has other noise at the same seed.
 
     Examples
     --------
@@ -136,6 +152,10 @@ class ActuatorParams:
     noise_um: float = 0.003
     adc_bits: int = 16
     sensor_range_um: tuple[float, float] = (-5.0, 20.0)
+    sensor_offset_um: float = 0.0
+    sensor_gain: float = 1.0
+    pre_history: tuple[tuple[float, float], ...] = ()
+    session: int = 0
 
     def __post_init__(self) -> None:
         for name in (
@@ -150,10 +170,13 @@ class ActuatorParams:
             "resonance_hz",
             "damping_ratio",
             "moving_mass_kg",
+            "sensor_gain",
         ):
             number(name, getattr(self, name), positive=True, error=ActuatorError)
         for name in ("softening", "creep_per_decade", "load_kg", "noise_um"):
             number(name, getattr(self, name), nonneg=True, error=ActuatorError)
+        number("sensor_offset_um", self.sensor_offset_um, error=ActuatorError)
+        object.__setattr__(self, "session", integer("session", self.session, minimum=0, error=ActuatorError))
         for name in ("substeps", "dac_bits", "adc_bits", "preisach_grid"):
             object.__setattr__(self, name, integer(name, getattr(self, name), minimum=1, error=ActuatorError))
         if self.preisach_grid < 11:
@@ -180,6 +203,38 @@ class ActuatorParams:
                 f"`latency_s` must be at least half a sample ({self.dt / 2:g} s, the zero-order "
                 f"hold); got {self.latency_s!r}"
             )
+        object.__setattr__(self, "pre_history", self._checked_history(self.pre_history))
+
+    def _checked_history(self, holds) -> tuple[tuple[float, float], ...]:
+        """``pre_history`` as a tuple of ``(volts, seconds)`` pairs inside the D/A range."""
+        try:
+            pairs = tuple((v, s) for v, s in holds)
+        except (TypeError, ValueError):
+            raise ActuatorError(
+                f"`pre_history` must be a list of (volts, seconds) holds; got {holds!r}") from None
+        if len(pairs) > MAX_PRE_HISTORY_HOLDS:
+            raise ActuatorError(
+                f"`pre_history` may hold at most {MAX_PRE_HISTORY_HOLDS} holds; got {len(pairs)}")
+        lo, hi = self.dac_range_v
+        out = tuple((number("pre_history volts", v, minimum=lo, maximum=hi, error=ActuatorError),
+                     number("pre_history seconds", s, positive=True, error=ActuatorError)) for v, s in pairs)
+        total = sum(s for _, s in out)
+        if total > MAX_PRE_HISTORY_S:
+            raise ActuatorError(f"`pre_history` may last at most {MAX_PRE_HISTORY_S:g} s; got {total:g} s")
+        return out
+
+    def new_session(self, rng: np.random.Generator | int | None = None, *, offset_um: float | None = None,
+                    gain: float | None = None, pre_history=None, session: int | None = None
+                    ) -> ActuatorParams:
+        """The same stack on another day, "tomorrow's run": another sensor zero and scale, another
+        history before the record, other noise; the physics kept.
+
+        See :func:`pihyst.actuator.new_session`, which this calls with ``self``.
+        """
+        from ._session import new_session
+
+        return new_session(self, rng, offset_um=offset_um, gain=gain, pre_history=pre_history,
+                           session=session)
 
     @classmethod
     def heavy_load(cls, load_kg: float = 0.05, **changes) -> ActuatorParams:
@@ -217,6 +272,7 @@ class ActuatorParams:
     def to_dict(self) -> dict:
         """Plain JSON-able dictionary of the parameters."""
         d = dataclasses.asdict(self)
+        d["pre_history"] = [list(h) for h in self.pre_history]
         return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
 
 
@@ -373,6 +429,8 @@ def _simulate(
     adc_lo,
     adc_hi,
     adc_levels,
+    sensor_offset,
+    sensor_gain,
 ):
     n = dac.shape[0]
     measured = np.empty(n)
@@ -389,7 +447,7 @@ def _simulate(
     lsb = (adc_hi - adc_lo) / (adc_levels - 1)
     qnorm = 1.0 - 0.5 * soft
     for k in range(n):
-        reading = pos + noise[k]
+        reading = sensor_offset + sensor_gain * pos + noise[k]
         reading = min(max(reading, adc_lo), adc_hi)
         measured[k] = adc_lo + np.floor((reading - adc_lo) / lsb + 0.5) * lsb
         true_pos[k] = pos
@@ -427,8 +485,9 @@ class Actuator:
     Notes
     -----
     A run always starts from rest: de-energised stack (the Preisach memory at its starting
-    minimum, chapter section 2: ``y0 = 0``), amplifier at 0 V, mechanism still. A run is a pure
-    function of ``(params, volts, seed)``.
+    minimum, chapter section 2: ``y0 = 0``), amplifier at 0 V, mechanism still; then the
+    session's ``pre_history`` holds (none by default) are played, unrecorded, and the record
+    begins. A run is a pure function of ``(params, volts, seed)``.
     """
 
     def __init__(self, params: ActuatorParams | None = None):
@@ -521,8 +580,15 @@ class Actuator:
         lo, hi = p.dac_range_v
         step = (hi - lo) / (2**p.dac_bits - 1)
         dac = lo + np.round((np.clip(u, lo, hi) - lo) / step) * step
-        rng = np.random.default_rng(int(seed))
+        rng = np.random.default_rng(int(seed) if p.session == 0 else (int(seed), p.session))
         noise = rng.normal(0.0, p.noise_um, size=u.size)
+        held = [np.full(round(s / p.dt), v) for v, s in p.pre_history]
+        n_pre = sum(h.size for h in held)
+        if n_pre:  # played before the record, not recorded (noise only on the record)
+            before = lo + np.round((np.concatenate(held) - lo) / step) * step
+            dac_all, noise_all = np.concatenate([before, dac]), np.concatenate([np.zeros(n_pre), noise])
+        else:
+            dac_all, noise_all = dac, noise
         h = p.dt / p.substeps
         amp_decay = 1.0 - math.exp(-h * 2 * math.pi * p.amp_bandwidth_hz)
         sw_decay = 1.0 - math.exp(-h / p.switching_time_s)
@@ -534,8 +600,8 @@ class Actuator:
         delay_sub = round((p.latency_s - p.dt / 2) / h)
         phi, gamma = self._mechanism
         measured, true_pos = _simulate(
-            dac,
-            noise,
+            dac_all,
+            noise_all,
             self._everett,
             self.hysteretic_share,
             p.softening,
@@ -553,12 +619,14 @@ class Actuator:
             p.sensor_range_um[0],
             p.sensor_range_um[1],
             2**p.adc_bits,
+            p.sensor_offset_um,
+            p.sensor_gain,
         )
         return ActuatorRun(
             t=np.arange(u.size) * p.dt,
             command_v=u,
             dac_v=dac,
-            displacement_um=measured,
-            true_displacement_um=true_pos,
+            displacement_um=measured[n_pre:],
+            true_displacement_um=true_pos[n_pre:],
             seed=int(seed),
         )

@@ -122,7 +122,7 @@ class IdentificationExcitation:
     >>> [s.name for s in ex.segments][:3]
     ['settle-in', 'major loop', 'amplitude ramp up']
     >>> t, x = ex.sample(1e-3)
-    >>> float(x.min()) >= 0.0 and float(x.max()) <= 10.0 and x[0] == x[-1] == 0.0
+    >>> bool(x.min() >= 0.0 and x.max() <= 10.0 and x[0] == x[-1] == 0.0)
     True
     """
 
