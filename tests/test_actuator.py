@@ -175,3 +175,119 @@ def test_params_round_trip_through_dict():
     d = p.to_dict()
     back = ActuatorParams(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.items()})
     assert back == p
+
+
+# -- sessions of the same stack (ActuatorParams.new_session) ----------------------------------
+
+def session_volts():
+    t = np.arange(3000) * 1e-3
+    return 5 - 4 * np.cos(2 * np.pi * 5 * t)
+
+
+def test_new_session_reads_the_same_stack_through_the_documented_offset_and_gain():
+    base = ActuatorParams(noise_um=0.0)
+    new = base.new_session(11, offset_um=1.7, gain=0.99, pre_history=())
+    assert (new.sensor_offset_um, new.sensor_gain) == (1.7, 0.99)
+    for name in ("hysteresis", "softening", "creep_per_decade", "latency_s", "resonance_hz"):
+        assert getattr(new, name) == getattr(base, name)
+    v = session_volts()
+    a, b = Actuator(base).run(v, seed=3), Actuator(new).run(v, seed=3)
+    np.testing.assert_array_equal(a.true_displacement_um, b.true_displacement_um)  # same stack
+    lsb = (base.sensor_range_um[1] - base.sensor_range_um[0]) / (2**base.adc_bits - 1)
+    expected = 1.7 + 0.99 * a.true_displacement_um
+    assert np.max(np.abs(b.displacement_um - expected)) <= 0.5 * lsb + 1e-12
+    assert np.max(np.abs(b.displacement_um - a.displacement_um)) > 1.6
+
+
+def test_new_session_composes_with_the_old_sessions_offset_and_gain():
+    first = ActuatorParams().new_session(1, offset_um=1.0, gain=1.01, pre_history=())
+    second = first.new_session(2, offset_um=-0.5, gain=1.02, pre_history=())
+    assert second.sensor_offset_um == pytest.approx(0.5)
+    assert second.sensor_gain == pytest.approx(1.01 * 1.02)
+
+
+def test_new_session_is_deterministic_with_its_seed_and_draws_within_the_documented_ranges():
+    from pihyst.actuator import SESSION_GAIN, SESSION_OFFSET_UM
+
+    base = ActuatorParams()
+    assert base.new_session(5) == base.new_session(5)
+    assert base.new_session(5) == base.new_session(np.random.default_rng(5))
+    assert base.new_session(5) != base.new_session(6)
+    sessions = [base.new_session(s) for s in range(20)]
+    for p in sessions:
+        assert abs(p.sensor_offset_um) <= SESSION_OFFSET_UM
+        assert abs(p.sensor_gain - 1) <= SESSION_GAIN
+        assert 2 <= len(p.pre_history) <= 4 and p.pre_history[-1][0] == 0.0
+        assert p.session > 0
+    assert len({p.sensor_offset_um for p in sessions}) == 20
+    v = session_volts()
+    a = Actuator(base.new_session(5)).run(v, seed=2)
+    b = Actuator(base.new_session(5)).run(v, seed=2)
+    np.testing.assert_array_equal(a.displacement_um, b.displacement_um)
+
+
+def test_a_given_part_leaves_the_other_draws_alone():
+    base = ActuatorParams()
+    drawn = base.new_session(9)
+    given = base.new_session(9, offset_um=0.25)
+    assert given.sensor_offset_um == 0.25
+    assert (given.sensor_gain, given.pre_history, given.session) == (
+        drawn.sensor_gain, drawn.pre_history, drawn.session)
+
+
+def test_session_number_gives_other_noise_on_the_same_seed():
+    base = ActuatorParams()
+    other = base.new_session(4, offset_um=0.0, gain=1.0, pre_history=())
+    v = session_volts()
+    a, b = Actuator(base).run(v, seed=1), Actuator(other).run(v, seed=1)
+    np.testing.assert_array_equal(a.true_displacement_um, b.true_displacement_um)
+    assert not np.array_equal(a.displacement_um, b.displacement_um)
+    assert 0.001 < np.std(b.displacement_um - b.true_displacement_um) < 0.006
+
+
+def test_pre_history_gives_another_creep_state_and_a_rest_at_zero_changes_nothing():
+    base = ActuatorParams(noise_um=0.0)
+    v = session_volts()
+    plain = Actuator(base).run(v, seed=1)
+    rested = Actuator(base.replace(pre_history=((0.0, 2.0),))).run(v, seed=1)
+    np.testing.assert_array_equal(plain.true_displacement_um, rested.true_displacement_um)
+    held = Actuator(base.replace(pre_history=((9.0, 20.0), (0.0, 1.0)))).run(v, seed=1)
+    assert held.t.size == plain.t.size and held.t[0] == 0.0  # the pre-history is not recorded
+    diff = held.true_displacement_um - plain.true_displacement_um
+    # creep left from 20 s at 9 V: largest at the start, decaying through the record
+    assert np.abs(diff[:200]).max() > 0.02
+    assert np.abs(diff[-200:]).max() < np.abs(diff[:200]).max()
+
+
+def test_session_fields_survive_to_dict():
+    p = ActuatorParams().new_session(3)
+    d = p.to_dict()
+    assert d["pre_history"] == [list(h) for h in p.pre_history]
+    back = ActuatorParams(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.items()})
+    assert back == p
+
+
+@pytest.mark.parametrize("changes, words", [
+    (dict(sensor_gain=0.0), "sensor_gain"),
+    (dict(sensor_offset_um=float("nan")), "sensor_offset_um"),
+    (dict(session=-1), "session"),
+    (dict(pre_history=((11.0, 1.0),)), "pre_history volts"),
+    (dict(pre_history=((5.0, 0.0),)), "pre_history seconds"),
+    (dict(pre_history=(5.0,)), "(volts, seconds)"),
+    (dict(pre_history=((5.0, 4000.0),)), "at most 3600"),
+])
+def test_bad_session_fields_are_refused(changes, words):
+    with pytest.raises(ActuatorError) as e:
+        ActuatorParams(**changes)
+    assert words in str(e.value)
+
+
+@pytest.mark.parametrize("kwargs, words", [
+    (dict(rng="seed"), "`rng`"), (dict(gain=-1.0), "`gain`"), (dict(offset_um=float("inf")), "offset_um"),
+    (dict(session=-2), "session"),
+])
+def test_bad_new_session_arguments_are_refused(kwargs, words):
+    rng = kwargs.pop("rng", 1)
+    with pytest.raises(ActuatorError) as e:
+        ActuatorParams().new_session(rng, **kwargs)
+    assert words in str(e.value)

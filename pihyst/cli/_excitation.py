@@ -15,6 +15,7 @@ windows are printed (``--json``: as JSON), so a fit can skip the settle-in.
 from __future__ import annotations
 
 import argparse
+import csv
 import io
 import json
 
@@ -98,7 +99,8 @@ def add_excitation_parser(subparsers) -> argparse.ArgumentParser:
 def csv_table(t: np.ndarray, x: np.ndarray, unit: str) -> str:
     """The record as CSV text: a header ``time_s,command_<unit>`` and one row a sample."""
     buf = io.StringIO()
-    buf.write(f"time_s,{csv_text('command_' + unit)}\n")
+    # The unit is the user's text: formula-safe (csv_text) and quoted if it holds a comma or quote.
+    csv.writer(buf, lineterminator="\n").writerow(["time_s", csv_text("command_" + unit)])
     np.savetxt(buf, np.column_stack([t, x]), fmt="%.10g", delimiter=",")
     return buf.getvalue()
 

@@ -175,7 +175,8 @@ class IdentificationExcitation:
     def with_duration(cls, duration_s: float, x_min: float, x_max: float,
                       **design) -> IdentificationExcitation:
         """The design whose total length is ``duration_s``: the holds and the sweep share the time
-        the other segments leave (half each), the last hold at rest takes the sweep's rounding.
+        the other segments leave (half each, the sweep in whole cycles), the last hold at rest takes
+        what the sweep's rounding leaves.
 
         Raises
         ------
@@ -196,7 +197,9 @@ class IdentificationExcitation:
                 f"(the other segments need {fixed:.4g} s); got {duration_s:g} s: give a longer "
                 "duration or a higher frequency")
         free = duration_s - fixed
-        trial = dataclasses.replace(base, hold_s=free / 8, sweep_s=free / 2, end_s=0.0)
+        # Whole sweep cycles that fit in half the free time; the holds take the other half.
+        cycles = max(1, math.floor(0.5 * free / base.sweep_cycle_s(1)))
+        trial = dataclasses.replace(base, hold_s=free / 8, sweep_s=base.sweep_cycle_s(cycles), end_s=0.0)
         return dataclasses.replace(trial, end_s=max(0.0, duration_s - trial.length_s))
 
     def sweep_cycle_s(self, cycles: int) -> float:
