@@ -233,3 +233,31 @@ def test_cli_usage_errors(run, tmp_path, args):
     flat = [v for kv in base.items() for v in kv]
     p = run("excitation", "-o", tmp_path / "e.csv", *flat, check=False)
     assert p.returncode == 2 and "expected" in p.stderr
+
+
+def test_workbench_button_downloads_the_library_record_over_the_excitations_range():
+    import threading
+
+    from app.panels.parameters import ParametersPanel
+
+    sent, notes = [], []
+    doc = {"name": "bench", "model": {"input_unit": "um"}, "data": None,
+           "excitation": {"waveform": "sine", "amplitude": 12.0, "offset": 1.0, "frequency_hz": 2.0,
+                          "cycles": 2}}
+    client = SimpleNamespace(send_file_download=lambda name, content, **kw: sent.append((name, content)))
+    state = SimpleNamespace(lock=threading.Lock(), doc=doc, client=client,
+                            notify=lambda title, body, **kw: notes.append(body))
+    ParametersPanel._on_download_excitation(SimpleNamespace(state=state), None)
+    (name, content), = sent
+    assert name == "bench.identification-record.csv"
+    lines = content.decode().splitlines()
+    assert lines[0] == "time_s,command_um"
+    t, x = identification_excitation(1e-3, 1.0, 13.0, major_hz=2.0)
+    got = np.loadtxt(lines[1:], delimiter=",")
+    np.testing.assert_allclose(got[:, 0], t, atol=1e-12)
+    np.testing.assert_allclose(got[:, 1], x, rtol=1e-9, atol=1e-9)
+    assert "settle-in" in notes[0]
+    doc["data"] = {"dt": 5e-4, "input_unit": "V"}
+    ParametersPanel._on_download_excitation(SimpleNamespace(state=state), None)
+    lines = sent[-1][1].decode().splitlines()
+    assert lines[0] == "time_s,command_V" and float(lines[2].split(",")[0]) == 5e-4

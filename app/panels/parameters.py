@@ -14,6 +14,7 @@ import numpy as np
 import viser
 
 import pihyst
+from pihyst.experiments import excitation_csv, excitation_design
 from pihyst.files.modelfile import model_from_dict, model_to_dict
 
 from .. import inputs, session_schema, views
@@ -194,6 +195,13 @@ class ParametersPanel:
             self.e_freq = gui.add_number("Frequency (Hz)", float(ex["frequency_hz"]),
                                          min=FREQUENCY_RANGE[0], max=FREQUENCY_RANGE[1])
             self.e_cyc = gui.add_slider("Periods", 1, 10, 1, int(ex["cycles"]))
+            self.e_download = gui.add_button(
+                "Download identification record (CSV)", icon=viser.Icon.DOWNLOAD,
+                hint="a designed record for a real rig (docs/identification-records.md): settle-in, "
+                     "major loop, amplitude ramps, holds, minor loops from above and below, rate "
+                     "sweep; over this range (minimum to minimum + p-p), the major loop at this "
+                     "frequency, sampled at the data's sample period (1 ms without data)")
+        self.e_download.on_click(self.state.safe(self._on_download_excitation))
         checks = {
             "waveform": lambda v: inputs.option("Waveform", v, WAVEFORMS),
             "amplitude": lambda v: inputs.number("Amplitude p-p", v, lo=0.0, lo_open=True,
@@ -207,6 +215,21 @@ class ParametersPanel:
                        (self.e_off, "offset"), (self.e_freq, "frequency_hz"),
                        (self.e_cyc, "cycles")):
             self._guard(h, ("excitation", key), checks[key])
+
+    def _on_download_excitation(self, _) -> None:
+        st = self.state
+        with st.lock:
+            ex, data = dict(st.doc["excitation"]), st.doc.get("data")
+            unit = (data or {}).get("input_unit") or st.doc["model"].get("input_unit") or "um"
+        dt = float(data["dt"]) if data else 1e-3
+        lo = float(ex["offset"])
+        design = excitation_design(dt, lo, lo + float(ex["amplitude"]), major_hz=float(ex["frequency_hz"]))
+        t, x = design.sample(dt)
+        name = f"{st.doc['name']}.identification-record.csv"
+        st.client.send_file_download(name, excitation_csv(t, x, unit=unit).encode(), save_immediately=True)
+        st.notify("Downloaded", f"{name}: {t.size} samples every {inputs.fmt(dt)} s "
+                  f"({inputs.fmt(float(t[-1]))} s); a fit skips the settle-in, the first "
+                  f"{inputs.fmt(design.segments[0].stop_s)} s.")
 
     def _check_frequency(self, v) -> float:
         f = inputs.number("Frequency (Hz)", v, lo=FREQUENCY_RANGE[0], hi=FREQUENCY_RANGE[1])

@@ -15,16 +15,11 @@ windows are printed (``--json``: as JSON), so a fit can skip the settle-in.
 from __future__ import annotations
 
 import argparse
-import csv
-import io
 import json
 
-import numpy as np
-
 from ..errors import PihystError
-from ..experiments._excitation import excitation_design
+from ..experiments._excitation import excitation_csv, excitation_design
 from ..files._outputs import check_output, write_output
-from ..files.export.text import csv_text
 from ..validate import number
 
 __all__ = ["add_excitation_parser", "cmd_excitation"]
@@ -96,15 +91,6 @@ def add_excitation_parser(subparsers) -> argparse.ArgumentParser:
     return p
 
 
-def csv_table(t: np.ndarray, x: np.ndarray, unit: str) -> str:
-    """The record as CSV text: a header ``time_s,command_<unit>`` and one row a sample."""
-    buf = io.StringIO()
-    # The unit is the user's text: formula-safe (csv_text) and quoted if it holds a comma or quote.
-    csv.writer(buf, lineterminator="\n").writerow(["time_s", csv_text("command_" + unit)])
-    np.savetxt(buf, np.column_stack([t, x]), fmt="%.10g", delimiter=",")
-    return buf.getvalue()
-
-
 def _check_args(args) -> None:
     """Refuse inconsistent options in the command line's own words, before any work."""
     if not DT_MIN <= args.dt <= DT_MAX:
@@ -133,7 +119,7 @@ def cmd_excitation(args) -> int:
         design["hold_s"] = args.hold
     ex = excitation_design(args.dt, args.x_min, args.x_max, duration_s=args.duration, **design)
     t, x = ex.sample(args.dt)
-    write_output(args.output, csv_table(t, x, args.unit), force=args.force)
+    write_output(args.output, excitation_csv(t, x, unit=args.unit), force=args.force)
     segments = [{"name": s.name, "start_s": s.start_s, "stop_s": s.stop_s} for s in ex.segments]
     if args.json:
         print(json.dumps({"output_file": str(args.output), "samples": int(t.size), "dt": args.dt,

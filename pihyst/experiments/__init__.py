@@ -56,6 +56,7 @@ from ._controllers import (
 from ._excitation import (
     IdentificationExcitation,
     Segment,
+    excitation_csv,
     excitation_design,
     identification_excitation,
 )
@@ -121,6 +122,7 @@ __all__ = [
     "build_trajectory",
     "chapter_comparison",
     "desired_rate",
+    "excitation_csv",
     "excitation_design",
     "get_experiment",
     "identification_excitation",

@@ -39,8 +39,10 @@ each other without a jump:
 
 from __future__ import annotations
 
+import csv
 import dataclasses
 import functools
+import io
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -49,6 +51,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..errors import ExperimentError
+from ..files.export.text import csv_text
 from ..validate import MAX_DT, MIN_DT, integer, number
 from ._trajectories import Sweep
 
@@ -57,6 +60,7 @@ __all__ = [
     "MIN_SAMPLES_PER_PERIOD",
     "IdentificationExcitation",
     "Segment",
+    "excitation_csv",
     "excitation_design",
     "identification_excitation",
 ]
@@ -371,3 +375,17 @@ def identification_excitation(
     (60.0, 0.0)
     """
     return excitation_design(dt, x_min, x_max, duration_s=duration_s, **design).sample(dt)
+
+
+def excitation_csv(t: np.ndarray, x: np.ndarray, *, unit: str = "V") -> str:
+    """The record as CSV text for a rig: a header ``time_s,command_<unit>``, one row a sample.
+
+    The unit is the user's text: written formula-safe (:func:`pihyst.files.export.text.csv_text`)
+    and quoted by the CSV writer when it holds a comma or a quote. Numbers carry ten significant
+    digits.
+    """
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerow(["time_s", csv_text("command_" + str(unit))])
+    np.savetxt(buf, np.column_stack([np.asarray(t, float), np.asarray(x, float)]), fmt="%.10g",
+               delimiter=",")
+    return buf.getvalue()
