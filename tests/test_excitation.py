@@ -181,7 +181,7 @@ def test_cli_writes_the_library_signal_as_csv(run, tmp_path):
     out = tmp_path / "exc.csv"
     p = run("excitation", "-o", out, "--dt", 5e-4, "--min", 0.0, "--max", 9.5, "--rest", 1,
             "--frequency", 2, "--sweep", 1, 15, "--hold", 1)
-    assert "settle-in" in p.stdout and "fit with --skip 4" in p.stdout
+    assert "settle-in" in p.stdout and "fit with --skip 4 --period 0.5" in p.stdout
     table = pd.read_csv(out)
     assert list(table.columns) == ["time_s", "command_V"]
     t, x = identification_excitation(5e-4, 0.0, 9.5, rest=1.0, major_hz=2.0, sweep_hz=(1.0, 15.0),

@@ -124,12 +124,14 @@ def cmd_excitation(args) -> int:
     if args.json:
         print(json.dumps({"output_file": str(args.output), "samples": int(t.size), "dt": args.dt,
                           "duration_s": float(t[-1]), "min": ex.x_min, "max": ex.x_max,
-                          "rest": ex.rest, "sweep_hz": list(ex.sweep_hz), "segments": segments},
+                          "rest": ex.rest, "sweep_hz": list(ex.sweep_hz), "skip_s": ex.segments[0].stop_s,
+                          "period_s": 1 / ex.major_hz, "segments": segments},
                          indent=2))
         return 0
     print(f"wrote {args.output}: {t.size} samples every {args.dt:g} s ({t[-1]:.6g} s), "
           f"{ex.x_min:g} to {ex.x_max:g} {args.unit}, rest {ex.rest:g}")
     for s in segments:
         print(f"  {s['start_s']:9.4f} - {s['stop_s']:9.4f} s  {s['name']}")
-    print(f"fit with --skip {ex.segments[0].stop_s:g} (the settle-in)")
+    print(f"fit with --skip {ex.segments[0].stop_s:g} --period {1 / ex.major_hz:g} (the settle-in; the "
+          "major loop's period, for the automatic delay range and creep rule)")
     return 0
