@@ -31,7 +31,7 @@ __all__ = ["RATE_FIT_METHODS", "RateFitResult", "fit_rate"]
 
 
 #: The ways :func:`fit_rate` finds ``W_hat`` and ``c``.
-RATE_FIT_METHODS = ("lines", "joint")
+RATE_FIT_METHODS = ("lines", "joint", "output")
 
 
 @dataclass(frozen=True, eq=False)
@@ -162,6 +162,209 @@ def _parse_records(records, rates, dt) -> list[tuple[np.ndarray, np.ndarray, flo
     return out
 
 
+@dataclass(frozen=True)
+class _Structure:
+    """The rate-independent part the slopes are fitted under: thresholds, saturation, offsets.
+
+    Taken from ``base`` with the keywords overriding it (the ``r, d, ws, y0, x_offset,
+    z_offset, dt, input_unit, output_unit`` group of :func:`fit_rate`).
+    """
+
+    r: np.ndarray
+    d: np.ndarray
+    ws: np.ndarray
+    d_inv: np.ndarray
+    ws_inv: np.ndarray
+    y0: np.ndarray
+    dt: float
+    x_off: float
+    z_off: float
+    input_unit: str
+    output_unit: str
+
+
+@dataclass(frozen=True)
+class _PerRecord:
+    """One record's per-rate least-squares fit (section 4.2): slopes ``W`` at rate ``v``."""
+
+    v: float
+    W: np.ndarray
+    gain: float
+    xa: np.ndarray
+    za: np.ndarray
+    Q: np.ndarray
+    target: np.ndarray
+    skip: int
+
+
+@dataclass(frozen=True)
+class _Lines:
+    """The straight lines of eq. 17 through the per-rate slopes (Fig. 11)."""
+
+    rates: np.ndarray
+    S: np.ndarray
+    top: float
+    lower: float | None
+    intercepts: np.ndarray
+    coefs: np.ndarray
+    r2: np.ndarray
+
+
+def _structure(base, r, d, ws, y0, dt, x_offset, z_offset, input_unit, output_unit) -> _Structure:
+    """The structure group from ``base`` and the keywords; ``r``, ``d``, ``ws`` validated."""
+
+    def pick(value, attr, default):
+        if value is not None:
+            return value
+        return getattr(base, attr) if base is not None else default
+
+    r = pick(r, "r", None)
+    if r is None:
+        raise PihystError("pass the play thresholds `r` (or a `base` model to take them from)")
+    return _checked_structure(
+        r, pick(d, "d", np.zeros(1)), pick(ws, "ws", np.ones(1)),
+        sample_period(pick(dt, "dt", 1e-3), error=PihystError),
+        float(pick(x_offset, "x_offset", 0.0)), float(pick(z_offset, "z_offset", 0.0)),
+        pick(y0, "y0", None), pick(input_unit, "input_unit", "um"), pick(output_unit, "output_unit", "um"),
+    )
+
+
+def _checked_structure(r, d, ws, dt, x_off, z_off, y0, input_unit, output_unit) -> _Structure:
+    """:class:`_Structure` from explicit parts (``y0`` None: zeros), validated by the model."""
+    # The model validates r, d, ws (and the saturation inverse needs positive slopes).
+    probe = ModifiedPI(r=r, w=np.ones(len(np.atleast_1d(r))), d=d, ws=ws, dt=dt,
+                       x_offset=x_off, z_offset=z_off)
+    if np.any(probe.saturation_slopes <= 0):
+        raise IllConditionedError(
+            f"the saturation slopes {probe.saturation_slopes.tolist()} must all be positive to "
+            "map the measured output back through the saturation inverse (eq. 13)",
+            part="saturation",
+        )
+    d_inv, ws_inv = invert_saturation(probe.d, probe.ws)
+    return _Structure(r=probe.r, d=probe.d, ws=probe.ws, d_inv=d_inv, ws_inv=ws_inv,
+                      y0=np.zeros(probe.r.size) if y0 is None else y0, dt=dt, x_off=x_off, z_off=z_off,
+                      input_unit=input_unit, output_unit=output_unit)
+
+
+def _check_options(lag, skip, eps, method) -> tuple[int, int]:
+    for name, v in (("lag", lag), ("skip", skip)):
+        if isinstance(v, bool) or int(v) != v or v < 0:
+            raise PihystError(f"`{name}` must be a non-negative number of samples; got {v!r}")
+    if not (np.isfinite(eps) and eps > 0):
+        raise PihystError(f"`eps` must be a positive number; got {eps}")
+    if method not in RATE_FIT_METHODS[:2]:
+        if method in RATE_FIT_METHODS:
+            raise PihystError(f'`method="{method}"` identifies from records without a base model or `r`: '
+                              "leave out `base` and `r`")
+        raise PihystError(f"`method` must be one of {RATE_FIT_METHODS}; got {method!r}")
+    return int(lag), int(skip)
+
+
+def _delay_stage(parsed, st: _Structure, base, delay, lag: int, max_delay, skip: int, prog):
+    """The loop delay ``D`` (s) the records are aligned by, and the scan's estimate (or None)."""
+    dt = st.dt
+    est = None
+    shortest = min(x.size for x, _, _ in parsed)
+    if max_delay is not None:
+        if not (is_number(max_delay) and max_delay >= 0):
+            raise PihystError(f"`max_delay` must be a number of seconds >= 0; got {max_delay!r}")
+        check_fit_delay(float(max_delay), dt, shortest, name="max_delay")
+    if delay is None:
+        D = float(getattr(base, "delay", 0.0)) if (base is not None and lag == 0) else lag * dt
+    elif isinstance(delay, str) and delay.strip().lower() == "auto":
+        with prog.stage("delay scan", 0.8) as sub:
+            est = _scan_rate_delay(parsed, st.r, st.d_inv, st.ws_inv, st.x_off, st.z_off, dt, skip,
+                                   max_delay, sub)
+        D = est.samples * dt
+    elif is_number(delay) and delay >= 0 and lag == 0:
+        D = float(delay)
+    else:
+        raise PihystError(f'`delay` must be "auto", None or seconds >= 0 (and not with `lag`); got {delay!r}')
+    check_fit_delay(D, dt, shortest, name="lag * dt" if delay is None and lag else "delay")
+    return D, est
+
+
+def _per_record_stage(parsed, st: _Structure, D: float, skips) -> list[_PerRecord]:
+    """Each record aligned by ``D``, its rate, and its play slopes by least squares on the
+    saturation-inverse target (eq. 13); the play operators start at the record's first input."""
+    r, dt, x_off, n = st.r, st.dt, st.x_off, st.r.size
+    L = history_length(D, dt)
+    out = []
+    for k, ((x, z, v), skip) in enumerate(zip(parsed, skips, strict=True)):
+        xa, za = _aligned(x, z, D, dt)
+        if xa.size - skip < 2 * n:
+            raise DataError(
+                f"record {k}: {xa.size - skip} samples after a delay of {L} samples and skip {skip}; "
+                f"need at least {2 * n} for {n} play slopes"
+            )
+        v = record_rate(xa, dt) if v is None else float(v)
+        if not (np.isfinite(v) and v >= 0):
+            raise DataError(f"record {k}: the rate must be a finite number >= 0; got {v}")
+        H = np.empty((xa.size, n))
+        kernels.play_bank(xa - x_off, r, np.full(n, xa[0] - x_off), H)
+        Q = (H - np.concatenate([H[:, 1:], np.zeros((xa.size, 1))], axis=1))[skip:]
+        u = np.empty((za.size, st.d_inv.size))
+        kernels.deadzone_bank(za - st.z_off, st.d_inv, u)
+        target = (u @ st.ws_inv)[skip:]
+        travel = float(np.ptp(xa[skip:]))
+        if np.linalg.matrix_rank(Q) < n:
+            idle = [i for i in range(n) if 2 * r[i] >= travel]
+            raise DataError(
+                f"record {k} (rate {v:.4g}) does not determine every play slope: its input "
+                f"travel {travel:.4g} does not exceed 2 r_i for operator(s) {idle or 'none'}; "
+                "use records that cover the identified input range"
+            )
+        W, *_ = np.linalg.lstsq(Q, target, rcond=None)
+        gain = float(np.ptp(za[skip:])) / max(travel, 1e-300)
+        out.append(_PerRecord(v=v, W=W, gain=gain, xa=xa, za=za, Q=Q, target=target, skip=skip))
+    return out
+
+
+def _lines_stage(per: list[_PerRecord], v_max, positive: bool, eps: float) -> _Lines:
+    """Straight lines of eq. 17 through the per-rate slopes, with their R^2 (Fig. 11)."""
+    rates = np.array([p.v for p in per])
+    S = np.array([p.W for p in per])
+    if np.ptp(rates) <= 0:
+        raise DataError(f"the records must be at 2 or more different rates; got {rates.tolist()}")
+    top = float(rates.max()) if v_max is None else check_v_max(v_max)
+    if not np.isfinite(top):
+        raise PihystError(f"`v_max` must be finite for a fitted model; got {v_max!r}")
+    lower = eps * float(np.mean([p.gain for p in per])) if positive else None
+    intercepts, coefs = _fit_lines(rates, S, top, lower)
+    fitted = intercepts + coefs * rates[:, None]
+    ss_res = np.sum((S - fitted) ** 2, axis=0)
+    ss_tot = np.sum((S - S.mean(axis=0)) ** 2, axis=0)
+    scale = np.maximum(np.max(np.abs(S), axis=0), 1e-300)
+    exact = ss_res <= (1e-12 * scale) ** 2 * rates.size
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r2 = np.where(exact, 1.0, 1.0 - ss_res / ss_tot)
+    return _Lines(rates=rates, S=S, top=top, lower=lower, intercepts=intercepts, coefs=coefs, r2=r2)
+
+
+def _build_model(st: _Structure, W_hat, c, top: float, D: float, creep=None) -> RateDependentPI:
+    return RateDependentPI(
+        r=st.r, w=np.diff(W_hat, prepend=0.0), y0=st.y0, d=st.d, ws=st.ws,
+        dt=st.dt, x_offset=st.x_off, z_offset=st.z_off,
+        input_unit=st.input_unit, output_unit=st.output_unit, c=c, v_max=top,
+        **({"delay": D} if D else {}), **({"creep": creep} if creep is not None else {}),
+    )
+
+
+def _score_stage(model: RateDependentPI, per: list[_PerRecord], st: _Structure, D: float):
+    """Output rmse per record of its own frozen slopes and of ``model``, both from rest at the
+    record's first (aligned) input, after the record's skip."""
+    record_rmse, line_rmse = [], []
+    n = st.r.size
+    undelayed = model.replace(delay=0.0) if D else model
+    for p in per:
+        start = undelayed.replace(y0=np.full(n, p.xa[0] - st.x_off))
+        frozen = ModifiedPI(r=st.r, w=np.diff(p.W, prepend=0.0), y0=start.y0, d=st.d, ws=st.ws,
+                            dt=st.dt, x_offset=st.x_off, z_offset=st.z_off)
+        record_rmse.append(float(np.sqrt(np.mean((frozen(p.xa) - p.za)[p.skip:] ** 2))))
+        line_rmse.append(float(np.sqrt(np.mean((start(p.xa) - p.za)[p.skip:] ** 2))))
+    return np.array(record_rmse), np.array(line_rmse)
+
+
 @single_thread_blas
 def fit_rate(
     records,
@@ -178,49 +381,57 @@ def fit_rate(
     lag: int = 0,
     delay: float | str | None = None,
     max_delay: float | None = None,
-    skip: int = 0,
+    skip: int | str | None = None,
     positive: bool = True,
     eps: float = 1e-3,
     v_max: float | None = None,
-    method: str = "lines",
+    method: str | None = None,
     input_unit: str | None = None,
     output_unit: str | None = None,
     progress=None,
+    n_play: int = 10,
+    n_deadzone: int = 4,
+    creep="auto",
+    validate: bool = True,
 ) -> RateFitResult:
-    """Identify a rate-dependent modified PI model from constant-rate records (section 4.2).
+    """Identify a rate-dependent modified PI model from records at several rates (section 4.2).
 
-    With the thresholds ``r``, ``d`` and the saturation weights ``ws`` fixed, the measured
-    output is mapped back through the exact saturation inverse (eq. 13), and the play slopes
-    of each record follow by linear least squares on the play outputs of its input. Then a
-    straight line per slope against rate gives ``W_hat_i`` and ``c_i`` (eq. 17, Fig. 11).
+    Two ways in. With the thresholds fixed (``base`` or ``r``: the chapter's section 4.2), the
+    measured output is mapped back through the exact saturation inverse (eq. 13), and the play
+    slopes of each record follow by linear least squares on the play outputs of its input;
+    then a straight line per slope against rate gives ``W_hat_i`` and ``c_i`` (eq. 17,
+    Fig. 11). Without ``base`` and ``r``, the whole model is identified from measured records
+    (:func:`pihyst.rate._records.fit_from_records`, ``method="output"``): the structure, delay,
+    skip and creep by :func:`pihyst.fit`, then one joint output-error fit of eq. 19 over all
+    records that contains the rate-independent fit (``c = 0``) as a candidate, scored per
+    record against the rate-independent model and by leave-one-rate-out validation.
 
     Parameters
     ----------
-    records : list of ``(x, z)``, ``(x, z, rate)`` or ``{"x", "z"[, "rate"]}``: input (output
-        units through the nominal gain) and measured output of sawtooth or triangle runs.
+    records : list of ``(x, z)``, ``(x, z, rate)``, ``{"x", "z"[, "rate"]}``, or objects with
+        ``x``, ``z``, ``dt`` (and optionally ``name``, ``skip``) such as
+        ``pihyst.identification.Record``: input (output units through the nominal gain) and
+        measured output at different rates.
+
+    Structure group (held fixed; only with ``base`` or ``r``):
+
     base : a rate-independent model whose ``r``, ``d``, ``ws``, offsets, ``dt`` and units are
         used (each can be overridden by the keywords below).
     r, d, ws : play thresholds, dead-zone thresholds and saturation weights, held fixed.
     y0 : initial play states of the returned model (default: ``base.y0``, else zeros). Each
         record's play operators start at the record's first input (at rest).
-    rates : one rate per record (input units per second); default :func:`record_rate`.
     x_offset, z_offset, dt, input_unit, output_unit : as for :class:`RateDependentPI`.
-    lag : samples by which the output lags the input (an alias: ``delay = lag * dt``).
-    delay : the loop delay in seconds (fractional), or ``"auto"``: the delay minimising the
-        summed residual of the per-record least-squares fits, by the coarse-to-fine scan of
-        :mod:`pihyst.identification` over ``[0, max_delay]`` (default 50 samples or 50 ms,
-        whichever is longer), with its uncertainty from the curvature of that residual. Default
-        ``None``: ``base.delay`` with a base model, else ``lag * dt``. The records are aligned
-        by the delay (each input delayed by it) before the per-rate fits, and the returned
-        model carries it.
-    skip : start-up samples of each record left out of the regressions (the play operators
-        still run over them).
-    progress : ``progress(fraction, stage)`` (:mod:`pihyst.progress`).
+
+    Rate group:
+
+    rates : one rate per record (input units per second); default :func:`record_rate`, on the
+        moving part of each record after its skip.
+    v_max : top of the rate range (default: the largest record rate).
     positive : fit each line by its values at zero rate and at ``v_max``, bounded below by
         ``eps`` times the records' mean gain, so every slope stays positive over ``[0, v_max]``
         and the inverse exists; ``False`` gives plain least-squares lines.
-    v_max : top of the rate range (default: the largest record rate).
-    method : how the model's ``W_hat`` and ``c`` are found.
+    method : how the model's ``W_hat`` and ``c`` are found (default ``"lines"`` with ``base``
+        or ``r``, ``"output"`` without).
 
         ``"lines"`` (the chapter's section 4.2): slopes per record, then a straight line per
         slope against the record rates (Fig. 11).
@@ -236,8 +447,38 @@ def fit_rate(
         including the reversals and the ramp of each record), where the lines fit the
         per-rate slopes. The records can be any signals, not only constant-rate ones.
 
+        ``"output"`` (without ``base`` and ``r`` only): the joint fit of eq. 19's output error
+        over all records, saturation and offset included, started from the joint equation-error
+        fit and from the rate-independent joint fit (``c = 0``); the better is kept.
+
         Either way, ``slopes_per_rate``, ``intercepts``, ``coefficients`` and ``r_squared``
         of the result are the per-record slopes and their lines (Fig. 11).
+
+    Delay and window group:
+
+    lag : samples by which the output lags the input (an alias: ``delay = lag * dt``).
+    delay : the loop delay in seconds (fractional), or ``"auto"``: the delay minimising the
+        summed residual of the per-record least-squares fits, by the coarse-to-fine scan of
+        :mod:`pihyst.identification` over ``[0, max_delay]`` (default 50 samples or 50 ms,
+        whichever is longer), with its uncertainty from the curvature of that residual. Default
+        ``None``: ``base.delay`` with a base model, else ``lag * dt``; without ``base`` and
+        ``r``, ``"auto"`` as for :func:`pihyst.fit`. The records are aligned by the delay (each
+        input delayed by it) before the per-rate fits, and the returned model carries it.
+    max_delay : the largest delay ``"auto"`` tries (s).
+    skip : start-up samples of each record left out of the regressions (the play operators
+        still run over them); default 0 with ``base`` or ``r``, else ``"auto"`` per record
+        (:func:`pihyst.identification.auto_skip`; a Record's own ``skip`` wins).
+
+    Identification from records group (without ``base`` and ``r`` only):
+
+    n_play, n_deadzone, creep : as for :func:`pihyst.fit`.
+    validate : also fit both models on all rates but one and score them on the left-out one
+        (leave-one-rate-out), for every record.
+
+    Solver group:
+
+    eps : the positivity bound's fraction of the mean gain.
+    progress : ``progress(fraction, stage)`` (:mod:`pihyst.progress`).
 
     Returns
     -------
@@ -245,134 +486,38 @@ def fit_rate(
     """
     if base is not None and not isinstance(base, ModifiedPI):
         raise PihystError(f"`base` must be a ModifiedPI; got {type(base).__name__}")
+    if base is None and r is None and d is None and ws is None:
+        from ._records import fit_from_records
 
-    def pick(value, attr, default):
-        if value is not None:
-            return value
-        return getattr(base, attr) if base is not None else default
-
-    r = pick(r, "r", None)
-    d = pick(d, "d", np.zeros(1))
-    ws = pick(ws, "ws", np.ones(1))
-    if r is None:
-        raise PihystError("pass the play thresholds `r` (or a `base` model to take them from)")
-    dt = sample_period(pick(dt, "dt", 1e-3), error=PihystError)
-    x_off = float(pick(x_offset, "x_offset", 0.0))
-    z_off = float(pick(z_offset, "z_offset", 0.0))
-    for name, v in (("lag", lag), ("skip", skip)):
-        if isinstance(v, bool) or int(v) != v or v < 0:
-            raise PihystError(f"`{name}` must be a non-negative number of samples; got {v!r}")
-    if not (np.isfinite(eps) and eps > 0):
-        raise PihystError(f"`eps` must be a positive number; got {eps}")
-    if method not in RATE_FIT_METHODS:
-        raise PihystError(f"`method` must be one of {RATE_FIT_METHODS}; got {method!r}")
-    lag, skip = int(lag), int(skip)
-    # The model validates r, d, ws (and the saturation inverse needs positive slopes).
-    probe = ModifiedPI(r=r, w=np.ones(len(np.atleast_1d(r))), d=d, ws=ws, dt=dt,
-                       x_offset=x_off, z_offset=z_off)
-    r, d, ws = probe.r, probe.d, probe.ws
-    if np.any(probe.saturation_slopes <= 0):
-        raise IllConditionedError(
-            f"the saturation slopes {probe.saturation_slopes.tolist()} must all be positive to "
-            "map the measured output back through the saturation inverse (eq. 13)",
-            part="saturation",
+        return fit_from_records(
+            records, rates=rates, dt=dt, delay="auto" if delay is None else delay, lag=lag,
+            max_delay=max_delay, skip="auto" if skip is None else skip, positive=positive, eps=eps,
+            v_max=v_max, method="output" if method is None else method, n_play=n_play,
+            n_deadzone=n_deadzone, creep=creep, validate=validate, input_unit=input_unit,
+            output_unit=output_unit, progress=progress,
         )
-    d_inv, ws_inv = invert_saturation(d, ws)
-    parsed = _parse_records(records, rates, dt)
+    method = "lines" if method is None else method
+    st = _structure(base, r, d, ws, y0, dt, x_offset, z_offset, input_unit, output_unit)
+    lag, skip = _check_options(lag, 0 if skip is None else skip, eps, method)
+    parsed = _parse_records(records, rates, st.dt)
     if len(parsed) < 2:
         raise DataError(f"fitting lines against rate needs records at 2 or more rates; got {len(parsed)}")
-
-    n = r.size
     prog = Progress(progress)
-    est = None
-    shortest = min(x.size for x, _, _ in parsed)
-    if max_delay is not None:
-        if not (is_number(max_delay) and max_delay >= 0):
-            raise PihystError(f"`max_delay` must be a number of seconds >= 0; got {max_delay!r}")
-        check_fit_delay(float(max_delay), dt, shortest, name="max_delay")
-    if delay is None:
-        D = float(getattr(base, "delay", 0.0)) if (base is not None and lag == 0) else lag * dt
-    elif isinstance(delay, str) and delay.strip().lower() == "auto":
-        with prog.stage("delay scan", 0.8) as sub:
-            est = _scan_rate_delay(parsed, r, d_inv, ws_inv, x_off, z_off, dt, skip, max_delay, sub)
-        D = est.samples * dt
-    elif is_number(delay) and delay >= 0 and lag == 0:
-        D = float(delay)
-    else:
-        raise PihystError(f'`delay` must be "auto", None or seconds >= 0 (and not with `lag`); got {delay!r}')
-    check_fit_delay(D, dt, shortest, name="lag * dt" if delay is None and lag else "delay")
-    L = history_length(D, dt)
-    rate_list, slopes, gains, aligned, regressions = [], [], [], [], []
-    for k, (x, z, v) in enumerate(parsed):
-        xa, za = _aligned(x, z, D, dt)
-        if xa.size - skip < 2 * n:
-            raise DataError(
-                f"record {k}: {xa.size - skip} samples after a delay of {L} samples and skip {skip}; "
-                f"need at least {2 * n} for {n} play slopes"
-            )
-        v = record_rate(xa, dt) if v is None else float(v)
-        if not (np.isfinite(v) and v >= 0):
-            raise DataError(f"record {k}: the rate must be a finite number >= 0; got {v}")
-        H = np.empty((xa.size, n))
-        kernels.play_bank(xa - x_off, r, np.full(n, xa[0] - x_off), H)
-        Q = (H - np.concatenate([H[:, 1:], np.zeros((xa.size, 1))], axis=1))[skip:]
-        u = np.empty((za.size, d_inv.size))
-        kernels.deadzone_bank(za - z_off, d_inv, u)
-        target = (u @ ws_inv)[skip:]
-        travel = float(np.ptp(xa[skip:]))
-        if np.linalg.matrix_rank(Q) < n:
-            idle = [i for i in range(n) if 2 * r[i] >= travel]
-            raise DataError(
-                f"record {k} (rate {v:.4g}) does not determine every play slope: its input "
-                f"travel {travel:.4g} does not exceed 2 r_i for operator(s) {idle or 'none'}; "
-                "use records that cover the identified input range"
-            )
-        W, *_ = np.linalg.lstsq(Q, target, rcond=None)
-        rate_list.append(v)
-        slopes.append(W)
-        gains.append(float(np.ptp(za[skip:])) / max(travel, 1e-300))
-        aligned.append((xa, za, v))
-        regressions.append((Q, target, xa))
-    rates_arr = np.array(rate_list)
-    S = np.array(slopes)
-    if np.ptp(rates_arr) <= 0:
-        raise DataError(f"the records must be at 2 or more different rates; got {rates_arr.tolist()}")
-    top = float(rates_arr.max()) if v_max is None else check_v_max(v_max)
-    if not np.isfinite(top):
-        raise PihystError(f"`v_max` must be finite for a fitted model; got {v_max!r}")
-    lower = eps * float(np.mean(gains)) if positive else None
-    intercepts, coefs = _fit_lines(rates_arr, S, top, lower)
-    fitted = intercepts + coefs * rates_arr[:, None]
-    ss_res = np.sum((S - fitted) ** 2, axis=0)
-    ss_tot = np.sum((S - S.mean(axis=0)) ** 2, axis=0)
-    scale = np.maximum(np.max(np.abs(S), axis=0), 1e-300)
-    exact = ss_res <= (1e-12 * scale) ** 2 * rates_arr.size
-    with np.errstate(divide="ignore", invalid="ignore"):
-        r2 = np.where(exact, 1.0, 1.0 - ss_res / ss_tot)
-    W_hat, c = (intercepts, coefs)
+    D, est = _delay_stage(parsed, st, base, delay, lag, max_delay, skip, prog)
+    per = _per_record_stage(parsed, st, D, [skip] * len(parsed))
+    lines = _lines_stage(per, v_max, positive, eps)
+    W_hat, c = lines.intercepts, lines.coefs
     if method == "joint":
-        W_hat, c = _fit_joint(regressions, r, skip, dt, top, lower)
-    model = RateDependentPI(
-        r=r, w=np.diff(W_hat, prepend=0.0), y0=pick(y0, "y0", np.zeros(n)), d=d, ws=ws,
-        dt=dt, x_offset=x_off, z_offset=z_off,
-        input_unit=pick(input_unit, "input_unit", "um"),
-        output_unit=pick(output_unit, "output_unit", "um"), c=c, v_max=top,
-        **({"delay": D} if D else {}),
-    )
-    record_rmse, line_rmse = [], []
-    undelayed = model.replace(delay=0.0) if D else model
-    for (xa, za, _), W in zip(aligned, S, strict=True):
-        start = undelayed.replace(y0=np.full(n, xa[0] - x_off))
-        frozen = ModifiedPI(r=r, w=np.diff(W, prepend=0.0), y0=start.y0, d=d, ws=ws, dt=dt,
-                            x_offset=x_off, z_offset=z_off)
-        record_rmse.append(float(np.sqrt(np.mean((frozen(xa) - za)[skip:] ** 2))))
-        line_rmse.append(float(np.sqrt(np.mean((start(xa) - za)[skip:] ** 2))))
+        W_hat, c = _fit_joint([(p.Q, p.target, p.xa) for p in per], st.r, skip, st.dt, lines.top,
+                              lines.lower)
+    model = _build_model(st, W_hat, c, lines.top, D)
+    record_rmse, line_rmse = _score_stage(model, per, st, D)
     prog.done()
     return RateFitResult(
-        model=model, rates=rates_arr, slopes_per_rate=S, intercepts=intercepts,
-        coefficients=coefs, r_squared=r2, record_rmse=np.array(record_rmse),
-        line_rmse=np.array(line_rmse), positive=positive, lag=round(D / dt), skip=skip, method=method,
-        delay=D, delay_uncertainty=math.nan if est is None else est.uncertainty * dt,
+        model=model, rates=lines.rates, slopes_per_rate=lines.S, intercepts=lines.intercepts,
+        coefficients=lines.coefs, r_squared=lines.r2, record_rmse=record_rmse,
+        line_rmse=line_rmse, positive=positive, lag=round(D / st.dt), skip=skip, method=method,
+        delay=D, delay_uncertainty=math.nan if est is None else est.uncertainty * st.dt,
         delay_method="given" if est is None else "auto",
     )
 

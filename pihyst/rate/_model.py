@@ -55,6 +55,7 @@ __all__ = [
     "InverseRateDependentPI",
     "RateDependentPI",
     "RateInverseStepper",
+    "STILL_FRACTION",
     "check_v_max",
     "record_rate",
 ]
@@ -541,13 +542,36 @@ class RateInverseStepper:
         return self._s.copy()
 
 
-def record_rate(x, dt: float) -> float:
-    """The constant rate of a sawtooth or triangle record (eq. 16): the median of ``|x(k) - x(k-1)| / T``.
+#: A step counts as a rest or a hold (the input not moving) when it is at most this fraction of
+#: the 90th percentile of the steps that are not exactly zero (:func:`record_rate`).
+STILL_FRACTION = 0.05
 
-    The median ignores the few samples at reversals and at a sawtooth's fly-back.
+
+def record_rate(x, dt: float, *, skip: int = 0) -> float:
+    """The constant rate of a sawtooth or triangle record (eq. 16), on its moving part.
+
+    The median of ``|x(k) - x(k-1)| / T`` over the samples after ``skip`` where the input
+    moves: rests and holds are left out. A step belongs to a rest or a hold when it is
+    exactly zero (to rounding: at most ``1e-12`` of the input's range) or at most
+    :data:`STILL_FRACTION` of the 90th percentile of the other steps, which separates a
+    measured input's noise during a hold from its ramps as long as the ramps take at least a
+    tenth of the moving samples. The median ignores the few samples at reversals and at a
+    sawtooth's fly-back. A record that does not move after ``skip`` has rate 0.
+
+    Examples
+    --------
+    >>> ramp = np.concatenate([np.zeros(300), np.tile(np.r_[np.arange(50), 50 - np.arange(50)], 2)])
+    >>> record_rate(ramp, 1e-3)  # 300 samples of rest, then 1 unit per sample
+    1000.0
     """
     x = as_signal(x)
-    if x.size < 2:
-        raise DataError(f"a rate record needs at least 2 samples; got {x.size}")
-    return float(np.median(np.abs(np.diff(x)))) / dt
-
+    if isinstance(skip, bool) or int(skip) != skip or skip < 0:
+        raise DataError(f"`skip` must be a non-negative number of samples; got {skip!r}")
+    if x.size - int(skip) < 2:
+        raise DataError(f"a rate record needs at least 2 samples after the skip; got {x.size - int(skip)}")
+    steps = np.abs(np.diff(x[int(skip):]))
+    moving = steps[steps > 1e-12 * float(np.ptp(x[int(skip):]))]
+    if moving.size == 0:
+        return 0.0
+    moving = moving[moving > STILL_FRACTION * float(np.quantile(moving, 0.9))]
+    return float(np.median(moving)) / dt
