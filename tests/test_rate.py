@@ -401,6 +401,9 @@ def test_record_rate_is_the_ramp_rate():
     assert record_rate(triangle(300.0), DT) == pytest.approx(300.0)
     saw = np.tile(np.arange(50) * 0.2, 4)  # fly-back every 50 samples
     assert record_rate(saw, DT) == pytest.approx(200.0)
+    # A rest before the ramps does not count (the whole record's median would be 0).
+    rested = np.concatenate([np.zeros(1000), triangle(300.0)])
+    assert record_rate(rested, DT) == pytest.approx(300.0)
 
 
 def test_fit_rate_data_errors():
@@ -421,6 +424,10 @@ def test_fit_rate_data_errors():
     with pytest.raises(IllConditionedError, match="saturation"):
         fit_rate([good, good], r=m.r, d=[0.0, 1.0], ws=[1.0, -2.0])
     with pytest.raises(ValueError, match="`r`"):
+        fit_rate([good, good], d=m.d)
+    # Without base, r, d and ws it identifies from records (tests/test_rate_records.py), which
+    # needs the sample period of (x, z) pairs.
+    with pytest.raises(ValueError, match="`dt`"):
         fit_rate([good, good])
     assert isinstance(m.rate_independent(), ModifiedPI)
 

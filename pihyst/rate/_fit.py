@@ -12,6 +12,7 @@ import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.optimize import lsq_linear
@@ -26,6 +27,9 @@ from ..progress import Progress
 from ..validate import is_number, sample_period
 from . import _kernels as rate_kernels
 from ._model import RateDependentPI, check_v_max, record_rate
+
+if TYPE_CHECKING:
+    from ._records import RateComparison
 
 __all__ = ["RATE_FIT_METHODS", "RateFitResult", "fit_rate"]
 
@@ -45,7 +49,10 @@ class RateFitResult:
     ``method="lines"`` the model's ``W_hat`` and ``c`` are those lines; with ``"joint"`` they
     come from the joint fit (``model.W_hat``, ``model.c``) and the lines stay for Fig. 11.
     ``record_rmse[k]`` is the output rmse of the per-record slopes on record ``k``,
-    ``line_rmse[k]`` that of the returned rate-dependent model.
+    ``line_rmse[k]`` that of the returned rate-dependent model. ``comparison`` (identification
+    from records, ``method="output"``) holds each record's error for the rate-independent and
+    the rate-dependent model, in-sample and leave-one-rate-out
+    (:class:`pihyst.rate._records.RateComparison`); ``None`` otherwise.
     """
 
     model: RateDependentPI
@@ -63,6 +70,7 @@ class RateFitResult:
     delay: float = 0.0
     delay_uncertainty: float = math.nan
     delay_method: str = "given"
+    comparison: RateComparison | None = None
 
     def line(self, v) -> np.ndarray:
         """The fitted slopes ``W_hat + c v`` at rates ``v`` (rows), for drawing Fig. 11."""
@@ -92,6 +100,7 @@ class RateFitResult:
             "delay_uncertainty": self.delay_uncertainty if math.isfinite(self.delay_uncertainty) else None,
             "delay_method": self.delay_method,
             "well_conditioned": self.model.is_well_conditioned,
+            **({"comparison": self.comparison.summary()} if self.comparison is not None else {}),
         }
 
     def to_json(self) -> str:
@@ -124,6 +133,8 @@ class RateFitResult:
         lines.append(f"{'rate':>10} {'rmse at rate':>14} {'rmse of model':>14}  ({m.output_unit})")
         for v, e1, e2 in zip(self.rates, self.record_rmse, self.line_rmse, strict=True):
             lines.append(f"{v:>10.4g} {e1:>14.4g} {e2:>14.4g}")
+        if self.comparison is not None:
+            lines += self.comparison.report_lines(ru)
         return "\n".join(lines)
 
     def __str__(self) -> str:

@@ -52,10 +52,10 @@ from ..validate import vector as as_vector
 from . import _kernels as rate_kernels
 
 __all__ = [
+    "STILL_SIGMAS",
     "InverseRateDependentPI",
     "RateDependentPI",
     "RateInverseStepper",
-    "STILL_FRACTION",
     "check_v_max",
     "record_rate",
 ]
@@ -542,21 +542,23 @@ class RateInverseStepper:
         return self._s.copy()
 
 
-#: A step counts as a rest or a hold (the input not moving) when it is at most this fraction of
-#: the 90th percentile of the steps that are not exactly zero (:func:`record_rate`).
-STILL_FRACTION = 0.05
+#: A step counts as a rest or a hold (the input not moving) when it is within this many standard
+#: deviations of the noise of one step (:func:`record_rate`).
+STILL_SIGMAS = 5.0
 
 
 def record_rate(x, dt: float, *, skip: int = 0) -> float:
     """The constant rate of a sawtooth or triangle record (eq. 16), on its moving part.
 
     The median of ``|x(k) - x(k-1)| / T`` over the samples after ``skip`` where the input
-    moves: rests and holds are left out. A step belongs to a rest or a hold when it is
-    exactly zero (to rounding: at most ``1e-12`` of the input's range) or at most
-    :data:`STILL_FRACTION` of the 90th percentile of the other steps, which separates a
-    measured input's noise during a hold from its ramps as long as the ramps take at least a
-    tenth of the moving samples. The median ignores the few samples at reversals and at a
-    sawtooth's fly-back. A record that does not move after ``skip`` has rate 0.
+    moves: rests and holds are left out. A step belongs to a rest or a hold when it is within
+    :data:`STILL_SIGMAS` standard deviations of the input's noise, or exactly zero (to
+    rounding: at most ``1e-12`` of the input's range). The noise is estimated from the median
+    absolute second difference, ``sigma = median|x(k+1) - 2 x(k) + x(k-1)| / (0.6745 sqrt 6)``,
+    which a ramp, a rest and a hold leave at the noise (a constant rate has no second
+    difference) and the few reversals and fly-backs do not move; a step's noise is
+    ``sqrt 2 sigma``. The median ignores the few samples at reversals and at a sawtooth's
+    fly-back. A record that does not move after ``skip`` has rate 0.
 
     Examples
     --------
@@ -567,11 +569,11 @@ def record_rate(x, dt: float, *, skip: int = 0) -> float:
     x = as_signal(x)
     if isinstance(skip, bool) or int(skip) != skip or skip < 0:
         raise DataError(f"`skip` must be a non-negative number of samples; got {skip!r}")
-    if x.size - int(skip) < 2:
-        raise DataError(f"a rate record needs at least 2 samples after the skip; got {x.size - int(skip)}")
-    steps = np.abs(np.diff(x[int(skip):]))
-    moving = steps[steps > 1e-12 * float(np.ptp(x[int(skip):]))]
-    if moving.size == 0:
-        return 0.0
-    moving = moving[moving > STILL_FRACTION * float(np.quantile(moving, 0.9))]
-    return float(np.median(moving)) / dt
+    x = x[int(skip):]
+    if x.size < 2:
+        raise DataError(f"a rate record needs at least 2 samples after the skip; got {x.size}")
+    steps = np.abs(np.diff(x))
+    sigma = float(np.median(np.abs(np.diff(x, 2)))) / (0.6745 * math.sqrt(6.0)) if x.size > 2 else 0.0
+    still = max(1e-12 * float(np.ptp(x)), STILL_SIGMAS * math.sqrt(2.0) * sigma)
+    moving = steps[steps > still]
+    return float(np.median(moving)) / dt if moving.size else 0.0
