@@ -97,7 +97,8 @@ def test_regressors_reproduce_the_models_output():
     """The stacked regressors of the joint fit are the models' own outputs (eq. 9, eq. 19),
     with a delay, creep and saturation: the in-sample costs compared are the real errors."""
     m = true_model().replace(d=[0.0, 4.0], ws=[1.0, -0.2], delay=2.5 * DT, creep=Creep(tau=[2.0], w=[0.05]))
-    recs = [rr._Rec(x=x, z=m(x), name="", skip=300, rate=v) for v, x in ((v, triangles(v)) for v in RATES)]
+    recs = [rr._Rec(x=x, z=m(x), name="", skip=300, rate=v, peak=v)
+            for v, x in ((v, triangles(v)) for v in RATES)]
     ri = m.rate_independent()
     rows = rr._rows(ri, recs, range(len(recs)), m.v_max)
     first = 3 + 300  # the delay's history (2.5 samples, rounded up) and the skip
@@ -194,3 +195,33 @@ def test_fitted_model_round_trips_through_a_model_file(tmp_path):
     back = modelfile.loads(modelfile.dumps(res.model))
     x = triangles(300.0)
     np.testing.assert_array_equal(back(x), res.model(x))
+
+
+def test_cli_fit_rate_reads_records_at_several_rates(tmp_path, capsys):
+    from pihyst.cli._commands import main
+
+    m = true_model(delay=2 * DT)
+    files = []
+    for v in RATES[:3]:
+        x = triangles(v)
+        path = tmp_path / f"r{v:g}.csv"
+        np.savetxt(path, np.column_stack([x, m(x)]), delimiter=",", header="x,z", comments="")
+        files.append(str(path))
+    out = tmp_path / "rate.json"
+    code = main(["fit", *files, "--rate", "--input-col", "x", "--output-col", "z", "--dt", str(DT),
+                 "--no-creep", "--n-deadzone", "1", "--no-progress", "--json", "-o", str(out)])
+    assert code == 0
+    report = json.loads(capsys.readouterr().out)
+    cmp = report["comparison"]
+    assert cmp["names"] == [f"r{v:g}.csv" for v in RATES[:3]]
+    np.testing.assert_allclose(cmp["rates"], RATES[:3], rtol=1e-9)
+    assert max(cmp["rate_dependent_pct"]) < 0.05 and cmp["rate_terms_earned"] is True
+    model = modelfile.load(out)
+    assert isinstance(model, RateDependentPI) and model.delay == pytest.approx(2 * DT, abs=0.02 * DT)
+    # One file is not a rate fit; several files without --rate are refused with one line.
+    assert main(["fit", files[0], "--rate", "--input-col", "x", "--output-col", "z", "--dt", str(DT),
+                 "--no-progress"]) == 1
+    assert main(["fit", *files, "--input-col", "x", "--output-col", "z", "--dt", str(DT),
+                 "--no-progress"]) == 1
+    err = capsys.readouterr().err
+    assert "2 or more" in err and "--rate" in err and "Traceback" not in err

@@ -158,6 +158,9 @@ def _build_parser() -> argparse.ArgumentParser:
     p.add_argument("--input-unit", type=_unit, help="unit of the input (default um, or the data set's)")
     p.add_argument("--output-unit", type=_unit, help="unit of the output (default um, or the data set's)")
     p.add_argument("--json", action="store_true", help="print the fit report as JSON")
+    p.add_argument("more_data", nargs="*", metavar="DATA", help="with --rate: records at other rates")
+    p.add_argument("--rate", action="store_true", help="the rate-dependent model (eq. 17-19) from records "
+                   "at several rates, same columns: pihyst fit A B C --rate")
     _add_force(p)
     p.set_defaults(func=_cmd_fit)
 
@@ -311,6 +314,11 @@ def _bar(args, description: str):
 def _cmd_fit(args) -> int:
     from ..files.modelfile import dumps
     from ..identification._fit import fit
+
+    if args.rate or args.more_data:
+        from ._fit_rate import cmd_fit_rate
+
+        return cmd_fit_rate(args)
 
     if args.output:
         check_output(args.output, inputs=_inputs(args), force=args.force)

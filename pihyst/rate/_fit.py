@@ -437,7 +437,8 @@ def fit_rate(
 
     rates : one rate per record (input units per second); default :func:`record_rate`, on the
         moving part of each record after its skip.
-    v_max : top of the rate range (default: the largest record rate).
+    v_max : top of the rate range (default: the largest record rate; from records without
+        `base` and `r`, the largest 99th percentile of their per-sample rates after the skip).
     positive : fit each line by its values at zero rate and at ``v_max``, bounded below by
         ``eps`` times the records' mean gain, so every slope stays positive over ``[0, v_max]``
         and the inverse exists; ``False`` gives plain least-squares lines.

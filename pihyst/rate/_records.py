@@ -6,7 +6,12 @@ leave-one-rate-out validation):
 
 1. Structure: :func:`pihyst.fit` on the slowest record gives the thresholds ``r``, ``d``, the
    saturation, the offsets, the initial play states, the loop delay and the creep operators,
-   with the same automatic rules as for one record (docs/delay-and-creep.md).
+   with the same automatic rules as for one record (docs/delay-and-creep.md). An estimated
+   delay is then estimated again on all the records, each with its own play slopes (the
+   delay scan of ``fit_rate(delay="auto")``): on the simulated bench at 1, 10 and 19 Hz the
+   slowest record's delay alone left the joint fits at 0.4-3.2 % (leave-one-rate-out mean
+   1.06 % rate-dependent, 1.89 % rate-independent), the joint delay at 0.2-0.4 % (0.34 %,
+   0.40 %); docs/rate-dependence.md.
 2. Rate-independent joint fit: the output error of eq. 9 over all the records at once
    (the refinement of :mod:`pihyst.identification`, started from the structure's weights).
 3. Rate-dependent joint fit: the output error of eq. 19 over all the records, with each
@@ -34,7 +39,8 @@ import numpy as np
 
 from ..errors import DataError, PihystError
 from ..identification import _solver as fs
-from ..identification._auto import auto_skip
+from ..identification._auto import auto_skip, excitation_period
+from ..identification._fit import DEFAULT_MAX_DELAY_S, DEFAULT_MAX_LAG
 from ..model._creep import Creep
 from ..model._delay import history_length
 from ..model._modified import ModifiedPI, invert_saturation
@@ -43,7 +49,12 @@ from ..validate import is_number, sample_period
 from . import _kernels as rate_kernels
 from ._model import RateDependentPI, check_v_max, record_rate
 
-__all__ = ["MIN_VALIDATION_RECORDS", "RateComparison", "fit_from_records"]
+__all__ = ["MIN_VALIDATION_RECORDS", "PEAK_QUANTILE", "RateComparison", "fit_from_records"]
+
+#: ``v_max`` defaults to the largest of the records' per-sample rates at this quantile (after
+#: each record's skip): the rate of a constant-rate record, near the peak rate of a sinusoid,
+#: and above the few spikes of a measured input's noise.
+PEAK_QUANTILE = 0.99
 
 #: Leave-one-rate-out needs at least this many records (two left to fit a rate dependence on).
 MIN_VALIDATION_RECORDS = 3
@@ -58,6 +69,7 @@ class _Rec:
     name: str
     skip: int
     rate: float
+    peak: float  # the 99th percentile of the per-sample rate after the skip (eq. 16)
 
 
 @dataclass(frozen=True, eq=False)
@@ -171,7 +183,8 @@ def _as_records(records, rates, dt, skip) -> tuple[list[_Rec], float]:
         v = record_rate(x, dt, skip=s) if v is None else float(v)
         if not (np.isfinite(v) and v >= 0):
             raise DataError(f"{name}: the rate must be a finite number >= 0; got {v}")
-        out.append(_Rec(x=x, z=z, name=name, skip=s, rate=v))
+        peak = float(np.quantile(np.abs(np.diff(x[s:])), PEAK_QUANTILE)) / dt
+        out.append(_Rec(x=x, z=z, name=name, skip=s, rate=v, peak=max(peak, v)))
     rates_arr = np.array([r.rate for r in out])
     if np.ptp(rates_arr) <= 0:
         raise DataError(f"the records must be at 2 or more different rates; got {rates_arr.tolist()}")
@@ -207,7 +220,8 @@ class _Options:
 
 def _structure(recs: list[_Rec], idx: Sequence[int], dt: float, opts: _Options) -> tuple[ModifiedPI, str]:
     """Stage 1: :func:`pihyst.fit` on the slowest of the records ``idx`` (thresholds, saturation,
-    offsets, initial state, delay and creep), and the name of that record."""
+    offsets, initial state, delay and creep), an estimated delay estimated again on all of
+    them, and the name of that record."""
     from ..identification import fit
 
     k = min(idx, key=lambda i: recs[i].rate)
@@ -218,7 +232,33 @@ def _structure(recs: list[_Rec], idx: Sequence[int], dt: float, opts: _Options) 
               delay="auto" if lag is not None else opts.delay, lag=lag, max_delay=opts.max_delay,
               creep=opts.creep, skip=rec.skip, eps=opts.eps, dt=dt,
               input_unit=opts.input_unit, output_unit=opts.output_unit)
-    return res.model, rec.name
+    base = res.model
+    hi = _joint_delay_bound(recs, idx, dt, base.r.size, opts.max_delay)
+    if res.delay_method == "auto" and len(idx) > 1 and hi >= 1:
+        from ._fit import _scan_rate_delay
+
+        d_inv, ws_inv = invert_saturation(base.d, base.ws)
+        parsed = [(recs[i].x, recs[i].z, recs[i].rate) for i in idx]
+        est = _scan_rate_delay(parsed, base.r, d_inv, ws_inv, base.x_offset, base.z_offset, dt,
+                               max(recs[i].skip for i in idx), hi * dt, lambda f: None)
+        base = base.replace(delay=est.samples * dt)
+    return base, rec.name
+
+
+def _joint_delay_bound(recs, idx, dt: float, n: int, max_delay) -> int:
+    """The top of the joint delay scan (samples): ``max_delay``, else 50 samples or 50 ms
+    (whichever is longer) cut to a quarter of the shortest excitation period (as :func:`pihyst.fit`)
+    and to what the shortest record leaves after the largest skip."""
+    if max_delay is not None:
+        hi = math.ceil(float(max_delay) / dt - 1e-9)
+    else:
+        hi = max(DEFAULT_MAX_LAG, math.ceil(DEFAULT_MAX_DELAY_S / dt))
+        for i in idx:
+            period = excitation_period(recs[i].x[recs[i].skip:], dt)
+            if period is not None:
+                hi = min(hi, max(1, math.floor(0.25 * period / dt)))
+    room = min(recs[i].x.size for i in idx) - max(recs[i].skip for i in idx) - 2 * n - 1
+    return min(hi, room)
 
 
 @dataclass(frozen=True)
@@ -313,7 +353,7 @@ def _errors(model, rec: _Rec) -> tuple[float, float, float]:
 
 
 def _top(recs: list[_Rec], idx: Sequence[int], v_max) -> float:
-    top = float(max(recs[k].rate for k in idx)) if v_max is None else check_v_max(v_max)
+    top = float(max(recs[k].peak for k in idx)) if v_max is None else check_v_max(v_max)
     if not (np.isfinite(top) and top > 0):
         raise PihystError(f"`v_max` must be a finite rate > 0 for a fitted model; got {top!r}")
     return top
