@@ -318,7 +318,7 @@ def _cmd_fit(args) -> int:
     if args.rate or args.more_data:
         from ._fit_rate import cmd_fit_rate
 
-        return cmd_fit_rate(args)
+        return cmd_fit_rate(args, _record, _bar)
 
     if args.output:
         check_output(args.output, inputs=_inputs(args), force=args.force)

@@ -32,9 +32,7 @@ class _FileRecord:
     skip: int | str
 
 
-def _records(args) -> list[_FileRecord]:
-    from ._commands import _record
-
+def _records(args, read_record) -> list[_FileRecord]:
     if args.dataset is not None:
         raise PihystError("--rate reads records from files (pihyst fit A B C --rate); "
                           "--dataset is one record")
@@ -45,18 +43,21 @@ def _records(args) -> list[_FileRecord]:
     for path in files:
         one = copy.copy(args)
         one.data = path
-        rec = _record(one, need_output=True)
+        rec = read_record(one, need_output=True)
         args.input_unit, args.output_unit = one.input_unit, one.output_unit
         skip = "auto" if args.skip == "auto" else round(args.skip / rec.dt)
         out.append(_FileRecord(x=rec.x, z=rec.z, dt=rec.dt, name=os.path.basename(str(path)), skip=skip))
     return out
 
 
-def cmd_fit_rate(args) -> int:
-    """Run ``pihyst fit ... --rate``; options of ``fit`` that a rate fit has no use for are refused."""
+def cmd_fit_rate(args, read_record, bar) -> int:
+    """Run ``pihyst fit ... --rate``; options of ``fit`` that a rate fit has no use for are refused.
+
+    ``read_record(args, need_output=True)`` reads the record ``args.data`` names, ``bar(args,
+    text)`` gives the progress callback's context: the ``fit`` command's own.
+    """
     from ..files.modelfile import dumps
     from ..rate import fit_rate
-    from ._commands import _bar
 
     if not args.rate:
         raise PihystError("several data files are fitted together with --rate (the rate-dependent model)")
@@ -70,9 +71,9 @@ def cmd_fit_rate(args) -> int:
     inputs = tuple(p for p in (args.data, *args.more_data) if p is not None)
     if args.output:
         check_output(args.output, inputs=inputs, force=args.force)
-    records = _records(args)
+    records = _records(args, read_record)
     creep = None if args.no_creep else (args.creep_tau or "auto")
-    with _bar(args, "fit --rate") as progress:
+    with bar(args, "fit --rate") as progress:
         res = fit_rate(
             records, delay=args.delay, lag=args.lag if isinstance(args.lag, int) else 0,
             max_delay=args.max_delay, positive=args.mode == "invertible", n_play=args.n_play,

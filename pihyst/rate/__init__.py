@@ -1,8 +1,9 @@
 """The rate-dependent modified PI model (chapter section 4, eq. 15-21): one place to import it.
 
 The model, its inverse and the sample-by-sample stepper live in :mod:`pihyst.rate`;
-their identification from constant-rate records (section 4.2, Fig. 11) in
-:mod:`pihyst.rate`; the model-file codec in :mod:`pihyst.files.modelfile.codecs` and
+their identification from constant-rate records (section 4.2, Fig. 11) and from measured
+records at several rates (``fit_rate(records)``, docs/rate-dependence.md) in :mod:`pihyst.rate`;
+the model-file codec in :mod:`pihyst.files.modelfile.codecs` and
 the C export in :mod:`pihyst.files.export.rate`.
 
 Examples
@@ -19,10 +20,12 @@ from __future__ import annotations
 
 from ._fit import RATE_FIT_METHODS, RateFitResult, fit_rate
 from ._model import InverseRateDependentPI, RateDependentPI, RateInverseStepper, record_rate
+from ._result import RateComparison
 
 __all__ = [
     "RATE_FIT_METHODS",
     "InverseRateDependentPI",
+    "RateComparison",
     "RateDependentPI",
     "RateFitResult",
     "RateInverseStepper",

@@ -48,6 +48,15 @@ from ..progress import Progress
 from ..validate import is_number, sample_period
 from . import _kernels as rate_kernels
 from ._model import RateDependentPI, check_v_max, record_rate
+from ._result import RateComparison, RateFitResult
+from ._stages import (
+    _checked_structure,
+    _lines_stage,
+    _parse_records,
+    _per_record_stage,
+    _scan_rate_delay,
+    _score_stage,
+)
 
 __all__ = ["MIN_VALIDATION_RECORDS", "PEAK_QUANTILE", "RateComparison", "fit_from_records"]
 
@@ -72,90 +81,11 @@ class _Rec:
     peak: float  # the 99th percentile of the per-sample rate after the skip (eq. 16)
 
 
-@dataclass(frozen=True, eq=False)
-class RateComparison:
-    """Each record's error for the rate-independent and the rate-dependent model (eq. 9, eq. 19).
-
-    Errors are rms in % of the record's output range after its skip, in-sample (both models
-    fitted on all records) and, with ``loro_*``, leave-one-rate-out (fitted on the other
-    records, scored on this one; ``None`` without validation or with fewer than
-    :data:`MIN_VALIDATION_RECORDS` records). ``rate_independent`` is the joint
-    rate-independent model; ``c_zero`` says the rate terms did not lower the in-sample
-    error, so the returned rate-dependent model is the rate-independent one with ``c = 0``.
-    ``structure_from`` names the record(s) :func:`pihyst.fit` chose the structure on.
-    """
-
-    names: tuple[str, ...]
-    rates: np.ndarray
-    skips: tuple[int, ...]
-    output_range: np.ndarray
-    ri_pct: np.ndarray
-    rd_pct: np.ndarray
-    rate_independent: ModifiedPI
-    c_zero: bool
-    structure_from: str
-    loro_ri_pct: np.ndarray | None = None
-    loro_rd_pct: np.ndarray | None = None
-    validation_note: str = ""
-
-    @property
-    def earned(self) -> bool | None:
-        """True when the rate terms lower the mean leave-one-rate-out error (None: not validated)."""
-        if self.loro_rd_pct is None:
-            return None
-        return bool(np.mean(self.loro_rd_pct) < np.mean(self.loro_ri_pct))
-
-    def verdict(self) -> str:
-        """One line: did the rate terms earn their place, by leave-one-rate-out validation?"""
-        if self.loro_rd_pct is None:
-            return f"rate terms not validated: {self.validation_note}"
-        better = int(np.sum(self.loro_rd_pct < self.loro_ri_pct))
-        mean_rd, mean_ri = float(np.mean(self.loro_rd_pct)), float(np.mean(self.loro_ri_pct))
-        word = "earned their place" if self.earned else "did not earn their place"
-        return (f"rate terms {word}: leave-one-rate-out error {mean_rd:.3g} % with them, "
-                f"{mean_ri:.3g} % without (mean over rates; lower with them on {better} of "
-                f"{self.rates.size})")
-
-    def summary(self) -> dict:
-        def opt(a):
-            return None if a is None else np.asarray(a).tolist()
-
-        return {
-            "names": list(self.names), "rates": self.rates.tolist(), "skips": list(self.skips),
-            "output_range": self.output_range.tolist(),
-            "rate_independent_pct": self.ri_pct.tolist(), "rate_dependent_pct": self.rd_pct.tolist(),
-            "loro_rate_independent_pct": opt(self.loro_ri_pct),
-            "loro_rate_dependent_pct": opt(self.loro_rd_pct),
-            "rate_terms_earned": self.earned, "c_zero": self.c_zero,
-            "structure_from": self.structure_from, "verdict": self.verdict(),
-        }
-
-    def report_lines(self, rate_unit: str) -> list[str]:
-        head = (f"{'record':>16} {'rate':>10} {'skip':>7} {'indep. %':>9} {'rate-dep. %':>11}"
-                + (f" {'LORO indep. %':>13} {'LORO rate-dep. %':>16}"
-                   if self.loro_rd_pct is not None else ""))
-        out = [f"per-record rms error, % of output range (rate in {rate_unit}; structure from "
-               f"{self.structure_from})", head]
-        for k, name in enumerate(self.names):
-            row = (f"{name[:16]:>16} {self.rates[k]:>10.4g} {self.skips[k]:>7d} {self.ri_pct[k]:>9.3f} "
-                   f"{self.rd_pct[k]:>11.3f}")
-            if self.loro_rd_pct is not None:
-                row += f" {self.loro_ri_pct[k]:>13.3f} {self.loro_rd_pct[k]:>16.3f}"
-            out.append(row)
-        if self.c_zero:
-            out.append("the rate terms did not lower the in-sample error: c = 0 kept (the "
-                       "rate-independent model)")
-        out.append(self.verdict())
-        return out
-
-
 # -- records ------------------------------------------------------------------------------------
 
 def _as_records(records, rates, dt, skip) -> tuple[list[_Rec], float]:
     """Records as :class:`_Rec` with one shared sample period; Record-like objects (``x``, ``z``,
     ``dt``, optional ``name``, ``skip``) or the pairs and dicts :func:`fit_rate` takes."""
-    from ._fit import _parse_records
-
     if isinstance(records, Mapping) or not isinstance(records, Sequence) or not records:
         raise DataError("`records` must be a non-empty list of Records, (x, z) pairs or {'x', 'z'} dicts")
     if all(hasattr(r, "x") and hasattr(r, "z") and hasattr(r, "dt") for r in records):
@@ -235,8 +165,6 @@ def _structure(recs: list[_Rec], idx: Sequence[int], dt: float, opts: _Options) 
     base = res.model
     hi = _joint_delay_bound(recs, idx, dt, base.r.size, opts.max_delay)
     if res.delay_method == "auto" and len(idx) > 1 and hi >= 1:
-        from ._fit import _scan_rate_delay
-
         d_inv, ws_inv = invert_saturation(base.d, base.ws)
         parsed = [(recs[i].x, recs[i].z, recs[i].rate) for i in idx]
         est = _scan_rate_delay(parsed, base.r, d_inv, ws_inv, base.x_offset, base.z_offset, dt,
@@ -391,8 +319,6 @@ def fit_from_records(records, *, rates=None, dt=None, delay="auto", lag=0, max_d
     errors of both models (:class:`RateComparison`); its per-rate slopes and lines (Fig. 11)
     are those of the records under the structure of stage 1.
     """
-    from ._fit import RateFitResult, _checked_structure, _lines_stage, _per_record_stage, _score_stage
-
     if method != "output":
         raise PihystError(f'without `base` or `r` the method is "output" (the joint output-error fit); '
                           f'got {method!r}: give `base` or `r` for "lines" or "joint"')
