@@ -7,6 +7,26 @@ joint least-squares fit over all records gives them directly (``method="joint"``
 base model, the whole model is identified from measured records (``method="output"``,
 :mod:`pihyst.rate._records`). The stages live in :mod:`pihyst.rate._stages`, the result in
 :mod:`pihyst.rate._result`.
+
+The methods of :func:`fit_rate`:
+
+    ``"lines"`` (the chapter's section 4.2): slopes per record, then a straight line per
+    slope against the record rates (Fig. 11).
+
+    ``"joint"``: one linear least-squares fit of ``(W_hat, c)`` over all records at
+    once, on the same equation error as the per-record fits but with each sample's own
+    input rate ``v(k) = |x(k) - x(k-1)| / T`` (clipped to ``v_max``): the play part
+    ``sum_i W_i(v(k)) (H_i - H_{i+1})`` with ``W_i(v) = W_hat_i + c_i v`` (eq. 17-18) is
+    linear in ``(W_hat, c)``. Parametrised by the slopes at zero rate and at ``v_max``,
+    ``positive`` bounds both ends, so the positivity bound acts inside the fit instead
+    of on lines drawn through per-rate estimates. Every record weighs the same. It fits
+    the model that the controller runs (slopes that follow the instantaneous rate,
+    including the reversals and the ramp of each record), where the lines fit the
+    per-rate slopes. The records can be any signals, not only constant-rate ones.
+
+    ``"output"`` (without ``base`` and ``r`` only): the joint fit of eq. 19's output error
+    over all records, saturation and offset included, started from the joint equation-error
+    fit and from the rate-independent joint fit (``c = 0``); the better is kept.
 """
 
 from __future__ import annotations
@@ -39,30 +59,14 @@ __all__ = ["RATE_FIT_METHODS", "RateFitResult", "fit_rate"]
 def fit_rate(
     records,
     *,
-    base: ModifiedPI | None = None,
-    r=None,
-    d=None,
-    ws=None,
-    y0=None,
-    rates=None,
-    x_offset: float | None = None,
-    z_offset: float | None = None,
-    dt: float | None = None,
-    lag: int = 0,
-    delay: float | str | None = None,
-    max_delay: float | None = None,
+    base: ModifiedPI | None = None, r=None, d=None, ws=None, y0=None,
+    x_offset: float | None = None, z_offset: float | None = None, dt: float | None = None,
+    input_unit: str | None = None, output_unit: str | None = None,
+    rates=None, v_max: float | None = None, positive: bool = True, method: str | None = None,
+    lag: int = 0, delay: float | str | None = None, max_delay: float | None = None,
     skip: int | str | None = None,
-    positive: bool = True,
-    eps: float = 1e-3,
-    v_max: float | None = None,
-    method: str | None = None,
-    input_unit: str | None = None,
-    output_unit: str | None = None,
-    progress=None,
-    n_play: int = 10,
-    n_deadzone: int = 4,
-    creep="auto",
-    validate: bool = True,
+    n_play: int = 10, n_deadzone: int = 4, creep="auto", validate: bool = True,
+    eps: float = 1e-3, progress=None,
 ) -> RateFitResult:
     """Identify a rate-dependent modified PI model from records at several rates (section 4.2).
 
@@ -104,37 +108,19 @@ def fit_rate(
     method : how the model's ``W_hat`` and ``c`` are found (default ``"lines"`` with ``base``
         or ``r``, ``"output"`` without).
 
-        ``"lines"`` (the chapter's section 4.2): slopes per record, then a straight line per
-        slope against the record rates (Fig. 11).
-
-        ``"joint"``: one linear least-squares fit of ``(W_hat, c)`` over all records at
-        once, on the same equation error as the per-record fits but with each sample's own
-        input rate ``v(k) = |x(k) - x(k-1)| / T`` (clipped to ``v_max``): the play part
-        ``sum_i W_i(v(k)) (H_i - H_{i+1})`` with ``W_i(v) = W_hat_i + c_i v`` (eq. 17-18) is
-        linear in ``(W_hat, c)``. Parametrised by the slopes at zero rate and at ``v_max``,
-        ``positive`` bounds both ends, so the positivity bound acts inside the fit instead
-        of on lines drawn through per-rate estimates. Every record weighs the same. It fits
-        the model that the controller runs (slopes that follow the instantaneous rate,
-        including the reversals and the ramp of each record), where the lines fit the
-        per-rate slopes. The records can be any signals, not only constant-rate ones.
-
-        ``"output"`` (without ``base`` and ``r`` only): the joint fit of eq. 19's output error
-        over all records, saturation and offset included, started from the joint equation-error
-        fit and from the rate-independent joint fit (``c = 0``); the better is kept.
-
-        Either way, ``slopes_per_rate``, ``intercepts``, ``coefficients`` and ``r_squared``
-        of the result are the per-record slopes and their lines (Fig. 11).
+        The three are described in the module docstring; ``slopes_per_rate``, ``intercepts``,
+        ``coefficients`` and ``r_squared`` are the per-record slopes and their lines (Fig. 11)
+        for all three.
 
     Delay and window group:
 
     lag : samples by which the output lags the input (an alias: ``delay = lag * dt``).
     delay : the loop delay in seconds (fractional), or ``"auto"``: the delay minimising the
-        summed residual of the per-record least-squares fits, by the coarse-to-fine scan of
-        :mod:`pihyst.identification` over ``[0, max_delay]`` (default 50 samples or 50 ms,
-        whichever is longer), with its uncertainty from the curvature of that residual. Default
-        ``None``: ``base.delay`` with a base model, else ``lag * dt``; without ``base`` and
-        ``r``, ``"auto"`` as for :func:`pihyst.fit`. The records are aligned by the delay (each
-        input delayed by it) before the per-rate fits, and the returned model carries it.
+        summed residual of the per-record slope fits (the scan of :mod:`pihyst.identification`
+        over ``[0, max_delay]``, default 50 samples or 50 ms, whichever is longer; uncertainty
+        from the residual's curvature). Default ``None``: ``base.delay`` with a base model,
+        else ``lag * dt``; from records, ``"auto"`` as for :func:`pihyst.fit`. The records are
+        aligned by it and the returned model carries it.
     max_delay : the largest delay ``"auto"`` tries (s).
     skip : start-up samples of each record left out of the regressions (the play operators
         still run over them); default 0 with ``base`` or ``r``, else ``"auto"`` per record
