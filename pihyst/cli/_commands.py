@@ -24,6 +24,7 @@ from ..errors import PihystError
 from ..files._outputs import check_output, write_output
 from ..identification._alignment import align, parse_lag
 from ..validate import number
+from ._batch import add_batch_arguments
 from ._experiment import add_experiment_parser
 
 # Sample periods the command line takes: 1 ns (1 GHz) to an hour. Outside that a number is a
@@ -159,6 +160,7 @@ def _build_parser() -> argparse.ArgumentParser:
     p.add_argument("--output-unit", type=_unit, help="unit of the output (default um, or the data set's)")
     p.add_argument("--json", action="store_true", help="print the fit report as JSON")
     _add_force(p)
+    add_batch_arguments(p)
     p.set_defaults(func=_cmd_fit)
 
     p = sub.add_parser("apply", help="run a model (forward or inverse) on a column of a table")
@@ -312,6 +314,12 @@ def _cmd_fit(args) -> int:
     from ..files.modelfile import dumps
     from ..identification._fit import fit
 
+    if args.batch:
+        from ._batch import cmd_fit_batch
+
+        return cmd_fit_batch(args)
+    if args.validate or args.jobs:
+        raise PihystError("--validate and --jobs go with --batch")
     if args.output:
         check_output(args.output, inputs=_inputs(args), force=args.force)
     rec = _record(args, need_output=True)
@@ -488,7 +496,8 @@ def _tolerant_streams() -> None:
 def main(argv: list[str] | None = None) -> int:
     parser = _build_parser()
     args = parser.parse_args(argv)
-    if getattr(args, "dataset", None) is None and hasattr(args, "input_col"):
+    batch = getattr(args, "batch", None)  # `fit --batch` checks its own records and columns
+    if getattr(args, "dataset", None) is None and hasattr(args, "input_col") and not batch:
         if args.data is None:
             parser.error(f"{args.command}: name a data file, or a shipped record with --dataset NAME")
         if args.input_col is None:

@@ -74,6 +74,10 @@ def add_experiment_parser(subparsers) -> argparse.ArgumentParser:
                    help="folder to save CSV, JSON and spec in (created; if it exists, a new "
                         "subfolder NAME-YYYYmmdd-HHMMSS of it)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--sweep", action="store_true",
+                   help='NAME is then a JSON specification with a "sweep" section: run every point in '
+                        "parallel into one table (see docs/fleets.md)")
+    p.add_argument("--jobs", type=_repeats, help="with --sweep: worker processes (default: the cores)")
     p.set_defaults(func=cmd_experiment)
     return p
 
@@ -106,6 +110,12 @@ def cmd_experiment(args) -> int:
         for name, desc in list_experiments().items():
             print(f"{name:22s} {desc}")
         return 0
+    if args.sweep:
+        from ._sweep import cmd_sweep
+
+        return cmd_sweep(args)
+    if args.jobs is not None:
+        raise PihystError("--jobs goes with --sweep")
     if not args.name:
         raise PihystError("name an experiment (e.g. `pihyst experiment table1`) or use --list")
     spec = get_experiment(args.name, seed=args.seed, repeats=args.repeats)

@@ -1,0 +1,73 @@
+"""``pihyst experiment SPEC --sweep``: run a sweep (:func:`pihyst.fleet.run_sweep`).
+
+``SPEC`` is a JSON experiment specification with a ``"sweep"`` section (see
+:mod:`pihyst.fleet`); ``--jobs N`` worker processes (default: the machine's cores). The tidy
+table (one row per run) is summarised on standard output (mean, standard deviation and worst
+rmse per swept value and controller) or printed whole with ``--json``; ``-o DIR`` saves
+``table.csv``, ``table.json``, ``sweep.json`` and ``figure.json`` (the spread) in a new folder.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from contextlib import nullcontext
+
+import pandas as pd
+
+from ..errors import PihystError
+from ..files._outputs import check_result_folder
+
+__all__ = ["cmd_sweep"]
+
+
+def _summary(table: pd.DataFrame, by: list[str]) -> pd.DataFrame | None:
+    if "rmse_um" not in table or table["rmse_um"].isna().all():
+        return None
+    keys = [c for c in by if c in table] + (["controller"] if "controller" in table else [])
+    if not keys:
+        keys = ["point"]
+    g = table.dropna(subset=["rmse_um"]).groupby(keys, sort=False, dropna=False)["rmse_um"]
+    out = g.agg(runs="size", rmse_mean="mean", rmse_std=lambda v: v.std(ddof=0), rmse_max="max")
+    return out.reset_index()
+
+
+def cmd_sweep(args) -> int:
+    """Handler of ``pihyst experiment SPEC --sweep`` (returns the exit status)."""
+    from ..files._safe_read import read_json
+    from ..fleet import SweepSpec, run_sweep
+    from ..progress import tqdm_bar
+
+    if not args.name:
+        raise PihystError("--sweep needs SPEC: a JSON experiment specification with a \"sweep\" section")
+    doc = read_json(args.name, what=f"sweep specification {args.name}", max_bytes=10 * 2**20)
+    if isinstance(doc, dict):
+        for key in ("seed", "repeats"):
+            if getattr(args, key) is not None:
+                doc[key] = getattr(args, key)
+    sweep = SweepSpec.from_dict(doc)
+    if args.output is not None:
+        check_result_folder(args.output)  # before the runs, not after them
+    bar = nullcontext(None) if args.no_progress else tqdm_bar("sweep", delay=0.0)
+    with bar as progress:
+        result = run_sweep(sweep, jobs=args.jobs, progress=progress)
+    table = result.table
+    saved = result.save(args.output) if args.output is not None else None
+    errors = table[table["error"].astype(str) != ""] if "error" in table else table.iloc[:0]
+    if args.json:
+        doc = {"sweep": sweep.to_dict(), "table": json.loads(table.to_json(orient="records"))}
+        if saved is not None:
+            doc["saved_to"] = str(saved)
+        print(json.dumps(doc, indent=2))
+    else:
+        from ._experiment import _show
+
+        summary = _summary(table, [c for c in sweep.parameter_columns if c != "root_seed"])
+        print(f"{sweep.base.get('name', 'sweep')}: {sweep.size} points, {len(table)} rows")
+        if summary is not None:
+            print(_show(summary))
+        if saved is not None:
+            print(f"saved to {saved}")
+    for _, row in errors.iterrows():
+        print(f"pihyst: sweep point {row['point']} failed: {row['error']}", file=sys.stderr)
+    return 1 if len(errors) else 0

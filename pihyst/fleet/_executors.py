@@ -1,0 +1,90 @@
+"""Where batch fits and sweeps run: any :class:`concurrent.futures.Executor`, a bounded queue.
+
+pihyst has no scheduler of its own. :func:`local_executor` is the default, a standard
+:class:`~concurrent.futures.ProcessPoolExecutor`; a Dask cluster's
+``distributed.Client(...).get_executor()`` (or any other executor) is used the same way.
+:func:`submit_bounded` keeps at most ``in_flight`` tasks submitted and yields each as it
+finishes, so the inputs and results held at any time do not grow with the number of tasks.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import multiprocessing
+import os
+from collections.abc import Callable, Iterable, Iterator
+from typing import Any
+
+from ..errors import PihystError
+
+__all__ = ["default_jobs", "local_executor", "submit_bounded", "task_result"]
+
+#: Modules the worker processes import once, before any task (forkserver preload).
+_PRELOAD = ["pihyst.identification", "pihyst.files.modelfile", "pihyst.experiments"]
+
+
+def default_jobs() -> int:
+    """The machine's cores available to this process (at least 1)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
+def local_executor(jobs: int | None = None) -> cf.ProcessPoolExecutor:
+    """A process pool of ``jobs`` workers (default :func:`default_jobs`).
+
+    The workers start from a fork server (not a fork of the caller, which may run threads, such
+    as a progress bar's) that has imported pihyst once, so each worker starts in a fraction of
+    a second and compiled kernels come from numba's cache.
+    """
+    if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1):
+        raise PihystError(f"`jobs` must be a whole number of processes >= 1; got {jobs!r}")
+    try:
+        ctx = multiprocessing.get_context("forkserver")
+        ctx.set_forkserver_preload(_PRELOAD)
+    except ValueError:  # no fork server on this platform
+        ctx = multiprocessing.get_context("spawn")
+    return cf.ProcessPoolExecutor(max_workers=jobs or default_jobs(), mp_context=ctx)
+
+
+def submit_bounded(
+    executor: cf.Executor, tasks: Iterable[tuple[Any, tuple]], *, in_flight: int,
+) -> Iterator[tuple[Any, cf.Future]]:
+    """Submit ``(key, (fn, *args))`` tasks with at most ``in_flight`` pending; yield
+    ``(key, future)`` as each finishes (in the order they finish)."""
+    pending: dict[cf.Future, Any] = {}
+    it = iter(tasks)
+    exhausted = False
+    in_flight = max(1, int(in_flight))
+    while True:
+        while not exhausted and len(pending) < in_flight:
+            try:
+                key, (fn, *args) = next(it)
+            except StopIteration:
+                exhausted = True
+                break
+            try:
+                pending[executor.submit(fn, *args)] = key
+            except cf.BrokenExecutor:
+                raise PihystError(
+                    "the worker processes stopped (killed, or out of memory): what finished is kept; "
+                    "run the same command again to go on, with fewer --jobs if memory is short"
+                ) from None
+        if not pending:
+            return
+        finished, _ = cf.wait(pending, return_when=cf.FIRST_COMPLETED)
+        for f in finished:
+            yield pending.pop(f), f
+
+
+def task_result(future: cf.Future, on_error: Callable[[BaseException], dict] | None = None) -> Any:
+    """The task's result; a task that raised (a worker that died, a bug) becomes the row
+    ``{"status": "error", "error": ...}`` so the other tasks go on."""
+    try:
+        return future.result()
+    except Exception as e:  # the worker's exception, re-raised here: reported in its row
+        if on_error is not None:
+            return on_error(e)
+        msg = " ".join(str(e).split())[:300]
+        return {"status": "error", "error": f"the worker failed: {type(e).__name__}: {msg}"}
