@@ -10,6 +10,7 @@
 ``run_sweep``               every point of a sweep to one tidy table (one row per run)
 ``sweep_figure``            the spread of the rmse over a sweep (Plotly)
 ``local_executor``          the default executor: a local process pool
+``InlineExecutor``          a serial executor (each task runs when submitted)
 ``read_result_table``       a batch summary or sweep table read back (for plotting)
 ==========================  ==============================================================
 
@@ -34,7 +35,7 @@ Examples
 from __future__ import annotations
 
 from ._batch import JOURNAL, SUMMARY_COLUMNS, BatchResult, FitOptions, fit_batch, fit_one, read_journal
-from ._executors import default_jobs, local_executor
+from ._executors import InlineExecutor, default_jobs, local_executor
 from ._sweep import SweepResult, SweepSpec, load_sweep, run_point, run_sweep, sweep_figure
 from ._table import numeric_columns, read_result_table
 
@@ -43,6 +44,7 @@ __all__ = [
     "SUMMARY_COLUMNS",
     "BatchResult",
     "FitOptions",
+    "InlineExecutor",
     "SweepResult",
     "SweepSpec",
     "default_jobs",

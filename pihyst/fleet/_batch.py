@@ -239,8 +239,8 @@ class BatchResult:
     rows : list of dict
         One per record of the call, in the order given (the rows of ``summary.json``).
     fitted, skipped, failed : int
-        Records fitted now, skipped as already in the journal with the same options, and
-        whose row is an error (now or before).
+        Records fitted now (a model file written), skipped as already in the journal with the
+        same options and bytes, and whose row is an error (now or before).
     """
 
     out_dir: Path
@@ -436,7 +436,7 @@ def fit_batch(
                 _save_model(row, out, names[i], force)
                 _append(journal, row)
                 done[i] = row
-                fitted += 1
+                fitted += row.get("status") == "ok"
                 if progress is not None:
                     progress(len(done) / total, f"{len(done)}/{total} records")
         finally:

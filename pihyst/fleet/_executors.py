@@ -17,10 +17,29 @@ from typing import Any
 
 from ..errors import PihystError
 
-__all__ = ["default_jobs", "local_executor", "submit_bounded", "task_result"]
+__all__ = ["InlineExecutor", "default_jobs", "local_executor", "submit_bounded", "task_result"]
 
 #: Modules the worker processes import once, before any task (forkserver preload).
 _PRELOAD = ["pihyst.identification", "pihyst.files.modelfile", "pihyst.experiments"]
+
+
+class InlineExecutor(cf.Executor):
+    """Runs each task in the caller's thread when it is submitted: serial, for debugging and
+    for comparing with a pool (the results must be the same).
+
+    Examples
+    --------
+    >>> InlineExecutor().submit(pow, 2, 10).result()
+    1024
+    """
+
+    def submit(self, fn, /, *args, **kwargs) -> cf.Future:
+        future: cf.Future = cf.Future()
+        try:
+            future.set_result(fn(*args, **kwargs))
+        except Exception as e:  # kept in the future, as a pool would
+            future.set_exception(e)
+        return future
 
 
 def default_jobs() -> int:

@@ -257,8 +257,9 @@ class SweepResult:
 
         def fill(tmp: Path) -> None:
             shown = self.table.copy()
-            for col in shown.select_dtypes(include="object").columns:
-                shown[col] = shown[col].map(lambda v: csv_text(v) if isinstance(v, str) else v)
+            for col in shown.columns:
+                if not pd.api.types.is_numeric_dtype(shown[col]):
+                    shown[col] = shown[col].map(lambda v: csv_text(v) if isinstance(v, str) else v)
             shown.to_csv(tmp / "table.csv", index=False)
             (tmp / "table.json").write_text(self.table.to_json(orient="records", indent=1))
             (tmp / "sweep.json").write_text(json.dumps(self.sweep.to_dict(), indent=2) + "\n")
