@@ -297,7 +297,10 @@ def _model_names(paths: Sequence[Path]) -> list[str]:
 def _finished(row: dict | None, digest: str, options_hash: str, out_dir: Path) -> bool:
     if row is None or row.get("digest") != digest or row.get("options_hash") != options_hash:
         return False
-    return row.get("status") != "ok" or (out_dir / row.get("model_file", "")).is_file()
+    if row.get("status") == "ok":
+        return (out_dir / row.get("model_file", "")).is_file()
+    return row.get("stage") != "output"  # a record that cannot be fitted fails again; a model
+    # file that could not be written (it existed, the disk was full) is tried again
 
 
 def _save_model(row: dict, out_dir: Path, name: str, force: bool) -> None:
@@ -312,7 +315,7 @@ def _save_model(row: dict, out_dir: Path, name: str, force: bool) -> None:
     try:
         write_output(target, text, force=force)
     except OutputError as e:
-        row.update(status="error", error=_one_line(e))
+        row.update(status="error", error=_one_line(e), stage="output")
         return
     row["model_file"] = name
 
@@ -414,6 +417,8 @@ def fit_batch(
         todo.append((i, p, base))
     total = len(paths)
     with open(out / JOURNAL, "a", encoding="utf-8") as journal:
+        if journal.tell() and not (out / JOURNAL).read_bytes().endswith(b"\n"):
+            journal.write("\n")  # a line cut short by a kill stays alone on its line
         for i in done:
             if done[i].get("digest") is None:  # unreadable now: journalled, fitted on resume
                 _append(journal, done[i])

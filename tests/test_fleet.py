@@ -1,0 +1,269 @@
+"""Fleets and sweeps (issue 23): batch fits and experiment sweeps on any executor."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from pihyst.cli import main
+from pihyst.errors import ExperimentError, PihystError
+from pihyst.experiments import Sine, get_experiment, run_experiment
+from pihyst.files import _datasets as datasets
+from pihyst.files._outputs import OutputError
+from pihyst.fleet import (
+    JOURNAL,
+    FitOptions,
+    InlineExecutor,
+    SweepSpec,
+    fit_batch,
+    local_executor,
+    read_journal,
+    read_result_table,
+    run_sweep,
+)
+
+OPTIONS = FitOptions({"input_col": "v", "output_col": "um", "dt": 0.005}, {"n_play": 6, "n_deadzone": 3})
+# Columns that hold wall-clock figures or absolute paths: everything else must be identical.
+VOLATILE = ("time_s",)
+
+
+@pytest.fixture(scope="module")
+def records(tmp_path_factory):
+    """Three 10 s cuts of the NTU P-885 record, a corrupt one and an empty one."""
+    folder = tmp_path_factory.mktemp("records")
+    data = np.loadtxt(datasets.path("ntu-p885"))
+    good = []
+    for i in range(3):
+        p = folder / f"ntu{i}.csv"
+        np.savetxt(p, data[i * 2000 : (i + 1) * 2000, [0, 4]], delimiter=",", header="v,um", comments="")
+        good.append(p)
+    (folder / "corrupt.csv").write_text("v,um\n0.1,1.0\n0.2,abc\n0.3,\n")
+    (folder / "empty.csv").write_text("")
+    return good, folder / "corrupt.csv", folder / "empty.csv"
+
+
+@pytest.fixture(scope="module")
+def pool():
+    with local_executor(2) as ex:
+        yield ex
+
+
+def _stable(rows):
+    return [{k: v for k, v in r.items() if k not in VOLATILE} for r in rows]
+
+
+def _models(folder):
+    return {p.name: p.read_bytes() for p in sorted(folder.glob("*.json")) if p.name != "summary.json"}
+
+
+def _dask_client():
+    distributed = pytest.importorskip("distributed", reason="dask[distributed] is not installed "
+                                      "(pip install 'pihyst[distributed]')")
+    cluster = distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                                       dashboard_address=None)
+    return cluster, distributed.Client(cluster)
+
+
+def test_batch_names_bad_records_and_fits_the_others(records, tmp_path):
+    good, corrupt, empty = records
+    res = fit_batch([*good, corrupt, empty], tmp_path / "out", options=OPTIONS, executor=InlineExecutor())
+    assert [r["status"] for r in res.rows] == ["ok", "ok", "ok", "error", "error"]
+    assert "non-numeric" in res.rows[3]["error"] and "empty" in res.rows[4]["error"]
+    assert (res.fitted, res.skipped, res.failed) == (3, 0, 2)
+    table = pd.read_csv(tmp_path / "out" / "summary.csv")
+    assert list(table["record"]) == ["ntu0.csv", "ntu1.csv", "ntu2.csv", "corrupt.csv", "empty.csv"]
+    assert table["train_rmse_pct"].iloc[:3].between(0.01, 5).all()
+    assert table["train_rmse_pct"].iloc[3:].isna().all()
+    assert json.loads((tmp_path / "out" / "summary.json").read_text())[3]["status"] == "error"
+    assert sorted(_models(tmp_path / "out")) == ["ntu0.json", "ntu1.json", "ntu2.json"]
+
+
+def test_serial_pool_and_dask_give_identical_models_and_tables(records, tmp_path, pool):
+    good, corrupt, _ = records
+    inputs = [*good, corrupt]
+    serial = fit_batch(inputs, tmp_path / "serial", options=OPTIONS, validation=good[:2],
+                       executor=InlineExecutor())
+    pooled = fit_batch(inputs, tmp_path / "pool", options=OPTIONS, validation=good[:2], executor=pool)
+    assert _stable(serial.rows) == _stable(pooled.rows)
+    assert _models(tmp_path / "serial") == _models(tmp_path / "pool")
+    assert serial.rows[2]["validation_records"] == 2 and serial.rows[0]["validation_records"] == 1
+    cluster, client = _dask_client()
+    try:
+        dasked = fit_batch(inputs, tmp_path / "dask", options=OPTIONS, validation=good[:2],
+                           executor=client.get_executor())
+    finally:
+        client.close()
+        cluster.close()
+    assert _stable(serial.rows) == _stable(dasked.rows)
+    assert _models(tmp_path / "serial") == _models(tmp_path / "dask")
+
+
+def test_batch_model_is_the_single_fit_model(records, tmp_path, capsys):
+    good, _, _ = records
+    single = tmp_path / "single.json"
+    assert main(["fit", str(good[0]), "--input-col", "v", "--output-col", "um", "--dt", "0.005",
+                 "--n-play", "6", "--n-deadzone", "3", "-o", str(single), "--no-progress"]) == 0
+    status = main(["fit", "--batch", str(good[0]), "--input-col", "v", "--output-col", "um", "--dt",
+                   "0.005", "--n-play", "6", "--n-deadzone", "3", "-o", str(tmp_path / "b"),
+                   "--no-progress", "--jobs", "1"])
+    assert status == 0
+    assert (tmp_path / "b" / "ntu0.json").read_bytes() == single.read_bytes()
+
+
+def test_resume_skips_finished_records_and_a_killed_batch_goes_on(records, tmp_path):
+    good, corrupt, _ = records
+    out = tmp_path / "out"
+    first = fit_batch([*good, corrupt], out, options=OPTIONS, executor=InlineExecutor())
+    models = _models(out)
+    again = fit_batch([*good, corrupt], out, options=OPTIONS, executor=InlineExecutor())
+    assert (again.fitted, again.skipped) == (0, 4)
+    assert _stable(again.rows) == _stable(first.rows)
+    # A batch killed after its first record: one journal line, then half of the next one; the
+    # second record's model file was written but not journalled.
+    lines = (out / JOURNAL).read_text().splitlines()
+    ntu0 = next(line for line in lines if '"ntu0.csv"' in line)
+    (out / JOURNAL).write_text(ntu0 + "\n" + lines[1][: len(lines[1]) // 2])
+    (out / "ntu2.json").unlink()
+    resumed = fit_batch([*good, corrupt], out, options=OPTIONS, executor=InlineExecutor())
+    assert (resumed.fitted, resumed.skipped) == (2, 1)
+    assert _models(out) == models
+    assert _stable(resumed.rows) == _stable(first.rows)
+    assert set(read_journal(out)) == {str(p) for p in [*good, corrupt]}
+
+
+def test_other_options_refit_and_never_replace_without_force(records, tmp_path):
+    good, _, _ = records
+    out = tmp_path / "out"
+    fit_batch(good[:1], out, options=OPTIONS, executor=InlineExecutor())
+    before = (out / "ntu0.json").read_bytes()
+    other = FitOptions(OPTIONS.columns, {**OPTIONS.fit, "n_play": 5})
+    assert other.hash != OPTIONS.hash
+    res = fit_batch(good[:1], out, options=other, executor=InlineExecutor())
+    assert res.rows[0]["status"] == "error" and "--force" in res.rows[0]["error"]
+    assert (out / "ntu0.json").read_bytes() == before
+    res = fit_batch(good[:1], out, options=other, executor=InlineExecutor(), force=True)
+    assert res.rows[0]["status"] == "ok" and (out / "ntu0.json").read_bytes() != before
+
+
+def test_batch_folder_rules(records, tmp_path):
+    good, _, _ = records
+    (tmp_path / "theirs").mkdir()
+    (tmp_path / "theirs" / "notes.txt").write_text("mine")
+    with pytest.raises(OutputError, match="holds other files"):
+        fit_batch(good[:1], tmp_path / "theirs", options=OPTIONS, executor=InlineExecutor())
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(OutputError):
+        fit_batch(good[:1], tmp_path / "file", options=OPTIONS, executor=InlineExecutor())
+    with pytest.raises(PihystError, match="needs `input_col`"):
+        FitOptions({"dt": 1.0}, {})
+    with pytest.raises(PihystError, match="unknown batch fit option"):
+        FitOptions(OPTIONS.columns, {"n_plays": 3})
+
+
+def test_cli_batch_names_failures_and_expands_globs(records, tmp_path, capsys):
+    good, corrupt, _ = records
+    folder = good[0].parent
+    status = main(["fit", "--batch", str(folder / "ntu*.csv"), str(corrupt), "--input-col", "v",
+                   "--output-col", "um", "--dt", "0.005", "--n-play", "6", "-o", str(tmp_path / "o"),
+                   "--no-progress", "--jobs", "1", "--json"])
+    out = capsys.readouterr()
+    assert status == 1
+    doc = json.loads(out.out)
+    assert doc["fitted"] == 3 and [f["record"] for f in doc["failed"]] == [str(corrupt)]
+    assert "corrupt.csv" in out.err and "non-numeric" in out.err
+    assert main(["fit", "--batch", str(folder / "nothing*.csv"), "--input-col", "v", "--output-col",
+                 "um", "--dt", "0.005", "-o", str(tmp_path / "p")]) == 1
+    assert "no file matches" in capsys.readouterr().err
+
+
+def test_summary_reads_back_for_plotting(records, tmp_path):
+    good, corrupt, _ = records
+    fit_batch([*good[:2], corrupt], tmp_path / "o", options=OPTIONS, executor=InlineExecutor())
+    for name in ("summary.csv", "summary.json"):
+        t = read_result_table((tmp_path / "o" / name).read_bytes(), name=name)
+        assert len(t) == 3 and "train_rmse_pct" in t
+    with pytest.raises(PihystError, match="list of row objects"):
+        read_result_table(b'{"a": 1}', name="x.json")
+
+
+# --------------------------------------------------------------------------------------------
+# Sweeps
+
+
+def _small_sweep() -> SweepSpec:
+    spec = get_experiment("table1").replace(signals=(Sine(10.0),), controllers=("no-model",),
+                                            protocols=("steady",), duration_s=0.5, repeats=2)
+    doc = spec.to_dict()
+    doc["sweep"] = {
+        "grid": {"actuator.load_kg": [0.0, 0.05], "controllers": ["no-model", "rate-independent"]},
+        "random": {"samples": 2, "seed": 3, "params": {"actuator.noise_um": {"uniform": [0.001, 0.01]},
+                                                       "seed": {"integers": [0, 1000]}}},
+    }
+    return SweepSpec.from_dict(doc)
+
+
+def test_sweep_reproduces_the_single_runs_it_contains():
+    sweep = _small_sweep()
+    assert sweep.size == 8
+    table = run_sweep(sweep, executor=InlineExecutor()).table
+    assert len(table) == 8 * 2 and (table["error"] == "").all()
+    for i, point in enumerate(sweep.points()):
+        single = run_experiment(sweep.point_spec(point)).raw.reset_index(drop=True)
+        rows = table[table["point"] == i].reset_index(drop=True)
+        pd.testing.assert_frame_equal(rows[list(single.columns)], single, check_exact=True)
+        assert (rows["actuator.load_kg"] == point["actuator.load_kg"]).all()
+        assert (rows["root_seed"] == point["seed"]).all()
+    # The random draws differ between samples and are the same every time the sweep is built.
+    assert len({p["actuator.noise_um"] for p in sweep.points()}) == 2
+    assert sweep.points() == SweepSpec.from_dict(sweep.to_dict()).points()
+
+
+def test_sweep_is_identical_serial_pool_and_dask(pool):
+    sweep = _small_sweep()
+    serial = run_sweep(sweep, executor=InlineExecutor()).table
+    pd.testing.assert_frame_equal(serial, run_sweep(sweep, executor=pool).table, check_exact=True)
+    cluster, client = _dask_client()
+    try:
+        dasked = run_sweep(sweep, executor=client.get_executor()).table
+    finally:
+        client.close()
+        cluster.close()
+    pd.testing.assert_frame_equal(serial, dasked, check_exact=True)
+
+
+@pytest.mark.parametrize("section, message", [
+    ({"grid": {"actuator.loadkg": [0.0]}}, "unknown sweep parameter"),
+    ({"grid": {"name": ["x"]}}, "cannot sweep"),
+    ({"grid": {"actuator.load_kg": []}}, "non-empty list"),
+    ({"grid": {"actuator.load_kg": [-1.0]}}, "sweep point 0"),
+    ({"random": {"samples": 2, "params": {"actuator.noise_um": {"normal": [0, 1]}}}}, "distribution"),
+    ({"random": {"samples": 2, "params": {"actuator.noise_um": {"uniform": [2, 1]}}}}, "low <= high"),
+    ({"random": {"samples": 2}}, "needs both"),
+    ({"other": {}}, "takes `grid` and `random`"),
+])
+def test_sweep_refuses_bad_sections(section, message):
+    doc = get_experiment("table1").to_dict()
+    doc["sweep"] = section
+    with pytest.raises(ExperimentError, match=message):
+        SweepSpec.from_dict(doc)
+
+
+def test_cli_sweep_writes_table_and_figure(tmp_path, capsys):
+    sweep = _small_sweep()
+    spec = tmp_path / "sweep.json"
+    spec.write_text(json.dumps(sweep.to_dict()))
+    assert main(["experiment", str(spec), "--sweep", "--jobs", "1", "-o", str(tmp_path / "res"),
+                 "--no-progress"]) == 0
+    out = capsys.readouterr().out
+    assert "8 points, 16 rows" in out and "rate-independent" in out
+    table = pd.read_csv(tmp_path / "res" / "table.csv")
+    assert len(table) == 16 and {"point", "actuator.load_kg", "root_seed", "rmse_um"} <= set(table)
+    fig = json.loads((tmp_path / "res" / "figure.json").read_text())
+    assert {t["name"] for t in fig["data"]} == {"no-model", "rate-independent"}
+    assert json.loads((tmp_path / "res" / "sweep.json").read_text())["sweep"] == sweep.to_dict()["sweep"]
+    assert main(["experiment", "table1", "--sweep"]) == 1
+    shutil.rmtree(tmp_path / "res")
