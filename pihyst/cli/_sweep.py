@@ -60,12 +60,12 @@ def cmd_sweep(args) -> int:
             doc["saved_to"] = str(saved)
         print(json.dumps(doc, indent=2))
     else:
-        from ._experiment import _show
-
         summary = _summary(table, [c for c in sweep.parameter_columns if c != "root_seed"])
         print(f"{sweep.base.get('name', 'sweep')}: {sweep.size} points, {len(table)} rows")
         if summary is not None:
-            print(_show(summary))
+            with pd.option_context("display.width", 160, "display.max_columns", 30,
+                                   "display.max_rows", 500, "display.float_format", "{:.4f}".format):
+                print(summary.to_string(index=False))
         if saved is not None:
             print(f"saved to {saved}")
     for _, row in errors.iterrows():
