@@ -19,6 +19,7 @@ from .panels.export import ExportPanel
 from .panels.parameters import ParametersPanel
 from .panels.plots import CONTROL_WIDTH, PlotsPanel
 from .panels.session_panel import SessionPanel
+from .panels.tables import TablesPanel
 from .resources import titlebar
 from .session import SessionStore
 from .state import TabState
@@ -57,6 +58,8 @@ class Workbench:
         self.parameters.build()
         self.data.build()
         self.export.build()
+        self.tables = TablesPanel(st)
+        self.tables.build()
         self.parameters.build_sliders()
         self.parameters.title_changed = self.session.refresh_title
         self.experiments = ExperimentsPanel(st, model_replaced=self.model_replaced)
@@ -99,3 +102,4 @@ class Workbench:
         self.state.wake.set()
         upload_guard.forget(self.data.d_upload)
         upload_guard.forget(self.session.s_upload)
+        upload_guard.forget(self.tables.t_upload)

@@ -267,3 +267,47 @@ def test_cli_sweep_writes_table_and_figure(tmp_path, capsys):
     assert json.loads((tmp_path / "res" / "sweep.json").read_text())["sweep"] == sweep.to_dict()["sweep"]
     assert main(["experiment", "table1", "--sweep"]) == 1
     shutil.rmtree(tmp_path / "res")
+
+
+# --------------------------------------------------------------------------------------------
+# The workbench's Tables view
+
+
+def test_workbench_tables_view_plots_columns_and_escapes(tmp_path):
+    import types
+
+    import viser
+
+    from app.panels.tables import TablesPanel
+
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        client = types.SimpleNamespace(gui=server.gui, atomic=server.atomic)
+        notes = []
+        state = types.SimpleNamespace(client=client, job=lambda label, fn: fn, safe=lambda fn: fn,
+                                      notify=lambda *a, **k: notes.append(a))
+        panel = TablesPanel(state)
+        panel.build()
+        hostile = "<img src=x onerror=alert(1)>"
+        csv = ("point,actuator.load_kg,controller,rmse_um,note\n"
+               f"0,0.0,no-model,1.08,{hostile}\n1,0.0,rate-independent,0.05,a\n"
+               "2,0.05,no-model,1.10,b\n3,0.05,rate-independent,0.06,c\n").encode()
+        upload = types.SimpleNamespace(name=f"{hostile}.csv", content=csv)
+        panel.t_upload = types.SimpleNamespace(value=upload)
+        panel._on_upload(None)
+        assert panel.t_y.value == "rmse_um" and panel.t_x.value == "actuator.load_kg"
+        assert panel.t_group.value == "controller"
+        fig = panel.figure()
+        assert [t.name for t in fig.data] == ["no-model", "rate-independent"]
+        assert list(fig.data[0].y) == [1.08, 1.10] and list(fig.data[1].x) == [0.0, 0.05]
+        assert "<img" not in fig.layout.title.text and "&lt;img" in fig.layout.title.text
+        assert "<img" not in panel.t_status.content
+        panel.t_x.value = "note"
+        panel.t_group.value = "(none)"
+        fig = panel.figure()
+        assert "<img" not in "".join(map(str, fig.data[0].x)) and len(fig.data) == 1
+        panel.t_upload.value = types.SimpleNamespace(name="words.csv", content=b"a,b\nx,y\n")
+        with pytest.raises(PihystError, match="no column of numbers"):
+            panel._on_upload(None)
+    finally:
+        server.stop()
