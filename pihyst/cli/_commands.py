@@ -25,6 +25,7 @@ from ..errors import PihystError
 from ..files._outputs import check_output, write_output
 from ..identification._alignment import align, parse_lag
 from ..validate import number
+from ._batch import add_batch_arguments
 from ._excitation import add_excitation_parser
 from ._experiment import add_experiment_parser
 
@@ -176,6 +177,7 @@ def _build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rate", action="store_true", help="the rate-dependent model (eq. 17-19) from records "
                    "at several rates, same columns: pihyst fit A B C --rate")
     _add_force(p)
+    add_batch_arguments(p)
     p.set_defaults(func=_cmd_fit)
 
     p = sub.add_parser("apply", help="run a model (forward or inverse) on a column of a table")
@@ -333,6 +335,12 @@ def _cmd_fit(args) -> int:
     from ..files.modelfile import dumps
     from ..identification._fit import fit
 
+    if args.batch:
+        from ._batch import cmd_fit_batch
+
+        return cmd_fit_batch(args)
+    if args.validate or args.jobs:
+        raise PihystError("--validate and --jobs go with --batch")
     if args.rate or args.more_data:
         from ._fit_rate import cmd_fit_rate
 
@@ -570,7 +578,8 @@ def _tolerant_streams() -> None:
 def main(argv: list[str] | None = None) -> int:
     parser = _build_parser()
     args = parser.parse_args(argv)
-    if getattr(args, "dataset", None) is None and hasattr(args, "input_col"):
+    batch = getattr(args, "batch", None)  # `fit --batch` checks its own records and columns
+    if getattr(args, "dataset", None) is None and hasattr(args, "input_col") and not batch:
         if args.data is None:
             parser.error(f"{args.command}: name a data file, or a shipped record with --dataset NAME")
         if args.input_col is None:
