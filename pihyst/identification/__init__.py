@@ -2,15 +2,20 @@
 
 ==================  ================================================================
 ``fit``              least-squares identification of a modified PI model, with the loop
-                     delay, creep, offset, skip, hold-out and initial state
+                     delay, creep, offset, skip, hold-out and initial state, from one
+                     record or several jointly
+``Record``           one measured record (input, output, sample period, name, skip)
 ``FitResult``        what ``fit`` returns: model, errors, residuals, report
+``RecordFit``        one record's figures in a joint fit
 ``align``            the lag between a record's input and output (eq. 10's alignment)
 ``auto_skip``        the automatic start-up skip rule
 ``scan_delay``       the delay search
 ==================  ================================================================
 
-Implementation: ``_fit`` (the stages of ``fit``), ``_solver`` (the least-squares solvers),
-``_result``, ``_alignment``, ``_auto`` (automatic rules), ``_delay`` (the delay search).
+Implementation: ``_fit`` (the stages of ``fit``), ``_problem`` (the records of one fit and the
+stages on them), ``_options`` (the option groups), ``_record``, ``_solver`` (the least-squares
+solvers), ``_result``, ``_alignment``, ``_auto`` (automatic rules), ``_delay`` (the delay search).
+See docs/identification.md.
 """
 
 from __future__ import annotations
@@ -19,7 +24,11 @@ from ._alignment import align, parse_lag
 from ._auto import auto_skip, excitation_period
 from ._delay import scan_delay
 from ._fit import FitResult, fit
+from ._options import CreepOptions, DelayOptions, Offsets, Operators, Solver, Window
+from ._record import Record
+from ._result import RecordFit
 from ._solver import single_thread_blas
 
-__all__ = ["FitResult", "align", "auto_skip", "excitation_period", "fit", "parse_lag", "scan_delay",
+__all__ = ["CreepOptions", "DelayOptions", "FitResult", "Offsets", "Operators", "Record", "RecordFit",
+           "Solver", "Window", "align", "auto_skip", "excitation_period", "fit", "parse_lag", "scan_delay",
            "single_thread_blas"]

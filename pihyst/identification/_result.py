@@ -11,7 +11,71 @@ import numpy as np
 from ..model._creep import Creep
 from ..model._modified import ModifiedPI
 
-__all__ = ["FitResult"]
+__all__ = ["FitResult", "RecordFit"]
+
+
+def _stats(e: np.ndarray) -> tuple[float, float]:
+    return float(np.sqrt(np.mean(e**2))), float(np.max(np.abs(e)))
+
+
+def _initial_state(model: ModifiedPI) -> str:
+    if not np.any(model.y0):
+        return "zero"
+    return "loop-bottom" if np.array_equal(model.y0, model.r) else "given"
+
+
+@dataclass(frozen=True, eq=False)
+class RecordFit:
+    """One record of a joint fit: its skip, windows, initial play states, output offset and errors.
+
+    Arrays and windows are aligned as in :class:`FitResult` (``x`` the delayed input).
+    """
+
+    name: str
+    skip: int
+    skip_rule: str
+    train: slice
+    holdout: slice
+    initial_state: str
+    z_offset: float
+    output_range: float
+    train_rmse: float
+    train_max_error: float
+    holdout_rmse: float | None
+    holdout_max_error: float | None
+    x: np.ndarray = field(repr=False)
+    measured: np.ndarray = field(repr=False)
+    fitted: np.ndarray = field(repr=False)
+
+    @classmethod
+    def score(cls, name, model: ModifiedPI, x, z, L: int, train: slice, holdout: slice, skip: int,
+              skip_rule: str, xd) -> RecordFit:
+        """Run ``model`` over the record and score its training and hold-out windows."""
+        fitted = model(x)
+        e = fitted[L:] - z[L:]
+        tr = _stats(e[train])
+        ho = _stats(e[holdout]) if holdout.stop > holdout.start else (None, None)
+        return cls(name=name, skip=skip, skip_rule=skip_rule, train=train, holdout=holdout,
+                   initial_state=_initial_state(model), z_offset=float(model.z_offset),
+                   output_range=float(np.ptp(z[L:][skip:])), train_rmse=tr[0], train_max_error=tr[1],
+                   holdout_rmse=ho[0], holdout_max_error=ho[1], x=xd, measured=z[L:], fitted=fitted[L:])
+
+    def summary(self) -> dict:
+        """The figures as a JSON-ready dict."""
+        def pct(v):
+            return None if v is None else 100.0 * v / self.output_range
+
+        return {
+            "name": self.name, "skip_samples": self.skip, "skip_rule": self.skip_rule,
+            "train_samples": self.train.stop - self.train.start,
+            "holdout_samples": self.holdout.stop - self.holdout.start,
+            "initial_state": self.initial_state, "z_offset": self.z_offset,
+            "output_range": self.output_range,
+            "train_rmse": self.train_rmse, "train_rmse_pct": pct(self.train_rmse),
+            "train_max_error": self.train_max_error, "train_max_error_pct": pct(self.train_max_error),
+            "holdout_rmse": self.holdout_rmse, "holdout_rmse_pct": pct(self.holdout_rmse),
+            "holdout_max_error": self.holdout_max_error, "holdout_max_error_pct": pct(self.holdout_max_error),
+        }
 
 
 @dataclass(frozen=True, eq=False)
@@ -58,6 +122,7 @@ class FitResult:
     solver_status: int | None = None
     solver_message: str = "not refined"
     solver_evaluations: int = 0
+    records: tuple = ()  # RecordFit of each record of a joint fit (empty for one record)
 
     @property
     def residuals(self) -> np.ndarray:
@@ -94,9 +159,7 @@ class FitResult:
     @property
     def initial_state(self) -> str:
         """``"zero"``, ``"loop-bottom"`` or ``"given"``: the play states at the first sample."""
-        if not np.any(self.model.y0):
-            return "zero"
-        return "loop-bottom" if np.array_equal(self.model.y0, self.model.r) else "given"
+        return _initial_state(self.model)
 
     @property
     def dt(self) -> float:

@@ -89,24 +89,32 @@ def _design(H: np.ndarray, C: np.ndarray, S: np.ndarray) -> tuple[np.ndarray, np
     return A, Sd[:, 0]
 
 
-def linear_stage(H, C, z_rows, d_inv, z_off, lo_h, lo_s, bounded, free_offset, *, fast=False):
+def linear_stage(H, C, z_rows, d_inv, z_off, lo_h, lo_s, bounded, free_offset, *, fast=False,
+                 groups=None):
     """Eq. 10 by linear least squares.
 
     Returns the play weights, the creep weights, the forward saturation ``(d, ws)``, the output
     offset and the equation-error residual vector (the identification residual). ``fast`` solves
     the same problem on the triangular factor of a QR decomposition (unbounded first, kept when
     it satisfies the bounds, else bounded-variable least squares): the delay scan's shortcut,
-    equal to the default path up to rounding.
+    equal to the default path up to rounding. ``groups`` (one record index per row; ``z_off``
+    then one value per row) gives each record its own constant in the play domain, so records
+    whose output offsets differ share the weights; the output offset returned is then one per
+    row (the saturation's thresholds follow the first record's constant).
     """
     S = np.empty((z_rows.size, d_inv.size))
     kernels.deadzone_bank(z_rows - z_off, d_inv, S)
     A, b = _design(H, C, S)
+    n_free = int(free_offset)
     if not free_offset:
         A = A[:, :-1]
+    elif groups is not None:
+        n_free = int(np.max(groups)) + 1
+        A = np.concatenate([A[:, :-1], np.eye(n_free)[groups]], axis=1)
     n, nc, m = H.shape[1], C.shape[1], d_inv.size - 1
     if bounded:
         lb = np.concatenate(
-            [np.full(n, lo_h), np.full(nc, -np.inf), np.full(m, lo_s), [-np.inf] * free_offset]
+            [np.full(n, lo_h), np.full(nc, -np.inf), np.full(m, lo_s), [-np.inf] * n_free]
         )
         if fast:
             # The same minimiser on the square triangular factor: ||A p - b|| = ||R p - Q^T b||.
@@ -119,13 +127,17 @@ def linear_stage(H, C, z_rows, d_inv, z_off, lo_h, lo_s, bounded, free_offset, *
     else:
         p = np.linalg.lstsq(A, b, rcond=None)[0]
     Wh, wc, Ws_inv = p[:n], p[n : n + nc], p[n + nc : n + nc + m]
-    c = p[-1] if free_offset else 0.0
+    cs = p[n + nc + m :] if free_offset else np.zeros(1)
+    c = cs[0] if groups is not None else (p[-1] if free_offset else 0.0)
     # A constant c in the play domain is a shift of the inverse saturation's origin:
     # Sat'(u + c) - c has the same slopes with thresholds d' - c (valid while d'_1 > c).
     shift = float(np.clip(c, -np.inf, 0.5 * d_inv[1]) if d_inv.size > 1 else c)
     d_shift = d_inv.copy()
     d_shift[1:] -= shift
     d, ws = invert_saturation(d_shift, from_slopes(np.concatenate([[1.0], Ws_inv])))
+    if groups is not None:
+        # Record k: below the first threshold the inverse is the identity, offset z_lo_k + c_k.
+        shift = (cs - (c - shift))[groups] if free_offset else shift
     return from_slopes(Wh), wc, d, ws, z_off + shift, A @ p - b
 
 
@@ -144,7 +156,7 @@ class Refined:
     w: np.ndarray
     wc: np.ndarray
     ws: np.ndarray
-    z_offset: float
+    z_offset: float | np.ndarray  # one per record with groups
     cost: float  # mean squared training output error
     status: int
     message: str
@@ -153,25 +165,34 @@ class Refined:
 
 
 def refine(H, C, zt, *, d, ws, w, wc, z_offset, lo_h, lo_s, bounded, free_offset,
-           max_nfev=None) -> Refined:
+           max_nfev=None, groups=None) -> Refined:
     """Nonlinear least squares on the output error of eq. 9 over the training rows.
 
     ``H``, ``C`` and ``zt`` are the training rows; ``d`` stays fixed, ``W_s0`` stays at its
     start value (the play slopes carry the scale). Analytic Jacobian (module docstring).
+    ``groups`` (one record index per row, or ``None``) gives each record its own output offset
+    (``z_offset`` then one value per record; ``dz/dz_off_k`` is 1 on record ``k``'s rows).
     """
     Hd = differenced(H)
     nh, nc, m = Hd.shape[1], C.shape[1], d.size - 1
     ws = np.asarray(ws, dtype=float)
     Ws0 = float(np.cumsum(ws)[0])
     # S_j - S_{j+1} for j >= 1 needs the dead-zones of y; built per evaluation.
-    n_free = int(free_offset)
+    n_groups = 1 if groups is None else int(np.max(groups)) + 1
+    n_free = n_groups if free_offset else 0
 
     def unpack(p):
         W = p[:nh]
         wcp = p[nh : nh + nc]
         Ws = np.concatenate([[Ws0], p[nh + nc : nh + nc + m]])
-        zo = float(p[-1]) if free_offset else z_offset
+        if groups is None:
+            zo = float(p[-1]) if free_offset else z_offset
+        else:
+            zo = p[nh + nc + m :] if free_offset else np.asarray(z_offset, dtype=float)
         return W, wcp, Ws, zo
+
+    def per_row(zo):
+        return zo if groups is None else zo[groups]
 
     def parts(p):
         W, wcp, Ws, zo = unpack(p)
@@ -186,7 +207,7 @@ def refine(H, C, zt, *, d, ws, w, wc, z_offset, lo_h, lo_s, bounded, free_offset
 
     def resid(p):
         _, Sd, Ws, zo = parts(p)
-        return Sd @ Ws + zo - zt
+        return Sd @ Ws + per_row(zo) - zt
 
     def jac(p):
         y, Sd, Ws, _ = parts(p)
@@ -199,12 +220,16 @@ def refine(H, C, zt, *, d, ws, w, wc, z_offset, lo_h, lo_s, bounded, free_offset
         if nc:
             J[:, nh : nh + nc] = slope[:, None] * C
         J[:, nh + nc : nh + nc + m] = Sd[:, 1:]
-        if free_offset:
+        if free_offset and groups is None:
             J[:, -1] = 1.0
+        elif free_offset:
+            J[:, nh + nc + m :] = 0.0
+            J[np.arange(y.size), nh + nc + m + groups] = 1.0
         return J
 
     W0 = np.cumsum(w)
-    p0 = np.concatenate([W0, np.asarray(wc, dtype=float), np.cumsum(ws)[1:], [z_offset] * n_free])
+    zo0 = ([z_offset] if groups is None else np.asarray(z_offset, dtype=float)) if free_offset else []
+    p0 = np.concatenate([W0, np.asarray(wc, dtype=float), np.cumsum(ws)[1:], zo0])
     if bounded:
         lb = np.concatenate([np.full(nh, lo_h), np.full(nc, -np.inf), np.full(m, lo_s),
                              [-np.inf] * n_free])
@@ -216,7 +241,8 @@ def refine(H, C, zt, *, d, ws, w, wc, z_offset, lo_h, lo_s, bounded, free_offset
     W, wcp, Ws, zo = unpack(sol.x)
     r = resid(sol.x)
     return Refined(
-        w=from_slopes(W), wc=np.array(wcp), ws=from_slopes(Ws), z_offset=zo,
+        w=from_slopes(W), wc=np.array(wcp), ws=from_slopes(Ws),
+        z_offset=zo if groups is None else np.array(zo),
         cost=float(np.mean(r**2)), status=int(sol.status), message=str(sol.message),
         nfev=int(sol.nfev), njev=int(sol.njev or 0),
     )
