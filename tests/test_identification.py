@@ -246,10 +246,10 @@ def test_a_given_excitation_period_turns_creep_on_for_a_composite_record():
 def test_auto_skip_waits_for_both_extremes():
     from pihyst.identification._auto import auto_skip
 
-    truth, x, z = _sine_record(4000, 1e-3)
+    truth, x, z = _sine_record(8000, 1e-3)  # the extremes within the first 25 % (the bound)
     x = x.copy()
     x[:300] = np.linspace(x[300], x[300], 300)  # held before the excitation starts
-    z = truth(x) + np.concatenate([np.linspace(2.0, 0.0, 300), np.zeros(3700)])  # a transient
+    z = truth(x) + np.concatenate([np.linspace(2.0, 0.0, 300), np.zeros(7700)])  # a transient
     k = auto_skip(x)
     lo, hi = x.min(), x.max()
     tol = 0.02 * (hi - lo)

@@ -98,8 +98,22 @@ def _auto_or_seconds(s: str) -> float | str:
     return _float_arg(s, '"auto" or a number of seconds >= 0', nonneg=True)
 
 
-def _add_data_args(p: argparse.ArgumentParser, *, output_required: bool) -> None:
-    p.add_argument("data", nargs="?", help="CSV or whitespace-separated table (header row optional)")
+def _n_play(s: str) -> int | str:
+    if s.strip().lower() == "auto":
+        return "auto"
+    try:
+        return int(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'expected a whole number of operators or "auto"; got {s!r}') \
+            from None
+
+
+def _add_data_args(p: argparse.ArgumentParser, *, output_required: bool, many: bool = False) -> None:
+    if many:
+        p.add_argument("data", nargs="*", help="CSV or whitespace-separated tables (header row optional), "
+                       "same columns; several are identified jointly as one model")
+    else:
+        p.add_argument("data", nargs="?", help="CSV or whitespace-separated table (header row optional)")
     p.add_argument("--dataset", metavar="NAME",
                    help="a shipped real record instead of a file (see `pihyst data list`); its "
                         "columns, sample period and units are known")
@@ -121,10 +135,17 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    p = sub.add_parser("fit", help="identify a modified PI model from a measured record (eq. 10)")
-    _add_data_args(p, output_required=True)
+    p = sub.add_parser("fit", help="identify a modified PI model from measured records (eq. 10)")
+    _add_data_args(p, output_required=True, many=True)
     p.add_argument("-o", "--output", help="model file to write (JSON); without it the fit is only reported")
-    p.add_argument("--n-play", type=int, default=10, help="play operators, n + 1 (default 10)")
+    p.add_argument("--n-play", type=_n_play, default=10,
+                   help='play operators, n + 1 (default 10), or "auto": chosen on the --validate '
+                        "records among 5, 10, 15, 20, 25 (never on the hold-out)")
+    p.add_argument("--validate", action="append", metavar="FILE",
+                   help="another record (same columns) the fitted model is scored on, as `pihyst "
+                        "apply` scores it, beside the in-record hold-out (repeatable)")
+    p.add_argument("--offsets", choices=("shared", "per-record"), default="shared",
+                   help="with several records: one output offset for all (default), or one per record")
     p.add_argument("--n-deadzone", type=int, default=4,
                    help="dead-zone operators, m + 1 (default 4; 1 = classical PI)")
     p.add_argument("--mode", choices=("invertible", "unconstrained"), default="invertible")
@@ -308,27 +329,80 @@ def _bar(args, description: str):
     return nullcontext(None) if args.no_progress else tqdm_bar(description)
 
 
+def _fit_inputs(args) -> tuple:
+    """Every file ``fit`` reads: its records (or the shipped one) and the validation records."""
+    data = list(args.data) if args.data else ([_input_file(args)] if args.dataset is not None else [])
+    return tuple(data) + tuple(args.validate or ())
+
+
+def _one(args, path: str | None):
+    """The record of one data file with the command line's columns (``None``: --dataset; a file
+    beside --dataset, a validation record, takes the shipped record's columns)."""
+    changes = {"data": path}
+    if path is not None and args.dataset is not None:
+        from ..files import _datasets as datasets
+
+        d = datasets.info(args.dataset)
+        changes.update(dataset=None, input_col=args.input_col or d.input_col,
+                       output_col=args.output_col or d.output_col)
+        if args.dt is None and args.time_col is None:
+            changes.update(time_col=d.time_col, dt=None if d.time_col else d.dt)
+    return _record(argparse.Namespace(**{**vars(args), **changes}), need_output=True)
+
+
+def _validation_tare(args):
+    """The hook for re-zeroing validation records (``pihyst.identification._validation.score``'s
+    ``tare``): ``None`` while ``fit`` has no tare window of its own."""
+    return None
+
+
+def _fit_records(args) -> tuple[list, list]:
+    """The records to fit (one per data file, or the shipped one) and the validation records."""
+    import os
+
+    from ..identification import Record
+
+    paths = list(args.data) or [None]
+    if args.dataset is not None and args.data:
+        raise PihystError("give data files or --dataset, not both")
+    if args.dataset is not None:
+        from ..files import _datasets as datasets
+
+        shipped = datasets.info(args.dataset)
+    for unit in ("input_unit", "output_unit"):  # as _record sets them, once for all records
+        if getattr(args, unit) is None:
+            setattr(args, unit, getattr(shipped, unit) if args.dataset is not None else "um")
+    loaded = [(p, _one(args, p)) for p in paths]
+    dt = loaded[0][1].dt
+    skip = "auto" if args.skip == "auto" else round(args.skip / dt)
+    records = [Record.from_table(rec, name=args.dataset if p is None else os.path.basename(p), skip=skip)
+               for p, rec in loaded]
+    validation = [Record.from_table(_one(args, p), name=os.path.basename(p)) for p in args.validate or ()]
+    return records, validation
+
+
 def _cmd_fit(args) -> int:
     from ..files.modelfile import dumps
     from ..identification._fit import fit
 
+    inputs = _fit_inputs(args)
     if args.output:
-        check_output(args.output, inputs=_inputs(args), force=args.force)
-    rec = _record(args, need_output=True)
-    skip = "auto" if args.skip == "auto" else round(args.skip / rec.dt)
-    train_samples = None if args.train_seconds is None else round(args.train_seconds / rec.dt)
+        check_output(args.output, inputs=inputs, force=args.force)
+    records, validation = _fit_records(args)
+    dt = records[0].dt
+    train_samples = None if args.train_seconds is None else round(args.train_seconds / dt)
     creep = None if args.no_creep else (args.creep_tau or "auto")
     with _bar(args, "fit") as progress:
         res = fit(
-            rec.x, rec.z, n_play=args.n_play, n_deadzone=args.n_deadzone, mode=args.mode,
+            records, n_play=args.n_play, n_deadzone=args.n_deadzone, mode=args.mode,
             spacing=args.spacing, delay=args.delay, lag=args.lag, max_lag=args.max_lag,
-            max_delay=args.max_delay, creep=creep, period=args.period, skip=skip,
+            max_delay=args.max_delay, creep=creep, period=args.period,
             train_fraction=args.train_fraction, train_samples=train_samples,
-            refine=not args.no_refine, dt=rec.dt,
+            refine=not args.no_refine, offsets=args.offsets, validate=validation,
             input_unit=args.input_unit, output_unit=args.output_unit, progress=progress,
         )
     if args.output:
-        write_output(args.output, dumps(res.model), inputs=_inputs(args), force=args.force)
+        write_output(args.output, dumps(res.model), inputs=inputs, force=args.force)
     if args.json:
         print(json.dumps({**res.summary(), "model_file": args.output and str(args.output)}, indent=2))
     else:
@@ -489,7 +563,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = _build_parser()
     args = parser.parse_args(argv)
     if getattr(args, "dataset", None) is None and hasattr(args, "input_col"):
-        if args.data is None:
+        if not args.data:  # None, or no file for fit's list
             parser.error(f"{args.command}: name a data file, or a shipped record with --dataset NAME")
         if args.input_col is None:
             parser.error(f"{args.command}: --input-col is required with a data file")

@@ -19,6 +19,7 @@ jointly (:mod:`pihyst.identification._problem`).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 
@@ -32,12 +33,14 @@ from ..progress import Progress
 from ..validate import is_number
 from . import _solver as fs
 from ._alignment import AUTO
-from ._auto import SKIP_RULE, auto_skip, creep_plan, excitation_period
+from ._auto import creep_plan, excitation_period
 from ._delay import check_fit_delay, delay_bound
 from ._options import Options, parse
 from ._problem import Linear, Part, Problem
 from ._record import Record, check_arrays
 from ._result import FitResult, RecordFit
+from ._rules import MIN_TRAIN_PERIODS, NEAR_PERIODS, FitWarning, beyond_warning, skip_rule
+from ._validation import score
 
 __all__ = ["FitResult", "fit"]
 
@@ -123,6 +126,7 @@ def fit(
     input_unit: str = "um",
     output_unit: str = "um",
     offsets: str = "shared",
+    validate=(),
     progress=None,
 ) -> FitResult:
     """Identify a modified PI model, its loop delay and its creep from one or several records.
@@ -190,6 +194,10 @@ def fit(
     offsets : with several records, ``"shared"`` (one output offset) or ``"per-record"``: each
         record its own fitted output offset (a sensor re-zeroed between sessions); the model
         keeps the first record's, ``FitResult.records`` has each.
+    validate : records (:class:`pihyst.identification.Record`) the model is scored on after the
+        fit (``FitResult.validation``, each score equal to ``pihyst apply`` on that record). With
+        them, ``n_play="auto"`` tries each of ``N_PLAY_CANDIDATES`` and keeps the count with the
+        smallest mean validation rmse (never chosen on the hold-out).
     progress : ``progress(fraction, stage)`` called as the fit proceeds (:mod:`pihyst.progress`).
 
     Returns
@@ -197,23 +205,60 @@ def fit(
     FitResult
     """
     records = _as_records(x, z, dt, skip)
-    opts = parse(n_play=n_play, n_deadzone=n_deadzone, mode=mode, spacing=spacing, r=r, d=d, delay=delay,
-                 lag=lag, max_lag=max_lag, max_delay=max_delay, creep=creep, period=period,
-                 train_fraction=train_fraction, train_samples=train_samples, refine=refine,
-                 x_offset=x_offset, z_offset=z_offset, y0=y0, eps=eps, dt=records[0].dt,
-                 input_unit=input_unit, output_unit=output_unit, offsets=offsets)
-    return identify(records, opts, progress)
+    validate = _as_validation(validate, records[0].dt)
+    kw = dict(n_deadzone=n_deadzone, mode=mode, spacing=spacing, r=r, d=d, delay=delay,
+              lag=lag, max_lag=max_lag, max_delay=max_delay, creep=creep, period=period,
+              train_fraction=train_fraction, train_samples=train_samples, refine=refine,
+              x_offset=x_offset, z_offset=z_offset, y0=y0, eps=eps, dt=records[0].dt,
+              input_unit=input_unit, output_unit=output_unit, offsets=offsets)
+    if isinstance(n_play, str) and n_play.strip().lower() == AUTO:
+        return _choose_n_play(records, validate, kw, progress)
+    return identify(records, parse(n_play=n_play, **kw), progress, validate)
 
 
-def identify(records: list[Record], opts: Options, progress=None) -> FitResult:
-    """The stages of :func:`fit` on checked records and options."""
+#: The play operator counts ``n_play="auto"`` tries on the validation records.
+N_PLAY_CANDIDATES = (5, 10, 15, 20, 25)
+
+
+def _as_validation(validate, dt: float) -> list[Record]:
+    if isinstance(validate, Record):
+        validate = [validate]
+    validate = list(validate or ())
+    for v in validate:
+        if not isinstance(v, Record):
+            raise PihystError(f"`validate` must be a list of Record objects; got {type(v).__name__}")
+        if not math.isclose(v.dt, dt, rel_tol=1e-6):
+            raise DataError(f"validation record {v.name!r} has a sample period of {v.dt:g} s, the fit "
+                            f"{dt:g} s: the model runs at one sample period; resample it")
+    return validate
+
+
+def _choose_n_play(records, validate, kw, progress) -> FitResult:
+    """``n_play="auto"``: every candidate fitted, the smallest mean validation rmse kept."""
+    if not validate:
+        raise PihystError('n_play="auto" chooses the operator count on validation records; give them '
+                          "(validate=[...], CLI --validate FILE): the in-record hold-out cannot choose it")
     prog = Progress(progress)
-    parts, x_off = _check_parts(records, opts)
+    found = []
+    for i, n in enumerate(N_PLAY_CANDIDATES):
+        with prog.stage(f"n_play {n}", 1.0 / len(N_PLAY_CANDIDATES)) as sub:
+            res = identify(records, parse(n_play=n, **kw), sub, validate)
+        found.append((float(np.mean([sc.rmse for sc in res.validation])), i, res))
+    best = min(found, key=lambda f: (f[0], f[1]))[2]
+    prog.done()
+    return dataclasses.replace(best, n_play_scores=tuple((N_PLAY_CANDIDATES[i], v) for v, i, _ in found))
+
+
+def identify(records: list[Record], opts: Options, progress=None, validate=()) -> FitResult:
+    """The stages of :func:`fit` on checked records and options; ``validate`` records are scored."""
+    prog = Progress(progress)
+    warns: list[FitWarning] = []
+    parts, x_off = _check_parts(records, opts, warns)
     r, states = _thresholds(parts, opts, x_off)
     pb = Problem(parts, r, opts, x_off)
     period = _period(parts, opts, x_off)
     candidates, creep_rule = _creep_candidates(pb, opts, period)
-    D, est = _delay_stage(pb, opts, states, candidates, period, prog)
+    D, est = _delay_stage(pb, opts, states, candidates, period, prog, warns)
     taus = tuple(candidates)
     if opts.creep.auto and len(candidates) > 1:
         rows, xrows = pb.rows(D), [tr for tr, _ in pb.windows(D)]
@@ -221,23 +266,78 @@ def identify(records: list[Record], opts: Options, progress=None) -> FitResult:
             taus = (pb.choose_tau(D, [states[0]] * len(parts), rows, xrows, candidates, sub),)
     with prog.stage("linear stage", 0.1):
         chosen, banks, lin = _linear_stage(pb, D, states, taus)
+        if opts.creep.auto and taus:
+            refused = _creep_artefact(taus[0], float(lin.wc[0]), period)
+            if refused:
+                warns.append(FitWarning("creep-refused", refused))
+                creep_rule, taus = f"off: refused, {refused}", ()
+                chosen, banks, lin = _linear_stage(pb, D, states, taus)
     sol = None
     if opts.solver.refine:
         with prog.stage("refinement", 1.0 - prog.fraction):
             sol = pb.refine(banks, pb.rows(D), [tr for tr, _ in pb.windows(D)], lin)
     res = _result(pb, opts, D, est, taus, creep_rule, chosen, banks, lin, sol)
+    res = _checked(res, pb, opts, period, warns, validate)
     prog.done()
     return res
 
 
-def _check_parts(records: list[Record], opts: Options) -> tuple[list[Part], float]:
-    """Each record's skip (its own rule), the checks against the record, the input offset."""
+def _creep_artefact(tau: float, weight: float, period: float | None) -> str:
+    """Why an automatic creep operator is an artefact ('' if it is not)."""
+    why = []
+    if weight < 0:
+        why.append(f"its weight {weight:.4g} is negative (creep adds to the output)")
+    if period is not None and tau < NEAR_PERIODS * period:
+        why.append(f"its time constant {tau:.4g} s is only {tau / period:.3g} excitation periods "
+                   f"(< {NEAR_PERIODS}): a phase term of the loop, not creep")
+    if not why:
+        return ""
+    return "auto creep picked tau " + f"{tau:.4g} s, but " + " and ".join(why) + "; fitted without creep"
+
+
+def _checked(res: FitResult, pb: Problem, opts: Options, period, warns: list, validate) -> FitResult:
+    """The rules that check a finished fit, and the scores of the validation records."""
+    lo, hi = res.train_input_range
+    if res.creep is not None and not opts.creep.auto and np.any(res.creep.w < 0):
+        warns.append(FitWarning("creep-negative", "a given creep time constant got a negative weight ("
+                                + ", ".join(f"tau {t:.4g} s: {w:.4g}" for t, w in
+                                            zip(res.creep.tau, res.creep.w, strict=True) if w < 0)
+                                + "): it acts against the drift it should describe"))
+    span = (res.train.stop - res.train.start) * opts.dt
+    if period is None:
+        if opts.delay.auto or opts.creep.auto:
+            warns.append(FitWarning("no-period", "the input has no clear excitation period: creep is off, "
+                                    "the delay range is the default one and the training window's "
+                                    "length in periods cannot be checked; give --period (period=) for "
+                                    "a record of mixed kinds"))
+    elif span < MIN_TRAIN_PERIODS * period:
+        warns.append(FitWarning("few-periods", f"the training window spans {span / period:.3g} excitation "
+                                f"periods ({span:.4g} s, period {period:.4g} s; < {MIN_TRAIN_PERIODS}): "
+                                "the loop is seen too few times to tell hysteresis from noise and drift"))
+    for p, rf in zip(pb.parts, res.records or [res], strict=True):
+        if rf.holdout.stop > rf.holdout.start:
+            w = beyond_warning("holdout-beyond-range", "hold-out" + (f" of {p.name}" if res.records else ""),
+                               p.x[rf.holdout], lo, hi)
+            warns += [w] if w else []
+    scores = tuple(score(res.model, rec, train_range=(lo, hi)) for rec in validate)
+    for s in scores:
+        warns.extend(s.warnings)
+    return dataclasses.replace(res, warnings=tuple(warns), validation=scores)
+
+
+def _check_parts(records: list[Record], opts: Options, warns: list) -> tuple[list[Part], float]:
+    """Each record's skip (its own bounded rule), the checks against the record, the input offset."""
     n_min = min(rec.n for rec in records)
     if not opts.delay.auto:
         check_fit_delay(opts.delay.delay, opts.dt, n_min, name=opts.delay.given_as)
     parts = []
     for rec in records:
-        skip, rule = (auto_skip(rec.x), SKIP_RULE) if rec.skip == AUTO else (rec.skip, "given")
+        skip, rule = rec.skip, "given"
+        if rec.skip == AUTO:
+            skip, rule, w = skip_rule(rec.x, rec.dt)
+            if w is not None:
+                warns.append(FitWarning(w.code, w.message + (f" (record {rec.name!r})" if len(records) > 1
+                                                              else "")))
         ts = opts.window.train_samples
         # Against the record, once: a candidate delay shortens the aligned record by a few
         # samples, and the window is then cut to fit it, as before.
@@ -309,7 +409,7 @@ def _creep_candidates(pb: Problem, opts: Options, period):
     return plan.taus, plan.reason
 
 
-def _delay_stage(pb: Problem, opts: Options, states, candidates, period, prog):
+def _delay_stage(pb: Problem, opts: Options, states, candidates, period, prog, warns: list):
     """The delay: given, or the scan of the linear stage's residual (``est`` its estimate)."""
     n_min = min(p.x.size for p in pb.parts)
     dl = opts.delay
@@ -323,6 +423,11 @@ def _delay_stage(pb: Problem, opts: Options, states, candidates, period, prog):
                       hi, sub)
     q = est.samples
     D = round(q) * opts.dt if abs(q - round(q)) < 1e-9 else q * opts.dt
+    if hi > 0 and q >= hi - 0.5:
+        warns.append(FitWarning("delay-at-bound", f"the estimated delay {D * 1e3:.4g} ms ({q:.3g} samples) "
+                                f"is at the top of its search range, {hi * opts.dt * 1e3:.4g} ms ({hi} "
+                                "samples): the true delay may be longer, or the record cannot tell it; give "
+                                "--max-delay (max_delay=) or the delay itself"))
     return D, est
 
 
@@ -370,6 +475,7 @@ def _result(pb: Problem, opts: Options, D: float, est, taus, creep_rule, chosen,
         per.append(RecordFit.score(p.name, mk, p.x, p.z, L, train, holdout, p.skip, p.skip_rule,
                                    banks[k].xd[L:]))
     first = per[0]
+    xt = np.concatenate([p.x[tr] for p, (tr, _) in zip(pb.parts, pb.windows(D), strict=True)])
     return FitResult(
         model=model, mode=opts.solver.mode, lag=round(D / opts.dt), skip=first.skip, train=first.train,
         holdout=first.holdout, output_range=first.output_range, train_rmse=first.train_rmse,
@@ -384,4 +490,5 @@ def _result(pb: Problem, opts: Options, D: float, est, taus, creep_rule, chosen,
         solver_message="not refined" if sol is None else sol.message,
         solver_evaluations=0 if sol is None else sol.nfev,
         records=tuple(per) if len(per) > 1 else (),
+        train_input_range=(float(xt.min()), float(xt.max())),
     )

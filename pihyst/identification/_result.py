@@ -95,6 +95,13 @@ class FitResult:
     without creep), ``creep_rule`` why. ``skip`` is in input samples, ``skip_rule`` the rule
     that chose it. ``solver_status``, ``solver_message`` and ``solver_evaluations`` are the
     nonlinear refinement's (scipy ``least_squares``; status ``None`` when not refined).
+
+    Several records (``fit([rec_a, rec_b])``): the top-level arrays, windows and errors are the
+    first record's, ``records`` holds each record's (:class:`RecordFit`). ``train_input_range``
+    is the input range of the training windows; ``warnings`` the named warnings of the
+    automatic rules (:mod:`pihyst.identification._rules`); ``validation`` the scores on other
+    records (:func:`pihyst.identification._validation.score`, equal to ``pihyst apply``);
+    ``n_play_scores`` the candidates of ``n_play="auto"`` with their validation rmse.
     """
 
     model: ModifiedPI
@@ -123,6 +130,10 @@ class FitResult:
     solver_message: str = "not refined"
     solver_evaluations: int = 0
     records: tuple = ()  # RecordFit of each record of a joint fit (empty for one record)
+    train_input_range: tuple = (math.nan, math.nan)
+    warnings: tuple = ()  # FitWarning of the automatic rules
+    validation: tuple = ()  # Score on each validation record
+    n_play_scores: tuple = ()  # (n_play, mean validation rmse) of each candidate of n_play="auto"
 
     @property
     def residuals(self) -> np.ndarray:
@@ -203,7 +214,23 @@ class FitResult:
             "solver_status": self.solver_status,
             "solver_message": self.solver_message,
             "solver_evaluations": self.solver_evaluations,
+            "scores": [sc.summary() for sc in self.scores()],
+            "warnings": [w.as_dict() for w in self.warnings],
+            "records": [rf.summary() for rf in self.records],
+            "train_input_range": list(self.train_input_range),
+            "n_play_scores": [{"n_play": n, "validation_rmse": v} for n, v in self.n_play_scores],
         }
+
+    def scores(self) -> list:
+        """The in-record scores and every validation score, each labelled with what it measures."""
+        from ._validation import HOLDOUT_LABEL, TRAIN_LABEL, Score
+
+        out = [Score(TRAIN_LABEL, "", self.train.stop - self.train.start, self.skip, self.train_rmse,
+                     self.train_max_error, self.output_range)]
+        if self.holdout_rmse is not None:
+            out.append(Score(HOLDOUT_LABEL, "", self.holdout.stop - self.holdout.start, self.skip,
+                             self.holdout_rmse, self.holdout_max_error, self.output_range))
+        return out + list(self.validation)
 
     def _delay_line(self) -> str:
         dt = self.model.dt
@@ -244,6 +271,14 @@ class FitResult:
             )
         else:
             lines.append("holdout: none (all samples used for training)")
+        for rf in self.records:
+            lines.append(self._record_line(rf, u))
+        if self.validation:
+            lines.append("scores side by side (rmse, max; % of each record's output range):")
+            lines.extend("  " + sc.line(u) for sc in self.scores())
+        if self.n_play_scores:
+            lines.append("n_play chosen on the validation records (mean rmse): " + ", ".join(
+                f"{n}: {v:.4g} {u}" for n, v in self.n_play_scores))
         lines.append("play slopes W_h: " + " ".join(f"{v:.4g}" for v in m.slopes))
         lines.append("saturation slopes W_s: " + " ".join(f"{v:.4g}" for v in m.saturation_slopes))
         if self.refined:
@@ -255,7 +290,17 @@ class FitResult:
             if not problems
             else "conditioning: ILL-CONDITIONED: " + "; ".join(problems)
         )
+        lines.extend(f"warning {w}" for w in self.warnings)
         return "\n".join(lines)
+
+    @staticmethod
+    def _record_line(rf: RecordFit, u: str) -> str:
+        s = rf.summary()
+        ho = ("" if rf.holdout_rmse is None else
+              f", holdout rmse {rf.holdout_rmse:.4g} {u} ({s['holdout_rmse_pct']:.3f} %)")
+        return (f"record {rf.name!r}: skipped {rf.skip} samples ({rf.skip_rule.split(':')[0]}), initial "
+                f"{rf.initial_state}, offset {rf.z_offset:.6g} {u}; train rmse {rf.train_rmse:.4g} {u} "
+                f"({s['train_rmse_pct']:.3f} %)" + ho)
 
     def __str__(self) -> str:
         return self.report()

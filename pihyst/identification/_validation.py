@@ -1,0 +1,120 @@
+"""Scores of a fitted model on records it was not fitted on (docs/identification.md).
+
+The in-record hold-out measures the same session's later samples; a record of another session
+or excitation measures what the model file will do tomorrow. :func:`score` runs a model over a
+whole record from its initial play states, exactly as ``pihyst apply MODEL FILE --skip S`` does
+(the same samples scored, the same numbers): the output's first ``ceil(delay / dt)`` samples,
+which run on the held first input sample, and the record's skip are left out of the score.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import DataError
+from ..model._modified import ModifiedPI
+from ._alignment import AUTO
+from ._record import Record
+from ._rules import FitWarning, beyond_range, beyond_warning, skip_rule
+
+__all__ = ["HOLDOUT_LABEL", "Score", "score", "validation_label"]
+
+HOLDOUT_LABEL = "in-record hold-out: same session, later samples"
+TRAIN_LABEL = "in-record training window"
+
+
+def validation_label(name: str) -> str:
+    """What a validation score measures."""
+    return f"validation {name or 'record'}: another record"
+
+
+@dataclass(frozen=True)
+class Score:
+    """The rms and largest error of a model on some samples, in output units and % of their range.
+
+    ``label`` says what the score measures; ``beyond`` is the fraction of the scored inputs
+    beyond the training input range (``nan`` when unknown).
+    """
+
+    label: str
+    name: str
+    samples: int
+    skip: int
+    rmse: float
+    max_error: float
+    output_range: float
+    beyond: float = math.nan
+    warnings: tuple = ()
+
+    @property
+    def rmse_pct(self) -> float:
+        return 100.0 * self.rmse / self.output_range
+
+    @property
+    def max_error_pct(self) -> float:
+        return 100.0 * self.max_error / self.output_range
+
+    def summary(self) -> dict:
+        return {"label": self.label, "name": self.name, "samples": self.samples, "skip_samples": self.skip,
+                "rmse": self.rmse, "rmse_pct": self.rmse_pct, "max_error": self.max_error,
+                "max_error_pct": self.max_error_pct, "output_range": self.output_range,
+                "beyond_training_range": None if math.isnan(self.beyond) else self.beyond}
+
+    def line(self, unit: str) -> str:
+        """One line of the report."""
+        after = f" after a skip of {self.skip}" if self.skip else ""
+        return (f"{self.label} ({self.samples} samples{after}): rmse {self.rmse:.4g} {unit} "
+                f"({self.rmse_pct:.3f} %), "
+                f"max {self.max_error:.4g} {unit} ({self.max_error_pct:.3f} %)")
+
+
+def from_errors(label: str, name: str, e: np.ndarray, measured: np.ndarray, skip: int = 0, x=None,
+                train_range=None) -> Score:
+    """A score from errors and the measured output of the same samples (range 1 if constant)."""
+    if e.size < 1:
+        raise DataError(f"{label}: no samples left to score")
+    span = float(np.ptp(measured)) or 1.0
+    beyond = beyond_range(x, *train_range)[0] if x is not None and train_range is not None else math.nan
+    return Score(label=label, name=name, samples=int(e.size), skip=int(skip),
+                 rmse=float(np.sqrt(np.mean(e**2))), max_error=float(np.max(np.abs(e))), output_range=span,
+                 beyond=beyond)
+
+
+def score(model: ModifiedPI, record: Record, *, train_range: tuple[float, float] | None = None,
+          tare: Callable | None = None) -> Score:
+    """Score ``model`` on ``record`` as ``pihyst apply`` does (module docstring).
+
+    Parameters
+    ----------
+    model : the fitted model (run from its own initial play states).
+    record : the record; its ``skip`` (samples, or ``"auto"``: the fit's bounded rule) is left
+        out of the score.
+    train_range : the training input range ``(lo, hi)``; with it, inputs beyond it are counted
+        and warned about (``validation-beyond-range``).
+    tare : a hook for re-zeroing: ``tare(model, record) -> (model, first_scored_sample)``; the
+        returned model is scored from that sample on.
+    """
+    warnings: list[FitWarning] = []
+    if record.skip == AUTO:
+        skip, _, w = skip_rule(record.x, record.dt)
+        warnings += [w] if w else []
+    else:
+        skip = int(record.skip)
+    if tare is not None:
+        model, first = tare(model, record)
+        skip = max(skip, int(first))
+    start = skip + math.ceil(float(getattr(model, "delay", 0.0) or 0.0) / record.dt - 1e-9)
+    out = model(record.x)
+    rows = slice(start, record.n)
+    label = validation_label(record.name)
+    s = from_errors(label, record.name, out[rows] - record.z[rows], record.z[rows], skip,
+                    record.x[rows], train_range)
+    if train_range is not None:
+        w = beyond_warning("validation-beyond-range", f"validation {record.name or 'record'}",
+                           record.x[rows], *train_range)
+        warnings += [w] if w else []
+    return Score(**{**s.__dict__, "warnings": tuple(warnings)})
