@@ -242,7 +242,7 @@ def _choose_n_play(records, validate, kw, progress) -> FitResult:
     found = []
     for i, n in enumerate(N_PLAY_CANDIDATES):
         with prog.stage(f"n_play {n}", 1.0 / len(N_PLAY_CANDIDATES)) as sub:
-            res = identify(records, parse(n_play=n, **kw), sub, validate)
+            res = identify(records, parse(n_play=n, **kw), lambda f, _stage, sub=sub: sub(f), validate)
         found.append((float(np.mean([sc.rmse for sc in res.validation])), i, res))
     best = min(found, key=lambda f: (f[0], f[1]))[2]
     prog.done()
