@@ -44,8 +44,6 @@ def add_batch_arguments(p: argparse.ArgumentParser) -> None:
                    help="fit every record named (files or glob patterns) with these options; -o is "
                         "then a folder for one model file per record and summary.csv/.json "
                         "(resumable: records already fitted with the same options are skipped)")
-    p.add_argument("--validate", nargs="+", metavar="FILE_OR_GLOB",
-                   help="with --batch: records every model is also scored on (cross-record scores)")
     p.add_argument("--jobs", type=_jobs, help="with --batch: worker processes (default: the machine's cores)")
 
 

@@ -36,7 +36,7 @@ def _records(args, read_record) -> list[_FileRecord]:
     if args.dataset is not None:
         raise PihystError("--rate reads records from files (pihyst fit A B C --rate); "
                           "--dataset is one record")
-    files = [args.data, *args.more_data]
+    files = list(args.data or ())
     if len(files) < 2:
         raise PihystError("--rate needs records at 2 or more rates: name 2 or more data files")
     out = []
@@ -68,7 +68,7 @@ def cmd_fit_rate(args, read_record, bar) -> int:
         if unused:
             raise PihystError(f"{option} does not apply to --rate (the rate fit uses every sample "
                               "after the skip)")
-    inputs = tuple(p for p in (args.data, *args.more_data) if p is not None)
+    inputs = tuple(args.data or ())
     if args.output:
         check_output(args.output, inputs=inputs, force=args.force)
     records = _records(args, read_record)
