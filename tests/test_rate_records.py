@@ -218,10 +218,13 @@ def test_cli_fit_rate_reads_records_at_several_rates(tmp_path, capsys):
     assert max(cmp["rate_dependent_pct"]) < 0.05 and cmp["rate_terms_earned"] is True
     model = modelfile.load(out)
     assert isinstance(model, RateDependentPI) and model.delay == pytest.approx(2 * DT, abs=0.02 * DT)
-    # One file is not a rate fit; several files without --rate are refused with one line.
+    # One file is not a rate fit (one line); several files without --rate are one joint
+    # rate-independent fit.
+    capsys.readouterr()
     assert main(["fit", files[0], "--rate", "--input-col", "x", "--output-col", "z", "--dt", str(DT),
-                 "--no-progress"]) == 1
-    assert main(["fit", *files, "--input-col", "x", "--output-col", "z", "--dt", str(DT),
                  "--no-progress"]) == 1
     err = capsys.readouterr().err
     assert "2 or more" in err and "--rate" in err and "Traceback" not in err
+    assert main(["fit", *files, "--input-col", "x", "--output-col", "z", "--dt", str(DT),
+                 "--no-progress", "--json"]) == 0
+    assert len(json.loads(capsys.readouterr().out)["records"]) == len(files)

@@ -91,7 +91,7 @@ def cmd_fit_batch(args) -> int:
     from ..fleet import fit_batch
     from ..progress import tqdm_bar
 
-    if args.dataset is not None or args.data is not None:
+    if args.dataset is not None or args.data:
         raise PihystError("with --batch, name the records after --batch (not as DATA or --dataset)")
     if not args.output:
         raise PihystError("--batch needs -o FOLDER for the model files and the summary")
