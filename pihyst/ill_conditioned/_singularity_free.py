@@ -41,8 +41,8 @@ import numpy as np
 from numba import njit
 
 from ..errors import IllConditionedError, ModelValidationError
-from ..model._delay import PREDICTOR_HISTORY, check_delay
-from ..model._delay_state import advance_predictor, check_predictor_history
+from ..model._delay import check_delay
+from ..model._delay_state import DelayCreep, advance_predictor
 from ..model._modified import ModifiedPI, invert_saturation
 from ..model._operators import loading_curve, saturation
 from ..validate import is_number, number
@@ -323,7 +323,7 @@ def plan_turns(y, *, mirror_depth: float, band: float = 0.0) -> np.ndarray:
 
 
 @dataclass(frozen=True, eq=False)
-class SingularityFreePI:
+class SingularityFreePI(DelayCreep):
     """Feedforward controller through the singularity-free domain (chapter section 6.2, Fig. 19).
 
     ``desired output -> S^{-1} -> y -> z (Table 3) -> Gamma2^{-1} (eq. 13) -> x``. The saturation
@@ -462,6 +462,7 @@ class SingularityFreePI:
             ("_sat_inverse", (np.ascontiguousarray(dp, dtype=float), np.ascontiguousarray(wsp, dtype=float))),
         ):
             object.__setattr__(self, name, v)
+        self._setup_delay_creep(_STATE_SIZE + m.n_play, inverse=True)
 
     # -- parameters ---------------------------------------------------------------------------
     @property
@@ -490,6 +491,21 @@ class SingularityFreePI:
         return self._consts[1]
 
     @property
+    def mapping_constants(self) -> tuple[float, float, bool, float]:
+        """``(m1, D, has_mirror, band)`` of the z-y map (Table 3 and 4, eq. 33).
+
+        ``m1 = phi(x1)``, the loading curve's minimum; ``D = phi2(x2) - phi(x2)`` (:attr:`offset`);
+        ``has_mirror``: the loop has mirror segments (a negative first slope); ``band``: the dead
+        band of the direction flag C and the tolerance of the threshold tests.
+        """
+        return self._consts
+
+    @property
+    def saturation_inverse(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(d', w_s')`` of the saturation inverse (eq. 13) applied to the desired output first."""
+        return self._sat_inverse
+
+    @property
     def breakpoints(self) -> Breakpoints:
         """``x0..x8`` (eq. 22) with ``a_i`` and ``b_i`` from the corner sequence (chapter Fig. 20)."""
         x1, x2 = self._x12
@@ -509,8 +525,8 @@ class SingularityFreePI:
         st[2] = 1.0
         st[5] = 0.0 if has_mirror else D
         st[7:9] = self._first_turns
-        pred = np.full(PREDICTOR_HISTORY * (self.delay > 0), np.nan)  # x(k-2), x(k-1): none yet
-        return np.concatenate([st, self._inverse2.initial_state(), pred])
+        # then the predictor's x(k-2), x(k-1): none yet
+        return np.concatenate([st, self._inverse2.initial_state(), self._tail_initial()])
 
     def _split(self, state) -> tuple[np.ndarray, np.ndarray]:
         s = self._split3(state)[0]
@@ -520,15 +536,12 @@ class SingularityFreePI:
         if state is None:
             state = self.initial_state()
         s = np.array(state, dtype=float).reshape(-1)
-        npred = PREDICTOR_HISTORY * (self.delay > 0)  # the predictor's (x(k-2), x(k-1))
-        size = _STATE_SIZE + self.model.n_play + npred
-        if s.size != size:
+        if s.size != self._layout.size:
             raise ModelValidationError(
-                f"`state` must have {size} values (from initial_state() or run()); got {s.size}"
+                f"`state` must have {self._layout.size} values (from initial_state() or run()); got {s.size}"
             )
-        tail = s[s.size - npred :].copy()
-        check_predictor_history(tail)
-        return s, tail
+        self._check_tail(s)
+        return s, s[self._layout.predictor_slice].copy()  # the predictor's (x(k-2), x(k-1))
 
     def desired_play_output(self, desired) -> np.ndarray:
         """``y = S^{-1}[desired - z_offset]``: the play output that gives the desired output (eq. 13)."""
@@ -588,6 +601,11 @@ class SingularityFreePI:
     @property
     def dt(self) -> float:  # read by the model-file codec and the C export, like the units
         return self.model.dt
+
+    @property
+    def creep(self) -> None:
+        """None: the mapping has no creep operators (a model with creep is refused)."""
+        return None
 
     @property
     def input_unit(self) -> str:

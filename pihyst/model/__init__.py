@@ -8,11 +8,13 @@
 ``Stepper``                      sample-by-sample evaluation with explicit state
 ``Creep``                        the creep operator (a bank of first-order lags), a model part
 ``delayed``, ``predict_ahead``   the loop delay: fractional delay line and causal predictor
+``StateLayout``                  the parts of a run state (``model.state_layout``)
 =============================  ==========================================================
 
 Implementation: ``_operators`` (eq. 1-8), ``_kernels`` (compiled loops), ``_modified`` (the
-model classes), ``_delay`` and ``_delay_state`` (the delay line and its streaming state),
-``_creep``. See docs/delay-and-creep.md.
+model classes), ``_delay`` (the delay line and predictor), ``_delay_state`` (the run state's
+layout and the base class every model kind shares for its delay and creep), ``_creep``. See
+docs/delay-and-creep.md.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from ._delay import (
     predictor_history,
     split_delay,
 )
+from ._delay_state import StateLayout
 from ._modified import InverseModifiedPI, ModifiedPI, Stepper, invert_play, invert_saturation
 from ._operators import (
     deadzone,
@@ -47,6 +50,7 @@ __all__ = [
     "Creep",
     "InverseModifiedPI",
     "ModifiedPI",
+    "StateLayout",
     "Stepper",
     "check_delay",
     "creep_advance",

@@ -1,19 +1,29 @@
-"""Running a model with a loop delay and creep operators (docs/delay-and-creep.md).
+"""The run state of a model with a loop delay and creep operators (docs/delay-and-creep.md).
 
-Shared by :mod:`pihyst.model` and :mod:`pihyst.rate`: the layout of the flat run state
-(base state, creep states, delay history, predictor history) and the run that applies the delay
-line (forward models) or the causal predictor (inverses) around the compiled kernels. A model
-with ``delay = 0`` and no creep never comes here: it runs its plain kernel, bit for bit as
-before these parameters existed.
+Every model kind keeps its run state in one flat float64 array: the base state (play states;
+for rate models followed by the previous sample), then the creep states, then the delay history
+(forward models: the last inputs of the delay line), then the predictor history (inverses and
+controllers: the two previous samples of the causal predictor). :class:`StateLayout` names the
+sizes of these parts; :class:`DelayCreep`, the base of every model class (``ModifiedPI``,
+``InverseModifiedPI``, ``RateDependentPI``, ``InverseRateDependentPI``, ``SingularityFreePI``),
+owns them, with the creep constants and the delay line or predictor that act on the state's tail.
+A model with ``delay = 0`` and no creep has the base state alone (:attr:`DelayCreep.is_plain`)
+and runs its plain kernel, bit for bit as before these parameters existed.
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numpy as np
 
 from ..errors import ModelValidationError
 from ..validate import signal as as_signal
 from ._delay import PREDICTOR_HISTORY, delayed, history_length, predict_ahead, predictor_history
+
+__all__ = [
+    "DelayCreep", "StateLayout", "advance_predictor", "as_checked", "check_predictor_history", "out_array",
+]
 
 
 def _frozen(a) -> np.ndarray:
@@ -22,37 +32,48 @@ def _frozen(a) -> np.ndarray:
     return a
 
 
-def _setup_delay_creep(m) -> None:
-    """Cache the state layout and creep constants on a freshly validated model ``m``."""
-    creep = m.creep
-    nb = m.r.size + m._extra_base
-    nc = 0 if creep is None else creep.size
-    nh = 0 if m._is_inverse else history_length(m.delay, m.dt)
-    npred = PREDICTOR_HISTORY if (m._is_inverse and m.delay > 0) else 0
-    for name, v in (
-        ("_plain", m.delay == 0.0 and creep is None), ("_n_base", nb), ("_n_creep", nc),
-        ("_n_hist", nh), ("_n_pred", npred), ("_n_tail", nc + nh + npred),
-        ("_creep_a", _frozen(creep.poles(m.dt) if creep is not None else [])),
-        ("_creep_w", _frozen(creep.w if creep is not None else [])),
-    ):
-        object.__setattr__(m, name, v)
+class StateLayout(NamedTuple):
+    """Sizes of the parts of a run state, in their order in the flat state array.
 
+    Attributes
+    ----------
+    base : the model's own state (play states; rate models add the previous sample).
+    creep : the creep states ``c_j`` (one per creep operator).
+    history : the delay line's last inputs, oldest first (forward models with a delay).
+    predictor : the predictor's two previous samples ``(k-2, k-1)`` (inverses with a delay).
+    """
 
-def _check_tail(m, s: np.ndarray) -> None:
-    """Validate the creep, delay-history and predictor parts of a full state vector."""
-    i = m._n_base
-    cs = s[i : i + m._n_creep]
-    if not np.all(np.isfinite(cs)):
-        raise ModelValidationError(f"the creep states in `state` must be finite; got {cs.tolist()}")
-    i += m._n_creep
-    hist = s[i : i + m._n_hist]
-    if hist.size and not (np.all(np.isnan(hist)) or np.all(np.isfinite(hist))):
-        raise ModelValidationError(
-            f"the delay history in `state` must be all finite (or all NaN before the first sample); "
-            f"got {hist.tolist()}"
-        )
-    i += m._n_hist
-    check_predictor_history(s[i : i + m._n_pred])
+    base: int
+    creep: int = 0
+    history: int = 0
+    predictor: int = 0
+
+    @property
+    def tail(self) -> int:
+        """Number of values after the base state (creep, delay history and predictor)."""
+        return self.creep + self.history + self.predictor
+
+    @property
+    def size(self) -> int:
+        """Length of the whole state array."""
+        return self.base + self.tail
+
+    @property
+    def creep_slice(self) -> slice:
+        """Where the creep states sit in the state array."""
+        return slice(self.base, self.base + self.creep)
+
+    @property
+    def history_slice(self) -> slice:
+        """Where the delay history sits in the state array."""
+        i = self.base + self.creep
+        return slice(i, i + self.history)
+
+    @property
+    def predictor_slice(self) -> slice:
+        """Where the predictor history sits in the state array."""
+        i = self.base + self.creep + self.history
+        return slice(i, i + self.predictor)
 
 
 def check_predictor_history(h: np.ndarray) -> None:
@@ -74,7 +95,7 @@ def advance_predictor(x: np.ndarray, h: np.ndarray, delay: float, dt: float, adv
     return out
 
 
-def _as_checked(x, checked: bool) -> np.ndarray:
+def as_checked(x, checked: bool) -> np.ndarray:
     """``x`` itself when ``checked`` and it is a contiguous 1-D float64 array, else validated."""
     if (
         checked
@@ -87,7 +108,7 @@ def _as_checked(x, checked: bool) -> np.ndarray:
     return as_signal(x)
 
 
-def _out_array(out, n: int) -> np.ndarray:
+def out_array(out, n: int) -> np.ndarray:
     """A new output array, or ``out`` checked to be a writeable contiguous float64 array of ``n``."""
     if out is None:
         return np.empty(n)
@@ -107,29 +128,92 @@ def _out_array(out, n: int) -> np.ndarray:
     return out
 
 
-def _shifted_input(m, x: np.ndarray, s: np.ndarray, advance: bool) -> np.ndarray:
-    """The kernel's input: ``x`` delayed (forward) or advanced (inverse); updates ``s``'s tail."""
-    i = m._n_base + m._n_creep
-    if m._n_hist:
-        h = m._n_hist
-        hist = s[i : i + h]
-        started = not np.isnan(hist[0])
-        xin = delayed(x, m.delay, m.dt, hist if started else None)
-        if x.size:
-            past = hist if started else np.full(h, x[0])
-            s[i : i + h] = np.concatenate([past, x])[-h:]
-        return xin
-    if m._n_pred:
-        return advance_predictor(x, s[i : i + m._n_pred], m.delay, m.dt, advance)
-    return x
+class DelayCreep:
+    """The loop delay and creep part of a model: its state layout, creep constants and shifts.
 
+    A subclass has ``delay`` (s), ``dt`` (s) and ``creep`` (:class:`~pihyst.model.Creep` or
+    None) and calls :meth:`_setup_delay_creep` once they are validated. A forward model plays on
+    the delayed input (:func:`pihyst.model.delayed`, its history kept in the state); an inverse
+    advances its input by the causal predictor (:func:`pihyst.model.predict_ahead`, its two
+    previous samples kept in the state).
+    """
 
-def _run_delay_creep(m, x: np.ndarray, s: np.ndarray, out: np.ndarray, advance: bool = True) -> None:
-    """Run ``m`` over ``x`` into ``out``, updating the full state ``s`` in place."""
-    xin = _shifted_input(m, x, s, advance)
-    base = s[: m._n_base]
-    if m.creep is None:
-        type(m)._run_kernel(xin, *m._kernel_args(base), out)
-        return
-    cs = s[m._n_base : m._n_base + m._n_creep]
-    type(m)._creep_kernel(xin, *m._kernel_args(base), m._creep_a, m._creep_w, cs, out)
+    __slots__ = ()
+
+    def _setup_delay_creep(self, base: int, *, inverse: bool) -> None:
+        """Cache the state layout and the creep constants on a freshly validated model."""
+        creep = self.creep
+        layout = StateLayout(
+            base=base,
+            creep=0 if creep is None else creep.size,
+            history=0 if inverse else history_length(self.delay, self.dt),
+            predictor=PREDICTOR_HISTORY if (inverse and self.delay > 0) else 0,
+        )
+        for name, v in (
+            ("_layout", layout),
+            ("_plain", self.delay == 0.0 and creep is None),
+            ("_creep_a", _frozen(creep.poles(self.dt) if creep is not None else [])),
+            ("_creep_w", _frozen(creep.w if creep is not None else [])),
+        ):
+            object.__setattr__(self, name, v)
+
+    @property
+    def state_layout(self) -> StateLayout:
+        """Sizes of the base, creep, delay-history and predictor parts of the run state."""
+        return self._layout
+
+    @property
+    def is_plain(self) -> bool:
+        """True with ``delay = 0`` and no creep: the state is the base state alone."""
+        return self._plain
+
+    @property
+    def history_length(self) -> int:
+        """Number of past inputs the delay line keeps (0 for an inverse, which predicts instead)."""
+        return self._layout.history
+
+    @property
+    def creep_poles(self) -> np.ndarray:
+        """``a_j = exp(-dt / tau_j)`` of the creep operators (empty without creep)."""
+        return self._creep_a
+
+    @property
+    def creep_weights(self) -> np.ndarray:
+        """The creep weights ``w_cj`` (empty without creep)."""
+        return self._creep_w
+
+    def _tail_initial(self) -> np.ndarray:
+        """Creep ``c0``, then NaN delay history and NaN predictor history (none yet)."""
+        cs = self.creep.c0 if self.creep is not None else np.zeros(0)
+        return np.concatenate([cs, np.full(self._layout.history + self._layout.predictor, np.nan)])
+
+    def _check_tail(self, s: np.ndarray) -> None:
+        """Validate the creep, delay-history and predictor parts of a full state vector."""
+        layout = self._layout
+        cs = s[layout.creep_slice]
+        if not np.all(np.isfinite(cs)):
+            raise ModelValidationError(f"the creep states in `state` must be finite; got {cs.tolist()}")
+        hist = s[layout.history_slice]
+        if hist.size and not (np.all(np.isnan(hist)) or np.all(np.isfinite(hist))):
+            raise ModelValidationError(
+                f"the delay history in `state` must be all finite (or all NaN before the first sample); "
+                f"got {hist.tolist()}"
+            )
+        check_predictor_history(s[layout.predictor_slice])
+
+    def _shifted_input(self, x: np.ndarray, s: np.ndarray, advance: bool) -> np.ndarray:
+        """The kernel's input: ``x`` delayed (forward) or advanced (inverse); updates ``s``'s tail."""
+        layout = self._layout
+        if layout.history:
+            h = layout.history
+            i = layout.history_slice.start
+            hist = s[i : i + h]
+            started = not np.isnan(hist[0])
+            xin = delayed(x, self.delay, self.dt, hist if started else None)
+            if x.size:
+                past = hist if started else np.full(h, x[0])
+                s[i : i + h] = np.concatenate([past, x])[-h:]
+            return xin
+        if layout.predictor:
+            return advance_predictor(x, s[layout.predictor_slice], self.delay, self.dt, advance)
+        return x

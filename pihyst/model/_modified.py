@@ -23,7 +23,7 @@ from ._creep import Creep, check_creep, per_sample_gain
 from ._creep import forward_creep as _forward_creep
 from ._creep import inverse_creep as _inverse_creep
 from ._delay import check_delay
-from ._delay_state import _as_checked, _check_tail, _out_array, _run_delay_creep, _setup_delay_creep
+from ._delay_state import DelayCreep, as_checked, out_array
 from ._operators import check_thresholds, cumulative_slopes, loading_curve
 
 __all__ = [
@@ -93,6 +93,11 @@ def invert_saturation(d, ws) -> tuple[np.ndarray, np.ndarray]:
     return dp, wsp
 
 
+def _check_increasing(r: np.ndarray, d: np.ndarray) -> None:
+    check_thresholds("r", r)
+    check_thresholds("d", d)
+
+
 def _nonpositive(W: np.ndarray) -> np.ndarray:
     return np.flatnonzero(~(W > 0))
 
@@ -116,7 +121,7 @@ def creep_only_problems(W_play: np.ndarray, W_inverse: np.ndarray) -> list[str]:
 
 
 @dataclass(frozen=True, eq=False)
-class _TwoStage:
+class _TwoStage(DelayCreep):
     """Shared machinery of the forward and inverse models (fields, validation, running).
 
     ``delay`` (s) and ``creep`` (:class:`~pihyst.model.Creep`) follow docs/delay-and-creep.md:
@@ -126,6 +131,7 @@ class _TwoStage:
     rate models followed by the previous sample), then the creep states, then the delay history
     (forward), then the predictor's two previous desired samples ``z(k-2), z(k-1)`` (inverse,
     both NaN before the first sample); with ``delay = 0`` and no creep it is the base state alone.
+    The sizes of these parts are :attr:`state_layout` (:class:`~pihyst.model.StateLayout`).
     """
 
     r: np.ndarray
@@ -144,6 +150,7 @@ class _TwoStage:
     kind: ClassVar[str] = ""
     _is_inverse: ClassVar[bool] = False
     _extra_base: ClassVar[int] = 0
+    # The compiled kernels, as static methods so that ``self._run_kernel(...)`` does not bind.
     _run_kernel: ClassVar = None
     _step_kernel: ClassVar = None
     _creep_kernel: ClassVar = None
@@ -173,11 +180,10 @@ class _TwoStage:
             object.__setattr__(self, name, _frozen_array(v))
         object.__setattr__(self, "delay", check_delay(self.delay, self.dt))
         object.__setattr__(self, "creep", check_creep(self.creep))
-        _setup_delay_creep(self)
+        self._setup_delay_creep(self.r.size + self._extra_base, inverse=self._is_inverse)
 
     def _check_thresholds(self, r: np.ndarray, d: np.ndarray) -> None:
-        check_thresholds("r", r)
-        check_thresholds("d", d)
+        _check_increasing(r, d)
 
     # -- sizes and slopes -------------------------------------------------------------------
     @property
@@ -226,11 +232,7 @@ class _TwoStage:
             return base
         return np.concatenate([base, self._tail_initial()])
 
-    def _tail_initial(self) -> np.ndarray:
-        cs = self.creep.c0 if self.creep is not None else np.zeros(0)
-        return np.concatenate([cs, np.full(self._n_hist + self._n_pred, np.nan)])
-
-    def _kernel_args(self) -> tuple:
+    def _kernel_args(self, s: np.ndarray) -> tuple:
         raise NotImplementedError
 
     def run(self, x, state=None, *, out=None, checked: bool = False) -> tuple[np.ndarray, np.ndarray]:
@@ -242,52 +244,83 @@ class _TwoStage:
         validated contiguous 1-D float64 array of finite samples (the finiteness scan is
         skipped; anything else is validated as usual).
         """
-        x = _as_checked(x, checked)
+        x = as_checked(x, checked)
         s = self._state(state)
-        out = _out_array(out, x.size)
-        self._run_into(x, s, out)
+        out = out_array(out, x.size)
+        self.run_into(x, s, out)
         return out, s
 
     def __call__(self, x, *, out=None, checked: bool = False) -> np.ndarray:
         """Output for a whole 1-D signal, from the initial state (``out``, ``checked`` as in :meth:`run`)."""
         return self.run(x, out=out, checked=checked)[0]
 
-    def _run_into(self, x: np.ndarray, s: np.ndarray, out: np.ndarray) -> None:
+    def run_into(self, x: np.ndarray, state: np.ndarray, out: np.ndarray, *, advance: bool = True) -> None:
+        """Low level: run ``x`` into ``out``, updating the full run ``state`` in place.
+
+        Nothing is checked: ``x`` and ``out`` are contiguous float64 arrays of one length and
+        ``state`` a float64 array of :attr:`state_layout` ``.size`` (from :meth:`initial_state` or
+        :meth:`run`). For steppers and real-time loops; :meth:`run` is the checked form.
+        ``advance`` as in :meth:`InverseModifiedPI.run` (a forward model has no predictor).
+        """
         if self._plain:
-            type(self)._run_kernel(x, *self._kernel_args(s), out)
+            self._run_kernel(x, *self._kernel_args(state), out)
             return
-        _run_delay_creep(self, x, s, out)
+        self._run_delay_creep(x, state, out, advance)
+
+    def _run_delay_creep(self, x: np.ndarray, s: np.ndarray, out: np.ndarray, advance: bool) -> None:
+        """The run with the delay line or predictor around the kernel, and the creep inside it."""
+        xin = self._shifted_input(x, s, advance)
+        base = s[: self._layout.base]
+        if self.creep is None:
+            self._run_kernel(xin, *self._kernel_args(base), out)
+            return
+        cs = s[self._layout.creep_slice]
+        self._creep_kernel(xin, *self._kernel_args(base), self._creep_a, self._creep_w, cs, out)
+
+    def compiled_step(self, state: np.ndarray) -> tuple | None:
+        """Low level: ``(kernel, args)`` with ``kernel(x, *args)`` the output of one sample.
+
+        ``args`` hold ``state`` (a float64 run state, updated in place by every call). None when
+        the model has a delay or creep: step those with :meth:`run_into` on one-sample arrays.
+        """
+        if not self._plain:
+            return None
+        return self._step_kernel, self._kernel_args(state)
 
     def step(self, x: float, state) -> tuple[float, np.ndarray]:
         """One sample: return ``(output, new_state)``; ``state`` is not modified."""
         s = self._state(state)
         if self._plain:
-            return float(type(self)._step_kernel(float(x), *self._kernel_args(s))), s
+            return float(self._step_kernel(float(x), *self._kernel_args(s))), s
         out = np.empty(1)
-        self._run_into(np.array([float(x)]), s, out)
+        self.run_into(np.array([float(x)]), s, out)
         return float(out[0]), s
 
     def stepper(self, state=None) -> Stepper:
         """A sample-by-sample evaluator for real-time loops (keeps its own state copy)."""
         return Stepper(self, self._state(state))
 
+    def _plain_size_error(self, got: int) -> str:
+        return f"`state` must hold one value per play operator ({self.r.size}); got {got}"
+
+    def _state_size_error(self, got: int) -> str:
+        layout = self._layout
+        if self._plain:
+            return self._plain_size_error(got)
+        return (
+            f"`state` must hold {layout.size} values (base {layout.base}, creep {layout.creep}, delay "
+            f"history {layout.history}, predictor {layout.predictor}: from initial_state() or run()); "
+            f"got {got}"
+        )
+
     def _state(self, state) -> np.ndarray:
         if state is None:
             return self.initial_state()
         s = np.array(state, dtype=float).reshape(-1)
-        nb = self._n_base
-        size = nb + self._n_tail
-        if s.size != size:
-            if self._plain and nb == self.r.size:
-                raise ModelValidationError(
-                    f"`state` must hold one value per play operator ({self.r.size}); got {s.size}"
-                )
-            raise ModelValidationError(
-                f"`state` must hold {size} values (base {nb}, creep {self._n_creep}, delay history "
-                f"{self._n_hist}, predictor {self._n_pred}: from initial_state() or run()); got {s.size}"
-            )
-        self._check_base(s[:nb])
-        _check_tail(self, s)
+        if s.size != self._layout.size:
+            raise ModelValidationError(self._state_size_error(s.size))
+        self._check_base(s[: self._layout.base])
+        self._check_tail(s)
         return s
 
     def replace(self, **changes) -> _TwoStage:
@@ -303,8 +336,7 @@ class Stepper:
     def __init__(self, model: _TwoStage, state: np.ndarray):
         self._s = np.array(state, dtype=float)
         self._model = model
-        self._step = type(model)._step_kernel if model._plain else None
-        self._args = model._kernel_args(self._s) if model._plain else None
+        self._step, self._args = model.compiled_step(self._s) or (None, None)
         self._buf = np.empty(1)
         self._out = np.empty(1)
 
@@ -313,7 +345,7 @@ class Stepper:
         if self._step is not None:
             return self._step(x, *self._args)
         self._buf[0] = x
-        self._model._run_into(self._buf, self._s, self._out)
+        self._model.run_into(self._buf, self._s, self._out)
         return float(self._out[0])
 
     @property
@@ -353,9 +385,9 @@ class ModifiedPI(_TwoStage):
 
     kind: ClassVar[str] = "modified-pi"
     _extra_base: ClassVar[int] = 0
-    _run_kernel: ClassVar = kernels.forward
-    _step_kernel: ClassVar = kernels.forward_step
-    _creep_kernel: ClassVar = _forward_creep
+    _run_kernel: ClassVar = staticmethod(kernels.forward)
+    _step_kernel: ClassVar = staticmethod(kernels.forward_step)
+    _creep_kernel: ClassVar = staticmethod(_forward_creep)
 
     def _kernel_args(self, s):
         return (self.r, self.w, s, self.d, self.ws, self.x_offset, self.z_offset)
@@ -458,13 +490,13 @@ class InverseModifiedPI(_TwoStage):
     kind: ClassVar[str] = "inverse-modified-pi"
     _is_inverse: ClassVar[bool] = True
     _extra_base: ClassVar[int] = 0
-    _run_kernel: ClassVar = kernels.inverse
-    _step_kernel: ClassVar = kernels.inverse_step
-    _creep_kernel: ClassVar = _inverse_creep
+    _run_kernel: ClassVar = staticmethod(kernels.inverse)
+    _step_kernel: ClassVar = staticmethod(kernels.inverse_step)
+    _creep_kernel: ClassVar = staticmethod(_inverse_creep)
 
     def _check_thresholds(self, r, d) -> None:
         if not self.forced:
-            super()._check_thresholds(r, d)
+            _check_increasing(r, d)
 
     def _kernel_args(self, s):
         return (self.r, self.w, s, self.d, self.ws, self.z_offset, self.x_offset)
@@ -476,13 +508,10 @@ class InverseModifiedPI(_TwoStage):
         ``advance=False`` drives the pure inverse with ``z`` itself (no delay compensation);
         ``out`` and ``checked`` as in :meth:`ModifiedPI.run`. Chunked runs equal one whole run.
         """
-        z = _as_checked(z, checked)
+        z = as_checked(z, checked)
         s = self._state(state)
-        out = _out_array(out, z.size)
-        if self._plain:
-            type(self)._run_kernel(z, *self._kernel_args(s), out)
-        else:
-            _run_delay_creep(self, z, s, out, advance)
+        out = out_array(out, z.size)
+        self.run_into(z, s, out, advance=advance)
         return out, s
 
     def __call__(self, z, *, advance: bool = True, out=None, checked: bool = False) -> np.ndarray:

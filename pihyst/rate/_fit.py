@@ -425,7 +425,7 @@ def _fit_joint(regressions, r: np.ndarray, skip: int, dt: float, top: float, low
     n = r.size
     rows, rhs = [], []
     for Q, target, xa in regressions:
-        v = rate_kernels._reference_rates(xa, np.nan, dt, top)[skip:]
+        v = rate_kernels.reference_rates(xa, np.nan, dt, top)[skip:]
         a = (v / top)[:, None]
         scale = 1.0 / math.sqrt(target.size)
         rows.append(np.hstack([Q * (1.0 - a), Q * a]) * scale)

@@ -206,7 +206,9 @@ def rate_inverse_creep(z, rate, mode, r, Wg, c, v_max, dt, st, dsp, wsp, z_off, 
 
 
 # -- plain reference loops (tests and benchmarks) --------------------------------------------
-def _reference_rates(x, prev, dt, v_max):
+def reference_rates(x, prev, dt, v_max):
+    """The rates ``v(k) = |x(k) - x(k-1)| / T`` of a whole signal (eq. 16 with magnitude), clipped to
+    ``v_max``; ``prev`` is the sample before ``x[0]`` (NaN for none: ``v(0) = 0``)."""
     x = np.asarray(x, dtype=float)
     before = np.concatenate([[prev], x[:-1]])
     v = np.abs(x - before) / dt
@@ -227,7 +229,7 @@ def rate_forward_reference(x, r, w_hat, c, v_max, dt, st, d, ws, x_off=0.0, z_of
     n = r.size
     s = st[:n]
     W_hat = np.cumsum(w_hat)
-    v_all = _reference_rates(x, st[n], dt, v_max)
+    v_all = reference_rates(x, st[n], dt, v_max)
     out = np.empty(len(x))
     for k, xk in enumerate(np.asarray(x, dtype=float)):
         w_v = np.diff(W_hat + c * v_all[k], prepend=0.0)
@@ -259,7 +261,7 @@ def rate_inverse_reference(z, rate, r, w_hat, c, v_max, dt, st, dsp, wsp, z_off=
     n = r.size
     s = st[:n]
     if isinstance(rate, str) and rate == "desired":
-        v_all = _reference_rates(z, st[n], dt, v_max)
+        v_all = reference_rates(z, st[n], dt, v_max)
     else:
         v_all = np.clip(np.asarray(rate, dtype=float), 0.0, v_max)
     W_hat = np.cumsum(w_hat)

@@ -34,8 +34,7 @@ from typing import ClassVar
 import numpy as np
 
 from ..errors import DataError, IllConditionedError, ModelValidationError
-from ..model._delay import PREDICTOR_HISTORY
-from ..model._delay_state import _as_checked, _out_array, advance_predictor, check_predictor_history
+from ..model._delay_state import DelayCreep, as_checked, out_array
 from ..model._modified import (
     InverseModifiedPI,
     ModifiedPI,
@@ -93,13 +92,14 @@ def _rate_mode(rate) -> int:
     return rate_kernels.MODE_RATE
 
 
+def _size_error(n: int, what: str, got: int) -> str:
+    return f"`state` must hold the {n} play states and the previous {what} ({n + 1} values); got {got}"
+
+
 def _state_vector(state, n: int, what: str) -> np.ndarray:
     s = np.array(state, dtype=float).reshape(-1)
     if s.size != n + 1:
-        raise ModelValidationError(
-            f"`state` must hold the {n} play states and the previous {what} ({n + 1} values); "
-            f"got {s.size}"
-        )
+        raise ModelValidationError(_size_error(n, what, s.size))
     if not np.all(np.isfinite(s[:n])):
         raise ModelValidationError(f"the play states in `state` must be finite; got {s[:n].tolist()}")
     if np.isinf(s[n]):
@@ -146,9 +146,9 @@ class RateDependentPI(_TwoStage):
 
     kind: ClassVar[str] = "rate-dependent-pi"
     _extra_base: ClassVar[int] = 1
-    _run_kernel: ClassVar = rate_kernels.rate_forward
-    _step_kernel: ClassVar = rate_kernels.rate_forward_step
-    _creep_kernel: ClassVar = rate_kernels.rate_forward_creep
+    _run_kernel: ClassVar = staticmethod(rate_kernels.rate_forward)
+    _step_kernel: ClassVar = staticmethod(rate_kernels.rate_forward_step)
+    _creep_kernel: ClassVar = staticmethod(rate_kernels.rate_forward_creep)
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -160,6 +160,12 @@ class RateDependentPI(_TwoStage):
         object.__setattr__(self, "c", _frozen_array(c))
         object.__setattr__(self, "v_max", check_v_max(self.v_max))
         object.__setattr__(self, "_dc", _frozen_array(np.diff(c, prepend=0.0)))
+
+    @property
+    def weight_rates(self) -> np.ndarray:
+        """``diff(c)`` (``c_0`` first): the play weights' change per unit of rate, ``w_h(v) = w + v
+        diff(c)`` (eq. 18, eq. 17 differenced)."""
+        return self._dc
 
     @classmethod
     def from_rate_independent(cls, model: ModifiedPI, c, *, v_max: float = math.inf):
@@ -214,9 +220,12 @@ class RateDependentPI(_TwoStage):
         the command of the same sample.
         """
         x = as_signal(x)
-        return rate_kernels._reference_rates(x, np.nan, self.dt, self.v_max)
+        return rate_kernels.reference_rates(x, np.nan, self.dt, self.v_max)
 
-    def _rate_ends(self) -> list[float]:
+    @property
+    def rate_ends(self) -> list[float]:
+        """``[0, v_max]`` (``[0]`` when ``v_max`` is infinite): eq. 17 is linear in the rate, so the
+        slopes are extreme at these rates and conditioning is checked there."""
         return [0.0, self.v_max] if np.isfinite(self.v_max) else [0.0]
 
     @property
@@ -231,7 +240,7 @@ class RateDependentPI(_TwoStage):
         """
         out = []
         g = self.creep_gain
-        for v in self._rate_ends():
+        for v in self.rate_ends:
             W = self.slopes_at(v) + g if self.creep is not None else self.slopes_at(v)
             for i in _nonpositive(W):
                 out.append(f"play slope W_h{i}(v = {v:g}) = {W[i]:.6g} is not positive")
@@ -267,12 +276,8 @@ class RateDependentPI(_TwoStage):
         """``y0`` followed by ``NaN`` (no previous input sample yet, so ``v(0) = 0``)."""
         return np.concatenate([self.y0, [np.nan]])
 
-    def _state(self, state) -> np.ndarray:
-        if state is None:
-            return self.initial_state()
-        if self._plain:
-            return _state_vector(state, self.r.size, "input sample")
-        return super()._state(state)
+    def _plain_size_error(self, got: int) -> str:
+        return _size_error(self.r.size, "input sample", got)
 
     def _check_base(self, s: np.ndarray) -> None:
         _state_vector(s, self.r.size, "input sample")
@@ -284,7 +289,7 @@ class RateDependentPI(_TwoStage):
 
 
 @dataclass(frozen=True, eq=False)
-class InverseRateDependentPI:
+class InverseRateDependentPI(DelayCreep):
     """Inverse rate-dependent modified PI (eq. 20-21): desired output z in, actuator input x out.
 
     Every sample, the slopes ``W_h(v(k))``, weights ``w_h(v(k))``, inverse weights ``w'(k)`` and
@@ -327,7 +332,7 @@ class InverseRateDependentPI:
         problems = self.model.conditioning_problems()
         if problems and not self.forced:
             m = self.model
-            W_play = np.min([m.slopes_at(v) for v in m._rate_ends()], axis=0)
+            W_play = np.min([m.slopes_at(v) for v in m.rate_ends], axis=0)
             W = W_play + m.creep_gain
             if not np.any(W_play > 0):
                 W = np.minimum(W, W_play)
@@ -350,6 +355,7 @@ class InverseRateDependentPI:
         object.__setattr__(self, "_ws_inv", _frozen_array(ws_inv))
         m = self.model
         object.__setattr__(self, "_Wg", _frozen_array(m.W_hat + m.creep_gain))
+        self._setup_delay_creep(m.r.size + 1, inverse=True)
 
     @property
     def delay(self) -> float:
@@ -420,54 +426,60 @@ class InverseRateDependentPI:
         """The forward model's ``y0`` followed by ``NaN`` (no previous desired sample yet), then
         the creep states ``c0`` and, with a delay, ``NaN, NaN`` for the predictor's two previous
         desired samples (none yet)."""
-        m = self.model
-        base = np.concatenate([m.y0, [np.nan]])
-        if m._plain:
+        base = np.concatenate([self.model.y0, [np.nan]])
+        if self._plain:
             return base
-        cs = m.creep.c0 if m.creep is not None else np.zeros(0)
-        return np.concatenate([base, cs, np.full(PREDICTOR_HISTORY * (m.delay > 0), np.nan)])
+        return np.concatenate([base, self._tail_initial()])
 
     def _state(self, state) -> np.ndarray:
         if state is None:
             return self.initial_state()
-        m = self.model
-        if m._plain:
-            return _state_vector(state, m.r.size, "desired output")
-        n, nc, npred = m.r.size, m._n_creep, PREDICTOR_HISTORY * (m.delay > 0)
+        n = self.model.r.size
+        if self._plain:
+            return _state_vector(state, n, "desired output")
+        layout = self._layout
         s = np.array(state, dtype=float).reshape(-1)
-        if s.size != n + 1 + nc + npred:
+        if s.size != layout.size:
             raise ModelValidationError(
-                f"`state` must hold {n + 1 + nc + npred} values (the {n} play states, the previous "
-                f"advanced desired output, {nc} creep states, {npred} predictor history: from "
-                f"initial_state() or run()); got {s.size}"
+                f"`state` must hold {layout.size} values (the {n} play states, the previous "
+                f"advanced desired output, {layout.creep} creep states, {layout.predictor} predictor "
+                f"history: from initial_state() or run()); got {s.size}"
             )
-        _state_vector(s[: n + 1], n, "desired output")
-        if not np.all(np.isfinite(s[n + 1 : n + 1 + nc])):
-            raise ModelValidationError(
-                f"the creep states in `state` must be finite; got {s[n + 1 : n + 1 + nc].tolist()}"
-            )
-        check_predictor_history(s[n + 1 + nc :])
+        _state_vector(s[: layout.base], n, "desired output")
+        self._check_tail(s)
         return s
 
-    def _kernel_params(self) -> tuple:
+    @property
+    def kernel_parameters(self) -> tuple:
+        """``(r, W_hat, c, v_max, dt)``: the forward model's parameters that eq. 21 turns into the
+        inverse's ``r'(k)``, ``w'(k)`` every sample (the compiled kernels' leading arguments)."""
         m = self.model
         return (m.r, m.W_hat, m.c, m.v_max, m.dt)
 
-    def _tail_params(self) -> tuple:
+    @property
+    def output_parameters(self) -> tuple:
+        """``(d', w_s', z_offset, x_offset)``: the saturation inverse (eq. 13) and the offsets
+        around eq. 21 (the compiled kernels' trailing arguments)."""
         return (self._d_inv, self._ws_inv, self.model.z_offset, self.model.x_offset)
 
-    def _run_into(self, z, v, mode, s, out, advance=True) -> None:
-        m = self.model
-        n1 = m.r.size + 1
-        if m.delay > 0:
-            z = advance_predictor(z, s[-PREDICTOR_HISTORY:], m.delay, m.dt, advance)
-        if m.creep is None:
-            rate_kernels.rate_inverse(z, v, mode, *self._kernel_params(), s[:n1], *self._tail_params(), out)
+    def run_into(self, z, v, mode, s, out, advance=True) -> None:
+        """Low level: run ``z`` into ``out``, updating the full run state ``s`` in place.
+
+        Nothing is checked: ``z``, ``v`` (rates, used when ``mode`` is ``MODE_RATE`` of
+        :mod:`pihyst.rate._kernels`; ``MODE_DESIRED`` takes the desired trajectory's rate) and
+        ``out`` are contiguous float64 arrays of one length, ``s`` a state from
+        :meth:`initial_state` or :meth:`run`. For steppers; :meth:`run` is the checked form.
+        """
+        layout = self._layout
+        z = self._shifted_input(z, s, advance)
+        base = s[: layout.base]
+        if self.model.creep is None:
+            rate_kernels.rate_inverse(z, v, mode, *self.kernel_parameters, base, *self.output_parameters, out)
             return
-        r, _, c, v_max, dt = self._kernel_params()
+        r, _, c, v_max, dt = self.kernel_parameters
         rate_kernels.rate_inverse_creep(
-            z, v, mode, r, self._Wg, c, v_max, dt, s[:n1], *self._tail_params(),
-            m._creep_a, m._creep_w, s[n1 : n1 + m._n_creep], out,
+            z, v, mode, r, self._Wg, c, v_max, dt, base, *self.output_parameters,
+            self._creep_a, self._creep_w, s[layout.creep_slice], out,
         )
 
     def run(self, z, state=None, *, rate=None, advance: bool = True, out=None,
@@ -481,15 +493,15 @@ class InverseRateDependentPI:
         :meth:`pihyst.model.ModifiedPI.run`. Chunked runs passing the state along equal one
         whole run.
         """
-        z = _as_checked(z, checked)
+        z = as_checked(z, checked)
         s = self._state(state)
         mode = _rate_mode(rate)
         v = _rates("rate", rate, z.size) if mode == rate_kernels.MODE_RATE else np.zeros(z.size)
-        out = _out_array(out, z.size)
-        if self.model._plain:
-            rate_kernels.rate_inverse(z, v, mode, *self._kernel_params(), s, *self._tail_params(), out)
+        out = out_array(out, z.size)
+        if self._plain:
+            rate_kernels.rate_inverse(z, v, mode, *self.kernel_parameters, s, *self.output_parameters, out)
         else:
-            self._run_into(z, v, mode, s, out, advance)
+            self.run_into(z, v, mode, s, out, advance)
         return out, s
 
     def __call__(self, z, *, rate=None, advance: bool = True, out=None, checked: bool = False) -> np.ndarray:
@@ -515,8 +527,8 @@ class RateInverseStepper:
     def __init__(self, inverse: InverseRateDependentPI, state: np.ndarray):
         self._s = np.array(state, dtype=float)
         self._inv = inverse
-        self._head = inverse._kernel_params()
-        self._tail = inverse._tail_params()
+        self._head = inverse.kernel_parameters
+        self._tail = inverse.output_parameters
         self._work = np.empty((3, inverse.n_play))
 
     def step(self, z: float, rate=None) -> float:
@@ -527,10 +539,10 @@ class RateInverseStepper:
             v = float(rate)
             if not (math.isfinite(v) and v >= 0):
                 raise ModelValidationError(f"`rate` must be a finite number >= 0; got {rate!r}")
-        if not self._inv.model._plain:
+        if not self._inv.is_plain:
             out = np.empty(1)
             zz = np.array([float(z)])
-            self._inv._run_into(zz, np.array([v]), mode, self._s, out)
+            self._inv.run_into(zz, np.array([v]), mode, self._s, out)
             return float(out[0])
         return rate_kernels.rate_inverse_step(float(z), v, mode, *self._head, self._s,
                                               *self._tail, self._work)
