@@ -221,10 +221,10 @@ def test_map_kernel_matches_reference_loop(rng):
         y = m(x)
         st = sf.initial_state()[:9]
         nan = np.full(y.size, np.nan)
-        z_ref, st_ref = map_reference(y, nan, *sf._consts, st)
+        z_ref, st_ref = map_reference(y, nan, *sf.mapping_constants, st)
         z = np.empty_like(y)
         st_k = st.copy()
-        _map_kernel(y, nan, *sf._consts, st_k, z)
+        _map_kernel(y, nan, *sf.mapping_constants, st_k, z)
         np.testing.assert_allclose(z, z_ref, rtol=0, atol=1e-12)
         np.testing.assert_allclose(st_k, st_ref, rtol=0, atol=1e-12)
 

@@ -153,7 +153,7 @@ def export_c_rate(model, prefix: str) -> str:
         c_array(f"{p}_w_hat", m.w),
         c_array(f"{p}_W_hat", m.W_hat),
         c_array(f"{p}_c", m.c),
-        c_array(f"{p}_dc", m._dc),
+        c_array(f"{p}_dc", m.weight_rates),
         c_array(f"{p}_y0", m.y0),
         c_array(f"{p}_d", m.d),
         c_array(f"{p}_ws", m.ws),

@@ -19,14 +19,14 @@ def export_c_header(sf: SingularityFreePI, prefix: str) -> str:
     p = prefix
     m = sf.model
     inv = sf.transformed_inverse
-    m1, D, has_mirror, band = sf._consts
+    m1, D, has_mirror, band = sf.mapping_constants
     n, nd = m.n_play, m.n_deadzone
     st0 = sf.initial_state()[:_STATE_SIZE]
     out = [header_open(p, sf, "singularity-free feedforward controller (chapter section 6-7, eq. 22-33)")]
     out.append(f"#define {p.upper()}_N_PLAY {n}\n#define {p.upper()}_N_DEADZONE {nd}\n\n")
     out.append(f"/* saturation inverse (eq. 13) of the desired output, in {c_comment(m.output_unit)} */\n")
-    out.append(c_array(f"{p}_sat_inv_d", sf._sat_inverse[0]))
-    out.append(c_array(f"{p}_sat_inv_ws", sf._sat_inverse[1]))
+    out.append(c_array(f"{p}_sat_inv_d", sf.saturation_inverse[0]))
+    out.append(c_array(f"{p}_sat_inv_ws", sf.saturation_inverse[1]))
     out.append(f"/* Gamma2^-1 (eq. 13 of the transformed model, eq. 23 with c = {sf.c!r}) */\n")
     out.append(c_array(f"{p}_inv_r", inv.r))
     out.append(c_array(f"{p}_inv_w", inv.w))
