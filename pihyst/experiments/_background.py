@@ -42,7 +42,7 @@ __all__ = ["RunHandle", "start"]
 
 
 class RunHandle:
-    """A background experiment run (made by :func:`start`).
+    """A background experiment run (made by :func:`start`); the run starts when it is made.
 
     Attributes
     ----------
@@ -64,6 +64,7 @@ class RunHandle:
         self._error: BaseException | None = None
         self._saved: Path | None = None
         self._thread = threading.Thread(target=self._work, name=f"pihyst-{spec.name}", daemon=True)
+        self._thread.start()
 
     def _progress(self, done: int, total: int) -> None:
         with self._lock:
@@ -160,6 +161,4 @@ def start(spec: ExperimentSpec | str, *, out_dir: str | Path | None = None) -> R
         spec = get_experiment(spec)
     if not isinstance(spec, ExperimentSpec):
         raise ExperimentError(f"`spec` must be an ExperimentSpec or a name; got {spec!r}")
-    handle = RunHandle(spec, None if out_dir is None else Path(out_dir))
-    handle._thread.start()
-    return handle
+    return RunHandle(spec, None if out_dir is None else Path(out_dir))

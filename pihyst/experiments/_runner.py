@@ -108,14 +108,23 @@ class Context:
     ``delay_rate_fit``/``delay_rate_model`` follow ``spec.delay_identification`` and
     ``spec.delay_rate_identification``. A record both identifications share (same command,
     same seed) is measured once.
+
+    Attributes
+    ----------
+    cancellation : Cancelled
+        The run's cancellation check; an identification calls ``cancellation.check()`` between
+        records.
+    progress_step : callable
+        Called with no argument once per finished step (a record or an identification), for the
+        run's progress.
     """
 
     def __init__(self, spec: ExperimentSpec, cancel: Cancelled, step: Callable[[], None] | None = None):
         self.spec = spec
         self.actuator = Actuator(spec.actuator)
         self.gain_um_per_v = self.actuator.nominal_gain_um_per_v
-        self._cancel = cancel
-        self._step = step or (lambda: None)
+        self.cancellation = cancel
+        self.progress_step = step or (lambda: None)
         self._fits: dict[str, Any] = {}
         self._measured: dict[tuple, np.ndarray] = {}
         self.records: dict[str, Any] = {}
@@ -129,7 +138,7 @@ class Context:
 
     def _get(self, name: str, identify: Callable[[], Any]):
         if name not in self._fits:
-            self._cancel.check()
+            self.cancellation.check()
             self._fits[name] = identify()
         return self._fits[name]
 
@@ -209,7 +218,7 @@ def _identify(ctx: Context, ident, key: str):
         creep=ident.creep,
         period=ident.period_s,
     )
-    ctx._step()
+    ctx.progress_step()
     return result
 
 
@@ -250,9 +259,9 @@ def _identify_rate(ctx: Context, rid, base, key: str):
     fixed, then a straight line per slope (:func:`pihyst.rate.fit_rate`)."""
     from ..rate import fit_rate
 
-    records = rate_records(ctx, ctx._cancel, ctx._step, rid)
+    records = rate_records(ctx, ctx.cancellation, ctx.progress_step, rid)
     ctx.records[key] = records
-    ctx._cancel.check()
+    ctx.cancellation.check()
     result = fit_rate(
         [(x[: w.stop], z[: w.stop], rate) for rate, x, z, w in records],
         base=base,
@@ -261,7 +270,7 @@ def _identify_rate(ctx: Context, rid, base, key: str):
         method=rid.method,
         delay=rid.delay,
     )
-    ctx._step()
+    ctx.progress_step()
     return result
 
 
