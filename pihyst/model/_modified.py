@@ -331,11 +331,11 @@ class _TwoStage(DelayCreep):
 class Stepper:
     """Sample-by-sample evaluation with the play state carried along (for 1 kHz loops)."""
 
-    __slots__ = ("_args", "_buf", "_model", "_out", "_s", "_step")
+    __slots__ = ("_args", "_buf", "_out", "_run", "_s", "_step")
 
     def __init__(self, model: _TwoStage, state: np.ndarray):
         self._s = np.array(state, dtype=float)
-        self._model = model
+        self._run = model.run_into
         self._step, self._args = model.compiled_step(self._s) or (None, None)
         self._buf = np.empty(1)
         self._out = np.empty(1)
@@ -345,7 +345,7 @@ class Stepper:
         if self._step is not None:
             return self._step(x, *self._args)
         self._buf[0] = x
-        self._model.run_into(self._buf, self._s, self._out)
+        self._run(self._buf, self._s, self._out)
         return float(self._out[0])
 
     @property

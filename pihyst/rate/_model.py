@@ -522,13 +522,13 @@ class InverseRateDependentPI(DelayCreep):
 class RateInverseStepper:
     """Sample-by-sample rate-dependent inverse (eq. 20-21) with its state carried along."""
 
-    __slots__ = ("_head", "_inv", "_s", "_tail", "_work")
+    __slots__ = ("_head", "_run", "_s", "_tail", "_work")
 
     def __init__(self, inverse: InverseRateDependentPI, state: np.ndarray):
         self._s = np.array(state, dtype=float)
-        self._inv = inverse
         self._head = inverse.kernel_parameters
         self._tail = inverse.output_parameters
+        self._run = None if inverse.is_plain else inverse.run_into
         self._work = np.empty((3, inverse.n_play))
 
     def step(self, z: float, rate=None) -> float:
@@ -539,10 +539,10 @@ class RateInverseStepper:
             v = float(rate)
             if not (math.isfinite(v) and v >= 0):
                 raise ModelValidationError(f"`rate` must be a finite number >= 0; got {rate!r}")
-        if not self._inv.is_plain:
+        if self._run is not None:
             out = np.empty(1)
             zz = np.array([float(z)])
-            self._inv.run_into(zz, np.array([v]), mode, self._s, out)
+            self._run(zz, np.array([v]), mode, self._s, out)
             return float(out[0])
         return rate_kernels.rate_inverse_step(float(z), v, mode, *self._head, self._s,
                                               *self._tail, self._work)
