@@ -12,7 +12,7 @@ from pihyst.errors import ModelValidationError
 from pihyst.ill_conditioned._singularity_free import SingularityFreePI
 from pihyst.model import _kernels as kernels
 from pihyst.model._creep import Creep
-from pihyst.model._delay import PREDICTOR_HISTORY, delayed, predict_ahead, predictor_history
+from pihyst.model._delay import PREDICTOR_HISTORY, delayed, history_length, predict_ahead, predictor_history
 
 from .conftest import random_input, random_model
 
@@ -348,3 +348,72 @@ def test_first_order_predictor_is_exact_on_lines_and_chosen_by_the_controllers()
     # Without a delay the predictor has nothing to do.
     plain = controllers.RateIndependent(m, 2.0, predictor="first-order").command(zd, m.dt)
     np.testing.assert_array_equal(plain, controllers.RateIndependent(m, 2.0).command(zd, m.dt))
+
+
+def _models_of_every_kind(rng, delay, creep):
+    m = random_model(rng).replace(delay=delay, creep=creep)
+    rm = pihyst.RateDependentPI.from_rate_independent(m, np.full(m.n_play, 1e-5), v_max=5000.0)
+    return {"forward": m, "inverse": m.inverse(), "rate": rm, "rate-inverse": rm.inverse()}
+
+
+@pytest.mark.parametrize("delay", [0.0, 1e-3, 2.6e-3])
+@pytest.mark.parametrize("with_creep", [False, True])
+@pytest.mark.parametrize("kind", ["forward", "inverse", "rate", "rate-inverse"])
+def test_state_layout_names_every_part_of_the_run_state(rng, delay, with_creep, kind):
+    creep = Creep([0.02, 0.5], [0.05, 0.02], [0.1, -0.2]) if with_creep else None
+    model = _models_of_every_kind(rng, delay, creep)[kind]
+    layout = model.state_layout
+    inverse = kind.endswith("inverse")
+    s0 = model.initial_state()
+    assert layout.size == s0.size == layout.base + layout.tail
+    assert layout.base == model.n_play + kind.startswith("rate")
+    assert model.is_plain == (delay == 0.0 and creep is None)
+    assert layout.history == model.history_length == (0 if inverse else history_length(delay, model.dt))
+    assert layout.predictor == (PREDICTOR_HISTORY if inverse and delay > 0 else 0)
+    assert layout.creep == (0 if creep is None else creep.size)
+    assert np.array_equal(s0[layout.creep_slice], [] if creep is None else creep.c0)
+    assert np.all(np.isnan(s0[layout.history_slice])) and np.all(np.isnan(s0[layout.predictor_slice]))
+    assert np.array_equal(model.creep_poles, [] if creep is None else creep.poles(model.dt))
+    assert np.array_equal(model.creep_weights, [] if creep is None else creep.w)
+    x = random_input(rng, 200)
+    _, s = model.run(x)
+    assert s.size == layout.size
+    # the delay line keeps the last inputs, the predictor the last two samples it was given
+    assert np.array_equal(s[layout.history_slice], x[x.size - layout.history :])
+    assert np.array_equal(s[layout.predictor_slice], x[x.size - layout.predictor :])
+
+
+@pytest.mark.parametrize("delay", [0.0, 2.6e-3])
+@pytest.mark.parametrize("with_creep", [False, True])
+def test_run_into_and_compiled_step_are_the_run_without_checks(rng, delay, with_creep):
+    creep = Creep([0.02, 0.5], [0.05, 0.02]) if with_creep else None
+    for kind, model in _models_of_every_kind(rng, delay, creep).items():
+        x = random_input(rng, 300)
+        want, s_want = model.run(x)
+        s, out = model.initial_state(), np.empty(x.size)
+        if kind == "rate-inverse":
+            from pihyst.rate._kernels import MODE_DESIRED
+
+            model.run_into(x, np.zeros(x.size), MODE_DESIRED, s, out)
+        else:
+            model.run_into(x, s, out)
+            step = model.compiled_step(model.initial_state())
+            assert (step is None) == (delay > 0 or with_creep), kind
+            if step is not None:
+                kernel, args = step
+                assert np.array_equal([kernel(v, *args) for v in x], want), kind
+        assert np.array_equal(out, want), kind
+        assert np.array_equal(s, s_want, equal_nan=True), kind
+
+
+def test_singularity_free_state_layout_is_map_state_play_states_and_predictor():
+    m = pihyst.ModifiedPI(r=[0, 1, 2, 3, 4, 5], w=[-0.2, 0.1, 0.2, 0.2, 0.2, 0.2])
+    for delay, npred in ((0.0, 0), (2.5e-3, PREDICTOR_HISTORY)):
+        sf = SingularityFreePI(m, x_max=10.0, delay=delay)
+        layout = sf.state_layout
+        assert (layout.base, layout.creep, layout.history, layout.predictor) == (9 + m.n_play, 0, 0, npred)
+        assert sf.initial_state().size == layout.size and sf.creep is None
+        assert sf.is_plain == (delay == 0.0)
+        # the predictor keeps the two previous commands before their advance
+        x, s = sf.run(m(np.linspace(0, 10, 50)), advance=False)
+        assert np.array_equal(s[layout.predictor_slice], x[x.size - npred :] if npred else [])

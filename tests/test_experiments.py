@@ -534,3 +534,28 @@ def test_table1_delay_aware_rows_stay_under_0_05_um_at_every_frequency():
             assert v > 0.06, (f, name, v)  # the chapter's model, the delay left in its memory
     ident = result.info["delay_identification"]
     assert len(ident["creep_tau"]) == 1 and ident["creep_rule"].startswith("auto, on")
+
+
+def test_context_reports_steps_and_honours_cancellation():
+    from pihyst.experiments import Cancelled, Context
+
+    spec = small_spec()
+    steps = []
+    ctx = Context(spec, Cancelled(None), lambda: steps.append(1))
+    assert ctx.cancellation is not None and not ctx.identified("fit")
+    first = ctx.fit
+    assert steps == [1] and ctx.identified("fit")
+    assert ctx.fit is first and steps == [1]  # identified once, reported once
+    stop = Context(spec, Cancelled(lambda: True))
+    with pytest.raises(ExperimentCancelled):
+        _ = stop.fit
+    assert not stop.identified("fit")
+
+
+def test_a_run_handle_starts_its_run_when_made():
+    from pihyst.experiments import RunHandle
+
+    handle = RunHandle(small_spec(controllers=("no-model",), repeats=1), None)
+    assert handle.wait(60.0) and handle.status == "done"
+    assert len(handle.result().table) > 0
+    pd.testing.assert_frame_equal(handle.partial(), handle.result().table)

@@ -151,3 +151,36 @@ def test_bad_state_rejected():
     m = pihyst.ModifiedPI(r=[0, 1], w=[1.0, 0.5])
     with pytest.raises(ModelValidationError, match="one value per play operator"):
         m.run([1.0], state=[0.0])
+
+
+MODEL_CORE_FILES = [
+    "model/_creep.py", "model/_delay.py", "model/_delay_state.py", "model/_kernels.py",
+    "model/_modified.py", "model/_operators.py", "rate/_model.py", "rate/_kernels.py",
+    "ill_conditioned/_singularity_free.py", "ill_conditioned/_exact_inverse.py",
+    "ill_conditioned/_conditioning.py", "experiments/_runner.py", "experiments/_background.py",
+]
+
+
+def foreign_private_reads(source: str) -> list[str]:
+    """``obj._name`` where ``obj`` is not ``self`` or ``cls`` (dunders excepted)."""
+    import ast
+
+    out = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Attribute) and node.attr.startswith("_") and not node.attr.startswith("__"):
+            if not (isinstance(node.value, ast.Name) and node.value.id in ("self", "cls")):
+                out.append(f"{node.lineno}: {ast.unparse(node)}")
+    return out
+
+
+def test_the_scan_finds_a_foreign_private_read():
+    source = "def f(m):\n    return m._n_base + self._x + m.__class__.x"
+    assert foreign_private_reads(source) == ["2: m._n_base"]
+
+
+@pytest.mark.parametrize("name", MODEL_CORE_FILES)
+def test_the_model_core_reads_no_other_objects_private_fields(name):
+    from pathlib import Path
+
+    path = Path(pihyst.__file__).parent / name
+    assert foreign_private_reads(path.read_text()) == [], path

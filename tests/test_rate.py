@@ -533,3 +533,23 @@ def test_fit_rate_estimates_a_fractional_delay_and_aligns_by_it():
     assert given.delay == true_delay and given.delay_method == "given"
     assert np.all(given.line_rmse <= res.line_rmse * 1.5)
     assert fit_rate(records, r=m.r, d=m.d, ws=m.ws, lag=2, skip=20).delay == 2 * m.dt
+
+
+def test_weight_rates_rate_ends_and_kernel_parameters_are_the_models_own():
+    m = RateDependentPI(r=[0.0, 1.0, 2.0], w=[0.6, 0.3, 0.2], c=[2e-4, 1e-4, 3e-4], v_max=800.0)
+    assert np.array_equal(m.weight_rates, np.diff(m.c, prepend=0.0))  # eq. 17 differenced (eq. 18)
+    np.testing.assert_allclose(m.weight_rates, [2e-4, -1e-4, 2e-4], rtol=1e-12)
+    for v in (0.0, 120.0, 800.0):
+        assert np.array_equal(m.weights_at(v), m.w + v * m.weight_rates)
+    np.testing.assert_allclose(np.cumsum(m.weights_at(300.0)), m.slopes_at(300.0), rtol=1e-14)
+    assert m.rate_ends == [0.0, 800.0] and m.replace(v_max=np.inf).rate_ends == [0.0]
+    inv = m.inverse()
+    r, W_hat, c, v_max, dt = inv.kernel_parameters
+    assert np.array_equal(r, m.r) and np.array_equal(W_hat, m.W_hat) and np.array_equal(c, m.c)
+    assert (v_max, dt) == (m.v_max, m.dt)
+    d_inv, ws_inv, z_off, x_off = inv.output_parameters
+    assert np.array_equal(d_inv, inv.saturation_inverse[0])
+    assert np.array_equal(ws_inv, inv.saturation_inverse[1])
+    assert (z_off, x_off) == (m.z_offset, m.x_offset)
+    x = np.abs(np.sin(np.linspace(0, 6, 400))) * 3
+    assert np.array_equal(rk.reference_rates(x, np.nan, m.dt, m.v_max), m.input_rate(x))

@@ -351,3 +351,16 @@ def test_planned_turns_handle_amplitude_changes(rng):
     tiny = np.r_[np.linspace(0, 5, 50), np.linspace(5, 4.9, 3), np.linspace(4.9, 8, 30)]
     with pytest.raises(IllConditionedError, match="smaller than the mirror depth"):
         SingularityFreePI(chapter_model(), x_max=10.0)(tiny, plan=True)
+
+
+def test_mapping_constants_and_saturation_inverse_are_public_and_consistent():
+    m = ModifiedPI(r=[0, 1, 2, 3, 4, 5], w=[-0.2, 0.1, 0.2, 0.2, 0.2, 0.2], d=[0.0, 0.8], ws=[1.0, 0.5])
+    sf = SingularityFreePI(m, x_max=10.0)
+    m1, D, has_mirror, band = sf.mapping_constants
+    x1 = sf.breakpoints.x[1]  # where the loading curve stops falling (eq. 22)
+    assert x1 == 2.0 and m1 == float(pihyst.model.loading_curve(x1, m.r, m.w)) < 0  # phi(x1)
+    assert D == sf.offset and sf.mirror_depth == -2.0 * m1 and has_mirror and 0 < band < 1e-6
+    dp, wsp = pihyst.model.invert_saturation(m.d, m.ws)
+    assert np.array_equal(sf.saturation_inverse[0], dp) and np.array_equal(sf.saturation_inverse[1], wsp)
+    y = np.linspace(0.0, 3.0, 7)
+    assert np.allclose(sf.desired_play_output(pihyst.model.saturation(y, m.d, m.ws) + m.z_offset), y)
