@@ -10,11 +10,13 @@
 ``delayed``, ``predict_ahead``   the loop delay: fractional delay line and causal predictor
 ``Tare``, ``tare``, ``rezero``,  re-zeroing: least-squares gain and offset of a model's
 ``with_tare``                    output on a new run, applied to a model of any kind
+``StateLayout``                  the parts of a run state (``model.state_layout``)
 =============================  ==========================================================
 
 Implementation: ``_operators`` (eq. 1-8), ``_kernels`` (compiled loops), ``_modified`` (the
-model classes), ``_delay`` and ``_delay_state`` (the delay line and its streaming state),
-``_creep``, ``_tare``. See docs/delay-and-creep.md.
+model classes), ``_delay`` (the delay line and predictor), ``_delay_state`` (the run state's
+layout and the base class every model kind shares for its delay and creep), ``_creep``,
+``_tare``. See docs/delay-and-creep.md.
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ from ._delay import (
     predictor_history,
     split_delay,
 )
+from ._delay_state import StateLayout
 from ._modified import InverseModifiedPI, ModifiedPI, Stepper, invert_play, invert_saturation
 from ._operators import (
     deadzone,
@@ -63,6 +66,7 @@ __all__ = [
     "InverseModifiedPI",
     "ModifiedPI",
     "Rezeroed",
+    "StateLayout",
     "Stepper",
     "Tare",
     "TaredModel",

@@ -211,7 +211,7 @@ def _rows(base: ModifiedPI, recs: list[_Rec], idx: Sequence[int], top: float) ->
         rows = slice(L + rec.skip, rec.x.size)
         if rows.stop - rows.start < 2 * base.r.size:
             raise DataError(f"{rec.name}: too few samples after the delay and the skip of {rec.skip}")
-        v = rate_kernels._reference_rates(b.xd, np.nan, dt, top)
+        v = rate_kernels.reference_rates(b.xd, np.nan, dt, top)
         Hs.append(b.H[rows])
         As.append(v[rows] / top)
         Cs.append(b.C[rows])
