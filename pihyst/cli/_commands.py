@@ -13,17 +13,15 @@ from __future__ import annotations
 import argparse
 import errno
 import json
-import math
 import signal
 import sys
 import warnings
-from typing import NamedTuple
 
 import numpy as np
 
 from ..errors import PihystError
 from ..files._outputs import check_output, write_output
-from ..identification._alignment import align, parse_lag
+from ..identification._alignment import parse_lag
 from ..validate import number
 from ._batch import add_batch_arguments
 from ._excitation import add_excitation_parser
@@ -445,123 +443,9 @@ def _cmd_fit(args) -> int:
 
 
 def _cmd_apply(args) -> int:
-    import pandas as pd
+    from ._apply import cmd_apply
 
-    from ..files.export.text import csv_text
-    from ..files.modelfile import load
-
-    if args.output:
-        check_output(args.output, inputs=_inputs(args), force=args.force)
-    model = load(args.model)
-    rec = _record(args, need_output=False)
-    own_delay = float(getattr(model, "delay", 0.0) or 0.0)
-    if args.lag is not None and own_delay:
-        # The lag replaces the model's own delay (scoring against a shifted record).
-        model = model.replace(delay=0.0)
-    lag = args.lag or 0
-    raw_model, tared = model, None
-    if args.tare is not None:
-        if rec.z is None:
-            raise PihystError("--tare needs the measured output: give --output-col")
-        if not 0 <= lag < rec.x.size // 2:
-            raise PihystError(f"--lag must be between 0 and half the record; got {lag}")
-        tared = _apply_tare(model, rec, lag, args.tare)
-        model = tared.model
-    out = model(rec.x)
-    columns = [(rec.input_name, rec.x), ("model_output", out)]
-    scores: dict = {"samples": int(rec.x.size), "kind": model.kind}
-    if args.lag is None and own_delay:
-        scores["delay"] = own_delay
-    if rec.z is not None:
-        if not 0 <= lag < rec.x.size // 2:
-            raise PihystError(f"--lag must be between 0 and half the record; got {lag}")
-        measured = np.concatenate([align(rec.x, rec.z, lag)[1], np.full(lag, np.nan)])
-        err = out - measured
-        columns += [(rec.output_name, measured), ("error", err)]
-        # With the model's own delay, the first output samples run on the held first input.
-        start = round(args.skip / rec.dt) + (math.ceil(own_delay / rec.dt - 1e-9) if args.lag is None else 0)
-        if tared is not None:
-            start = max(start, tared.scored_from)
-        scored = slice(start, rec.x.size - lag)
-        if scored.stop - scored.start < 1:
-            raise PihystError("--skip leaves no samples to score" if tared is None else
-                              "--tare T0:T1 (with --skip) leaves no samples to score after T1")
-        scores["scored_samples"] = scored.stop - scored.start
-        scores.update(_error_scores(err[scored], measured[scored]))
-        if tared is not None:
-            scores["tare"] = {**tared.tare.to_dict(), "window_s": list(args.tare),
-                              "fitted_samples": tared.fitted}
-            scores["without_tare"] = _error_scores(raw_model(rec.x)[scored] - measured[scored],
-                                                   measured[scored])
-    if args.output:
-        # Header cells come from the data file: written as text, never as a spreadsheet formula,
-        # and kept apart from pihyst's own column names (a data column named "error" must
-        # neither replace the error column nor take its name).
-        names: list[str] = []
-        for i, (name, _) in enumerate(columns):
-            cell = name if i % 2 else csv_text(name)  # odd positions are pihyst's own names
-            base, n = cell, 2
-            while cell in names or (i % 2 == 0 and cell in ("model_output", "error")):
-                cell, n = f"{base}_{n}", n + 1
-            names.append(cell)
-        table = pd.DataFrame({name: values for name, (_, values) in zip(names, columns, strict=True)})
-        write_output(args.output, table.to_csv(index=False), inputs=_inputs(args), force=args.force)
-        scores["output_file"] = str(args.output)
-    if args.json:
-        print(json.dumps(scores, indent=2))
-    else:
-        print(f"{model.kind} on {rec.x.size} samples of {rec.input_name!r}"
-              + (f", with the model's delay {own_delay * 1e3:.4g} ms" if "delay" in scores else ""))
-        if "tare" in scores:
-            t = scores["tare"]
-            print(f"tare on [{args.tare[0]:g}, {args.tare[1]:g}) s ({t['fitted_samples']} samples): "
-                  f"gain {t['gain']:.6g}, offset {t['offset']:.6g}; scored from {args.tare[1]:g} s on")
-            w = scores["without_tare"]
-            print(f"without tare: rmse {w['rmse']:.4g} ({w['rmse_pct']:.3f} % of range), "
-                  f"max {w['max_error']:.4g} ({w['max_error_pct']:.3f} %)")
-        if rec.z is not None:
-            print(("with tare:    " if "tare" in scores else "")
-                  + f"rmse {scores['rmse']:.4g} ({scores['rmse_pct']:.3f} % of range), "
-                  f"max {scores['max_error']:.4g} ({scores['max_error_pct']:.3f} %)")
-        if args.output:
-            print(f"wrote {args.output}")
-    return 0
-
-
-def _error_scores(err: np.ndarray, measured: np.ndarray) -> dict:
-    """rmse and max error, in output units and % of the measured range (1 when flat)."""
-    span = float(np.ptp(measured)) or 1.0
-    rmse, worst = float(np.sqrt(np.mean(err**2))), float(np.max(np.abs(err)))
-    return {"rmse": rmse, "rmse_pct": 100 * rmse / span, "max_error": worst,
-            "max_error_pct": 100 * worst / span}
-
-
-class _Tared(NamedTuple):
-    model: object
-    tare: object
-    fitted: int
-    scored_from: int
-
-
-def _apply_tare(model, rec, lag: int, window: tuple[float, float]) -> _Tared:
-    """The model re-zeroed on ``window`` (s) of the record (:func:`pihyst.model.tare`).
-
-    A forward model's output is fitted to the measured output; for a controller (its input the
-    desired output, its output the actuator input) the tare of its forward model is fitted with
-    the two columns' roles swapped, and the controller is then driven by ``(z - o) / g``.
-    """
-    from ..model import is_controller, tare, with_tare
-
-    n = rec.x.size - lag
-    x, z = rec.x[:n], align(rec.x, rec.z, lag)[1][:n]
-    start, stop = round(window[0] / rec.dt), round(window[1] / rec.dt)
-    if stop > n:
-        raise PihystError(f"--tare {window[0]:g}:{window[1]:g} ends after the record "
-                          f"({n * rec.dt:g} s scored)")
-    if is_controller(model):
-        x, z = z, x
-    t = tare(model, x, z, window=slice(start, stop))
-    return _Tared(with_tare(model, t), t, stop - start, stop)
+    return cmd_apply(args, _record, _inputs)
 
 
 def _cmd_invert(args) -> int:
