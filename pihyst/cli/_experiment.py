@@ -8,11 +8,12 @@
 The run happens on a background thread (:mod:`pihyst.experiments`) while the terminal shows a
 progress bar on standard error; Ctrl-C cancels it within a fraction of a second and saves
 nothing. The table goes to standard output (for ``table1`` beside the chapter's Table 1), or
-as JSON with ``--json``; ``-o DIR`` saves CSV, JSON and the specification in ``DIR`` when it
-does not exist yet, else in a new subfolder ``DIR/NAME-YYYYmmdd-HHMMSS`` (nothing in ``DIR`` is
-replaced; a file at ``DIR`` is refused before the run starts). The loop
-delay the delay-aware identifications estimated is printed with its uncertainty (and is in
-``info.delays`` of the JSON and of the saved ``info.json``).
+as JSON with ``--json``; ``-o DIR`` saves CSV, JSON, the specification and, when Plotly is
+installed (``pihyst[workbench]``; without it a line on standard error says how to install it),
+the figure (``figure.json``) in ``DIR`` when it does not exist yet, else in a new subfolder
+``DIR/NAME-YYYYmmdd-HHMMSS`` (nothing in ``DIR`` is replaced; a file at ``DIR`` is refused
+before the run starts). The loop delay the delay-aware identifications estimated is printed
+with its uncertainty (and is in ``info.delays`` of the JSON and of the saved ``info.json``).
 """
 
 from __future__ import annotations
@@ -71,8 +72,8 @@ def add_experiment_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--repeats", type=_repeats, help=f"runs per condition (1 to {MAX_REPEATS})")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("-o", "--output", metavar="DIR",
-                   help="folder to save CSV, JSON and spec in (created; if it exists, a new "
-                        "subfolder NAME-YYYYmmdd-HHMMSS of it)")
+                   help="folder to save CSV, JSON, spec and (with Plotly) the figure in (created; "
+                        "if it exists, a new subfolder NAME-YYYYmmdd-HHMMSS of it)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_experiment)
     return p
@@ -101,6 +102,7 @@ def cmd_experiment(args) -> int:
     """Handler of ``pihyst experiment`` (returns the exit status)."""
     from ..experiments._background import start
     from ..experiments._chapter import get_experiment, list_experiments
+    from ..experiments._figures import PLOTLY_HINT, plotly_available
 
     if args.list:
         for name, desc in list_experiments().items():
@@ -157,6 +159,8 @@ def cmd_experiment(args) -> int:
         print(f"\nwall time {result.info['wall_time_s']:.1f} s")
         if handle.saved_to is not None:
             print(f"saved to {handle.saved_to}")
+    if handle.saved_to is not None and not plotly_available():
+        print(f"pihyst experiment: figure.json not written: {PLOTLY_HINT}", file=sys.stderr)
     return 0
 
 

@@ -1,16 +1,36 @@
 """Plotly figures of results: the one place pihyst builds figures (CLI, saved results, workbench).
 
 The computing modules return data only; :func:`experiment_figure` draws an
-:class:`~pihyst.experiments.ExperimentResult` (Plotly is imported on first use).
+:class:`~pihyst.experiments.ExperimentResult`. Plotly is not a dependency of the core install
+(``pip install pihyst``): it is imported on first use, and comes with the workbench extra
+(``pip install "pihyst[workbench]"``). :func:`plotly_available` tells whether it is installed.
 """
 
 from __future__ import annotations
 
+import importlib.util
+
 import numpy as np
 
+from ..errors import PihystError
 from ._chapter_numbers import CHAPTER_TABLE1
 
-__all__ = ["experiment_figure"]
+__all__ = ["PLOTLY_HINT", "experiment_figure", "plotly_available"]
+
+PLOTLY_HINT = 'Plotly is not installed; install it with: python -m pip install "pihyst[workbench]"'
+
+
+def plotly_available() -> bool:
+    """Whether Plotly can be imported (without importing it)."""
+    return importlib.util.find_spec("plotly") is not None
+
+
+def _graph_objects():
+    try:
+        import plotly.graph_objects as go
+    except ImportError:
+        raise PihystError(f"drawing a result figure needs Plotly. {PLOTLY_HINT}") from None
+    return go
 
 _COLOURS = {
     "no-model": "#7f7f7f",
@@ -37,8 +57,13 @@ def experiment_figure(result):
     Returns
     -------
     plotly.graph_objects.Figure
+
+    Raises
+    ------
+    PihystError
+        Plotly is not installed (it comes with ``pihyst[workbench]``).
     """
-    import plotly.graph_objects as go
+    go = _graph_objects()
 
     spec = result.spec
     fig = go.Figure()

@@ -380,8 +380,9 @@ class ExperimentResult:
         return comparison(self)
 
     def save(self, out_dir: str | os.PathLike) -> Path:
-        """Write ``table.csv``, ``table.json``, ``runs.csv``, ``spec.json``, ``info.json`` and
-        ``figure.json`` into a new folder; returns it.
+        """Write ``table.csv``, ``table.json``, ``runs.csv``, ``spec.json``, ``info.json`` and,
+        when Plotly is installed (``pihyst[workbench]``), ``figure.json`` into a new folder;
+        returns it.
 
         The folder is ``out_dir`` when that does not exist yet, else a new subfolder
         ``out_dir/NAME-YYYYmmdd-HHMMSS[-n]`` of it (:func:`pihyst.files._outputs.new_result_folder`):
@@ -394,6 +395,7 @@ class ExperimentResult:
         OutputError
             ``out_dir`` exists and is not a folder (a file, a device, a dangling link).
         """
+        from . import _figures as figures
 
         def fill(tmp: Path) -> None:
             self.table.to_csv(tmp / "table.csv", index=False)
@@ -401,7 +403,8 @@ class ExperimentResult:
             self.raw.to_csv(tmp / "runs.csv", index=False)
             (tmp / "spec.json").write_text(json.dumps(self.spec.to_dict(), indent=2) + "\n")
             (tmp / "info.json").write_text(json.dumps(self.info, indent=2, default=float) + "\n")
-            (tmp / "figure.json").write_text(self.figure().to_json())
+            if figures.plotly_available():
+                (tmp / "figure.json").write_text(self.figure().to_json())
 
         return new_result_folder(out_dir, self.spec.name, fill)
 
