@@ -3,22 +3,22 @@
 Public API
 ==========
 
-========================  ===========================================================
-``ModifiedPI``            modified PI model, eq. 9 (classical PI when ``d = [0]``)
-``InverseModifiedPI``     its analytic inverse, eq. 11-14 (``ModifiedPI.inverse()``)
-``fit``                   identification from measured records, eq. 10
-``FitResult``             what ``fit`` returns: model, errors, residuals, report
-``RateDependentPI``       rate-dependent modified PI, eq. 15-19 (slopes linear in rate);
-                          ``.inverse()`` is an ``InverseRateDependentPI``, eq. 20-21
-``fit_rate``              rate identification from constant-rate records (Fig. 11)
-``RateFitResult``         what ``fit_rate`` returns: model, slopes per rate, lines, R^2
-``load`` / ``save``       model files (JSON, validated, atomic writes)
-``play``, ``pi``,         the elementary operators, eq. 1-8
+=========================  ===========================================================
+``ModifiedPI``             modified PI model, eq. 9 (classical PI when ``d = [0]``)
+``InverseModifiedPI``      its analytic inverse, eq. 11-14 (``ModifiedPI.inverse()``)
+``fit``                    identification from measured records, eq. 10
+``FitResult``              what ``fit`` returns: model, errors, residuals, report
+``RateDependentPI``        rate-dependent modified PI, eq. 15-19 (slopes linear in rate);
+                           ``.inverse()`` is an ``InverseRateDependentPI``, eq. 20-21
+``fit_rate``               rate identification from constant-rate records (Fig. 11)
+``RateFitResult``          what ``fit_rate`` returns: model, slopes per rate, lines, R^2
+``load`` / ``save``        model files (JSON, validated, atomic writes)
+``play``, ``pi``,          the elementary operators, eq. 1-8
 ``deadzone``,
 ``saturation``
-``thresholds_uniform``,   threshold design (``r_n`` below half the input range)
+``thresholds_uniform``,    threshold design (``r_n`` below half the input range)
 ``thresholds_importance``
-========================  ===========================================================
+=========================  ===========================================================
 
 Examples
 --------

@@ -486,6 +486,20 @@ def _tolerant_streams() -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run one ``pihyst`` command and return its exit status.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments after ``pihyst`` (default: ``sys.argv[1:]``), e.g.
+        ``["fit", "--dataset", "ntu-p885", "-o", "m.json"]``.
+
+    Returns
+    -------
+    int
+        0 on success; 1 when pihyst refused the input (one line on standard error saying what to
+        fix); bad options end in argparse's exit status 2.
+    """
     parser = _build_parser()
     args = parser.parse_args(argv)
     if getattr(args, "dataset", None) is None and hasattr(args, "input_col"):

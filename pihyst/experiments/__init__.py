@@ -1,20 +1,28 @@
 """The chapter's experiments as data (chapter section 5): the public names in one import.
 
-A facade over the modules that hold them, each with one idea:
+A facade over the private modules that hold them, each with one idea:
 
-:mod:`pihyst.experiments`
+``_trajectories``
     the desired trajectories (:class:`Sine`, :class:`Triangle`, :class:`MultiSine`,
-    :class:`~pihyst.experiments._trajectories.LinearMotion`) and :func:`build_trajectory`;
-:mod:`pihyst.experiments`
+    :class:`LinearMotion`, :class:`Sweep`, :class:`InnerLoops`) and :func:`build_trajectory`;
+``_spec``
     :class:`ExperimentSpec` and its parts, :func:`spec_from_dict`;
-:mod:`pihyst.experiments`
+``_runner``
     :class:`Context`, :class:`Cancelled`, :class:`ExperimentResult`, :func:`aggregate`;
-:mod:`pihyst.experiments`
+``_chapter``
     the registry of the chapter's experiments and controllers, :func:`run_experiment`;
-:mod:`pihyst.experiments`
+``_controllers``
+    the controllers (:class:`NoModel`, :class:`RateIndependent`, :class:`RateDependent`,
+    :class:`SingularityFree`);
+``_table5``
+    the Table 5 controllers (:class:`WithMapping`, :class:`WithoutMapping`,
+    :class:`ExactInverseController`);
+``_chapter_numbers``
     the chapter's reference numbers and :func:`chapter_comparison`;
-:mod:`pihyst.experiments`
-    the Plotly figures of results.
+``_background``
+    background runs with progress and cancel (:func:`start`, :class:`RunHandle`);
+``_figures``
+    the Plotly figures of results (Plotly comes with ``pihyst[workbench]``).
 
 Examples
 --------

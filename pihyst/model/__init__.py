@@ -1,14 +1,14 @@
 """The model core (chapter section 3, eq. 1-14): operators, the modified PI model, delay, creep.
 
-=============================  ==========================================================
-``play``, ``pi``, ``deadzone``,  the elementary operators, eq. 1-8, and threshold design
+================================  ==============================================================
+``play``, ``pi``, ``deadzone``,   the elementary operators, eq. 1-8, and threshold design
 ``saturation``, ``thresholds_*``
-``ModifiedPI``                   the modified PI model, eq. 9 (classical PI when ``d = [0]``)
-``InverseModifiedPI``            its analytic inverse, eq. 11-14 (``ModifiedPI.inverse()``)
-``Stepper``                      sample-by-sample evaluation with explicit state
-``Creep``                        the creep operator (a bank of first-order lags), a model part
-``delayed``, ``predict_ahead``   the loop delay: fractional delay line and causal predictor
-=============================  ==========================================================
+``ModifiedPI``                    the modified PI model, eq. 9 (classical PI when ``d = [0]``)
+``InverseModifiedPI``             its analytic inverse, eq. 11-14 (``ModifiedPI.inverse()``)
+``Stepper``                       sample-by-sample evaluation with explicit state
+``Creep``                         the creep operator (a bank of first-order lags), a model part
+``delayed``, ``predict_ahead``    the loop delay: fractional delay line and causal predictor
+================================  ==============================================================
 
 Implementation: ``_operators`` (eq. 1-8), ``_kernels`` (compiled loops), ``_modified`` (the
 model classes), ``_delay`` and ``_delay_state`` (the delay line and its streaming state),
