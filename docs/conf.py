@@ -12,7 +12,7 @@ import sys
 
 sys.path.insert(0, os.path.abspath(".."))
 
-import pihyst  # noqa: E402
+import pihyst
 
 project = "pihyst"
 author = "the pihyst developers"

@@ -556,7 +556,7 @@ def _os_error(e: OSError) -> str:
     hint = {errno.ENOSPC: ": the disk is full, free space or write elsewhere",
             errno.EROFS: ": the file system is read-only, write elsewhere",
             errno.EACCES: ": no permission, write elsewhere",
-            errno.EDQUOT: ": over the disk quota, free space or write elsewhere"}.get(e.errno, "")
+            errno.EDQUOT: ": over the disk quota, free space or write elsewhere"}.get(e.errno or 0, "")
     return f"cannot access{where}: {reason}{hint}"
 
 

@@ -138,6 +138,7 @@ class RunHandle:
             raise TimeoutError(f"experiment {self.spec.name!r} still running after {timeout} s")
         if self._error is not None:
             raise self._error
+        assert self._result is not None  # finished without an error: the run set its result
         return self._result
 
 

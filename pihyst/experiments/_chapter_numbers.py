@@ -83,7 +83,7 @@ def table5_comparison(result) -> pd.DataFrame:
                 "rmse_reduction_pct": reduction,
                 "chapter_rmse_um": ref[0] if ref else np.nan,
                 "chapter_max_error_um": ref[1] if ref else np.nan,
-                "chapter_reduction_pct": 100.0 * (1 - ref[0] / ref_base[0]) if ref else np.nan,
+                "chapter_reduction_pct": 100.0 * (1 - ref[0] / ref_base[0]) if ref and ref_base else np.nan,
                 "note": note,
             }
         )

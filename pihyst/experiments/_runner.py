@@ -525,7 +525,7 @@ def _fit_info(ctx: Context) -> dict[str, Any]:
     for name, key in _FIT_KEYS.items():
         if ctx.identified(name):
             info[key] = getattr(ctx, name).summary()
-    delays = {}
+    delays: dict[str, dict[str, Any]] = {}
     for name, spec in (
         ("delay_fit", ctx.spec.delay_identification),
         ("delay_rate_fit", ctx.spec.delay_rate_identification),

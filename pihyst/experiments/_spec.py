@@ -75,7 +75,7 @@ def _check_flag(name: str, value) -> bool:
 
 def inner_loop_signals(
     major_hz: float, pp_um: float, mean_um: float, *, major_cycles: int, duration_s: float
-) -> tuple[InnerLoops, InnerLoops]:
+) -> tuple[InnerLoops, ...]:
     """The two inner-loop records (entered from above and from below) of an identification."""
     return tuple(
         InnerLoops(
@@ -233,7 +233,7 @@ class RateIdentificationSpec:
     def signals(self) -> tuple[list, float]:
         """The records' desired signals (the triangles, then the inner loops) and their common
         lead-in (s): ``lead_in_periods`` periods of the slowest triangle."""
-        signals = [Triangle(rate, pp_um=self.pp_um) for rate in self.rates_um_s]
+        signals: list[Any] = [Triangle(rate, pp_um=self.pp_um) for rate in self.rates_um_s]
         lead = self.lead_in_periods * max(1.0 / s.frequency_hz for s in signals)
         if self.inner_loops:
             # Major 10 Hz cycles fill the lead-in, so the inner loops start right after it.
@@ -464,7 +464,7 @@ def spec_from_dict(doc: dict) -> ExperimentSpec:
     unknown = sorted(set(doc) - {*_TOP_FIELDS, *_OPTIONAL_FIELDS, "format", "version"})
     if unknown:
         raise ExperimentError(f"unknown field(s) {unknown} in the experiment specification")
-    act = {
+    act: dict[str, Any] = {
         k: tuple(v) if isinstance(v, list) else v
         for k, v in _section(doc, "actuator", ActuatorParams).items()
     }

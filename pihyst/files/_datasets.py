@@ -141,4 +141,5 @@ def load(name: str) -> Dataset:
     rec = load_record(
         path(name), input_col=d.input_col, output_col=d.output_col, time_col=d.time_col, dt=d.dt
     )
+    assert rec.z is not None  # every shipped record has an output column, read above
     return Dataset(x=rec.x, z=rec.z, dt=rec.dt, info=d)

@@ -102,7 +102,7 @@ def _what(path: str | os.PathLike) -> str:
     return _kind(os.lstat(path).st_mode)
 
 
-def _same_file(st: os.stat_result, inputs: Iterable[str | os.PathLike]) -> str | os.PathLike | None:
+def _same_file(st: os.stat_result, inputs: Iterable[str | os.PathLike | None]) -> str | os.PathLike | None:
     for p in inputs:
         if p is None:
             continue

@@ -94,11 +94,12 @@ def excitation_period(x: np.ndarray, dt: float) -> float | None:
     if share < 0.25:
         return None
     # Parabolic interpolation of the peak bin (log spectrum) for a sub-bin frequency.
+    peak = float(k)
     if 1 <= k < spec.size - 1 and np.all(spec[k - 1 : k + 2] > 0):
         a, b, c = np.log(spec[k - 1 : k + 2])
         den = a - 2 * b + c
-        k = k + (0.5 * (a - c) / den if den < 0 else 0.0)
-    return float(e.size * dt / k)
+        peak = k + (0.5 * (a - c) / den if den < 0 else 0.0)
+    return float(e.size * dt / peak)
 
 
 @dataclass(frozen=True)

@@ -120,9 +120,9 @@ def scan_delay(evaluate: Callable[[float], tuple[float, np.ndarray]], lo: int, h
         minimize_scalar(f, bounds=(a, b), method="bounded", options={"xatol": 0.01})
     q0 = min(cache, key=lambda q: cache[q][0])
     # Points for the curvature: a symmetric pair around the minimum if the scan did not give any.
-    for c in (q0 - 0.5, q0 + 0.5):
-        if lo <= c <= hi:
-            f(c)
+    for qc in (q0 - 0.5, q0 + 0.5):
+        if lo <= qc <= hi:
+            f(qc)
     u = uncertainty({q: v[0] for q, v in cache.items()}, q0, cache[q0][1], n_params)
     if progress is not None:
         progress(1.0)

@@ -230,7 +230,7 @@ class _TwoStage:
         cs = self.creep.c0 if self.creep is not None else np.zeros(0)
         return np.concatenate([cs, np.full(self._n_hist + self._n_pred, np.nan)])
 
-    def _kernel_args(self) -> tuple:
+    def _kernel_args(self, s: np.ndarray) -> tuple:
         raise NotImplementedError
 
     def run(self, x, state=None, *, out=None, checked: bool = False) -> tuple[np.ndarray, np.ndarray]:
