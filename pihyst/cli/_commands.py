@@ -532,6 +532,20 @@ def _tolerant_streams() -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run one ``pihyst`` command and return its exit status.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments after ``pihyst`` (default: ``sys.argv[1:]``), e.g.
+        ``["fit", "--dataset", "ntu-p885", "-o", "m.json"]``.
+
+    Returns
+    -------
+    int
+        0 on success; 1 when pihyst refused the input (one line on standard error saying what to
+        fix); bad options end in argparse's exit status 2.
+    """
     parser = _build_parser()
     args = parser.parse_args(argv)
     batch = getattr(args, "batch", None)  # `fit --batch` checks its own records and columns
@@ -589,7 +603,7 @@ def _os_error(e: OSError) -> str:
     hint = {errno.ENOSPC: ": the disk is full, free space or write elsewhere",
             errno.EROFS: ": the file system is read-only, write elsewhere",
             errno.EACCES: ": no permission, write elsewhere",
-            errno.EDQUOT: ": over the disk quota, free space or write elsewhere"}.get(e.errno, "")
+            errno.EDQUOT: ": over the disk quota, free space or write elsewhere"}.get(e.errno or 0, "")
     return f"cannot access{where}: {reason}{hint}"
 
 

@@ -1,17 +1,17 @@
 """The model core (chapter section 3, eq. 1-14): operators, the modified PI model, delay, creep.
 
-=============================  ==========================================================
-``play``, ``pi``, ``deadzone``,  the elementary operators, eq. 1-8, and threshold design
+================================  ==============================================================
+``play``, ``pi``, ``deadzone``,   the elementary operators, eq. 1-8, and threshold design
 ``saturation``, ``thresholds_*``
-``ModifiedPI``                   the modified PI model, eq. 9 (classical PI when ``d = [0]``)
-``InverseModifiedPI``            its analytic inverse, eq. 11-14 (``ModifiedPI.inverse()``)
-``Stepper``                      sample-by-sample evaluation with explicit state
-``Creep``                        the creep operator (a bank of first-order lags), a model part
-``delayed``, ``predict_ahead``   the loop delay: fractional delay line and causal predictor
-``Tare``, ``tare``, ``rezero``,  re-zeroing: least-squares gain and offset of a model's
-``with_tare``                    output on a new run, applied to a model of any kind
-``StateLayout``                  the parts of a run state (``model.state_layout``)
-=============================  ==========================================================
+``ModifiedPI``                    the modified PI model, eq. 9 (classical PI when ``d = [0]``)
+``InverseModifiedPI``             its analytic inverse, eq. 11-14 (``ModifiedPI.inverse()``)
+``Stepper``                       sample-by-sample evaluation with explicit state
+``Creep``                         the creep operator (a bank of first-order lags), a model part
+``delayed``, ``predict_ahead``    the loop delay: fractional delay line and causal predictor
+``Tare``, ``tare``, ``rezero``,   re-zeroing: least-squares gain and offset of a model's
+``with_tare``                     output on a new run, applied to a model of any kind
+``StateLayout``                   the parts of a run state (``model.state_layout``)
+================================  ==============================================================
 
 Implementation: ``_operators`` (eq. 1-8), ``_kernels`` (compiled loops), ``_modified`` (the
 model classes), ``_delay`` (the delay line and predictor), ``_delay_state`` (the run state's
