@@ -150,3 +150,56 @@ def test_class_length(name):
 def test_pihyst_never_imports_the_gui(name):
     bad = {t for t in _imported(name, TREES[name]) if t.split(".")[0] in ("viser", "app")}
     assert not bad, f"{name} imports {sorted(bad)}"
+
+
+MAX_FUNCTION_LINES = 120
+MAX_TOP_LEVEL_MODULES = 10
+MAX_FOREIGN_PRIVATE_READS = 15
+#: Reads of an underscore attribute that are public API of their type, not another object's
+#: private state (``namedtuple._replace``).
+PUBLIC_UNDERSCORE = {"_replace", "_asdict", "_fields", "_make"}
+
+
+def test_few_modules_directly_in_the_library():
+    flat = sorted(p.name for p in (ROOT / "pihyst").glob("*.py"))
+    assert len(flat) <= MAX_TOP_LEVEL_MODULES, f"pihyst/ has {len(flat)} modules: {flat}"
+
+
+@pytest.mark.parametrize("name", sorted(n for n in MODULES if n.split(".")[0] == "pihyst"))
+def test_function_length(name):
+    for node in ast.walk(TREES[name]):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            first = min([node.lineno] + [d.lineno for d in node.decorator_list])
+            lines = node.end_lineno - first + 1
+            assert lines <= MAX_FUNCTION_LINES, f"{name}.{node.name} has {lines} lines"
+
+
+def _foreign_private_reads(tree: ast.Module) -> list[str]:
+    """``obj._name`` where ``obj`` is not the object itself (``self``, ``cls``, ``super()``,
+    ``type(self)``): another object's private state."""
+    out = []
+    for node in ast.walk(tree):
+        if not (isinstance(node, ast.Attribute) and node.attr.startswith("_")
+                and not node.attr.startswith("__") and node.attr not in PUBLIC_UNDERSCORE):
+            continue
+        v = node.value
+        if isinstance(v, ast.Name) and v.id in ("self", "cls"):
+            continue
+        if isinstance(v, ast.Call) and isinstance(v.func, ast.Name) and (
+                v.func.id == "super" or (v.func.id == "type" and len(v.args) == 1
+                                         and isinstance(v.args[0], ast.Name) and v.args[0].id == "self")):
+            continue
+        out.append(f"line {node.lineno}: {ast.unparse(node)}")
+    return out
+
+
+def test_the_private_read_finder_sees_a_foreign_read_and_skips_own_ones():
+    tree = ast.parse("def f(m):\n    return m._n + self._k + super()._s + type(self)._t + t._replace(a=1)\n")
+    assert [r.split(": ")[1] for r in _foreign_private_reads(tree)] == ["m._n"]
+
+
+def test_few_reads_of_another_objects_private_fields():
+    reads = {name: _foreign_private_reads(tree) for name, tree in TREES.items()
+             if name.split(".")[0] == "pihyst"}
+    total = sum(len(v) for v in reads.values())
+    assert total <= MAX_FOREIGN_PRIVATE_READS, {k: v for k, v in reads.items() if v}
