@@ -29,23 +29,29 @@ Examples
 True
 """
 
+from typing import TYPE_CHECKING
+
 from . import _compat
-from .errors import DataError, IllConditionedError, ModelFileError, ModelValidationError, PihystError
-from .files.modelfile import load, save
-from .identification._fit import FitResult, fit
-from .model._modified import InverseModifiedPI, ModifiedPI, Stepper
-from .model._operators import (
-    deadzone,
-    loading_curve,
-    pi,
-    play,
-    saturation,
-    thresholds_importance,
-    thresholds_uniform,
-)
-from .rate import InverseRateDependentPI, RateDependentPI, RateFitResult, fit_rate
+from ._lazy import attach
+
+if TYPE_CHECKING:  # the public names, imported at first use (pihyst/_lazy.py)
+    from .errors import DataError, IllConditionedError, ModelFileError, ModelValidationError, PihystError
+    from .files.modelfile import load, save
+    from .identification._fit import FitResult, fit
+    from .model._modified import InverseModifiedPI, ModifiedPI, Stepper
+    from .model._operators import (
+        deadzone,
+        loading_curve,
+        pi,
+        play,
+        saturation,
+        thresholds_importance,
+        thresholds_uniform,
+    )
+    from .rate import InverseRateDependentPI, RateDependentPI, RateFitResult, fit_rate
 
 _compat.install()
+__getattr__, __dir__ = attach(__name__, __file__)
 
 __version__ = "0.1.0"
 

@@ -9,9 +9,16 @@ Implementation: ``_simulator``, ``_session``, ``_recording``.
 
 from __future__ import annotations
 
-from ._recording import Recording, peak_rate_um_s, record, record_excitation
-from ._session import SESSION_GAIN, SESSION_OFFSET_UM, new_session
-from ._simulator import Actuator, ActuatorError, ActuatorParams
+from typing import TYPE_CHECKING
+
+from .._lazy import attach
+
+if TYPE_CHECKING:  # the public names, imported at first use (pihyst/_lazy.py)
+    from ._recording import Recording, peak_rate_um_s, record, record_excitation
+    from ._session import SESSION_GAIN, SESSION_OFFSET_UM, new_session
+    from ._simulator import Actuator, ActuatorError, ActuatorParams
+
+__getattr__, __dir__ = attach(__name__, __file__)
 
 __all__ = ["SESSION_GAIN", "SESSION_OFFSET_UM", "Actuator", "ActuatorError", "ActuatorParams", "Recording",
            "new_session", "peak_rate_um_s", "record", "record_excitation"]

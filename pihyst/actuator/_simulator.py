@@ -39,10 +39,12 @@ from functools import cached_property
 
 import numba
 import numpy as np
-from scipy.linalg import expm
 
+from .._lazy import lazy_function
 from ..errors import ActuatorError
 from ..validate import integer, number
+
+expm = lazy_function("scipy.linalg", "expm")  # scipy.linalg: ~0.3 s to import
 
 __all__ = ["Actuator", "ActuatorError", "ActuatorParams", "ActuatorRun"]
 

@@ -7,6 +7,13 @@ bench``, the speed benchmarks).
 
 from __future__ import annotations
 
-from ._commands import main
+from typing import TYPE_CHECKING
+
+from .._lazy import attach
+
+if TYPE_CHECKING:  # the public names, imported at first use (pihyst/_lazy.py)
+    from ._commands import main
+
+__getattr__, __dir__ = attach(__name__, __file__)
 
 __all__ = ["main"]

@@ -21,12 +21,15 @@ import argparse
 import json
 import sys
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
 from ..errors import PihystError
 from ..files._outputs import check_result_folder
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 __all__ = ["add_experiment_parser", "cmd_experiment", "delay_lines"]
 
@@ -88,6 +91,8 @@ def _bar(fraction: float, elapsed: float, width: int = 30) -> str:
 
 
 def _show(table: pd.DataFrame) -> str:
+    import pandas as pd  # at use: pandas costs 0.3 s to import, `pihyst --help` none
+
     with pd.option_context(
         "display.width",
         160,

@@ -31,57 +31,64 @@ True
 
 from __future__ import annotations
 
-from ..errors import ExperimentCancelled, ExperimentError
-from ._background import RunHandle, start
-from ._chapter import (
-    CONTROLLERS3,
-    FIG28_SIGNAL,
-    TABLE2_SIGNAL,
-    get_experiment,
-    list_experiments,
-    register_controller,
-    register_experiment,
-    run_experiment,
-)
-from ._chapter_numbers import CHAPTER_TABLE1, chapter_comparison, table5_comparison
-from ._controllers import (
-    Controller,
-    ControllerError,
-    NoModel,
-    RateDependent,
-    RateIndependent,
-    SingularityFree,
-    desired_rate,
-)
-from ._excitation import (
-    IdentificationExcitation,
-    Segment,
-    excitation_csv,
-    excitation_design,
-    identification_excitation,
-)
-from ._runner import FIGURE_COLUMNS, Cancelled, Context, ExperimentResult, aggregate, rate_records
-from ._spec import (
-    KINDS,
-    PROTOCOLS,
-    ExperimentSpec,
-    IdentificationSpec,
-    RateIdentificationSpec,
-    spec_from_dict,
-)
-from ._table5 import ExactInverseController, WithMapping, WithoutMapping
-from ._trajectories import (
-    SIGNALS,
-    InnerLoops,
-    LinearMotion,
-    MultiSine,
-    Sine,
-    Sweep,
-    Triangle,
-    build_trajectory,
-    signal_from_dict,
-    signal_to_dict,
-)
+from typing import TYPE_CHECKING
+
+from .._lazy import attach
+
+if TYPE_CHECKING:  # the public names, imported at first use (pihyst/_lazy.py)
+    from ..errors import ExperimentCancelled, ExperimentError
+    from ._background import RunHandle, start
+    from ._chapter import (
+        CONTROLLERS3,
+        FIG28_SIGNAL,
+        TABLE2_SIGNAL,
+        get_experiment,
+        list_experiments,
+        register_controller,
+        register_experiment,
+        run_experiment,
+    )
+    from ._chapter_numbers import CHAPTER_TABLE1, chapter_comparison, table5_comparison
+    from ._controllers import (
+        Controller,
+        ControllerError,
+        NoModel,
+        RateDependent,
+        RateIndependent,
+        SingularityFree,
+        desired_rate,
+    )
+    from ._excitation import (
+        IdentificationExcitation,
+        Segment,
+        excitation_csv,
+        excitation_design,
+        identification_excitation,
+    )
+    from ._runner import FIGURE_COLUMNS, Cancelled, Context, ExperimentResult, aggregate, rate_records
+    from ._spec import (
+        KINDS,
+        PROTOCOLS,
+        ExperimentSpec,
+        IdentificationSpec,
+        RateIdentificationSpec,
+        spec_from_dict,
+    )
+    from ._table5 import ExactInverseController, WithMapping, WithoutMapping
+    from ._trajectories import (
+        SIGNALS,
+        InnerLoops,
+        LinearMotion,
+        MultiSine,
+        Sine,
+        Sweep,
+        Triangle,
+        build_trajectory,
+        signal_from_dict,
+        signal_to_dict,
+    )
+
+__getattr__, __dir__ = attach(__name__, __file__)
 
 __all__ = [
     "CHAPTER_TABLE1",

@@ -15,9 +15,16 @@ Implementation: ``_safe_read``, ``_tables``, ``_datasets``.
 
 from __future__ import annotations
 
-from . import _datasets as datasets
-from ._safe_read import parse_json, read_bytes, read_json, read_text
-from ._tables import check_usable, column, load_record, read_table, time_column, unit_of
+from typing import TYPE_CHECKING
+
+from .._lazy import attach
+
+if TYPE_CHECKING:  # the public names, imported at first use (pihyst/_lazy.py)
+    from . import _datasets as datasets
+    from ._safe_read import parse_json, read_bytes, read_json, read_text
+    from ._tables import check_usable, column, load_record, read_table, time_column, unit_of
+
+__getattr__, __dir__ = attach(__name__, __file__)
 
 __all__ = ["check_usable", "column", "datasets", "load_record", "parse_json", "read_bytes",
            "read_json", "read_table", "read_text", "time_column", "unit_of"]

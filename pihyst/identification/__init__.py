@@ -20,14 +20,21 @@ See docs/identification.md.
 
 from __future__ import annotations
 
-from ._alignment import align, parse_lag
-from ._auto import auto_skip, excitation_period
-from ._delay import scan_delay
-from ._fit import FitResult, fit
-from ._options import CreepOptions, DelayOptions, Offsets, Operators, Solver, Window
-from ._record import Record
-from ._result import RecordFit
-from ._solver import single_thread_blas
+from typing import TYPE_CHECKING
+
+from .._lazy import attach
+
+if TYPE_CHECKING:  # the public names, imported at first use (pihyst/_lazy.py)
+    from ._alignment import align, parse_lag
+    from ._auto import auto_skip, excitation_period
+    from ._delay import scan_delay
+    from ._fit import FitResult, fit
+    from ._options import CreepOptions, DelayOptions, Offsets, Operators, Solver, Window
+    from ._record import Record
+    from ._result import RecordFit
+    from ._solver import single_thread_blas
+
+__getattr__, __dir__ = attach(__name__, __file__)
 
 __all__ = ["CreepOptions", "DelayOptions", "FitResult", "Offsets", "Operators", "Record", "RecordFit",
            "Solver", "Window", "align", "auto_skip", "excitation_period", "fit", "parse_lag", "scan_delay",

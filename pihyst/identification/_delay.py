@@ -27,10 +27,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
+from .._lazy import lazy_function
 from ..errors import PihystError
 from ..model._delay import MAX_DELAY_S, MAX_DELAY_SAMPLES, max_delay
+
+minimize_scalar = lazy_function("scipy.optimize", "minimize_scalar")
 
 __all__ = ["RECORD_FRACTION", "DelayEstimate", "check_fit_delay", "delay_bound", "scan_delay", "uncertainty"]
 

@@ -16,8 +16,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
+from .._lazy import lazy_function
 from ..errors import DataError
 from ..model._delay import history_length
 from ..model._operators import deadzone_thresholds_uniform
@@ -25,6 +25,8 @@ from . import _solver as fs
 from ._auto import pick_tau
 from ._delay import scan_delay
 from ._options import Options
+
+minimize_scalar = lazy_function("scipy.optimize", "minimize_scalar")
 
 __all__ = ["Linear", "Part", "Problem"]
 

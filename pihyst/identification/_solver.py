@@ -22,12 +22,15 @@ from contextlib import nullcontext
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import least_squares, lsq_linear
 
+from .._lazy import lazy_function
 from ..model import _kernels as kernels
 from ..model._creep import lowpass_bank
 from ..model._delay import delayed
 from ..model._modified import invert_saturation
+
+least_squares = lazy_function("scipy.optimize", "least_squares")  # scipy.optimize: ~0.7 s to import
+lsq_linear = lazy_function("scipy.optimize", "lsq_linear")
 
 __all__ = ["Bank", "Refined", "bank", "linear_stage", "refine", "saturate", "single_thread_blas"]
 

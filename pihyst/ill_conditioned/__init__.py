@@ -13,27 +13,34 @@ Implementation: ``_conditioning``, ``_singularity_free`` (eq. 22-33), ``_exact_i
 
 from __future__ import annotations
 
-from ._conditioning import ZERO_RTOL, Conditioning, classify, diagnose
-from ._exact_inverse import ExactInverse, exact_inverse_reference
-from ._singularity_free import (
-    SingularityFreePI,
-    map_reference,
-    plan_turns,
-    play_part,
-    transformed_slopes,
-    transformed_weights,
-)
-from ._teaching_examples import (
-    Curve,
-    Figure,
-    all_figures,
-    chapter_example,
-    fig16_loading_curve,
-    fig17_eq13_inverse,
-    fig21_z_against_y,
-    fig22_inverse_through_mapping,
-    loop_excitation,
-)
+from typing import TYPE_CHECKING
+
+from .._lazy import attach
+
+if TYPE_CHECKING:  # the public names, imported at first use (pihyst/_lazy.py)
+    from ._conditioning import ZERO_RTOL, Conditioning, classify, diagnose
+    from ._exact_inverse import ExactInverse, exact_inverse_reference
+    from ._singularity_free import (
+        SingularityFreePI,
+        map_reference,
+        plan_turns,
+        play_part,
+        transformed_slopes,
+        transformed_weights,
+    )
+    from ._teaching_examples import (
+        Curve,
+        Figure,
+        all_figures,
+        chapter_example,
+        fig16_loading_curve,
+        fig17_eq13_inverse,
+        fig21_z_against_y,
+        fig22_inverse_through_mapping,
+        loop_excitation,
+    )
+
+__getattr__, __dir__ = attach(__name__, __file__)
 
 __all__ = [
     "ZERO_RTOL",

@@ -21,43 +21,50 @@ layout and the base class every model kind shares for its delay and creep), ``_c
 
 from __future__ import annotations
 
-from ._creep import Creep, creep_advance, creep_memory, creep_update, lowpass_bank, per_sample_gain
-from ._delay import (
-    PREDICTOR_HISTORY,
-    PREDICTORS,
-    check_delay,
-    delayed,
-    history_length,
-    predict_ahead,
-    predictor_history,
-    split_delay,
-)
-from ._delay_state import StateLayout
-from ._modified import InverseModifiedPI, ModifiedPI, Stepper, invert_play, invert_saturation
-from ._operators import (
-    deadzone,
-    deadzone_thresholds_uniform,
-    loading_curve,
-    pi,
-    play,
-    play_outputs,
-    saturation,
-    thresholds_importance,
-    thresholds_uniform,
-)
-from ._tare import (
-    Rezeroed,
-    Tare,
-    TaredModel,
-    TaredStepper,
-    forward_of,
-    is_controller,
-    rezero,
-    tare,
-    tare_of,
-    untared,
-    with_tare,
-)
+from typing import TYPE_CHECKING
+
+from .._lazy import attach
+
+if TYPE_CHECKING:  # the public names, imported at first use (pihyst/_lazy.py)
+    from ._creep import Creep, creep_advance, creep_memory, creep_update, lowpass_bank, per_sample_gain
+    from ._delay import (
+        PREDICTOR_HISTORY,
+        PREDICTORS,
+        check_delay,
+        delayed,
+        history_length,
+        predict_ahead,
+        predictor_history,
+        split_delay,
+    )
+    from ._delay_state import StateLayout
+    from ._modified import InverseModifiedPI, ModifiedPI, Stepper, invert_play, invert_saturation
+    from ._operators import (
+        deadzone,
+        deadzone_thresholds_uniform,
+        loading_curve,
+        pi,
+        play,
+        play_outputs,
+        saturation,
+        thresholds_importance,
+        thresholds_uniform,
+    )
+    from ._tare import (
+        Rezeroed,
+        Tare,
+        TaredModel,
+        TaredStepper,
+        forward_of,
+        is_controller,
+        rezero,
+        tare,
+        tare_of,
+        untared,
+        with_tare,
+    )
+
+__getattr__, __dir__ = attach(__name__, __file__)
 
 __all__ = [
     "PREDICTORS",

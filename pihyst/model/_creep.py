@@ -22,11 +22,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
-from scipy.signal import lfilter
 
+from .._lazy import lazy_function
 from ..errors import ModelValidationError
 from ..validate import vector
 from ._kernels import _play_sum_step, _saturation
+
+lfilter = lazy_function("scipy.signal", "lfilter")  # scipy.signal takes ~1 s to import
 
 __all__ = ["Creep", "check_creep", "lowpass_bank", "per_sample_gain"]
 

@@ -18,9 +18,16 @@ True
 
 from __future__ import annotations
 
-from ._fit import RATE_FIT_METHODS, RateFitResult, fit_rate
-from ._model import InverseRateDependentPI, RateDependentPI, RateInverseStepper, record_rate
-from ._result import RateComparison
+from typing import TYPE_CHECKING
+
+from .._lazy import attach
+
+if TYPE_CHECKING:  # the public names, imported at first use (pihyst/_lazy.py)
+    from ._fit import RATE_FIT_METHODS, RateFitResult, fit_rate
+    from ._model import InverseRateDependentPI, RateDependentPI, RateInverseStepper, record_rate
+    from ._result import RateComparison
+
+__getattr__, __dir__ = attach(__name__, __file__)
 
 __all__ = [
     "RATE_FIT_METHODS",

@@ -13,8 +13,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import lsq_linear
 
+from .._lazy import lazy_function
 from ..errors import DataError, IllConditionedError, PihystError
 from ..identification._delay import check_fit_delay, delay_bound, scan_delay
 from ..model import _kernels as kernels
@@ -23,6 +23,8 @@ from ..model._modified import ModifiedPI, invert_saturation
 from ..validate import is_number, sample_period
 from . import _kernels as rate_kernels
 from ._model import RateDependentPI, check_v_max, record_rate
+
+lsq_linear = lazy_function("scipy.optimize", "lsq_linear")
 
 #: The ways :func:`pihyst.rate.fit_rate` finds ``W_hat`` and ``c``.
 RATE_FIT_METHODS = ("lines", "joint", "output")

@@ -24,29 +24,36 @@ keys), :mod:`~pihyst.files.modelfile.codecs` (one codec per kind) and
 :mod:`~pihyst.files.modelfile.files` (documents, text and files).
 """
 
-from .codecs import KINDS, Codec
-from .files import (
-    MAX_FILE_BYTES,
-    dumps,
-    kinds,
-    load,
-    loads,
-    model_from_dict,
-    model_to_dict,
-    save,
-    write_atomic,
-)
-from .format import (
-    COMMON_KEYS,
-    FORMAT,
-    VERSION,
-    check_keys,
-    common_fields,
-    common_kwargs,
-    number,
-    numbers,
-    section,
-)
+from typing import TYPE_CHECKING
+
+from ..._lazy import attach
+
+if TYPE_CHECKING:  # the public names, imported at first use (pihyst/_lazy.py)
+    from .codecs import KINDS, Codec
+    from .files import (
+        MAX_FILE_BYTES,
+        dumps,
+        kinds,
+        load,
+        loads,
+        model_from_dict,
+        model_to_dict,
+        save,
+        write_atomic,
+    )
+    from .format import (
+        COMMON_KEYS,
+        FORMAT,
+        VERSION,
+        check_keys,
+        common_fields,
+        common_kwargs,
+        number,
+        numbers,
+        section,
+    )
+
+__getattr__, __dir__ = attach(__name__, __file__)
 
 __all__ = [
     "COMMON_KEYS",
