@@ -40,6 +40,7 @@ from functools import cached_property
 import numba
 import numpy as np
 
+from .. import _jit  # noqa: F401  (records this module's compilations too)
 from .._lazy import lazy_function
 from ..errors import ActuatorError
 from ..validate import integer, number

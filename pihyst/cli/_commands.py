@@ -28,6 +28,7 @@ from ..validate import number
 from ._batch import add_batch_arguments
 from ._excitation import add_excitation_parser
 from ._experiment import add_experiment_parser
+from ._warm import add_warm_parser, cold_cache_notice, compile_record
 
 # Sample periods the command line takes: 1 ns (1 GHz) to an hour. Outside that a number is a
 # typing or unit mistake (a time column in ms read as seconds), and every delay, creep constant
@@ -249,6 +250,7 @@ def _build_parser() -> argparse.ArgumentParser:
 
     add_experiment_parser(sub)
     add_excitation_parser(sub)
+    add_warm_parser(sub)
     return ap
 
 
@@ -664,6 +666,7 @@ def main(argv: list[str] | None = None) -> int:
         previous = signal.signal(signal.SIGTERM, _on_sigterm)
     except ValueError:  # not the main thread (an embedding program): leave its handler alone
         pass
+    compiled_before = compile_record()
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("default")
@@ -692,6 +695,8 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+        if not getattr(args, "reports_compilation", False) and (notice := cold_cache_notice(compiled_before)):
+            print(f"pihyst: {notice}", file=sys.stderr)
     return 1
 
 

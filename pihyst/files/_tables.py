@@ -34,10 +34,12 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
-import pandas as pd
 
+from .._lazy import LazyModule
 from ..errors import DataError
 from ._safe_read import check_size, read_bytes
+
+pd = LazyModule("pandas")  # 0.3 s to import; a fit from arrays reads no table
 
 MAX_BYTES = 50 * 1024 * 1024
 MAX_SAMPLES = 4_000_000

@@ -33,8 +33,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
+from .._jit import njit  # numba's, with a record of what is compiled
 from ..errors import IllConditionedError, ModelValidationError
 from ..model._kernels import _saturation
 from ..model._modified import ModifiedPI, invert_saturation

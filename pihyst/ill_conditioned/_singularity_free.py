@@ -38,8 +38,8 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
-from numba import njit
 
+from .._jit import njit  # numba's, with a record of what is compiled
 from ..errors import IllConditionedError, ModelValidationError
 from ..model._delay import check_delay
 from ..model._delay_state import DelayCreep, advance_predictor

@@ -21,8 +21,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
+from .._jit import njit  # numba's, with a record of what is compiled
 from .._lazy import lazy_function
 from ..errors import ModelValidationError
 from ..validate import vector

@@ -9,7 +9,8 @@ dead-zones ``max(y - d_j, 0)``.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from .._jit import njit  # numba's, with a record of what is compiled
 
 
 @njit(cache=True, fastmath=False)

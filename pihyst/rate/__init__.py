@@ -9,6 +9,7 @@ the C export in :mod:`pihyst.files.export.rate`.
 Examples
 --------
 >>> import numpy as np
+>>> from pihyst.rate import RateDependentPI
 >>> m = RateDependentPI(r=[0.0, 1.0, 2.0], w=[0.6, 0.3, 0.2], c=[2e-4, 1e-4, 0.0], v_max=800.0)
 >>> x = 3.0 + 3.0 * np.sin(np.linspace(0.0, 4.0 * np.pi, 400))
 >>> z = m(x)

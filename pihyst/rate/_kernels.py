@@ -14,8 +14,8 @@ the same rule for the inverse to be exact.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from .._jit import njit  # numba's, with a record of what is compiled
 from ..model._creep import creep_advance, creep_memory, creep_update
 from ..model._kernels import _saturation, play_clamp
 

@@ -1,0 +1,150 @@
+"""Start-up: ``import pihyst`` and ``pihyst --help`` import no heavy library; lazy exports work.
+
+Which modules a process has imported is read from ``sys.modules`` in a fresh subprocess, never
+timed (timings are in benchmarks/bench_startup.py and ``pihyst bench``).
+"""
+
+import json
+import os
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+import pytest
+
+import pihyst
+from pihyst import _lazy
+
+ROOT = Path(__file__).resolve().parent.parent
+#: Libraries that take from 0.3 s to 1 s each to import, and that no start-up needs.
+HEAVY = ("scipy.signal", "scipy.optimize", "scipy.linalg", "pandas", "numba", "plotly", "viser")
+PACKAGES = ("pihyst", "pihyst.actuator", "pihyst.cli", "pihyst.experiments", "pihyst.files",
+            "pihyst.files.export", "pihyst.files.modelfile", "pihyst.fleet", "pihyst.identification",
+            "pihyst.ill_conditioned", "pihyst.model", "pihyst.rate")
+
+
+def _imported_after(code: str) -> set[str]:
+    """The heavy modules in ``sys.modules`` after running ``code`` in a fresh interpreter."""
+    probe = (f"import sys\n{code}\n"
+             f"import json; print(json.dumps(sorted(m for m in {HEAVY!r} if m in sys.modules)))")
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, env=env,
+                         cwd=ROOT, timeout=120, check=True).stdout
+    return set(json.loads(out.strip().splitlines()[-1]))
+
+
+def test_import_pihyst_imports_no_heavy_library():
+    assert _imported_after("import pihyst") == set()
+
+
+def test_help_imports_no_heavy_library():
+    code = ("import contextlib, io, pihyst.cli\n"
+            "with contextlib.redirect_stdout(io.StringIO()) as out, contextlib.suppress(SystemExit):\n"
+            "    pihyst.cli.main(['--help'])\n"
+            "assert 'usage: pihyst' in out.getvalue(), out.getvalue()")
+    assert _imported_after(code) == set()
+
+
+@pytest.mark.parametrize("command", ["fit", "apply", "export", "bench", "experiment", "warm"])
+def test_help_of_a_command_imports_no_heavy_library(command):
+    code = ("import contextlib, io, pihyst.cli\n"
+            "with contextlib.redirect_stdout(io.StringIO()), contextlib.suppress(SystemExit):\n"
+            f"    pihyst.cli.main([{command!r}, '--help'])")
+    assert _imported_after(code) == set()
+
+
+def test_a_model_without_fitting_needs_neither_scipy_tools_nor_pandas():
+    # loading and running a model file: numba for the kernels, nothing for identification
+    code = ("import numpy as np, pihyst\n"
+            "m = pihyst.ModifiedPI(r=[0.0, 1.0], w=[0.6, 0.3], d=[0.0], ws=[1.0])\n"
+            "m2 = pihyst.files.modelfile.loads(pihyst.files.modelfile.dumps(m))\n"
+            "assert np.allclose(m2(np.linspace(0, 2, 50)), m(np.linspace(0, 2, 50)))")
+    assert _imported_after(code) == {"numba"}
+
+
+def test_scipy_signal_comes_at_the_first_creep_filter():
+    code = ("import numpy as np\n"
+            "from pihyst.model._creep import lowpass_bank\n"
+            "import sys; before = 'scipy.signal' in sys.modules\n"
+            "bank = lowpass_bank(np.ones(20), [0.01, 0.1], 0.001)\n"
+            "assert not before and bank.shape == (20, 2) and 'scipy.signal' in sys.modules")
+    assert "scipy.signal" in _imported_after(code)
+
+
+@pytest.mark.parametrize("name", PACKAGES)
+def test_every_public_name_resolves_and_is_listed(name):
+    import importlib
+
+    package = importlib.import_module(name)
+    for public in package.__all__:
+        value = getattr(package, public)
+        assert value is getattr(package, public)  # kept after the first look-up
+    assert set(package.__all__) <= set(dir(package))
+
+
+@pytest.mark.parametrize("name", PACKAGES)
+def test_the_lazy_block_names_every_export(name):
+    import importlib
+
+    package = importlib.import_module(name)
+    names = _lazy.exports(name, Path(package.__file__).read_text())
+    eager = {n for n in package.__all__ if n in vars(package) and n not in names}
+    assert set(package.__all__) <= set(names) | eager
+    for public, (module, attribute) in names.items():
+        target = importlib.import_module(module)
+        assert getattr(package, public) is (target if attribute is None else getattr(target, attribute))
+
+
+def test_from_import_gives_the_defining_modules_objects():
+    from pihyst import ModifiedPI, fit
+    from pihyst.identification._fit import fit as fit_here
+    from pihyst.model._modified import ModifiedPI as here
+
+    assert ModifiedPI is here and fit is fit_here
+
+
+def test_unknown_names_raise_attribute_error():
+    with pytest.raises(AttributeError, match=r"module 'pihyst\.model' has no attribute 'nothing_here'"):
+        pihyst.model.nothing_here  # noqa: B018
+    with pytest.raises(ImportError):
+        from pihyst import nothing_here  # noqa: F401
+
+
+def test_sub_packages_are_attributes_and_old_paths_still_warn():
+    import pihyst.model._creep as creep_here
+
+    assert pihyst.files.modelfile.__name__ == "pihyst.files.modelfile"
+    with pytest.raises(AttributeError):  # an old path is an import, never a silent attribute
+        pihyst.kernels  # noqa: B018
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        import pihyst.creep as old
+    assert old is creep_here
+    assert any(issubclass(w.category, DeprecationWarning) and "pihyst.model" in str(w.message)
+               for w in caught)
+
+
+def test_exports_reads_relative_and_module_imports():
+    source = ("from typing import TYPE_CHECKING\n"
+              "if TYPE_CHECKING:\n"
+              "    from . import _datasets as datasets\n"
+              "    from ._tables import read_table\n"
+              "    from ..errors import DataError as Bad\n"
+              "from ._outside import not_lazy\n")
+    assert _lazy.exports("pihyst.files", source) == {
+        "datasets": ("pihyst.files._datasets", None),
+        "read_table": ("pihyst.files._tables", "read_table"),
+        "Bad": ("pihyst.errors", "DataError"),
+    }
+
+
+def test_lazy_module_and_function_import_at_first_use():
+    code = ("from pihyst._lazy import LazyModule, lazy_function\n"
+            "import sys\n"
+            "pd = LazyModule('pandas'); f = lazy_function('scipy.linalg', 'expm')\n"
+            "assert 'pandas' not in sys.modules and 'scipy.linalg' not in sys.modules\n"
+            "assert 'not imported yet' in repr(pd)\n"
+            "assert pd.DataFrame({'a': [1]}).shape == (1, 1) and float(f([[0.0]])[0][0]) == 1.0\n"
+            "assert pd.DataFrame is sys.modules['pandas'].DataFrame and f.__name__ == 'expm'")
+    assert _imported_after(code) >= {"pandas", "scipy.linalg"}
