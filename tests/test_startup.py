@@ -148,3 +148,42 @@ def test_lazy_module_and_function_import_at_first_use():
             "assert pd.DataFrame({'a': [1]}).shape == (1, 1) and float(f([[0.0]])[0][0]) == 1.0\n"
             "assert pd.DataFrame is sys.modules['pandas'].DataFrame and f.__name__ == 'expm'")
     assert _imported_after(code) >= {"pandas", "scipy.linalg"}
+
+
+def test_startup_times_are_medians_with_ratios_to_the_first():
+    from pihyst.cli._speed import format_startup_report, startup_times
+
+    res = startup_times((("bare", ("-c", "pass")), ("json", ("-c", "import json"))), repeats=2)
+    assert list(res) == ["bare", "json"] and res["bare"]["ratio"] == 1.0
+    for v in res.values():
+        assert 0 < v["min_s"] <= v["median_s"] and v["ratio"] > 0
+    text = format_startup_report(res)
+    assert "against `bare` in the same run" in text and "json" in text
+
+
+def test_the_command_line_reports_a_cold_cache_once(tmp_path):
+    # a fresh numba cache: the first run compiles and says so, the second loads and says nothing
+    model = tmp_path / "m.json"
+    data = tmp_path / "x.csv"
+    pihyst.save(pihyst.ModifiedPI(r=[0.0, 1.0], w=[0.6, 0.3], d=[0.0], ws=[1.0]), model)
+    data.write_text("x\n" + "\n".join(str(0.01 * k) for k in range(100)) + "\n")
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    args = [sys.executable, "-m", "pihyst.cli", "apply", str(model), str(data), "--input-col", "x",
+            "--dt", "0.001", "-o", str(tmp_path / "out.csv")]
+    first = subprocess.run(args, capture_output=True, text=True, env=env, timeout=600)
+    second = subprocess.run([*args, "--force"], capture_output=True, text=True, env=env, timeout=600)
+    assert first.returncode == 0 and second.returncode == 0, first.stderr + second.stderr
+    assert first.stderr.count("pihyst: compiling kernels (first run, ") == 1, first.stderr
+    assert "compiling" not in second.stderr, second.stderr
+
+
+@pytest.mark.slow
+def test_warm_fills_the_cache_for_later_processes(tmp_path):
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    warm = [sys.executable, "-m", "pihyst.cli", "warm", "--json"]
+    first = json.loads(subprocess.run(warm, capture_output=True, text=True, env=env, check=True,
+                                      timeout=1200).stdout)
+    second = json.loads(subprocess.run(warm, capture_output=True, text=True, env=env, check=True,
+                                       timeout=1200).stdout)
+    assert first["compiled"] > 0 and first["compile_s"] > 0
+    assert second["compiled"] == 0 and second["compile_s"] == 0.0

@@ -1,8 +1,8 @@
-"""The ``pihyst`` command line: ``fit``, ``apply``, ``invert``, ``export``, ``experiment``, ``bench``.
+"""The ``pihyst`` command line: fit, apply, invert, export, experiment, bench, warm and more.
 
 ``main(argv)`` runs one command and returns its exit code. Implementation: ``_commands`` (the
-parser and the model commands), ``_experiment`` (``pihyst experiment``), ``_speed`` (``pihyst
-bench``, the speed benchmarks).
+parser and the model commands), ``_experiment`` (``pihyst experiment``), ``_bench`` (``pihyst
+bench``) and ``_speed`` (its measurements), ``_warm`` (``pihyst warm``, numba's cache).
 """
 
 from __future__ import annotations

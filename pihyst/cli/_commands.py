@@ -26,6 +26,7 @@ from ..files._outputs import check_output, write_output
 from ..identification._alignment import align, parse_lag
 from ..validate import number
 from ._batch import add_batch_arguments
+from ._bench import add_bench_parser
 from ._excitation import add_excitation_parser
 from ._experiment import add_experiment_parser
 from ._warm import add_warm_parser, cold_cache_notice, compile_record
@@ -37,7 +38,6 @@ DT_MIN, DT_MAX = 1e-9, 3600.0
 # Creep constants and excitation periods beyond this many record durations cannot be told from a
 # constant offset; the least squares become singular long before 1e300.
 LONG_FACTOR = 1000.0
-MIN_BENCH_SAMPLES, MAX_BENCH_SAMPLES = 100, 20_000_000
 MAX_UNIT_CHARS = 40
 
 
@@ -83,17 +83,6 @@ def _tare_window(s: str) -> tuple[float, float]:
     if not b > a:
         raise argparse.ArgumentTypeError(f"--tare T0:T1 must end after it starts; got {s!r}")
     return a, b
-
-
-def _bench_samples(s: str) -> int:
-    try:
-        v = int(s)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer; got {s!r}") from None
-    if not MIN_BENCH_SAMPLES <= v <= MAX_BENCH_SAMPLES:
-        raise argparse.ArgumentTypeError(
-            f"expected an integer between {MIN_BENCH_SAMPLES} and {MAX_BENCH_SAMPLES}; got {s!r}")
-    return v
 
 
 def _add_force(p: argparse.ArgumentParser, also: str = "") -> None:
@@ -233,16 +222,6 @@ def _build_parser() -> argparse.ArgumentParser:
     _add_force(p)
     p.set_defaults(func=_cmd_export)
 
-    p = sub.add_parser("bench", help="benchmark the compiled kernels against plain numpy loops")
-    p.add_argument("--samples", type=_bench_samples, default=1_000_000,
-                   help="samples for the forward runs")
-    p.add_argument("--reference-samples", type=_bench_samples, default=50_000,
-                   help="samples for the plain-loop reference (timed per sample)")
-    p.add_argument("--json", action="store_true")
-    p.add_argument("--no-fit", action="store_true", help="leave out the timing of the default NTU fit")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
-    p.set_defaults(func=_cmd_bench)
-
     p = sub.add_parser("data", help="the real measured records that ship with pihyst")
     p.add_argument("action", choices=("list", "path"), help="list them, or print one's file path")
     p.add_argument("name", nargs="?", help="record name (for `path`)")
@@ -250,6 +229,7 @@ def _build_parser() -> argparse.ArgumentParser:
 
     add_experiment_parser(sub)
     add_excitation_parser(sub)
+    add_bench_parser(sub)
     add_warm_parser(sub)
     return ap
 
@@ -594,28 +574,6 @@ def _cmd_export(args) -> int:
     text = export_c(model, args.prefix) if args.format == "c" else parameters_csv(model)
     write_output(args.output, text, inputs=_inputs(args), force=args.force)
     print(f"wrote {args.output}")
-    return 0
-
-
-def _cmd_bench(args) -> int:
-    from ._speed import bench_fit, format_fit_report, format_report, run_benchmarks
-
-    with _bar(args, "bench") as progress:
-        if progress:
-            progress(0.0, "kernels")
-        res = run_benchmarks(samples=args.samples, reference_samples=args.reference_samples)
-        if not args.no_fit:
-            if progress:
-                progress(0.7, "default NTU fit")
-            res["fit"] = bench_fit()
-        if progress:
-            progress(1.0, "done")
-    if args.json:
-        print(json.dumps(res, indent=2))
-    else:
-        print(format_report(res))
-        if "fit" in res:
-            print(format_fit_report(res["fit"]))
     return 0
 
 

@@ -356,3 +356,52 @@ def format_fit_report(f: dict) -> str:
         f"evaluations; hold-out {f['holdout_rmse_pct']:.3f} % of range, delay {f['delay_ms']:.3g} ms); "
         f"with the delay, skip and creep given {f['given_choices_seconds']:.3f} s (x{f['ratio']:.2f})"
     )
+
+
+# -- start-up: import time against `import numpy`, in the same run ---------------------------
+#: The start-ups ``pihyst bench`` times: (label, arguments after ``python``).
+STARTUPS = (("import numpy", ("-c", "import numpy")), ("import pihyst", ("-c", "import pihyst")),
+            ("pihyst --help", ("-m", "pihyst.cli", "--help")))
+
+
+def startup_times(startups=STARTUPS, *, repeats: int = 7) -> dict:
+    """Wall time of fresh interpreters doing each start-up, median of ``repeats``, interleaved.
+
+    Each run is a new ``python`` process (interpreter start-up included, the same for all), with
+    this pihyst first on its path; the start-ups take turns, so a load on the machine affects them
+    alike. The first entry is the reference: every ``ratio`` is against it.
+
+    Parameters
+    ----------
+    startups : sequence of (label, args), ``args`` given to ``sys.executable``.
+    repeats : runs of each.
+
+    Returns
+    -------
+    dict
+        ``{label: {"median_s", "min_s", "ratio"}}``, in the order given.
+    """
+    import os
+    import sys
+
+    root = str(Path(__file__).resolve().parents[2])
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH")) if p)}
+    times: dict[str, list[float]] = {label: [] for label, _ in startups}
+    for _ in range(repeats):
+        for label, args in startups:
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, *args], env=env, stdout=subprocess.DEVNULL,
+                           stderr=subprocess.DEVNULL, check=True, timeout=300)
+            times[label].append(time.perf_counter() - t0)
+    reference = float(np.median(times[startups[0][0]]))
+    return {label: {"median_s": float(np.median(t)), "min_s": float(np.min(t)),
+                    "ratio": float(np.median(t)) / reference} for label, t in times.items()}
+
+
+def format_startup_report(res: dict) -> str:
+    """The start-up figures as lines of text, each beside its ratio to the first."""
+    first = next(iter(res))
+    lines = [f"start-up (fresh interpreter, median; ratio against `{first}` in the same run):"]
+    lines += [f"  {label:<22} {v['median_s']:7.3f} s  (min {v['min_s']:.3f} s)  x{v['ratio']:.2f}"
+              for label, v in res.items()]
+    return "\n".join(lines)
