@@ -60,14 +60,15 @@ def test_a_model_without_fitting_needs_neither_scipy_tools_nor_pandas():
             "m = pihyst.ModifiedPI(r=[0.0, 1.0], w=[0.6, 0.3], d=[0.0], ws=[1.0])\n"
             "m2 = pihyst.files.modelfile.loads(pihyst.files.modelfile.dumps(m))\n"
             "assert np.allclose(m2(np.linspace(0, 2, 50)), m(np.linspace(0, 2, 50)))")
-    assert _imported_after(code) == {"numba"}
+    imported = _imported_after(code)  # (numba itself may import scipy.linalg when it compiles)
+    assert "numba" in imported and not imported & {"scipy.signal", "scipy.optimize", "pandas", "plotly"}
 
 
 def test_scipy_signal_comes_at_the_first_creep_filter():
     code = ("import numpy as np\n"
             "from pihyst.model._creep import lowpass_bank\n"
             "import sys; before = 'scipy.signal' in sys.modules\n"
-            "bank = lowpass_bank(np.ones(20), [0.01, 0.1], 0.001)\n"
+            "bank, last = lowpass_bank(np.ones(20), [0.01, 0.1], 0.001)\n"
             "assert not before and bank.shape == (20, 2) and 'scipy.signal' in sys.modules")
     assert "scipy.signal" in _imported_after(code)
 
