@@ -39,10 +39,13 @@ from functools import cached_property
 
 import numba
 import numpy as np
-from scipy.linalg import expm
 
+from .. import _jit  # noqa: F401  (records this module's compilations too)
+from .._lazy import lazy_function
 from ..errors import ActuatorError
 from ..validate import integer, number
+
+expm = lazy_function("scipy.linalg", "expm")  # scipy.linalg: ~0.3 s to import
 
 __all__ = ["Actuator", "ActuatorError", "ActuatorParams", "ActuatorRun"]
 

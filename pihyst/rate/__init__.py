@@ -9,6 +9,7 @@ the C export in :mod:`pihyst.files.export.rate`.
 Examples
 --------
 >>> import numpy as np
+>>> from pihyst.rate import RateDependentPI
 >>> m = RateDependentPI(r=[0.0, 1.0, 2.0], w=[0.6, 0.3, 0.2], c=[2e-4, 1e-4, 0.0], v_max=800.0)
 >>> x = 3.0 + 3.0 * np.sin(np.linspace(0.0, 4.0 * np.pi, 400))
 >>> z = m(x)
@@ -18,9 +19,16 @@ True
 
 from __future__ import annotations
 
-from ._fit import RATE_FIT_METHODS, RateFitResult, fit_rate
-from ._model import InverseRateDependentPI, RateDependentPI, RateInverseStepper, record_rate
-from ._result import RateComparison
+from typing import TYPE_CHECKING
+
+from .._lazy import attach
+
+if TYPE_CHECKING:  # the public names, imported at first use (pihyst/_lazy.py)
+    from ._fit import RATE_FIT_METHODS, RateFitResult, fit_rate
+    from ._model import InverseRateDependentPI, RateDependentPI, RateInverseStepper, record_rate
+    from ._result import RateComparison
+
+__getattr__, __dir__ = attach(__name__, __file__)
 
 __all__ = [
     "RATE_FIT_METHODS",
