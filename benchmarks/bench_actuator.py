@@ -1,35 +1,68 @@
-"""Real-time factor of the simulated actuator: simulated seconds per wall-clock second.
+"""Real-time factor of the simulated actuator (simulated seconds per wall-clock second), beside
+the reference loop it replaced, measured in the same run.
 
-Run ``python benchmarks/bench_actuator.py``; the first (compiling or cache-loading) call is
-reported separately from the steady timing.
+Run ``python benchmarks/bench_actuator.py [--rounds N]``. For each bench it alternates the
+compiled batch loop (``Actuator.run``) and the reference (``pihyst.actuator._reference``, the
+original loop and its NumPy converters), one run each per round, and prints the median real-time
+factor of each over the rounds and their ratio. The first (compiling or cache-loading) calls are
+timed apart. The load average is printed beside the figures: on a shared machine the absolute
+factors move with it, the ratio much less.
 """
 
 from __future__ import annotations
 
+import argparse
+import os
+import statistics
 import time
 
 import numpy as np
 
+from pihyst.actuator._reference import reference_run
 from pihyst.actuator._simulator import Actuator, ActuatorParams
+
+SECONDS = 5.0
+
+
+def benches() -> list[tuple[str, ActuatorParams]]:
+    """The benches timed: the default, a heavy tip load, and a new session (pre-history)."""
+    session = ActuatorParams().new_session(1, pre_history=((8.0, 2.0), (0.0, 1.0)))
+    return [("default", ActuatorParams()), ("heavy load", ActuatorParams.heavy_load()),
+            ("new session", session)]
 
 
 def main() -> None:
-    for label, params in (("default", ActuatorParams()), ("heavy load", ActuatorParams.heavy_load())):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rounds", type=int, default=15, help="alternating rounds per bench")
+    rounds = parser.parse_args().rounds
+    print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())} on {os.cpu_count()} cores")
+    for label, params in benches():
         act = Actuator(params)
-        t = np.arange(5000) * params.dt
+        t = np.arange(round(SECONDS / params.dt)) * params.dt
         volts = 5.0 - 4.0 * np.cos(2 * np.pi * 10.0 * t)
+        simulated = SECONDS + sum(s for _, s in params.pre_history)
         t0 = time.perf_counter()
         act.run(volts, seed=0)
-        first = time.perf_counter() - t0
-        reps = 20
+        first_new = time.perf_counter() - t0
         t0 = time.perf_counter()
-        for i in range(reps):
+        reference_run(act, volts, seed=0)
+        first_ref = time.perf_counter() - t0
+        new, ref = [], []
+        for i in range(rounds):
+            t0 = time.perf_counter()
             act.run(volts, seed=i)
-        each = (time.perf_counter() - t0) / reps
+            new.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            reference_run(act, volts, seed=i)
+            ref.append(time.perf_counter() - t0)
+        t_new, t_ref = statistics.median(new), statistics.median(ref)
         print(
-            f"{label:10s}: 5 s at 1 kHz x {params.substeps} sub-steps in {1e3 * each:.2f} ms "
-            f"-> {5.0 / each:,.0f}x real time (first call {first:.2f} s)"
+            f"{label:11s}: {simulated:g} s at 1 kHz x {params.substeps} sub-steps: "
+            f"compiled {1e3 * t_new:6.2f} ms = {simulated / t_new:6,.0f}x real time, "
+            f"reference {1e3 * t_ref:6.2f} ms = {simulated / t_ref:5,.0f}x, ratio {t_ref / t_new:.2f} "
+            f"(medians of {rounds}; first calls {first_new:.2f} s and {first_ref:.2f} s)"
         )
+    print(f"load average after:  {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
 
 
 if __name__ == "__main__":

@@ -37,12 +37,12 @@ import math
 from dataclasses import dataclass
 from functools import cached_property
 
-import numba
 import numpy as np
 from scipy.linalg import expm
 
 from ..errors import ActuatorError
 from ..validate import integer, number
+from ._kernel import COEFFS, advance
 
 __all__ = ["Actuator", "ActuatorError", "ActuatorParams", "ActuatorRun"]
 
@@ -331,149 +331,6 @@ def _everett_table(params: ActuatorParams) -> np.ndarray:
     return table / table[-1, 0]
 
 
-@numba.njit(cache=True)
-def _everett(table: np.ndarray, alpha: float, beta: float) -> float:
-    n = table.shape[0]
-    if alpha <= beta:
-        return 0.0
-    fa = min(max(alpha, 0.0), 1.0) * (n - 1)
-    fb = min(max(beta, 0.0), 1.0) * (n - 1)
-    i = min(int(fa), n - 2)
-    j = min(int(fb), n - 2)
-    ta = fa - i
-    tb = fb - j
-    return (
-        (1 - ta) * (1 - tb) * table[i, j]
-        + ta * (1 - tb) * table[i + 1, j]
-        + (1 - ta) * tb * table[i, j + 1]
-        + ta * tb * table[i + 1, j + 1]
-    )
-
-
-@numba.njit(cache=True)
-def _preisach_push(stack: np.ndarray, depth: int, u: float) -> int:
-    """Update the memory stack of alternating extrema with the new input ``u``.
-
-    ``stack[0]`` is the starting minimum; ``stack[1], stack[3], ...`` are the dominant maxima and
-    ``stack[2], stack[4], ...`` the dominant minima; ``stack[depth - 1]`` is the current input.
-    Extrema that ``u`` passes are wiped out (the Preisach wiping-out property).
-    """
-    if depth == 1:
-        if u > stack[0]:
-            stack[1] = u
-            return 2
-        stack[0] = u
-        return 1
-    rising = stack[depth - 1] > stack[depth - 2]
-    last = stack[depth - 1]
-    if (rising and u < last) or ((not rising) and u > last):
-        stack[depth] = u  # a reversal: the last input becomes an extremum
-        depth += 1
-    else:
-        stack[depth - 1] = u
-    # wipe out: while the current input passes the extremum two back, remove a pair
-    while depth >= 4:
-        cur = stack[depth - 1]
-        prev_same = stack[depth - 3]
-        if stack[depth - 1] > stack[depth - 2]:
-            if cur >= prev_same:
-                stack[depth - 3] = cur
-                depth -= 2
-            else:
-                break
-        else:
-            if cur <= prev_same:
-                stack[depth - 3] = cur
-                depth -= 2
-            else:
-                break
-    if depth == 3 and stack[2] <= stack[0]:
-        depth = 1  # fell back to the starting minimum: de-energised state restored
-        stack[0] = stack[2]
-    return depth
-
-
-@numba.njit(cache=True)
-def _preisach_output(table: np.ndarray, stack: np.ndarray, depth: int) -> float:
-    """Output (0 at the starting minimum) from the memory stack:
-    ``sum_k [E(M_k, m_{k-1}) - E(M_k, m_k)]``, the current input closing the last term."""
-    out = 0.0
-    k = 1
-    while k < depth:
-        big = stack[k]
-        out += _everett(table, big, stack[k - 1])
-        if k + 1 < depth:
-            out -= _everett(table, big, stack[k + 1])
-        k += 2
-    return out
-
-
-@numba.njit(cache=True, nogil=True)
-def _simulate(
-    dac,
-    noise,
-    table,
-    eta,
-    soft,
-    stroke,
-    full_v,
-    amp_gain,
-    amp_decay,
-    sw_decay,
-    creep_gain,
-    creep_decay,
-    phi,
-    gamma,
-    delay_sub,
-    substeps,
-    adc_lo,
-    adc_hi,
-    adc_levels,
-    sensor_offset,
-    sensor_gain,
-):
-    n = dac.shape[0]
-    measured = np.empty(n)
-    true_pos = np.empty(n)
-    stack = np.zeros(4 * substeps * n + 8)
-    depth = 1
-    stack[0] = 0.0
-    v_amp = 0.0
-    u_h = 0.0
-    n_creep = creep_gain.shape[0]
-    creep = np.zeros(n_creep)
-    pos = 0.0
-    vel = 0.0
-    lsb = (adc_hi - adc_lo) / (adc_levels - 1)
-    qnorm = 1.0 - 0.5 * soft
-    for k in range(n):
-        reading = sensor_offset + sensor_gain * pos + noise[k]
-        reading = min(max(reading, adc_lo), adc_hi)
-        measured[k] = adc_lo + np.floor((reading - adc_lo) / lsb + 0.5) * lsb
-        true_pos[k] = pos
-        for j in range(substeps):
-            idx = k * substeps + j - delay_sub
-            if idx >= 0:
-                cmd = dac[idx // substeps]
-            else:
-                cmd = 0.0
-            v_amp += (amp_gain * cmd - v_amp) * amp_decay
-            v_stack = min(max(v_amp, 0.0), full_v)
-            u = v_stack / full_v
-            u_h += (u - u_h) * sw_decay
-            depth = _preisach_push(stack, depth, u_h)
-            p = (1.0 - eta) * u + eta * _preisach_output(table, stack, depth)
-            free = stroke * (p - 0.5 * soft * p * p) / qnorm
-            total = free
-            for c in range(n_creep):
-                creep[c] += (creep_gain[c] * free - creep[c]) * creep_decay[c]
-                total += creep[c]
-            new_pos = phi[0, 0] * pos + phi[0, 1] * vel + gamma[0] * total
-            vel = phi[1, 0] * pos + phi[1, 1] * vel + gamma[1] * total
-            pos = new_pos
-    return measured, true_pos
-
-
 class Actuator:
     """The simulated piezo actuator bench.
 
@@ -577,56 +434,74 @@ class Actuator:
             raise ActuatorError(f"`volts` must be finite; got {u[bad]!r} at sample {bad}")
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
             raise ActuatorError(f"`seed` must be an integer; got {seed!r}")
-        lo, hi = p.dac_range_v
-        step = (hi - lo) / (2**p.dac_bits - 1)
-        dac = lo + np.round((np.clip(u, lo, hi) - lo) / step) * step
         rng = np.random.default_rng(int(seed) if p.session == 0 else (int(seed), p.session))
         noise = rng.normal(0.0, p.noise_um, size=u.size)
-        held = [np.full(round(s / p.dt), v) for v, s in p.pre_history]
-        n_pre = sum(h.size for h in held)
-        if n_pre:  # played before the record, not recorded (noise only on the record)
-            before = lo + np.round((np.concatenate(held) - lo) / step) * step
-            dac_all, noise_all = np.concatenate([before, dac]), np.concatenate([np.zeros(n_pre), noise])
-        else:
-            dac_all, noise_all = dac, noise
-        h = p.dt / p.substeps
-        amp_decay = 1.0 - math.exp(-h * 2 * math.pi * p.amp_bandwidth_hz)
-        sw_decay = 1.0 - math.exp(-h / p.switching_time_s)
-        times = np.asarray(p.creep_times_s, dtype=float)
-        creep_decay = 1.0 - np.exp(-h / times)
-        # One relaxation per decade of time constant, each of this gain, makes the step response
-        # grow by about creep_per_decade per decade over their span.
-        creep_gain = np.full(times.size, p.creep_per_decade)
-        delay_sub = round((p.latency_s - p.dt / 2) / h)
-        phi, gamma = self._mechanism
-        measured, true_pos = _simulate(
-            dac_all,
-            noise_all,
-            self._everett,
-            self.hysteretic_share,
-            p.softening,
-            p.stroke_um,
-            p.full_voltage,
-            p.amp_gain,
-            amp_decay,
-            sw_decay,
-            creep_gain,
-            creep_decay,
-            phi,
-            gamma,
-            delay_sub,
-            p.substeps,
-            p.sensor_range_um[0],
-            p.sensor_range_um[1],
-            2**p.adc_bits,
-            p.sensor_offset_um,
-            p.sensor_gain,
-        )
+        chain = self._at_rest()
+        if p.pre_history:  # played before the record, not recorded (noise only on the record)
+            before = np.concatenate([np.full(round(s / p.dt), v) for v, s in p.pre_history])
+            chain.play(before, np.zeros(before.size))
+        measured, true_pos, dac = chain.play(u, noise)
         return ActuatorRun(
             t=np.arange(u.size) * p.dt,
             command_v=u,
             dac_v=dac,
-            displacement_um=measured[n_pre:],
-            true_displacement_um=true_pos[n_pre:],
+            displacement_um=measured,
+            true_displacement_um=true_pos,
             seed=int(seed),
         )
+
+    @cached_property
+    def _constants(self) -> tuple:
+        """Arguments of the compiled loop that do not change from run to run
+        (:func:`pihyst.actuator._kernel.advance`)."""
+        p = self.params
+        h = p.dt / p.substeps
+        lo, hi = p.dac_range_v
+        adc_lo, adc_hi = p.sensor_range_um
+        phi, gamma = self._mechanism
+        values = dict(
+            eta=self.hysteretic_share, softening=p.softening, stroke_um=p.stroke_um,
+            full_v=p.full_voltage, amp_gain=p.amp_gain,
+            amp_decay=1.0 - math.exp(-h * 2 * math.pi * p.amp_bandwidth_hz),
+            sw_decay=1.0 - math.exp(-h / p.switching_time_s),
+            dac_lo=lo, dac_hi=hi, dac_step=(hi - lo) / (2**p.dac_bits - 1),
+            adc_lo=adc_lo, adc_hi=adc_hi, adc_lsb=(adc_hi - adc_lo) / (2**p.adc_bits - 1),
+            sensor_offset_um=p.sensor_offset_um, sensor_gain=p.sensor_gain,
+            phi00=phi[0, 0], phi01=phi[0, 1], phi10=phi[1, 0], phi11=phi[1, 1],
+            gamma0=gamma[0], gamma1=gamma[1],
+        )
+        coeffs = np.array([values[name] for name in COEFFS], dtype=float)
+        times = np.asarray(p.creep_times_s, dtype=float)
+        # One relaxation per decade of time constant, each of this gain, makes the step response
+        # grow by about creep_per_decade per decade over their span.
+        creep_gain = np.full(times.size, p.creep_per_decade)
+        creep_decay = 1.0 - np.exp(-h / times)
+        delay_sub = round((p.latency_s - p.dt / 2) / h)
+        return coeffs, creep_gain, creep_decay, self._everett, p.substeps, delay_sub
+
+    def _at_rest(self) -> _Chain:
+        """The chain at rest: de-energised stack, amplifier at 0 V, mechanism still, D/A at 0 V."""
+        return _Chain(self._constants)
+
+
+class _Chain:
+    """The bench's state between batches of samples: streaming a record through :meth:`play` in
+    batches gives the same samples as one batch."""
+
+    def __init__(self, constants: tuple):
+        self.constants = constants
+        creep_gain, substeps, delay_sub = constants[1], constants[4], constants[5]
+        self.state = np.zeros(4)
+        self.creep = np.zeros(creep_gain.size)
+        self.line = np.zeros(delay_sub // substeps + 1)
+        self.stack = np.zeros(64)
+        self.depth = 1
+
+    def play(self, volts: np.ndarray, noise: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(measured, true_pos, dac)`` of the D/A requests ``volts`` with ``noise`` (um) added
+        to the readings; the state moves on."""
+        coeffs, creep_gain, creep_decay, table, substeps, delay_sub = self.constants
+        measured, true_pos, dac, self.stack, self.depth = advance(
+            volts, noise, coeffs, creep_gain, creep_decay, table, substeps, delay_sub,
+            self.state, self.creep, self.line, self.stack, self.depth)
+        return measured, true_pos, dac
