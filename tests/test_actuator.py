@@ -2,17 +2,14 @@
 
 from __future__ import annotations
 
+from itertools import pairwise
+
 import numpy as np
 import pytest
 
-from pihyst.actuator._simulator import (
-    Actuator,
-    ActuatorError,
-    ActuatorParams,
-    _everett_table,
-    _preisach_output,
-    _preisach_push,
-)
+from pihyst.actuator import _kernel, _reference
+from pihyst.actuator._kernel import preisach_output, preisach_push
+from pihyst.actuator._simulator import Actuator, ActuatorError, ActuatorParams, _everett_table
 from pihyst.errors import PihystError
 
 QUIET = dict(noise_um=0.0, creep_per_decade=0.0, switching_time_s=1e-7)
@@ -38,7 +35,9 @@ def test_same_seed_same_run_and_noise_differs_with_seed():
     assert 0.001 < noise.std() < 0.006  # a few nm, read by a 16-bit A/D
 
 
-def test_preisach_memory_stack_matches_a_grid_of_relays():
+@pytest.mark.parametrize("push, output", [(preisach_push, preisach_output),
+                                          (_reference._preisach_push, _reference._preisach_output)])
+def test_preisach_memory_stack_matches_a_grid_of_relays(push, output):
     params = ActuatorParams(preisach_grid=21)
     table = _everett_table(params)
     n = table.shape[0] - 1
@@ -63,8 +62,8 @@ def test_preisach_memory_stack_matches_a_grid_of_relays():
                     relays[i, j] = True
                 elif u <= j / n + 1e-12:
                     relays[i, j] = False
-        depth = _preisach_push(stack, depth, u)
-        assert _preisach_output(table, stack, depth) == pytest.approx(mass[relays].sum(), abs=1e-12)
+        depth = push(stack, depth, u)
+        assert output(table, stack, depth) == pytest.approx(mass[relays].sum(), abs=1e-12)
 
 
 def test_minor_loops_close():
@@ -291,3 +290,109 @@ def test_bad_new_session_arguments_are_refused(kwargs, words):
     with pytest.raises(ActuatorError) as e:
         ActuatorParams().new_session(rng, **kwargs)
     assert words in str(e.value)
+
+
+# -- the compiled batch loop (_kernel) against the original loop (_reference) ------------------
+
+BENCHES = {
+    "default": ActuatorParams(),
+    "heavy load": ActuatorParams.heavy_load(),
+    "heavier, no noise": ActuatorParams.heavy_load(0.2, noise_um=0.0),
+    "latency 1.3 ms": ActuatorParams(latency_s=1.3e-3),
+    "latency half a sample": ActuatorParams(latency_s=0.5e-3),
+    "latency 5.2 ms, 7 sub-steps": ActuatorParams(latency_s=5.2e-3, substeps=7),
+    "strong fast creep": ActuatorParams(creep_per_decade=0.03, creep_times_s=(0.01, 0.1, 1.0)),
+    "no creep terms": ActuatorParams(creep_times_s=()),
+    "drawn session": ActuatorParams().new_session(3),
+    "given session": ActuatorParams().new_session(4, offset_um=1.5, gain=1.01,
+                                                  pre_history=((9.0, 0.7), (2.0, 0.25))),
+    "coarse converters, clipping": ActuatorParams(sensor_range_um=(0.0, 8.0), dac_bits=8, adc_bits=10),
+    "coarse grid, instant switching": ActuatorParams(preisach_grid=31, switching_time_s=1e-7,
+                                                     hysteresis=0.1, softening=0.0),
+}
+
+
+def bench_inputs(n=1200):
+    t = np.arange(n) * 1e-3
+    steps = np.repeat(np.random.default_rng(0).uniform(-1.0, 11.0, n // 20 + 1), 20)[:n]
+    return {"sine": 5 - 4 * np.cos(2 * np.pi * 10 * t), "steps": steps,
+            "chirp": 5 + 5.5 * np.sin(2 * np.pi * (1 + 40 * t) * t)}
+
+
+@pytest.mark.parametrize("name", sorted(BENCHES))
+def test_compiled_batch_loop_equals_the_reference_loop_bit_for_bit(name):
+    act = Actuator(BENCHES[name])
+    for volts in bench_inputs().values():
+        run = act.run(volts, seed=5)
+        dac, measured, true_pos = _reference.reference_run(act, volts, seed=5)
+        np.testing.assert_array_equal(run.dac_v, dac)
+        np.testing.assert_array_equal(run.displacement_um, measured)
+        np.testing.assert_array_equal(run.true_displacement_um, true_pos)
+
+
+def test_reference_loop_compiled_equals_it_in_plain_python():
+    act = Actuator(ActuatorParams(latency_s=1.3e-3))
+    volts = bench_inputs(60)["chirp"]
+    compiled = _reference.reference_run(act, volts, seed=2)
+    plain = _reference.reference_run(act, volts, seed=2, loop=_reference.simulate.py_func)
+    for a, b in zip(compiled, plain, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("name", ["default", "latency 5.2 ms, 7 sub-steps", "given session"])
+def test_a_record_played_in_batches_equals_it_played_whole(name):
+    act = Actuator(BENCHES[name])
+    volts = np.concatenate(list(bench_inputs().values()))
+    noise = np.random.default_rng(1).normal(0.0, 0.003, volts.size)
+    whole = act._at_rest().play(volts, noise)
+    chain = act._at_rest()
+    cuts = np.sort(np.random.default_rng(2).choice(np.arange(1, volts.size), 40, replace=False))
+    cuts = np.concatenate([[0, 1, 1], cuts, [volts.size]])  # an empty and a one-sample batch
+    parts = [chain.play(volts[a:b], noise[a:b]) for a, b in pairwise(cuts)]
+    for i in range(3):
+        np.testing.assert_array_equal(whole[i], np.concatenate([part[i] for part in parts]))
+
+
+def test_hysteresis_stage_equals_push_and_output_per_value_through_ties_and_wipe_outs():
+    table = _everett_table(ActuatorParams(preisach_grid=21))
+    rng = np.random.default_rng(4)
+    # values on a coarse grid, so exact ties with the current input, the extremum two back and
+    # the starting minimum happen; runs and jumps give reversals, wipe-outs and returns to rest
+    walk = np.clip(np.cumsum(rng.choice([-2, -1, 0, 1, 2], 3000) * 0.5 ** 6), -0.1, 1.1)
+    values = np.concatenate([walk, rng.integers(0, 17, 500) / 16, np.zeros(3), [1.0, 0.0, 0.5]])
+    stack = np.zeros(values.size + 2)
+    depth = 1
+    expected = np.empty(values.size)
+    depth_after = np.empty(values.size, dtype=int)
+    for s, u in enumerate(values):
+        depth = preisach_push(stack, depth, u)
+        depth_after[s] = depth
+        expected[s] = preisach_output(table, stack, depth)
+    assert {1, 2, 3} <= set(depth_after) and depth_after.max() >= 8
+    got = values.copy()
+    fused_stack = np.zeros(values.size + 2)
+    fused_depth = 1
+    # in batches, so that the stack's depth is compared at many points (in every state)
+    cuts = np.concatenate([[0], np.sort(rng.choice(np.arange(1, values.size), 300, replace=False)),
+                           [values.size]])
+    for a, b in pairwise(cuts):
+        part = got[a:b]
+        fused_depth = _kernel._hysteresis(table, fused_stack, fused_depth, part, part.size)
+        assert fused_depth == depth_after[b - 1]
+    np.testing.assert_array_equal(got, expected)
+    np.testing.assert_array_equal(fused_stack[:depth], stack[:depth])
+
+
+def test_the_memory_stack_grows_past_its_first_size():
+    # a decaying oscillation leaves one extremum per half period on the stack
+    t = np.arange(4000) * 1e-3
+    volts = 5 + 4.5 * np.exp(-t / 1.5) * np.sin(2 * np.pi * 25 * t)
+    act = Actuator(ActuatorParams(switching_time_s=1e-7, noise_um=0.0))
+    chain = act._at_rest()
+    first = chain.stack.size
+    chain.play(volts, np.zeros(volts.size))
+    assert chain.depth > first
+    run = act.run(volts)
+    for got, expected in zip((run.dac_v, run.displacement_um, run.true_displacement_um),
+                             _reference.reference_run(act, volts), strict=True):
+        np.testing.assert_array_equal(got, expected)

@@ -210,8 +210,8 @@ def _hysteresis(table, stack, depth, values, m):
         if not fast:
             values[s] = 0.0
         elif depth % 2 == 0:  # E(current, last minimum) closes the sum
-            if top <= fixed:
-                values[s] = partial + 0.0
+            if top <= fixed:  # E = 0 (and partial is never -0.0, so partial + 0.0 is partial)
+                values[s] = partial
             else:
                 i, ta = _cell(top, n)
                 values[s] = partial + (
@@ -222,7 +222,7 @@ def _hysteresis(table, stack, depth, values, m):
                 )
         else:  # the last maximum's term loses E(last maximum, current)
             if fixed <= top:
-                values[s] = partial - 0.0
+                values[s] = partial
             else:
                 j, tb = _cell(top, n)
                 values[s] = partial - (
