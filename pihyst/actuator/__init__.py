@@ -4,7 +4,8 @@
 spring-mass-damper, latency, noisy 16-bit converters), and ``record_excitation`` for recordings
 made on it; ``new_session`` (also ``ActuatorParams.new_session``) for another run of the same
 stack, with the sensor's zero and scale moved, another history before the record and new noise.
-Implementation: ``_simulator``, ``_session``, ``_recording``.
+Implementation: ``_simulator``, ``_session``, ``_recording``; the compiled loop of the bench in
+``_kernel``, checked against the original loop kept in ``_reference``.
 """
 
 from __future__ import annotations
