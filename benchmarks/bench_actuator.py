@@ -4,9 +4,10 @@ the reference loop it replaced, measured in the same run.
 Run ``python benchmarks/bench_actuator.py [--rounds N]``. For each bench it alternates the
 compiled batch loop (``Actuator.run``) and the reference (``pihyst.actuator._reference``, the
 original loop and its NumPy converters), one run each per round, and prints the median real-time
-factor of each over the rounds and their ratio. The first (compiling or cache-loading) calls are
-timed apart. The load average is printed beside the figures: on a shared machine the absolute
-factors move with it, the ratio much less.
+factor of each over the rounds and their ratio, by the wall clock and by this process's CPU time
+(which other processes on a shared machine slow less). The first (compiling or cache-loading)
+calls are timed apart. The load average is printed beside the figures: on a shared machine the
+absolute factors move with it, the ratio much less.
 """
 
 from __future__ import annotations
@@ -47,21 +48,22 @@ def main() -> None:
         t0 = time.perf_counter()
         reference_run(act, volts, seed=0)
         first_ref = time.perf_counter() - t0
-        new, ref = [], []
+        times = {(who, clock): [] for who in ("new", "ref") for clock in ("wall", "cpu")}
         for i in range(rounds):
-            t0 = time.perf_counter()
-            act.run(volts, seed=i)
-            new.append(time.perf_counter() - t0)
-            t0 = time.perf_counter()
-            reference_run(act, volts, seed=i)
-            ref.append(time.perf_counter() - t0)
-        t_new, t_ref = statistics.median(new), statistics.median(ref)
-        print(
-            f"{label:11s}: {simulated:g} s at 1 kHz x {params.substeps} sub-steps: "
-            f"compiled {1e3 * t_new:6.2f} ms = {simulated / t_new:6,.0f}x real time, "
-            f"reference {1e3 * t_ref:6.2f} ms = {simulated / t_ref:5,.0f}x, ratio {t_ref / t_new:.2f} "
-            f"(medians of {rounds}; first calls {first_new:.2f} s and {first_ref:.2f} s)"
-        )
+            for who in ("new", "ref"):
+                w0, c0 = time.perf_counter(), time.process_time()
+                if who == "new":
+                    act.run(volts, seed=i)
+                else:
+                    reference_run(act, volts, seed=i)
+                times[who, "cpu"].append(time.process_time() - c0)
+                times[who, "wall"].append(time.perf_counter() - w0)
+        print(f"{label}: {simulated:g} s at 1 kHz x {params.substeps} sub-steps, medians of {rounds} "
+              f"(first calls {first_new:.2f} s compiled, {first_ref:.2f} s reference)")
+        for clock in ("wall", "cpu"):
+            t_new, t_ref = (statistics.median(times[who, clock]) for who in ("new", "ref"))
+            print(f"  {clock:4s}: compiled {1e3 * t_new:6.2f} ms = {simulated / t_new:6,.0f}x real time, "
+                  f"reference {1e3 * t_ref:6.2f} ms = {simulated / t_ref:5,.0f}x, ratio {t_ref / t_new:.2f}")
     print(f"load average after:  {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
 
 
