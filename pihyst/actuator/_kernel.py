@@ -27,8 +27,9 @@ agree bit for bit. What is saved is repeated work, not arithmetic:
 
 from __future__ import annotations
 
-import numba
 import numpy as np
+
+from .._jit import njit
 
 __all__ = ["BATCH_SUBSTEPS", "COEFFS", "STATE", "advance", "everett", "preisach_output", "preisach_push"]
 
@@ -44,7 +45,7 @@ BATCH_SUBSTEPS = 4096
 STATE = ("v_amp", "u_switched", "position", "velocity")
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def everett(table: np.ndarray, alpha: float, beta: float) -> float:
     """Everett function ``E(alpha, beta)``, bilinear in the tabulated grid over [0, 1]."""
     n = table.shape[0]
@@ -64,7 +65,7 @@ def everett(table: np.ndarray, alpha: float, beta: float) -> float:
     )
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def preisach_push(stack: np.ndarray, depth: int, u: float) -> int:
     """Update the memory stack of alternating extrema with the new input ``u``.
 
@@ -109,7 +110,7 @@ def preisach_push(stack: np.ndarray, depth: int, u: float) -> int:
     return depth
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def preisach_output(table: np.ndarray, stack: np.ndarray, depth: int) -> float:
     """Output (0 at the starting minimum) from the memory stack:
     ``sum_k [E(M_k, m_{k-1}) - E(M_k, m_k)]``, the current input closing the last term."""
@@ -124,7 +125,7 @@ def preisach_output(table: np.ndarray, stack: np.ndarray, depth: int) -> float:
     return out
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _partial_output(table: np.ndarray, stack: np.ndarray, depth: int) -> float:
     """The running sum of :func:`preisach_output` up to the one Everett term that holds the
     current input ``stack[depth - 1]``, accumulated in the same order (so bit for bit)."""
@@ -140,7 +141,7 @@ def _partial_output(table: np.ndarray, stack: np.ndarray, depth: int) -> float:
     return out
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _cell(value: float, n: int) -> tuple[int, float]:
     """Grid cell and weight of one Everett argument, as :func:`everett` finds them."""
     f = min(max(value, 0.0), 1.0) * (n - 1)
@@ -148,7 +149,7 @@ def _cell(value: float, n: int) -> tuple[int, float]:
     return i, f - i
 
 
-@numba.njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True)
 def _drive(volts, start, stop, ext, hold, rest, dac, coeffs, substeps, v_amp, u_h, field, switched):
     """Stage 1 over samples ``start:stop``: D/A, amplifier low-pass, switching lag.
 
@@ -174,7 +175,7 @@ def _drive(volts, start, stop, ext, hold, rest, dac, coeffs, substeps, v_amp, u_
     return v_amp, u_h
 
 
-@numba.njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True)
 def _hysteresis(table, stack, depth, values, m):
     """Stage 2: replace ``values[:m]`` (the lagged input) by the Preisach output, in order.
 
@@ -234,7 +235,7 @@ def _hysteresis(table, stack, depth, values, m):
     return depth
 
 
-@numba.njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True)
 def _motion(start, stop, noise, coeffs, creep_gain, creep_decay, creep, substeps, pos, vel,
             field, hyst, measured, true_pos):
     """Stage 3 over samples ``start:stop``: A/D, softening, creep, mechanism."""
@@ -265,7 +266,7 @@ def _motion(start, stop, noise, coeffs, creep_gain, creep_decay, creep, substeps
     return pos, vel
 
 
-@numba.njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True)
 def advance(volts, noise, coeffs, creep_gain, creep_decay, table, substeps, delay_sub,
             state, creep, line, stack, depth):
     """Play ``volts`` (one D/A request per sample) through the chain from the given state.

@@ -13,13 +13,14 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
+
+from .._jit import njit
 
 __all__ = ["reference_run", "simulate"]
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _everett(table: np.ndarray, alpha: float, beta: float) -> float:
     n = table.shape[0]
     if alpha <= beta:
@@ -38,7 +39,7 @@ def _everett(table: np.ndarray, alpha: float, beta: float) -> float:
     )
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _preisach_push(stack: np.ndarray, depth: int, u: float) -> int:
     """Update the memory stack of alternating extrema with the new input ``u``.
 
@@ -81,7 +82,7 @@ def _preisach_push(stack: np.ndarray, depth: int, u: float) -> int:
     return depth
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _preisach_output(table: np.ndarray, stack: np.ndarray, depth: int) -> float:
     """Output (0 at the starting minimum) from the memory stack:
     ``sum_k [E(M_k, m_{k-1}) - E(M_k, m_k)]``, the current input closing the last term."""
@@ -96,7 +97,7 @@ def _preisach_output(table: np.ndarray, stack: np.ndarray, depth: int) -> float:
     return out
 
 
-@numba.njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True)
 def simulate(
     dac,
     noise,
