@@ -59,6 +59,8 @@ __all__ = [
     "read_journal",
 ]
 
+#: The batch's journal in the output folder: one JSON row per record as it finishes (a batch
+#: run again skips the records whose bytes and options match a row).
 JOURNAL = "batch.jsonl"
 #: The flat columns of ``summary.csv`` (``summary.json`` has the same rows, plus per-record
 #: validation scores under ``validation``).
@@ -338,8 +340,9 @@ def _write_summary(out_dir: Path, rows: list[dict]) -> None:
             if isinstance(cells[k], str):
                 cells[k] = csv_text(cells[k])  # names and messages from outside: never formulas
         for k in ("creep_tau_s", "creep_w"):
-            if isinstance(cells[k], list):
-                cells[k] = " ".join(f"{v:.17g}" for v in cells[k])
+            values = cells[k]
+            if isinstance(values, list):
+                cells[k] = " ".join(f"{v:.17g}" for v in values)
         flat.append(cells)
     table = pd.DataFrame(flat, columns=list(SUMMARY_COLUMNS))
     write_output(out_dir / "summary.csv", table.to_csv(index=False), force=True)
@@ -434,7 +437,7 @@ def fit_batch(
                 yield (i, base), (fit_one, p.name, data, options, vdata)
 
         own = executor is None
-        pool = local_executor(jobs) if own else executor
+        pool: cf.Executor = local_executor(jobs) if executor is None else executor
         try:
             for (i, base), future in submit_bounded(pool, tasks(), in_flight=2 * (jobs or _workers(pool))):
                 row = {**base, **task_result(future)}

@@ -34,6 +34,7 @@ class InlineExecutor(cf.Executor):
     """
 
     def submit(self, fn, /, *args, **kwargs) -> cf.Future:
+        """Run ``fn(*args, **kwargs)`` now; the returned future holds its result or exception."""
         future: cf.Future = cf.Future()
         try:
             future.set_result(fn(*args, **kwargs))
@@ -59,6 +60,7 @@ def local_executor(jobs: int | None = None) -> cf.ProcessPoolExecutor:
     """
     if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1):
         raise PihystError(f"`jobs` must be a whole number of processes >= 1; got {jobs!r}")
+    ctx: multiprocessing.context.BaseContext
     try:
         ctx = multiprocessing.get_context("forkserver")
         ctx.set_forkserver_preload(_PRELOAD)
@@ -97,9 +99,10 @@ def submit_bounded(
             yield pending.pop(f), f
 
 
-def task_result(future: cf.Future, on_error: Callable[[BaseException], dict] | None = None) -> Any:
+def task_result(future: cf.Future, on_error: Callable[[BaseException], Any] | None = None) -> Any:
     """The task's result; a task that raised (a worker that died, a bug) becomes the row
-    ``{"status": "error", "error": ...}`` so the other tasks go on."""
+    ``{"status": "error", "error": ...}`` (or what ``on_error(exception)`` returns) so the other
+    tasks go on."""
     try:
         return future.result()
     except Exception as e:  # the worker's exception, re-raised here: reported in its row

@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import copy
+import functools
 import itertools
 import json
 import math
@@ -70,7 +71,8 @@ def _target(doc: dict, path: str) -> tuple[dict, str]:
     if not isinstance(path, str) or not path or path in ("format", "version", "name", "kind", "sweep"):
         raise ExperimentError(f"cannot sweep {path!r}: name a field of the specification, e.g. "
                               "actuator.load_kg or seed")
-    node, parts = doc, path.split(".")
+    node: Any = doc  # a dict while the path goes on; None (or a leaf) once it leaves the document
+    parts = path.split(".")
     for part in parts[:-1]:
         node = node.get(part) if isinstance(node, dict) else None
     if not isinstance(node, dict) or parts[-1] not in node:
@@ -224,6 +226,12 @@ def _cells(point: Mapping[str, Any]) -> dict:
             (json.dumps(v) if isinstance(v, (list, dict)) else v) for p, v in point.items()}
 
 
+def _failed_point(index: int, point: Mapping[str, Any], e: BaseException) -> list[dict]:
+    """The row of a point whose task raised (a worker that died, a bug): the others go on."""
+    return [{"point": index, **_cells(point),
+             "error": f"the worker failed: {type(e).__name__}: {' '.join(str(e).split())[:300]}"}]
+
+
 def run_point(index: int, doc: dict, point: dict) -> list[dict]:
     """The rows of one point: its experiment's per-run rows (tracking) or its table, with
     ``point`` and the parameters in front. A pure function of its arguments (runs in workers)."""
@@ -296,15 +304,13 @@ def run_sweep(
         raise ExperimentError(f"`sweep` must be a SweepSpec; got {type(sweep).__name__}")
     points = sweep.points()
     own = executor is None
-    pool = local_executor(jobs) if own else executor
+    pool: cf.Executor = local_executor(jobs) if executor is None else executor
     width = jobs or int(getattr(pool, "_max_workers", 0) or os.cpu_count() or 1)
     rows: dict[int, list[dict]] = {}
     tasks = ((i, (run_point, i, sweep.point_doc(p), p)) for i, p in enumerate(points))
     try:
         for i, future in submit_bounded(pool, tasks, in_flight=2 * width):
-            rows[i] = task_result(future, lambda e, i=i: [{"point": i, **_cells(points[i]),
-                                                          "error": f"the worker failed: {type(e).__name__}: "
-                                                                   f"{' '.join(str(e).split())[:300]}"}])
+            rows[i] = task_result(future, functools.partial(_failed_point, i, points[i]))
             if progress is not None:
                 progress(len(rows) / len(points), f"{len(rows)}/{len(points)} points")
     finally:
