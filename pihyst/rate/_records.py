@@ -33,7 +33,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -94,7 +95,7 @@ def _as_records(records, rates, dt, skip) -> tuple[list[_Rec], float]:
             raise DataError(f"the records must share one sample period; got {sorted(periods)} s"
                             + (f" and dt={dt}" if dt is not None else "") + ": resample them first")
         dt = periods.pop()
-        raw = [(r.x, r.z) for r in records]
+        raw: Sequence[Any] = [(r.x, r.z) for r in records]
         names = [str(getattr(r, "name", "") or f"record {k}") for k, r in enumerate(records)]
         skips = [getattr(r, "skip", skip) for r in records]
     else:
@@ -252,18 +253,20 @@ def _joint(base: ModifiedPI, rows: _Rows, top: float,
         H2, rows.C, rows.z, d_inv, base.z_offset, opts.eps * rows.gain, opts.eps, opts.positive, True)
     if np.all(np.isfinite(w_lin)):
         starts.append((d_lin, ws_lin, w_lin, wc_lin, z_lin))
-    best = None
-    for d, ws, w, wc, zo in starts:
-        sol = _refine(H2, rows, d, ws, w, wc, zo, opts)
-        if best is None or sol.cost < best[1].cost:
-            best = (d, sol)
-    d, sol = best
+    d, sol = starts[0][0], _refine(H2, rows, *starts[0], opts)
+    for start in starts[1:]:
+        other = _refine(H2, rows, *start, opts)
+        if other.cost < sol.cost:
+            d, sol = start[0], other
     creep = (lambda w: Creep(tau=base.creep.tau, w=w)) if base.creep is not None else (lambda w: None)
-    ri_model = base.replace(w=ri.w, ws=ri.ws, z_offset=ri.z_offset, creep=creep(ri.wc))
+    # dataclasses.replace, as ModifiedPI.replace does, keeps the type ModifiedPI for the checker;
+    # one offset for all records (no groups): refine's z_offset is a float here.
+    ri_model = replace(base, w=ri.w, ws=ri.ws, z_offset=float(ri.z_offset), creep=creep(ri.wc))
     W = np.cumsum(sol.w)
     W0, W1 = W[:n], W[n:]
     rd = RateDependentPI.from_rate_independent(
-        ri_model.replace(w=fs.from_slopes(W0), d=d, ws=sol.ws, z_offset=sol.z_offset, creep=creep(sol.wc)),
+        replace(ri_model, w=fs.from_slopes(W0), d=d, ws=sol.ws, z_offset=float(sol.z_offset),
+                creep=creep(sol.wc)),
         (W1 - W0) / top, v_max=top)
     c_zero = not sol.cost < ri.cost
     if c_zero:

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -13,6 +14,12 @@ from ..model._modified import ModifiedPI
 from ._model import RateDependentPI
 
 __all__ = ["RateComparison", "RateFitResult"]
+
+
+def _rate_coefficients(model: RateDependentPI) -> np.ndarray:
+    """The model's ``c_i`` of eq. 17. The field is typed ``ndarray | None`` for the constructor's
+    default; ``RateDependentPI.__post_init__`` always stores an array (zeros for ``None``)."""
+    return cast(np.ndarray, model.c)
 
 
 @dataclass(frozen=True, eq=False)
@@ -41,19 +48,29 @@ class RateComparison:
     loro_rd_pct: np.ndarray | None = None
     validation_note: str = ""
 
+    def _loro(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """``(loro_ri_pct, loro_rd_pct)``, or ``None`` without validation (both are set or neither)."""
+        if self.loro_ri_pct is None or self.loro_rd_pct is None:
+            return None
+        return self.loro_ri_pct, self.loro_rd_pct
+
     @property
     def earned(self) -> bool | None:
         """True when the rate terms lower the mean leave-one-rate-out error (None: not validated)."""
-        if self.loro_rd_pct is None:
+        loro = self._loro()
+        if loro is None:
             return None
-        return bool(np.mean(self.loro_rd_pct) < np.mean(self.loro_ri_pct))
+        ri, rd = loro
+        return bool(np.mean(rd) < np.mean(ri))
 
     def verdict(self) -> str:
         """One line: did the rate terms earn their place, by leave-one-rate-out validation?"""
-        if self.loro_rd_pct is None:
+        loro = self._loro()
+        if loro is None:
             return f"rate terms not validated: {self.validation_note}"
-        better = int(np.sum(self.loro_rd_pct < self.loro_ri_pct))
-        mean_rd, mean_ri = float(np.mean(self.loro_rd_pct)), float(np.mean(self.loro_ri_pct))
+        ri, rd = loro
+        better = int(np.sum(rd < ri))
+        mean_rd, mean_ri = float(np.mean(rd)), float(np.mean(ri))
         word = "earned their place" if self.earned else "did not earn their place"
         return (f"rate terms {word}: leave-one-rate-out error {mean_rd:.3g} % with them, "
                 f"{mean_ri:.3g} % without (mean over rates; lower with them on {better} of "
@@ -74,16 +91,16 @@ class RateComparison:
         }
 
     def report_lines(self, rate_unit: str) -> list[str]:
+        loro = self._loro()
         head = (f"{'record':>16} {'rate':>10} {'skip':>7} {'indep. %':>9} {'rate-dep. %':>11}"
-                + (f" {'LORO indep. %':>13} {'LORO rate-dep. %':>16}"
-                   if self.loro_rd_pct is not None else ""))
+                + (f" {'LORO indep. %':>13} {'LORO rate-dep. %':>16}" if loro is not None else ""))
         out = [f"per-record rms error, % of output range (rate in {rate_unit}; structure from "
                f"{self.structure_from})", head]
         for k, name in enumerate(self.names):
             row = (f"{name[:16]:>16} {self.rates[k]:>10.4g} {self.skips[k]:>7d} {self.ri_pct[k]:>9.3f} "
                    f"{self.rd_pct[k]:>11.3f}")
-            if self.loro_rd_pct is not None:
-                row += f" {self.loro_ri_pct[k]:>13.3f} {self.loro_rd_pct[k]:>16.3f}"
+            if loro is not None:
+                row += f" {loro[0][k]:>13.3f} {loro[1][k]:>16.3f}"
             out.append(row)
         if self.c_zero:
             out.append("the rate terms did not lower the in-sample error: c = 0 kept (the "
@@ -147,7 +164,7 @@ class RateFitResult:
             "positive": self.positive,
             "method": self.method,
             "model_W_hat": self.model.W_hat.tolist(),
-            "model_c": self.model.c.tolist(),
+            "model_c": _rate_coefficients(self.model).tolist(),
             "lag_samples": self.lag,
             "skip_samples": self.skip,
             "delay": self.delay,
@@ -178,8 +195,9 @@ class RateFitResult:
         ]
         # A slope that hardly moves with rate has a low R^2 and a small spread (max - min).
         spread = np.ptp(self.slopes_per_rate, axis=0)
+        c = _rate_coefficients(m)
         for i in range(m.n_play):
-            joint = "" if self.method == "lines" else f" {m.W_hat[i]:>11.5g} {m.c[i]:>12.4e}"
+            joint = "" if self.method == "lines" else f" {m.W_hat[i]:>11.5g} {c[i]:>12.4e}"
             lines.append(
                 f"{i:>3} {m.r[i]:>10.4g} {self.intercepts[i]:>11.5g} {self.coefficients[i]:>12.4e} "
                 f"{self.r_squared[i]:>8.4f} {spread[i]:>9.3g}{joint}"

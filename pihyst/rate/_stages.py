@@ -244,7 +244,7 @@ def _build_model(st: _Structure, W_hat, c, top: float, D: float, creep=None) -> 
         r=st.r, w=np.diff(W_hat, prepend=0.0), y0=st.y0, d=st.d, ws=st.ws,
         dt=st.dt, x_offset=st.x_off, z_offset=st.z_off,
         input_unit=st.input_unit, output_unit=st.output_unit, c=c, v_max=top,
-        **({"delay": D} if D else {}), **({"creep": creep} if creep is not None else {}),
+        delay=D if D else 0.0, creep=creep,  # the fields' defaults without a delay or creep
     )
 
 
