@@ -4,13 +4,16 @@ from __future__ import annotations
 
 import json
 import math
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
 from ..errors import PihystError
 from ..files._outputs import check_output, write_output
 from ..identification._alignment import align
+
+if TYPE_CHECKING:  # the model package is imported when a tare is asked for (the CLI starts fast)
+    from ..model import Tare
 
 
 def cmd_apply(args, _record, _inputs) -> int:
@@ -109,7 +112,7 @@ def _error_scores(err: np.ndarray, measured: np.ndarray) -> dict:
 
 class _Tared(NamedTuple):
     model: object
-    tare: object
+    tare: Tare
     fitted: int
     scored_from: int
 

@@ -358,7 +358,7 @@ def _fit_inputs(args) -> tuple:
 def _one(args, path: str | None):
     """The record of one data file with the command line's columns (``None``: --dataset; a file
     beside --dataset, a validation record, takes the shipped record's columns)."""
-    changes = {"data": path}
+    changes: dict[str, object] = {"data": path}
     if path is not None and args.dataset is not None:
         from ..files import _datasets as datasets
 

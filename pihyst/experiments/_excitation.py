@@ -225,7 +225,8 @@ class IdentificationExcitation:
     @functools.cached_property
     def _pieces(self) -> tuple[tuple[str, float, Callable[[np.ndarray], np.ndarray]], ...]:
         """``(segment name, length s, function of the time since the piece began)``, in order."""
-        lo, hi, rest, f = self.x_min, self.x_max, self.rest, self.major_hz
+        lo, hi, f = self.x_min, self.x_max, self.major_hz
+        rest = lo if self.rest is None else self.rest  # never None here: __post_init__ set it (x_min)
         span, mid, half = hi - lo, 0.5 * (self.x_min + self.x_max), 0.5 / f
         pieces: list = [("settle-in", 0.5 * self.settle_s, _half_wave(rest, hi, 0.5 * self.settle_s)),
                         ("settle-in", 0.5 * self.settle_s, _half_wave(hi, lo, 0.5 * self.settle_s))]

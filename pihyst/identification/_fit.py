@@ -332,8 +332,9 @@ def _check_parts(records: list[Record], opts: Options, warns: list) -> tuple[lis
         check_fit_delay(opts.delay.delay, opts.dt, n_min, name=opts.delay.given_as)
     parts = []
     for rec in records:
-        skip, rule = rec.skip, "given"
-        if rec.skip == AUTO:
+        if isinstance(rec.skip, int):  # Record checked it: a number of samples or "auto"
+            skip, rule = rec.skip, "given"
+        else:
             skip, rule, w = skip_rule(rec.x, rec.dt)
             if w is not None:
                 warns.append(FitWarning(w.code, w.message + (f" (record {rec.name!r})" if len(records) > 1

@@ -208,13 +208,10 @@ class Problem:
                 nh, nc = H.shape[1], C.shape[1]
                 zo = (float(p[-1]) if groups is None else p[nh + nc:]) if self.free else z_off
                 starts.append((p[:nh], p[nh : nh + nc], fs.from_slopes(np.ones(lin.d.size)), zo))
-        best = None
-        for w0, wc0, ws0, zo0 in starts:
+        w0, wc0, ws0, zo0 = starts[0]
+        best = fs.refine(H, C, zt, ws=ws0, w=w0, wc=wc0, z_offset=zo0, **kw)
+        for w0, wc0, ws0, zo0 in starts[1:]:
             sol = fs.refine(H, C, zt, ws=ws0, w=w0, wc=wc0, z_offset=zo0, **kw)
-            if best is None or sol.cost < best.cost:
-                best = sol if best is None else fs.Refined(**{**sol.__dict__, "nfev": sol.nfev + best.nfev,
-                                                              "njev": sol.njev + best.njev})
-            else:
-                best = fs.Refined(**{**best.__dict__, "nfev": sol.nfev + best.nfev,
-                                     "njev": sol.njev + best.njev})
+            kept = sol if sol.cost < best.cost else best  # the better one; the work on both counted
+            best = fs.Refined(**{**kept.__dict__, "nfev": sol.nfev + best.nfev, "njev": sol.njev + best.njev})
         return best

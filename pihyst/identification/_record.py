@@ -107,7 +107,7 @@ class Record:
         rec = load_record(source, input_col=input_col, output_col=output_col, time_col=time_col, dt=dt)
         if name is None:
             name = os.path.basename(os.fsdecode(source)) if isinstance(source, (str, os.PathLike)) else ""
-        return cls(x=rec.x, z=rec.z, dt=rec.dt, name=name, skip=skip)
+        return cls.from_table(rec, name=name, skip=skip)
 
     @classmethod
     def from_table(cls, rec, *, name: str = "", skip: int | str = AUTO) -> Record:
