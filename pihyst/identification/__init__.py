@@ -7,6 +7,9 @@
 ``Record``           one measured record (input, output, sample period, name, skip)
 ``FitResult``        what ``fit`` returns: model, errors, residuals, report
 ``RecordFit``        one record's figures in a joint fit
+``FitWarning``       a named warning of an automatic rule (``FitResult.warnings``)
+``Operators``, ...   the option groups ``fit`` takes: ``Operators``, ``Solver``,
+                     ``DelayOptions``, ``CreepOptions``, ``Window``, ``Offsets``
 ``align``            the lag between a record's input and output (eq. 10's alignment)
 ``auto_skip``        the automatic start-up skip rule
 ``scan_delay``       the delay search
@@ -27,8 +30,9 @@ from ._fit import FitResult, fit
 from ._options import CreepOptions, DelayOptions, Offsets, Operators, Solver, Window
 from ._record import Record
 from ._result import RecordFit
+from ._rules import FitWarning
 from ._solver import single_thread_blas
 
-__all__ = ["CreepOptions", "DelayOptions", "FitResult", "Offsets", "Operators", "Record", "RecordFit",
-           "Solver", "Window", "align", "auto_skip", "excitation_period", "fit", "parse_lag", "scan_delay",
-           "single_thread_blas"]
+__all__ = ["CreepOptions", "DelayOptions", "FitResult", "FitWarning", "Offsets", "Operators", "Record",
+           "RecordFit", "Solver", "Window", "align", "auto_skip", "excitation_period", "fit", "parse_lag",
+           "scan_delay", "single_thread_blas"]
