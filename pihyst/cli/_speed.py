@@ -159,13 +159,11 @@ def c_comparison(model: ModifiedPI, signals: dict[str, np.ndarray], *, repeats: 
             x = np.ascontiguousarray(x, dtype=float)
             z = model(x)
             out = np.empty_like(x)
+            # The compiled pass from the initial state, as the C driver runs it: the plain kernel,
+            # or with a delay and creep the fused one (delay line or predictor and creep inside).
             cases = {
-                "forward": (x, lambda x=x, out=out: kernels.forward(
-                    x, model.r, model.w, model.initial_state(), model.d, model.ws, model.x_offset,
-                    model.z_offset, out)),
-                "inverse": (z, lambda z=z, out=out: kernels.inverse(
-                    z, inv.r, inv.w, inv.initial_state(), inv.d, inv.ws, inv.z_offset,
-                    inv.x_offset, out)),
+                "forward": (x, lambda x=x, out=out: model.run_into(x, model.initial_state(), out)),
+                "inverse": (z, lambda z=z, out=out: inv.run_into(z, inv.initial_state(), out)),
             }
             rows = {}
             for name, (data, run_kernel) in cases.items():

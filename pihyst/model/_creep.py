@@ -26,7 +26,7 @@ from scipy.signal import lfilter
 
 from ..errors import ModelValidationError
 from ..validate import vector
-from ._kernels import _play_sum_step, _saturation
+from ._kernels import _play_sum_step, _saturation, creep_advance, creep_memory, creep_update
 
 __all__ = ["Creep", "check_creep", "lowpass_bank", "per_sample_gain"]
 
@@ -104,36 +104,10 @@ def per_sample_gain(creep: Creep | None, dt: float) -> float:
     return float(np.sum(creep.w * (1.0 - creep.poles(dt))))
 
 
-# -- compiled per-sample kernels of a modified PI model with creep (docs/delay-and-creep.md) ------
-# The plain kernels' play sum and saturation (pihyst.model), with the creep operators added
-# inside the sample, before the saturation.
-
-
-@njit(cache=True, fastmath=False)
-def creep_update(u, a, wc, cs):
-    """``c_j <- a_j c_j + (1 - a_j) u`` for every operator; returns ``sum_j w_cj c_j``."""
-    acc = 0.0
-    for j in range(a.shape[0]):
-        c = a[j] * cs[j] + (1.0 - a[j]) * u
-        cs[j] = c
-        acc += wc[j] * c
-    return acc
-
-
-@njit(cache=True, fastmath=False)
-def creep_memory(a, wc, cs):
-    """``sum_j w_cj a_j c_j(k-1)``: the creep output of the next sample before its input is known."""
-    acc = 0.0
-    for j in range(a.shape[0]):
-        acc += wc[j] * (a[j] * cs[j])
-    return acc
-
-
-@njit(cache=True, fastmath=False)
-def creep_advance(u, a, cs):
-    """``c_j <- a_j c_j + (1 - a_j) u`` (the inverse's update, once the input ``u`` is solved)."""
-    for j in range(a.shape[0]):
-        cs[j] = a[j] * cs[j] + (1.0 - a[j]) * u
+# -- the reference kernels of a modified PI model with creep (docs/delay-and-creep.md) ------------
+# The models run the fused kernels of pihyst.model._kernels (delay line, predictor and creep in one
+# pass). These are the kernels of the path before them (the delay line or predictor as NumPy
+# passes around a creep kernel): the fused kernels are tested to equal them bit for bit.
 
 
 @njit(cache=True, fastmath=False)
@@ -162,7 +136,7 @@ def inverse_creep(z, r, w, s, d, ws, z_off, x_off, a, wc, cs, out):
 
 
 def warm_up() -> None:
-    """Compile (or load from the on-disk cache) the creep kernels once."""
+    """Compile (or load from the on-disk cache) the reference creep kernels once."""
     x = np.zeros(2)
     one = np.ones(1)
     zero = np.zeros(1)

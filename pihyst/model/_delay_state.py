@@ -19,7 +19,7 @@ import numpy as np
 
 from ..errors import ModelValidationError
 from ..validate import signal as as_signal
-from ._delay import PREDICTOR_HISTORY, delayed, history_length, predict_ahead, predictor_history
+from ._delay import PREDICTOR_HISTORY, delayed, history_length, predict_ahead, predictor_history, split_delay
 
 __all__ = [
     "DelayCreep", "StateLayout", "advance_predictor", "as_checked", "check_predictor_history", "out_array",
@@ -149,11 +149,17 @@ class DelayCreep:
             history=0 if inverse else history_length(self.delay, self.dt),
             predictor=PREDICTOR_HISTORY if (inverse and self.delay > 0) else 0,
         )
+        lag, frac = split_delay(self.delay, self.dt) if layout.history else (0, 0.0)
         for name, v in (
             ("_layout", layout),
             ("_plain", self.delay == 0.0 and creep is None),
             ("_creep_a", _frozen(creep.poles(self.dt) if creep is not None else [])),
             ("_creep_w", _frozen(creep.w if creep is not None else [])),
+            # the fused kernels' delay line (L, f) and predictor (q = delay / T), as in delayed()
+            # and predict_ahead()
+            ("_delay_lag", lag),
+            ("_delay_frac", frac),
+            ("_pred_q", self.delay / self.dt if layout.predictor else 0.0),
         ):
             object.__setattr__(self, name, v)
 
@@ -201,8 +207,18 @@ class DelayCreep:
             )
         check_predictor_history(s[layout.predictor_slice])
 
+    def _fused_parts(self, s: np.ndarray) -> tuple:
+        """Views of a run state for the fused kernels: ``(base, creep states, history)``, where the
+        history is the delay line's (forward) or the predictor's (inverse; empty without a delay)."""
+        layout = self._layout
+        i = layout.base
+        j = i + layout.creep
+        return s[:i], s[i:j], s[j:]
+
     def _shifted_input(self, x: np.ndarray, s: np.ndarray, advance: bool) -> np.ndarray:
-        """The kernel's input: ``x`` delayed (forward) or advanced (inverse); updates ``s``'s tail."""
+        """The reference path's kernel input: ``x`` delayed (forward) or advanced (inverse), as
+        NumPy passes; updates ``s``'s tail. The models run the fused kernels instead, which are
+        tested to equal this path followed by the reference kernels (tests/test_fused.py)."""
         layout = self._layout
         if layout.history:
             h = layout.history

@@ -96,6 +96,156 @@ def inverse_step(zk, r, w, s, d, ws, z_off, x_off):
     return _play_sum_step(_saturation(zk - z_off, d, ws), r, w, s) + x_off
 
 
+# -- creep operators inside the sample (docs/delay-and-creep.md) --------------------------------
+# c_j(k) = a_j c_j(k-1) + (1 - a_j) u(k), a_j = exp(-T / tau_j), weighted into the play output.
+
+
+@njit(cache=True, fastmath=False)
+def creep_update(u, a, wc, cs):
+    """``c_j <- a_j c_j + (1 - a_j) u`` for every operator; returns ``sum_j w_cj c_j``."""
+    acc = 0.0
+    for j in range(a.shape[0]):
+        c = a[j] * cs[j] + (1.0 - a[j]) * u
+        cs[j] = c
+        acc += wc[j] * c
+    return acc
+
+
+@njit(cache=True, fastmath=False)
+def creep_memory(a, wc, cs):
+    """``sum_j w_cj a_j c_j(k-1)``: the creep output of the next sample before its input is known."""
+    acc = 0.0
+    for j in range(a.shape[0]):
+        acc += wc[j] * (a[j] * cs[j])
+    return acc
+
+
+@njit(cache=True, fastmath=False)
+def creep_advance(u, a, cs):
+    """``c_j <- a_j c_j + (1 - a_j) u`` (the inverse's update, once the input ``u`` is solved)."""
+    for j in range(a.shape[0]):
+        cs[j] = a[j] * cs[j] + (1.0 - a[j]) * u
+
+
+# -- the loop delay inside the sample (docs/delay-and-creep.md, pihyst.model.delayed) -------------
+# The delay line reads x(k - L) and x(k - L - 1) from the signal itself once k > L, and from the
+# history (the last inputs before the signal, oldest first, in the run state) before that; the
+# causal predictor keeps its two previous samples in scalars. Both store their history back in the
+# state's layout at the end of the call, so streaming runs are unchanged.
+
+
+@njit(cache=True, fastmath=False)
+def delay_start(x, hist):
+    """Before the first sample (history NaN) the input has held its first value."""
+    if hist.shape[0] > 0 and x.shape[0] > 0 and hist[0] != hist[0]:
+        for i in range(hist.shape[0]):
+            hist[i] = x[0]
+
+
+@njit(cache=True, fastmath=False)
+def _past(x, hist, j):
+    """``x[j]``, or for ``j < 0`` the history's ``hist[h + j]`` (the input ``-j`` samples before)."""
+    if j >= 0:
+        return x[j]
+    return hist[hist.shape[0] + j]
+
+
+@njit(cache=True, fastmath=False)
+def delay_sample(x, k, hist, lag, frac):
+    """``x(k - delay)``: ``(1 - f) x(k - L) + f x(k - L - 1)`` (two-tap interpolation; ``x(k - L)``
+    when ``f = 0``), as :func:`pihyst.model.delayed` computes it. ``lag = 0, frac = 0``: ``x[k]``."""
+    xa = _past(x, hist, k - lag)
+    if frac == 0.0:
+        return xa
+    return (1.0 - frac) * xa + frac * _past(x, hist, k - lag - 1)
+
+
+@njit(cache=True, fastmath=False)
+def delay_keep(x, hist):
+    """The history after ``x``: its last ``h`` inputs, oldest first (after :func:`delay_start`)."""
+    h = hist.shape[0]
+    n = x.shape[0]
+    if n >= h:
+        for i in range(h):
+            hist[i] = x[n - h + i]
+        return
+    for i in range(h - n):
+        hist[i] = hist[i + n]
+    for i in range(n):
+        hist[h - n + i] = x[i]
+
+
+@njit(cache=True, fastmath=False)
+def predictor_start(z, ph):
+    """The predictor's ``(z(k-2), z(k-1))`` before ``z[0]``: the state's, or ``z[0]`` twice at rest."""
+    if ph.shape[0] == 0 or z.shape[0] == 0 or ph[0] != ph[0]:
+        return (z[0], z[0]) if z.shape[0] > 0 else (0.0, 0.0)
+    return (ph[0], ph[1])
+
+
+@njit(cache=True, fastmath=False)
+def predicted(zk, p1, p2, q, c2):
+    """Second-order extrapolation ``z + q d1 + c2 (d1 - d0)`` of :func:`pihyst.model.predict_ahead`,
+    ``d1 = z(k) - z(k-1)``, ``d0 = z(k-1) - z(k-2)``, ``c2 = q (q + 1) / 2``."""
+    d1 = zk - p1
+    return zk + q * d1 + c2 * (d1 - (p1 - p2))
+
+
+@njit(cache=True, fastmath=False)
+def forward_fused(x, r, w, s, d, ws, x_off, z_off, a, wc, cs, hist, lag, frac, out):
+    """Modified PI with a loop delay and creep in one pass (eq. 9, docs/delay-and-creep.md).
+
+    ``z(k) = S[w^T H_r[u(k)] + w_c^T c(k)] + z_off`` with ``u(k) = x(k - delay) - x_off``:
+    the delayed input of :func:`delay_sample` (history ``hist``, ``lag`` and ``frac`` of
+    :func:`pihyst.model.split_delay`; empty for no delay), the creep states ``cs`` (empty for no
+    creep) updated inside the sample, as the exported C header does. ``x`` and ``out`` must not
+    overlap when there is a delay.
+    """
+    delay_start(x, hist)
+    nc = a.shape[0]
+    for k in range(x.shape[0]):
+        u = delay_sample(x, k, hist, lag, frac) - x_off
+        y = _play_sum_step(u, r, w, s)
+        if nc > 0:
+            y = y + creep_update(u, a, wc, cs)
+        out[k] = _saturation(y, d, ws) + z_off
+    delay_keep(x, hist)
+
+
+@njit(cache=True, fastmath=False)
+def inverse_fused(z, r, w, s, d, ws, z_off, x_off, a, wc, cs, ph, q, advance, out):
+    """Inverse modified PI with the delay's causal predictor and exact creep solve in one pass.
+
+    ``zh(k)`` is ``z(k)`` advanced by :func:`predicted` (``q = delay / T``; ``advance=False`` or
+    an empty predictor history ``ph`` leave it), then eq. 12 with the creep of
+    :func:`pihyst.model.InverseModifiedPI`: ``u = PI'^{-1}[S^{-1}[zh - z_off] - sum_j w_cj a_j
+    c_j(k-1)]``, the creep states advance with ``u``, ``x = u + x_off``. ``ph`` keeps the two
+    previous (unadvanced) samples, oldest first.
+    """
+    pred = ph.shape[0] > 0
+    p2, p1 = predictor_start(z, ph)
+    c2 = q * (q + 1.0) / 2.0
+    nc = a.shape[0]
+    for k in range(z.shape[0]):
+        zk = z[k]
+        zh = zk
+        if pred:
+            if advance:
+                zh = predicted(zk, p1, p2, q, c2)
+            p2 = p1
+            p1 = zk
+        y = _saturation(zh - z_off, d, ws)
+        if nc > 0:
+            u = _play_sum_step(y - creep_memory(a, wc, cs), r, w, s)
+            creep_advance(u, a, cs)
+        else:
+            u = _play_sum_step(y, r, w, s)
+        out[k] = u + x_off
+    if pred and z.shape[0] > 0:
+        ph[0] = p2
+        ph[1] = p1
+
+
 def forward_reference(x, r, w, s, d, ws, x_off=0.0, z_off=0.0):
     """Plain per-sample numpy loop of eq. 9, the reference for tests and benchmarks.
 
@@ -130,3 +280,12 @@ def warm_up() -> None:
     inverse_step(0.0, r, w, s, r, w, 0.0, 0.0)
     play_bank(x, r, s, np.empty((2, 1)))
     deadzone_bank(x, r, np.empty((2, 1)))
+    # The models' parameter arrays are read-only (a separate compiled signature): warm those.
+    ro = np.zeros(1)
+    one = np.ones(1)
+    half = np.full(1, 0.5)
+    for a in (ro, one, half):
+        a.setflags(write=False)
+    forward_fused(x, ro, one, s, ro, one, 0.0, 0.0, half, one, s.copy(), np.full(2, np.nan), 1, 0.5, out)
+    inverse_fused(x, ro, one, s, ro, one, 0.0, 0.0, half, one, s.copy(), np.full(2, np.nan), 1.0, True,
+                  out)

@@ -20,8 +20,6 @@ from ..validate import sample_period, unit_label
 from ..validate import vector as as_vector
 from . import _kernels as kernels
 from ._creep import Creep, check_creep, per_sample_gain
-from ._creep import forward_creep as _forward_creep
-from ._creep import inverse_creep as _inverse_creep
 from ._delay import check_delay
 from ._delay_state import DelayCreep, as_checked, out_array
 from ._operators import check_thresholds, cumulative_slopes, loading_curve
@@ -150,10 +148,11 @@ class _TwoStage(DelayCreep):
     kind: ClassVar[str] = ""
     _is_inverse: ClassVar[bool] = False
     _extra_base: ClassVar[int] = 0
-    # The compiled kernels, as static methods so that ``self._run_kernel(...)`` does not bind.
+    # The compiled kernels, as static methods so that ``self._run_kernel(...)`` does not bind:
+    # the plain kernel, its one-sample form, and the fused kernel (delay and creep in one pass).
     _run_kernel: ClassVar = None
     _step_kernel: ClassVar = None
-    _creep_kernel: ClassVar = None
+    _fused_kernel: ClassVar = None
 
     def __post_init__(self) -> None:
         r = as_vector("r", self.r)
@@ -268,14 +267,16 @@ class _TwoStage(DelayCreep):
         self._run_delay_creep(x, state, out, advance)
 
     def _run_delay_creep(self, x: np.ndarray, s: np.ndarray, out: np.ndarray, advance: bool) -> None:
-        """The run with the delay line or predictor around the kernel, and the creep inside it."""
-        xin = self._shifted_input(x, s, advance)
-        base = s[: self._layout.base]
-        if self.creep is None:
-            self._run_kernel(xin, *self._kernel_args(base), out)
-            return
-        cs = s[self._layout.creep_slice]
-        self._creep_kernel(xin, *self._kernel_args(base), self._creep_a, self._creep_w, cs, out)
+        """One compiled pass: the delay line (forward) or causal predictor (inverse) and the creep
+        states inside the kernel's loop (the fused kernels of :mod:`pihyst.model._kernels`)."""
+        base, cs, hist = self._fused_parts(s)
+        if self._is_inverse:
+            shift = (hist, self._pred_q, bool(advance))
+        else:
+            if hist.size and np.may_share_memory(x, out):
+                x = x.copy()  # the delay line reads past inputs after their outputs are written
+            shift = (hist, self._delay_lag, self._delay_frac)
+        self._fused_kernel(x, *self._kernel_args(base), self._creep_a, self._creep_w, cs, *shift, out)
 
     def compiled_step(self, state: np.ndarray) -> tuple | None:
         """Low level: ``(kernel, args)`` with ``kernel(x, *args)`` the output of one sample.
@@ -387,7 +388,7 @@ class ModifiedPI(_TwoStage):
     _extra_base: ClassVar[int] = 0
     _run_kernel: ClassVar = staticmethod(kernels.forward)
     _step_kernel: ClassVar = staticmethod(kernels.forward_step)
-    _creep_kernel: ClassVar = staticmethod(_forward_creep)
+    _fused_kernel: ClassVar = staticmethod(kernels.forward_fused)
 
     def _kernel_args(self, s):
         return (self.r, self.w, s, self.d, self.ws, self.x_offset, self.z_offset)
@@ -492,7 +493,7 @@ class InverseModifiedPI(_TwoStage):
     _extra_base: ClassVar[int] = 0
     _run_kernel: ClassVar = staticmethod(kernels.inverse)
     _step_kernel: ClassVar = staticmethod(kernels.inverse_step)
-    _creep_kernel: ClassVar = staticmethod(_inverse_creep)
+    _fused_kernel: ClassVar = staticmethod(kernels.inverse_fused)
 
     def _check_thresholds(self, r, d) -> None:
         if not self.forced:

@@ -16,8 +16,18 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..model._creep import creep_advance, creep_memory, creep_update
-from ..model._kernels import _saturation, play_clamp
+from ..model._kernels import (
+    _saturation,
+    creep_advance,
+    creep_memory,
+    creep_update,
+    delay_keep,
+    delay_sample,
+    delay_start,
+    play_clamp,
+    predicted,
+    predictor_start,
+)
 
 
 @njit(cache=True, fastmath=False)
@@ -163,7 +173,80 @@ def rate_inverse_step(zk, vk, mode, r, Wh, c, v_max, dt, st, dsp, wsp, z_off, x_
                            x_off, work)
 
 
-# -- with creep operators (docs/delay-and-creep.md): additive kernels, same steps plus the creep -----
+# -- with a loop delay and creep operators (docs/delay-and-creep.md), in one pass -------------------
+@njit(cache=True, fastmath=False)
+def rate_forward_fused(x, r, w, dc, v_max, dt, st, d, ws, x_off, z_off, a, wc, cs, hist, lag, frac, out):
+    """:func:`rate_forward` on the delayed input, with creep, in one pass (eq. 16-19).
+
+    ``xd(k) = x(k - delay)`` by the delay line of :func:`pihyst.model._kernels.delay_sample`
+    (history ``hist``, empty for no delay); the rate is the delayed input's, ``v = |xd(k) -
+    xd(k-1)| / T``; ``z = S[w_h(v)^T H_r[u] + w_c^T c] + z_off`` with ``u = xd - x_off`` and the
+    creep states ``cs`` (empty for no creep) updated inside the sample. ``x`` and ``out`` must
+    not overlap when there is a delay.
+    """
+    n = r.shape[0]
+    s = st[:n]
+    prev = st[n]
+    nc = a.shape[0]
+    delay_start(x, hist)
+    for k in range(x.shape[0]):
+        xk = delay_sample(x, k, hist, lag, frac)
+        v = _rate(xk, prev, dt, v_max)
+        u = xk - x_off
+        y = _rate_play_sum(u, v, r, w, dc, s)
+        if nc > 0:
+            y = y + creep_update(u, a, wc, cs)
+        out[k] = _saturation(y, d, ws) + z_off
+        prev = xk
+    st[n] = prev
+    delay_keep(x, hist)
+
+
+@njit(cache=True, fastmath=False)
+def rate_inverse_fused(z, rate, mode, r, Wh, c, v_max, dt, st, dsp, wsp, z_off, x_off, a, wc, cs, ph, q,
+                       advance, out):
+    """:func:`rate_inverse` on the advanced desired output, with the exact creep solve, in one pass.
+
+    ``zh(k)`` is ``z(k)`` advanced by the causal predictor (``q = delay / T``; ``advance=False`` or
+    an empty predictor history ``ph`` leave it); the desired rate (``mode`` 1) is ``zh``'s. With
+    creep, ``Wh`` is ``W_hat + g`` (the creep's per-sample gain on every reference slope) and eq. 21
+    inverts ``PI'(v)`` at ``S^{-1}[zh - z_off] - sum_j w_cj a_j c_j(k-1)``; the forward play states
+    and the creep states then advance with the solved input.
+    """
+    n = r.shape[0]
+    s = st[:n]
+    prev = st[n]
+    work = np.empty((3, n))
+    nc = a.shape[0]
+    pred = ph.shape[0] > 0
+    p2, p1 = predictor_start(z, ph)
+    c2 = q * (q + 1.0) / 2.0
+    for k in range(z.shape[0]):
+        zk = z[k]
+        zh = zk
+        if pred:
+            if advance:
+                zh = predicted(zk, p1, p2, q, c2)
+            p2 = p1
+            p1 = zk
+        u = _saturation(zh - z_off, dsp, wsp)
+        if nc > 0:
+            u = u - creep_memory(a, wc, cs)
+        v = _clip_rate(rate[k], v_max) if mode == MODE_RATE else _rate(zh, prev, dt, v_max)
+        xk = _inverse_x(u, v, r, Wh, c, s, work)
+        _advance(s, r, xk)
+        if nc > 0:
+            creep_advance(xk, a, cs)
+        out[k] = xk + x_off
+        prev = zh
+    st[n] = prev
+    if pred and z.shape[0] > 0:
+        ph[0] = p2
+        ph[1] = p1
+
+
+# -- the reference kernels with creep of the path before the fused ones (tests/test_fused.py) ------
+# The delay line or predictor ran as NumPy passes around these; the fused kernels equal them.
 @njit(cache=True, fastmath=False)
 def rate_forward_creep(x, r, w, dc, v_max, dt, st, d, ws, x_off, z_off, a, wc, cs, out):
     """:func:`rate_forward` with creep: ``z = S[w_h(v)^T H_r[u] + w_c^T c] + z_off``, ``u = x - x_off``."""
@@ -292,3 +375,12 @@ def warm_up() -> None:
                      out)
         rate_inverse_step(0.0, 0.0, mode, zero, one, zero, np.inf, 1e-3, st.copy(), zero, one,
                           0.0, 0.0, np.empty((3, 1)))
+    # The fused kernels, with read-only parameter arrays as the models pass them.
+    ro, ro1, half = np.zeros(1), np.ones(1), np.full(1, 0.5)
+    for a in (ro, ro1, half):
+        a.setflags(write=False)
+    rate_forward_fused(x, ro, ro1, ro, np.inf, 1e-3, st.copy(), ro, ro1, 0.0, 0.0, half, ro1, zero.copy(),
+                       np.full(2, np.nan), 1, 0.5, out)
+    for mode in (MODE_RATE, MODE_DESIRED):
+        rate_inverse_fused(x, x, mode, ro, ro1, ro, np.inf, 1e-3, st.copy(), ro, ro1, 0.0, 0.0, half, ro1,
+                           zero.copy(), np.full(2, np.nan), 1.0, True, out)

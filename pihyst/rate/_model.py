@@ -149,7 +149,7 @@ class RateDependentPI(_TwoStage):
     _extra_base: ClassVar[int] = 1
     _run_kernel: ClassVar = staticmethod(rate_kernels.rate_forward)
     _step_kernel: ClassVar = staticmethod(rate_kernels.rate_forward_step)
-    _creep_kernel: ClassVar = staticmethod(rate_kernels.rate_forward_creep)
+    _fused_kernel: ClassVar = staticmethod(rate_kernels.rate_forward_fused)
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -471,16 +471,15 @@ class InverseRateDependentPI(DelayCreep):
         ``out`` are contiguous float64 arrays of one length, ``s`` a state from
         :meth:`initial_state` or :meth:`run`. For steppers; :meth:`run` is the checked form.
         """
-        layout = self._layout
-        z = self._shifted_input(z, s, advance)
-        base = s[: layout.base]
-        if self.model.creep is None:
-            rate_kernels.rate_inverse(z, v, mode, *self.kernel_parameters, base, *self.output_parameters, out)
+        if self._plain:
+            rate_kernels.rate_inverse(z, v, mode, *self.kernel_parameters, s, *self.output_parameters, out)
             return
-        r, _, c, v_max, dt = self.kernel_parameters
-        rate_kernels.rate_inverse_creep(
-            z, v, mode, r, self._Wg, c, v_max, dt, base, *self.output_parameters,
-            self._creep_a, self._creep_w, s[layout.creep_slice], out,
+        # One compiled pass: the predictor and the creep solve inside the kernel's loop.
+        base, cs, ph = self._fused_parts(s)
+        r, W_hat, c, v_max, dt = self.kernel_parameters
+        rate_kernels.rate_inverse_fused(
+            z, v, mode, r, W_hat if self.model.creep is None else self._Wg, c, v_max, dt, base,
+            *self.output_parameters, self._creep_a, self._creep_w, cs, ph, self._pred_q, bool(advance), out,
         )
 
     def run(self, z, state=None, *, rate=None, advance: bool = True, out=None,
@@ -499,10 +498,7 @@ class InverseRateDependentPI(DelayCreep):
         mode = _rate_mode(rate)
         v = _rates("rate", rate, z.size) if mode == rate_kernels.MODE_RATE else np.zeros(z.size)
         out = out_array(out, z.size)
-        if self._plain:
-            rate_kernels.rate_inverse(z, v, mode, *self.kernel_parameters, s, *self.output_parameters, out)
-        else:
-            self.run_into(z, v, mode, s, out, advance)
+        self.run_into(z, v, mode, s, out, advance)
         return out, s
 
     def __call__(self, z, *, rate=None, advance: bool = True, out=None, checked: bool = False) -> np.ndarray:
