@@ -128,10 +128,13 @@ def creep_advance(u, a, cs):
 
 
 # -- the loop delay inside the sample (docs/delay-and-creep.md, pihyst.model.delayed) -------------
-# The delay line reads x(k - L) and x(k - L - 1) from the signal itself once k > L, and from the
-# history (the last inputs before the signal, oldest first, in the run state) before that; the
-# causal predictor keeps its two previous samples in scalars. Both store their history back in the
-# state's layout at the end of the call, so streaming runs are unchanged.
+# The delay line's x(k - delay) = (1 - f) x(k - L) + f x(k - L - 1) (x(k - L) when f = 0) reads
+# x[j] from the signal itself for j = k - L >= 0 and from the history (the h = history_length
+# inputs before the signal, oldest first, in the run state: hist[h + j]) before that. The causal
+# predictor (pihyst.model.predict_ahead) keeps its two previous samples in scalars:
+# zh = z + q d1 + c2 (d1 - d0), d1 = z(k) - z(k-1), d0 = z(k-1) - z(k-2), c2 = q (q + 1) / 2.
+# Both store their history back in the state's layout at the end of the call, so a streaming run
+# (chunks, steppers) is unchanged.
 
 
 @njit(cache=True, fastmath=False)
@@ -140,24 +143,6 @@ def delay_start(x, hist):
     if hist.shape[0] > 0 and x.shape[0] > 0 and hist[0] != hist[0]:
         for i in range(hist.shape[0]):
             hist[i] = x[0]
-
-
-@njit(cache=True, fastmath=False)
-def _past(x, hist, j):
-    """``x[j]``, or for ``j < 0`` the history's ``hist[h + j]`` (the input ``-j`` samples before)."""
-    if j >= 0:
-        return x[j]
-    return hist[hist.shape[0] + j]
-
-
-@njit(cache=True, fastmath=False)
-def delay_sample(x, k, hist, lag, frac):
-    """``x(k - delay)``: ``(1 - f) x(k - L) + f x(k - L - 1)`` (two-tap interpolation; ``x(k - L)``
-    when ``f = 0``), as :func:`pihyst.model.delayed` computes it. ``lag = 0, frac = 0``: ``x[k]``."""
-    xa = _past(x, hist, k - lag)
-    if frac == 0.0:
-        return xa
-    return (1.0 - frac) * xa + frac * _past(x, hist, k - lag - 1)
 
 
 @njit(cache=True, fastmath=False)
@@ -183,12 +168,10 @@ def predictor_start(z, ph):
     return (ph[0], ph[1])
 
 
-@njit(cache=True, fastmath=False)
-def predicted(zk, p1, p2, q, c2):
-    """Second-order extrapolation ``z + q d1 + c2 (d1 - d0)`` of :func:`pihyst.model.predict_ahead`,
-    ``d1 = z(k) - z(k-1)``, ``d0 = z(k-1) - z(k-2)``, ``c2 = q (q + 1) / 2``."""
-    d1 = zk - p1
-    return zk + q * d1 + c2 * (d1 - (p1 - p2))
+# The fused kernels write the delay line, the creep update and the saturation out inside their
+# loop: a numba call per sample (or numba's own inlining, which counts references to the arrays it
+# passes) costs more than the arithmetic of the sample. The arithmetic is that of the helpers above,
+# in their order, so the outputs equal the reference path's bit for bit (tests/test_fused.py).
 
 
 @njit(cache=True, fastmath=False)
@@ -196,19 +179,38 @@ def forward_fused(x, r, w, s, d, ws, x_off, z_off, a, wc, cs, hist, lag, frac, o
     """Modified PI with a loop delay and creep in one pass (eq. 9, docs/delay-and-creep.md).
 
     ``z(k) = S[w^T H_r[u(k)] + w_c^T c(k)] + z_off`` with ``u(k) = x(k - delay) - x_off``:
-    the delayed input of :func:`delay_sample` (history ``hist``, ``lag`` and ``frac`` of
+    the delay line above (history ``hist``, ``lag`` and ``frac`` of
     :func:`pihyst.model.split_delay`; empty for no delay), the creep states ``cs`` (empty for no
     creep) updated inside the sample, as the exported C header does. ``x`` and ``out`` must not
     overlap when there is a delay.
     """
     delay_start(x, hist)
+    h = hist.shape[0]
     nc = a.shape[0]
+    m = d.shape[0]
+    g = 1.0 - frac
     for k in range(x.shape[0]):
-        u = delay_sample(x, k, hist, lag, frac) - x_off
+        j = k - lag  # the delay line
+        xd = x[j] if j >= 0 else hist[h + j]
+        if frac != 0.0:
+            j -= 1
+            xb = x[j] if j >= 0 else hist[h + j]
+            xd = g * xd + frac * xb
+        u = xd - x_off
         y = _play_sum_step(u, r, w, s)
-        if nc > 0:
-            y = y + creep_update(u, a, wc, cs)
-        out[k] = _saturation(y, d, ws) + z_off
+        if nc > 0:  # creep_update
+            acc = 0.0
+            for i in range(nc):
+                c = a[i] * cs[i] + (1.0 - a[i]) * u
+                cs[i] = c
+                acc += wc[i] * c
+            y = y + acc
+        z = ws[0] * y  # _saturation
+        for i in range(1, m):
+            v = y - d[i]
+            if v > 0.0:
+                z += ws[i] * v
+        out[k] = z + z_off
     delay_keep(x, hist)
 
 
@@ -216,7 +218,7 @@ def forward_fused(x, r, w, s, d, ws, x_off, z_off, a, wc, cs, hist, lag, frac, o
 def inverse_fused(z, r, w, s, d, ws, z_off, x_off, a, wc, cs, ph, q, advance, out):
     """Inverse modified PI with the delay's causal predictor and exact creep solve in one pass.
 
-    ``zh(k)`` is ``z(k)`` advanced by :func:`predicted` (``q = delay / T``; ``advance=False`` or
+    ``zh(k)`` is ``z(k)`` advanced by the causal predictor above (``q = delay / T``; ``advance=False`` or
     an empty predictor history ``ph`` leave it), then eq. 12 with the creep of
     :func:`pihyst.model.InverseModifiedPI`: ``u = PI'^{-1}[S^{-1}[zh - z_off] - sum_j w_cj a_j
     c_j(k-1)]``, the creep states advance with ``u``, ``x = u + x_off``. ``ph`` keeps the two
@@ -226,18 +228,29 @@ def inverse_fused(z, r, w, s, d, ws, z_off, x_off, a, wc, cs, ph, q, advance, ou
     p2, p1 = predictor_start(z, ph)
     c2 = q * (q + 1.0) / 2.0
     nc = a.shape[0]
+    m = d.shape[0]
     for k in range(z.shape[0]):
         zk = z[k]
         zh = zk
         if pred:
-            if advance:
-                zh = predicted(zk, p1, p2, q, c2)
+            if advance:  # the causal predictor
+                d1 = zk - p1
+                zh = zk + q * d1 + c2 * (d1 - (p1 - p2))
             p2 = p1
             p1 = zk
-        y = _saturation(zh - z_off, d, ws)
+        e = zh - z_off
+        y = ws[0] * e  # _saturation
+        for i in range(1, m):
+            v = e - d[i]
+            if v > 0.0:
+                y += ws[i] * v
         if nc > 0:
-            u = _play_sum_step(y - creep_memory(a, wc, cs), r, w, s)
-            creep_advance(u, a, cs)
+            mem = 0.0  # creep_memory
+            for i in range(nc):
+                mem += wc[i] * (a[i] * cs[i])
+            u = _play_sum_step(y - mem, r, w, s)
+            for i in range(nc):  # creep_advance
+                cs[i] = a[i] * cs[i] + (1.0 - a[i]) * u
         else:
             u = _play_sum_step(y, r, w, s)
         out[k] = u + x_off

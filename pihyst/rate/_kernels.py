@@ -22,10 +22,8 @@ from ..model._kernels import (
     creep_memory,
     creep_update,
     delay_keep,
-    delay_sample,
     delay_start,
     play_clamp,
-    predicted,
     predictor_start,
 )
 
@@ -174,11 +172,14 @@ def rate_inverse_step(zk, vk, mode, r, Wh, c, v_max, dt, st, dsp, wsp, z_off, x_
 
 
 # -- with a loop delay and creep operators (docs/delay-and-creep.md), in one pass -------------------
+# As in pihyst.model._kernels, the fused kernels write the delay line, predictor, creep and
+# saturation out inside their loop (a call per sample costs more than its arithmetic), in the
+# order of the helpers, so they equal the reference path bit for bit (tests/test_fused.py).
 @njit(cache=True, fastmath=False)
 def rate_forward_fused(x, r, w, dc, v_max, dt, st, d, ws, x_off, z_off, a, wc, cs, hist, lag, frac, out):
     """:func:`rate_forward` on the delayed input, with creep, in one pass (eq. 16-19).
 
-    ``xd(k) = x(k - delay)`` by the delay line of :func:`pihyst.model._kernels.delay_sample`
+    ``xd(k) = x(k - delay)`` by the delay line of :func:`pihyst.model._kernels.forward_fused`
     (history ``hist``, empty for no delay); the rate is the delayed input's, ``v = |xd(k) -
     xd(k-1)| / T``; ``z = S[w_h(v)^T H_r[u] + w_c^T c] + z_off`` with ``u = xd - x_off`` and the
     creep states ``cs`` (empty for no creep) updated inside the sample. ``x`` and ``out`` must
@@ -187,16 +188,34 @@ def rate_forward_fused(x, r, w, dc, v_max, dt, st, d, ws, x_off, z_off, a, wc, c
     n = r.shape[0]
     s = st[:n]
     prev = st[n]
+    h = hist.shape[0]
     nc = a.shape[0]
+    m = d.shape[0]
+    g = 1.0 - frac
     delay_start(x, hist)
     for k in range(x.shape[0]):
-        xk = delay_sample(x, k, hist, lag, frac)
+        j = k - lag  # the delay line
+        xk = x[j] if j >= 0 else hist[h + j]
+        if frac != 0.0:
+            j -= 1
+            xb = x[j] if j >= 0 else hist[h + j]
+            xk = g * xk + frac * xb
         v = _rate(xk, prev, dt, v_max)
         u = xk - x_off
         y = _rate_play_sum(u, v, r, w, dc, s)
-        if nc > 0:
-            y = y + creep_update(u, a, wc, cs)
-        out[k] = _saturation(y, d, ws) + z_off
+        if nc > 0:  # creep_update
+            acc = 0.0
+            for i in range(nc):
+                c = a[i] * cs[i] + (1.0 - a[i]) * u
+                cs[i] = c
+                acc += wc[i] * c
+            y = y + acc
+        zk = ws[0] * y  # _saturation
+        for i in range(1, m):
+            e = y - d[i]
+            if e > 0.0:
+                zk += ws[i] * e
+        out[k] = zk + z_off
         prev = xk
     st[n] = prev
     delay_keep(x, hist)
@@ -218,6 +237,7 @@ def rate_inverse_fused(z, rate, mode, r, Wh, c, v_max, dt, st, dsp, wsp, z_off, 
     prev = st[n]
     work = np.empty((3, n))
     nc = a.shape[0]
+    m = dsp.shape[0]
     pred = ph.shape[0] > 0
     p2, p1 = predictor_start(z, ph)
     c2 = q * (q + 1.0) / 2.0
@@ -225,18 +245,27 @@ def rate_inverse_fused(z, rate, mode, r, Wh, c, v_max, dt, st, dsp, wsp, z_off, 
         zk = z[k]
         zh = zk
         if pred:
-            if advance:
-                zh = predicted(zk, p1, p2, q, c2)
+            if advance:  # the causal predictor
+                d1 = zk - p1
+                zh = zk + q * d1 + c2 * (d1 - (p1 - p2))
             p2 = p1
             p1 = zk
-        u = _saturation(zh - z_off, dsp, wsp)
+        e = zh - z_off
+        u = wsp[0] * e  # _saturation
+        for i in range(1, m):
+            t = e - dsp[i]
+            if t > 0.0:
+                u += wsp[i] * t
         if nc > 0:
-            u = u - creep_memory(a, wc, cs)
+            mem = 0.0  # creep_memory
+            for i in range(nc):
+                mem += wc[i] * (a[i] * cs[i])
+            u = u - mem
         v = _clip_rate(rate[k], v_max) if mode == MODE_RATE else _rate(zh, prev, dt, v_max)
         xk = _inverse_x(u, v, r, Wh, c, s, work)
         _advance(s, r, xk)
-        if nc > 0:
-            creep_advance(xk, a, cs)
+        for i in range(nc):  # creep_advance
+            cs[i] = a[i] * cs[i] + (1.0 - a[i]) * xk
         out[k] = xk + x_off
         prev = zh
     st[n] = prev
