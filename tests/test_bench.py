@@ -25,6 +25,13 @@ def test_bench_json_has_finite_c_rows(capsys):
                 assert math.isfinite(row[key]) and row[key] > 0, (key, row)
             assert row["max_abs_diff"] <= 1e-9
     assert c["worst_ratio"] == max(r["ratio"] for rows in c["signals"].values() for r in rows.values())
+    # the default fitted model, with its delay and creep, against its own header
+    f = res["fitted_c_header"]
+    assert f["available"] is True and set(f["signals"]) == {"ntu-p885"}
+    assert f["model"]["delay_samples"] > 0 and f["model"]["creep_tau"], f["model"]
+    for row in f["signals"]["ntu-p885"].values():
+        assert math.isfinite(row["ratio"]) and row["ratio"] > 0 and row["max_abs_diff"] <= 1e-9, row
+    assert "the default fit of ntu-p885" in bench.format_report(res)
 
 
 def test_bench_without_compiler_skips_the_c_rows(monkeypatch):
@@ -32,7 +39,7 @@ def test_bench_without_compiler_skips_the_c_rows(monkeypatch):
     res = bench.c_comparison(bench.bench_model(), {"x": [0.0, 1.0]})
     assert res == {"available": False, "reason": "no C compiler (cc or gcc) on PATH"}
     text = bench.format_report({
-        "samples": 2, "reference_samples": 2, "forward": {}, "c_header": res,
+        "samples": 2, "reference_samples": 2, "forward": {}, "c_header": res, "fitted_c_header": res,
         "identification": {"samples": 1, "linear_seconds": 0.0, "refined_seconds": 0.0,
                            "play_bank_speedup": 1.0, "linear_with_reference_bank_seconds": 0.0,
                            "speedup": 1.0},
@@ -40,22 +47,28 @@ def test_bench_without_compiler_skips_the_c_rows(monkeypatch):
                  "speedup": 1.0},
     })
     assert "skipped, no C compiler" in text
+    assert "the default fitted model's C header: skipped, no C compiler" in text
 
 
 @needs_cc
-def test_c_comparison_rejects_disagreeing_outputs(monkeypatch):
-    # A kernel that returns a wrong output must be caught by the 1e-9 agreement check.
+@pytest.mark.parametrize("fused", [False, True])
+def test_c_comparison_rejects_disagreeing_outputs(monkeypatch, fused):
+    # A compiled pass that returns a wrong output must be caught by the 1e-9 agreement check, for
+    # the plain kernel and for the fused one (a model with a delay and creep).
     import numpy as np
 
     from pihyst.errors import PihystError
-    from pihyst.model import _kernels as kernels
+    from pihyst.model import Creep, ModifiedPI
 
-    real = kernels.forward
+    model = bench.bench_model()
+    if fused:
+        model = model.replace(delay=2.6e-3, creep=Creep([5.0], [0.1]))
+    real = ModifiedPI.run_into
 
-    def wrong(x, *args):
-        real(x, *args)
-        args[-1][:] += 1e-6
+    def wrong(self, x, state, out, **kw):
+        real(self, x, state, out, **kw)
+        out[:] += 1e-6
 
-    monkeypatch.setattr(kernels, "forward", wrong)
+    monkeypatch.setattr(ModifiedPI, "run_into", wrong)
     with pytest.raises(PihystError, match="disagree"):
-        bench.c_comparison(bench.bench_model(), {"x": np.linspace(0, 10, 500)}, repeats=1)
+        bench.c_comparison(model, {"x": np.linspace(0, 10, 500)}, repeats=1)

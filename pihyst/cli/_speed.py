@@ -125,11 +125,14 @@ def c_comparison(model: ModifiedPI, signals: dict[str, np.ndarray], *, repeats: 
     """Time the model's exported C header (``cc -O2``) and the numba kernels on the same inputs.
 
     For each named input ``x`` of ``signals``: the forward step loop on ``x`` and the inverse
-    step loop on ``z = model(x)``, both from the initial state; both sides are CPU time, best of
-    ``repeats``. Returns ``{"available": False, "reason": ...}`` without a working C compiler,
-    else the compiler, its flags and ``signals[name][direction]`` (``"forward"``, ``"inverse"``)
-    with ``c_ns_per_sample``, ``kernel_ns_per_sample``, ``ratio`` (kernel / C) and
-    ``max_abs_diff`` between the two outputs, and ``worst_ratio`` over all of them.
+    step loop on ``z = model(x)``, both from the initial state; the kernel side is the model's
+    compiled pass (:meth:`~pihyst.model.ModifiedPI.run_into`: the plain kernel, or the fused one
+    with the delay line or predictor and the creep inside). Both sides are CPU time, best of
+    ``repeats`` runs that alternate between C and kernel. Returns ``{"available": False,
+    "reason": ...}`` without a working C compiler, else the compiler, its flags and
+    ``signals[name][direction]`` (``"forward"``, ``"inverse"``) with ``c_ns_per_sample``,
+    ``kernel_ns_per_sample``, ``ratio`` (kernel / C) and ``max_abs_diff`` between the two
+    outputs, and ``worst_ratio`` over all of them.
 
     Raises
     ------
@@ -144,7 +147,7 @@ def c_comparison(model: ModifiedPI, signals: dict[str, np.ndarray], *, repeats: 
     inv = model.inverse()
     flags = ["-std=c99", "-O2", "-D_POSIX_C_SOURCE=199309L"]
     res: dict = {"available": True, "compiler": cc, "flags": " ".join(flags), "repeats": repeats,
-                 "timer": "CPU time, best of repeats", "signals": {}}
+                 "timer": "CPU time, best of alternated runs", "signals": {}}
     with tempfile.TemporaryDirectory(prefix="pihyst-bench-") as tmp:
         folder = Path(tmp)
         (folder / "model.h").write_text(export_c(model))
@@ -169,11 +172,14 @@ def c_comparison(model: ModifiedPI, signals: dict[str, np.ndarray], *, repeats: 
             for name, (data, run_kernel) in cases.items():
                 src, dst = folder / f"{name}.in", folder / f"{name}.out"
                 data.tofile(src)
-                proc = subprocess.run([str(exe), name[0], str(src), str(dst), str(repeats)],
-                                      capture_output=True, text=True, check=True)
-                t_c = float(proc.stdout)
+                # C and kernel runs alternate, so that both see the same load of a shared machine.
+                t_c = t_k = np.inf
+                for _ in range(repeats):
+                    proc = subprocess.run([str(exe), name[0], str(src), str(dst), "1"],
+                                          capture_output=True, text=True, check=True)
+                    t_c = min(t_c, float(proc.stdout))
+                    t_k = min(t_k, best_cpu_time(run_kernel, 1))
                 c_out = np.fromfile(dst, dtype=float)
-                t_k = best_cpu_time(run_kernel, repeats)
                 diff = float(np.max(np.abs(c_out - out))) if x.size else 0.0
                 if not diff <= 1e-9:
                     raise PihystError(f"the compiled C header and the kernel disagree on the {sig} "
@@ -191,6 +197,32 @@ def c_comparison(model: ModifiedPI, signals: dict[str, np.ndarray], *, repeats: 
             res["signals"][sig] = rows
     res["worst_ratio"] = max(r["ratio"] for rows in res["signals"].values() for r in rows.values())
     return res
+
+
+def default_fit():
+    """The default fit of the NTU P-885 record (``pihyst fit --dataset ntu-p885 --train-seconds
+    20``): the model a user gets, with its loop delay and creep operator. Returns ``(record, fit)``."""
+    from ..files import _datasets as datasets
+
+    rec = datasets.load("ntu-p885")
+    kw = dict(dt=rec.dt, train_samples=round(20.0 / rec.dt), input_unit=rec.input_unit,
+              output_unit=rec.output_unit)
+    return rec, fit(rec.x, rec.z, **kw)
+
+
+def fitted_c_comparison(samples: int, *, repeats: int = 7) -> dict:
+    """:func:`c_comparison` of the default fitted model (:func:`default_fit`) on its record's
+    input repeated to ``samples`` samples, with the model's delay, creep and size alongside."""
+    rec, res = default_fit()
+    m = res.model
+    x = np.resize(rec.x, samples)
+    c = c_comparison(m, {"ntu-p885": x}, repeats=repeats)
+    c["model"] = {
+        "record": "ntu-p885", "kind": m.kind, "n_play": m.n_play, "n_deadzone": m.n_deadzone,
+        "delay_samples": m.delay / m.dt,
+        "creep_tau": [] if m.creep is None else m.creep.tau.tolist(),
+    }
+    return c
 
 
 def run_benchmarks(*, samples: int = 1_000_000, reference_samples: int = 50_000,
@@ -219,6 +251,7 @@ def run_benchmarks(*, samples: int = 1_000_000, reference_samples: int = 50_000,
         }
 
     out["c_header"] = c_comparison(model, signals)
+    out["fitted_c_header"] = fitted_c_comparison(samples)
 
     n_id = 100_000
     x = inputs(n_id, rng)["sinusoid"] + 0.3 * np.sin(np.arange(n_id) * 2e-3)
@@ -299,6 +332,26 @@ def format_report(res: dict) -> str:
                     f"{f['call_ns_per_sample']:6.2f} ns/sample"
                 )
         lines.append(f"  worst kernel / C ratio {c['worst_ratio']:.3f}")
+    f = res.get("fitted_c_header")
+    if f is not None and not f["available"]:
+        lines.append(f"the default fitted model's C header: skipped, {f['reason']}")
+    elif f is not None:
+        d = f["model"]
+        taus = ", ".join(f"{t:g}" for t in d["creep_tau"]) or "none"
+        lines.append(
+            f"the default fit of {d['record']} ({d['kind']}, {d['n_play']} play + {d['n_deadzone']} "
+            f"dead-zone operators, delay {d['delay_samples']:.3f} samples, creep tau {taus} s) against "
+            f"its exported C header, {f['compiler']} {f['flags']} ({f['timer']} of {f['repeats']})"
+        )
+        for sig, rows in f["signals"].items():
+            for name, r in rows.items():
+                lines.append(
+                    f"  {sig:12s} {name:8s} C {r['c_ns_per_sample']:6.2f} ns/sample  kernel "
+                    f"{r['kernel_ns_per_sample']:6.2f} ns/sample  ratio {r['ratio']:.3f}  "
+                    f"(max |diff| {r['max_abs_diff']:.1e}); whole call "
+                    f"{r['call_ns_per_sample']:6.2f} ns/sample"
+                )
+        lines.append(f"  worst kernel / C ratio {f['worst_ratio']:.3f}")
     i = res["identification"]
     lines.append(
         f"identification, {i['samples']:,} samples (delay, skip and creep given): "
