@@ -3,7 +3,10 @@
 Run ``python benchmarks/bench_rate.py``. Each compiled kernel is timed on 10^6 samples and
 compared with the plain per-sample numpy loop of :mod:`pihyst.rate` measured in
 the same run (on fewer samples, per sample, since it is slow); the real-time step of the
-inverse is reported as a share of a 1 ms control period.
+inverse is reported as a share of a 1 ms control period. The model with a loop delay (2.6
+samples) and creep runs its one fused compiled pass; the reference beside it, timed in the same
+run on the same samples, is the path before it (the delay line or predictor as NumPy passes
+around the creep kernel, tests/test_fused.py).
 """
 
 from __future__ import annotations
@@ -11,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from pihyst.cli._speed import best_time
+from pihyst.model import Creep
 from pihyst.model._operators import thresholds_uniform
 from pihyst.rate import RateDependentPI
 from pihyst.rate import _kernels as rk
@@ -63,6 +67,40 @@ def main() -> None:
         per_ref = ref / n_ref
         print(f"  {label:38s} {fast * 1e3:8.1f} ms  {1e9 * per_fast:7.1f} ns/sample  "
               f"reference {1e9 * per_ref:9.0f} ns/sample  x{per_ref / per_fast:,.0f}")
+
+    rows = []
+    md = m.replace(delay=2.6 * m.dt, creep=Creep([0.05, 2.0], [0.03, 0.02]))
+    invd = md.inverse()
+    zd = md(x)
+
+    def old_forward():
+        s = md.initial_state()
+        layout = md.state_layout
+        xin = md._shifted_input(x, s, True)
+        rk.rate_forward_creep(xin, *md._kernel_args(s[: layout.base]), md.creep_poles, md.creep_weights,
+                              s[layout.creep_slice], np.empty(x.size))
+
+    def old_inverse():
+        s = invd.initial_state()
+        layout = invd.state_layout
+        zin = invd._shifted_input(zd, s, True)
+        r, _, c, v_max, dt = invd.kernel_parameters
+        rk.rate_inverse_creep(zin, np.zeros(zd.size), rk.MODE_DESIRED, r, invd._Wg, c, v_max, dt,
+                              s[: layout.base], *invd.output_parameters, invd.creep_poles,
+                              invd.creep_weights, s[layout.creep_slice], np.empty(zd.size))
+
+    md(x[:100])
+    invd(zd[:100])
+    old_forward()
+    old_inverse()
+    rows.append(("forward (eq. 19)", best_time(lambda: md(x), 5), best_time(old_forward, 5)))
+    rows.append(("inverse, desired rate (eq. 20-21)", best_time(lambda: invd(zd), 5),
+                 best_time(old_inverse, 5)))
+    print(f"with a delay of 2.6 samples and 2 creep operators, {SAMPLES:,} samples: one fused compiled "
+          "pass (reference: the NumPy delay line or predictor around the creep kernel, same run)")
+    for label, fast, ref in rows:
+        print(f"  {label:38s} {fast * 1e3:8.1f} ms  {1e9 * fast / SAMPLES:7.1f} ns/sample  "
+              f"reference {1e9 * ref / SAMPLES:7.1f} ns/sample  x{ref / fast:.2f}")
 
     steps = 20_000
     stepper = inv.stepper()
