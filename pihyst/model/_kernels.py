@@ -70,17 +70,34 @@ def _saturation(y, d, ws):
 
 @njit(cache=True, fastmath=False)
 def forward(x, r, w, s, d, ws, x_off, z_off, out):
-    """Fused modified PI, eq. 9: ``z = w_s^T S_d[w_h^T H_r[x - x_off]] + z_off``."""
+    """Fused modified PI, eq. 9: ``z = w_s^T S_d[w_h^T H_r[x - x_off]] + z_off``.
+
+    The saturation is :func:`_saturation` written out in the loop (its call per sample cost a
+    third of the sample), with the same arithmetic in the same order.
+    """
+    m = d.shape[0]
     for k in range(x.shape[0]):
         y = _play_sum_step(x[k] - x_off, r, w, s)
-        out[k] = _saturation(y, d, ws) + z_off
+        zk = ws[0] * y
+        for j in range(1, m):
+            v = y - d[j]
+            if v > 0.0:
+                zk += ws[j] * v
+        out[k] = zk + z_off
 
 
 @njit(cache=True, fastmath=False)
 def inverse(z, r, w, s, d, ws, z_off, x_off, out):
-    """Inverse modified PI, eq. 12: ``x = w_h'^T H_r'[w_s'^T S_d'[z - z_off], y0'] + x_off``."""
+    """Inverse modified PI, eq. 12: ``x = w_h'^T H_r'[w_s'^T S_d'[z - z_off], y0'] + x_off``
+    (the saturation written out in the loop, as in :func:`forward`)."""
+    m = d.shape[0]
     for k in range(z.shape[0]):
-        y = _saturation(z[k] - z_off, d, ws)
+        e = z[k] - z_off
+        y = ws[0] * e
+        for j in range(1, m):
+            v = e - d[j]
+            if v > 0.0:
+                y += ws[j] * v
         out[k] = _play_sum_step(y, r, w, s) + x_off
 
 
