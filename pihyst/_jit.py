@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import threading
 import time
-from typing import NamedTuple
+from dataclasses import dataclass
 
 from numba import njit
 from numba.core import event
@@ -25,8 +25,13 @@ from numba.core import event
 __all__ = ["Compiled", "compiled", "njit"]
 
 
-class Compiled(NamedTuple):
-    """The kernels compiled in this process so far."""
+@dataclass(frozen=True)
+class Compiled:
+    """The kernels compiled in this process so far.
+
+    A frozen record rather than a named tuple: a tuple's ``count`` is its method, which a field
+    of that name would shadow.
+    """
 
     #: compilations (one per kernel and argument types), nested ones included
     count: int

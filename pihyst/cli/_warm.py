@@ -32,17 +32,26 @@ def _models() -> None:
 
     t = np.arange(400) * 1e-3
     x = 3.0 - 3.0 * np.cos(2 * np.pi * 5.0 * t)
-    play = {"r": [0.0, 1.0, 2.0], "w": [0.6, 0.2, 0.1]}
-    dead = {"d": [0.0, 2.0], "ws": [1.0, -0.1]}
-    for extra in ({}, {"delay": 0.0025, "creep": Creep(tau=[0.05, 0.5], w=[0.01, 0.02])}):
-        for model in (ModifiedPI(**play, **dead, **extra),
-                      RateDependentPI(**play, **dead, c=[2e-4, 1e-4, 0.0], v_max=800.0, **extra)):
-            z, inverse = model(x), model.inverse()
-            inverse(z) if isinstance(model, ModifiedPI) else inverse(z, rate=model.input_rate(x))
-            forward, backward = model.stepper(), inverse.stepper()
-            for k in range(5):
-                forward.step(float(x[k]))
-                backward.step(float(z[k]))
+    r, w = np.array([0.0, 1.0, 2.0]), np.array([0.6, 0.2, 0.1])
+    d, ws = np.array([0.0, 2.0]), np.array([1.0, -0.1])
+    creep = Creep(tau=np.array([0.05, 0.5]), w=np.array([0.01, 0.02]))
+    for delay, with_creep in ((0.0, None), (0.0025, creep)):
+        plain = ModifiedPI(r=r, w=w, d=d, ws=ws, delay=delay, creep=with_creep)
+        rate = RateDependentPI(r=r, w=w, d=d, ws=ws, c=np.array([2e-4, 1e-4, 0.0]), v_max=800.0,
+                               delay=delay, creep=with_creep)
+        z, inverse = plain(x), plain.inverse()
+        inverse(z)
+        _step(plain.stepper(), inverse.stepper(), x, z)
+        z, rate_inverse = rate(x), rate.inverse()
+        rate_inverse(z, rate=rate.input_rate(x))
+        _step(rate.stepper(), rate_inverse.stepper(), x, z)
+
+
+def _step(forward, backward, x, z) -> None:
+    """Five samples through a forward and an inverse stepper (their one-sample kernels)."""
+    for k in range(5):
+        forward.step(float(x[k]))
+        backward.step(float(z[k]))
 
 
 def _fit() -> None:
@@ -53,8 +62,8 @@ def _fit() -> None:
 
     t = np.arange(4000) * 1e-3
     x = 6.0 - 6.0 * np.cos(2 * np.pi * 2.0 * t) * np.exp(-0.2 * t)
-    truth = ModifiedPI(r=np.linspace(0.0, 5.0, 5), w=[0.6, 0.12, 0.1, 0.08, 0.05], d=[0.0, 4.0],
-                       ws=[1.0, -0.05])
+    truth = ModifiedPI(r=np.linspace(0.0, 5.0, 5), w=np.array([0.6, 0.12, 0.1, 0.08, 0.05]),
+                       d=np.array([0.0, 4.0]), ws=np.array([1.0, -0.05]))
     fit(x, truth(x), dt=1e-3, n_play=5, n_deadzone=2, skip=0.0)
 
 

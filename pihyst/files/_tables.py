@@ -32,6 +32,7 @@ import os
 import re
 import warnings
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -39,7 +40,10 @@ from .._lazy import LazyModule
 from ..errors import DataError
 from ._safe_read import check_size, read_bytes
 
-pd = LazyModule("pandas")  # 0.3 s to import; a fit from arrays reads no table
+if TYPE_CHECKING:
+    import pandas as pd  # what the lazy module stands for, for the type checker
+else:
+    pd = LazyModule("pandas")  # 0.3 s to import; a fit from arrays reads no table
 
 MAX_BYTES = 50 * 1024 * 1024
 MAX_SAMPLES = 4_000_000

@@ -380,7 +380,8 @@ class SingularityFreePI(DelayCreep):
     x_max: float
     x_min: float | None = None
     c: float | None = None
-    delay: float | None = None
+    # None: the model's delay. __post_init__ sets the float that DelayCreep's ``delay`` promises.
+    delay: float | None = None  # type: ignore[assignment]
 
     kind: ClassVar[str] = "singularity-free-pi"
 

@@ -13,13 +13,16 @@ and runs its plain kernel, bit for bit as before these parameters existed.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
 from ..errors import ModelValidationError
 from ..validate import signal as as_signal
 from ._delay import PREDICTOR_HISTORY, delayed, history_length, predict_ahead, predictor_history, split_delay
+
+if TYPE_CHECKING:
+    from ._creep import Creep
 
 __all__ = [
     "DelayCreep", "StateLayout", "advance_predictor", "as_checked", "check_predictor_history", "out_array",
@@ -139,6 +142,28 @@ class DelayCreep:
     """
 
     __slots__ = ()
+
+    if TYPE_CHECKING:
+        # What every subclass provides, as a dataclass field or a property; read-only here so
+        # that either may override it. Not executed: the subclasses' own definitions stand.
+        @property
+        def delay(self) -> float: ...
+
+        @property
+        def dt(self) -> float: ...
+
+        @property
+        def creep(self) -> Creep | None: ...
+
+    # Set by :meth:`_setup_delay_creep` with ``object.__setattr__`` (annotations without values
+    # create no class attribute, so ``__slots__ = ()`` still holds).
+    _layout: StateLayout
+    _plain: bool
+    _creep_a: np.ndarray
+    _creep_w: np.ndarray
+    _delay_lag: int
+    _delay_frac: float
+    _pred_q: float
 
     def _setup_delay_creep(self, base: int, *, inverse: bool) -> None:
         """Cache the state layout and the creep constants on a freshly validated model."""

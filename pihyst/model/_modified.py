@@ -9,8 +9,9 @@ gives the same output.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -150,9 +151,10 @@ class _TwoStage(DelayCreep):
     _extra_base: ClassVar[int] = 0
     # The compiled kernels, as static methods so that ``self._run_kernel(...)`` does not bind:
     # the plain kernel, its one-sample form, and the fused kernel (delay and creep in one pass).
-    _run_kernel: ClassVar = None
-    _step_kernel: ClassVar = None
-    _fused_kernel: ClassVar = None
+    # Declared here, set by each concrete model class (this base has none).
+    _run_kernel: ClassVar[Callable[..., Any]]
+    _step_kernel: ClassVar[Callable[..., Any]]
+    _fused_kernel: ClassVar[Callable[..., Any]]
 
     def __post_init__(self) -> None:
         r = as_vector("r", self.r)
@@ -270,6 +272,7 @@ class _TwoStage(DelayCreep):
         """One compiled pass: the delay line (forward) or causal predictor (inverse) and the creep
         states inside the kernel's loop (the fused kernels of :mod:`pihyst.model._kernels`)."""
         base, cs, hist = self._fused_parts(s)
+        shift: tuple[np.ndarray, float, bool] | tuple[np.ndarray, int, float]  # predictor or delay line
         if self._is_inverse:
             shift = (hist, self._pred_q, bool(advance))
         else:
@@ -386,9 +389,9 @@ class ModifiedPI(_TwoStage):
 
     kind: ClassVar[str] = "modified-pi"
     _extra_base: ClassVar[int] = 0
-    _run_kernel: ClassVar = staticmethod(kernels.forward)
-    _step_kernel: ClassVar = staticmethod(kernels.forward_step)
-    _fused_kernel: ClassVar = staticmethod(kernels.forward_fused)
+    _run_kernel: ClassVar[Callable[..., Any]] = staticmethod(kernels.forward)
+    _step_kernel: ClassVar[Callable[..., Any]] = staticmethod(kernels.forward_step)
+    _fused_kernel: ClassVar[Callable[..., Any]] = staticmethod(kernels.forward_fused)
 
     def _kernel_args(self, s):
         return (self.r, self.w, s, self.d, self.ws, self.x_offset, self.z_offset)
@@ -491,9 +494,9 @@ class InverseModifiedPI(_TwoStage):
     kind: ClassVar[str] = "inverse-modified-pi"
     _is_inverse: ClassVar[bool] = True
     _extra_base: ClassVar[int] = 0
-    _run_kernel: ClassVar = staticmethod(kernels.inverse)
-    _step_kernel: ClassVar = staticmethod(kernels.inverse_step)
-    _fused_kernel: ClassVar = staticmethod(kernels.inverse_fused)
+    _run_kernel: ClassVar[Callable[..., Any]] = staticmethod(kernels.inverse)
+    _step_kernel: ClassVar[Callable[..., Any]] = staticmethod(kernels.inverse_step)
+    _fused_kernel: ClassVar[Callable[..., Any]] = staticmethod(kernels.inverse_fused)
 
     def _check_thresholds(self, r, d) -> None:
         if not self.forced:

@@ -28,8 +28,9 @@ True
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import Any, ClassVar, cast
 
 import numpy as np
 
@@ -144,12 +145,13 @@ class RateDependentPI(_TwoStage):
 
     c: np.ndarray | None = None
     v_max: float = math.inf
+    _dc: np.ndarray = field(init=False, repr=False)  # diff(c), c_0 first (eq. 18)
 
     kind: ClassVar[str] = "rate-dependent-pi"
     _extra_base: ClassVar[int] = 1
-    _run_kernel: ClassVar = staticmethod(rate_kernels.rate_forward)
-    _step_kernel: ClassVar = staticmethod(rate_kernels.rate_forward_step)
-    _fused_kernel: ClassVar = staticmethod(rate_kernels.rate_forward_fused)
+    _run_kernel: ClassVar[Callable[..., Any]] = staticmethod(rate_kernels.rate_forward)
+    _step_kernel: ClassVar[Callable[..., Any]] = staticmethod(rate_kernels.rate_forward_step)
+    _fused_kernel: ClassVar[Callable[..., Any]] = staticmethod(rate_kernels.rate_forward_fused)
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -248,9 +250,10 @@ class RateDependentPI(_TwoStage):
             if self.creep is not None:
                 out += [f"at v = {v:g}: {p}" for p in creep_only_problems(self.slopes_at(v), W)]
         if not np.isfinite(self.v_max):
-            for i in np.flatnonzero(self.c < 0):
+            c = cast(np.ndarray, self.c)  # never None after __post_init__ (None means all zero)
+            for i in np.flatnonzero(c < 0):
                 out.append(
-                    f"c_{i} = {self.c[i]:.6g} < 0 makes W_h{i}(v) negative at high rates and "
+                    f"c_{i} = {c[i]:.6g} < 0 makes W_h{i}(v) negative at high rates and "
                     "v_max is unbounded: set `v_max` to the identified rate range"
                 )
         Ws = self.saturation_slopes
@@ -322,6 +325,7 @@ class InverseRateDependentPI(DelayCreep):
     kind: ClassVar[str] = "inverse-rate-dependent-pi"
     _d_inv: np.ndarray = field(init=False, repr=False)
     _ws_inv: np.ndarray = field(init=False, repr=False)
+    _Wg: np.ndarray = field(init=False, repr=False)  # W_hat + creep gain, for the fused kernel
 
     def __post_init__(self) -> None:
         if not isinstance(self.model, RateDependentPI):
@@ -338,7 +342,7 @@ class InverseRateDependentPI(DelayCreep):
             if not np.any(W_play > 0):
                 W = np.minimum(W, W_play)
             if not np.isfinite(m.v_max):
-                W = np.where(m.c < 0, -np.inf, W)
+                W = np.where(cast(np.ndarray, m.c) < 0, -np.inf, W)  # c is set by __post_init__
             part = "play" if np.any(W <= 0) else "saturation"
             W = W if part == "play" else m.saturation_slopes
             bad = _nonpositive(W)
