@@ -14,7 +14,10 @@ A facade over the modules that hold them, each with one idea:
 :mod:`pihyst.experiments`
     the chapter's reference numbers and :func:`chapter_comparison`;
 :mod:`pihyst.experiments`
-    the Plotly figures of results.
+    small runs for an interactive view of one model: :func:`feedforward_controller`,
+    :func:`live_tracking` (one run through the runner), :func:`compare_inverses`;
+:mod:`pihyst.experiments`
+    the Plotly figures of results (:func:`tracking_figure`: trajectories and errors per controller).
 
 Examples
 --------
@@ -49,6 +52,18 @@ from ._controllers import (
     RateIndependent,
     SingularityFree,
     desired_rate,
+)
+from ._figures import tracking_figure
+from ._live import (
+    InverseComparison,
+    InverseRun,
+    LiveTracking,
+    compare_inverses,
+    feedforward_controller,
+    frozen_at_peak_rate,
+    inverse_conditioning,
+    live_tracking,
+    periodic_signal,
 )
 from ._runner import FIGURE_COLUMNS, Cancelled, Context, ExperimentResult, aggregate, rate_records
 from ._spec import (
@@ -93,7 +108,10 @@ __all__ = [
     "ExperimentSpec",
     "IdentificationSpec",
     "InnerLoops",
+    "InverseComparison",
+    "InverseRun",
     "LinearMotion",
+    "LiveTracking",
     "MultiSine",
     "NoModel",
     "RateDependent",
@@ -109,9 +127,15 @@ __all__ = [
     "aggregate",
     "build_trajectory",
     "chapter_comparison",
+    "compare_inverses",
     "desired_rate",
+    "feedforward_controller",
+    "frozen_at_peak_rate",
     "get_experiment",
+    "inverse_conditioning",
     "list_experiments",
+    "live_tracking",
+    "periodic_signal",
     "rate_records",
     "register_controller",
     "register_experiment",
@@ -121,4 +145,5 @@ __all__ = [
     "spec_from_dict",
     "start",
     "table5_comparison",
+    "tracking_figure",
 ]

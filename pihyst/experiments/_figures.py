@@ -1,7 +1,9 @@
 """Plotly figures of results: the one place pihyst builds figures (CLI, saved results, workbench).
 
 The computing modules return data only; :func:`experiment_figure` draws an
-:class:`~pihyst.experiments.ExperimentResult` (Plotly is imported on first use).
+:class:`~pihyst.experiments.ExperimentResult`, :func:`tracking_figure` the trajectories and
+errors of tracking runs (Plotly is imported on first use). Texts are put in as given: a caller
+that shows outside strings (names from a saved session) escapes them first.
 """
 
 from __future__ import annotations
@@ -10,7 +12,7 @@ import numpy as np
 
 from ._chapter_numbers import CHAPTER_TABLE1
 
-__all__ = ["experiment_figure"]
+__all__ = ["TRACKING_COLOURS", "experiment_figure", "tracking_figure"]
 
 _COLOURS = {
     "no-model": "#7f7f7f",
@@ -129,3 +131,56 @@ def experiment_figure(result):
             yaxis2={"title": "error (um)", "overlaying": "y", "side": "right"},
         )
     return fig
+
+
+#: Line colours of the controllers of :func:`tracking_figure`, in the order of their names.
+TRACKING_COLOURS = ("#d9730d", "#2e7d32", "#7b1fa2", "#c62828", "#00838f", "#6d4c41", "#ad1457",
+                    "#827717", "#37474f", "#1f5fa8")
+
+
+def _lines(x, y, name: str, colour: str, width: float, **kw) -> dict:
+    return dict(type="scatter", x=np.asarray(x, dtype=float), y=np.asarray(y, dtype=float), name=name,
+                mode="lines", line=dict(color=colour, width=width), **kw)
+
+
+def tracking_figure(traces, *, title: str):
+    """Desired and measured trajectories (top) and the tracking errors ``measured - desired``
+    (bottom) of tracking runs on one desired trajectory, one colour per controller.
+
+    Parameters
+    ----------
+    traces : mapping of str to mapping
+        Per controller name, its run's ``t`` (s, from the start of the scored window),
+        ``desired`` and ``measured`` (um) arrays (the runner's traces of one signal and
+        protocol, :attr:`ExperimentResult.traces`); the desired trajectory is drawn once,
+        from the first name in sorted order.
+    title : str
+
+    Returns
+    -------
+    plotly.graph_objects.Figure
+        Traces: ``desired``, then per controller (sorted by name) its measured trajectory and
+        its error (axes ``x2``/``y2``). Built from plain dicts without plotly.py's validation
+        (the workbench redraws it on every change; the tests validate it).
+    """
+    import plotly.graph_objects as go
+
+    layout = dict(
+        title=dict(text=title),
+        xaxis=dict(title=dict(text=""), anchor="y", matches="x2", showticklabels=False),
+        yaxis=dict(title=dict(text="displacement (um)"), domain=[0.4, 1.0]),
+        xaxis2=dict(title=dict(text="time in the scored window (s)"), anchor="y2"),
+        yaxis2=dict(title=dict(text="error (um)"), domain=[0.0, 0.32]),
+    )
+    data = []
+    for k, (name, tr) in enumerate(sorted(traces.items())):
+        t = np.asarray(tr["t"], dtype=float)
+        desired = np.asarray(tr["desired"], dtype=float)
+        measured = np.asarray(tr["measured"], dtype=float)
+        if k == 0:
+            data.append(_lines(t, desired, "desired", "#222", 2.5))
+        colour = TRACKING_COLOURS[k % len(TRACKING_COLOURS)]
+        data.append(_lines(t, measured, name, colour, 1.2, legendgroup=name))
+        data.append(_lines(t, measured - desired, name, colour, 1.0, xaxis="x2", yaxis="y2",
+                           legendgroup=name, showlegend=False))
+    return go.Figure(data=data, layout=layout, _validate=False)

@@ -20,6 +20,7 @@ from ._singularity_free import (
     map_reference,
     plan_turns,
     play_part,
+    singularity_free_from_rest,
     transformed_slopes,
     transformed_weights,
 )
@@ -55,6 +56,7 @@ __all__ = [
     "map_reference",
     "plan_turns",
     "play_part",
+    "singularity_free_from_rest",
     "transformed_slopes",
     "transformed_weights",
 ]

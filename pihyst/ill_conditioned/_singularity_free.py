@@ -598,3 +598,14 @@ class SingularityFreePI:
     def output_unit(self) -> str:
         """Unit of the controller's output, the actuator input."""
         return self.model.input_unit
+
+
+def singularity_free_from_rest(model, *, x_min: float, x_max: float,
+                               c: float | None = None) -> SingularityFreePI:
+    """The singularity-free controller of ``model`` for the loop between ``x_min`` and ``x_max``,
+    started from the de-energised state (``y0 = 0``, the chapter's start of eq. 22) whatever the
+    model's own initial state.
+
+    The workbench builds its inverse comparison and its singularity-free export with this.
+    """
+    return SingularityFreePI(model.replace(y0=np.zeros(model.n_play)), x_max=x_max, x_min=x_min, c=c)
