@@ -1,7 +1,8 @@
 """Plotly figures of the workbench: plain arrays in, a ``go.Figure`` out.
 
 Nothing here computes a model quantity; the arrays come from ``pihyst`` calls made in
-:mod:`app.views`. Figures are laid out by hand (axis domains instead of
+:mod:`app.views`, and the figures of results come from :mod:`pihyst.experiments` (:func:`house`
+only gives them the workbench's presentation). Figures are laid out by hand (axis domains instead of
 ``make_subplots``, no named template) because building them is on the slider-to-screen
 path; traces are decimated and sent as float32.
 
@@ -374,23 +375,21 @@ def rate(rates, slopes, intercepts, coefficients, r2, *, current=None) -> go.Fig
     return _figure(traces, layout)
 
 
-def tracking(signal: str, traces: dict) -> go.Figure:
-    """Desired and measured trajectories (top) and errors (bottom) per controller."""
-    layout = _layout(
-        f"Tracking: {signal}",
-        xaxis=dict(title="", anchor="y", matches="x2", showticklabels=False),
-        yaxis=dict(title="displacement (um)", domain=[0.4, 1.0]),
-        xaxis2=dict(title="time in the scored window (s)", anchor="y2"),
-        yaxis2=dict(title="error (um)", domain=[0.0, 0.32]),
-    )
-    out, first = [], True
-    for k, (label, tr) in enumerate(sorted(traces.items())):
-        if first:
-            out.append(_line(tr["t"], tr["desired"], "desired", "#222", width=2.5))
-            first = False
-        c = PALETTE[(k + 1) % len(PALETTE)]
-        out.append(_line(tr["t"], tr["measured"], label, c, width=1.2, legendgroup=label))
-        out.append(_line(tr["t"], np.asarray(tr["measured"]) - np.asarray(tr["desired"]), label,
-                         c, width=1.0, xaxis="x2", yaxis="y2", legendgroup=label,
-                         showlegend=False))
-    return _figure(out, layout)
+def house(fig: go.Figure) -> go.Figure:
+    """A figure pihyst built (:func:`pihyst.experiments.tracking_figure`) in the workbench's
+    presentation: its title and axes in the house layout, its texts escaped
+    (:func:`app.markup.plot_text`: the traces' names may be names from a session), its line
+    traces decimated and sent as float32 like the workbench's own figures."""
+    source = fig._layout  # plotly.py's own dicts, as app.transport reads them: no conversion
+    title = source.get("title") or {}
+    axes = {k: dict(v) for k, v in source.items() if k.startswith(("xaxis", "yaxis"))}
+    layout = _layout(title.get("text", "") if isinstance(title, dict) else str(title), **axes)
+    traces = []
+    for tr in fig._data:
+        tr = dict(tr)
+        if tr.get("mode") == "lines":
+            tr["x"], tr["y"] = decimate(tr["x"], tr["y"])
+        if "name" in tr:
+            tr["name"] = markup.plot_text(tr["name"])
+        traces.append(tr)
+    return _figure(traces, layout)

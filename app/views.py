@@ -15,69 +15,48 @@ escapes them).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Any
-
 import numpy as np
 import plotly.graph_objects as go
 
 import pihyst
 import pihyst.model
-import pihyst.scoring
 from pihyst import scoring
 from pihyst.actuator import _recording as recording
-from pihyst.actuator._simulator import Actuator, ActuatorParams
-from pihyst.experiments import Sine, Triangle, build_trajectory
-from pihyst.experiments import _controllers as controllers
-from pihyst.experiments._table5 import WithMapping
+from pihyst.actuator._simulator import ActuatorParams
+from pihyst.experiments import (
+    Sine,
+    build_trajectory,
+    compare_inverses,
+    frozen_at_peak_rate,
+    inverse_conditioning,
+    live_tracking,
+    periodic_signal,
+    tracking_figure,
+)
+from pihyst.experiments._live import LIVE_LEAD_IN_S
 from pihyst.identification._alignment import align
-from pihyst.ill_conditioned import _singularity_free as singular
 from pihyst.ill_conditioned import _teaching_examples as teaching
-from pihyst.ill_conditioned._exact_inverse import ExactInverse
 
 from . import figures, session_schema
 from .markup import text as esc
+from .view_types import Snapshot
 
-
-@dataclass(frozen=True, eq=False)
-class Snapshot:
-    """What the views read: the current model and the session's settings (read-only)."""
-
-    model: Any
-    excitation: dict
-    actuator: dict
-    mapping_c: float
-    data: dict | None = None
-    fit: dict | None = None
-    arrays: dict = field(default_factory=dict)
-    rate_fit: dict | None = None
-    tracking: dict | None = None
-    live: dict | None = None
-
-    @property
-    def units(self) -> tuple[str, str]:
-        return self.model.input_unit, self.model.output_unit
-
-    @property
-    def data_units(self) -> tuple[str, str]:
-        """The loaded data's units (as given on upload), else the model's."""
-        if not self.data:
-            return self.units
-        return self.data.get("input_unit", "um"), self.data.get("output_unit", "um")
+__all__ = ["LIVE_LEAD_IN_S", "Snapshot"]  # with the views and helpers below
 
 
 def excitation_signal(ex: dict):
-    """The excitation as a ``pihyst.experiments`` signal, starting at its minimum ``offset``."""
-    mean = ex["offset"] + 0.5 * ex["amplitude"]
-    if ex["waveform"] == "triangle":
-        return Triangle(2.0 * ex["amplitude"] * ex["frequency_hz"], pp_um=ex["amplitude"], mean_um=mean)
-    return Sine(ex["frequency_hz"], pp_um=ex["amplitude"], mean_um=mean)
+    """The excitation as a ``pihyst.experiments`` signal, starting at its minimum ``offset``
+    (:func:`pihyst.experiments.periodic_signal`). The session's ``"sawtooth"`` has no signal
+    of its own in pihyst and is drawn as a sine, as it always was."""
+    waveform = "triangle" if ex["waveform"] == "triangle" else "sine"
+    return periodic_signal(waveform, ex["frequency_hz"], pp_um=ex["amplitude"],
+                           mean_um=ex["offset"] + 0.5 * ex["amplitude"])
 
 
 def sample_period(model, ex: dict) -> float:
     """The model's own sample period for rate-dependent models (the rate is |dx|/T, eq. 16);
     otherwise a fine grid of 400 samples per period, since the loop does not depend on it."""
-    if getattr(model, "kind", "") == "rate-dependent-pi":
+    if model.kind == "rate-dependent-pi":
         return float(model.dt)
     return 1.0 / (400.0 * ex["frequency_hz"])
 
@@ -98,28 +77,21 @@ def run_model(model, x: np.ndarray) -> np.ndarray:
     return model(x)
 
 
-def rate_independent(model, ex: dict) -> tuple[Any, str]:
+def rate_independent(model, ex: dict) -> tuple[pihyst.ModifiedPI, str]:
     """A modified PI model for the views that need one: the model itself, or a rate-dependent
-    model frozen at the excitation's peak input rate (``RateDependentPI.at_rate``)."""
-    if isinstance(model, pihyst.ModifiedPI):
-        return model, ""
-    if hasattr(model, "at_rate"):
-        v = float(np.max(model.input_rate(excitation(model, ex)[1])))
-        return model.at_rate(v), (f"Rate-dependent model frozen at the excitation's peak rate "
-                                  f"{v:.4g} {esc(model.input_unit)}/s. ")
-    raise pihyst.PihystError(f"this view needs a modified PI model; this is {model.kind}")
+    model frozen at the excitation's peak input rate (:func:`pihyst.experiments.frozen_at_peak_rate`),
+    and the note that says so."""
+    m, v = frozen_at_peak_rate(model, excitation(model, ex)[1])
+    if v is None:
+        return m, ""
+    return m, f"Rate-dependent model frozen at the excitation's peak rate {v:.4g} {esc(model.input_unit)}/s. "
 
 
 def conditioning_text(model) -> tuple[bool, str]:
     """Whether eq. 13 is a true inverse for ``model`` and the explanation to show, as markdown
-    (:func:`pihyst.ill_conditioned.diagnose` for a modified PI model)."""
-    if isinstance(model, pihyst.ModifiedPI):
-        d = singular.diagnose(model)
-        return d.eq13_usable, esc(d.explanation, max_chars=2000)
-    problems = model.conditioning_problems()
-    if not problems:
-        return True, "Every slope is positive: the eq. 13 inverse is exact."
-    return False, "Ill-conditioned: " + esc("; ".join(problems), max_chars=2000) + "."
+    (:func:`pihyst.experiments.inverse_conditioning`)."""
+    ok, why = inverse_conditioning(model)
+    return ok, esc(why, max_chars=2000)
 
 
 # -- views ------------------------------------------------------------------------------------
@@ -142,7 +114,7 @@ def loop_view(s: Snapshot) -> tuple[go.Figure, str]:
     dt = float(s.data["dt"])
     title = f"Hysteresis loop: model and {s.data.get('name', 'data')}"
     xs = xa
-    delay = float(getattr(s.model, "delay", 0.0))
+    delay = float(s.model.delay)
     if s.data.get("aligned") and delay > 0:
         # The record in the model's own frame: output against the input delayed by the loop
         # delay, where a pure delay no longer widens the loop.
@@ -193,46 +165,16 @@ def inverse_view(s: Snapshot) -> tuple[go.Figure, str]:
     the exact inverse side by side, each scored on the last period."""
     m = s.model
     t, x = excitation(m, s.excitation)
-    z = run_model(m, x)
-    ok, text = conditioning_text(m)
-    zd = z  # the model's own loop on the excitation: reachable by construction (chapter Fig. 22)
-    runs, failed = [], []
-    if ok:
-        runs.append(("inverse", "inverse (eq. 12-13)", m.inverse()))
-    else:
-        if all(v != 0 for v in np.ravel(getattr(m, "slopes", [1.0]))):
-            runs.append(("eq13", "forced eq. 13 (not an inverse)", m.inverse(force=True)))
-        else:
-            failed.append("forced eq. 13: a slope is exactly zero, eq. 13 divides by zero")
-        if isinstance(m, pihyst.ModifiedPI):
-            virgin = m.replace(y0=np.zeros(m.n_play))
-            try:
-                sf = singular.SingularityFreePI(virgin, x_max=float(np.max(x)),
-                                                x_min=float(np.min(x)), c=float(s.mapping_c))
-                runs.append(("singularity-free", f"singularity-free controller (c = {s.mapping_c:g})",
-                             sf))
-            except pihyst.PihystError as e:
-                failed.append(f"singularity-free controller: {e}")
-            try:
-                late = " (the loop delay not compensated)" if m.delay > 0 else ""
-                runs.append(("exact", "exact inverse" + late,
-                             ExactInverse(m, x_min=float(np.min(x)), x_max=float(np.max(x)))))
-            except pihyst.PihystError as e:
-                failed.append(f"exact inverse: {e}")
-    if not runs:
-        raise pihyst.PihystError("no inverse can be computed for this model: " + "; ".join(failed))
     period = round(1.0 / (s.excitation["frequency_hz"] * (t[1] - t[0])))
-    skip = max(0, t.size - period)
-    out, lines = [], []
+    cmp = compare_inverses(m, x, c=float(s.mapping_c), skip=max(0, t.size - period))
+    ok, text = cmp.exact, esc(cmp.explanation, max_chars=2000)
     uo = esc(s.units[1])
-    for key, label, inv in runs:
-        xi = np.asarray(inv(zd), dtype=float)
-        yi = run_model(m, xi)
-        sc = scoring.score(zd, yi, skip=skip)
-        out.append({"key": key, "label": label, "x": xi, "output": yi})
-        lines.append(f"- **{label}**: error rmse {sc.rmse:.3g} {uo}, max "
-                     f"{sc.max_error:.3g} {uo} ({sc.max_error_pct:.2f} % of the range)")
-    fig = figures.inverse(x, z, t, zd, out, units=s.units)
+    out = [{"key": r.key, "label": r.label, "x": r.input, "output": r.output} for r in cmp.runs]
+    # The labels are pihyst's fixed names of its inverses (and the number c), no outside text.
+    lines = [f"- **{r.label}**: error rmse {r.score.rmse:.3g} {uo}, max {r.score.max_error:.3g} {uo} "
+             f"({r.score.max_error_pct:.2f} % of the range)" for r in cmp.runs]
+    failed = cmp.failed
+    fig = figures.inverse(x, cmp.desired, t, cmp.desired, out, units=s.units)
     scored = ("The desired trajectory is the model's own output on the excitation (reachable by "
               "construction). Errors of the model driven by each inverse, over the last period:\n\n")
     body = "\n".join(lines) + "".join(f"\n- not drawn: {esc(f)}" for f in failed)
@@ -320,7 +262,7 @@ def rate_view(s: Snapshot) -> tuple[go.Figure, str]:
                 "No rate identification in this session yet: press *Identify rate dependence on "
                 "the actuator* above (or run the rate-identification experiment).")
     current = None
-    if getattr(s.model, "kind", "") == "rate-dependent-pi":
+    if s.model.kind == "rate-dependent-pi":
         v = np.linspace(0.0, max(rf["rates"]), 50)
         current = (v, s.model.slopes_at(v))
     fig = figures.rate(rf["rates"], rf["slopes_per_rate"], rf["intercepts"], rf["coefficients"],
@@ -346,7 +288,7 @@ def tracking_view(s: Snapshot) -> tuple[go.Figure, str]:
               if k.startswith(f"{signal} | {protocol} |")}
     if not traces:
         raise pihyst.PihystError(f"{tr['name']} has no {protocol!r} runs; pick the other protocol")
-    fig = figures.tracking(f"{signal} ({protocol})", traces)
+    fig = figures.house(tracking_figure(traces, title=f"Tracking: {signal} ({protocol})"))
     rows = [r for r in tr["table"]
             if r.get("signal", signal) == signal and r.get("protocol", protocol) == protocol]
     cols = [c for c in ("controller", "rmse_um", "rmse_um_std", "max_error_um",
@@ -363,7 +305,6 @@ LIVE_SIGNALS = session_schema.LIVE_SIGNALS
 LIVE_PREDICTORS = tuple(pihyst.model.PREDICTORS)
 LIVE_DEFAULT = {"signal": "sine", "frequency_hz": 5.0, "pp_um": 12.5, "duration_s": 1.0,
                 "predictor": "second-order"}
-LIVE_LEAD_IN_S = 0.5
 
 
 def live_settings(live: dict | None) -> dict:
@@ -371,24 +312,9 @@ def live_settings(live: dict | None) -> dict:
     return {**LIVE_DEFAULT, **(live or {})}
 
 
-def live_controller(model, gain: float, predictor: str = "second-order"):
-    """The feedforward controller of the model on screen (``pihyst.experiments``): eq. 13 when
-    it is an inverse, else the singularity-free controller (from the de-energised state).
-    ``predictor`` advances the desired trajectory by the model's delay (eq. 13 controllers; the
-    singularity-free one always advances its command by second-order extrapolation)."""
-    if getattr(model, "kind", "") == "rate-dependent-pi":
-        return controllers.RateDependent(model, gain, predictor=predictor)
-    ok, _ = conditioning_text(model)
-    if ok:
-        return controllers.RateIndependent(model, gain, predictor=predictor)
-    if isinstance(model, pihyst.ModifiedPI):
-        return WithMapping(model.replace(y0=np.zeros(model.n_play)), gain)
-    raise pihyst.PihystError(f"no controller for an ill-conditioned {model.kind} model")
-
-
 def live_tracking_view(s: Snapshot) -> tuple[go.Figure, str]:
     """The controller of the model on screen run on the simulated actuator: a short run (lead-in
-    then the scored window) at the chosen signal and frequency."""
+    then the scored window) at the chosen signal and frequency (:func:`pihyst.experiments.live_tracking`)."""
     cfg = live_settings(s.live)
     if s.units != ("um", "um"):
         return (figures.message("Live tracking", "the simulated actuator needs a model in um"),
@@ -396,37 +322,26 @@ def live_tracking_view(s: Snapshot) -> tuple[go.Figure, str]:
                 f"command times the nominal gain in um; this model maps {esc(s.units[0])} to "
                 f"{esc(s.units[1])}. Load or fit an actuator model (the default session) to track live.")
     params = actuator_params(s.actuator)
-    act = Actuator(params)
-    gain = act.nominal_gain_um_per_v
-    mean = 0.5 * cfg["pp_um"] + 1.25
     f = float(cfg["frequency_hz"])
-    sig = (Sine(f, pp_um=cfg["pp_um"], mean_um=mean) if cfg["signal"] == "sine"
-           else Triangle(2.0 * cfg["pp_um"] * f, pp_um=cfg["pp_um"], mean_um=mean))
-    desired, win = build_trajectory(sig, duration_s=float(cfg["duration_s"]), lead_in_s=LIVE_LEAD_IN_S,
-                                    ramp_s=0.1, dt=params.dt)
-    ctrl = live_controller(s.model, gain, cfg["predictor"])
-    volts = ctrl.command(desired, params.dt)
-    run = act.run(volts, seed=1)
-    measured = run.displacement_um
-    t = (np.arange(desired.size) - win.start) * params.dt
-    sc = scoring.score(desired[win], measured[win])
-    fig = figures.tracking(f"live: {ctrl.name} controller of the model on screen, "
-                           f"{cfg['signal']} {f:g} Hz",
-                           {ctrl.name: {"t": t[win], "desired": desired[win],
-                                        "measured": measured[win]}})
+    live = live_tracking(s.model, params, waveform=cfg["signal"], frequency_hz=f, pp_um=float(cfg["pp_um"]),
+                         duration_s=float(cfg["duration_s"]), predictor=cfg["predictor"])
+    sc = live.score
+    fig = figures.house(tracking_figure(
+        {live.controller: {"t": live.t, "desired": live.desired, "measured": live.measured}},
+        title=f"Tracking: live: {live.controller} controller of the model on screen, "
+              f"{cfg['signal']} {f:g} Hz"))
     return fig, (f"**Live tracking** of a {cfg['pp_um']:g} um p-p {f:g} Hz {cfg['signal']} on the "
                  f"simulated actuator (load {params.load_kg:g} kg, noise {params.noise_um:g} um), "
-                 f"{ctrl.name} controller of the model on screen, scored over "
+                 f"{live.controller} controller of the model on screen, scored over "
                  f"{cfg['duration_s']:g} s after a {LIVE_LEAD_IN_S:g} s lead-in: rmse "
                  f"**{sc.rmse:.4g} um**, max error **{sc.max_error:.4g} um** "
                  f"({sc.rmse_pct:.2f} % / {sc.max_error_pct:.2f} % of the range)."
-                 + _advance_note(s.model, ctrl, cfg["predictor"]))
+                 + _advance_note(live.delay_s, live.advanced, cfg["predictor"]))
 
 
-def _advance_note(model, ctrl, predictor: str) -> str:
-    delay = float(getattr(model, "delay", 0.0))
-    if delay <= 0:
+def _advance_note(delay: float, advanced: str, predictor: str) -> str:
+    if advanced == "none":
         return " The model has no loop delay, so nothing is advanced."
-    how = ("its command advanced by second-order extrapolation" if isinstance(ctrl, WithMapping)
+    how = ("its command advanced by second-order extrapolation" if advanced == "command"
            else f"the desired trajectory advanced by {predictor} extrapolation")
     return f" The model's loop delay is {delay * 1e3:.3g} ms: {how} (causal, no preview)."

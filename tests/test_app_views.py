@@ -10,6 +10,7 @@ import plotly.graph_objects as go
 import pytest
 
 import pihyst
+import pihyst.experiments
 from app import figures, session, views
 from app.session import json_ready
 
@@ -230,7 +231,7 @@ def test_live_tracking_advances_a_delay_with_the_chosen_predictor():
     _, note = views.live_tracking_view(snapshot("default", live={"duration_s": 0.5}))
     assert "no loop delay, so nothing is advanced" in note
     with pytest.raises(pihyst.PihystError, match="predictor"):
-        views.live_controller(m, 2.0, "psychic")
+        pihyst.experiments.feedforward_controller(m, 2.0, predictor="psychic")
 
 
 def test_history_undo_redo_and_coalescing():

@@ -8,7 +8,7 @@ import viser
 import pihyst
 from pihyst.files import modelfile
 from pihyst.files.export import export_c, parameters_csv
-from pihyst.ill_conditioned._singularity_free import SingularityFreePI
+from pihyst.ill_conditioned import singularity_free_from_rest
 
 from .. import inputs, views
 from ..state import TabState
@@ -45,12 +45,12 @@ class ExportPanel:
         with self.state.lock:
             snap = self.state.snapshot()
         m = snap.model
-        if not isinstance(m, pihyst.ModifiedPI):
+        if m.kind != "modified-pi":
             raise pihyst.PihystError(f"the singularity-free controller needs a modified PI model; "
                                      f"this is {m.kind}")
         _t, x = views.excitation(m, snap.excitation)
-        return SingularityFreePI(m.replace(y0=np.zeros(m.n_play)), x_max=float(np.max(x)),
-                                 x_min=float(np.min(x)), c=snap.mapping_c)
+        return singularity_free_from_rest(m, x_min=float(np.min(x)), x_max=float(np.max(x)),
+                                          c=snap.mapping_c)
 
     def _export_singularity_free(self, _) -> None:
         self._download(f"{self.state.doc['name']}.singularity-free.json",
