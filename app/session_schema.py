@@ -21,10 +21,12 @@ from typing import Any
 
 import numpy as np
 
-from pihyst.errors import PihystError, SessionError
+from pihyst.errors import PihystError
 from pihyst.files import modelfile
 from pihyst.files._tables import MAX_SAMPLES, check_usable
 from pihyst.model._delay import MAX_DELAY_S, MAX_DELAY_SAMPLES, PREDICTORS
+
+from .errors import SessionError
 
 WAVEFORMS = ("sine", "triangle", "sawtooth")
 SPACINGS = ("uniform", "importance")

@@ -26,9 +26,10 @@ import viser
 import pihyst
 from pihyst.files import modelfile
 
-from . import views
-from .session import SessionError, SessionStore
+from .errors import SessionError
+from .session import SessionStore
 from .status import StatusLine, Toasts
+from .view_types import Snapshot
 
 log = logging.getLogger("app")
 
@@ -90,13 +91,13 @@ class TabState:
         """The pihyst model of the current session (validated by ``pihyst.files.modelfile``)."""
         return modelfile.model_from_dict(self.doc["model"])
 
-    def snapshot(self) -> views.Snapshot:
+    def snapshot(self) -> Snapshot:
         """What the views read, taken under the lock."""
         with self.lock:
             d = self.doc
             data = None if not d.get("data") else {k: v for k, v in d["data"].items()
                                                    if k not in ("x", "z")}
-            return views.Snapshot(
+            return Snapshot(
                 model=self.model(), excitation=dict(d["excitation"]),
                 actuator=dict(d["actuator"]), mapping_c=float(d["mapping_c"]), data=data,
                 fit=copy.deepcopy(d.get("fit")), arrays=self.arrays,

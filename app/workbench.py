@@ -13,11 +13,13 @@ import numpy as np
 import viser
 
 from . import upload_guard
+from .layout import CONTROL_WIDTH
 from .panels.data_fit import DataFitPanel
 from .panels.experiments import ExperimentsPanel
 from .panels.export import ExportPanel
+from .panels.live import build_live_controls
 from .panels.parameters import ParametersPanel
-from .panels.plots import CONTROL_WIDTH, PlotsPanel
+from .panels.plots import PlotsPanel
 from .panels.session_panel import SessionPanel
 from .resources import titlebar
 from .session import SessionStore
@@ -61,6 +63,7 @@ class Workbench:
         self.parameters.title_changed = self.session.refresh_title
         self.experiments = ExperimentsPanel(st, model_replaced=self.model_replaced)
         self.plots = PlotsPanel(st, rate_controls=self.experiments.build_rate_controls,
+                                live_controls=lambda: build_live_controls(st),
                                 experiments_tab=self.experiments.build_tab)
         self.session.refresh_title()
         self.threads = TabWorker(st, self.plots)

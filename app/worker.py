@@ -16,9 +16,9 @@ import time
 
 import pihyst
 
-from .panels.plots import PlotsPanel, state_key
-from .session import SessionError
+from .errors import SessionError
 from .state import TabState
+from .view_types import ViewDrawer, state_key
 
 log = logging.getLogger("app")
 
@@ -31,7 +31,7 @@ VIEW_INPUTS = ("model", "excitation", "data", "fit", "actuator", "mapping_c",
 class TabWorker:
     """The redraw thread and the autosave thread of one tab (both end when the tab closes)."""
 
-    def __init__(self, state: TabState, plots: PlotsPanel):
+    def __init__(self, state: TabState, plots: ViewDrawer):
         self.state = state
         self.plots = plots
         cid = state.client.client_id

@@ -62,7 +62,3 @@ class InputError(PihystError):
 
 class ExperimentCancelled(PihystException):
     """The experiment was cancelled before it finished; nothing was saved."""
-
-
-class SessionError(PihystError):
-    """A workbench session file or name that cannot be used; the message says what to fix."""

@@ -20,6 +20,14 @@ REPO = Path(__file__).resolve().parents[1]
 EXAMPLES = sorted((REPO / "sessions").glob("*.json"))
 
 
+def test_session_error_is_the_workbenchs_own_and_still_a_pihyst_error():
+    import pihyst.errors
+    from app.errors import SessionError as AppSessionError
+
+    assert SessionError is AppSessionError and issubclass(SessionError, pihyst.PihystError)
+    assert not hasattr(pihyst.errors, "SessionError")  # pihyst has no sessions
+
+
 def test_example_sessions_are_valid_and_hold_loadable_models():
     names = {p.stem for p in EXAMPLES}
     assert {"default", "micron-10hz", "chapter-6-1-ill-conditioned", "ntu-p885-fit"} <= names

@@ -150,3 +150,23 @@ def test_class_length(name):
 def test_pihyst_never_imports_the_gui(name):
     bad = {t for t in _imported(name, TREES[name]) if t.split(".")[0] in ("viser", "app")}
     assert not bad, f"{name} imports {sorted(bad)}"
+
+
+def _app_imports(name: str) -> set[str]:
+    """The project modules ``name`` imports (an ``app.panels`` name resolved to its module)."""
+    return {dep for dep in _graph()[name] if dep.split(".")[0] == "app"}
+
+
+PANELS = sorted(n for n in MODULES if n.startswith("app.panels."))
+
+
+@pytest.mark.parametrize("name", PANELS)
+def test_app_panels_never_import_each_other(name):
+    others = {d for d in _app_imports(name) if d.startswith("app.panels") and d != name}
+    assert not others, (f"{name} imports the panel(s) {sorted(others)}: share through app/ modules "
+                        "or callables the workbench passes in")
+
+
+def test_the_workbench_state_and_worker_import_no_view_or_panel():
+    assert not {d for d in _app_imports("app.state") if d == "app.views" or d.startswith("app.panels")}
+    assert not {d for d in _app_imports("app.worker") if d.startswith("app.panels")}

@@ -16,7 +16,8 @@ from hypothesis import strategies as st
 
 import pihyst
 from app import session, views
-from pihyst.errors import PihystError, SessionError
+from app.errors import SessionError
+from pihyst.errors import PihystError
 from pihyst.files import modelfile
 
 REPO = Path(__file__).resolve().parents[1]

@@ -208,7 +208,7 @@ def test_a_model_file_with_a_repeated_key_is_refused():
 
 def test_a_session_with_a_repeated_key_is_refused():
     from app import session
-    from pihyst.errors import SessionError
+    from app.errors import SessionError
 
     with pytest.raises(SessionError, match='the session has the key "amplitude" twice in excitation'):
         session.loads('{"excitation": {"amplitude": 1, "amplitude": 2}}')

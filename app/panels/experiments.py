@@ -18,10 +18,10 @@ from pihyst.experiments import _background as background
 from pihyst.files.modelfile import model_to_dict
 
 from .. import figures, views
+from ..layout import PLOT_ASPECT
 from ..markup import text as esc
 from ..session import json_ready
 from ..state import TabState
-from .plots import PLOT_ASPECT
 
 
 def partial_markdown(table) -> str:

@@ -12,11 +12,9 @@ invisible element), and is drawn when it is shown. Figures go out through
 
 from __future__ import annotations
 
-import json
 import logging
 import traceback
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -25,53 +23,17 @@ import pihyst
 from pihyst.files.modelfile import model_to_dict
 
 from .. import figures, transport, views
+from ..layout import CONTROL_WIDTH, MAX_PLOT_WIDTH, PLOT_ASPECT, TALL_ASPECT, plot_width
 from ..markup import text as esc
 from ..state import TabState
-from .live import build_live_controls
+from ..view_types import Snapshot, View, state_key
+
+__all__ = ["CONTROL_WIDTH", "EXPERIMENTS", "PLOT_CONFIG", "PlotsPanel", "View", "plot_width", "state_key"]
 
 log = logging.getLogger("app")
 
-# viser 1.1.1 sizes a Plotly element as height = width * aspect (its docstring says width
-# / height); 0.68 gives a 600 px tall figure in the 900 px panel.
-PLOT_ASPECT = 0.68
-TALL_ASPECT = 1.15
 PLOT_CONFIG = {"displaylogo": False, "responsive": True}
-CONTROL_WIDTH = 400
-# viser opens notifications (20em = 320 px wide) 1em right of the panel docked left: the plot
-# panel leaves room for them left of the control panel docked right, so they never cover it.
-NOTIFICATIONS_PX = 320 + 2 * 16
-MAX_PLOT_WIDTH, MIN_PLOT_WIDTH = 900, 520
-
-
-def plot_width(viewport_px: float) -> int:
-    """Width of the plot panel for a browser viewport ``viewport_px`` wide (at least 1272 px
-    keeps the notifications clear of the controls)."""
-    room = viewport_px - CONTROL_WIDTH - NOTIFICATIONS_PX
-    return int(min(MAX_PLOT_WIDTH, max(MIN_PLOT_WIDTH, room)))
 EXPERIMENTS = "Experiments"
-
-
-def state_key(doc: dict, keys: tuple[str, ...]) -> str:
-    """A string that changes exactly when one of ``doc``'s ``keys`` does."""
-    return json.dumps([doc.get(k) for k in keys], sort_keys=True, default=str)
-
-
-@dataclass
-class View:
-    """A figure in the plot panel and the function that computes it."""
-
-    name: str
-    compute: Callable[[views.Snapshot], tuple[Any, str]]
-    keys: tuple[str, ...]
-    group: str = ""
-    plot: Any = None
-    note: Any = None
-    box: Any = None
-    aspect: float = PLOT_ASPECT
-    last_key: str | None = None
-
-    def __post_init__(self) -> None:
-        self.group = self.group or self.name  # the view button that shows it
 
 
 class PlotsPanel:
@@ -81,11 +43,12 @@ class PlotsPanel:
     ----------
     state : TabState
     rate_controls : builds the *Rate* tab's buttons (called inside that tab).
+    live_controls : builds the live run's widgets (called inside the *Tracking* tab).
     experiments_tab : builds the *Experiments* tab (called inside that tab).
     """
 
     def __init__(self, state: TabState, *, rate_controls: Callable[[], None],
-                 experiments_tab: Callable[[], None]):
+                 live_controls: Callable[[], None], experiments_tab: Callable[[], None]):
         self.state = state
         self.cache: dict = {}
         client = state.client
@@ -125,7 +88,7 @@ class PlotsPanel:
                         if v.name == "Rate":
                             rate_controls()
                         if v.name == "Live tracking":
-                            build_live_controls(state)
+                            live_controls()
                         if v.name == "Tracking":
                             self.t_signal = gui.add_dropdown("Signal", ("-",))
                             self.t_protocol = gui.add_dropdown("Protocol", ("steady", "from-rest"))
@@ -174,7 +137,7 @@ class PlotsPanel:
         for v in self.views:
             v.last_key = None
 
-    def draw(self, v: View, snap: views.Snapshot) -> None:
+    def draw(self, v: View, snap: Snapshot) -> None:
         """Compute view ``v`` from ``snap`` and show it; a failure shows its message instead."""
         if v.name == "Tracking" and snap.tracking:
             signals = sorted({k.split(" | ")[0] for k in snap.tracking["traces"]})
@@ -193,7 +156,7 @@ class PlotsPanel:
             v.plot.figure = payload
             v.note.content = note
 
-    def draw_stack(self, snap: views.Snapshot) -> None:
+    def draw_stack(self, snap: Snapshot) -> None:
         """Draw the 3D rate stack: the actuator's loops when its settings changed, the model's
         when the model or the actuator did."""
         act_key = state_key({"a": snap.actuator}, ("a",))
@@ -207,7 +170,7 @@ class PlotsPanel:
         except pihyst.PihystError as e:
             log.info("3D stack not drawn: %s", e)
 
-    def _draw_stack(self, s: views.Snapshot, *, measured: bool) -> None:
+    def _draw_stack(self, s: Snapshot, *, measured: bool) -> None:
         loops = views.rate_stack(s, self.cache)
         um = s.units == ("um", "um")
         scale = (1.0, 15.0 / views.stack_top_rate(), 1.0)

@@ -17,8 +17,9 @@ import pihyst
 from pihyst.files import modelfile
 
 from .. import markup, upload_guard
+from ..errors import SessionError
 from ..session import MAX_BYTES as SESSION_MAX_BYTES
-from ..session import Autosave, SessionError, dumps
+from ..session import Autosave, dumps
 from ..session import loads as session_loads
 from ..session import validate as session_validate
 from ..state import TabState
