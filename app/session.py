@@ -53,8 +53,7 @@ from typing import Any
 
 import numpy as np
 
-from pihyst.errors import SessionError
-from pihyst.files._safe_read import parse_json, read_bytes
+from pihyst.files import parse_json, read_json
 
 try:  # the OS lock that keeps other processes' saves out of a check-and-write (not on Windows)
     import fcntl
@@ -62,6 +61,7 @@ except ImportError:  # pragma: no cover - Windows
     fcntl = None
 
 from . import session_schema
+from .errors import SessionError
 from .session_schema import SPACINGS, WAVEFORMS, encode_array
 
 FORMAT = "pihyst-workbench-session"
@@ -216,9 +216,9 @@ def loads(text: str | bytes) -> dict:
 def read(path: str | os.PathLike) -> dict:
     """Read and validate the session file ``path`` (regular files only, at most :data:`MAX_BYTES`)."""
     path = Path(path)
-    raw = read_bytes(path, what=f"session file {path}", max_bytes=MAX_BYTES, error=SessionError)
+    doc = read_json(path, what=f"session file {path}", max_bytes=MAX_BYTES, error=SessionError)
     try:
-        return loads(raw)
+        return validate(doc)
     except SessionError as e:
         raise SessionError(f"{path.name}: {e}") from None
 

@@ -102,7 +102,7 @@ def test_non_finite_numbers_rejected():
 def test_malformed_json_and_binary(tmp_path):
     p = tmp_path / "bad.json"
     p.write_text('{"format": "pihyst-model", ')
-    with pytest.raises(ModelFileError, match=r"bad.json: the model file is not valid JSON \(line 1"):
+    with pytest.raises(ModelFileError, match=r"model file \S*bad.json is not valid JSON \(line 1"):
         pihyst.load(p)
     p.write_bytes(b"\xff\xfe\x00garbage")
     with pytest.raises(ModelFileError, match="not"):

@@ -9,7 +9,7 @@ from typing import Any
 
 from ...errors import ModelFileError, PihystError
 from .._outputs import write_output
-from .._safe_read import parse_json, read_bytes
+from .._safe_read import parse_json, read_json
 from .codecs import KINDS
 from .format import FORMAT, VERSION, short
 
@@ -104,8 +104,8 @@ def write_atomic(path: str | os.PathLike, text: str | bytes) -> Path:
 def load(path: str | os.PathLike):
     """Read and validate a model file; returns a callable model with ``.inverse()``."""
     path = Path(path)
-    text = read_bytes(path, what=f"model file {path}", max_bytes=MAX_FILE_BYTES, error=ModelFileError)
+    doc = read_json(path, what=f"model file {path}", max_bytes=MAX_FILE_BYTES, error=ModelFileError)
     try:
-        return loads(text)
+        return model_from_dict(doc)
     except ModelFileError as e:
         raise ModelFileError(f"{path}: {e}") from None
