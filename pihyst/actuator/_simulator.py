@@ -205,15 +205,6 @@ class ActuatorParams:
             self.moving_mass_kg / (self.moving_mass_kg + self.load_kg)
         )
 
-    @property
-    def effective_delay_s(self) -> float:
-        """Low-frequency group delay from command to measurement: latency plus the amplifier's
-        time constant plus the mechanism's ``2 zeta / omega_n`` (with its load)."""
-        m0 = self.moving_mass_kg
-        k = m0 * (2 * math.pi * self.resonance_hz) ** 2
-        c = 2 * self.damping_ratio * math.sqrt(k * m0)
-        return self.latency_s + 1 / (2 * math.pi * self.amp_bandwidth_hz) + c / k
-
     def to_dict(self) -> dict:
         """Plain JSON-able dictionary of the parameters."""
         d = dataclasses.asdict(self)
