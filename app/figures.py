@@ -375,17 +375,17 @@ def rate(rates, slopes, intercepts, coefficients, r2, *, current=None) -> go.Fig
     return _figure(traces, layout)
 
 
-def house(fig: go.Figure) -> go.Figure:
-    """A figure pihyst built (:func:`pihyst.experiments.tracking_figure`) in the workbench's
-    presentation: its title and axes in the house layout, its texts escaped
+def house(spec: dict) -> go.Figure:
+    """A figure pihyst laid out as Plotly's figure dict (:func:`pihyst.experiments.tracking_figure_dict`)
+    in the workbench's presentation: its title and axes in the house layout, its texts escaped
     (:func:`app.markup.plot_text`: the traces' names may be names from a session), its line
     traces decimated and sent as float32 like the workbench's own figures."""
-    source = fig._layout  # plotly.py's own dicts, as app.transport reads them: no conversion
+    source = spec.get("layout", {})
     title = source.get("title") or {}
     axes = {k: dict(v) for k, v in source.items() if k.startswith(("xaxis", "yaxis"))}
     layout = _layout(title.get("text", "") if isinstance(title, dict) else str(title), **axes)
     traces = []
-    for tr in fig._data:
+    for tr in spec.get("data", []):
         tr = dict(tr)
         if tr.get("mode") == "lines":
             tr["x"], tr["y"] = decimate(tr["x"], tr["y"])

@@ -31,7 +31,7 @@ from pihyst.experiments import (
     inverse_conditioning,
     live_tracking,
     periodic_signal,
-    tracking_figure,
+    tracking_figure_dict,
 )
 from pihyst.experiments._live import LIVE_LEAD_IN_S
 from pihyst.identification._alignment import align
@@ -288,7 +288,7 @@ def tracking_view(s: Snapshot) -> tuple[go.Figure, str]:
               if k.startswith(f"{signal} | {protocol} |")}
     if not traces:
         raise pihyst.PihystError(f"{tr['name']} has no {protocol!r} runs; pick the other protocol")
-    fig = figures.house(tracking_figure(traces, title=f"Tracking: {signal} ({protocol})"))
+    fig = figures.house(tracking_figure_dict(traces, title=f"Tracking: {signal} ({protocol})"))
     rows = [r for r in tr["table"]
             if r.get("signal", signal) == signal and r.get("protocol", protocol) == protocol]
     cols = [c for c in ("controller", "rmse_um", "rmse_um_std", "max_error_um",
@@ -326,7 +326,7 @@ def live_tracking_view(s: Snapshot) -> tuple[go.Figure, str]:
     live = live_tracking(s.model, params, waveform=cfg["signal"], frequency_hz=f, pp_um=float(cfg["pp_um"]),
                          duration_s=float(cfg["duration_s"]), predictor=cfg["predictor"])
     sc = live.score
-    fig = figures.house(tracking_figure(
+    fig = figures.house(tracking_figure_dict(
         {live.controller: {"t": live.t, "desired": live.desired, "measured": live.measured}},
         title=f"Tracking: live: {live.controller} controller of the model on screen, "
               f"{cfg['signal']} {f:g} Hz"))

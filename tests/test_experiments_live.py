@@ -124,10 +124,9 @@ def test_tracking_figure_draws_desired_measured_and_errors_and_is_valid_plotly()
     d = np.array([1.0, 2.0, 3.0, 2.0, 1.0])
     traces = {"b": {"t": t, "desired": d, "measured": d + 0.1},
               "a": {"t": t, "desired": d, "measured": d - 0.2}}
-    fig = tracking_figure(traces, title="Tracking: x")
-    checked = go.Figure(fig.to_dict())  # validated by plotly.py: the unvalidated build is valid
-    assert [tr.name for tr in checked.data] == ["desired", "a", "a", "b", "b"]
+    fig = tracking_figure(traces, title="Tracking: x")  # validated by plotly.py
+    assert isinstance(fig, go.Figure) and [tr.name for tr in fig.data] == ["desired", "a", "a", "b", "b"]
     np.testing.assert_allclose(fig.data[2].y, -0.2)
     np.testing.assert_allclose(fig.data[4].y, 0.1)
-    assert checked.data[2].yaxis == "y2" and checked.layout.title.text == "Tracking: x"
-    assert checked.data[1].line.color != checked.data[3].line.color
+    assert fig.data[2].yaxis == "y2" and fig.layout.title.text == "Tracking: x"
+    assert fig.data[1].line.color != fig.data[3].line.color

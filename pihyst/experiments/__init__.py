@@ -53,7 +53,7 @@ from ._controllers import (
     SingularityFree,
     desired_rate,
 )
-from ._figures import tracking_figure
+from ._figures import tracking_figure, tracking_figure_dict
 from ._live import (
     InverseComparison,
     InverseRun,
@@ -146,4 +146,5 @@ __all__ = [
     "start",
     "table5_comparison",
     "tracking_figure",
+    "tracking_figure_dict",
 ]

@@ -2,8 +2,9 @@
 
 The computing modules return data only; :func:`experiment_figure` draws an
 :class:`~pihyst.experiments.ExperimentResult`, :func:`tracking_figure` the trajectories and
-errors of tracking runs (Plotly is imported on first use). Texts are put in as given: a caller
-that shows outside strings (names from a saved session) escapes them first.
+errors of tracking runs (:func:`tracking_figure_dict`: the same as Plotly's plain figure dict).
+Plotly is imported on first use. Texts are put in as given: a caller that shows outside strings
+(names from a saved session) escapes them first.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ import numpy as np
 
 from ._chapter_numbers import CHAPTER_TABLE1
 
-__all__ = ["TRACKING_COLOURS", "experiment_figure", "tracking_figure"]
+__all__ = ["TRACKING_COLOURS", "experiment_figure", "tracking_figure", "tracking_figure_dict"]
 
 _COLOURS = {
     "no-model": "#7f7f7f",
@@ -143,9 +144,11 @@ def _lines(x, y, name: str, colour: str, width: float, **kw) -> dict:
                 mode="lines", line=dict(color=colour, width=width), **kw)
 
 
-def tracking_figure(traces, *, title: str):
+def tracking_figure_dict(traces, *, title: str) -> dict:
     """Desired and measured trajectories (top) and the tracking errors ``measured - desired``
-    (bottom) of tracking runs on one desired trajectory, one colour per controller.
+    (bottom) of tracking runs on one desired trajectory, one colour per controller, as Plotly's
+    figure dict ``{"data": [...], "layout": {...}}`` (no Plotly needed; :func:`tracking_figure`
+    makes the figure).
 
     Parameters
     ----------
@@ -158,13 +161,10 @@ def tracking_figure(traces, *, title: str):
 
     Returns
     -------
-    plotly.graph_objects.Figure
+    dict
         Traces: ``desired``, then per controller (sorted by name) its measured trajectory and
-        its error (axes ``x2``/``y2``). Built from plain dicts without plotly.py's validation
-        (the workbench redraws it on every change; the tests validate it).
+        its error (axes ``x2``/``y2``).
     """
-    import plotly.graph_objects as go
-
     layout = dict(
         title=dict(text=title),
         xaxis=dict(title=dict(text=""), anchor="y", matches="x2", showticklabels=False),
@@ -183,4 +183,16 @@ def tracking_figure(traces, *, title: str):
         data.append(_lines(t, measured, name, colour, 1.2, legendgroup=name))
         data.append(_lines(t, measured - desired, name, colour, 1.0, xaxis="x2", yaxis="y2",
                            legendgroup=name, showlegend=False))
-    return go.Figure(data=data, layout=layout, _validate=False)
+    return {"data": data, "layout": layout}
+
+
+def tracking_figure(traces, *, title: str):
+    """:func:`tracking_figure_dict` as a Plotly figure.
+
+    Returns
+    -------
+    plotly.graph_objects.Figure
+    """
+    import plotly.graph_objects as go
+
+    return go.Figure(tracking_figure_dict(traces, title=title))
