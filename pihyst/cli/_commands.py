@@ -13,7 +13,6 @@ from __future__ import annotations
 import argparse
 import errno
 import json
-import math
 import signal
 import sys
 import warnings
@@ -22,9 +21,13 @@ import numpy as np
 
 from ..errors import PihystError
 from ..files._outputs import check_output, write_output
-from ..identification._alignment import align, parse_lag
+from ..identification._alignment import parse_lag
 from ..validate import number
+from ._batch import add_batch_arguments
+from ._bench import add_bench_parser
+from ._excitation import add_excitation_parser
 from ._experiment import add_experiment_parser
+from ._warm import add_warm_parser, cold_cache_notice, compile_record
 
 # Sample periods the command line takes: 1 ns (1 GHz) to an hour. Outside that a number is a
 # typing or unit mistake (a time column in ms read as seconds), and every delay, creep constant
@@ -33,7 +36,6 @@ DT_MIN, DT_MAX = 1e-9, 3600.0
 # Creep constants and excitation periods beyond this many record durations cannot be told from a
 # constant offset; the least squares become singular long before 1e300.
 LONG_FACTOR = 1000.0
-MIN_BENCH_SAMPLES, MAX_BENCH_SAMPLES = 100, 20_000_000
 MAX_UNIT_CHARS = 40
 
 
@@ -69,15 +71,16 @@ def _unit(s: str) -> str:
     return s.strip()
 
 
-def _bench_samples(s: str) -> int:
-    try:
-        v = int(s)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer; got {s!r}") from None
-    if not MIN_BENCH_SAMPLES <= v <= MAX_BENCH_SAMPLES:
-        raise argparse.ArgumentTypeError(
-            f"expected an integer between {MIN_BENCH_SAMPLES} and {MAX_BENCH_SAMPLES}; got {s!r}")
-    return v
+def _tare_window(s: str) -> tuple[float, float]:
+    """``T0:T1`` in seconds, 0 <= T0 < T1: the window ``pihyst apply --tare`` re-zeroes on."""
+    t0, sep, t1 = s.partition(":")
+    if not sep:
+        raise argparse.ArgumentTypeError(f"expected T0:T1 in seconds (e.g. 1:5); got {s!r}")
+    a = _float_arg(t0, "T0:T1 with T0 a number of seconds >= 0", nonneg=True)
+    b = _float_arg(t1, "T0:T1 with T1 a number of seconds >= 0", nonneg=True)
+    if not b > a:
+        raise argparse.ArgumentTypeError(f"--tare T0:T1 must end after it starts; got {s!r}")
+    return a, b
 
 
 def _add_force(p: argparse.ArgumentParser, also: str = "") -> None:
@@ -98,8 +101,22 @@ def _auto_or_seconds(s: str) -> float | str:
     return _float_arg(s, '"auto" or a number of seconds >= 0', nonneg=True)
 
 
-def _add_data_args(p: argparse.ArgumentParser, *, output_required: bool) -> None:
-    p.add_argument("data", nargs="?", help="CSV or whitespace-separated table (header row optional)")
+def _n_play(s: str) -> int | str:
+    if s.strip().lower() == "auto":
+        return "auto"
+    try:
+        return int(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'expected a whole number of operators or "auto"; got {s!r}') \
+            from None
+
+
+def _add_data_args(p: argparse.ArgumentParser, *, output_required: bool, many: bool = False) -> None:
+    if many:
+        p.add_argument("data", nargs="*", help="CSV or whitespace-separated tables (header row optional), "
+                       "same columns; several are identified jointly as one model")
+    else:
+        p.add_argument("data", nargs="?", help="CSV or whitespace-separated table (header row optional)")
     p.add_argument("--dataset", metavar="NAME",
                    help="a shipped real record instead of a file (see `pihyst data list`); its "
                         "columns, sample period and units are known")
@@ -121,10 +138,17 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    p = sub.add_parser("fit", help="identify a modified PI model from a measured record (eq. 10)")
-    _add_data_args(p, output_required=True)
+    p = sub.add_parser("fit", help="identify a modified PI model from measured records (eq. 10)")
+    _add_data_args(p, output_required=True, many=True)
     p.add_argument("-o", "--output", help="model file to write (JSON); without it the fit is only reported")
-    p.add_argument("--n-play", type=int, default=10, help="play operators, n + 1 (default 10)")
+    p.add_argument("--n-play", type=_n_play, default=10,
+                   help='play operators, n + 1 (default 10), or "auto": chosen on the --validate '
+                        "records among 5, 10, 15, 20, 25 (never on the hold-out)")
+    p.add_argument("--validate", action="append", metavar="FILE",
+                   help="another record (same columns) the fitted model is scored on, as `pihyst "
+                        "apply` scores it, beside the in-record hold-out (repeatable)")
+    p.add_argument("--offsets", choices=("shared", "per-record"), default="shared",
+                   help="with several records: one output offset for all (default), or one per record")
     p.add_argument("--n-deadzone", type=int, default=4,
                    help="dead-zone operators, m + 1 (default 4; 1 = classical PI)")
     p.add_argument("--mode", choices=("invertible", "unconstrained"), default="invertible")
@@ -158,7 +182,10 @@ def _build_parser() -> argparse.ArgumentParser:
     p.add_argument("--input-unit", type=_unit, help="unit of the input (default um, or the data set's)")
     p.add_argument("--output-unit", type=_unit, help="unit of the output (default um, or the data set's)")
     p.add_argument("--json", action="store_true", help="print the fit report as JSON")
+    p.add_argument("--rate", action="store_true", help="the rate-dependent model (eq. 17-19) from records "
+                   "at several rates, same columns: pihyst fit A B C --rate")
     _add_force(p)
+    add_batch_arguments(p)
     p.set_defaults(func=_cmd_fit)
 
     p = sub.add_parser("apply", help="run a model (forward or inverse) on a column of a table")
@@ -170,6 +197,9 @@ def _build_parser() -> argparse.ArgumentParser:
                         "its own delay (default: the model's delay, none if it has none)")
     p.add_argument("--skip", type=_nonneg_float, default=0.0,
                    help="seconds of start-up transient left out of the scores")
+    p.add_argument("--tare", type=_tare_window, metavar="T0:T1",
+                   help="re-zero the model's output (least-squares gain and offset) on [T0, T1) "
+                        "seconds of the record, then score from T1 on, with and without it")
     p.add_argument("--json", action="store_true", help="print the scores as JSON")
     _add_force(p)
     p.set_defaults(func=_cmd_apply)
@@ -190,22 +220,15 @@ def _build_parser() -> argparse.ArgumentParser:
     _add_force(p)
     p.set_defaults(func=_cmd_export)
 
-    p = sub.add_parser("bench", help="benchmark the compiled kernels against plain numpy loops")
-    p.add_argument("--samples", type=_bench_samples, default=1_000_000,
-                   help="samples for the forward runs")
-    p.add_argument("--reference-samples", type=_bench_samples, default=50_000,
-                   help="samples for the plain-loop reference (timed per sample)")
-    p.add_argument("--json", action="store_true")
-    p.add_argument("--no-fit", action="store_true", help="leave out the timing of the default NTU fit")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
-    p.set_defaults(func=_cmd_bench)
-
     p = sub.add_parser("data", help="the real measured records that ship with pihyst")
     p.add_argument("action", choices=("list", "path"), help="list them, or print one's file path")
     p.add_argument("name", nargs="?", help="record name (for `path`)")
     p.set_defaults(func=_cmd_data)
 
     add_experiment_parser(sub)
+    add_excitation_parser(sub)
+    add_bench_parser(sub)
+    add_warm_parser(sub)
     return ap
 
 
@@ -308,27 +331,90 @@ def _bar(args, description: str):
     return nullcontext(None) if args.no_progress else tqdm_bar(description)
 
 
+def _fit_inputs(args) -> tuple:
+    """Every file ``fit`` reads: its records (or the shipped one) and the validation records."""
+    data = list(args.data) if args.data else ([_input_file(args)] if args.dataset is not None else [])
+    return tuple(data) + tuple(args.validate or ())
+
+
+def _one(args, path: str | None):
+    """The record of one data file with the command line's columns (``None``: --dataset; a file
+    beside --dataset, a validation record, takes the shipped record's columns)."""
+    changes: dict[str, object] = {"data": path}
+    if path is not None and args.dataset is not None:
+        from ..files import _datasets as datasets
+
+        d = datasets.info(args.dataset)
+        changes.update(dataset=None, input_col=args.input_col or d.input_col,
+                       output_col=args.output_col or d.output_col)
+        if args.dt is None and args.time_col is None:
+            changes.update(time_col=d.time_col, dt=None if d.time_col else d.dt)
+    return _record(argparse.Namespace(**{**vars(args), **changes}), need_output=True)
+
+
+def _validation_tare(args):
+    """The hook for re-zeroing validation records (``pihyst.identification._validation.score``'s
+    ``tare``): ``None`` while ``fit`` has no tare window of its own."""
+    return None
+
+
+def _fit_records(args) -> tuple[list, list]:
+    """The records to fit (one per data file, or the shipped one) and the validation records."""
+    import os
+
+    from ..identification import Record
+
+    paths = list(args.data) or [None]
+    if args.dataset is not None and args.data:
+        raise PihystError("give data files or --dataset, not both")
+    if args.dataset is not None:
+        from ..files import _datasets as datasets
+
+        shipped = datasets.info(args.dataset)
+    for unit in ("input_unit", "output_unit"):  # as _record sets them, once for all records
+        if getattr(args, unit) is None:
+            setattr(args, unit, getattr(shipped, unit) if args.dataset is not None else "um")
+    loaded = [(p, _one(args, p)) for p in paths]
+    dt = loaded[0][1].dt
+    skip = "auto" if args.skip == "auto" else round(args.skip / dt)
+    records = [Record.from_table(rec, name=args.dataset if p is None else os.path.basename(p), skip=skip)
+               for p, rec in loaded]
+    validation = [Record.from_table(_one(args, p), name=os.path.basename(p)) for p in args.validate or ()]
+    return records, validation
+
+
 def _cmd_fit(args) -> int:
     from ..files.modelfile import dumps
     from ..identification._fit import fit
 
+    if args.batch:
+        from ._batch import cmd_fit_batch
+
+        return cmd_fit_batch(args)
+    if args.jobs:
+        raise PihystError("--jobs goes with --batch (one fit runs in one process)")
+    if args.rate:
+        from ._fit_rate import cmd_fit_rate
+
+        return cmd_fit_rate(args, _record, _bar)
+    inputs = _fit_inputs(args)
     if args.output:
-        check_output(args.output, inputs=_inputs(args), force=args.force)
-    rec = _record(args, need_output=True)
-    skip = "auto" if args.skip == "auto" else round(args.skip / rec.dt)
-    train_samples = None if args.train_seconds is None else round(args.train_seconds / rec.dt)
+        check_output(args.output, inputs=inputs, force=args.force)
+    records, validation = _fit_records(args)
+    dt = records[0].dt
+    train_samples = None if args.train_seconds is None else round(args.train_seconds / dt)
     creep = None if args.no_creep else (args.creep_tau or "auto")
     with _bar(args, "fit") as progress:
         res = fit(
-            rec.x, rec.z, n_play=args.n_play, n_deadzone=args.n_deadzone, mode=args.mode,
+            records, n_play=args.n_play, n_deadzone=args.n_deadzone, mode=args.mode,
             spacing=args.spacing, delay=args.delay, lag=args.lag, max_lag=args.max_lag,
-            max_delay=args.max_delay, creep=creep, period=args.period, skip=skip,
+            max_delay=args.max_delay, creep=creep, period=args.period,
             train_fraction=args.train_fraction, train_samples=train_samples,
-            refine=not args.no_refine, dt=rec.dt,
+            refine=not args.no_refine, offsets=args.offsets, validate=validation,
             input_unit=args.input_unit, output_unit=args.output_unit, progress=progress,
         )
     if args.output:
-        write_output(args.output, dumps(res.model), inputs=_inputs(args), force=args.force)
+        write_output(args.output, dumps(res.model), inputs=inputs, force=args.force)
     if args.json:
         print(json.dumps({**res.summary(), "model_file": args.output and str(args.output)}, indent=2))
     else:
@@ -339,67 +425,9 @@ def _cmd_fit(args) -> int:
 
 
 def _cmd_apply(args) -> int:
-    import pandas as pd
+    from ._apply import cmd_apply
 
-    from ..files.export.text import csv_text
-    from ..files.modelfile import load
-
-    if args.output:
-        check_output(args.output, inputs=_inputs(args), force=args.force)
-    model = load(args.model)
-    rec = _record(args, need_output=False)
-    own_delay = float(getattr(model, "delay", 0.0) or 0.0)
-    if args.lag is not None and own_delay:
-        # The lag replaces the model's own delay (scoring against a shifted record).
-        model = model.replace(delay=0.0)
-    lag = args.lag or 0
-    out = model(rec.x)
-    columns = [(rec.input_name, rec.x), ("model_output", out)]
-    scores: dict = {"samples": int(rec.x.size), "kind": model.kind}
-    if args.lag is None and own_delay:
-        scores["delay"] = own_delay
-    if rec.z is not None:
-        if not 0 <= lag < rec.x.size // 2:
-            raise PihystError(f"--lag must be between 0 and half the record; got {lag}")
-        measured = np.concatenate([align(rec.x, rec.z, lag)[1], np.full(lag, np.nan)])
-        err = out - measured
-        columns += [(rec.output_name, measured), ("error", err)]
-        # With the model's own delay, the first output samples run on the held first input.
-        start = round(args.skip / rec.dt) + (math.ceil(own_delay / rec.dt - 1e-9) if args.lag is None else 0)
-        scored = slice(start, rec.x.size - lag)
-        if scored.stop - scored.start < 1:
-            raise PihystError("--skip leaves no samples to score")
-        span = float(np.ptp(measured[scored])) or 1.0
-        err = err[scored]
-        scores["scored_samples"] = scored.stop - scored.start
-        rmse = float(np.sqrt(np.mean(err**2)))
-        scores.update(rmse=rmse, rmse_pct=100 * rmse / span, max_error=float(np.max(np.abs(err))))
-        scores["max_error_pct"] = 100 * scores["max_error"] / span
-    if args.output:
-        # Header cells come from the data file: written as text, never as a spreadsheet formula,
-        # and kept apart from pihyst's own column names (a data column named "error" must
-        # neither replace the error column nor take its name).
-        names: list[str] = []
-        for i, (name, _) in enumerate(columns):
-            cell = name if i % 2 else csv_text(name)  # odd positions are pihyst's own names
-            base, n = cell, 2
-            while cell in names or (i % 2 == 0 and cell in ("model_output", "error")):
-                cell, n = f"{base}_{n}", n + 1
-            names.append(cell)
-        table = pd.DataFrame({name: values for name, (_, values) in zip(names, columns, strict=True)})
-        write_output(args.output, table.to_csv(index=False), inputs=_inputs(args), force=args.force)
-        scores["output_file"] = str(args.output)
-    if args.json:
-        print(json.dumps(scores, indent=2))
-    else:
-        print(f"{model.kind} on {rec.x.size} samples of {rec.input_name!r}"
-              + (f", with the model's delay {own_delay * 1e3:.4g} ms" if "delay" in scores else ""))
-        if rec.z is not None:
-            print(f"rmse {scores['rmse']:.4g} ({scores['rmse_pct']:.3f} % of range), "
-                  f"max {scores['max_error']:.4g} ({scores['max_error_pct']:.3f} %)")
-        if args.output:
-            print(f"wrote {args.output}")
-    return 0
+    return cmd_apply(args, _record, _inputs)
 
 
 def _cmd_invert(args) -> int:
@@ -430,28 +458,6 @@ def _cmd_export(args) -> int:
     text = export_c(model, args.prefix) if args.format == "c" else parameters_csv(model)
     write_output(args.output, text, inputs=_inputs(args), force=args.force)
     print(f"wrote {args.output}")
-    return 0
-
-
-def _cmd_bench(args) -> int:
-    from ._speed import bench_fit, format_fit_report, format_report, run_benchmarks
-
-    with _bar(args, "bench") as progress:
-        if progress:
-            progress(0.0, "kernels")
-        res = run_benchmarks(samples=args.samples, reference_samples=args.reference_samples)
-        if not args.no_fit:
-            if progress:
-                progress(0.7, "default NTU fit")
-            res["fit"] = bench_fit()
-        if progress:
-            progress(1.0, "done")
-    if args.json:
-        print(json.dumps(res, indent=2))
-    else:
-        print(format_report(res))
-        if "fit" in res:
-            print(format_fit_report(res["fit"]))
     return 0
 
 
@@ -486,10 +492,25 @@ def _tolerant_streams() -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run one ``pihyst`` command and return its exit status.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments after ``pihyst`` (default: ``sys.argv[1:]``), e.g.
+        ``["fit", "--dataset", "ntu-p885", "-o", "m.json"]``.
+
+    Returns
+    -------
+    int
+        0 on success; 1 when pihyst refused the input (one line on standard error saying what to
+        fix); bad options end in argparse's exit status 2.
+    """
     parser = _build_parser()
     args = parser.parse_args(argv)
-    if getattr(args, "dataset", None) is None and hasattr(args, "input_col"):
-        if args.data is None:
+    batch = getattr(args, "batch", None)  # `fit --batch` checks its own records and columns
+    if getattr(args, "dataset", None) is None and hasattr(args, "input_col") and not batch:
+        if not args.data:  # None, or no file for fit's list
             parser.error(f"{args.command}: name a data file, or a shipped record with --dataset NAME")
         if args.input_col is None:
             parser.error(f"{args.command}: --input-col is required with a data file")
@@ -501,6 +522,7 @@ def main(argv: list[str] | None = None) -> int:
         previous = signal.signal(signal.SIGTERM, _on_sigterm)
     except ValueError:  # not the main thread (an embedding program): leave its handler alone
         pass
+    compiled_before = compile_record()
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("default")
@@ -529,6 +551,8 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+        if not getattr(args, "reports_compilation", False) and (notice := cold_cache_notice(compiled_before)):
+            print(f"pihyst: {notice}", file=sys.stderr)
     return 1
 
 
@@ -542,7 +566,7 @@ def _os_error(e: OSError) -> str:
     hint = {errno.ENOSPC: ": the disk is full, free space or write elsewhere",
             errno.EROFS: ": the file system is read-only, write elsewhere",
             errno.EACCES: ": no permission, write elsewhere",
-            errno.EDQUOT: ": over the disk quota, free space or write elsewhere"}.get(e.errno, "")
+            errno.EDQUOT: ": over the disk quota, free space or write elsewhere"}.get(e.errno or 0, "")
     return f"cannot access{where}: {reason}{hint}"
 
 

@@ -2,18 +2,39 @@
 
 The computing modules return data only; :func:`experiment_figure` draws an
 :class:`~pihyst.experiments.ExperimentResult`, :func:`tracking_figure` the trajectories and
-errors of tracking runs (:func:`tracking_figure_dict`: the same as Plotly's plain figure dict).
-Plotly is imported on first use. Texts are put in as given: a caller that shows outside strings
-(names from a saved session) escapes them first.
+errors of tracking runs (:func:`tracking_figure_dict`: the same as Plotly's plain figure dict,
+no Plotly needed). Texts are put in as given: a caller that shows outside strings (names from a
+saved session) escapes them first. Plotly is not a dependency of the core install
+(``pip install pihyst``): it is imported on first use, and comes with the workbench extra
+(``pip install "pihyst[workbench]"``). :func:`plotly_available` tells whether it is installed.
 """
 
 from __future__ import annotations
 
+import importlib.util
+
 import numpy as np
 
+from ..errors import PihystError
 from ._chapter_numbers import CHAPTER_TABLE1
 
-__all__ = ["TRACKING_COLOURS", "experiment_figure", "tracking_figure", "tracking_figure_dict"]
+__all__ = ["PLOTLY_HINT", "TRACKING_COLOURS", "experiment_figure", "plotly_available", "tracking_figure",
+           "tracking_figure_dict"]
+
+PLOTLY_HINT = 'Plotly is not installed; install it with: python -m pip install "pihyst[workbench]"'
+
+
+def plotly_available() -> bool:
+    """Whether Plotly can be imported (without importing it)."""
+    return importlib.util.find_spec("plotly") is not None
+
+
+def _graph_objects():
+    try:
+        import plotly.graph_objects as go
+    except ImportError:
+        raise PihystError(f"drawing a result figure needs Plotly. {PLOTLY_HINT}") from None
+    return go
 
 _COLOURS = {
     "no-model": "#7f7f7f",
@@ -40,8 +61,13 @@ def experiment_figure(result):
     Returns
     -------
     plotly.graph_objects.Figure
+
+    Raises
+    ------
+    PihystError
+        Plotly is not installed (it comes with ``pihyst[workbench]``).
     """
-    import plotly.graph_objects as go
+    go = _graph_objects()
 
     spec = result.spec
     fig = go.Figure()
@@ -192,7 +218,10 @@ def tracking_figure(traces, *, title: str):
     Returns
     -------
     plotly.graph_objects.Figure
-    """
-    import plotly.graph_objects as go
 
-    return go.Figure(tracking_figure_dict(traces, title=title))
+    Raises
+    ------
+    PihystError
+        Plotly is not installed (:data:`PLOTLY_HINT`).
+    """
+    return _graph_objects().Figure(tracking_figure_dict(traces, title=title))

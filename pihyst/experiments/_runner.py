@@ -108,14 +108,23 @@ class Context:
     ``delay_rate_fit``/``delay_rate_model`` follow ``spec.delay_identification`` and
     ``spec.delay_rate_identification``. A record both identifications share (same command,
     same seed) is measured once.
+
+    Attributes
+    ----------
+    cancellation : Cancelled
+        The run's cancellation check; an identification calls ``cancellation.check()`` between
+        records.
+    progress_step : callable
+        Called with no argument once per finished step (a record or an identification), for the
+        run's progress.
     """
 
     def __init__(self, spec: ExperimentSpec, cancel: Cancelled, step: Callable[[], None] | None = None):
         self.spec = spec
         self.actuator = Actuator(spec.actuator)
         self.gain_um_per_v = self.actuator.nominal_gain_um_per_v
-        self._cancel = cancel
-        self._step = step or (lambda: None)
+        self.cancellation = cancel
+        self.progress_step = step or (lambda: None)
         self._fits: dict[str, Any] = {}
         self._measured: dict[tuple, np.ndarray] = {}
         self.records: dict[str, Any] = {}
@@ -129,7 +138,7 @@ class Context:
 
     def _get(self, name: str, identify: Callable[[], Any]):
         if name not in self._fits:
-            self._cancel.check()
+            self.cancellation.check()
             self._fits[name] = identify()
         return self._fits[name]
 
@@ -209,7 +218,7 @@ def _identify(ctx: Context, ident, key: str):
         creep=ident.creep,
         period=ident.period_s,
     )
-    ctx._step()
+    ctx.progress_step()
     return result
 
 
@@ -250,9 +259,9 @@ def _identify_rate(ctx: Context, rid, base, key: str):
     fixed, then a straight line per slope (:func:`pihyst.rate.fit_rate`)."""
     from ..rate import fit_rate
 
-    records = rate_records(ctx, ctx._cancel, ctx._step, rid)
+    records = rate_records(ctx, ctx.cancellation, ctx.progress_step, rid)
     ctx.records[key] = records
-    ctx._cancel.check()
+    ctx.cancellation.check()
     result = fit_rate(
         [(x[: w.stop], z[: w.stop], rate) for rate, x, z, w in records],
         base=base,
@@ -261,7 +270,7 @@ def _identify_rate(ctx: Context, rid, base, key: str):
         method=rid.method,
         delay=rid.delay,
     )
-    ctx._step()
+    ctx.progress_step()
     return result
 
 
@@ -380,8 +389,9 @@ class ExperimentResult:
         return comparison(self)
 
     def save(self, out_dir: str | os.PathLike) -> Path:
-        """Write ``table.csv``, ``table.json``, ``runs.csv``, ``spec.json``, ``info.json`` and
-        ``figure.json`` into a new folder; returns it.
+        """Write ``table.csv``, ``table.json``, ``runs.csv``, ``spec.json``, ``info.json`` and,
+        when Plotly is installed (``pihyst[workbench]``), ``figure.json`` into a new folder;
+        returns it.
 
         The folder is ``out_dir`` when that does not exist yet, else a new subfolder
         ``out_dir/NAME-YYYYmmdd-HHMMSS[-n]`` of it (:func:`pihyst.files._outputs.new_result_folder`):
@@ -394,6 +404,7 @@ class ExperimentResult:
         OutputError
             ``out_dir`` exists and is not a folder (a file, a device, a dangling link).
         """
+        from . import _figures as figures
 
         def fill(tmp: Path) -> None:
             self.table.to_csv(tmp / "table.csv", index=False)
@@ -401,7 +412,8 @@ class ExperimentResult:
             self.raw.to_csv(tmp / "runs.csv", index=False)
             (tmp / "spec.json").write_text(json.dumps(self.spec.to_dict(), indent=2) + "\n")
             (tmp / "info.json").write_text(json.dumps(self.info, indent=2, default=float) + "\n")
-            (tmp / "figure.json").write_text(self.figure().to_json())
+            if figures.plotly_available():
+                (tmp / "figure.json").write_text(self.figure().to_json())
 
         return new_result_folder(out_dir, self.spec.name, fill)
 
@@ -522,7 +534,7 @@ def _fit_info(ctx: Context) -> dict[str, Any]:
     for name, key in _FIT_KEYS.items():
         if ctx.identified(name):
             info[key] = getattr(ctx, name).summary()
-    delays = {}
+    delays: dict[str, dict[str, Any]] = {}
     for name, spec in (
         ("delay_fit", ctx.spec.delay_identification),
         ("delay_rate_fit", ctx.spec.delay_rate_identification),

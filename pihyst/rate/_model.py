@@ -34,8 +34,7 @@ from typing import ClassVar
 import numpy as np
 
 from ..errors import DataError, IllConditionedError, ModelValidationError
-from ..model._delay import PREDICTOR_HISTORY
-from ..model._delay_state import _as_checked, _out_array, advance_predictor, check_predictor_history
+from ..model._delay_state import DelayCreep, as_checked, out_array
 from ..model._modified import (
     InverseModifiedPI,
     ModifiedPI,
@@ -52,6 +51,7 @@ from ..validate import vector as as_vector
 from . import _kernels as rate_kernels
 
 __all__ = [
+    "STILL_SIGMAS",
     "InverseRateDependentPI",
     "RateDependentPI",
     "RateInverseStepper",
@@ -93,13 +93,14 @@ def _rate_mode(rate) -> int:
     return rate_kernels.MODE_RATE
 
 
+def _size_error(n: int, what: str, got: int) -> str:
+    return f"`state` must hold the {n} play states and the previous {what} ({n + 1} values); got {got}"
+
+
 def _state_vector(state, n: int, what: str) -> np.ndarray:
     s = np.array(state, dtype=float).reshape(-1)
     if s.size != n + 1:
-        raise ModelValidationError(
-            f"`state` must hold the {n} play states and the previous {what} ({n + 1} values); "
-            f"got {s.size}"
-        )
+        raise ModelValidationError(_size_error(n, what, s.size))
     if not np.all(np.isfinite(s[:n])):
         raise ModelValidationError(f"the play states in `state` must be finite; got {s[:n].tolist()}")
     if np.isinf(s[n]):
@@ -146,9 +147,9 @@ class RateDependentPI(_TwoStage):
 
     kind: ClassVar[str] = "rate-dependent-pi"
     _extra_base: ClassVar[int] = 1
-    _run_kernel: ClassVar = rate_kernels.rate_forward
-    _step_kernel: ClassVar = rate_kernels.rate_forward_step
-    _creep_kernel: ClassVar = rate_kernels.rate_forward_creep
+    _run_kernel: ClassVar = staticmethod(rate_kernels.rate_forward)
+    _step_kernel: ClassVar = staticmethod(rate_kernels.rate_forward_step)
+    _fused_kernel: ClassVar = staticmethod(rate_kernels.rate_forward_fused)
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -160,6 +161,12 @@ class RateDependentPI(_TwoStage):
         object.__setattr__(self, "c", _frozen_array(c))
         object.__setattr__(self, "v_max", check_v_max(self.v_max))
         object.__setattr__(self, "_dc", _frozen_array(np.diff(c, prepend=0.0)))
+
+    @property
+    def weight_rates(self) -> np.ndarray:
+        """``diff(c)`` (``c_0`` first): the play weights' change per unit of rate, ``w_h(v) = w + v
+        diff(c)`` (eq. 18, eq. 17 differenced)."""
+        return self._dc
 
     @classmethod
     def from_rate_independent(cls, model: ModifiedPI, c, *, v_max: float = math.inf):
@@ -214,9 +221,12 @@ class RateDependentPI(_TwoStage):
         the command of the same sample.
         """
         x = as_signal(x)
-        return rate_kernels._reference_rates(x, np.nan, self.dt, self.v_max)
+        return rate_kernels.reference_rates(x, np.nan, self.dt, self.v_max)
 
-    def _rate_ends(self) -> list[float]:
+    @property
+    def rate_ends(self) -> list[float]:
+        """``[0, v_max]`` (``[0]`` when ``v_max`` is infinite): eq. 17 is linear in the rate, so the
+        slopes are extreme at these rates and conditioning is checked there."""
         return [0.0, self.v_max] if np.isfinite(self.v_max) else [0.0]
 
     @property
@@ -231,7 +241,7 @@ class RateDependentPI(_TwoStage):
         """
         out = []
         g = self.creep_gain
-        for v in self._rate_ends():
+        for v in self.rate_ends:
             W = self.slopes_at(v) + g if self.creep is not None else self.slopes_at(v)
             for i in _nonpositive(W):
                 out.append(f"play slope W_h{i}(v = {v:g}) = {W[i]:.6g} is not positive")
@@ -267,12 +277,8 @@ class RateDependentPI(_TwoStage):
         """``y0`` followed by ``NaN`` (no previous input sample yet, so ``v(0) = 0``)."""
         return np.concatenate([self.y0, [np.nan]])
 
-    def _state(self, state) -> np.ndarray:
-        if state is None:
-            return self.initial_state()
-        if self._plain:
-            return _state_vector(state, self.r.size, "input sample")
-        return super()._state(state)
+    def _plain_size_error(self, got: int) -> str:
+        return _size_error(self.r.size, "input sample", got)
 
     def _check_base(self, s: np.ndarray) -> None:
         _state_vector(s, self.r.size, "input sample")
@@ -284,7 +290,7 @@ class RateDependentPI(_TwoStage):
 
 
 @dataclass(frozen=True, eq=False)
-class InverseRateDependentPI:
+class InverseRateDependentPI(DelayCreep):
     """Inverse rate-dependent modified PI (eq. 20-21): desired output z in, actuator input x out.
 
     Every sample, the slopes ``W_h(v(k))``, weights ``w_h(v(k))``, inverse weights ``w'(k)`` and
@@ -327,7 +333,7 @@ class InverseRateDependentPI:
         problems = self.model.conditioning_problems()
         if problems and not self.forced:
             m = self.model
-            W_play = np.min([m.slopes_at(v) for v in m._rate_ends()], axis=0)
+            W_play = np.min([m.slopes_at(v) for v in m.rate_ends], axis=0)
             W = W_play + m.creep_gain
             if not np.any(W_play > 0):
                 W = np.minimum(W, W_play)
@@ -350,6 +356,7 @@ class InverseRateDependentPI:
         object.__setattr__(self, "_ws_inv", _frozen_array(ws_inv))
         m = self.model
         object.__setattr__(self, "_Wg", _frozen_array(m.W_hat + m.creep_gain))
+        self._setup_delay_creep(m.r.size + 1, inverse=True)
 
     @property
     def delay(self) -> float:
@@ -420,54 +427,59 @@ class InverseRateDependentPI:
         """The forward model's ``y0`` followed by ``NaN`` (no previous desired sample yet), then
         the creep states ``c0`` and, with a delay, ``NaN, NaN`` for the predictor's two previous
         desired samples (none yet)."""
-        m = self.model
-        base = np.concatenate([m.y0, [np.nan]])
-        if m._plain:
+        base = np.concatenate([self.model.y0, [np.nan]])
+        if self._plain:
             return base
-        cs = m.creep.c0 if m.creep is not None else np.zeros(0)
-        return np.concatenate([base, cs, np.full(PREDICTOR_HISTORY * (m.delay > 0), np.nan)])
+        return np.concatenate([base, self._tail_initial()])
 
     def _state(self, state) -> np.ndarray:
         if state is None:
             return self.initial_state()
-        m = self.model
-        if m._plain:
-            return _state_vector(state, m.r.size, "desired output")
-        n, nc, npred = m.r.size, m._n_creep, PREDICTOR_HISTORY * (m.delay > 0)
+        n = self.model.r.size
+        if self._plain:
+            return _state_vector(state, n, "desired output")
+        layout = self._layout
         s = np.array(state, dtype=float).reshape(-1)
-        if s.size != n + 1 + nc + npred:
+        if s.size != layout.size:
             raise ModelValidationError(
-                f"`state` must hold {n + 1 + nc + npred} values (the {n} play states, the previous "
-                f"advanced desired output, {nc} creep states, {npred} predictor history: from "
-                f"initial_state() or run()); got {s.size}"
+                f"`state` must hold {layout.size} values (the {n} play states, the previous "
+                f"advanced desired output, {layout.creep} creep states, {layout.predictor} predictor "
+                f"history: from initial_state() or run()); got {s.size}"
             )
-        _state_vector(s[: n + 1], n, "desired output")
-        if not np.all(np.isfinite(s[n + 1 : n + 1 + nc])):
-            raise ModelValidationError(
-                f"the creep states in `state` must be finite; got {s[n + 1 : n + 1 + nc].tolist()}"
-            )
-        check_predictor_history(s[n + 1 + nc :])
+        _state_vector(s[: layout.base], n, "desired output")
+        self._check_tail(s)
         return s
 
-    def _kernel_params(self) -> tuple:
+    @property
+    def kernel_parameters(self) -> tuple:
+        """``(r, W_hat, c, v_max, dt)``: the forward model's parameters that eq. 21 turns into the
+        inverse's ``r'(k)``, ``w'(k)`` every sample (the compiled kernels' leading arguments)."""
         m = self.model
         return (m.r, m.W_hat, m.c, m.v_max, m.dt)
 
-    def _tail_params(self) -> tuple:
+    @property
+    def output_parameters(self) -> tuple:
+        """``(d', w_s', z_offset, x_offset)``: the saturation inverse (eq. 13) and the offsets
+        around eq. 21 (the compiled kernels' trailing arguments)."""
         return (self._d_inv, self._ws_inv, self.model.z_offset, self.model.x_offset)
 
-    def _run_into(self, z, v, mode, s, out, advance=True) -> None:
-        m = self.model
-        n1 = m.r.size + 1
-        if m.delay > 0:
-            z = advance_predictor(z, s[-PREDICTOR_HISTORY:], m.delay, m.dt, advance)
-        if m.creep is None:
-            rate_kernels.rate_inverse(z, v, mode, *self._kernel_params(), s[:n1], *self._tail_params(), out)
+    def run_into(self, z, v, mode, s, out, advance=True) -> None:
+        """Low level: run ``z`` into ``out``, updating the full run state ``s`` in place.
+
+        Nothing is checked: ``z``, ``v`` (rates, used when ``mode`` is ``MODE_RATE`` of
+        :mod:`pihyst.rate._kernels`; ``MODE_DESIRED`` takes the desired trajectory's rate) and
+        ``out`` are contiguous float64 arrays of one length, ``s`` a state from
+        :meth:`initial_state` or :meth:`run`. For steppers; :meth:`run` is the checked form.
+        """
+        if self._plain:
+            rate_kernels.rate_inverse(z, v, mode, *self.kernel_parameters, s, *self.output_parameters, out)
             return
-        r, _, c, v_max, dt = self._kernel_params()
-        rate_kernels.rate_inverse_creep(
-            z, v, mode, r, self._Wg, c, v_max, dt, s[:n1], *self._tail_params(),
-            m._creep_a, m._creep_w, s[n1 : n1 + m._n_creep], out,
+        # One compiled pass: the predictor and the creep solve inside the kernel's loop.
+        base, cs, ph = self._fused_parts(s)
+        r, W_hat, c, v_max, dt = self.kernel_parameters
+        rate_kernels.rate_inverse_fused(
+            z, v, mode, r, W_hat if self.model.creep is None else self._Wg, c, v_max, dt, base,
+            *self.output_parameters, self._creep_a, self._creep_w, cs, ph, self._pred_q, bool(advance), out,
         )
 
     def run(self, z, state=None, *, rate=None, advance: bool = True, out=None,
@@ -481,15 +493,12 @@ class InverseRateDependentPI:
         :meth:`pihyst.model.ModifiedPI.run`. Chunked runs passing the state along equal one
         whole run.
         """
-        z = _as_checked(z, checked)
+        z = as_checked(z, checked)
         s = self._state(state)
         mode = _rate_mode(rate)
         v = _rates("rate", rate, z.size) if mode == rate_kernels.MODE_RATE else np.zeros(z.size)
-        out = _out_array(out, z.size)
-        if self.model._plain:
-            rate_kernels.rate_inverse(z, v, mode, *self._kernel_params(), s, *self._tail_params(), out)
-        else:
-            self._run_into(z, v, mode, s, out, advance)
+        out = out_array(out, z.size)
+        self.run_into(z, v, mode, s, out, advance)
         return out, s
 
     def __call__(self, z, *, rate=None, advance: bool = True, out=None, checked: bool = False) -> np.ndarray:
@@ -510,13 +519,13 @@ class InverseRateDependentPI:
 class RateInverseStepper:
     """Sample-by-sample rate-dependent inverse (eq. 20-21) with its state carried along."""
 
-    __slots__ = ("_head", "_inv", "_s", "_tail", "_work")
+    __slots__ = ("_head", "_run", "_s", "_tail", "_work")
 
     def __init__(self, inverse: InverseRateDependentPI, state: np.ndarray):
         self._s = np.array(state, dtype=float)
-        self._inv = inverse
-        self._head = inverse._kernel_params()
-        self._tail = inverse._tail_params()
+        self._head = inverse.kernel_parameters
+        self._tail = inverse.output_parameters
+        self._run = None if inverse.is_plain else inverse.run_into
         self._work = np.empty((3, inverse.n_play))
 
     def step(self, z: float, rate=None) -> float:
@@ -527,10 +536,10 @@ class RateInverseStepper:
             v = float(rate)
             if not (math.isfinite(v) and v >= 0):
                 raise ModelValidationError(f"`rate` must be a finite number >= 0; got {rate!r}")
-        if not self._inv.model._plain:
+        if self._run is not None:
             out = np.empty(1)
             zz = np.array([float(z)])
-            self._inv._run_into(zz, np.array([v]), mode, self._s, out)
+            self._run(zz, np.array([v]), mode, self._s, out)
             return float(out[0])
         return rate_kernels.rate_inverse_step(float(z), v, mode, *self._head, self._s,
                                               *self._tail, self._work)
@@ -541,13 +550,38 @@ class RateInverseStepper:
         return self._s.copy()
 
 
-def record_rate(x, dt: float) -> float:
-    """The constant rate of a sawtooth or triangle record (eq. 16): the median of ``|x(k) - x(k-1)| / T``.
+#: A step counts as a rest or a hold (the input not moving) when it is within this many standard
+#: deviations of the noise of one step (:func:`record_rate`).
+STILL_SIGMAS = 5.0
 
-    The median ignores the few samples at reversals and at a sawtooth's fly-back.
+
+def record_rate(x, dt: float, *, skip: int = 0) -> float:
+    """The constant rate of a sawtooth or triangle record (eq. 16), on its moving part.
+
+    The median of ``|x(k) - x(k-1)| / T`` over the samples after ``skip`` where the input
+    moves: rests and holds are left out. A step belongs to a rest or a hold when it is within
+    :data:`STILL_SIGMAS` standard deviations of the input's noise, or exactly zero (to
+    rounding: at most ``1e-12`` of the input's range). The noise is estimated from the median
+    absolute second difference, ``sigma = median|x(k+1) - 2 x(k) + x(k-1)| / (0.6745 sqrt 6)``,
+    which a ramp, a rest and a hold leave at the noise (a constant rate has no second
+    difference) and the few reversals and fly-backs do not move; a step's noise is
+    ``sqrt 2 sigma``. The median ignores the few samples at reversals and at a sawtooth's
+    fly-back. A record that does not move after ``skip`` has rate 0.
+
+    Examples
+    --------
+    >>> ramp = np.concatenate([np.zeros(300), np.tile(np.r_[np.arange(50), 50 - np.arange(50)], 2)])
+    >>> record_rate(ramp, 1e-3)  # 300 samples of rest, then 1 unit per sample
+    1000.0
     """
     x = as_signal(x)
+    if isinstance(skip, bool) or int(skip) != skip or skip < 0:
+        raise DataError(f"`skip` must be a non-negative number of samples; got {skip!r}")
+    x = x[int(skip):]
     if x.size < 2:
-        raise DataError(f"a rate record needs at least 2 samples; got {x.size}")
-    return float(np.median(np.abs(np.diff(x)))) / dt
-
+        raise DataError(f"a rate record needs at least 2 samples after the skip; got {x.size}")
+    steps = np.abs(np.diff(x))
+    sigma = float(np.median(np.abs(np.diff(x, 2)))) / (0.6745 * math.sqrt(6.0)) if x.size > 2 else 0.0
+    still = max(1e-12 * float(np.ptp(x)), STILL_SIGMAS * math.sqrt(2.0) * sigma)
+    moving = steps[steps > still]
+    return float(np.median(moving)) / dt if moving.size else 0.0
