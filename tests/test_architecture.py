@@ -203,3 +203,23 @@ def test_few_reads_of_another_objects_private_fields():
              if name.split(".")[0] == "pihyst"}
     total = sum(len(v) for v in reads.values())
     assert total <= MAX_FOREIGN_PRIVATE_READS, {k: v for k, v in reads.items() if v}
+
+
+def _app_imports(name: str) -> set[str]:
+    """The project modules ``name`` imports (an ``app.panels`` name resolved to its module)."""
+    return {dep for dep in _graph()[name] if dep.split(".")[0] == "app"}
+
+
+PANELS = sorted(n for n in MODULES if n.startswith("app.panels."))
+
+
+@pytest.mark.parametrize("name", PANELS)
+def test_app_panels_never_import_each_other(name):
+    others = {d for d in _app_imports(name) if d.startswith("app.panels") and d != name}
+    assert not others, (f"{name} imports the panel(s) {sorted(others)}: share through app/ modules "
+                        "or callables the workbench passes in")
+
+
+def test_the_workbench_state_and_worker_import_no_view_or_panel():
+    assert not {d for d in _app_imports("app.state") if d == "app.views" or d.startswith("app.panels")}
+    assert not {d for d in _app_imports("app.worker") if d.startswith("app.panels")}

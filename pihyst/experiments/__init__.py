@@ -21,8 +21,11 @@ A facade over the private modules that hold them, each with one idea:
     the chapter's reference numbers and :func:`chapter_comparison`;
 ``_background``
     background runs with progress and cancel (:func:`start`, :class:`RunHandle`);
+``_live``
+    small runs for an interactive view of one model: :func:`feedforward_controller`,
+    :func:`live_tracking` (one run through the runner), :func:`compare_inverses`;
 ``_figures``
-    the Plotly figures of results (Plotly comes with ``pihyst[workbench]``).
+    the Plotly figures of results, :func:`tracking_figure` (Plotly comes with ``pihyst[workbench]``).
 ``_excitation``
     the designed identification record :func:`identification_excitation`
     (:class:`IdentificationExcitation`, its named :class:`Segment` windows).
@@ -73,6 +76,18 @@ if TYPE_CHECKING:  # the public names, imported at first use (pihyst/_lazy.py)
         excitation_design,
         identification_excitation,
     )
+    from ._figures import tracking_figure, tracking_figure_dict
+    from ._live import (
+        InverseComparison,
+        InverseRun,
+        LiveTracking,
+        compare_inverses,
+        feedforward_controller,
+        frozen_at_peak_rate,
+        inverse_conditioning,
+        live_tracking,
+        periodic_signal,
+    )
     from ._runner import FIGURE_COLUMNS, Cancelled, Context, ExperimentResult, aggregate, rate_records
     from ._spec import (
         KINDS,
@@ -119,7 +134,10 @@ __all__ = [
     "IdentificationExcitation",
     "IdentificationSpec",
     "InnerLoops",
+    "InverseComparison",
+    "InverseRun",
     "LinearMotion",
+    "LiveTracking",
     "MultiSine",
     "NoModel",
     "RateDependent",
@@ -136,12 +154,18 @@ __all__ = [
     "aggregate",
     "build_trajectory",
     "chapter_comparison",
+    "compare_inverses",
     "desired_rate",
     "excitation_csv",
     "excitation_design",
+    "feedforward_controller",
+    "frozen_at_peak_rate",
     "get_experiment",
     "identification_excitation",
+    "inverse_conditioning",
     "list_experiments",
+    "live_tracking",
+    "periodic_signal",
     "rate_records",
     "register_controller",
     "register_experiment",
@@ -151,4 +175,6 @@ __all__ = [
     "spec_from_dict",
     "start",
     "table5_comparison",
+    "tracking_figure",
+    "tracking_figure_dict",
 ]

@@ -1,7 +1,10 @@
 """Plotly figures of results: the one place pihyst builds figures (CLI, saved results, workbench).
 
 The computing modules return data only; :func:`experiment_figure` draws an
-:class:`~pihyst.experiments.ExperimentResult`. Plotly is not a dependency of the core install
+:class:`~pihyst.experiments.ExperimentResult`, :func:`tracking_figure` the trajectories and
+errors of tracking runs (:func:`tracking_figure_dict`: the same as Plotly's plain figure dict,
+no Plotly needed). Texts are put in as given: a caller that shows outside strings (names from a
+saved session) escapes them first. Plotly is not a dependency of the core install
 (``pip install pihyst``): it is imported on first use, and comes with the workbench extra
 (``pip install "pihyst[workbench]"``). :func:`plotly_available` tells whether it is installed.
 """
@@ -15,7 +18,8 @@ import numpy as np
 from ..errors import PihystError
 from ._chapter_numbers import CHAPTER_TABLE1
 
-__all__ = ["PLOTLY_HINT", "experiment_figure", "plotly_available"]
+__all__ = ["PLOTLY_HINT", "TRACKING_COLOURS", "experiment_figure", "plotly_available", "tracking_figure",
+           "tracking_figure_dict"]
 
 PLOTLY_HINT = 'Plotly is not installed; install it with: python -m pip install "pihyst[workbench]"'
 
@@ -154,3 +158,70 @@ def experiment_figure(result):
             yaxis2={"title": "error (um)", "overlaying": "y", "side": "right"},
         )
     return fig
+
+
+#: Line colours of the controllers of :func:`tracking_figure`, in the order of their names.
+TRACKING_COLOURS = ("#d9730d", "#2e7d32", "#7b1fa2", "#c62828", "#00838f", "#6d4c41", "#ad1457",
+                    "#827717", "#37474f", "#1f5fa8")
+
+
+def _lines(x, y, name: str, colour: str, width: float, **kw) -> dict:
+    return dict(type="scatter", x=np.asarray(x, dtype=float), y=np.asarray(y, dtype=float), name=name,
+                mode="lines", line=dict(color=colour, width=width), **kw)
+
+
+def tracking_figure_dict(traces, *, title: str) -> dict:
+    """Desired and measured trajectories (top) and the tracking errors ``measured - desired``
+    (bottom) of tracking runs on one desired trajectory, one colour per controller, as Plotly's
+    figure dict ``{"data": [...], "layout": {...}}`` (no Plotly needed; :func:`tracking_figure`
+    makes the figure).
+
+    Parameters
+    ----------
+    traces : mapping of str to mapping
+        Per controller name, its run's ``t`` (s, from the start of the scored window),
+        ``desired`` and ``measured`` (um) arrays (the runner's traces of one signal and
+        protocol, :attr:`ExperimentResult.traces`); the desired trajectory is drawn once,
+        from the first name in sorted order.
+    title : str
+
+    Returns
+    -------
+    dict
+        Traces: ``desired``, then per controller (sorted by name) its measured trajectory and
+        its error (axes ``x2``/``y2``).
+    """
+    layout = dict(
+        title=dict(text=title),
+        xaxis=dict(title=dict(text=""), anchor="y", matches="x2", showticklabels=False),
+        yaxis=dict(title=dict(text="displacement (um)"), domain=[0.4, 1.0]),
+        xaxis2=dict(title=dict(text="time in the scored window (s)"), anchor="y2"),
+        yaxis2=dict(title=dict(text="error (um)"), domain=[0.0, 0.32]),
+    )
+    data = []
+    for k, (name, tr) in enumerate(sorted(traces.items())):
+        t = np.asarray(tr["t"], dtype=float)
+        desired = np.asarray(tr["desired"], dtype=float)
+        measured = np.asarray(tr["measured"], dtype=float)
+        if k == 0:
+            data.append(_lines(t, desired, "desired", "#222", 2.5))
+        colour = TRACKING_COLOURS[k % len(TRACKING_COLOURS)]
+        data.append(_lines(t, measured, name, colour, 1.2, legendgroup=name))
+        data.append(_lines(t, measured - desired, name, colour, 1.0, xaxis="x2", yaxis="y2",
+                           legendgroup=name, showlegend=False))
+    return {"data": data, "layout": layout}
+
+
+def tracking_figure(traces, *, title: str):
+    """:func:`tracking_figure_dict` as a Plotly figure.
+
+    Returns
+    -------
+    plotly.graph_objects.Figure
+
+    Raises
+    ------
+    PihystError
+        Plotly is not installed (:data:`PLOTLY_HINT`).
+    """
+    return _graph_objects().Figure(tracking_figure_dict(traces, title=title))

@@ -25,6 +25,7 @@ if TYPE_CHECKING:  # the public names, imported at first use (pihyst/_lazy.py)
         map_reference,
         plan_turns,
         play_part,
+        singularity_free_from_rest,
         transformed_slopes,
         transformed_weights,
     )
@@ -62,6 +63,7 @@ __all__ = [
     "map_reference",
     "plan_turns",
     "play_part",
+    "singularity_free_from_rest",
     "transformed_slopes",
     "transformed_weights",
 ]
