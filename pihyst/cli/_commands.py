@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import errno
-import json
 import signal
 import sys
 import warnings
@@ -27,6 +26,7 @@ from ._batch import add_batch_arguments
 from ._bench import add_bench_parser
 from ._excitation import add_excitation_parser
 from ._experiment import add_experiment_parser
+from ._report import write_and_report
 from ._warm import add_warm_parser, cold_cache_notice, compile_record
 
 # Sample periods the command line takes: 1 ns (1 GHz) to an hour. Outside that a number is a
@@ -384,7 +384,6 @@ def _fit_records(args) -> tuple[list, list]:
 
 
 def _cmd_fit(args) -> int:
-    from ..files.modelfile import dumps
     from ..identification._fit import fit
 
     if args.batch:
@@ -413,15 +412,7 @@ def _cmd_fit(args) -> int:
             refine=not args.no_refine, offsets=args.offsets, validate=validation,
             input_unit=args.input_unit, output_unit=args.output_unit, progress=progress,
         )
-    if args.output:
-        write_output(args.output, dumps(res.model), inputs=inputs, force=args.force)
-    if args.json:
-        print(json.dumps({**res.summary(), "model_file": args.output and str(args.output)}, indent=2))
-    else:
-        print(res.report())
-        if args.output:
-            print(f"wrote {args.output}")
-    return 0
+    return write_and_report(args, res, inputs)
 
 
 def _cmd_apply(args) -> int:

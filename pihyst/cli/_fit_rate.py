@@ -9,14 +9,14 @@ leave-one-rate-out errors of the rate-independent and the rate-dependent model).
 from __future__ import annotations
 
 import copy
-import json
 import os
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import PihystError
-from ..files._outputs import check_output, write_output
+from ..files._outputs import check_output
+from ._report import write_and_report
 
 __all__ = ["cmd_fit_rate"]
 
@@ -56,7 +56,6 @@ def cmd_fit_rate(args, read_record, bar) -> int:
     ``read_record(args, need_output=True)`` reads the record ``args.data`` names, ``bar(args,
     text)`` gives the progress callback's context: the ``fit`` command's own.
     """
-    from ..files.modelfile import dumps
     from ..rate import fit_rate
 
     if not args.rate:
@@ -80,12 +79,4 @@ def cmd_fit_rate(args, read_record, bar) -> int:
             n_deadzone=args.n_deadzone, creep=creep, input_unit=args.input_unit,
             output_unit=args.output_unit, progress=progress,
         )
-    if args.output:
-        write_output(args.output, dumps(res.model), inputs=inputs, force=args.force)
-    if args.json:
-        print(json.dumps({**res.summary(), "model_file": args.output and str(args.output)}, indent=2))
-    else:
-        print(res.report())
-        if args.output:
-            print(f"wrote {args.output}")
-    return 0
+    return write_and_report(args, res, inputs)
