@@ -37,9 +37,10 @@ if TYPE_CHECKING:  # the public names, imported at first use (pihyst/_lazy.py)
     from ._result import RecordFit
     from ._rules import FitWarning
     from ._solver import single_thread_blas
+    from ._validation import scored_from
 
 __getattr__, __dir__ = attach(__name__, __file__)
 
 __all__ = ["CreepOptions", "DelayOptions", "FitResult", "FitWarning", "Offsets", "Operators", "Record",
            "RecordFit", "Solver", "Window", "align", "auto_skip", "excitation_period", "fit", "parse_lag",
-           "scan_delay", "single_thread_blas"]
+           "scan_delay", "scored_from", "single_thread_blas"]

@@ -21,10 +21,16 @@ from ._alignment import AUTO
 from ._record import Record
 from ._rules import FitWarning, beyond_range, beyond_warning, skip_rule
 
-__all__ = ["HOLDOUT_LABEL", "Score", "score", "validation_label"]
+__all__ = ["HOLDOUT_LABEL", "Score", "score", "scored_from", "validation_label"]
 
 HOLDOUT_LABEL = "in-record hold-out: same session, later samples"
 TRAIN_LABEL = "in-record training window"
+
+
+def scored_from(skip: int, delay: float, dt: float) -> int:
+    """The first scored output sample of a record: the skip, then the ``ceil(delay / dt)`` output
+    samples that run on the held first input sample (as ``pihyst apply`` and :func:`score`)."""
+    return int(skip) + math.ceil(float(delay or 0.0) / dt - 1e-9)
 
 
 def validation_label(name: str) -> str:
@@ -107,7 +113,7 @@ def score(model: ModifiedPI, record: Record, *, train_range: tuple[float, float]
     if tare is not None:
         model, first = tare(model, record)
         skip = max(skip, int(first))
-    start = skip + math.ceil(float(getattr(model, "delay", 0.0) or 0.0) / record.dt - 1e-9)
+    start = scored_from(skip, float(getattr(model, "delay", 0.0) or 0.0), record.dt)
     out = model(record.x)
     rows = slice(start, record.n)
     label = validation_label(record.name)
