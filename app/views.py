@@ -19,6 +19,7 @@ import numpy as np
 import plotly.graph_objects as go
 
 import pihyst
+import pihyst.identification
 import pihyst.model
 from pihyst import scoring
 from pihyst.actuator import _recording as recording
@@ -129,11 +130,18 @@ def score_note(s: Snapshot, measured: np.ndarray, predicted: np.ndarray) -> str:
     """The scores of the model on screen against the loaded data, from the session's skip."""
     d = s.data
     dt = float(d["dt"])
-    skip = min(int(d.get("skip", 0)), measured.size - 1)
-    sc = scoring.score(measured, predicted, skip=skip)
+    skip = int(d.get("skip", 0))
+    lag = int(d.get("lag", 0))
+    delay = float(s.model.delay)
+    # As `pihyst apply` and the fit score (pihyst.identification.scored_from): from the skip, less
+    # the output samples that run on the held first input while the model's own delay fills.
+    start = min(pihyst.identification.scored_from(skip, 0.0 if lag else delay, dt), measured.size - 1)
+    sc = scoring.score(measured, predicted, skip=start)
     u = esc(s.data_units[1])
+    shift = (f"data shifted by a lag of {lag} samples" if lag else
+             f"the model's loop delay {1e3 * delay:.4g} ms" if delay > 0 else "no loop delay")
     text = (f"**Model on screen against {esc(d.get('name', 'the data'))}** ({sc.n} samples after "
-            f"skipping {skip * dt:.4g} s; lag {int(d.get('lag', 0))} samples): rmse "
+            f"skipping {skip * dt:.4g} s; {shift}): rmse "
             f"**{sc.rmse:.4g} {u}** (**{sc.rmse_pct:.3f} %** of the {sc.output_range:.4g} {u} "
             f"range), max error {sc.max_error:.4g} {u} ({sc.max_error_pct:.2f} %).")
     if s.units != s.data_units:

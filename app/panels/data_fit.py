@@ -78,6 +78,9 @@ class DataFitPanel:
             self.d_skip = gui.add_number("Skip (s)", 0.0, min=0.0, step=1e-3,
                                          hint="seconds at the start left out of the fit and "
                                               "the scores (the start-up from rest)")
+            self.d_auto_skip = gui.add_checkbox(
+                "Automatic skip", True, hint="the fit chooses the skip as `pihyst fit` does (until the "
+                "input has reached its minimum and its maximum once); off: the Skip box above")
             self.d_lag = gui.add_text("Lag (samples or auto)", "auto")
             self.d_xoff = gui.add_text("Input offset (number or auto)", "auto")
             self.d_aligned = gui.add_checkbox("Loop delay-aligned", False,
@@ -301,8 +304,9 @@ class DataFitPanel:
         lag = parse_lag(inputs.text("Lag", self.d_lag.value), max_lag=50)
         x_offset = parse_offset(inputs.text("Input offset", self.d_xoff.value))
         mode = inputs.option("Mode", self.d_mode.value, MODES)
+        auto_skip = inputs.flag("Automatic skip", self.d_auto_skip.value)
         d = st.doc["data"]
-        skip = int(d.get("skip", 0))
+        skip = "auto" if auto_skip else int(d.get("skip", 0))
         structure = self.structure()
         if not st.fitting.acquire(blocking=False):
             raise pihyst.PihystError("a fit is already running in this tab; wait for it")
@@ -321,7 +325,7 @@ class DataFitPanel:
             res = pihyst.fit(
                 st.arrays["x"], st.arrays["z"], n_play=structure["n_play"],
                 n_deadzone=structure["n_deadzone"], mode=mode,
-                spacing=structure["spacing"], lag=lag, max_lag=50, skip=skip, x_offset=x_offset,
+                spacing=structure["spacing"], lag=lag, skip=skip, x_offset=x_offset,
                 dt=float(d["dt"]), input_unit=d.get("input_unit", "um"),
                 output_unit=d.get("output_unit", "um"), progress=progress)
         except ExperimentCancelled:
@@ -336,12 +340,28 @@ class DataFitPanel:
             st.doc["fit"] = res.summary()
             # The model carries the loop delay itself (docs/delay-and-creep.md): the record is
             # compared to it unshifted, so no lag is applied to the data on top of it.
-            st.doc["data"].update(lag=0, skip=skip)
+            st.doc["data"].update(lag=0, skip=int(res.skip))
             st.doc["origin"] = f"fitted to {d.get('name', 'the loaded')} data"
             st.doc["structure"].update(n_play=res.model.n_play, n_deadzone=res.model.n_deadzone,
                                        spacing=structure["spacing"], mode=mode)
+        self._show_skip()
+        self.d_status.content = self._data_status()
         self.model_replaced()
-        s = res.summary()
-        st.notify("Fit done", f"rmse {s['train_rmse']:.4g} ({s['train_rmse_pct']:.3f} % of "
-                  f"range), max error {s['train_max_error']:.4g}; loop delay "
-                  f"{1e3 * res.model.delay:.4g} ms.")
+        st.notify("Fit done", fit_summary(res))
+        if res.warnings:
+            st.status.set("fit-warnings", "Fit warnings: {w}", w="; ".join(str(w) for w in res.warnings))
+        else:
+            st.status.clear("fit-warnings")
+
+
+def fit_summary(res) -> str:
+    """The fit's training score as the *Loop* header and ``pihyst apply`` give it: units, the
+    skip and the model's own loop delay (the record is scored unshifted, from
+    :func:`pihyst.identification.scored_from`)."""
+    m, sc = res.model, res.scores()[0]
+    u = m.output_unit  # plain text: the notification shows it as written
+    creep = "no creep" if res.creep is None else f"creep tau {', '.join(f'{t:.4g}' for t in res.creep.tau)} s"
+    return (f"{sc.samples} samples after skipping {res.skip * m.dt:.4g} s ({res.skip_rule}); the "
+            f"model's loop delay {1e3 * res.delay:.4g} ms; {creep}: rmse {sc.rmse:.4g} {u} "
+            f"({sc.rmse_pct:.3f} % of the {sc.output_range:.4g} {u} range), max error "
+            f"{sc.max_error:.4g} {u} ({sc.max_error_pct:.2f} %).")
