@@ -268,7 +268,7 @@ def test_upload_real_data_and_fit(open_tab):
     page.get_by_text("8027 samples").first.wait_for()
     click(page, "Fit")
     notification(page, "Fit done", timeout=240_000)  # waits on the app's own message; long on a busy machine
-    page.get_by_text("of range").first.wait_for()
+    page.get_by_text("samples after skipping").first.wait_for()
     assert page.get_by_text("rmse").count() >= 1
 
 
