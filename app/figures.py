@@ -90,9 +90,20 @@ def message(title: str, text: str) -> go.Figure:
     return _figure([], layout)
 
 
-def loop(x, z, *, units: tuple[str, str], t=None, data=None, title="Hysteresis loop") -> go.Figure:
-    """The model's loop ``z(x)``; with ``data = (x, z, fitted, t)`` the measured loop and the
-    residual ``fitted - z`` against time below it."""
+def residual_range(residual, start: int) -> list[float]:
+    """The residual axis range: the residuals from the first scored sample ``start`` on (the
+    skipped start-up spike left off scale), padded by 5 % of their span."""
+    r = np.asarray(residual, dtype=float)[max(0, min(int(start), len(residual) - 1)):]
+    lo, hi = float(np.min(r)), float(np.max(r))
+    pad = 0.05 * (hi - lo) or 0.05 * max(abs(hi), 1e-12)
+    return [lo - pad, hi + pad]
+
+
+def loop(x, z, *, units: tuple[str, str], t=None, data=None, title="Hysteresis loop",
+         scored_from: int = 0) -> go.Figure:
+    """The model's loop ``z(x)``; with ``data = (x, z, fitted, t)`` the measured loop drawn over
+    the model's, and the residual ``fitted - z`` against time below it, its axis scaled to the
+    scored samples (from ``scored_from`` on, as the score under the plot)."""
     ui, uo = units
     traces = []
     if data is None:
@@ -101,16 +112,19 @@ def loop(x, z, *, units: tuple[str, str], t=None, data=None, title="Hysteresis l
         traces.append(_line(x, z, "model", MODEL))
         return _figure(traces, layout)
     dx, dz, fitted, dtime = data
+    residual = np.asarray(fitted) - np.asarray(dz)
     layout = _layout(
         title,
         xaxis=dict(title=f"input x ({ui})", anchor="y"),
         yaxis=dict(title=f"output z ({uo})", domain=[0.36, 1.0]),
         xaxis2=dict(title="time (s)", anchor="y2"),
-        yaxis2=dict(title=f"residual ({uo})", domain=[0.0, 0.2]),
+        yaxis2=dict(title=f"residual ({uo})", domain=[0.0, 0.2],
+                    range=residual_range(residual, scored_from)),
     )
-    traces.append(_line(dx, dz, "measured", MEASURED, width=1.2))
-    traces.append(_line(dx, fitted, "model on measured input", MODEL))
-    traces.append(_line(dtime, np.asarray(fitted) - np.asarray(dz), "residual (model - measured)",
+    # The model first and the measured loop on top, thinner and darker, so both stay visible.
+    traces.append(_line(dx, fitted, "model on measured input", MODEL, width=2.2, opacity=0.75))
+    traces.append(_line(dx, dz, "measured", "#333333", width=1.0))
+    traces.append(_line(dtime, residual, "residual (model - measured)",
                         BAD, width=1.0, xaxis="x2", yaxis="y2"))
     return _figure(traces, layout)
 

@@ -122,8 +122,17 @@ def loop_view(s: Snapshot) -> tuple[go.Figure, str]:
         xs = pihyst.model.delayed(xa, delay, dt)
         title += f", delay-aligned by {1e3 * delay:.3g} ms"
     fig = figures.loop(xs, za, units=s.data_units, data=(xs, za, fitted, np.arange(xa.size) * dt),
-                       title=title)
+                       title=title, scored_from=first_scored(s, za.size))
     return fig, score_note(s, za, fitted)
+
+
+def first_scored(s: Snapshot, n: int) -> int:
+    """The first scored sample of the loaded data, as `pihyst apply` and the fit score
+    (pihyst.identification.scored_from): from the skip, less the output samples that run on the
+    held first input while the model's own delay fills."""
+    d = s.data
+    delay = 0.0 if int(d.get("lag", 0)) else float(s.model.delay)
+    return min(pihyst.identification.scored_from(int(d.get("skip", 0)), delay, float(d["dt"])), n - 1)
 
 
 def score_note(s: Snapshot, measured: np.ndarray, predicted: np.ndarray) -> str:
@@ -133,9 +142,7 @@ def score_note(s: Snapshot, measured: np.ndarray, predicted: np.ndarray) -> str:
     skip = int(d.get("skip", 0))
     lag = int(d.get("lag", 0))
     delay = float(s.model.delay)
-    # As `pihyst apply` and the fit score (pihyst.identification.scored_from): from the skip, less
-    # the output samples that run on the held first input while the model's own delay fills.
-    start = min(pihyst.identification.scored_from(skip, 0.0 if lag else delay, dt), measured.size - 1)
+    start = first_scored(s, measured.size)
     sc = scoring.score(measured, predicted, skip=start)
     u = esc(s.data_units[1])
     shift = (f"data shifted by a lag of {lag} samples" if lag else

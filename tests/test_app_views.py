@@ -42,7 +42,8 @@ def test_loop_view_draws_the_model_output():
 def test_loop_view_with_data_shows_residual_and_fit_quality():
     s = snapshot("ntu-p885-fit")
     fig, note = views.loop_view(s)
-    assert [t.name for t in fig.data] == ["measured", "model on measured input",
+    # the measured loop is drawn last, over the model's, so both stay visible
+    assert [t.name for t in fig.data] == ["model on measured input", "measured",
                                          "residual (model - measured)"]
     assert f"{s.fit['train_rmse']:.4g} um" in note  # right after the fit: the fit's own score
     assert "%** of the" in note
