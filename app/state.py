@@ -73,6 +73,9 @@ class TabState:
         self.doc, self.arrays = split_arrays(initial)
         self.baseline = copy.deepcopy(initial)
         self.data_rev = 0
+        #: The validation record (pihyst.identification.Record) or None; this tab's only, not
+        #: saved in the session.
+        self.validation = None
         self.results_rev = 0
         self.version = 0
         self.saved_version = 0
@@ -102,7 +105,7 @@ class TabState:
                 actuator=dict(d["actuator"]), mapping_c=float(d["mapping_c"]), data=data,
                 fit=copy.deepcopy(d.get("fit")), arrays=self.arrays,
                 rate_fit=d.get("rate_fit"), tracking=tracking_of(d),
-                live=d.get("live_tracking"),
+                live=d.get("live_tracking"), validation=self.validation,
             )
 
     def current_doc(self) -> dict:
@@ -163,11 +166,18 @@ class TabState:
             self.data_rev += 1
 
     def clear_data(self) -> None:
-        """Drop the session's data and its fit."""
+        """Drop the session's data, its fit and the validation record."""
         with self.lock:
             self.doc["data"] = None
             self.doc["fit"] = None
             self.arrays = {}
+            self.validation = None
+            self.data_rev += 1
+
+    def set_validation(self, record) -> None:
+        """Make ``record`` (a ``pihyst.identification.Record``, or None) the validation record."""
+        with self.lock:
+            self.validation = record
             self.data_rev += 1
 
     # -- safety --------------------------------------------------------------------------------

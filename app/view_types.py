@@ -30,6 +30,9 @@ class Snapshot:
     rate_fit: dict | None = None
     tracking: dict | None = None
     live: dict | None = None
+    #: The validation record (a ``pihyst.identification.Record``) of the *Data and fit* folder, or
+    #: None; kept in the tab, not in the session.
+    validation: Any = None
 
     @property
     def units(self) -> tuple[str, str]:

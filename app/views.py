@@ -36,6 +36,7 @@ from pihyst.experiments import (
 )
 from pihyst.experiments._live import LIVE_LEAD_IN_S
 from pihyst.identification._alignment import align
+from pihyst.identification._validation import score as validation_score
 from pihyst.ill_conditioned import _teaching_examples as teaching
 
 from . import figures, session_schema
@@ -148,7 +149,7 @@ def score_note(s: Snapshot, measured: np.ndarray, predicted: np.ndarray) -> str:
     shift = (f"data shifted by a lag of {lag} samples" if lag else
              f"the model's loop delay {1e3 * delay:.4g} ms" if delay > 0 else "no loop delay")
     text = (f"**Model on screen against {esc(d.get('name', 'the data'))}** ({sc.n} samples after "
-            f"skipping {skip * dt:.4g} s; {shift}): rmse "
+            f"skipping {skip * dt:.4g} s; {shift}; in-record: the loaded record itself): rmse "
             f"**{sc.rmse:.4g} {u}** (**{sc.rmse_pct:.3f} %** of the {sc.output_range:.4g} {u} "
             f"range), max error {sc.max_error:.4g} {u} ({sc.max_error_pct:.2f} %).")
     if s.units != s.data_units:
@@ -157,7 +158,22 @@ def score_note(s: Snapshot, measured: np.ndarray, predicted: np.ndarray) -> str:
                  "model of this data.")
     elif not s.fit:
         text += " Press **Fit** to identify a model of this data."
+    if s.validation is not None:
+        text += "\n\n" + validation_note(s)
     return text
+
+
+def validation_note(s: Snapshot) -> str:
+    """The model on screen scored on the validation record, as ``pihyst apply --skip`` does
+    (:func:`pihyst.identification._validation.score`; its skip from the automatic rule)."""
+    rec = s.validation
+    sc = validation_score(s.model, rec)
+    u = esc(s.data_units[1])
+    warn = "".join(f" Warning: {esc(str(w))}." for w in sc.warnings)
+    return (f"**Validation record {esc(rec.name or 'record')}** (another record; {sc.samples} samples "
+            f"after skipping {sc.skip * rec.dt:.6g} s): rmse **{sc.rmse:.4g} {u}** "
+            f"(**{sc.rmse_pct:.3f} %** of its {sc.output_range:.4g} {u} range), max error "
+            f"{sc.max_error:.4g} {u} ({sc.max_error_pct:.2f} %).{warn}")
 
 
 def loading_view(s: Snapshot) -> tuple[go.Figure, str]:

@@ -49,3 +49,18 @@ def test_residual_axis_without_skip_covers_the_spike():
 def test_residual_range_pads_a_constant_residual():
     lo, hi = figures.residual_range(np.full(10, 2.0), 0)
     assert lo < 2.0 < hi
+
+
+def test_validation_note_is_the_library_score_and_its_name_is_text():
+    from pihyst.identification import Record
+    from pihyst.identification._validation import score
+
+    s, x, z = _snapshot(skip=200, z_spike=0.0)
+    rec = Record(x=x[::-1].copy(), z=z[::-1].copy(), dt=float(s.data["dt"]), name="<b>v</b>.csv", skip="auto")
+    s = views.Snapshot(**{**s.__dict__, "validation": rec})
+    _, note = views.loop_view(s)
+    sc = score(s.model, rec)
+    assert "Model on screen against" in note and "in-record" in note
+    part = note.split("**Validation record", 1)[1]
+    assert f"rmse **{sc.rmse:.4g} um**" in part and f"max error {sc.max_error:.4g} um" in part
+    assert "<b>" not in note

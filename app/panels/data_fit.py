@@ -13,6 +13,7 @@ import pihyst.files
 from pihyst.errors import ExperimentCancelled
 from pihyst.files._tables import MAX_BYTES, column, read_table, sample_period, time_column, unit_of
 from pihyst.files.modelfile import model_to_dict
+from pihyst.identification import Record
 from pihyst.identification._alignment import align, parse_lag
 from pihyst.model import rezero
 
@@ -98,6 +99,12 @@ class DataFitPanel:
                                          hint="least-squares gain and offset of the model's output "
                                               "on [from, to); scores after it, with and without")
             self.d_tare_result = gui.add_markdown("")
+            self.d_valid = gui.add_upload_button(
+                "Validation record", icon=viser.Icon.UPLOAD,
+                mime_type=".csv,.txt,.dat,.tsv,text/csv,text/plain",
+                hint="another record with the same columns as the loaded data: the Loop view's "
+                     "notes score the model on it beside the in-record score (not saved in the session)")
+            self.d_valid_status = gui.add_markdown("")
         for label, btn in self.d_quick.items():
             btn.on_click(job(f"Load {label}", lambda _, label=label: self._load_dataset(label)))
         self.d_upload.on_upload(job("Reading the uploaded table", self._on_upload_data))
@@ -105,6 +112,10 @@ class DataFitPanel:
             "Upload refused", f"{name} is {size / 2**20:.1f} MB; uploads are limited to "
             f"{MAX_BYTES // 2**20} MB. Decimate or trim it. Nothing was changed.", error=True))
         self.d_use.on_click(job("Use these columns", self._on_use_columns))
+        self.d_valid.on_upload(job("Reading the validation record", self._on_upload_validation))
+        upload_guard.limit(self.d_valid, MAX_BYTES, lambda name, size: self.state.notify(
+            "Upload refused", f"{name} is {size / 2**20:.1f} MB; uploads are limited to "
+            f"{MAX_BYTES // 2**20} MB. Decimate or trim it. Nothing was changed.", error=True))
         self.d_fit.on_click(job("Fit", self._on_fit))
         self.d_cancel.on_click(safe(lambda _: self._cancel.set()))
         self.d_clear.on_click(safe(self._on_clear_data))
@@ -270,8 +281,34 @@ class DataFitPanel:
                            output_column=zn, time_column=None if tn == NO_TIME else tn, dt=dt,
                            skip=0, lag=0, input_unit=units[0], output_unit=units[1]), x, z)
 
+    def _on_upload_validation(self, _) -> None:
+        st = self.state
+        d = st.doc.get("data")
+        if not d:
+            raise pihyst.DataError("load or upload the data to fit first; the validation record is "
+                                   "read with its columns")
+        f = self.d_valid.value
+        df = read_table(f.content, name=f.name)  # checks the size against MAX_BYTES again
+        x, _ = column(df, d.get("input_column"), role="input column")
+        z, _ = column(df, d.get("output_column"), role="output column")
+        dt = float(d["dt"])
+        if d.get("time_column"):
+            t, tn = column(df, d["time_column"], role="time column")
+            got = sample_period(t, name=tn)
+            if abs(got - dt) > 1e-6 * dt:
+                raise pihyst.DataError(f"the validation record's sample period is {got:.6g} s, the "
+                                       f"loaded data's {dt:.6g} s; resample it to {dt:.6g} s")
+        rec = Record(x=x, z=z, dt=dt, name=f.name, skip="auto")
+        st.set_validation(rec)
+        self.d_valid_status.content = (
+            f"Validation record **{esc(f.name)}**: {rec.n} samples ({rec.duration:.4g} s), columns "
+            f"{esc(d.get('input_column'))} and {esc(d.get('output_column'))}. Its score is in the "
+            "Loop view's notes, beside the in-record one; it is not saved in the session.")
+        st.touch()
+
     def _on_clear_data(self, _) -> None:
         self.state.clear_data()
+        self.d_valid_status.content = ""
         self.d_status.content = self._data_status()
         self._show_skip()
         self.state.touch()

@@ -1,0 +1,72 @@
+"""Issue 19 item 2 in the workbench: a second record loaded as the validation record, both scores
+shown, the validation score equal to `pihyst apply --skip` on that model and file."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from .helpers import click, open_folder, settle_input, upload, wait_status
+
+pytestmark = pytest.mark.e2e
+REPO = Path(__file__).resolve().parents[2]
+
+
+def _record(path: Path, rows: slice) -> Path:
+    """A CSV of some samples of the shipped NTU record (200 Hz), with a header."""
+    table = np.loadtxt(REPO / "static/data/ntu_p885_identification.dat")[rows]
+    t = np.arange(table.shape[0]) * 0.005
+    body = "\n".join(f"{a:.6f},{b:.6f},{c:.6f}" for a, b, c in zip(t, table[:, 0], table[:, 4], strict=True))
+    path.write_text("time,input,output\n" + body + "\n")
+    return path
+
+
+def _cli(*args: str) -> str:
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    done = subprocess.run([sys.executable, "-m", "pihyst.cli", *args], capture_output=True, text=True,
+                          env=env, cwd=REPO, check=False)
+    assert done.returncode == 0, done.stderr
+    return done.stdout
+
+
+@pytest.mark.slow
+def test_validation_record_scored_beside_the_in_record_score(open_tab, tmp_path):
+    data = _record(tmp_path / "first.csv", slice(0, 3000))
+    other = _record(tmp_path / "second.csv", slice(3000, 6000))
+    page = open_tab()
+    open_folder(page, "Data and fit")
+    upload(page, "Upload CSV / whitespace table", data)
+    page.get_by_text("Check the columns and units").wait_for(timeout=20_000)
+    settle_input(page)
+    click(page, "Use these columns")
+    page.get_by_text("3000 samples").first.wait_for()
+    click(page, "Fit")
+    wait_status(page, "Fit done", timeout=240_000)
+    upload(page, "Validation record", other)
+    note = page.locator("p", has_text="Validation record second.csv (another record").first
+    note.wait_for(timeout=30_000)
+    text = note.inner_text()
+    header = page.locator("p", has_text="Model on screen against").first.inner_text()
+    assert "in-record" in header and "another record" in text
+    open_folder(page, "Export")
+    with page.expect_download() as dl:
+        click(page, "Model file (JSON)")
+    model = tmp_path / "browser.model.json"
+    dl.value.save_as(model)
+    skip_s = float(re.search(r"after skipping ([0-9.eE+-]+) s", text).group(1))
+    applied = json.loads(_cli("apply", str(model), str(other), "--input-col", "input", "--output-col",
+                              "output", "--time-col", "time", "--skip", repr(skip_s), "--json"))
+    rmse = float(re.search(r"rmse ([0-9.eE+-]+) um", text).group(1))
+    worst = float(re.search(r"max error ([0-9.eE+-]+) um", text).group(1))
+    assert rmse == pytest.approx(applied["rmse"], rel=1e-3)
+    assert worst == pytest.approx(applied["max_error"], rel=1e-3)
+    # the in-record score is a different number, on the record the model was fitted to
+    in_record = float(re.search(r"rmse ([0-9.eE+-]+) um", header).group(1))
+    assert in_record != pytest.approx(rmse, rel=1e-3)
