@@ -65,6 +65,8 @@ def test_validation_record_scored_beside_the_in_record_score(open_tab, tmp_path)
                               "output", "--time-col", "time", "--skip", repr(skip_s), "--json"))
     rmse = float(re.search(r"rmse ([0-9.eE+-]+) um", text).group(1))
     worst = float(re.search(r"max error ([0-9.eE+-]+) um", text).group(1))
+    print(f"validation: browser rmse {rmse} um max {worst} um; pihyst apply rmse {applied['rmse']:.6g} "
+          f"max {applied['max_error']:.6g}; header: {header}")
     assert rmse == pytest.approx(applied["rmse"], rel=1e-3)
     assert worst == pytest.approx(applied["max_error"], rel=1e-3)
     # the in-record score is a different number, on the record the model was fitted to
