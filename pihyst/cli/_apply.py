@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import math
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
@@ -11,6 +10,7 @@ import numpy as np
 from ..errors import PihystError
 from ..files._outputs import check_output, write_output
 from ..identification._alignment import align
+from ..identification._validation import scored_from
 
 if TYPE_CHECKING:  # the model package is imported when a tare is asked for (the CLI starts fast)
     from ..model import Tare
@@ -53,7 +53,7 @@ def cmd_apply(args, _record, _inputs) -> int:
         err = out - measured
         columns += [(rec.output_name, measured), ("error", err)]
         # With the model's own delay, the first output samples run on the held first input.
-        start = round(args.skip / rec.dt) + (math.ceil(own_delay / rec.dt - 1e-9) if args.lag is None else 0)
+        start = scored_from(round(args.skip / rec.dt), own_delay if args.lag is None else 0.0, rec.dt)
         if tared is not None:
             start = max(start, tared.scored_from)
         scored = slice(start, rec.x.size - lag)

@@ -2,7 +2,13 @@
 
 from __future__ import annotations
 
+import os
 import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
 
 
 def slider_row(page, label: str):
@@ -109,3 +115,24 @@ def wait_status(page, text: str, timeout: int = 30_000) -> None:
     """Wait until the page shows ``text`` (in the status line, or anywhere: the status line
     keeps the last message after its notification closed)."""
     page.get_by_text(text).first.wait_for(timeout=timeout)
+
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def ntu_csv(path: Path, rows: slice = slice(0, 3000)) -> Path:
+    """A CSV (time, input, output, with a header) of some samples of the shipped NTU record (200 Hz)."""
+    table = np.loadtxt(REPO / "static/data/ntu_p885_identification.dat")[rows]
+    t = np.arange(table.shape[0]) * 0.005
+    body = "\n".join(f"{a:.6f},{b:.6f},{c:.6f}" for a, b, c in zip(t, table[:, 0], table[:, 4], strict=True))
+    path.write_text("time,input,output\n" + body + "\n")
+    return path
+
+
+def pihyst_cli(*args: str) -> str:
+    """Run ``python -m pihyst.cli ARGS`` on this checkout's code; its stdout (it must succeed)."""
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    done = subprocess.run([sys.executable, "-m", "pihyst.cli", *args], capture_output=True, text=True,
+                          env=env, cwd=REPO, check=False)
+    assert done.returncode == 0, done.stderr
+    return done.stdout

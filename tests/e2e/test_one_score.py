@@ -3,43 +3,20 @@
 from __future__ import annotations
 
 import json
-import os
 import re
-import subprocess
-import sys
-from pathlib import Path
 
-import numpy as np
 import pytest
 
 import pihyst
 
-from .helpers import click, open_folder, settle_input, upload, wait_status
+from .helpers import click, ntu_csv, open_folder, pihyst_cli, settle_input, upload, wait_status
 
 pytestmark = pytest.mark.e2e
-REPO = Path(__file__).resolve().parents[2]
-
-
-def _record(path: Path) -> Path:
-    """A CSV of the first 3000 samples of the shipped NTU record (200 Hz), with a header."""
-    table = np.loadtxt(REPO / "static/data/ntu_p885_identification.dat")[:3000]
-    t = np.arange(table.shape[0]) * 0.005
-    rows = "\n".join(f"{a:.6f},{b:.6f},{c:.6f}" for a, b, c in zip(t, table[:, 0], table[:, 4], strict=True))
-    path.write_text("time,input,output\n" + rows + "\n")
-    return path
-
-
-def _cli(*args: str) -> str:
-    env = {**os.environ, "PYTHONPATH": str(REPO)}
-    done = subprocess.run([sys.executable, "-m", "pihyst.cli", *args], capture_output=True, text=True,
-                          env=env, cwd=REPO, check=False)
-    assert done.returncode == 0, done.stderr
-    return done.stdout
 
 
 @pytest.mark.slow
 def test_browser_fit_equals_the_command_line(open_tab, tmp_path):
-    data = _record(tmp_path / "rec.csv")
+    data = ntu_csv(tmp_path / "rec.csv")
     page = open_tab()
     open_folder(page, "Data and fit")
     upload(page, "Upload CSV / whitespace table", data)
@@ -55,7 +32,7 @@ def test_browser_fit_equals_the_command_line(open_tab, tmp_path):
     browser = tmp_path / "browser.model.json"
     dl.value.save_as(browser)
     cli = tmp_path / "cli.model.json"
-    _cli("fit", str(data), "--input-col", "input", "--output-col", "output", "--time-col", "time",
+    pihyst_cli("fit", str(data), "--input-col", "input", "--output-col", "output", "--time-col", "time",
          "--input-unit", "V", "--output-unit", "um", "--no-progress", "-o", str(cli))
     a, b = pihyst.load(browser), pihyst.load(cli)
     assert (a.n_play, a.n_deadzone, a.input_unit, a.output_unit) == (b.n_play, b.n_deadzone, "V", "um")
@@ -70,7 +47,7 @@ def test_browser_fit_equals_the_command_line(open_tab, tmp_path):
     status = page.locator("p", has_text="Model on screen against").first.inner_text()
     skip_s = float(re.search(r"after skipping ([0-9.eE+-]+) s", status).group(1))
     assert "lag 0 samples" not in status and f"{1e3 * a.delay:.4g} ms" in status
-    applied = json.loads(_cli("apply", str(browser), str(data), "--input-col", "input", "--output-col",
+    applied = json.loads(pihyst_cli("apply", str(browser), str(data), "--input-col", "input", "--output-col",
                               "output", "--time-col", "time", "--skip", repr(skip_s), "--json"))
     rmse = float(re.search(r"rmse ([0-9.eE+-]+) um", status).group(1))
     worst = float(re.search(r"max error ([0-9.eE+-]+) um", status).group(1))

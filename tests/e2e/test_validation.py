@@ -4,42 +4,19 @@ shown, the validation score equal to `pihyst apply --skip` on that model and fil
 from __future__ import annotations
 
 import json
-import os
 import re
-import subprocess
-import sys
-from pathlib import Path
 
-import numpy as np
 import pytest
 
-from .helpers import click, open_folder, settle_input, upload, wait_status
+from .helpers import click, ntu_csv, open_folder, pihyst_cli, settle_input, upload, wait_status
 
 pytestmark = pytest.mark.e2e
-REPO = Path(__file__).resolve().parents[2]
-
-
-def _record(path: Path, rows: slice) -> Path:
-    """A CSV of some samples of the shipped NTU record (200 Hz), with a header."""
-    table = np.loadtxt(REPO / "static/data/ntu_p885_identification.dat")[rows]
-    t = np.arange(table.shape[0]) * 0.005
-    body = "\n".join(f"{a:.6f},{b:.6f},{c:.6f}" for a, b, c in zip(t, table[:, 0], table[:, 4], strict=True))
-    path.write_text("time,input,output\n" + body + "\n")
-    return path
-
-
-def _cli(*args: str) -> str:
-    env = {**os.environ, "PYTHONPATH": str(REPO)}
-    done = subprocess.run([sys.executable, "-m", "pihyst.cli", *args], capture_output=True, text=True,
-                          env=env, cwd=REPO, check=False)
-    assert done.returncode == 0, done.stderr
-    return done.stdout
 
 
 @pytest.mark.slow
 def test_validation_record_scored_beside_the_in_record_score(open_tab, tmp_path):
-    data = _record(tmp_path / "first.csv", slice(0, 3000))
-    other = _record(tmp_path / "second.csv", slice(3000, 6000))
+    data = ntu_csv(tmp_path / "first.csv", slice(0, 3000))
+    other = ntu_csv(tmp_path / "second.csv", slice(3000, 6000))
     page = open_tab()
     open_folder(page, "Data and fit")
     upload(page, "Upload CSV / whitespace table", data)
@@ -61,7 +38,7 @@ def test_validation_record_scored_beside_the_in_record_score(open_tab, tmp_path)
     model = tmp_path / "browser.model.json"
     dl.value.save_as(model)
     skip_s = float(re.search(r"after skipping ([0-9.eE+-]+) s", text).group(1))
-    applied = json.loads(_cli("apply", str(model), str(other), "--input-col", "input", "--output-col",
+    applied = json.loads(pihyst_cli("apply", str(model), str(other), "--input-col", "input", "--output-col",
                               "output", "--time-col", "time", "--skip", repr(skip_s), "--json"))
     rmse = float(re.search(r"rmse ([0-9.eE+-]+) um", text).group(1))
     worst = float(re.search(r"max error ([0-9.eE+-]+) um", text).group(1))
