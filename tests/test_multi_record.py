@@ -141,6 +141,46 @@ def test_a_validation_score_equals_pihyst_apply_on_the_same_file(halves, capsys)
     assert "validation second.csv: another record" in out
 
 
+def test_fit_tare_scores_validation_records_as_apply_tare_does(halves, capsys):
+    """`fit --validate F --tare T0:T1` re-zeroes F on [T0, T1) and scores it from T1 on, with the
+    same numbers (and the same gain and offset) as `pihyst apply --tare T0:T1` on F, beside the
+    raw score; the re-zeroed score is better on a record whose offset was moved."""
+    moved = halves / "moved.csv"
+    d = np.loadtxt(halves / "second.csv", delimiter=",", skiprows=1)
+    d[:, 1] = 1.01 * d[:, 1] + 1.7  # another session: gain 1 % off, 1.7 um of sensor offset
+    np.savetxt(moved, d, delimiter=",", header="V,um", comments="")
+    model = halves / "mt.json"
+    cols = ["--input-col", "1", "--output-col", "2", "--dt", "0.005"]
+    code, out, err = _run(capsys, "fit", halves / "first.csv", *cols, "--validate", moved,
+                          "--tare", "1:5", "-o", model, "--json", "--force")
+    assert code == 0, err
+    rep = json.loads(out)
+    raw, tared = rep["scores"][-2:]
+    assert raw["label"] == "validation moved.csv: another record"
+    assert tared["label"] == "validation moved.csv: another record, re-zeroed on [1, 5) s"
+    assert tared["rmse"] < 0.5 * raw["rmse"]
+    code, out, err = _run(capsys, "apply", model, moved, *cols, "--tare", "1:5",
+                          "--skip", repr(tared["skip_samples"] * 0.005), "--json")
+    assert code == 0, err
+    applied = json.loads(out)
+    assert applied["scored_samples"] == tared["samples"]
+    assert applied["rmse"] == pytest.approx(tared["rmse"], rel=1e-12)
+    assert applied["max_error"] == pytest.approx(tared["max_error"], rel=1e-12)
+    assert applied["tare"]["gain"] == pytest.approx(tared["tare"]["gain"], rel=1e-12)
+    assert applied["tare"]["offset"] == pytest.approx(tared["tare"]["offset"], rel=1e-12)
+    assert tared["tare"]["window_s"] == [1.0, 5.0]
+    code, out, _ = _run(capsys, "fit", halves / "first.csv", *cols, "--validate", moved, "--tare", "1:5")
+    assert code == 0 and "re-zeroed on [1, 5) s" in out and "tare gain" in out
+
+
+def test_fit_tare_without_validation_records_is_one_clear_line(halves, capsys):
+    cols = ["--input-col", "1", "--output-col", "2", "--dt", "0.005"]
+    code, _, err = _run(capsys, "fit", halves / "first.csv", *cols, "--tare", "1:5")
+    assert code != 0 and "--validate" in err and len(err.strip().splitlines()) == 1
+    with pytest.raises(pihyst.PihystError, match="validation_tare"):
+        pihyst.fit(np.zeros(10), np.zeros(10), validation_tare=(0, 1))
+
+
 def test_n_play_auto_is_chosen_on_the_validation_records_only(halves, capsys):
     cols = ["--input-col", "1", "--output-col", "2", "--dt", "0.005"]
     code, _, err = _run(capsys, "fit", halves / "first.csv", *cols, "--n-play", "auto")

@@ -3,17 +3,13 @@
 from __future__ import annotations
 
 import json
-from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
 from ..errors import PihystError
 from ..files._outputs import check_output, write_output
 from ..identification._alignment import align
-from ..identification._validation import scored_from
-
-if TYPE_CHECKING:  # the model package is imported when a tare is asked for (the CLI starts fast)
-    from ..model import Tare
+from ..identification._validation import Rezeroed, rezero_on_window, scored_from
 
 
 def cmd_apply(args, _record, _inputs) -> int:
@@ -110,29 +106,11 @@ def _error_scores(err: np.ndarray, measured: np.ndarray) -> dict:
             "max_error_pct": 100 * worst / span}
 
 
-class _Tared(NamedTuple):
-    model: object
-    tare: Tare
-    fitted: int
-    scored_from: int
-
-
-def _apply_tare(model, rec, lag: int, window: tuple[float, float]) -> _Tared:
-    """The model re-zeroed on ``window`` (s) of the record (:func:`pihyst.model.tare`).
-
-    A forward model's output is fitted to the measured output; for a controller (its input the
-    desired output, its output the actuator input) the tare of its forward model is fitted with
-    the two columns' roles swapped, and the controller is then driven by ``(z - o) / g``.
-    """
-    from ..model import is_controller, tare, with_tare
-
+def _apply_tare(model, rec, lag: int, window: tuple[float, float]) -> Rezeroed:
+    """The model re-zeroed on ``window`` (s) of the record, the measured column shifted by
+    ``lag`` (:func:`pihyst.identification.rezero_on_window`, which ``fit --validate`` uses too)."""
     n = rec.x.size - lag
-    x, z = rec.x[:n], align(rec.x, rec.z, lag)[1][:n]
-    start, stop = round(window[0] / rec.dt), round(window[1] / rec.dt)
-    if stop > n:
-        raise PihystError(f"--tare {window[0]:g}:{window[1]:g} ends after the record "
-                          f"({n * rec.dt:g} s scored)")
-    if is_controller(model):
-        x, z = z, x
-    t = tare(model, x, z, window=slice(start, stop))
-    return _Tared(with_tare(model, t), t, stop - start, stop)
+    try:
+        return rezero_on_window(model, rec.x[:n], align(rec.x, rec.z, lag)[1][:n], rec.dt, window)
+    except PihystError as e:
+        raise PihystError(f"--tare {window[0]:g}:{window[1]:g}: {e}") from None

@@ -147,6 +147,10 @@ def _build_parser() -> argparse.ArgumentParser:
     p.add_argument("--validate", action="append", metavar="FILE",
                    help="another record (same columns) the fitted model is scored on, as `pihyst "
                         "apply` scores it, beside the in-record hold-out (repeatable)")
+    p.add_argument("--tare", type=_tare_window, metavar="T0:T1",
+                   help="re-zero the model on [T0, T1) seconds of each --validate record (least-squares "
+                        "gain and offset, as `pihyst apply --tare`) and score it from T1 on, beside "
+                        "its raw score; --n-play auto then chooses on the re-zeroed scores")
     p.add_argument("--offsets", choices=("shared", "per-record"), default="shared",
                    help="with several records: one output offset for all (default), or one per record")
     p.add_argument("--n-deadzone", type=int, default=4,
@@ -352,12 +356,6 @@ def _one(args, path: str | None):
     return _record(argparse.Namespace(**{**vars(args), **changes}), need_output=True)
 
 
-def _validation_tare(args):
-    """The hook for re-zeroing validation records (``pihyst.identification._validation.score``'s
-    ``tare``): ``None`` while ``fit`` has no tare window of its own."""
-    return None
-
-
 def _fit_records(args) -> tuple[list, list]:
     """The records to fit (one per data file, or the shipped one) and the validation records."""
     import os
@@ -386,6 +384,9 @@ def _fit_records(args) -> tuple[list, list]:
 def _cmd_fit(args) -> int:
     from ..identification._fit import fit
 
+    if args.tare is not None and (args.rate or args.batch or not args.validate):
+        mode = " (not with --rate)" if args.rate else " (not with --batch)" if args.batch else ""
+        raise PihystError(f"--tare re-zeroes the --validate records of one fit; give --validate FILE{mode}")
     if args.batch:
         from ._batch import cmd_fit_batch
 
@@ -410,7 +411,8 @@ def _cmd_fit(args) -> int:
             max_delay=args.max_delay, creep=creep, period=args.period,
             train_fraction=args.train_fraction, train_samples=train_samples,
             refine=not args.no_refine, offsets=args.offsets, validate=validation,
-            input_unit=args.input_unit, output_unit=args.output_unit, progress=progress,
+            validation_tare=args.tare, input_unit=args.input_unit, output_unit=args.output_unit,
+            progress=progress,
         )
     return write_and_report(args, res, inputs)
 

@@ -37,10 +37,10 @@ if TYPE_CHECKING:  # the public names, imported at first use (pihyst/_lazy.py)
     from ._result import RecordFit
     from ._rules import FitWarning
     from ._solver import single_thread_blas
-    from ._validation import scored_from
+    from ._validation import Score, rezero_on_window, score, scored_from
 
 __getattr__, __dir__ = attach(__name__, __file__)
 
 __all__ = ["CreepOptions", "DelayOptions", "FitResult", "FitWarning", "Offsets", "Operators", "Record",
-           "RecordFit", "Solver", "Window", "align", "auto_skip", "excitation_period", "fit", "parse_lag",
-           "scan_delay", "scored_from", "single_thread_blas"]
+           "RecordFit", "Score", "Solver", "Window", "align", "auto_skip", "excitation_period", "fit",
+           "parse_lag", "rezero_on_window", "scan_delay", "score", "scored_from", "single_thread_blas"]

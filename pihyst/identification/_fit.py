@@ -40,7 +40,7 @@ from ._problem import Linear, Part, Problem
 from ._record import Record, check_arrays
 from ._result import FitResult, RecordFit
 from ._rules import MIN_TRAIN_PERIODS, NEAR_PERIODS, FitWarning, beyond_warning, skip_rule
-from ._validation import score
+from ._validation import score, window_tare
 
 __all__ = ["FitResult", "fit"]
 
@@ -127,6 +127,7 @@ def fit(
     output_unit: str = "um",
     offsets: str = "shared",
     validate=(),
+    validation_tare: tuple[float, float] | None = None,
     progress=None,
 ) -> FitResult:
     """Identify a modified PI model, its loop delay and its creep from one or several records.
@@ -198,6 +199,8 @@ def fit(
         fit (``FitResult.validation``, each score equal to ``pihyst apply`` on that record). With
         them, ``n_play="auto"`` tries each of ``N_PLAY_CANDIDATES`` and keeps the count with the
         smallest mean validation rmse (never chosen on the hold-out).
+    validation_tare : ``(t0, t1)`` s: re-zero each validation record on ``[t0, t1)`` and score from
+        ``t1`` on, as ``pihyst apply --tare`` (``validation_raw``: untared; docs/identification.md).
     progress : ``progress(fraction, stage)`` called as the fit proceeds (:mod:`pihyst.progress`).
 
     Returns
@@ -205,15 +208,31 @@ def fit(
     FitResult
     """
     records = _as_records(x, z, dt, skip)
-    validate = _as_validation(validate, records[0].dt)
+    tare = _validation_tare(validation_tare, validate := _as_validation(validate, records[0].dt))
     kw = dict(n_deadzone=n_deadzone, mode=mode, spacing=spacing, r=r, d=d, delay=delay,
               lag=lag, max_lag=max_lag, max_delay=max_delay, creep=creep, period=period,
               train_fraction=train_fraction, train_samples=train_samples, refine=refine,
               x_offset=x_offset, z_offset=z_offset, y0=y0, eps=eps, dt=records[0].dt,
               input_unit=input_unit, output_unit=output_unit, offsets=offsets)
     if isinstance(n_play, str) and n_play.strip().lower() == AUTO:
-        return _choose_n_play(records, validate, kw, progress)
-    return identify(records, parse(n_play=n_play, **kw), progress, validate)
+        return _choose_n_play(records, validate, kw, progress, tare)
+    return identify(records, parse(n_play=n_play, **kw), progress, validate, tare)
+
+
+def _validation_tare(window, validate):
+    """The :func:`score` hook of ``validation_tare`` (checked), ``None`` without one."""
+    if window is None:
+        return None
+    if not validate:
+        raise PihystError("`validation_tare` re-zeroes the validation records; give them (validate=[...], "
+                          "CLI --validate FILE)")
+    try:
+        t0, t1 = (float(v) for v in window)
+    except (TypeError, ValueError):
+        raise PihystError(f"`validation_tare` must be (t0, t1) in seconds; got {window!r}") from None
+    if not (math.isfinite(t0) and math.isfinite(t1) and 0 <= t0 < t1):
+        raise PihystError(f"`validation_tare` must be (t0, t1) seconds with 0 <= t0 < t1; got {window!r}")
+    return window_tare((t0, t1))
 
 
 #: The play operator counts ``n_play="auto"`` tries on the validation records.
@@ -233,7 +252,7 @@ def _as_validation(validate, dt: float) -> list[Record]:
     return validate
 
 
-def _choose_n_play(records, validate, kw, progress) -> FitResult:
+def _choose_n_play(records, validate, kw, progress, tare=None) -> FitResult:
     """``n_play="auto"``: every candidate fitted, the smallest mean validation rmse kept."""
     if not validate:
         raise PihystError('n_play="auto" chooses the operator count on validation records; give them '
@@ -242,15 +261,16 @@ def _choose_n_play(records, validate, kw, progress) -> FitResult:
     found = []
     for i, n in enumerate(N_PLAY_CANDIDATES):
         with prog.stage(f"n_play {n}", 1.0 / len(N_PLAY_CANDIDATES)) as sub:
-            res = identify(records, parse(n_play=n, **kw), lambda f, _stage, sub=sub: sub(f), validate)
+            res = identify(records, parse(n_play=n, **kw), lambda f, _stage, sub=sub: sub(f), validate, tare)
         found.append((float(np.mean([sc.rmse for sc in res.validation])), i, res))
     best = min(found, key=lambda f: (f[0], f[1]))[2]
     prog.done()
     return dataclasses.replace(best, n_play_scores=tuple((N_PLAY_CANDIDATES[i], v) for v, i, _ in found))
 
 
-def identify(records: list[Record], opts: Options, progress=None, validate=()) -> FitResult:
-    """The stages of :func:`fit` on checked records and options; ``validate`` records are scored."""
+def identify(records: list[Record], opts: Options, progress=None, validate=(), tare=None) -> FitResult:
+    """The stages of :func:`fit` on checked records and options; ``validate`` records are scored
+    (re-zeroed first by the :func:`score` hook ``tare``, if given)."""
     prog = Progress(progress)
     warns: list[FitWarning] = []
     parts, x_off = _check_parts(records, opts, warns)
@@ -277,7 +297,7 @@ def identify(records: list[Record], opts: Options, progress=None, validate=()) -
         with prog.stage("refinement", 1.0 - prog.fraction):
             sol = pb.refine(banks, pb.rows(D), [tr for tr, _ in pb.windows(D)], lin)
     res = _result(pb, opts, D, est, taus, creep_rule, chosen, banks, lin, sol)
-    res = _checked(res, pb, opts, period, warns, validate)
+    res = _checked(res, pb, opts, period, warns, validate, tare)
     prog.done()
     return res
 
@@ -295,7 +315,8 @@ def _creep_artefact(tau: float, weight: float, period: float | None) -> str:
     return "auto creep picked tau " + f"{tau:.4g} s, but " + " and ".join(why) + "; fitted without creep"
 
 
-def _checked(res: FitResult, pb: Problem, opts: Options, period, warns: list, validate) -> FitResult:
+def _checked(res: FitResult, pb: Problem, opts: Options, period, warns: list, validate,
+             tare=None) -> FitResult:
     """The rules that check a finished fit, and the scores of the validation records."""
     lo, hi = res.train_input_range
     if res.creep is not None and not opts.creep.auto and np.any(res.creep.w < 0):
@@ -319,10 +340,13 @@ def _checked(res: FitResult, pb: Problem, opts: Options, period, warns: list, va
             w = beyond_warning("holdout-beyond-range", "hold-out" + (f" of {p.name}" if res.records else ""),
                                p.x[rf.holdout], lo, hi)
             warns += [w] if w else []
-    scores = tuple(score(res.model, rec, train_range=(lo, hi)) for rec in validate)
-    for s in scores:
+    raw = tuple(score(res.model, rec, train_range=(lo, hi)) for rec in validate)
+    for s in raw:
         warns.extend(s.warnings)
-    return dataclasses.replace(res, warnings=tuple(warns), validation=scores)
+    if tare is None:
+        return dataclasses.replace(res, warnings=tuple(warns), validation=raw)
+    tared = tuple(score(res.model, rec, train_range=(lo, hi), tare=tare) for rec in validate)
+    return dataclasses.replace(res, warnings=tuple(warns), validation=tared, validation_raw=raw)
 
 
 def _check_parts(records: list[Record], opts: Options, warns: list) -> tuple[list[Part], float]:

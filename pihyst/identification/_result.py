@@ -101,7 +101,9 @@ class FitResult:
     is the input range of the training windows; ``warnings`` the named warnings of the
     automatic rules (:mod:`pihyst.identification._rules`); ``validation`` the scores on other
     records (:func:`pihyst.identification._validation.score`, equal to ``pihyst apply``);
-    ``n_play_scores`` the candidates of ``n_play="auto"`` with their validation rmse.
+    ``n_play_scores`` the candidates of ``n_play="auto"`` with their validation rmse. With
+    ``validation_tare``, ``validation`` is scored after re-zeroing each record and
+    ``validation_raw`` without it.
     """
 
     model: ModifiedPI
@@ -132,7 +134,8 @@ class FitResult:
     records: tuple = ()  # RecordFit of each record of a joint fit (empty for one record)
     train_input_range: tuple = (math.nan, math.nan)
     warnings: tuple = ()  # FitWarning of the automatic rules
-    validation: tuple = ()  # Score on each validation record
+    validation: tuple = ()  # Score on each validation record (re-zeroed with validation_tare)
+    validation_raw: tuple = ()  # with validation_tare: the scores of the same records without it
     n_play_scores: tuple = ()  # (n_play, mean validation rmse) of each candidate of n_play="auto"
 
     @property
@@ -230,7 +233,9 @@ class FitResult:
         if self.holdout_rmse is not None:
             out.append(Score(HOLDOUT_LABEL, "", self.holdout.stop - self.holdout.start, self.skip,
                              self.holdout_rmse, self.holdout_max_error, self.output_range))
-        return out + list(self.validation)
+        if not self.validation_raw:
+            return out + list(self.validation)
+        return out + [s for pair in zip(self.validation_raw, self.validation, strict=True) for s in pair]
 
     def _delay_line(self) -> str:
         dt = self.model.dt

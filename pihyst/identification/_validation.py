@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -21,7 +22,11 @@ from ._alignment import AUTO
 from ._record import Record
 from ._rules import FitWarning, beyond_range, beyond_warning, skip_rule
 
-__all__ = ["HOLDOUT_LABEL", "Score", "score", "scored_from", "validation_label"]
+if TYPE_CHECKING:
+    from ..model._tare import Tare
+
+__all__ = ["HOLDOUT_LABEL", "Rezeroed", "Score", "rezero_on_window", "score", "scored_from",
+           "validation_label", "window_tare"]
 
 HOLDOUT_LABEL = "in-record hold-out: same session, later samples"
 TRAIN_LABEL = "in-record training window"
@@ -33,9 +38,54 @@ def scored_from(skip: int, delay: float, dt: float) -> int:
     return int(skip) + math.ceil(float(delay or 0.0) / dt - 1e-9)
 
 
-def validation_label(name: str) -> str:
-    """What a validation score measures."""
-    return f"validation {name or 'record'}: another record"
+def validation_label(name: str, window: tuple[float, float] | None = None) -> str:
+    """What a validation score measures (``window``: the re-zeroing window, seconds)."""
+    tared = "" if window is None else f", re-zeroed on [{window[0]:g}, {window[1]:g}) s"
+    return f"validation {name or 'record'}: another record{tared}"
+
+
+@dataclass(frozen=True)
+class Rezeroed:
+    """A model re-zeroed on a window of a record: the tared model, its :class:`pihyst.model.Tare`,
+    the number of samples the tare was fitted on and the first sample after the window."""
+
+    model: object
+    tare: Tare
+    fitted: int
+    scored_from: int
+
+
+def rezero_on_window(model, x: np.ndarray, z: np.ndarray, dt: float,
+                     window: tuple[float, float]) -> Rezeroed:
+    """``model`` re-zeroed (least-squares gain and offset, :func:`pihyst.model.tare`) on
+    ``[t0, t1)`` seconds of a run, as ``pihyst apply --tare T0:T1`` does.
+
+    ``x`` is the column the model is driven by and ``z`` the measured other column, sample for
+    sample. A forward model's output is fitted to the measured output; for a controller (its
+    input the desired output, its output the actuator input) the tare of its forward model is
+    fitted with the two columns' roles swapped, and the controller is then driven by
+    ``(z - o) / g``. Scores after a tare start at ``scored_from`` (the window's end).
+    """
+    from ..model import is_controller, tare, with_tare
+
+    n = int(np.size(x))
+    start, stop = round(window[0] / dt), round(window[1] / dt)
+    if stop > n:
+        raise DataError(f"the tare window [{window[0]:g}, {window[1]:g}) s ends after the record "
+                        f"({n * dt:g} s scored)")
+    if is_controller(model):
+        x, z = z, x
+    t = tare(model, x, z, window=slice(start, stop))
+    return Rezeroed(with_tare(model, t), t, stop - start, stop)
+
+
+def window_tare(window: tuple[float, float]) -> Callable:
+    """The :func:`score` hook that re-zeroes a model on ``[t0, t1)`` seconds of each record."""
+    def hook(model, record: Record):
+        r = rezero_on_window(model, record.x, record.z, record.dt, window)
+        return r.model, r.scored_from
+    hook.window = tuple(window)  # type: ignore[attr-defined]
+    return hook
 
 
 @dataclass(frozen=True)
@@ -55,6 +105,7 @@ class Score:
     output_range: float
     beyond: float = math.nan
     warnings: tuple = ()
+    tare: dict | None = None  # gain, offset and window (s) of the re-zeroing scored after, if any
 
     @property
     def rmse_pct(self) -> float:
@@ -68,14 +119,17 @@ class Score:
         return {"label": self.label, "name": self.name, "samples": self.samples, "skip_samples": self.skip,
                 "rmse": self.rmse, "rmse_pct": self.rmse_pct, "max_error": self.max_error,
                 "max_error_pct": self.max_error_pct, "output_range": self.output_range,
-                "beyond_training_range": None if math.isnan(self.beyond) else self.beyond}
+                "beyond_training_range": None if math.isnan(self.beyond) else self.beyond,
+                **({} if self.tare is None else {"tare": dict(self.tare)})}
 
     def line(self, unit: str) -> str:
         """One line of the report."""
         after = f" after a skip of {self.skip}" if self.skip else ""
         return (f"{self.label} ({self.samples} samples{after}): rmse {self.rmse:.4g} {unit} "
                 f"({self.rmse_pct:.3f} %), "
-                f"max {self.max_error:.4g} {unit} ({self.max_error_pct:.3f} %)")
+                f"max {self.max_error:.4g} {unit} ({self.max_error_pct:.3f} %)"
+                + ("" if self.tare is None else
+                   f"; tare gain {self.tare['gain']:.6g}, offset {self.tare['offset']:.6g} {unit}"))
 
 
 def from_errors(label: str, name: str, e: np.ndarray, measured: np.ndarray, skip: int = 0, x=None,
@@ -101,8 +155,9 @@ def score(model: ModifiedPI, record: Record, *, train_range: tuple[float, float]
         out of the score.
     train_range : the training input range ``(lo, hi)``; with it, inputs beyond it are counted
         and warned about (``validation-beyond-range``).
-    tare : a hook for re-zeroing: ``tare(model, record) -> (model, first_scored_sample)``; the
-        returned model is scored from that sample on.
+    tare : a hook for re-zeroing: ``tare(model, record) -> (model, first_scored_sample)``
+        (e.g. :func:`window_tare`); the returned model is scored from that sample on (or from
+        the usual first sample, if later), as ``pihyst apply --tare`` scores.
     """
     warnings: list[FitWarning] = []
     if record.skip == AUTO:
@@ -110,17 +165,21 @@ def score(model: ModifiedPI, record: Record, *, train_range: tuple[float, float]
         warnings += [w] if w else []
     else:
         skip = int(record.skip)
+    first, applied = 0, None
     if tare is not None:
         model, first = tare(model, record)
-        skip = max(skip, int(first))
-    start = scored_from(skip, float(getattr(model, "delay", 0.0) or 0.0), record.dt)
+        from ..model._tare import tare_of
+
+        t = tare_of(model)
+        applied = {"gain": t.gain, "offset": t.offset, "window_s": list(getattr(tare, "window", ()))}
+    start = max(scored_from(skip, float(getattr(model, "delay", 0.0) or 0.0), record.dt), int(first))
     out = model(record.x)
     rows = slice(start, record.n)
-    label = validation_label(record.name)
+    label = validation_label(record.name, getattr(tare, "window", None))
     s = from_errors(label, record.name, out[rows] - record.z[rows], record.z[rows], skip,
                     record.x[rows], train_range)
     if train_range is not None:
         w = beyond_warning("validation-beyond-range", f"validation {record.name or 'record'}",
                            record.x[rows], *train_range)
         warnings += [w] if w else []
-    return Score(**{**s.__dict__, "warnings": tuple(warnings)})
+    return Score(**{**s.__dict__, "warnings": tuple(warnings), "tare": applied})
