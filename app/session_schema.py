@@ -62,7 +62,7 @@ ENCODING = "base64-float64-le"
 KEYS = {
     "": ("format", "version", "name", "description", "saved_at", "origin", "model", "structure",
          "mapping_c", "excitation", "actuator", "data", "fit", "rate_fit", "rate_model",
-         "experiments", "live_tracking", "tracking_signal", "tracking_protocol"),
+         "experiments", "live_tracking", "tracking_signal", "tracking_protocol", "rate_records"),
     "structure": ("n_play", "n_deadzone", "spacing", "mode"),
     "excitation": ("waveform", "amplitude", "offset", "frequency_hz", "cycles"),
     "actuator": ("load_kg", "noise_um"),
@@ -71,6 +71,9 @@ KEYS = {
     "experiments[]": ("name", "status", "finished_at", "spec", "table", "info", "figure", "traces"),
     "traces[]": ("t", "desired", "measured"),
     "live_tracking": ("signal", "predictor", "frequency_hz", "pp_um", "duration_s"),
+    "rate_records": ("input_column", "output_column", "time_column", "dt", "input_unit",
+                     "output_unit", "records", "fit", "model"),
+    "rate_records.records[]": ("name", "rows", "rate", "x", "z"),
 }
 
 
@@ -309,25 +312,25 @@ def _fit(f: Any) -> None:
             num(f"fit.{k}", f[k])
 
 
-def _rate_fit(rf: Any) -> None:
-    rf = obj("rate_fit", rf)
-    n = integer("rate_fit.n_play", rf.get("n_play"), 1, MAX_OPERATORS)
-    rates = numbers("rate_fit.rates", rf.get("rates"), limit=10_000)
+def _rate_fit(rf: Any, where: str = "rate_fit") -> None:
+    rf = obj(where, rf)
+    n = integer(f"{where}.n_play", rf.get("n_play"), 1, MAX_OPERATORS)
+    rates = numbers(f"{where}.rates", rf.get("rates"), limit=10_000)
     slopes = rf.get("slopes_per_rate")
     if not isinstance(slopes, list) or len(slopes) != rates.size:
-        raise SessionError(f"rate_fit.slopes_per_rate must be a list of {rates.size} lists (one per rate)")
+        raise SessionError(f"{where}.slopes_per_rate must be a list of {rates.size} lists (one per rate)")
     for i, row in enumerate(slopes):
-        numbers(f"rate_fit.slopes_per_rate[{i}]", row, length=n)
+        numbers(f"{where}.slopes_per_rate[{i}]", row, length=n)
     for k in ("intercepts", "coefficients", "r_squared"):
-        numbers(f"rate_fit.{k}", rf.get(k), length=n)
+        numbers(f"{where}.{k}", rf.get(k), length=n)
     for k in ("record_rmse", "line_rmse"):
         if rf.get(k) is not None:
             if not isinstance(rf[k], list) or any(e is not None and (isinstance(e, bool) or not
                                                   isinstance(e, (int, float))) for e in rf[k]):
-                raise _fail(f"rate_fit.{k}", "must be a list of numbers", rf[k])
+                raise _fail(f"{where}.{k}", "must be a list of numbers", rf[k])
     for k in ("v_max",):
         if rf.get(k) is not None:
-            num(f"rate_fit.{k}", rf[k])
+            num(f"{where}.{k}", rf[k])
 
 
 def _scalar(where: str, v: Any) -> None:
@@ -394,6 +397,71 @@ def _live(live: Any) -> None:
             num(f"live_tracking.{key}", live[key], lo, hi)
 
 
+#: Rate records a session holds (the Rate tab's uploads); together at most MAX_SAMPLES rows,
+#: the limit of one uploaded record.
+MAX_RATE_RECORDS = 12
+
+
+def _rate_records(rr: Any) -> None:
+    """The Rate tab's uploaded records: one column choice for all, each record's samples (kept
+    in the compact encoding), and the fit from them (a pihyst summary) with its model."""
+    rr = obj("rate_records", rr)
+    known_keys("rate_records", rr)
+    for key in ("input_column", "output_column", "time_column"):
+        v = rr.get(key)
+        if v is None and key == "time_column":
+            continue
+        if isinstance(v, bool) or not isinstance(v, (str, int)):
+            raise _fail(f"rate_records.{key}", "must be a column name or number", v)
+    num("rate_records.dt", rr.get("dt"), *DT)
+    for key in ("input_unit", "output_unit"):
+        text(f"rate_records.{key}", rr.get(key))
+    recs = rr.get("records")
+    if not isinstance(recs, list) or len(recs) > MAX_RATE_RECORDS:
+        raise _fail("rate_records.records", f"must be a list of at most {MAX_RATE_RECORDS} records", recs)
+    total, names = 0, []
+    for i, r in enumerate(recs):
+        where = f"rate_records.records[{i}]"
+        r = obj(where, r)
+        known_keys(where, r, "rate_records.records[]")
+        names.append(text(f"{where}.name", r.get("name")))
+        x = check_column(f"{where}.x", r.get("x"))
+        z = check_column(f"{where}.z", r.get("z"))
+        if x.size != z.size or x.size < 2:
+            raise SessionError(f"{where}.x and .z must hold the same number (2 or more) of samples; "
+                               f"got {x.size} and {z.size}")
+        integer(f"{where}.rows", r.get("rows"), x.size, x.size)
+        num(f"{where}.rate", r.get("rate"), 0.0)
+        total += x.size
+        r["x"], r["z"] = encode_array(x), encode_array(z)
+    if total > MAX_SAMPLES:
+        raise SessionError(f"rate_records hold {total} samples in all; at most {MAX_SAMPLES}")
+    if len(set(names)) != len(names):
+        raise SessionError("rate_records.records: two records have the same name")
+    if rr.get("fit") is not None:
+        fit = obj("rate_records.fit", rr["fit"])
+        cmp = obj("rate_records.fit.comparison", fit.get("comparison"))
+        if cmp.get("names") != names:
+            raise SessionError("rate_records.fit.comparison.names must name the records in order; "
+                               f"got {str(cmp.get('names'))[:60]}")
+        for k in ("rates", "output_range"):
+            numbers(f"rate_records.fit.comparison.{k}", cmp.get(k), length=len(names))
+        for k, v in cmp.items():
+            if k.endswith("_pct") and v is not None:
+                if not isinstance(v, list) or len(v) != len(names) or any(
+                        e is not None and (isinstance(e, bool) or not isinstance(e, (int, float)))
+                        for e in v):
+                    raise _fail(f"rate_records.fit.comparison.{k}",
+                                f"must be a list of {len(names)} numbers", v)
+            elif isinstance(v, str):
+                text(f"rate_records.fit.comparison.{k}", v)
+        _rate_fit(fit, "rate_records.fit")
+        if rr.get("model") is None:
+            raise SessionError("rate_records.model is missing: a fit from the records keeps its model")
+    if rr.get("model") is not None:
+        rr["model"] = _model("rate_records.model", rr["model"])
+
+
 def check(out: dict, *, figures: bool = True) -> dict:
     """Validate the session fields of ``out`` (a copy the caller owns) in place and return it.
 
@@ -417,6 +485,8 @@ def check(out: dict, *, figures: bool = True) -> dict:
         _rate_fit(out["rate_fit"])
     if out.get("rate_model") is not None:
         _model("rate_model", out["rate_model"], ("rate-dependent-pi",))
+    if out.get("rate_records") is not None:
+        _rate_records(out["rate_records"])
     exps = out.get("experiments", [])
     if not isinstance(exps, list):
         raise _fail("experiments", "must be a list of objects", exps)

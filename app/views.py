@@ -41,9 +41,11 @@ from pihyst.ill_conditioned import _teaching_examples as teaching
 
 from . import figures, session_schema
 from .markup import text as esc
+from .rate_views import rate_view
 from .view_types import Snapshot
 
-__all__ = ["LIVE_LEAD_IN_S", "Snapshot"]  # with the views and helpers below
+__all__ = ["LIVE_LEAD_IN_S", "Snapshot", "rate_view"]  # with the views and helpers below; rate_view
+# lives in app.rate_views
 
 
 def excitation_signal(ex: dict):
@@ -282,25 +284,6 @@ def mapping_view(s: Snapshot) -> tuple[go.Figure, str]:
                     for k in ("fig17", "fig20", "fig22"))
     return fig, (f"{frozen}{start}c = {s.mapping_c:g} (eq. 23). {note} "
                  f"{esc(figs['fig16'].note, max_chars=2000)}")
-
-
-def rate_view(s: Snapshot) -> tuple[go.Figure, str]:
-    """Slopes against rate with their lines (chapter Fig. 11), from the session's rate fit."""
-    rf = s.rate_fit
-    if not rf:
-        return (figures.message("Slopes against actuation rate (chapter Fig. 11)",
-                                "no results yet — press Identify rate dependence on the actuator"),
-                "No rate identification in this session yet: press *Identify rate dependence on "
-                "the actuator* above (or run the rate-identification experiment).")
-    current = None
-    if s.model.kind == "rate-dependent-pi":
-        v = np.linspace(0.0, max(rf["rates"]), 50)
-        current = (v, s.model.slopes_at(v))
-    fig = figures.rate(rf["rates"], rf["slopes_per_rate"], rf["intercepts"], rf["coefficients"],
-                       rf["r_squared"], current=current)
-    r2 = ", ".join(f"{v:.3f}" for v in rf["r_squared"])
-    return fig, (f"{len(rf['rates'])} constant-rate records, {rf['n_play']} slopes; R^2 per "
-                 f"slope: {r2}. Dashed: the current model's W_hat + c v (the c_i sliders).")
 
 
 def tracking_view(s: Snapshot) -> tuple[go.Figure, str]:

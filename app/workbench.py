@@ -20,6 +20,7 @@ from .panels.export import ExportPanel
 from .panels.live import build_live_controls
 from .panels.parameters import ParametersPanel
 from .panels.plots import PlotsPanel
+from .panels.rate import RatePanel
 from .panels.session_panel import SessionPanel
 from .panels.tables import TablesPanel
 from .resources import titlebar
@@ -64,8 +65,9 @@ class Workbench:
         self.tables.build()
         self.parameters.build_sliders()
         self.parameters.title_changed = self.session.refresh_title
-        self.experiments = ExperimentsPanel(st, model_replaced=self.model_replaced)
-        self.plots = PlotsPanel(st, rate_controls=self.experiments.build_rate_controls,
+        self.experiments = ExperimentsPanel(st)
+        self.rate = RatePanel(st, model_replaced=self.model_replaced)
+        self.plots = PlotsPanel(st, rate_controls=self.rate.build,
                                 live_controls=lambda: build_live_controls(st),
                                 experiments_tab=self.experiments.build_tab)
         self.session.refresh_title()
@@ -93,6 +95,7 @@ class Workbench:
             self.parameters.sync()
             self.data.sync()
             self.experiments.sync()
+            self.rate.sync()
             self.session.refresh_title()
 
     def apply_session(self, doc: dict, how: str) -> None:
@@ -106,3 +109,4 @@ class Workbench:
         upload_guard.forget(self.data.d_upload)
         upload_guard.forget(self.session.s_upload)
         upload_guard.forget(self.tables.t_upload)
+        self.rate.close()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from html import unescape
 from pathlib import Path
 
@@ -446,3 +447,176 @@ def test_a_failing_job_is_reported_and_frees_the_tab():
     assert st.running_job is None
     assert st.client.notifications[-1] == ("Cannot do that", PAYLOADS[2])
     assert "<" not in st.status.get("message")
+
+
+# -- the Rate tab: records at several rates (issue 20) -------------------------------------------
+
+def rate_csv(f_hz: float, *, n: int = 2000, dt: float = 1e-3, header: str = "time,input,output") -> bytes:
+    """A triangle at ``f_hz`` through a known rate-dependent model (eq. 15-19), as CSV bytes."""
+    from pihyst.rate import RateDependentPI
+
+    m = RateDependentPI(r=[0.0, 1.0, 2.0, 3.0], w=[0.8, 0.3, 0.2, 0.1], c=[4e-3, 2e-3, 1e-3, 0.0],
+                        v_max=200.0, dt=dt, input_unit="V", output_unit="um")
+    t = np.arange(n) * dt
+    ph = (t * f_hz) % 1.0
+    x = 0.5 + 6.0 * np.where(ph < 0.5, 2 * ph, 2 - 2 * ph)
+    z = m(x) + 0.002 * np.random.default_rng(int(10 * f_hz)).standard_normal(n)
+    return (header + "\n" + "\n".join(f"{a:.6f},{b:.9g},{c:.9g}" for a, b, c in zip(t, x, z, strict=True))
+            + "\n").encode()
+
+
+def comparison_doc(names, **extra) -> dict:
+    n = len(names)
+    cmp = {"names": list(names), "rates": [10.0 * (k + 1) for k in range(n)], "skips": [5] * n,
+           "output_range": [2.0] * n, "rate_independent_pct": [1.0] * n, "rate_dependent_pct": [0.5] * n,
+           "loro_rate_independent_pct": [1.5] * n, "loro_rate_dependent_pct": [0.75] * n,
+           "rate_terms_earned": True, "c_zero": False, "structure_from": names[0],
+           "verdict": "rate terms earned their place"}
+    cmp.update(extra)
+    return cmp
+
+
+def test_rate_comparison_note_shows_every_model_the_fit_carries_with_units():
+    from app import rate_views
+
+    names = ["a.csv", PAYLOADS[2]]
+    cmp = comparison_doc(names, lag_pct=[0.25, 0.4], loro_lag_pct=[0.3, None], chosen="lag",
+                         why=PAYLOADS[0])
+    rr = {"input_unit": "V", "output_unit": "<b>um</b>", "fit": {"comparison": cmp}}
+    note = rate_views.rate_comparison_note(rr)
+    assert rate_views.comparison_models(cmp) == ["rate_independent", "rate_dependent", "lag"]
+    # per model: rms in output units (the summary's % of the record's 2.0 range) and the %
+    assert "| 0.02 (1 %) | 0.01 (0.5 %) | 0.005 (0.25 %) | 1.5 | 0.75 | 0.3 |" in note
+    assert "| 0.008 (0.4 %) |" in note and note.count("leave-one-rate-out %") == 3
+    assert "rate terms earned their place" in note and "Model returned:** lag" in note
+    assert "<" not in note and inert_markdown(note.replace("**", ""))
+    assert PAYLOADS[2] in unescape(note) and PAYLOADS[0] in unescape(note)
+    cz = comparison_doc(["a", "b"], c_zero=True)
+    assert "c = 0" in rate_views.rate_comparison_note({"input_unit": "V", "output_unit": "um",
+                                                      "fit": {"comparison": cz}})
+    assert "No rate model fitted" in rate_views.rate_comparison_note(None)
+
+
+def test_a_rate_record_is_read_with_the_records_columns_or_refused_by_name():
+    from app.panels.rate import choose_columns, read_rate_record
+    from app.session_schema import numbers
+    from pihyst.files._tables import read_table
+    from pihyst.identification import auto_skip
+    from pihyst.rate import record_rate
+
+    body = rate_csv(2.0)
+    cols = choose_columns(read_table(body, name="a.csv"), None, {"input_column": "-"})
+    assert cols == {"input_column": "input", "output_column": "output", "time_column": "time"}
+    entry, dt = read_rate_record(body, "a.csv", cols, None)
+    x = numbers("x", entry["x"])
+    assert dt == pytest.approx(1e-3) and entry["rows"] == 2000
+    assert entry["rate"] == record_rate(x, dt, skip=auto_skip(x)) and entry["rate"] == pytest.approx(24.0)
+    # the loaded data's columns win when the table has them, the boxes' choice before both
+    loaded = {"input_column": "output", "output_column": "input", "time_column": None}
+    assert choose_columns(read_table(body), loaded, {})["input_column"] == "output"
+    assert choose_columns(read_table(body), loaded, {"input_column": "time", "output_column": "input"}) == {
+        "input_column": "time", "output_column": "input", "time_column": None}
+    with pytest.raises(pihyst.DataError, match=r"^b\.csv does not match the rate records' columns: no input"):
+        read_rate_record(rate_csv(4.0, header="t,u,y"), "b.csv", cols, dt)
+    with pytest.raises(pihyst.DataError, match=r"^c\.csv: sample period 0\.002 s, the rate records' 0\.001"):
+        read_rate_record(rate_csv(4.0, dt=2e-3), "c.csv", cols, dt)
+
+
+def test_rate_records_survive_a_session_round_trip_and_bad_ones_are_refused():
+    from app.panels.rate import choose_columns, read_rate_record
+    from pihyst.files._tables import read_table
+
+    doc = session.loads((REPO / "sessions" / "default.json").read_bytes())
+    body = rate_csv(2.0)
+    cols = choose_columns(read_table(body), None, {})
+    recs = [read_rate_record(rate_csv(f), f"r{f:g}.csv", cols, 1e-3)[0] for f in (1.0, 3.0)]
+    rr = dict(cols, dt=1e-3, input_unit="V", output_unit="um", records=recs, fit=None, model=None)
+    back = session.loads(session.dumps(dict(doc, rate_records=rr)))
+    assert [r["name"] for r in back["rate_records"]["records"]] == ["r1.csv", "r3.csv"]
+    assert back["rate_records"]["records"][1] == recs[1]  # lossless, kept compact
+    listed = dict(rr, records=[dict(recs[0], x=list(session.session_schema.numbers("x", recs[0]["x"])),
+                                    z=list(session.session_schema.numbers("z", recs[0]["z"])))])
+    assert session.validate(dict(doc, rate_records=listed))["rate_records"]["records"][0]["x"] == recs[0]["x"]
+    bad = [
+        (dict(rr, colour="red"), "unknown key `rate_records.colour`"),
+        (dict(rr, records=[dict(recs[0], rows=5)]), "rate_records.records[0].rows must be an integer"),
+        (dict(rr, records=[recs[0], recs[0]]), "two records have the same name"),
+        (dict(rr, records=recs * 7), "at most 12 records"),
+        (dict(rr, fit={"comparison": comparison_doc(["other.csv", "r3.csv"])}),
+         "rate_records.fit.comparison.names must name the records in order"),
+        (dict(rr, fit={"comparison": comparison_doc(["r1.csv", "r3.csv"], lag_pct=[1.0])}),
+         "rate_records.fit.comparison.lag_pct must be a list of 2 numbers"),
+    ]
+    for rate_records, message in bad:
+        with pytest.raises(session.SessionError, match=re.escape(message)):
+            session.validate(dict(doc, rate_records=rate_records))
+
+
+@pytest.mark.slow
+def test_the_rate_panel_lists_fits_and_uses_a_model_from_uploaded_records():
+    """Upload three records at three rates, remove and re-add one, fit: the table shows the
+    numbers of ``fit_rate`` on the same records; a record with other columns is refused."""
+    import types
+
+    import viser
+
+    from app.panels.rate import RatePanel
+    from app.state import TabState
+    from pihyst.identification import Record
+    from pihyst.rate import fit_rate
+
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        notes = []
+        def notification(title, body, **_):
+            notes.append((title, body))
+            return FakeHandle()
+
+        client = types.SimpleNamespace(gui=server.gui, atomic=server.atomic, client_id=0,
+                                       add_notification=notification)
+        doc = session.loads((REPO / "sessions" / "default.json").read_bytes())
+        doc["structure"].update(n_play=5, n_deadzone=2)
+        st = TabState(client, store=None, initial=doc)
+        replaced = []
+        panel = RatePanel(st, model_replaced=lambda: replaced.append(st.doc["model"]))
+        panel.build()
+        files = {f"tri_{f:g}hz.csv": rate_csv(f) for f in (1.0, 3.0, 8.0)}
+        for name, body in files.items():
+            panel.r_upload = types.SimpleNamespace(value=types.SimpleNamespace(name=name, content=body))
+            panel._on_upload_record(None)
+        assert "3 rate record(s)" in panel.r_list.content and panel.r_in.disabled
+        assert "| tri&#95;8hz&#46;csv | 2000 | 96 |" in panel.r_list.content
+        panel.r_upload = types.SimpleNamespace(value=types.SimpleNamespace(
+            name="other.csv", content=rate_csv(5.0, header="t,u,y")))
+        with pytest.raises(pihyst.DataError, match=r"^other\.csv does not match the rate records' columns"):
+            panel._on_upload_record(None)
+        panel.r_pick.value = "tri_3hz.csv"
+        panel._on_remove_record(None)
+        panel.r_upload = types.SimpleNamespace(value=types.SimpleNamespace(name="tri_3hz.csv",
+                                                                           content=files["tri_3hz.csv"]))
+        panel._on_upload_record(None)
+        panel._on_fit_records(None)
+        rr = st.doc["rate_records"]
+        names = [r["name"] for r in rr["records"]]
+        assert names == ["tri_1hz.csv", "tri_8hz.csv", "tri_3hz.csv"]
+        from pihyst.files._tables import column, read_table
+        recs = []
+        for n in names:
+            df = read_table(files[n], name=n)
+            recs.append(Record(x=column(df, "input")[0], z=column(df, "output")[0], dt=1e-3, name=n))
+        ref = fit_rate(recs, n_play=5, n_deadzone=2, input_unit="V", output_unit="um").comparison
+        got = rr["fit"]["comparison"]
+        assert got["rate_dependent_pct"] == ref.rd_pct.tolist()
+        assert got["loro_rate_independent_pct"] == ref.loro_ri_pct.tolist()
+        table = panel.r_table.content
+        for k in range(3):
+            assert f"({ref.rd_pct[k]:.4g} %)" in table and f"| {ref.loro_rd_pct[k]:.4g} |" in table
+        assert "Rate fit from 3 records: rate terms" in st.status.get("rate-fit-verdict")
+        assert st.doc["rate_fit"]["comparison"] == got  # Fig. 11 of these records
+        panel._on_use_records_model(None)
+        assert replaced and st.doc["model"] == rr["model"] and st.doc["model"]["kind"] == "rate-dependent-pi"
+        assert "tri_1hz.csv" in st.doc["origin"]
+        back = session.loads(session.dumps(st.current_doc()))
+        assert back["rate_records"]["fit"] == json_ready(rr["fit"])
+    finally:
+        server.stop()

@@ -1,23 +1,20 @@
-"""The *Experiments* tab (start, cancel, watch and keep a run) and the rate identification
-buttons of the *Rate* tab."""
+"""The *Experiments* tab (start, cancel, watch and keep a run); the *Rate* tab's controls are
+in :mod:`app.panels.rate`."""
 
 from __future__ import annotations
 
-import copy
 import json
 import threading
 import time
-from collections.abc import Callable
 
 import plotly.graph_objects as go
 import viser
 
 import pihyst
-from pihyst.experiments import Cancelled, Context, get_experiment, list_experiments
 from pihyst.experiments import _background as background
-from pihyst.files.modelfile import model_to_dict
+from pihyst.experiments import get_experiment, list_experiments
 
-from .. import figures, views
+from .. import figures
 from ..layout import PLOT_ASPECT
 from ..markup import text as esc
 from ..session import json_ready
@@ -33,53 +30,16 @@ def partial_markdown(table) -> str:
 
 
 class ExperimentsPanel:
-    """The experiments of this tab and the session's rate identification.
+    """The experiments of this tab.
 
     Parameters
     ----------
     state : TabState
-    model_replaced : called after *Use the identified rate-dependent model* replaced the model.
     """
 
-    def __init__(self, state: TabState, *, model_replaced: Callable[[], None]):
+    def __init__(self, state: TabState):
         self.state = state
-        self.model_replaced = model_replaced
         self.experiment = None
-
-    # -- rate identification (in the Rate tab) -------------------------------------------------
-    def build_rate_controls(self) -> None:
-        """The *Rate* tab's buttons; call inside that tab."""
-        gui = self.state.client.gui
-        self.r_identify = gui.add_button("Identify rate dependence on the actuator")
-        self.r_use = gui.add_button("Use the identified rate-dependent model",
-                                    disabled=not self.state.doc.get("rate_model"))
-        self.r_identify.on_click(self.state.job("Identify rate dependence", self._on_identify_rate))
-        self.r_use.on_click(self.state.safe(self._on_use_rate_model))
-
-    def _on_identify_rate(self, _) -> None:
-        st = self.state
-        with st.status.busy("rate", "Identifying the rate dependence: triangles at 25-750 um/s "
-                            "on the simulated actuator..."):
-            spec = get_experiment("rate-identification").replace(
-                actuator=views.actuator_params(st.doc["actuator"]))
-            rf = Context(spec, Cancelled(st.closed.is_set)).rate_fit
-        with st.lock:
-            st.doc["rate_fit"] = json_ready(rf.summary())
-            st.doc["rate_model"] = model_to_dict(rf.model)
-            st.results_rev += 1
-        self.r_use.disabled = False
-        st.touch()
-        st.notify("Rate dependence identified", "R^2 per slope: "
-                  + ", ".join(f"{v:.3f}" for v in rf.r_squared))
-
-    def _on_use_rate_model(self, _) -> None:
-        st = self.state
-        if not st.doc.get("rate_model"):
-            raise pihyst.PihystError("identify the rate dependence first")
-        with st.lock:
-            st.doc["model"] = copy.deepcopy(st.doc["rate_model"])
-            st.doc["origin"] = "identified as rate-dependent on the simulated actuator (Fig. 11)"
-        self.model_replaced()
 
     # -- the Experiments tab -------------------------------------------------------------------
     def build_tab(self) -> None:
@@ -119,10 +79,9 @@ class ExperimentsPanel:
         self._show_result()
 
     def sync(self) -> None:
-        """Show the current session's kept results and whether it has a rate model."""
+        """Show the current session's kept results."""
         self.x_results.options = self._result_names()
         self.x_results.value = self._result_names()[-1]
-        self.r_use.disabled = not self.state.doc.get("rate_model")
 
     def _result_names(self) -> list[str]:
         names = [f"{i + 1}: {e['name']}" for i, e in enumerate(self.state.doc.get("experiments", []))]
