@@ -620,3 +620,19 @@ def test_the_rate_panel_lists_fits_and_uses_a_model_from_uploaded_records():
         assert back["rate_records"]["fit"] == json_ready(rr["fit"])
     finally:
         server.stop()
+
+
+def test_rate_records_note_lists_each_record_with_outside_strings_as_text():
+    from app import rate_views
+
+    rr = {"input_column": PAYLOADS[0], "output_column": "z", "time_column": PAYLOADS[3], "dt": 1e-4,
+          "input_unit": PAYLOADS[1], "output_unit": "um",
+          "records": [{"name": PAYLOADS[2], "rows": 1234, "rate": 2822.4},
+                      {"name": "b", "rows": 9, "rate": 0.0}]}
+    note = rate_views.rate_records_note(rr)
+    assert "**2 rate record(s)**, dt = 0.0001 s" in note
+    assert "| 1234 | 2822 |" in note and "| b | 9 | 0 |" in note
+    assert "<" not in note and inert_markdown(note.replace("**2 rate record(s)**", ""))
+    for p in PAYLOADS[:4]:
+        assert p in unescape(note)
+    assert "No rate records yet" in rate_views.rate_records_note(None)
