@@ -7,6 +7,7 @@
 ``InverseModifiedPI``             its analytic inverse, eq. 11-14 (``ModifiedPI.inverse()``)
 ``Stepper``                       sample-by-sample evaluation with explicit state
 ``Creep``                         the creep operator (a bank of first-order lags), a model part
+``Lag``                           the output lag after the hysteresis (docs/output-lag.md)
 ``delayed``, ``predict_ahead``    the loop delay: fractional delay line and causal predictor
 ``Tare``, ``tare``, ``rezero``,   re-zeroing: least-squares gain and offset of a model's
 ``with_tare``                     output on a new run, applied to a model of any kind
@@ -16,7 +17,7 @@
 Implementation: ``_operators`` (eq. 1-8), ``_kernels`` (compiled loops), ``_modified`` (the
 model classes), ``_delay`` (the delay line and predictor), ``_delay_state`` (the run state's
 layout and the base class every model kind shares for its delay and creep), ``_creep``,
-``_tare``. See docs/delay-and-creep.md.
+``_lag`` (the output lag), ``_tare``. See docs/delay-and-creep.md.
 """
 
 from __future__ import annotations
@@ -38,6 +39,8 @@ if TYPE_CHECKING:  # the public names, imported at first use (pihyst/_lazy.py)
         split_delay,
     )
     from ._delay_state import StateLayout
+    from ._lag import Lag, lag_filter, lag_inverse
+    from ._lag import noise_gain as lag_noise_gain
     from ._modified import InverseModifiedPI, ModifiedPI, Stepper, invert_play, invert_saturation
     from ._operators import (
         deadzone,
@@ -71,6 +74,7 @@ __all__ = [
     "PREDICTOR_HISTORY",
     "Creep",
     "InverseModifiedPI",
+    "Lag",
     "ModifiedPI",
     "Rezeroed",
     "StateLayout",
@@ -90,6 +94,9 @@ __all__ = [
     "invert_play",
     "invert_saturation",
     "is_controller",
+    "lag_filter",
+    "lag_inverse",
+    "lag_noise_gain",
     "loading_curve",
     "lowpass_bank",
     "per_sample_gain",

@@ -23,6 +23,7 @@ from ._delay import PREDICTOR_HISTORY, delayed, history_length, predict_ahead, p
 
 if TYPE_CHECKING:
     from ._creep import Creep
+    from ._lag import Lag
 
 __all__ = [
     "DelayCreep", "StateLayout", "advance_predictor", "as_checked", "check_predictor_history", "out_array",
@@ -44,17 +45,21 @@ class StateLayout(NamedTuple):
     creep : the creep states ``c_j`` (one per creep operator).
     history : the delay line's last inputs, oldest first (forward models with a delay).
     predictor : the predictor's two previous samples ``(k-2, k-1)`` (inverses with a delay).
+    lag : the output lag's previous sample (models with a :class:`~pihyst.model.Lag`): the
+        forward model's previous output ``z(k-1)``, the inverse's previous desired output; NaN
+        before the first sample (docs/output-lag.md).
     """
 
     base: int
     creep: int = 0
     history: int = 0
     predictor: int = 0
+    lag: int = 0
 
     @property
     def tail(self) -> int:
-        """Number of values after the base state (creep, delay history and predictor)."""
-        return self.creep + self.history + self.predictor
+        """Number of values after the base state (creep, delay history, predictor and lag)."""
+        return self.creep + self.history + self.predictor + self.lag
 
     @property
     def size(self) -> int:
@@ -77,6 +82,12 @@ class StateLayout(NamedTuple):
         """Where the predictor history sits in the state array."""
         i = self.base + self.creep + self.history
         return slice(i, i + self.predictor)
+
+    @property
+    def lag_slice(self) -> slice:
+        """Where the output lag's previous sample sits in the state array (last)."""
+        i = self.base + self.creep + self.history + self.predictor
+        return slice(i, i + self.lag)
 
 
 def check_predictor_history(h: np.ndarray) -> None:
@@ -155,6 +166,9 @@ class DelayCreep:
         @property
         def creep(self) -> Creep | None: ...
 
+        @property
+        def lag(self) -> Lag | None: ...
+
     # Set by :meth:`_setup_delay_creep` with ``object.__setattr__`` (annotations without values
     # create no class attribute, so ``__slots__ = ()`` still holds).
     _layout: StateLayout
@@ -164,20 +178,23 @@ class DelayCreep:
     _delay_lag: int
     _delay_frac: float
     _pred_q: float
+    _lag_a: float
 
     def _setup_delay_creep(self, base: int, *, inverse: bool) -> None:
-        """Cache the state layout and the creep constants on a freshly validated model."""
+        """Cache the state layout and the creep and lag constants on a freshly validated model."""
         creep = self.creep
+        out_lag = getattr(self, "lag", None)  # kinds without an output lag have no such field
         layout = StateLayout(
             base=base,
             creep=0 if creep is None else creep.size,
             history=0 if inverse else history_length(self.delay, self.dt),
             predictor=PREDICTOR_HISTORY if (inverse and self.delay > 0) else 0,
+            lag=0 if out_lag is None else 1,
         )
         lag, frac = split_delay(self.delay, self.dt) if layout.history else (0, 0.0)
         for name, v in (
             ("_layout", layout),
-            ("_plain", self.delay == 0.0 and creep is None),
+            ("_plain", self.delay == 0.0 and creep is None and out_lag is None),
             ("_creep_a", _frozen(creep.poles(self.dt) if creep is not None else [])),
             ("_creep_w", _frozen(creep.w if creep is not None else [])),
             # the fused kernels' delay line (L, f) and predictor (q = delay / T), as in delayed()
@@ -185,6 +202,8 @@ class DelayCreep:
             ("_delay_lag", lag),
             ("_delay_frac", frac),
             ("_pred_q", self.delay / self.dt if layout.predictor else 0.0),
+            # the output lag's pole a = exp(-T / tau) (docs eq. L1); 0 without a lag
+            ("_lag_a", 0.0 if out_lag is None else out_lag.pole(self.dt)),
         ):
             object.__setattr__(self, name, v)
 
@@ -195,7 +214,7 @@ class DelayCreep:
 
     @property
     def is_plain(self) -> bool:
-        """True with ``delay = 0`` and no creep: the state is the base state alone."""
+        """True with ``delay = 0``, no creep and no output lag: the state is the base state alone."""
         return self._plain
 
     @property
@@ -214,9 +233,10 @@ class DelayCreep:
         return self._creep_w
 
     def _tail_initial(self) -> np.ndarray:
-        """Creep ``c0``, then NaN delay history and NaN predictor history (none yet)."""
+        """Creep ``c0``, then NaN delay history, predictor history and lag sample (none yet)."""
         cs = self.creep.c0 if self.creep is not None else np.zeros(0)
-        return np.concatenate([cs, np.full(self._layout.history + self._layout.predictor, np.nan)])
+        layout = self._layout
+        return np.concatenate([cs, np.full(layout.history + layout.predictor + layout.lag, np.nan)])
 
     def _check_tail(self, s: np.ndarray) -> None:
         """Validate the creep, delay-history and predictor parts of a full state vector."""
@@ -231,14 +251,22 @@ class DelayCreep:
                 f"got {hist.tolist()}"
             )
         check_predictor_history(s[layout.predictor_slice])
+        ls = s[layout.lag_slice]
+        if ls.size and np.isinf(ls[0]):
+            raise ModelValidationError(
+                f"the output lag's previous sample in `state` must be finite (or NaN before the first "
+                f"sample); got {ls.tolist()}"
+            )
 
     def _fused_parts(self, s: np.ndarray) -> tuple:
-        """Views of a run state for the fused kernels: ``(base, creep states, history)``, where the
-        history is the delay line's (forward) or the predictor's (inverse; empty without a delay)."""
+        """Views of a run state for the fused kernels: ``(base, creep states, history, lag)``, where
+        the history is the delay line's (forward) or the predictor's (inverse; empty without a
+        delay) and ``lag`` the output lag's previous sample (empty without a lag)."""
         layout = self._layout
         i = layout.base
         j = i + layout.creep
-        return s[:i], s[i:j], s[j:]
+        k = layout.lag_slice.start
+        return s[:i], s[i:j], s[j:k], s[k:]
 
     def _shifted_input(self, x: np.ndarray, s: np.ndarray, advance: bool) -> np.ndarray:
         """The reference path's kernel input: ``x`` delayed (forward) or advanced (inverse), as

@@ -193,20 +193,24 @@ def predictor_start(z, ph):
 
 
 @njit(cache=True, fastmath=False)
-def forward_fused(x, r, w, s, d, ws, x_off, z_off, a, wc, cs, hist, lag, frac, out):
-    """Modified PI with a loop delay and creep in one pass (eq. 9, docs/delay-and-creep.md).
+def forward_fused(x, r, w, s, d, ws, x_off, z_off, a, wc, cs, hist, lag, frac, la, ls, out):
+    """Modified PI with a loop delay, creep and an output lag in one pass (eq. 9,
+    docs/delay-and-creep.md, docs/output-lag.md).
 
-    ``z(k) = S[w^T H_r[u(k)] + w_c^T c(k)] + z_off`` with ``u(k) = x(k - delay) - x_off``:
+    ``y(k) = S[w^T H_r[u(k)] + w_c^T c(k)] + z_off`` with ``u(k) = x(k - delay) - x_off``:
     the delay line above (history ``hist``, ``lag`` and ``frac`` of
     :func:`pihyst.model.split_delay`; empty for no delay), the creep states ``cs`` (empty for no
-    creep) updated inside the sample, as the exported C header does. ``x`` and ``out`` must not
-    overlap when there is a delay.
+    creep) updated inside the sample, as the exported C header does; then the output lag
+    ``z(k) = la z(k-1) + (1 - la) y(k)`` (docs eq. L1; ``ls`` holds ``z(k-1)``, NaN before the
+    first sample, empty for no lag). ``x`` and ``out`` must not overlap when there is a delay.
     """
     delay_start(x, hist)
     h = hist.shape[0]
     nc = a.shape[0]
     m = d.shape[0]
     g = 1.0 - frac
+    nl = ls.shape[0]
+    pl = ls[0] if nl > 0 else 0.0
     for k in range(x.shape[0]):
         j = k - lag  # the delay line
         xd = x[j] if j >= 0 else hist[h + j]
@@ -228,27 +232,42 @@ def forward_fused(x, r, w, s, d, ws, x_off, z_off, a, wc, cs, hist, lag, frac, o
             v = y - d[i]
             if v > 0.0:
                 z += ws[i] * v
-        out[k] = z + z_off
+        z = z + z_off
+        if nl > 0:  # the output lag, docs eq. L1
+            pl = z if pl != pl else la * pl + (1.0 - la) * z  # at rest before: z(0) = y(0)
+            z = pl
+        out[k] = z
     delay_keep(x, hist)
+    if nl > 0:
+        ls[0] = pl
 
 
 @njit(cache=True, fastmath=False)
-def inverse_fused(z, r, w, s, d, ws, z_off, x_off, a, wc, cs, ph, q, advance, out):
-    """Inverse modified PI with the delay's causal predictor and exact creep solve in one pass.
+def inverse_fused(z, r, w, s, d, ws, z_off, x_off, a, wc, cs, ph, q, advance, la, ls, out):
+    """Inverse modified PI with the output lag's inverse, the delay's causal predictor and exact
+    creep solve in one pass.
 
-    ``zh(k)`` is ``z(k)`` advanced by the causal predictor above (``q = delay / T``; ``advance=False`` or
-    an empty predictor history ``ph`` leave it), then eq. 12 with the creep of
-    :func:`pihyst.model.InverseModifiedPI`: ``u = PI'^{-1}[S^{-1}[zh - z_off] - sum_j w_cj a_j
-    c_j(k-1)]``, the creep states advance with ``u``, ``x = u + x_off``. ``ph`` keeps the two
-    previous (unadvanced) samples, oldest first.
+    With an output lag (``ls`` holds the previous desired sample, NaN before the first; empty for
+    none) the desired ``z(k)`` is first taken back through the lag, ``y(k) = (z(k) - la z(k-1)) /
+    (1 - la)`` (docs eq. L2, exact and causal). ``zh(k)`` is that advanced by the causal predictor
+    above (``q = delay / T``; ``advance=False`` or an empty predictor history ``ph`` leave it), then
+    eq. 12 with the creep of :func:`pihyst.model.InverseModifiedPI`: ``u = PI'^{-1}[S^{-1}[zh -
+    z_off] - sum_j w_cj a_j c_j(k-1)]``, the creep states advance with ``u``, ``x = u + x_off``.
+    ``ph`` keeps the two previous (unadvanced) samples, oldest first.
     """
     pred = ph.shape[0] > 0
+    nl = ls.shape[0]
+    pl = ls[0] if nl > 0 else 0.0
     p2, p1 = predictor_start(z, ph)
     c2 = q * (q + 1.0) / 2.0
     nc = a.shape[0]
     m = d.shape[0]
     for k in range(z.shape[0]):
         zk = z[k]
+        if nl > 0:  # the output lag's inverse, docs eq. L2
+            yk = zk if pl != pl else (zk - la * pl) / (1.0 - la)  # at rest before: y(0) = z(0)
+            pl = zk
+            zk = yk
         zh = zk
         if pred:
             if advance:  # the causal predictor
@@ -275,6 +294,8 @@ def inverse_fused(z, r, w, s, d, ws, z_off, x_off, a, wc, cs, ph, q, advance, ou
     if pred and z.shape[0] > 0:
         ph[0] = p2
         ph[1] = p1
+    if nl > 0:
+        ls[0] = pl
 
 
 def forward_reference(x, r, w, s, d, ws, x_off=0.0, z_off=0.0):
@@ -317,6 +338,8 @@ def warm_up() -> None:
     half = np.full(1, 0.5)
     for a in (ro, one, half):
         a.setflags(write=False)
-    forward_fused(x, ro, one, s, ro, one, 0.0, 0.0, half, one, s.copy(), np.full(2, np.nan), 1, 0.5, out)
+    nan = np.full(1, np.nan)
+    forward_fused(x, ro, one, s, ro, one, 0.0, 0.0, half, one, s.copy(), np.full(2, np.nan), 1, 0.5, 0.5,
+                  nan.copy(), out)
     inverse_fused(x, ro, one, s, ro, one, 0.0, 0.0, half, one, s.copy(), np.full(2, np.nan), 1.0, True,
-                  out)
+                  0.5, nan.copy(), out)

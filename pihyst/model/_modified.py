@@ -23,6 +23,7 @@ from . import _kernels as kernels
 from ._creep import Creep, check_creep, per_sample_gain
 from ._delay import check_delay
 from ._delay_state import DelayCreep, as_checked, out_array
+from ._lag import Lag, check_lag
 from ._operators import check_thresholds, cumulative_slopes, loading_curve
 
 __all__ = [
@@ -145,6 +146,7 @@ class _TwoStage(DelayCreep):
     output_unit: str = "um"
     delay: float = 0.0
     creep: Creep | None = None
+    lag: Lag | None = None
 
     kind: ClassVar[str] = ""
     _is_inverse: ClassVar[bool] = False
@@ -181,6 +183,7 @@ class _TwoStage(DelayCreep):
             object.__setattr__(self, name, _frozen_array(v))
         object.__setattr__(self, "delay", check_delay(self.delay, self.dt))
         object.__setattr__(self, "creep", check_creep(self.creep))
+        object.__setattr__(self, "lag", check_lag(self.lag))
         self._setup_delay_creep(self.r.size + self._extra_base, inverse=self._is_inverse)
 
     def _check_thresholds(self, r: np.ndarray, d: np.ndarray) -> None:
@@ -269,9 +272,10 @@ class _TwoStage(DelayCreep):
         self._run_delay_creep(x, state, out, advance)
 
     def _run_delay_creep(self, x: np.ndarray, s: np.ndarray, out: np.ndarray, advance: bool) -> None:
-        """One compiled pass: the delay line (forward) or causal predictor (inverse) and the creep
-        states inside the kernel's loop (the fused kernels of :mod:`pihyst.model._kernels`)."""
-        base, cs, hist = self._fused_parts(s)
+        """One compiled pass: the delay line (forward) or causal predictor (inverse), the creep
+        states and the output lag inside the kernel's loop (the fused kernels of
+        :mod:`pihyst.model._kernels`)."""
+        base, cs, hist, ls = self._fused_parts(s)
         shift: tuple[np.ndarray, float, bool] | tuple[np.ndarray, int, float]  # predictor or delay line
         if self._is_inverse:
             shift = (hist, self._pred_q, bool(advance))
@@ -279,7 +283,8 @@ class _TwoStage(DelayCreep):
             if hist.size and np.may_share_memory(x, out):
                 x = x.copy()  # the delay line reads past inputs after their outputs are written
             shift = (hist, self._delay_lag, self._delay_frac)
-        self._fused_kernel(x, *self._kernel_args(base), self._creep_a, self._creep_w, cs, *shift, out)
+        self._fused_kernel(x, *self._kernel_args(base), self._creep_a, self._creep_w, cs, *shift, self._lag_a, ls,
+                           out)
 
     def compiled_step(self, state: np.ndarray) -> tuple | None:
         """Low level: ``(kernel, args)`` with ``kernel(x, *args)`` the output of one sample.
@@ -374,9 +379,13 @@ class ModifiedPI(_TwoStage):
         the input held at its first value before the record).
     creep : :class:`pihyst.model.Creep` or None: low-pass creep operators of the delayed input
         (less ``x_offset``), weighted into the play output before the saturation.
+    lag : :class:`pihyst.model.Lag` or None: a first-order output lag with unit DC gain after
+        the hysteresis (and ``z_offset``), ``z(k) = a z(k-1) + (1 - a) y(k)``, ``a = exp(-dt /
+        tau)`` (docs/output-lag.md, eq. L1).
 
     The run state is the play states, then the creep states, then the last delay-history
-    samples (NaN before the first sample); see :meth:`initial_state`.
+    samples (NaN before the first sample), then the lag's previous output (NaN before the first
+    sample); see :meth:`initial_state`.
 
     Examples
     --------
@@ -457,7 +466,7 @@ class ModifiedPI(_TwoStage):
             r=rp, w=wp, y0=y0p, d=dp, ws=wsp, dt=self.dt,
             x_offset=self.x_offset, z_offset=self.z_offset,
             input_unit=self.output_unit, output_unit=self.input_unit,
-            delay=self.delay, creep=self.creep, forced=bool(problems),
+            delay=self.delay, creep=self.creep, lag=self.lag, forced=bool(problems),
         )
 
     def _inverse_weights(self) -> np.ndarray:
@@ -485,8 +494,14 @@ class InverseModifiedPI(_TwoStage):
     ``creep`` (the forward model's operators) ``r, w, y0`` are eq. 13 of the play part whose
     first weight carries the creep gain ``g``, and each sample is solved exactly:
     ``u(k) = PI'^{-1}[y_d(k) - sum_j w_cj a_j c_j(k-1)]``, then ``c_j(k)`` advances with ``u(k)``.
+    With a ``lag`` (the forward model's output lag) the desired trajectory is first taken back
+    through it, exactly and causally: ``y(k) = (z(k) - a z(k-1)) / (1 - a)`` (docs/output-lag.md,
+    eq. L2; no future sample is needed), then advanced by the delay. That inverse is a high-pass:
+    noise on ``z`` reaches the command amplified by up to ``(1 + a) / (1 - a)`` at the Nyquist
+    frequency, ``sqrt(1 + a^2) / (1 - a)`` rms for white noise (:func:`pihyst.model.lag_noise_gain`).
     The run state is the inverse play states, the creep states, then the predictor's two previous
-    desired samples ``z(k-2), z(k-1)``, oldest first (both NaN before the first sample).
+    (de-lagged) desired samples ``z(k-2), z(k-1)``, oldest first (both NaN before the first
+    sample), then the lag's previous desired sample (NaN before the first sample).
     """
 
     forced: bool = False
@@ -538,5 +553,5 @@ class InverseModifiedPI(_TwoStage):
             r=rp, w=wp, y0=y0p, d=dp, ws=wsp, dt=self.dt,
             x_offset=self.x_offset, z_offset=self.z_offset,
             input_unit=self.output_unit, output_unit=self.input_unit,
-            delay=self.delay, creep=self.creep,
+            delay=self.delay, creep=self.creep, lag=self.lag,
         )

@@ -176,15 +176,19 @@ def rate_inverse_step(zk, vk, mode, r, Wh, c, v_max, dt, st, dsp, wsp, z_off, x_
 # saturation out inside their loop (a call per sample costs more than its arithmetic), in the
 # order of the helpers, so they equal the reference path bit for bit (tests/test_fused.py).
 @njit(cache=True, fastmath=False)
-def rate_forward_fused(x, r, w, dc, v_max, dt, st, d, ws, x_off, z_off, a, wc, cs, hist, lag, frac, out):
-    """:func:`rate_forward` on the delayed input, with creep, in one pass (eq. 16-19).
+def rate_forward_fused(x, r, w, dc, v_max, dt, st, d, ws, x_off, z_off, a, wc, cs, hist, lag, frac, la, ls,
+                       out):
+    """:func:`rate_forward` on the delayed input, with creep and an output lag, in one pass (eq. 16-19).
 
     ``xd(k) = x(k - delay)`` by the delay line of :func:`pihyst.model._kernels.forward_fused`
     (history ``hist``, empty for no delay); the rate is the delayed input's, ``v = |xd(k) -
-    xd(k-1)| / T``; ``z = S[w_h(v)^T H_r[u] + w_c^T c] + z_off`` with ``u = xd - x_off`` and the
-    creep states ``cs`` (empty for no creep) updated inside the sample. ``x`` and ``out`` must
+    xd(k-1)| / T``; ``y = S[w_h(v)^T H_r[u] + w_c^T c] + z_off`` with ``u = xd - x_off`` and the
+    creep states ``cs`` (empty for no creep) updated inside the sample; then the output lag of
+    docs eq. L1 (pole ``la``, previous output ``ls``; empty for none). ``x`` and ``out`` must
     not overlap when there is a delay.
     """
+    nl = ls.shape[0]
+    pl = ls[0] if nl > 0 else 0.0
     n = r.shape[0]
     s = st[:n]
     prev = st[n]
@@ -215,18 +219,25 @@ def rate_forward_fused(x, r, w, dc, v_max, dt, st, d, ws, x_off, z_off, a, wc, c
             e = y - d[i]
             if e > 0.0:
                 zk += ws[i] * e
-        out[k] = zk + z_off
+        zk = zk + z_off
+        if nl > 0:  # the output lag, docs eq. L1 (at rest before: z(0) = y(0))
+            pl = zk if pl != pl else la * pl + (1.0 - la) * zk
+            zk = pl
+        out[k] = zk
         prev = xk
     st[n] = prev
     delay_keep(x, hist)
+    if nl > 0:
+        ls[0] = pl
 
 
 @njit(cache=True, fastmath=False)
 def rate_inverse_fused(z, rate, mode, r, Wh, c, v_max, dt, st, dsp, wsp, z_off, x_off, a, wc, cs, ph, q,
-                       advance, out):
+                       advance, la, ls, out):
     """:func:`rate_inverse` on the advanced desired output, with the exact creep solve, in one pass.
 
-    ``zh(k)`` is ``z(k)`` advanced by the causal predictor (``q = delay / T``; ``advance=False`` or
+    With an output lag (pole ``la``, previous desired sample ``ls``; empty for none) ``z(k)`` is
+    first taken back through it, docs eq. L2. ``zh(k)`` is that ``z(k)`` advanced by the causal predictor (``q = delay / T``; ``advance=False`` or
     an empty predictor history ``ph`` leave it); the desired rate (``mode`` 1) is ``zh``'s. With
     creep, ``Wh`` is ``W_hat + g`` (the creep's per-sample gain on every reference slope) and eq. 21
     inverts ``PI'(v)`` at ``S^{-1}[zh - z_off] - sum_j w_cj a_j c_j(k-1)``; the forward play states
@@ -241,8 +252,14 @@ def rate_inverse_fused(z, rate, mode, r, Wh, c, v_max, dt, st, dsp, wsp, z_off, 
     pred = ph.shape[0] > 0
     p2, p1 = predictor_start(z, ph)
     c2 = q * (q + 1.0) / 2.0
+    nl = ls.shape[0]
+    pl = ls[0] if nl > 0 else 0.0
     for k in range(z.shape[0]):
         zk = z[k]
+        if nl > 0:  # the output lag's inverse, docs eq. L2 (at rest before: y(0) = z(0))
+            yk = zk if pl != pl else (zk - la * pl) / (1.0 - la)
+            pl = zk
+            zk = yk
         zh = zk
         if pred:
             if advance:  # the causal predictor
@@ -272,6 +289,8 @@ def rate_inverse_fused(z, rate, mode, r, Wh, c, v_max, dt, st, dsp, wsp, z_off, 
     if pred and z.shape[0] > 0:
         ph[0] = p2
         ph[1] = p1
+    if nl > 0:
+        ls[0] = pl
 
 
 # -- the reference kernels with creep of the path before the fused ones (tests/test_fused.py) ------
@@ -409,7 +428,7 @@ def warm_up() -> None:
     for a in (ro, ro1, half):
         a.setflags(write=False)
     rate_forward_fused(x, ro, ro1, ro, np.inf, 1e-3, st.copy(), ro, ro1, 0.0, 0.0, half, ro1, zero.copy(),
-                       np.full(2, np.nan), 1, 0.5, out)
+                       np.full(2, np.nan), 1, 0.5, 0.5, np.full(1, np.nan), out)
     for mode in (MODE_RATE, MODE_DESIRED):
         rate_inverse_fused(x, x, mode, ro, ro1, ro, np.inf, 1e-3, st.copy(), ro, ro1, 0.0, 0.0, half, ro1,
-                           zero.copy(), np.full(2, np.nan), 1.0, True, out)
+                           zero.copy(), np.full(2, np.nan), 1.0, True, 0.5, np.full(1, np.nan), out)

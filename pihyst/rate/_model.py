@@ -128,6 +128,8 @@ class RateDependentPI(_TwoStage):
 
     delay, creep : loop delay (s) and creep operators, as for :class:`~pihyst.model.ModifiedPI`;
         the rate is that of the delayed input.
+    lag : the output lag after the hysteresis (:class:`~pihyst.model.Lag`, docs/output-lag.md), as
+        for :class:`~pihyst.model.ModifiedPI`; the rate is the input's, not the lagged output's.
 
     The state of a run is the play states followed by the previous (delayed) input sample
     (``NaN`` before the first sample, so that ``v(0) = 0``), then the creep states and the
@@ -177,7 +179,7 @@ class RateDependentPI(_TwoStage):
             r=model.r, w=model.w, y0=model.y0, d=model.d, ws=model.ws, dt=model.dt,
             x_offset=model.x_offset, z_offset=model.z_offset,
             input_unit=model.input_unit, output_unit=model.output_unit, c=c, v_max=v_max,
-            delay=model.delay, creep=model.creep,
+            delay=model.delay, creep=model.creep, lag=model.lag,
         )
 
     # -- slopes -------------------------------------------------------------------------------
@@ -208,7 +210,7 @@ class RateDependentPI(_TwoStage):
             r=self.r, w=self.weights_at(v), y0=self.y0, d=self.d, ws=self.ws, dt=self.dt,
             x_offset=self.x_offset, z_offset=self.z_offset,
             input_unit=self.input_unit, output_unit=self.output_unit,
-            delay=self.delay, creep=self.creep,
+            delay=self.delay, creep=self.creep, lag=self.lag,
         )
 
     def rate_independent(self, v: float = 0.0) -> ModifiedPI:
@@ -372,6 +374,14 @@ class InverseRateDependentPI(DelayCreep):
         """The forward model's creep operators (solved exactly per sample), or None."""
         return self.model.creep
 
+    @property
+    def lag(self):
+        """The forward model's output lag, inverted exactly per sample first (docs eq. L2), or None.
+
+        Its inverse is a high-pass: noise on the desired trajectory reaches the command amplified
+        by up to ``(1 + a) / (1 - a)`` at the Nyquist frequency (``a = exp(-dt / tau)``)."""
+        return self.model.lag
+
     # -- description ----------------------------------------------------------------------------
     @property
     def n_play(self) -> int:
@@ -479,11 +489,12 @@ class InverseRateDependentPI(DelayCreep):
             rate_kernels.rate_inverse(z, v, mode, *self.kernel_parameters, s, *self.output_parameters, out)
             return
         # One compiled pass: the predictor and the creep solve inside the kernel's loop.
-        base, cs, ph = self._fused_parts(s)
+        base, cs, ph, ls = self._fused_parts(s)
         r, W_hat, c, v_max, dt = self.kernel_parameters
         rate_kernels.rate_inverse_fused(
             z, v, mode, r, W_hat if self.model.creep is None else self._Wg, c, v_max, dt, base,
-            *self.output_parameters, self._creep_a, self._creep_w, cs, ph, self._pred_q, bool(advance), out,
+            *self.output_parameters, self._creep_a, self._creep_w, cs, ph, self._pred_q, bool(advance),
+            self._lag_a, ls, out,
         )
 
     def run(self, z, state=None, *, rate=None, advance: bool = True, out=None,
