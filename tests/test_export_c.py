@@ -220,3 +220,39 @@ def test_headers_without_a_tare_are_unchanged_and_an_identity_tare_adds_set_tare
     assert "pihyst_tare_gain0 = 1.0;" in ident and "pihyst_tare_offset0 = 0.0;" in ident
     assert "<prefix>_set_tare(&st, gain, offset)" in ident
     assert "# tare gain=1.0; offset=0.0" in parameters_csv(with_tare(m, Tare()))
+
+
+# -- the output lag (pihyst.model.Lag, docs/output-lag.md) -----------------------------------------
+
+def _lag_kinds():
+    from pihyst.model import Creep, Lag
+
+    rng = np.random.default_rng(78)
+    m = random_model(rng, n_play=6, n_deadzone=3).replace(lag=Lag(2.2e-3))
+    md = m.replace(delay=2.6 * m.dt, creep=Creep([0.01, 0.3], [0.05, 0.03], [0.0, 0.2]))
+    rm = pihyst.RateDependentPI.from_rate_independent(md, np.linspace(1e-4, 0.0, 6), v_max=800.0)
+    return {"modified": (m, True), "modified-delay-creep": (md, True), "inverse": (md.inverse(), False),
+            "rate": (rm, True), "inverse-rate": (rm.inverse(), True)}
+
+
+@needs_cc
+@pytest.mark.parametrize("tared", [False, True])
+@pytest.mark.parametrize("kind", list(_lag_kinds()))
+def test_c_header_with_an_output_lag_equals_python_bit_for_bit(tmp_path, kind, tared):
+    from pihyst.model import Tare, forward_of, is_controller, with_tare
+
+    model, forward = _lag_kinds()[kind]
+    fwd = forward_of(model)
+    z = fwd(random_input(np.random.default_rng(6), 1200))
+    if tared:
+        model = with_tare(model, Tare(1.013, -0.37))
+        z = 1.013 * z - 0.37
+    header = export_c(model)
+    assert "pihyst_lag_a" in header and "_hyst(pihyst_state *st" in header
+    controller = model if is_controller(model) else model.inverse()
+    got = _compile_and_run(tmp_path, header, z, forward=forward)
+    x_py = controller(z)
+    assert np.array_equal(got[:, 0], x_py)
+    if forward:
+        tared_fwd = with_tare(fwd, model.tare) if tared else fwd
+        assert np.array_equal(got[:, 1], tared_fwd(x_py))

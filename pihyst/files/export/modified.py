@@ -8,6 +8,7 @@ from ...errors import PihystError
 from ...model._modified import InverseModifiedPI, ModifiedPI
 from .c_common import c_array, c_double, c_kernels, header_close, header_open
 from .c_delay import delay_creep_c
+from .c_lag import hyst_name, lag_c, lag_steps_c
 from .c_tare import step_name, tare_c, tare_steps_c
 from .text import c_comment
 
@@ -17,7 +18,8 @@ def export_c_modified(model, prefix: str, tare=None) -> str:
 
     ``<prefix>_inverse_step`` is the feedforward controller (eq. 12, parameters of eq. 13);
     for a forward model ``<prefix>_forward_step`` (eq. 9) is included too. With a ``tare``
-    (:class:`pihyst.model.Tare`) the steps are re-zeroed (:mod:`pihyst.files.export.c_tare`).
+    (:class:`pihyst.model.Tare`) the steps are re-zeroed (:mod:`pihyst.files.export.c_tare`); with an
+    output lag (:class:`pihyst.model.Lag`) the steps run through it (:mod:`pihyst.files.export.c_lag`).
 
     Raises
     ------
@@ -58,12 +60,14 @@ def export_c_modified(model, prefix: str, tare=None) -> str:
         out.write(c_array(f"{p}_fwd_d", fwd.d))
         out.write(c_array(f"{p}_fwd_ws", fwd.ws))
     dc = delay_creep_c(p, inv, fwd)
+    lg = lag_c(p, inv.lag, inv.dt)
     out.write(dc.data)
+    out.write(lg.data)
     out.write(t.data)
     out.write(c_kernels(p))
     fwd_field = f"\n    double fwd_s[{n}];  /* forward play states */" if fwd is not None else ""
     fwd_init = f"\n        st->fwd_s[i] = {p}_fwd_y0[i];" if fwd is not None else ""
-    fwd_field += dc.fields + t.fields
+    fwd_field += dc.fields + lg.fields + t.fields
     inv_body = dc.inverse_body or (
         f"\n    double y = {p}_saturation(z - {p}_z_offset, {p}_inv_d, {p}_inv_ws, {m});\n"
         f"    return {p}_play_sum(y, {p}_inv_r, {p}_inv_w, st->inv_s, {n}) + {p}_x_offset;\n"
@@ -82,11 +86,11 @@ static inline void {p}_init({p}_state *st)
 {{
     for (int i = 0; i < {n}; ++i) {{
         st->inv_s[i] = {p}_inv_y0[i];{fwd_init}
-    }}{dc.init}{t.init}
+    }}{dc.init}{lg.init}{t.init}
 }}
 
 /* Feedforward controller: desired output z -> actuator input x (eq. 12). */
-static inline double {step_name(p, "inverse_step", tare)}({p}_state *st, double z)
+static inline double {hyst_name(step_name(p, "inverse_step", tare), inv.lag)}({p}_state *st, double z)
 {{{inv_body}}}
 """
     )
@@ -94,11 +98,12 @@ static inline double {step_name(p, "inverse_step", tare)}({p}_state *st, double 
         out.write(
             f"""
 /* Forward model: actuator input x -> predicted output z (eq. 9). */
-static inline double {step_name(p, "forward_step", tare)}({p}_state *st, double x)
+static inline double {hyst_name(step_name(p, "forward_step", tare), inv.lag)}({p}_state *st, double x)
 {{{fwd_body}}}
 """
         )
     steps = ("inverse_step", "forward_step") if fwd is not None else ("inverse_step",)
+    out.write(lag_steps_c(p, inv.lag, {s: step_name(p, s, tare) for s in steps}))
     out.write(tare_steps_c(p, tare, steps))
     out.write(header_close(p))
     return out.getvalue()

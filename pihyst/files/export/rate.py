@@ -18,6 +18,7 @@ from .c_delay import (
     delay_line_c,
     predictor_c,
 )
+from .c_lag import LagC, hyst_name, lag_c, lag_steps_c
 from .c_tare import TareC, step_name, tare_c, tare_steps_c
 from .text import c_comment
 
@@ -148,7 +149,7 @@ def _rate_data(p: str, inv, e: _Extras) -> list[str]:
     ]
 
 
-def _rate_state(p: str, n: int, e: _Extras, t: TareC) -> str:
+def _rate_state(p: str, n: int, e: _Extras, lg: LagC, t: TareC) -> str:
     """The state struct, ``<p>_init`` and the rate of eq. 16."""
     z_what = "previous advanced desired output" if e.pred else "previous desired output"
     x_what = "previous delayed input" if e.line else "previous forward input"
@@ -159,7 +160,7 @@ typedef struct {{
     int inv_started;
     double fwd_s[{n}];  /* forward model play states */
     double x_prev;      /* {x_what} */
-    int fwd_started;{e.fields}{t.fields}
+    int fwd_started;{e.fields}{lg.fields}{t.fields}
 }} {p}_state;
 
 static inline void {p}_init({p}_state *st)
@@ -171,7 +172,7 @@ static inline void {p}_init({p}_state *st)
     st->z_prev = 0.0;
     st->x_prev = 0.0;
     st->inv_started = 0;
-    st->fwd_started = 0;{e.init}{t.init}
+    st->fwd_started = 0;{e.init}{lg.init}{t.init}
 }}
 
 /* v = |a(k) - a(k-1)| / T (eq. 16), 0 for the first sample, clipped to v_max. */
@@ -191,7 +192,8 @@ def _rate_steps(p: str, m, e: _Extras, tare) -> str:
     n, nd = m.n_play, m.n_deadzone
     zn, xn = e.zn, e.xn
     inv_s = "st->inv_s, st->inv_c" if e.nc else "st->inv_s"
-    name = {s: step_name(p, s, tare) for s in ("inverse_step", "inverse_step_rate", "forward_step")}
+    name = {s: hyst_name(step_name(p, s, tare), m.lag)
+            for s in ("inverse_step", "inverse_step_rate", "forward_step")}
     return f"""
 /* Feedforward controller with the desired trajectory's rate: desired z -> actuator input x. */
 static inline double {name["inverse_step"]}({p}_state *st, double z)
@@ -241,7 +243,8 @@ def export_c_rate(model, prefix: str, tare=None) -> str:
     and creep (docs/delay-and-creep.md) are included: the forward model's delay line (its rate is
     that of the delayed input), the inverse's causal predictor (its rate is that of the advanced
     desired output) and the creep states with the inverse's exact per-sample solve. With a
-    ``tare`` (:class:`pihyst.model.Tare`) the steps are re-zeroed (:mod:`pihyst.files.export.c_tare`).
+    ``tare`` (:class:`pihyst.model.Tare`) the steps are re-zeroed (:mod:`pihyst.files.export.c_tare`);
+    with an output lag the steps run through it (:mod:`pihyst.files.export.c_lag`).
     """
     inv = model.inverse() if isinstance(model, RateDependentPI) else model
     if inv.forced:
@@ -252,16 +255,20 @@ def export_c_rate(model, prefix: str, tare=None) -> str:
     m = inv.model
     p = prefix
     e = _Extras(p, m)
+    lg = lag_c(p, m.lag, m.dt)
     t = tare_c(p, tare, c_comment(m.output_unit))
+    steps = ("inverse_step", "inverse_step_rate", "forward_step")
     out = [
         header_open(p, model, "rate-dependent modified PI feedforward controller (eq. 16-21)", t.note),
         *_rate_data(p, inv, e),
+        lg.data,
         t.data,
         c_kernels(p),
-        _rate_state(p, m.n_play, e, t),
+        _rate_state(p, m.n_play, e, lg, t),
         _inverse_at(p, m.n_play, m.n_deadzone, e),
         _rate_steps(p, m, e, tare),
-        tare_steps_c(p, tare, ("inverse_step", "inverse_step_rate", "forward_step")),
+        lag_steps_c(p, m.lag, {s: step_name(p, s, tare) for s in steps}),
+        tare_steps_c(p, tare, steps),
         header_close(p),
     ]
     return "".join(out)

@@ -116,6 +116,8 @@ def _decode_singular(doc: dict) -> SingularityFreePI:
     check_keys(loop, {"x_min", "x_max"}, where="loop")
     if doc.get("creep") is not None:
         raise ModelFileError('a singularity-free-pi model has no "creep" block; remove it')
+    if doc.get("lag") is not None:
+        raise ModelFileError('a singularity-free-pi model has no "lag" block; remove it')
     return SingularityFreePI(
         ModifiedPI(**common_kwargs(doc)),
         x_max=number(loop, "x_max", where="loop"),

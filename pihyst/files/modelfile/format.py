@@ -14,6 +14,7 @@ import math
 
 from ...errors import ModelFileError
 from ...model._creep import Creep
+from ...model._lag import Lag
 from ...model._tare import Tare
 from ...validate import unit_label
 
@@ -22,7 +23,7 @@ VERSION = 1
 
 #: The top-level keys every kind shares; each codec adds its own (:mod:`pihyst.files.modelfile.codecs`).
 COMMON_KEYS = frozenset(
-    {"format", "version", "kind", "play", "saturation", "dt", "units", "offset", "delay", "creep", "tare"}
+    {"format", "version", "kind", "play", "saturation", "dt", "units", "offset", "delay", "creep", "tare", "lag"}
 )
 
 
@@ -62,7 +63,8 @@ def common_fields(model) -> dict:
 
 
 def delay_creep_fields(model) -> dict:
-    """The optional ``"delay"`` (s, only when nonzero) and ``"creep"`` block (only when present)."""
+    """The optional ``"delay"`` (s, only when nonzero), ``"creep"`` and ``"lag"`` blocks (only when
+    present: a file of a model without them is unchanged)."""
     out = {}
     delay = getattr(model, "delay", 0.0)
     if delay:
@@ -70,6 +72,9 @@ def delay_creep_fields(model) -> dict:
     creep = getattr(model, "creep", None)
     if creep is not None:
         out["creep"] = creep.to_dict()
+    lag = getattr(model, "lag", None)
+    if lag is not None:
+        out["lag"] = lag.to_dict()
     return out
 
 
@@ -100,6 +105,19 @@ def read_creep(doc: dict):
     if bad:
         raise ModelFileError(f'"creep.tau" must be time constants > 0 s; got {bad[0]!r}')
     return Creep(tau=tau, w=w, c0=c0)
+
+
+def read_lag(doc: dict):
+    """The optional ``"lag"`` block ``{"tau": seconds > 0}`` (the first-order output lag of
+    docs/output-lag.md) as a Lag, or None (absent: no lag)."""
+    if "lag" not in doc or doc["lag"] is None:
+        return None
+    block = section(doc, "lag")
+    check_keys(block, {"tau"}, where="lag")
+    tau = number(block, "tau", where="lag")
+    if not tau > 0:
+        raise ModelFileError(f'"lag.tau" must be a time constant > 0 s; got {short(block["tau"])}')
+    return Lag(tau)
 
 
 def read_tare(doc: dict):
@@ -153,6 +171,7 @@ def common_kwargs(doc: dict) -> dict:
         output_unit=units.get("output", "um"),
         delay=read_delay(doc),
         creep=read_creep(doc),
+        lag=read_lag(doc),
     )
 
 
