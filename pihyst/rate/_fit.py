@@ -66,7 +66,7 @@ def fit_rate(
     lag: int = 0, delay: float | str | None = None, max_delay: float | None = None,
     skip: int | str | None = None,
     n_play: int = 10, n_deadzone: int = 4, creep="auto", validate: bool = True,
-    eps: float = 1e-3, progress=None,
+    eps: float = 1e-3, output_lag: str = "auto", progress=None,
 ) -> RateFitResult:
     """Identify a rate-dependent modified PI model from records at several rates (section 4.2).
 
@@ -129,8 +129,11 @@ def fit_rate(
     Identification from records group (without ``base`` and ``r`` only):
 
     n_play, n_deadzone, creep : as for :func:`pihyst.fit`.
-    validate : also fit both models on all rates but one and score them on the left-out one
-        (leave-one-rate-out), for every record.
+    validate : also fit every candidate on all rates but one and score it on the left-out one
+        (leave-one-rate-out), for every record; the returned model is the candidate with the
+        lowest mean leave-one-rate-out error.
+    output_lag : ``"auto"`` (default): also identify hysteresis plus a first-order output lag
+        (docs/output-lag.md), a candidate like the others; ``"none"``: no lag candidate.
 
     Solver group:
 
@@ -149,8 +152,10 @@ def fit_rate(
             max_delay=max_delay, skip="auto" if skip is None else skip, positive=positive, eps=eps,
             v_max=v_max, method="output" if method is None else method, n_play=n_play,
             n_deadzone=n_deadzone, creep=creep, validate=validate, input_unit=input_unit,
-            output_unit=output_unit, progress=progress,
+            output_unit=output_unit, output_lag=output_lag, progress=progress,
         )
+    if output_lag not in ("auto", "none", None):
+        raise PihystError(f'`output_lag` must be "auto" or "none"; got {output_lag!r}')
     method = "lines" if method is None else method
     st = _structure(base, r, d, ws, y0, dt, x_offset, z_offset, input_unit, output_unit)
     lag, skip = _check_options(lag, 0 if skip is None else skip, eps, method)

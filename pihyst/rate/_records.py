@@ -23,10 +23,16 @@ leave-one-rate-out validation):
    better is kept, and if the rate-dependent model still scored worse in-sample than the
    rate-independent one, that one with ``c = 0`` is returned: the identification contains
    the rate-independent model.
-4. Scores: each record's rms error in % of its output range (after its skip), for both
-   models; with ``validate``, both fitted on all records but one and scored on that one.
+4. Hysteresis plus an output lag (``output_lag="auto"``, :mod:`pihyst.rate._lag_fit`): the
+   rate-independent joint fit on the outputs taken back through a first-order lag, ``tau`` by
+   in-sample error (docs/output-lag.md).
+5. Scores: each record's rms error in % of its output range (after its skip), for every
+   candidate and for the slowest record's own fit; with ``validate``, every candidate fitted
+   on all records but one and scored on that one. The returned model is the candidate of
+   lowest mean leave-one-rate-out error (ties to the simpler), so the default is never worse
+   out of sample than the rate-independent joint fit, which is a candidate.
 
-Every sample of every record weighs the same in stages 2 and 3.
+Every sample of every record weighs the same in stages 2, 3 and 4.
 """
 
 from __future__ import annotations
@@ -49,6 +55,7 @@ from ..progress import Progress
 from ..validate import is_number, sample_period
 from . import _kernels as rate_kernels
 from ._model import RateDependentPI, check_v_max, record_rate
+from ._lag_fit import delagged, lag_grid, search_tau, with_lag
 from ._result import RateComparison, RateFitResult
 from ._stages import (
     _checked_structure,
@@ -147,12 +154,14 @@ class _Options:
     creep: object
     input_unit: str
     output_unit: str
+    output_lag: bool = False
 
 
-def _structure(recs: list[_Rec], idx: Sequence[int], dt: float, opts: _Options) -> tuple[ModifiedPI, str]:
+def _structure(recs: list[_Rec], idx: Sequence[int], dt: float,
+               opts: _Options) -> tuple[ModifiedPI, str, ModifiedPI]:
     """Stage 1: :func:`pihyst.fit` on the slowest of the records ``idx`` (thresholds, saturation,
     offsets, initial state, delay and creep), an estimated delay estimated again on all of
-    them, and the name of that record."""
+    them, the name of that record, and the slowest record's own fit (before the joint delay)."""
     from ..identification import fit
 
     k = min(idx, key=lambda i: recs[i].rate)
@@ -163,7 +172,7 @@ def _structure(recs: list[_Rec], idx: Sequence[int], dt: float, opts: _Options) 
               delay="auto" if lag is not None else opts.delay, lag=lag, max_delay=opts.max_delay,
               creep=opts.creep, skip=rec.skip, eps=opts.eps, dt=dt,
               input_unit=opts.input_unit, output_unit=opts.output_unit)
-    base = res.model
+    base = alone = res.model
     hi = _joint_delay_bound(recs, idx, dt, base.r.size, opts.max_delay)
     if res.delay_method == "auto" and len(idx) > 1 and hi >= 1:
         d_inv, ws_inv = invert_saturation(base.d, base.ws)
@@ -171,7 +180,7 @@ def _structure(recs: list[_Rec], idx: Sequence[int], dt: float, opts: _Options) 
         est = _scan_rate_delay(parsed, base.r, d_inv, ws_inv, base.x_offset, base.z_offset, dt,
                                max(recs[i].skip for i in idx), hi * dt, lambda f: None)
         base = base.replace(delay=est.samples * dt)
-    return base, rec.name
+    return base, rec.name, alone
 
 
 def _joint_delay_bound(recs, idx, dt: float, n: int, max_delay) -> int:
@@ -236,6 +245,19 @@ def _refine(H, rows: _Rows, d, ws, w, wc, z_off, opts: _Options) -> fs.Refined:
                      lo_h=opts.eps * rows.gain, lo_s=opts.eps, bounded=opts.positive, free_offset=True)
 
 
+def _creep_of(base: ModifiedPI):
+    return (lambda w: Creep(tau=base.creep.tau, w=w)) if base.creep is not None else (lambda w: None)
+
+
+def _joint_ri(base: ModifiedPI, rows: _Rows, opts: _Options) -> tuple[ModifiedPI, fs.Refined]:
+    """Stage 2: the rate-independent joint fit on ``rows`` (the model and the solver's result)."""
+    wc0 = base.creep.w if base.creep is not None else np.zeros(0)
+    ri = _refine(rows.H, rows, base.d, base.ws, base.w, wc0, base.z_offset, opts)
+    # dataclasses.replace, as ModifiedPI.replace does, keeps the type ModifiedPI for the checker;
+    # one offset for all records (no groups): refine's z_offset is a float here.
+    return replace(base, w=ri.w, ws=ri.ws, z_offset=float(ri.z_offset), creep=_creep_of(base)(ri.wc)), ri
+
+
 def _joint(base: ModifiedPI, rows: _Rows, top: float,
            opts: _Options) -> tuple[ModifiedPI, RateDependentPI, bool]:
     """Stages 2 and 3: the rate-independent and the rate-dependent joint fits on ``rows``.
@@ -243,8 +265,7 @@ def _joint(base: ModifiedPI, rows: _Rows, top: float,
     Returns both models and whether ``c = 0`` was kept (the rate terms lowered nothing).
     """
     n = base.r.size
-    wc0 = base.creep.w if base.creep is not None else np.zeros(0)
-    ri = _refine(rows.H, rows, base.d, base.ws, base.w, wc0, base.z_offset, opts)
+    ri_model, ri = _joint_ri(base, rows, opts)
     H2 = _split(rows.H, rows.A)
     W_ri = np.cumsum(ri.w)
     starts = [(base.d, ri.ws, fs.from_slopes(np.concatenate([W_ri, W_ri])), ri.wc, ri.z_offset)]
@@ -258,10 +279,7 @@ def _joint(base: ModifiedPI, rows: _Rows, top: float,
         other = _refine(H2, rows, *start, opts)
         if other.cost < sol.cost:
             d, sol = start[0], other
-    creep = (lambda w: Creep(tau=base.creep.tau, w=w)) if base.creep is not None else (lambda w: None)
-    # dataclasses.replace, as ModifiedPI.replace does, keeps the type ModifiedPI for the checker;
-    # one offset for all records (no groups): refine's z_offset is a float here.
-    ri_model = replace(base, w=ri.w, ws=ri.ws, z_offset=float(ri.z_offset), creep=creep(ri.wc))
+    creep = _creep_of(base)
     W = np.cumsum(sol.w)
     W0, W1 = W[:n], W[n:]
     rd = RateDependentPI.from_rate_independent(
@@ -295,32 +313,78 @@ def _fit_on(recs, idx, dt, opts: _Options, cache: dict):
     k = min(idx, key=lambda i: recs[i].rate)
     if k not in cache:
         cache[k] = _structure(recs, idx, dt, opts)
-    base, name = cache[k]
+    base, name, _ = cache[k]
     top = _top(recs, idx, opts.v_max)
     ri, rd, c_zero = _joint(base, _rows(base, recs, idx, top), top, opts)
     return ri, rd, c_zero, name
 
 
-def _validation(recs, dt, opts: _Options, cache: dict, sub) -> tuple[np.ndarray, np.ndarray]:
-    """Stage 4's leave-one-rate-out: both models fitted without record ``k``, scored on it."""
-    ri_pct, rd_pct = [], []
+def _sse(model, recs: list[_Rec], idx: Sequence[int]) -> float:
+    """Summed squared output error of ``model`` over the records ``idx`` (after delay and skip)."""
+    L = history_length(model.delay, model.dt)
+    total = 0.0
+    for i in idx:
+        e = (model(recs[i].x) - recs[i].z)[L + recs[i].skip:]
+        total += float(e @ e)
+    return total
+
+
+def _fit_lag_on(recs, idx, dt, opts: _Options, ri: ModifiedPI) -> ModifiedPI:
+    """Hysteresis plus an output lag on the records ``idx`` (:mod:`pihyst.rate._lag_fit`): the
+    rate-independent joint fit on the de-lagged outputs for each candidate ``tau``, the ``tau`` of
+    least in-sample error; ``ri`` (the fit without a lag) when no lag lowers that error."""
+    def evaluate(tau: float):
+        lr = delagged(recs, tau, dt)
+        base, _, _ = _structure(lr, idx, dt, opts)
+        top = _top(lr, idx, opts.v_max)
+        model = with_lag(_joint_ri(base, _rows(base, lr, idx, top), opts)[0], tau)
+        return _sse(model, recs, idx), model
+
+    _, cost, model = search_tau(evaluate, lag_grid([recs[i].x[recs[i].skip:] for i in idx], dt))
+    return model if cost < _sse(ri, recs, idx) else ri
+
+
+def _validation(recs, dt, opts: _Options, cache: dict, sub) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Stage 4's leave-one-rate-out: every candidate fitted without record ``k`` (the lag's ``tau``
+    chosen again on the others), scored on it."""
+    ri_pct, rd_pct, lag_pct = [], [], []
     everyone = range(len(recs))
     for k in everyone:
-        ri, rd, _, _ = _fit_on(recs, [i for i in everyone if i != k], dt, opts, cache)
+        others = [i for i in everyone if i != k]
+        ri, rd, _, _ = _fit_on(recs, others, dt, opts, cache)
         ri_pct.append(_errors(ri, recs[k])[2])
         rd_pct.append(_errors(rd, recs[k])[2])
+        if opts.output_lag:
+            lag_pct.append(_errors(_fit_lag_on(recs, others, dt, opts, ri), recs[k])[2])
         sub((k + 1) / len(recs))
-    return np.array(ri_pct), np.array(rd_pct)
+    return np.array(ri_pct), np.array(rd_pct), (np.array(lag_pct) if opts.output_lag else None)
+
+
+#: The candidates in order of simplicity: a tie in the leave-one-rate-out score goes to the first.
+CANDIDATES = ("rate-independent", "hysteresis + lag", "rate-dependent")
+
+
+def _choose(loro: dict) -> tuple[str, str]:
+    """The candidate of lowest mean leave-one-rate-out error, and why (``loro``: name -> errors)."""
+    means = {k: float(np.mean(v)) for k, v in loro.items() if v is not None}
+    best = min((k for k in CANDIDATES if k in means), key=lambda k: means[k])
+    others = ", ".join(f"{k} {means[k]:.3g} %" for k in CANDIDATES if k in means and k != best)
+    return best, (f"{best}: lowest mean leave-one-rate-out error, {means[best]:.3g} % (against "
+                  f"{others})")
 
 
 def fit_from_records(records, *, rates=None, dt=None, delay="auto", lag=0, max_delay=None, skip="auto",
                      positive=True, eps=1e-3, v_max=None, method="output", n_play=10, n_deadzone=4,
-                     creep="auto", validate=True, input_unit=None, output_unit=None, progress=None):
+                     creep="auto", validate=True, input_unit=None, output_unit=None, output_lag="auto",
+                     progress=None):
     """:func:`pihyst.rate.fit_rate` without a base model: the stages of this module.
 
     Returns a :class:`pihyst.rate.RateFitResult` whose ``comparison`` holds the per-record
-    errors of both models (:class:`RateComparison`); its per-rate slopes and lines (Fig. 11)
-    are those of the records under the structure of stage 1.
+    errors of every candidate (:class:`RateComparison`): the rate-independent and rate-dependent
+    joint fits, hysteresis plus an output lag (``output_lag="auto"``, :mod:`pihyst.rate._lag_fit`)
+    and the slowest record's own fit. The returned model is the candidate of lowest mean
+    leave-one-rate-out error (the rate-dependent one without validation); its per-rate slopes and
+    lines (Fig. 11) are those of the records under the structure of stage 1.
     """
     if method != "output":
         raise PihystError(f'without `base` or `r` the method is "output" (the joint output-error fit); '
@@ -329,16 +393,24 @@ def fit_from_records(records, *, rates=None, dt=None, delay="auto", lag=0, max_d
         raise PihystError(f"`lag` must be a non-negative number of samples; got {lag!r}")
     if not (is_number(eps) and eps > 0):
         raise PihystError(f"`eps` must be a positive number; got {eps}")
+    if output_lag not in ("auto", "none", None):
+        raise PihystError(f'`output_lag` must be "auto" (identify a lag and keep it when leave-one-rate-out '
+                          f'says so) or "none"; got {output_lag!r}')
     prog = Progress(progress)
     recs, dt = _as_records(records, rates, dt, skip)
     opts = _Options(delay=delay, lag=int(lag), max_delay=max_delay, positive=bool(positive), eps=float(eps),
                     v_max=v_max, n_play=n_play, n_deadzone=n_deadzone, creep=creep,
-                    input_unit=input_unit or "um", output_unit=output_unit or "um")
+                    input_unit=input_unit or "um", output_unit=output_unit or "um",
+                    output_lag=output_lag == "auto")
     cache: dict = {}
     everyone = list(range(len(recs)))
-    with prog.stage("structure and joint fits", 0.4):
+    with prog.stage("structure and joint fits", 0.2):
         ri, rd, c_zero, name = _fit_on(recs, everyone, dt, opts, cache)
-    loro, note = (None, None), ""
+    lag_model = None
+    if opts.output_lag:
+        with prog.stage("output lag", 0.2):
+            lag_model = _fit_lag_on(recs, everyone, dt, opts, ri)
+    loro, note = (None, None, None), ""
     if not validate:
         note = "validate=False"
     elif len(recs) < MIN_VALIDATION_RECORDS:
@@ -346,6 +418,17 @@ def fit_from_records(records, *, rates=None, dt=None, delay="auto", lag=0, max_d
     else:
         with prog.stage("leave-one-rate-out", 0.55) as sub:
             loro = _validation(recs, dt, opts, cache, sub)
+    if loro[0] is None:
+        chosen, why = "rate-dependent", f"rate-dependent: not validated ({note}); never worse in-sample"
+    else:
+        chosen, why = _choose(dict(zip(CANDIDATES, (loro[0], loro[2], loro[1]), strict=True)))
+    zeros = np.zeros(rd.n_play)
+    model = {"rate-dependent": rd,
+             "rate-independent": RateDependentPI.from_rate_independent(ri, zeros, v_max=rd.v_max),
+             "hysteresis + lag": None if lag_model is None else
+             RateDependentPI.from_rate_independent(lag_model, zeros, v_max=rd.v_max)}[chosen]
+    assert model is not None  # "hysteresis + lag" is chosen only when it was fitted
+    alone = cache[min(everyone, key=lambda i: recs[i].rate)][2]
     ri_err = [_errors(ri, r) for r in recs]
     rd_err = [_errors(rd, r) for r in recs]
     comparison = RateComparison(
@@ -354,6 +437,9 @@ def fit_from_records(records, *, rates=None, dt=None, delay="auto", lag=0, max_d
         ri_pct=np.array([e[2] for e in ri_err]), rd_pct=np.array([e[2] for e in rd_err]),
         rate_independent=ri, c_zero=c_zero, structure_from=name,
         loro_ri_pct=loro[0], loro_rd_pct=loro[1], validation_note=note,
+        lag_pct=None if lag_model is None else np.array([_errors(lag_model, r)[2] for r in recs]),
+        loro_lag_pct=loro[2], lag_model=lag_model,
+        alone_pct=np.array([_errors(alone, r)[2] for r in recs]), chosen=chosen, choice=why,
     )
     # Fig. 11: per-record slopes and their lines under the joint structure.
     st = _checked_structure(rd.r, rd.d, rd.ws, dt, rd.x_offset, rd.z_offset, rd.y0, rd.input_unit,
@@ -364,9 +450,9 @@ def fit_from_records(records, *, rates=None, dt=None, delay="auto", lag=0, max_d
     record_rmse, _ = _score_stage(rd, per, st, rd.delay)
     prog.done()
     return RateFitResult(
-        model=rd, rates=lines.rates, slopes_per_rate=lines.S, intercepts=lines.intercepts,
+        model=model, rates=lines.rates, slopes_per_rate=lines.S, intercepts=lines.intercepts,
         coefficients=lines.coefs, r_squared=lines.r2, record_rmse=record_rmse,
-        line_rmse=np.array([e[0] for e in rd_err]), positive=opts.positive,
-        lag=round(rd.delay / dt), skip=min(r.skip for r in recs), method="output", delay=rd.delay,
+        line_rmse=np.array([_errors(model, r)[0] for r in recs]), positive=opts.positive,
+        lag=round(model.delay / dt), skip=min(r.skip for r in recs), method="output", delay=model.delay,
         delay_method="given" if (is_number(delay) or lag) else "auto", comparison=comparison,
     )

@@ -33,6 +33,14 @@ class RateComparison:
     rate-independent model; ``c_zero`` says the rate terms did not lower the in-sample
     error, so the returned rate-dependent model is the rate-independent one with ``c = 0``.
     ``structure_from`` names the record(s) :func:`pihyst.fit` chose the structure on.
+
+    With an output lag identified (``fit_rate(output_lag="auto")``, docs/output-lag.md),
+    ``lag_pct`` and ``loro_lag_pct`` are the errors of hysteresis plus lag (``lag_model``, the
+    rate-independent joint fit with a first-order lag; without a lag when none lowered the
+    in-sample error). ``alone_pct`` is the slowest record's own rate-independent fit (the
+    structure of stage 1) scored on every record. ``chosen`` names the returned model
+    (``"rate-independent"``, ``"hysteresis + lag"`` or ``"rate-dependent"``, the lowest mean
+    leave-one-rate-out error), ``choice`` says why.
     """
 
     names: tuple[str, ...]
@@ -47,6 +55,18 @@ class RateComparison:
     loro_ri_pct: np.ndarray | None = None
     loro_rd_pct: np.ndarray | None = None
     validation_note: str = ""
+    lag_pct: np.ndarray | None = None
+    loro_lag_pct: np.ndarray | None = None
+    lag_model: ModifiedPI | None = None
+    alone_pct: np.ndarray | None = None
+    chosen: str = "rate-dependent"
+    choice: str = ""
+
+    @property
+    def lag_tau(self) -> float | None:
+        """The identified output lag's time constant (s), or None (no lag identified or kept)."""
+        lag = None if self.lag_model is None else self.lag_model.lag
+        return None if lag is None else lag.tau
 
     def _loro(self) -> tuple[np.ndarray, np.ndarray] | None:
         """``(loro_ri_pct, loro_rd_pct)``, or ``None`` without validation (both are set or neither)."""
@@ -88,24 +108,35 @@ class RateComparison:
             "loro_rate_dependent_pct": opt(self.loro_rd_pct),
             "rate_terms_earned": self.earned, "c_zero": self.c_zero,
             "structure_from": self.structure_from, "verdict": self.verdict(),
+            "lag_pct": opt(self.lag_pct), "loro_lag_pct": opt(self.loro_lag_pct), "lag_tau": self.lag_tau,
+            "lowest_rate_alone_pct": opt(self.alone_pct), "chosen": self.chosen, "choice": self.choice,
         }
 
     def report_lines(self, rate_unit: str) -> list[str]:
         loro = self._loro()
-        head = (f"{'record':>16} {'rate':>10} {'skip':>7} {'indep. %':>9} {'rate-dep. %':>11}"
-                + (f" {'LORO indep. %':>13} {'LORO rate-dep. %':>16}" if loro is not None else ""))
+        cols = [("indep. %", self.ri_pct), ("rate-dep. %", self.rd_pct), ("+ lag %", self.lag_pct)]
+        if loro is not None:
+            cols += [("LORO indep. %", loro[0]), ("LORO rate-dep. %", loro[1]),
+                     ("LORO + lag %", self.loro_lag_pct)]
+        cols += [("slowest alone %", self.alone_pct)]
+        cols = [(h, v) for h, v in cols if v is not None]
+        head = f"{'record':>16} {'rate':>10} {'skip':>7}" + "".join(f" {h:>{max(9, len(h))}}" for h, _ in cols)
+        tau = self.lag_tau
+        lag_note = "" if self.lag_pct is None else (
+            f"; + lag: rate-independent with an output lag, tau {tau * 1e3:.4g} ms" if tau is not None
+            else "; + lag: no lag lowered the in-sample error")
         out = [f"per-record rms error, % of output range (rate in {rate_unit}; structure from "
-               f"{self.structure_from})", head]
+               f"{self.structure_from}{lag_note})", head]
         for k, name in enumerate(self.names):
-            row = (f"{name[:16]:>16} {self.rates[k]:>10.4g} {self.skips[k]:>7d} {self.ri_pct[k]:>9.3f} "
-                   f"{self.rd_pct[k]:>11.3f}")
-            if loro is not None:
-                row += f" {loro[0][k]:>13.3f} {loro[1][k]:>16.3f}"
+            row = f"{name[:16]:>16} {self.rates[k]:>10.4g} {self.skips[k]:>7d}"
+            row += "".join(f" {v[k]:>{max(9, len(h))}.3f}" for h, v in cols)
             out.append(row)
         if self.c_zero:
             out.append("the rate terms did not lower the in-sample error: c = 0 kept (the "
                        "rate-independent model)")
         out.append(self.verdict())
+        if self.choice:
+            out.append(f"model returned: {self.choice}")
         return out
 
 
