@@ -218,6 +218,10 @@ def test_cli_fit_rate_reads_records_at_several_rates(tmp_path, capsys):
     assert max(cmp["rate_dependent_pct"]) < 0.05 and cmp["rate_terms_earned"] is True
     model = modelfile.load(out)
     assert isinstance(model, RateDependentPI) and model.delay == pytest.approx(2 * DT, abs=0.02 * DT)
+    # The default choice is the candidate with the best leave-one-rate-out score: here the
+    # rate-dependent model the records were made from (no output lag written).
+    assert cmp["chosen"] == "rate-dependent" and model.lag is None and len(cmp["loro_lag_pct"]) == 3
+    assert len(cmp["lowest_rate_alone_pct"]) == 3
     # One file is not a rate fit (one line); several files without --rate are one joint
     # rate-independent fit.
     capsys.readouterr()
@@ -228,3 +232,6 @@ def test_cli_fit_rate_reads_records_at_several_rates(tmp_path, capsys):
     assert main(["fit", *files, "--input-col", "x", "--output-col", "z", "--dt", str(DT),
                  "--no-progress", "--json"]) == 0
     assert len(json.loads(capsys.readouterr().out)["records"]) == len(files)
+    assert main(["fit", *files, "--input-col", "x", "--output-col", "z", "--dt", str(DT),
+                 "--no-progress", "--output-lag", "auto"]) == 1
+    assert "--output-lag goes with --rate" in capsys.readouterr().err

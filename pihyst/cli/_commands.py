@@ -184,6 +184,9 @@ def _build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the fit report as JSON")
     p.add_argument("--rate", action="store_true", help="the rate-dependent model (eq. 17-19) from records "
                    "at several rates, same columns: pihyst fit A B C --rate")
+    p.add_argument("--output-lag", choices=("auto", "none"), default=None,
+                   help="with --rate: also fit hysteresis + a first-order output lag, kept when "
+                        "leave-one-rate-out says so (auto, the default), or not (none)")
     _add_force(p)
     add_batch_arguments(p)
     p.set_defaults(func=_cmd_fit)
@@ -396,6 +399,8 @@ def _cmd_fit(args) -> int:
         from ._fit_rate import cmd_fit_rate
 
         return cmd_fit_rate(args, _record, _bar)
+    if args.output_lag is not None:
+        raise PihystError("--output-lag goes with --rate (it is chosen by leave-one-rate-out validation)")
     inputs = _fit_inputs(args)
     if args.output:
         check_output(args.output, inputs=inputs, force=args.force)

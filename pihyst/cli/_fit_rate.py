@@ -3,7 +3,9 @@
 Each file is read with the same columns and sample period options as ``pihyst fit``; the
 identification is :func:`pihyst.rate.fit_rate` without a base model (structure, delay, skip and
 creep as for ``pihyst fit``, on the slowest record; then the joint fits and the per-record and
-leave-one-rate-out errors of the rate-independent and the rate-dependent model).
+leave-one-rate-out errors of the rate-independent model, the rate-dependent model and hysteresis
+plus an output lag (``--output-lag none`` leaves that out); the model written is the one with the
+lowest mean leave-one-rate-out error).
 """
 
 from __future__ import annotations
@@ -77,6 +79,6 @@ def cmd_fit_rate(args, read_record, bar) -> int:
             records, delay=args.delay, lag=args.lag if isinstance(args.lag, int) else 0,
             max_delay=args.max_delay, positive=args.mode == "invertible", n_play=args.n_play,
             n_deadzone=args.n_deadzone, creep=creep, input_unit=args.input_unit,
-            output_unit=args.output_unit, progress=progress,
+            output_unit=args.output_unit, output_lag=args.output_lag or "auto", progress=progress,
         )
     return write_and_report(args, res, inputs)
