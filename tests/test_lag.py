@@ -122,10 +122,10 @@ def test_model_files_with_a_lag_round_trip_bit_for_bit_and_old_files_are_unchang
     assert modelfile.loads(old).lag is None
     doc = json.loads(modelfile.dumps(plain.replace(lag=Lag(TAU))))
     doc["lag"]["order"] = 2
-    with pytest.raises(ModelFileError, match='unknown key.*"order"'):
+    with pytest.raises(ModelFileError, match=r'unknown key.*"order"'):
         modelfile.loads(json.dumps(doc))
     doc["lag"] = {"tau": -1.0}
-    with pytest.raises(ModelFileError, match="lag.tau"):
+    with pytest.raises(ModelFileError, match=r"lag\.tau"):
         modelfile.loads(json.dumps(doc))
     with pytest.raises(ModelValidationError, match="lag tau"):
         Lag(0.0)

@@ -34,8 +34,9 @@ def main() -> None:
           "| LORO rate-dep. | LORO hyst. + lag | rate-indep., slowest record alone |")
     print("|---|---|---|---|---|---|---|---|")
     for k, name in enumerate(c.names):
-        print(f"| {name} | {c.ri_pct[k]:.3f} | {c.rd_pct[k]:.3f} | {c.lag_pct[k]:.3f} | {c.loro_ri_pct[k]:.3f} "
-              f"| {c.loro_rd_pct[k]:.3f} | {c.loro_lag_pct[k]:.3f} | {c.alone_pct[k]:.3f} |")
+        row = (c.ri_pct[k], c.rd_pct[k], c.lag_pct[k], c.loro_ri_pct[k], c.loro_rd_pct[k], c.loro_lag_pct[k],
+               c.alone_pct[k])
+        print(f"| {name} | " + " | ".join(f"{v:.3f}" for v in row) + " |")
     tau = c.lag_tau
     print()
     print(f"lag tau: {'none' if tau is None else f'{tau * 1e3:.3f} ms'}; delay of the returned model "

@@ -9,7 +9,8 @@ for the sample period ``T`` with the input held at ``y(k)`` over the sample that
     z(k) = a z(k-1) + (1 - a) y(k),        a = exp(-T / tau)                    (docs eq. L1)
 
 and before the first sample the output has rested at the first hysteresis output, so ``z(0) =
-y(0)`` (taken exactly, not through the rounding of eq. L1). Its inverse is exact and causal, with no future sample needed::
+y(0)`` (taken exactly, not through the rounding of eq. L1). Its inverse is exact and causal, with
+no future sample needed::
 
     y(k) = (z(k) - a z(k-1)) / (1 - a)                                          (docs eq. L2)
 

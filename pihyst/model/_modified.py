@@ -283,8 +283,8 @@ class _TwoStage(DelayCreep):
             if hist.size and np.may_share_memory(x, out):
                 x = x.copy()  # the delay line reads past inputs after their outputs are written
             shift = (hist, self._delay_lag, self._delay_frac)
-        self._fused_kernel(x, *self._kernel_args(base), self._creep_a, self._creep_w, cs, *shift, self._lag_a, ls,
-                           out)
+        self._fused_kernel(x, *self._kernel_args(base), self._creep_a, self._creep_w, cs, *shift,
+                           self._lag_a, ls, out)
 
     def compiled_step(self, state: np.ndarray) -> tuple | None:
         """Low level: ``(kernel, args)`` with ``kernel(x, *args)`` the output of one sample.

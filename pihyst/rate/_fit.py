@@ -129,16 +129,11 @@ def fit_rate(
     Identification from records group (without ``base`` and ``r`` only):
 
     n_play, n_deadzone, creep : as for :func:`pihyst.fit`.
-    validate : also fit every candidate on all rates but one and score it on the left-out one
-        (leave-one-rate-out), for every record; the returned model is the candidate with the
-        lowest mean leave-one-rate-out error.
-    output_lag : ``"auto"`` (default): also identify hysteresis plus a first-order output lag
-        (docs/output-lag.md), a candidate like the others; ``"none"``: no lag candidate.
+    validate : fit every candidate on all rates but one, score it on the left-out one
+        (leave-one-rate-out); the candidate of lowest mean error is returned.
+    output_lag : ``"auto"``: hysteresis plus an output lag is a candidate too (docs/output-lag.md).
 
-    Solver group:
-
-    eps : the positivity bound's fraction of the mean gain.
-    progress : ``progress(fraction, stage)`` (:mod:`pihyst.progress`).
+    Solver group: ``eps``, the positivity bound's fraction of the mean gain; ``progress(fraction, stage)``.
 
     Returns
     -------
@@ -154,9 +149,9 @@ def fit_rate(
             n_deadzone=n_deadzone, creep=creep, validate=validate, input_unit=input_unit,
             output_unit=output_unit, output_lag=output_lag, progress=progress,
         )
-    if output_lag not in ("auto", "none", None):
+    if output_lag not in ("auto", "none", None):  # with a base model no lag is fitted: refuse a typo only
         raise PihystError(f'`output_lag` must be "auto" or "none"; got {output_lag!r}')
-    method = "lines" if method is None else method
+    method = method or "lines"
     st = _structure(base, r, d, ws, y0, dt, x_offset, z_offset, input_unit, output_unit)
     lag, skip = _check_options(lag, 0 if skip is None else skip, eps, method)
     parsed = _parse_records(records, rates, st.dt)

@@ -237,7 +237,8 @@ def rate_inverse_fused(z, rate, mode, r, Wh, c, v_max, dt, st, dsp, wsp, z_off, 
     """:func:`rate_inverse` on the advanced desired output, with the exact creep solve, in one pass.
 
     With an output lag (pole ``la``, previous desired sample ``ls``; empty for none) ``z(k)`` is
-    first taken back through it, docs eq. L2. ``zh(k)`` is that ``z(k)`` advanced by the causal predictor (``q = delay / T``; ``advance=False`` or
+    first taken back through it, docs eq. L2. ``zh(k)`` is that ``z(k)`` advanced by the causal
+    predictor (``q = delay / T``; ``advance=False`` or
     an empty predictor history ``ph`` leave it); the desired rate (``mode`` 1) is ``zh``'s. With
     creep, ``Wh`` is ``W_hat + g`` (the creep's per-sample gain on every reference slope) and eq. 21
     inverts ``PI'(v)`` at ``S^{-1}[zh - z_off] - sum_j w_cj a_j c_j(k-1)``; the forward play states

@@ -7,7 +7,8 @@ The lag (docs eq. L1) is linear and sits after the hysteresis, so for a candidat
 output-error refinement over all records) is run on those outputs. The model is that fit with the
 lag appended; its in-sample error is the forward model's (lag included) against the measured
 outputs. ``tau`` is chosen by that in-sample error: a log grid from ``T / 4`` to half the
-shortest excitation period of the records (at most 50 samples), then a bounded refinement between the grid neighbours of the best point. Whether the block is *used* is
+shortest excitation period of the records (at most 50 samples), then a bounded refinement
+between the grid neighbours of the best point. Whether the block is *used* is
 not decided here: :mod:`pihyst.rate._records` scores it by leave-one-rate-out, as the rate terms.
 """
 

@@ -54,8 +54,8 @@ from ..model._modified import ModifiedPI, invert_saturation
 from ..progress import Progress
 from ..validate import is_number, sample_period
 from . import _kernels as rate_kernels
-from ._model import RateDependentPI, check_v_max, record_rate
 from ._lag_fit import delagged, lag_grid, search_tau, with_lag
+from ._model import RateDependentPI, check_v_max, record_rate
 from ._result import RateComparison, RateFitResult
 from ._stages import (
     _checked_structure,
@@ -344,7 +344,8 @@ def _fit_lag_on(recs, idx, dt, opts: _Options, ri: ModifiedPI) -> ModifiedPI:
     return model if cost < _sse(ri, recs, idx) else ri
 
 
-def _validation(recs, dt, opts: _Options, cache: dict, sub) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+def _validation(recs, dt, opts: _Options, cache: dict,
+                sub) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """Stage 4's leave-one-rate-out: every candidate fitted without record ``k`` (the lag's ``tau``
     chosen again on the others), scored on it."""
     ri_pct, rd_pct, lag_pct = [], [], []

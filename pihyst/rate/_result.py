@@ -120,7 +120,8 @@ class RateComparison:
                      ("LORO + lag %", self.loro_lag_pct)]
         cols += [("slowest alone %", self.alone_pct)]
         cols = [(h, v) for h, v in cols if v is not None]
-        head = f"{'record':>16} {'rate':>10} {'skip':>7}" + "".join(f" {h:>{max(9, len(h))}}" for h, _ in cols)
+        head = f"{'record':>16} {'rate':>10} {'skip':>7}"
+        head += "".join(f" {h:>{max(9, len(h))}}" for h, _ in cols)
         tau = self.lag_tau
         lag_note = "" if self.lag_pct is None else (
             f"; + lag: rate-independent with an output lag, tau {tau * 1e3:.4g} ms" if tau is not None

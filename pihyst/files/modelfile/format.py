@@ -23,7 +23,8 @@ VERSION = 1
 
 #: The top-level keys every kind shares; each codec adds its own (:mod:`pihyst.files.modelfile.codecs`).
 COMMON_KEYS = frozenset(
-    {"format", "version", "kind", "play", "saturation", "dt", "units", "offset", "delay", "creep", "tare", "lag"}
+    {"format", "version", "kind", "play", "saturation", "dt", "units", "offset", "delay", "creep", "tare",
+     "lag"}
 )
 
 
