@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import replace
+from typing import cast
 
 import numpy as np
 
@@ -85,4 +86,4 @@ def delagged(recs: list, tau: float, dt: float) -> list:
 
 def with_lag(model: ModifiedPI, tau: float) -> ModifiedPI:
     """``model`` with the output lag of time constant ``tau`` appended."""
-    return model.replace(lag=Lag(tau))
+    return cast(ModifiedPI, model.replace(lag=Lag(tau)))

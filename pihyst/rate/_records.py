@@ -40,7 +40,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -341,7 +341,7 @@ def _fit_lag_on(recs, idx, dt, opts: _Options, ri: ModifiedPI) -> ModifiedPI:
         return _sse(model, recs, idx), model
 
     _, cost, model = search_tau(evaluate, lag_grid([recs[i].x[recs[i].skip:] for i in idx], dt))
-    return model if cost < _sse(ri, recs, idx) else ri
+    return cast(ModifiedPI, model) if cost < _sse(ri, recs, idx) else ri
 
 
 def _validation(recs, dt, opts: _Options, cache: dict,

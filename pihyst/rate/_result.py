@@ -119,9 +119,9 @@ class RateComparison:
             cols += [("LORO indep. %", loro[0]), ("LORO rate-dep. %", loro[1]),
                      ("LORO + lag %", self.loro_lag_pct)]
         cols += [("slowest alone %", self.alone_pct)]
-        cols = [(h, v) for h, v in cols if v is not None]
+        shown = [(h, v) for h, v in cols if v is not None]
         head = f"{'record':>16} {'rate':>10} {'skip':>7}"
-        head += "".join(f" {h:>{max(9, len(h))}}" for h, _ in cols)
+        head += "".join(f" {h:>{max(9, len(h))}}" for h, _ in shown)
         tau = self.lag_tau
         lag_note = "" if self.lag_pct is None else (
             f"; + lag: rate-independent with an output lag, tau {tau * 1e3:.4g} ms" if tau is not None
@@ -130,7 +130,7 @@ class RateComparison:
                f"{self.structure_from}{lag_note})", head]
         for k, name in enumerate(self.names):
             row = f"{name[:16]:>16} {self.rates[k]:>10.4g} {self.skips[k]:>7d}"
-            row += "".join(f" {v[k]:>{max(9, len(h))}.3f}" for h, v in cols)
+            row += "".join(f" {v[k]:>{max(9, len(h))}.3f}" for h, v in shown)
             out.append(row)
         if self.c_zero:
             out.append("the rate terms did not lower the in-sample error: c = 0 kept (the "
