@@ -236,16 +236,42 @@ def _hysteresis(table, stack, depth, values, m):
 
 
 @njit(cache=True, nogil=True)
-def _motion(start, stop, noise, coeffs, creep_gain, creep_decay, creep, substeps, pos, vel,
-            field, hyst, measured, true_pos):
-    """Stage 3 over samples ``start:stop``: A/D, softening, creep, mechanism."""
+def _free_strain(coeffs, field, hyst, m):
+    """Stage 3a: replace ``hyst[:m]`` (the Preisach output) by the stack's free strain, um.
+
+    The normalised strain mixes the reversible part (the field) and the irreversible one (the
+    Preisach output); the stack softens towards the top. No state, so the loop vectorises.
+    """
     eta, soft, stroke = coeffs[0], coeffs[1], coeffs[2]
-    adc_lo, adc_hi, lsb, sensor_offset, sensor_gain = coeffs[10:15]
-    phi00, phi01, phi10, phi11, gamma0, gamma1 = coeffs[15:21]
-    n_creep = creep_gain.shape[0]
     qnorm = 1.0 - 0.5 * soft
     quad = 0.5 * soft
     linear = 1.0 - eta
+    for s in range(m):
+        p = linear * field[s] + eta * hyst[s]
+        hyst[s] = stroke * (p - quad * p * p) / qnorm
+
+
+@njit(cache=True, nogil=True)
+def _motion(start, stop, noise, coeffs, creep_gain, creep_decay, creep, substeps, pos, vel, free,
+            measured, true_pos):
+    """Stage 3b over samples ``start:stop``: A/D, creep, mechanism, from the free strain.
+
+    The first four creep relaxations are held in registers (a relaxation kept in memory adds a
+    store and a load to its chain every sub-step); any further ones are updated in ``creep``.
+    The sum ``free + creep[0] + creep[1] + ...`` is accumulated in that order, as the reference.
+    """
+    adc_lo, adc_hi, lsb, sensor_offset, sensor_gain = coeffs[10:15]
+    phi00, phi01, phi10, phi11, gamma0, gamma1 = coeffs[15:21]
+    n_creep = creep_gain.shape[0]
+    g0 = g1 = g2 = g3 = d0 = d1 = d2 = d3 = c0 = c1 = c2 = c3 = 0.0
+    if n_creep > 0:
+        g0, d0, c0 = creep_gain[0], creep_decay[0], creep[0]
+    if n_creep > 1:
+        g1, d1, c1 = creep_gain[1], creep_decay[1], creep[1]
+    if n_creep > 2:
+        g2, d2, c2 = creep_gain[2], creep_decay[2], creep[2]
+    if n_creep > 3:
+        g3, d3, c3 = creep_gain[3], creep_decay[3], creep[3]
     s = 0
     for k in range(start, stop):
         reading = sensor_offset + sensor_gain * pos + noise[k]
@@ -253,16 +279,30 @@ def _motion(start, stop, noise, coeffs, creep_gain, creep_decay, creep, substeps
         measured[k] = adc_lo + np.floor((reading - adc_lo) / lsb + 0.5) * lsb
         true_pos[k] = pos
         for _ in range(substeps):
-            p = linear * field[s] + eta * hyst[s]
-            free = stroke * (p - quad * p * p) / qnorm
-            total = free
-            for c in range(n_creep):
-                creep[c] += (creep_gain[c] * free - creep[c]) * creep_decay[c]
-                total += creep[c]
+            f = free[s]
+            total = f
+            if n_creep > 0:
+                c0 += (g0 * f - c0) * d0
+                total += c0
+                if n_creep > 1:
+                    c1 += (g1 * f - c1) * d1
+                    total += c1
+                    if n_creep > 2:
+                        c2 += (g2 * f - c2) * d2
+                        total += c2
+                        if n_creep > 3:
+                            c3 += (g3 * f - c3) * d3
+                            total += c3
+                            for c in range(4, n_creep):
+                                creep[c] += (creep_gain[c] * f - creep[c]) * creep_decay[c]
+                                total += creep[c]
             new_pos = phi00 * pos + phi01 * vel + gamma0 * total
             vel = phi10 * pos + phi11 * vel + gamma1 * total
             pos = new_pos
             s += 1
+    for c, value in enumerate((c0, c1, c2, c3)):
+        if c < n_creep:
+            creep[c] = value
     return pos, vel
 
 
@@ -321,8 +361,9 @@ def advance(volts, noise, coeffs, creep_gain, creep_decay, table, substeps, dela
             grown[: stack.shape[0]] = stack
             stack = grown
         depth = _hysteresis(table, stack, depth, hyst, m)
+        _free_strain(coeffs, field, hyst, m)
         pos, vel = _motion(start, stop, noise, coeffs, creep_gain, creep_decay, creep, substeps, pos,
-                           vel, field, hyst, measured, true_pos)
+                           vel, hyst, measured, true_pos)
     line[:] = ext[n:]
     state[0], state[1], state[2], state[3] = v_amp, u_h, pos, vel
     return measured, true_pos, dac, stack, depth
