@@ -180,58 +180,62 @@ def _hysteresis(table, stack, depth, values, m):
     """Stage 2: replace ``values[:m]`` (the lagged input) by the Preisach output, in order.
 
     Equals :func:`preisach_push` then :func:`preisach_output` per value. ``stack`` must have
-    room for ``depth + m + 1`` entries.
+    room for ``depth + m + 1`` entries. After each push that changes the stack's shape, an
+    inner loop runs while the input keeps its direction and wipes nothing out: it has no call
+    in it, so what it needs (the partial sum, the bounds, the fixed corner's cell) stays in
+    registers.
     """
     n = table.shape[0]
     inf = np.inf
-    fast = False
-    partial = top = wipe = floor = fixed = 0.0
-    rising = False
-    ci = 0
-    ct = 0.0
-    for s in range(m):
-        u = values[s]
-        if fast and u > floor and ((rising and top <= u < wipe) or ((not rising) and wipe < u <= top)):
+    s = 0
+    while s < m:
+        depth = preisach_push(stack, depth, values[s])
+        if depth < 2:  # at the starting minimum: no output
+            values[s] = 0.0
+            s += 1
+            continue
+        partial = _partial_output(table, stack, depth)
+        top = stack[depth - 1]
+        fixed = stack[depth - 2]
+        rising = top > fixed
+        if depth >= 4:
+            wipe = stack[depth - 3]
+        else:
+            wipe = inf if rising else -inf
+        floor = stack[0] if depth == 3 else -inf
+        ci, ct = _cell(fixed, n)
+        closes = depth % 2 == 0  # E(current, last minimum) closes the sum; else E(last max, current)
+        while True:
+            if closes:
+                if top <= fixed:  # E = 0 (and partial is never -0.0, so partial + 0.0 is partial)
+                    values[s] = partial
+                else:
+                    i, ta = _cell(top, n)
+                    values[s] = partial + (
+                        (1 - ta) * (1 - ct) * table[i, ci]
+                        + ta * (1 - ct) * table[i + 1, ci]
+                        + (1 - ta) * ct * table[i, ci + 1]
+                        + ta * ct * table[i + 1, ci + 1]
+                    )
+            else:
+                if fixed <= top:
+                    values[s] = partial
+                else:
+                    j, tb = _cell(top, n)
+                    values[s] = partial - (
+                        (1 - ct) * (1 - tb) * table[ci, j]
+                        + ct * (1 - tb) * table[ci + 1, j]
+                        + (1 - ct) * tb * table[ci, j + 1]
+                        + ct * tb * table[ci + 1, j + 1]
+                    )
+            s += 1
+            if s >= m:
+                break
+            u = values[s]
+            if not (u > floor and ((rising and top <= u < wipe) or ((not rising) and wipe < u <= top))):
+                break  # a reversal, a wipe-out or a return to rest: preisach_push decides
             stack[depth - 1] = u  # what preisach_push does here: no reversal, no wipe-out
             top = u
-        else:
-            depth = preisach_push(stack, depth, u)
-            fast = depth >= 2
-            if fast:
-                partial = _partial_output(table, stack, depth)
-                top = stack[depth - 1]
-                fixed = stack[depth - 2]
-                rising = top > fixed
-                if depth >= 4:
-                    wipe = stack[depth - 3]
-                else:
-                    wipe = inf if rising else -inf
-                floor = stack[0] if depth == 3 else -inf
-                ci, ct = _cell(fixed, n)
-        if not fast:
-            values[s] = 0.0
-        elif depth % 2 == 0:  # E(current, last minimum) closes the sum
-            if top <= fixed:  # E = 0 (and partial is never -0.0, so partial + 0.0 is partial)
-                values[s] = partial
-            else:
-                i, ta = _cell(top, n)
-                values[s] = partial + (
-                    (1 - ta) * (1 - ct) * table[i, ci]
-                    + ta * (1 - ct) * table[i + 1, ci]
-                    + (1 - ta) * ct * table[i, ci + 1]
-                    + ta * ct * table[i + 1, ci + 1]
-                )
-        else:  # the last maximum's term loses E(last maximum, current)
-            if fixed <= top:
-                values[s] = partial
-            else:
-                j, tb = _cell(top, n)
-                values[s] = partial - (
-                    (1 - ct) * (1 - tb) * table[ci, j]
-                    + ct * (1 - tb) * table[ci + 1, j]
-                    + (1 - ct) * tb * table[ci, j + 1]
-                    + ct * tb * table[ci + 1, j + 1]
-                )
     return depth
 
 
