@@ -46,12 +46,52 @@ def test_help_imports_no_heavy_library():
     assert _imported_after(code) == set()
 
 
-@pytest.mark.parametrize("command", ["fit", "apply", "export", "bench", "experiment", "warm"])
-def test_help_of_a_command_imports_no_heavy_library(command):
-    code = ("import contextlib, io, pihyst.cli\n"
-            "with contextlib.redirect_stdout(io.StringIO()), contextlib.suppress(SystemExit):\n"
-            f"    pihyst.cli.main([{command!r}, '--help'])")
-    assert _imported_after(code) == set()
+#: What `pihyst --help` and every `pihyst COMMAND --help` must not import: the heavy libraries,
+#: and NumPy itself (the parser and its help text need none of them).
+HELP_FREE = (*HEAVY, "numpy")
+
+HELP_OF_EVERY_COMMAND = """
+import argparse, contextlib, io, json, sys
+import pihyst.cli
+from pihyst.cli._commands import _build_parser
+sub = next(a for a in _build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+commands = sorted(sub.choices)
+helps = {}
+for argv in [["--help"]] + [[c, "--help"] for c in commands]:
+    with contextlib.redirect_stdout(io.StringIO()) as out, contextlib.suppress(SystemExit):
+        pihyst.cli.main(argv)
+    helps[" ".join(argv)] = out.getvalue()
+print(json.dumps({"commands": commands, "helps": helps,
+                  "imported": sorted(m for m in %r if m in sys.modules)}))
+"""
+
+
+def test_help_of_pihyst_and_of_every_command_works_without_numpy():
+    # one fresh interpreter: pihyst --help, then every sub-command's --help (the parser's own list)
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    out = subprocess.run([sys.executable, "-c", HELP_OF_EVERY_COMMAND % (HELP_FREE,)], capture_output=True,
+                         text=True, env=env, cwd=ROOT, timeout=120, check=True).stdout
+    res = json.loads(out.strip().splitlines()[-1])
+    assert {"fit", "apply", "invert", "export", "data", "experiment", "excitation", "bench",
+            "warm"} <= set(res["commands"])
+    assert "usage: pihyst" in res["helps"]["--help"]
+    for command in res["commands"]:
+        text = res["helps"][f"{command} --help"]
+        assert text.startswith(f"usage: pihyst {command}") and "options:" in text, (command, text)
+    assert res["imported"] == []
+
+
+def test_the_installed_command_prints_help_without_numpy():
+    # `python -m pihyst.cli --help` as a user runs it, exit status and all; -X importtime lists
+    # every module the process imported
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    run = subprocess.run([sys.executable, "-X", "importtime", "-m", "pihyst.cli", "--help"],
+                         capture_output=True, text=True, env=env, cwd=ROOT, timeout=120)
+    assert run.returncode == 0 and run.stdout.startswith("usage: pihyst"), run.stdout + run.stderr
+    imported = {line.rsplit("|", 1)[-1].strip() for line in run.stderr.splitlines()
+                if line.startswith("import time:")}
+    assert "pihyst.cli._commands" in imported
+    assert not imported & set(HELP_FREE), sorted(imported & set(HELP_FREE))
 
 
 def test_a_model_without_fitting_needs_neither_scipy_tools_nor_pandas():

@@ -16,12 +16,8 @@ import signal
 import sys
 import warnings
 
-import numpy as np
-
 from ..errors import PihystError
 from ..files._outputs import check_output, write_output
-from ..identification._alignment import parse_lag
-from ..validate import number
 from ._batch import add_batch_arguments
 from ._bench import add_bench_parser
 from ._excitation import add_excitation_parser
@@ -40,6 +36,8 @@ MAX_UNIT_CHARS = 40
 
 
 def _float_arg(s: str, what: str, **checks) -> float:
+    from ..validate import number  # at use: it imports NumPy, which `pihyst --help` never needs
+
     try:
         return number("value", float(s), **checks, error=PihystError)
     except ValueError:  # not a number (float), or out of range (PihystError is a ValueError)
@@ -89,6 +87,8 @@ def _add_force(p: argparse.ArgumentParser, also: str = "") -> None:
 
 
 def _lag(s: str) -> int | str:
+    from ..identification._alignment import parse_lag
+
     try:
         return parse_lag(s, max_lag=None)
     except PihystError as e:
@@ -532,7 +532,7 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("pihyst: interrupted", file=sys.stderr)
         return 130
-    except np.linalg.LinAlgError as e:
+    except _linalg_errors() as e:
         print(f"pihyst: error: the least squares cannot be solved for these settings ({e}): use "
               "fewer operators or other time constants", file=sys.stderr)
     except Exception as e:  # a bug: still one line for the user, and what to report
@@ -545,6 +545,13 @@ def main(argv: list[str] | None = None) -> int:
         if not getattr(args, "reports_compilation", False) and (notice := cold_cache_notice(compiled_before)):
             print(f"pihyst: {notice}", file=sys.stderr)
     return 1
+
+
+def _linalg_errors() -> tuple[type[BaseException], ...]:
+    """NumPy's ``LinAlgError`` once NumPy is imported (before that no command can have raised it),
+    so that the command line itself does not import NumPy."""
+    numpy = sys.modules.get("numpy")
+    return (numpy.linalg.LinAlgError,) if numpy is not None else ()
 
 
 def _one_line(e: BaseException) -> str:

@@ -18,9 +18,7 @@ import argparse
 import json
 
 from ..errors import PihystError
-from ..experiments._excitation import excitation_csv, excitation_design
 from ..files._outputs import check_output, write_output
-from ..validate import number
 
 __all__ = ["add_excitation_parser", "cmd_excitation"]
 
@@ -31,6 +29,8 @@ MAX_UNIT_CHARS = 40
 
 
 def _number(s: str, what: str, **checks) -> float:
+    from ..validate import number  # at use: it imports NumPy, which `pihyst --help` never needs
+
     try:
         return number("value", float(s), **checks, error=PihystError)
     except ValueError:  # not a number, or out of range (PihystError is a ValueError)
@@ -106,6 +106,8 @@ def _check_args(args) -> None:
 
 def cmd_excitation(args) -> int:
     """Handler of ``pihyst excitation``; returns the exit status."""
+    from ..experiments._excitation import excitation_csv, excitation_design
+
     check_output(args.output, force=args.force)
     _check_args(args)
     design: dict = {"major_hz": args.frequency}

@@ -24,8 +24,6 @@ import sys
 import time
 from typing import TYPE_CHECKING
 
-import numpy as np
-
 from ..errors import PihystError
 from ..files._outputs import check_result_folder
 
@@ -208,6 +206,8 @@ def delay_lines(info: dict) -> list[str]:
 
 
 def _json_default(v):
+    import numpy as np  # loaded by the experiment that made v; not by `pihyst --help`
+
     if isinstance(v, np.generic):
         return v.item()
     if isinstance(v, np.ndarray):
