@@ -303,6 +303,10 @@ BENCHES = {
     "latency 5.2 ms, 7 sub-steps": ActuatorParams(latency_s=5.2e-3, substeps=7),
     "strong fast creep": ActuatorParams(creep_per_decade=0.03, creep_times_s=(0.01, 0.1, 1.0)),
     "no creep terms": ActuatorParams(creep_times_s=()),
+    "one creep term": ActuatorParams(creep_times_s=(0.05,)),
+    # past the four relaxations the motion loop holds in registers: the rest in memory, in order
+    "six creep terms": ActuatorParams(creep_per_decade=0.02,
+                                      creep_times_s=(0.003, 0.03, 0.3, 3.0, 0.01, 30.0)),
     "drawn session": ActuatorParams().new_session(3),
     "given session": ActuatorParams().new_session(4, offset_um=1.5, gain=1.01,
                                                   pre_history=((9.0, 0.7), (2.0, 0.25))),
@@ -396,3 +400,19 @@ def test_the_memory_stack_grows_past_its_first_size():
     for got, expected in zip((run.dac_v, run.displacement_um, run.true_displacement_um),
                              _reference.reference_run(act, volts), strict=True):
         np.testing.assert_array_equal(got, expected)
+
+
+def test_simulator_speed_times_the_compiled_loop_beside_the_reference():
+    from pihyst.cli._speed import format_simulator_report, simulator_speed
+
+    res = simulator_speed(seconds=0.2, rounds=2)
+    assert list(res["benches"]) == ["default", "heavy load", "new session"]
+    assert res["benches"]["new session"]["simulated_s"] == pytest.approx(3.2)
+    for bench in res["benches"].values():
+        for clock in ("wall", "cpu"):
+            c = bench[clock]
+            assert c["compiled_s"] > 0 and c["reference_s"] > 0
+            assert c["ratio"] == pytest.approx(c["reference_s"] / c["compiled_s"])
+            assert c["factor"] == pytest.approx(bench["simulated_s"] / c["compiled_s"])
+    text = format_simulator_report(res)
+    assert "median of 2" in text and "load average" in text and text.count("ratio") == 6

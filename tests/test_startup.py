@@ -200,6 +200,7 @@ def test_startup_times_are_medians_with_ratios_to_the_first():
         assert 0 < v["min_s"] <= v["median_s"] and v["ratio"] > 0
     text = format_startup_report(res)
     assert "against `bare` in the same run" in text and "json" in text
+    assert "load average 1.50 0.75 0.25" in format_startup_report(res, [1.5, 0.75, 0.25])
 
 
 def test_the_command_line_reports_a_cold_cache_once(tmp_path):

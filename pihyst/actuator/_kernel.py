@@ -17,10 +17,17 @@ agree bit for bit. What is saved is repeated work, not arithmetic:
   command of a sub-step is one of two values read per sample (no division per sub-step);
 * while the current input keeps its direction and wipes nothing out, the stack is updated in
   registers (the same tests as :func:`preisach_push`, on cached values) and the Everett term
-  that holds it is evaluated with its fixed corner's grid cell found once;
+  that holds it is evaluated with its fixed corner's grid cell found once; that inner loop has
+  no call in it, so its cache is never spilled to memory;
 * the chain has no feedback (the command drives the amplifier, the amplifier the stack, the
-  stack the mechanism), so each stage runs over a batch of sub-steps before the next: three
-  short loops whose iterations overlap in the processor, not one long one;
+  stack the mechanism), so each stage runs over a batch of sub-steps before the next: short
+  loops whose iterations overlap in the processor, not one long one (one loop for the whole
+  chain measured about twice as slow; running the drive beside the motion of the batch before,
+  in one loop, gained nothing);
+* the free strain (the Preisach output mixed with the field, softened) has no state, so it is
+  a pass of its own that the compiler vectorises, and the motion loop keeps the first four creep
+  relaxations in registers: what is left in each stage's loop is its own recurrence (a
+  subtraction, a multiplication and an addition per sub-step);
 * the memory stack starts small and grows when a batch could need room, instead of being sized
   for the worst case of one reversal per sub-step.
 """

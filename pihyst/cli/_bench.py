@@ -49,6 +49,8 @@ def add_bench_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--no-fit", action="store_true", help="leave out the timing of the default NTU fit")
     p.add_argument("--no-startup", action="store_true",
                    help="leave out the start-up times (import pihyst, pihyst --help against import numpy)")
+    p.add_argument("--no-simulator", action="store_true",
+                   help="leave out the simulated actuator's real-time factor (against its reference loop)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=cmd_bench)
     return p
@@ -60,23 +62,33 @@ def cmd_bench(args) -> int:
         bench_fit,
         format_fit_report,
         format_report,
+        format_simulator_report,
         format_startup_report,
+        load_average,
         run_benchmarks,
+        simulator_speed,
         startup_times,
     )
 
     with _bar(args, "bench") as progress:
         if progress:
             progress(0.0, "kernels")
+        load = load_average()
         res = run_benchmarks(samples=args.samples, reference_samples=args.reference_samples)
+        res["load_average"] = load
         if not args.no_fit:
             if progress:
                 progress(0.7, "default NTU fit")
             res["fit"] = bench_fit()
+        if not args.no_simulator:
+            if progress:
+                progress(0.8, "simulated actuator")
+            res["simulator"] = simulator_speed()
         if not args.no_startup:
             if progress:
                 progress(0.9, "start-up")
             res["startup"] = startup_times()
+            res["startup_load_average"] = load_average()
         if progress:
             progress(1.0, "done")
     if args.json:
@@ -85,6 +97,8 @@ def cmd_bench(args) -> int:
         print(format_report(res))
         if "fit" in res:
             print(format_fit_report(res["fit"]))
+        if "simulator" in res:
+            print(format_simulator_report(res["simulator"]))
         if "startup" in res:
-            print(format_startup_report(res["startup"]))
+            print(format_startup_report(res["startup"], res["startup_load_average"]))
     return 0

@@ -449,10 +449,105 @@ def startup_times(startups=STARTUPS, *, repeats: int = 7) -> dict:
                     "ratio": float(np.median(t)) / reference} for label, t in times.items()}
 
 
-def format_startup_report(res: dict) -> str:
-    """The start-up figures as lines of text, each beside its ratio to the first."""
-    first = next(iter(res))
-    lines = [f"start-up (fresh interpreter, median; ratio against `{first}` in the same run):"]
+def format_startup_report(res: dict, load: list[float] | None = None) -> str:
+    """The start-up figures as lines of text, each beside its ratio to the first; ``load``, the
+    load average (:func:`load_average`) when they were measured, is printed with them."""
+    figures = res
+    first = next(iter(figures))
+    shown = f"; load average {' '.join(f'{v:.2f}' for v in load)}" if load else ""
+    lines = [f"start-up (fresh interpreter, median of the runs; ratio against `{first}` in the same "
+             f"run{shown}):"]
     lines += [f"  {label:<22} {v['median_s']:7.3f} s  (min {v['min_s']:.3f} s)  x{v['ratio']:.2f}"
-              for label, v in res.items()]
+              for label, v in figures.items()]
+    return "\n".join(lines)
+
+
+def load_average() -> list[float] | None:
+    """The machine's 1, 5 and 15 minute load averages (None where the system has none)."""
+    import os
+
+    try:
+        return [round(v, 2) for v in os.getloadavg()]
+    except (AttributeError, OSError):
+        return None
+
+
+# -- the simulated actuator: real-time factor against the reference loop, in the same run ----
+def simulator_benches() -> list:
+    """The benches timed: the default, a heavy tip load, and a new session (pre-history)."""
+    from ..actuator import ActuatorParams
+
+    session = ActuatorParams().new_session(1, pre_history=((8.0, 2.0), (0.0, 1.0)))
+    return [("default", ActuatorParams()), ("heavy load", ActuatorParams.heavy_load()),
+            ("new session", session)]
+
+
+def simulator_speed(*, seconds: float = 5.0, rounds: int = 7) -> dict:
+    """Real-time factor (simulated seconds per second) of ``Actuator.run`` beside the reference
+    loop it replaced (``pihyst.actuator._reference``), the two alternating, one run each a round.
+
+    A 10 Hz sine of ``seconds`` is played on each bench of :func:`simulator_benches`; the first
+    (compiling or cache-loading) calls are timed apart. Medians over ``rounds``, by the wall clock
+    and by this process's CPU time (which other processes on a shared machine slow less), with
+    the load average before and after.
+
+    Returns
+    -------
+    dict
+        ``{"rounds", "load_before", "load_after", "benches": {label: {"simulated_s",
+        "substeps", "first_s", "first_reference_s", "wall": {...}, "cpu": {...}}}}``, each clock
+        with ``compiled_s``, ``reference_s``, ``factor``, ``reference_factor`` and ``ratio``.
+    """
+    from ..actuator._reference import reference_run
+    from ..actuator._simulator import Actuator
+
+    out: dict = {"rounds": rounds, "load_before": load_average(), "benches": {}}
+    for label, params in simulator_benches():
+        act = Actuator(params)
+        t = np.arange(round(seconds / params.dt)) * params.dt
+        volts = 5.0 - 4.0 * np.cos(2 * np.pi * 10.0 * t)
+        simulated = seconds + sum(s for _, s in params.pre_history)
+        t0 = time.perf_counter()
+        act.run(volts, seed=0)
+        first = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        reference_run(act, volts, seed=0)
+        first_ref = time.perf_counter() - t0
+        times: dict = {(who, clock): [] for who in ("compiled", "reference") for clock in ("wall", "cpu")}
+        for i in range(rounds):
+            for who in ("compiled", "reference"):
+                w0, c0 = time.perf_counter(), time.process_time()
+                if who == "compiled":
+                    act.run(volts, seed=i)
+                else:
+                    reference_run(act, volts, seed=i)
+                times[who, "cpu"].append(time.process_time() - c0)
+                times[who, "wall"].append(time.perf_counter() - w0)
+        entry = {"simulated_s": simulated, "substeps": params.substeps, "first_s": first,
+                 "first_reference_s": first_ref}
+        for clock in ("wall", "cpu"):
+            new, ref = (float(np.median(times[who, clock])) for who in ("compiled", "reference"))
+            entry[clock] = {"compiled_s": new, "reference_s": ref, "factor": simulated / new,
+                            "reference_factor": simulated / ref, "ratio": ref / new}
+        out["benches"][label] = entry
+    out["load_after"] = load_average()
+    return out
+
+
+def format_simulator_report(res: dict) -> str:
+    """The simulator's figures as lines of text, each beside the reference loop's."""
+    def load(v) -> str:
+        return " ".join(f"{x:.2f}" for x in v) if v else "n/a"
+
+    lines = [f"simulated actuator (real-time factor, median of {res['rounds']}; reference: the "
+             f"original loop, alternated in the same run; load average {load(res['load_before'])} "
+             f"before, {load(res['load_after'])} after):"]
+    for label, b in res["benches"].items():
+        lines.append(f"  {label}: {b['simulated_s']:g} s at 1 kHz x {b['substeps']} sub-steps "
+                     f"(first calls {b['first_s']:.2f} s compiled, {b['first_reference_s']:.2f} s reference)")
+        for clock in ("wall", "cpu"):
+            c = b[clock]
+            lines.append(f"    {clock:4s}: compiled {1e3 * c['compiled_s']:6.2f} ms = {c['factor']:6,.0f}x "
+                         f"real time, reference {1e3 * c['reference_s']:6.2f} ms = "
+                         f"{c['reference_factor']:5,.0f}x, ratio {c['ratio']:.2f}")
     return "\n".join(lines)
