@@ -17,10 +17,17 @@ agree bit for bit. What is saved is repeated work, not arithmetic:
   command of a sub-step is one of two values read per sample (no division per sub-step);
 * while the current input keeps its direction and wipes nothing out, the stack is updated in
   registers (the same tests as :func:`preisach_push`, on cached values) and the Everett term
-  that holds it is evaluated with its fixed corner's grid cell found once;
+  that holds it is evaluated with its fixed corner's grid cell found once; that inner loop has
+  no call in it, so its cache is never spilled to memory;
 * the chain has no feedback (the command drives the amplifier, the amplifier the stack, the
-  stack the mechanism), so each stage runs over a batch of sub-steps before the next: three
-  short loops whose iterations overlap in the processor, not one long one;
+  stack the mechanism), so each stage runs over a batch of sub-steps before the next: short
+  loops whose iterations overlap in the processor, not one long one (one loop for the whole
+  chain measured about twice as slow; running the drive beside the motion of the batch before,
+  in one loop, gained nothing);
+* the free strain (the Preisach output mixed with the field, softened) has no state, so it is
+  a pass of its own that the compiler vectorises, and the motion loop keeps the first four creep
+  relaxations in registers: what is left in each stage's loop is its own recurrence (a
+  subtraction, a multiplication and an addition per sub-step);
 * the memory stack starts small and grows when a batch could need room, instead of being sized
   for the worst case of one reversal per sub-step.
 """
@@ -180,72 +187,102 @@ def _hysteresis(table, stack, depth, values, m):
     """Stage 2: replace ``values[:m]`` (the lagged input) by the Preisach output, in order.
 
     Equals :func:`preisach_push` then :func:`preisach_output` per value. ``stack`` must have
-    room for ``depth + m + 1`` entries.
+    room for ``depth + m + 1`` entries. After each push that changes the stack's shape, an
+    inner loop runs while the input keeps its direction and wipes nothing out: it has no call
+    in it, so what it needs (the partial sum, the bounds, the fixed corner's cell) stays in
+    registers.
     """
     n = table.shape[0]
     inf = np.inf
-    fast = False
-    partial = top = wipe = floor = fixed = 0.0
-    rising = False
-    ci = 0
-    ct = 0.0
-    for s in range(m):
-        u = values[s]
-        if fast and u > floor and ((rising and top <= u < wipe) or ((not rising) and wipe < u <= top)):
+    s = 0
+    while s < m:
+        depth = preisach_push(stack, depth, values[s])
+        if depth < 2:  # at the starting minimum: no output
+            values[s] = 0.0
+            s += 1
+            continue
+        partial = _partial_output(table, stack, depth)
+        top = stack[depth - 1]
+        fixed = stack[depth - 2]
+        rising = top > fixed
+        if depth >= 4:
+            wipe = stack[depth - 3]
+        else:
+            wipe = inf if rising else -inf
+        floor = stack[0] if depth == 3 else -inf
+        ci, ct = _cell(fixed, n)
+        closes = depth % 2 == 0  # E(current, last minimum) closes the sum; else E(last max, current)
+        while True:
+            if closes:
+                if top <= fixed:  # E = 0 (and partial is never -0.0, so partial + 0.0 is partial)
+                    values[s] = partial
+                else:
+                    i, ta = _cell(top, n)
+                    values[s] = partial + (
+                        (1 - ta) * (1 - ct) * table[i, ci]
+                        + ta * (1 - ct) * table[i + 1, ci]
+                        + (1 - ta) * ct * table[i, ci + 1]
+                        + ta * ct * table[i + 1, ci + 1]
+                    )
+            else:
+                if fixed <= top:
+                    values[s] = partial
+                else:
+                    j, tb = _cell(top, n)
+                    values[s] = partial - (
+                        (1 - ct) * (1 - tb) * table[ci, j]
+                        + ct * (1 - tb) * table[ci + 1, j]
+                        + (1 - ct) * tb * table[ci, j + 1]
+                        + ct * tb * table[ci + 1, j + 1]
+                    )
+            s += 1
+            if s >= m:
+                break
+            u = values[s]
+            if not (u > floor and ((rising and top <= u < wipe) or ((not rising) and wipe < u <= top))):
+                break  # a reversal, a wipe-out or a return to rest: preisach_push decides
             stack[depth - 1] = u  # what preisach_push does here: no reversal, no wipe-out
             top = u
-        else:
-            depth = preisach_push(stack, depth, u)
-            fast = depth >= 2
-            if fast:
-                partial = _partial_output(table, stack, depth)
-                top = stack[depth - 1]
-                fixed = stack[depth - 2]
-                rising = top > fixed
-                if depth >= 4:
-                    wipe = stack[depth - 3]
-                else:
-                    wipe = inf if rising else -inf
-                floor = stack[0] if depth == 3 else -inf
-                ci, ct = _cell(fixed, n)
-        if not fast:
-            values[s] = 0.0
-        elif depth % 2 == 0:  # E(current, last minimum) closes the sum
-            if top <= fixed:  # E = 0 (and partial is never -0.0, so partial + 0.0 is partial)
-                values[s] = partial
-            else:
-                i, ta = _cell(top, n)
-                values[s] = partial + (
-                    (1 - ta) * (1 - ct) * table[i, ci]
-                    + ta * (1 - ct) * table[i + 1, ci]
-                    + (1 - ta) * ct * table[i, ci + 1]
-                    + ta * ct * table[i + 1, ci + 1]
-                )
-        else:  # the last maximum's term loses E(last maximum, current)
-            if fixed <= top:
-                values[s] = partial
-            else:
-                j, tb = _cell(top, n)
-                values[s] = partial - (
-                    (1 - ct) * (1 - tb) * table[ci, j]
-                    + ct * (1 - tb) * table[ci + 1, j]
-                    + (1 - ct) * tb * table[ci, j + 1]
-                    + ct * tb * table[ci + 1, j + 1]
-                )
     return depth
 
 
 @njit(cache=True, nogil=True)
-def _motion(start, stop, noise, coeffs, creep_gain, creep_decay, creep, substeps, pos, vel,
-            field, hyst, measured, true_pos):
-    """Stage 3 over samples ``start:stop``: A/D, softening, creep, mechanism."""
+def _free_strain(coeffs, field, hyst, m):
+    """Stage 3a: replace ``hyst[:m]`` (the Preisach output) by the stack's free strain, um.
+
+    The normalised strain mixes the reversible part (the field) and the irreversible one (the
+    Preisach output); the stack softens towards the top. No state, so the loop vectorises.
+    """
     eta, soft, stroke = coeffs[0], coeffs[1], coeffs[2]
-    adc_lo, adc_hi, lsb, sensor_offset, sensor_gain = coeffs[10:15]
-    phi00, phi01, phi10, phi11, gamma0, gamma1 = coeffs[15:21]
-    n_creep = creep_gain.shape[0]
     qnorm = 1.0 - 0.5 * soft
     quad = 0.5 * soft
     linear = 1.0 - eta
+    for s in range(m):
+        p = linear * field[s] + eta * hyst[s]
+        hyst[s] = stroke * (p - quad * p * p) / qnorm
+
+
+@njit(cache=True, nogil=True)
+def _motion(start, stop, noise, coeffs, creep_gain, creep_decay, creep, substeps, pos, vel, free,
+            measured, true_pos):
+    """Stage 3b over samples ``start:stop``: A/D, creep, mechanism, from the free strain.
+
+    The first four creep relaxations are held in registers (a relaxation kept in memory adds a
+    store and a load to its chain every sub-step); any further ones are updated in ``creep``.
+    The sum ``free + creep[0] + creep[1] + ...`` is accumulated in that order, as the reference.
+    """
+    adc_lo, adc_hi, lsb, sensor_offset, sensor_gain = coeffs[10:15]
+    phi00, phi01, phi10, phi11, gamma0, gamma1 = coeffs[15:21]
+    n_creep = creep_gain.shape[0]
+    g0 = g1 = g2 = g3 = d0 = d1 = d2 = d3 = c0 = c1 = c2 = c3 = 0.0
+    if n_creep > 0:
+        g0, d0, c0 = creep_gain[0], creep_decay[0], creep[0]
+    if n_creep > 1:
+        g1, d1, c1 = creep_gain[1], creep_decay[1], creep[1]
+    if n_creep > 2:
+        g2, d2, c2 = creep_gain[2], creep_decay[2], creep[2]
+    if n_creep > 3:
+        g3, d3, c3 = creep_gain[3], creep_decay[3], creep[3]
     s = 0
     for k in range(start, stop):
         reading = sensor_offset + sensor_gain * pos + noise[k]
@@ -253,16 +290,30 @@ def _motion(start, stop, noise, coeffs, creep_gain, creep_decay, creep, substeps
         measured[k] = adc_lo + np.floor((reading - adc_lo) / lsb + 0.5) * lsb
         true_pos[k] = pos
         for _ in range(substeps):
-            p = linear * field[s] + eta * hyst[s]
-            free = stroke * (p - quad * p * p) / qnorm
-            total = free
-            for c in range(n_creep):
-                creep[c] += (creep_gain[c] * free - creep[c]) * creep_decay[c]
-                total += creep[c]
+            f = free[s]
+            total = f
+            if n_creep > 0:
+                c0 += (g0 * f - c0) * d0
+                total += c0
+                if n_creep > 1:
+                    c1 += (g1 * f - c1) * d1
+                    total += c1
+                    if n_creep > 2:
+                        c2 += (g2 * f - c2) * d2
+                        total += c2
+                        if n_creep > 3:
+                            c3 += (g3 * f - c3) * d3
+                            total += c3
+                            for c in range(4, n_creep):
+                                creep[c] += (creep_gain[c] * f - creep[c]) * creep_decay[c]
+                                total += creep[c]
             new_pos = phi00 * pos + phi01 * vel + gamma0 * total
             vel = phi10 * pos + phi11 * vel + gamma1 * total
             pos = new_pos
             s += 1
+    for c, value in enumerate((c0, c1, c2, c3)):
+        if c < n_creep:
+            creep[c] = value
     return pos, vel
 
 
@@ -321,8 +372,9 @@ def advance(volts, noise, coeffs, creep_gain, creep_decay, table, substeps, dela
             grown[: stack.shape[0]] = stack
             stack = grown
         depth = _hysteresis(table, stack, depth, hyst, m)
+        _free_strain(coeffs, field, hyst, m)
         pos, vel = _motion(start, stop, noise, coeffs, creep_gain, creep_decay, creep, substeps, pos,
-                           vel, field, hyst, measured, true_pos)
+                           vel, hyst, measured, true_pos)
     line[:] = ext[n:]
     state[0], state[1], state[2], state[3] = v_amp, u_h, pos, vel
     return measured, true_pos, dac, stack, depth
