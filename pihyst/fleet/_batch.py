@@ -396,6 +396,19 @@ def fit_batch(
         raise PihystError("a record is named twice: name each once")
     out = Path(out_dir)
     _prepare_folder(out)
+    own = executor is None
+    # The default pool first: its fork server warms up on another core while this process
+    # reads and hashes the records (pihyst/fleet/_preload.py).
+    pool: cf.Executor = local_executor(jobs) if executor is None else executor
+    try:
+        return _run_batch(paths, out, options, validation, pool, jobs, force, progress)
+    finally:
+        if own:
+            pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _run_batch(paths, out, options, validation, pool, jobs, force, progress) -> BatchResult:
+    """:func:`fit_batch` once its folder is checked and its executor is running."""
     vdata = [(Path(v).name, read_bytes(v, what=f"validation record {v}", max_bytes=MAX_BYTES,
                                        error=DataError)) for v in validation]
     journal_rows = read_journal(out)
@@ -416,8 +429,11 @@ def fit_batch(
             done[i] = journal_rows[key]
             skipped += 1
             continue
+        todo.append((i, p, base, len(data)))
         del data  # read again when submitted: at most the in-flight records are in memory
-        todo.append((i, p, base))
+    # The longest records first (a fit's time grows with its samples): the last tasks are then
+    # the short ones, and no worker is left alone with a long fit at the end.
+    todo.sort(key=lambda t: -t[3])
     total = len(paths)
     with open(out / JOURNAL, "a", encoding="utf-8") as journal:
         if journal.tell() and not (out / JOURNAL).read_bytes().endswith(b"\n"):
@@ -427,7 +443,7 @@ def fit_batch(
                 _append(journal, done[i])
 
         def tasks():
-            for i, p, base in todo:
+            for i, p, base, _ in todo:
                 try:
                     data = read_bytes(p, what=f"record {p}", max_bytes=MAX_BYTES, error=DataError)
                 except PihystError as e:
@@ -436,20 +452,14 @@ def fit_batch(
                     continue
                 yield (i, base), (fit_one, p.name, data, options, vdata)
 
-        own = executor is None
-        pool: cf.Executor = local_executor(jobs) if executor is None else executor
-        try:
-            for (i, base), future in submit_bounded(pool, tasks(), in_flight=2 * (jobs or _workers(pool))):
-                row = {**base, **task_result(future)}
-                _save_model(row, out, names[i], force)
-                _append(journal, row)
-                done[i] = row
-                fitted += row.get("status") == "ok"
-                if progress is not None:
-                    progress(len(done) / total, f"{len(done)}/{total} records")
-        finally:
-            if own:
-                pool.shutdown(wait=True, cancel_futures=True)
+        for (i, base), future in submit_bounded(pool, tasks(), in_flight=2 * (jobs or _workers(pool))):
+            row = {**base, **task_result(future)}
+            _save_model(row, out, names[i], force)
+            _append(journal, row)
+            done[i] = row
+            fitted += row.get("status") == "ok"
+            if progress is not None:
+                progress(len(done) / total, f"{len(done)}/{total} records")
     rows = [done[i] for i in range(total)]
     _write_summary(out, rows)
     if progress is not None:

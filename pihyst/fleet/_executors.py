@@ -19,8 +19,9 @@ from ..errors import PihystError
 
 __all__ = ["InlineExecutor", "default_jobs", "local_executor", "submit_bounded", "task_result"]
 
-#: Modules the worker processes import once, before any task (forkserver preload).
-_PRELOAD = ["pihyst.identification", "pihyst.files.modelfile", "pihyst.experiments"]
+#: What the fork server imports once, before it forks any worker: pihyst/fleet/_preload.py
+#: imports the modules of a fit and an experiment and loads a fit's compiled kernels.
+_PRELOAD = ["pihyst.fleet._preload"]
 
 
 class InlineExecutor(cf.Executor):
@@ -55,8 +56,11 @@ def local_executor(jobs: int | None = None) -> cf.ProcessPoolExecutor:
     """A process pool of ``jobs`` workers (default :func:`default_jobs`).
 
     The workers start from a fork server (not a fork of the caller, which may run threads, such
-    as a progress bar's) that has imported pihyst once, so each worker starts in a fraction of
-    a second and compiled kernels come from numba's cache.
+    as a progress bar's) that has imported the modules of a fit and an experiment and loaded a
+    fit's compiled kernels once (pihyst/fleet/_preload.py), so a worker's first task costs what
+    its later ones cost. The fork server is started here, so its warm-up (about a second) runs
+    on another core while the caller reads the records; it serves every later pool of the
+    calling process.
     """
     if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1):
         raise PihystError(f"`jobs` must be a whole number of processes >= 1; got {jobs!r}")
@@ -64,6 +68,9 @@ def local_executor(jobs: int | None = None) -> cf.ProcessPoolExecutor:
     try:
         ctx = multiprocessing.get_context("forkserver")
         ctx.set_forkserver_preload(_PRELOAD)
+        from multiprocessing import forkserver
+
+        forkserver.ensure_running()  # returns at once: the server warms up while the caller goes on
     except ValueError:  # no fork server on this platform
         ctx = multiprocessing.get_context("spawn")
     return cf.ProcessPoolExecutor(max_workers=jobs or default_jobs(), mp_context=ctx)
