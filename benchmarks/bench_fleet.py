@@ -7,10 +7,15 @@
    each), and against the fit's own time (``time_s`` of the summary).
 3. A sweep of ``--runs`` points (grid of loads x random noise and seeds, the no-model and
    rate-independent controllers) with ``pihyst experiment SPEC --sweep``: wall time and the
-   peak resident memory of the command and its workers.
+   peak memory of the command and its workers (summed RSS, which counts pages the workers
+   share with the fork server once per process, and summed PSS, which splits them).
 
-Every command runs as a subprocess (as a user runs it); the machine is shared, so the figures
-carry its load average beside them. Run: ``python benchmarks/bench_fleet.py [--records 40]``.
+Every command runs as a subprocess (as a user runs it), sampled every 50 ms with psutil: the
+user+sys CPU seconds of the command (``parent``), the fork server and the workers are reported
+beside the wall times, with the serial fraction they imply (the CPU of everything but the
+workers, which a second core cannot share) and the ratio Amdahl's law predicts from it for an
+idle machine. The machine may be shared, so the figures carry its load average beside them.
+Run: ``python benchmarks/bench_fleet.py [--records 40] [--runs 200]``.
 """
 
 from __future__ import annotations
@@ -49,32 +54,86 @@ def make_records(folder: Path, n: int) -> list[Path]:
     return paths
 
 
-def pihyst(*args: str, memory: bool = False) -> tuple[float, int, str, float | None]:
-    """Run ``python -m pihyst.cli ARGS``; wall time, exit status, output, and (``memory``, with
-    psutil) the peak of the summed resident memory of the command and its workers in MB,
-    sampled every 50 ms."""
+class Tree:
+    """Samples a command and its descendants every ``period`` seconds (psutil): the last
+    user+sys CPU seen of every process, by role (``parent``: the command; ``forkserver``;
+    ``workers``: the fork server's children; ``other``: the resource tracker and the like), and
+    the peak of the summed resident (RSS) and proportional (PSS: shared pages split between
+    the processes that share them) memory."""
+
+    def __init__(self, pid: int, period: float = 0.05, pss: bool = False) -> None:
+        import psutil
+
+        self.psutil, self.period, self.pss = psutil, period, pss
+        self.root = psutil.Process(pid)
+        self.cpu: dict[int, tuple[str, float]] = {}
+        self.peak_rss = self.peak_pss = 0.0
+
+    def _role(self, q, parents: dict[int, int]) -> str:
+        if q.pid == self.root.pid:
+            return "parent"
+        try:
+            cmd = " ".join(q.cmdline())
+        except self.psutil.Error:
+            return "other"
+        if "forkserver" in cmd and parents.get(q.pid) == self.root.pid:
+            return "forkserver"
+        parent = parents.get(q.pid)
+        if parent is not None and self.cpu.get(parent, ("",))[0] == "forkserver":
+            return "workers"
+        return "workers" if "spawn_main" in cmd else "other"
+
+    def sample(self) -> None:
+        try:
+            procs = [self.root, *self.root.children(recursive=True)]
+        except self.psutil.Error:
+            return
+        parents, rss, pss = {}, 0.0, 0.0
+        for q in procs:
+            try:
+                parents[q.pid] = q.ppid()
+            except self.psutil.Error:
+                continue
+        for q in sorted(procs, key=lambda q: q.pid != self.root.pid):
+            try:
+                with q.oneshot():
+                    t = q.cpu_times()
+                    rss += q.memory_info().rss
+                    if self.pss:
+                        pss += q.memory_full_info().pss
+                role = self.cpu[q.pid][0] if q.pid in self.cpu else self._role(q, parents)
+                self.cpu[q.pid] = (role, t.user + t.system)
+            except self.psutil.Error:
+                continue
+        self.peak_rss, self.peak_pss = max(self.peak_rss, rss / 2**20), max(self.peak_pss, pss / 2**20)
+
+    def by_role(self) -> dict[str, float]:
+        out = {"parent": 0.0, "forkserver": 0.0, "workers": 0.0, "other": 0.0}
+        for role, seconds in self.cpu.values():
+            out[role] += seconds
+        out["worker_processes"] = sum(role == "workers" for role, _ in self.cpu.values())
+        return out
+
+
+def pihyst(*args: str, pss: bool = False) -> dict:
+    """Run ``python -m pihyst.cli ARGS`` sampled by :class:`Tree`: wall time, exit status,
+    output, CPU by role and peak memory of the process tree in MB."""
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     t = time.perf_counter()
     with tempfile.TemporaryFile("w+") as log:
         p = subprocess.Popen([sys.executable, "-m", "pihyst.cli", *args], env=env, stdout=log,
                              stderr=subprocess.STDOUT, text=True)
-        peak = None
-        if memory:
-            import psutil
-
-            peak = 0.0
-            root = psutil.Process(p.pid)
-            while p.poll() is None:
-                try:
-                    procs = [root, *root.children(recursive=True)]
-                    peak = max(peak, sum(q.memory_info().rss for q in procs) / 2**20)
-                except psutil.Error:
-                    pass
-                time.sleep(0.05)
-        p.wait()
+        tree = Tree(p.pid, period=0.1 if pss else 0.05, pss=pss)
+        while p.poll() is None:
+            tree.sample()
+            time.sleep(tree.period)
         wall = time.perf_counter() - t
         log.seek(0)
-        return wall, p.returncode, log.read(), peak
+        out = {"wall_s": wall, "status": p.returncode, "output": log.read(), "cpu_s": tree.by_role(),
+               "peak_rss_tree_mb": tree.peak_rss}
+        if pss:
+            out["peak_pss_tree_mb"] = tree.peak_pss
+        return out
 
 
 COLUMNS = ("--input-col", "x_um", "--output-col", "z_um", "--dt", "0.001", "--no-progress")
@@ -96,6 +155,10 @@ def sweep_doc(runs: int) -> dict:
     return doc
 
 
+def _cpu(run: dict) -> dict:
+    return {k: round(v, 3) if isinstance(v, float) else v for k, v in run["cpu_s"].items()}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--records", type=int, default=40)
@@ -107,37 +170,49 @@ def main() -> None:
         tmp = Path(tmp)
         (tmp / "rec").mkdir()
         recs = make_records(tmp / "rec", a.records)
-        walls = {}
+        runs = {}
         for jobs in (1, 2):
-            wall, status, text, _ = pihyst("fit", "--batch", str(tmp / "rec" / "*.csv"), *COLUMNS,
-                                        "-o", str(tmp / f"jobs{jobs}"), "--jobs", str(jobs))
-            assert status == 0, text
-            walls[jobs] = wall
+            run = pihyst("fit", "--batch", str(tmp / "rec" / "*.csv"), *COLUMNS,
+                         "-o", str(tmp / f"jobs{jobs}"), "--jobs", str(jobs))
+            assert run["status"] == 0, run["output"]
+            runs[jobs] = run
+        walls = {j: r["wall_s"] for j, r in runs.items()}
         same = all((tmp / "jobs1" / p.with_suffix(".json").name).read_bytes()
                    == (tmp / "jobs2" / p.with_suffix(".json").name).read_bytes() for p in recs)
         rows = json.loads((tmp / "jobs1" / "summary.json").read_text())
         fit_s = float(np.mean([r["time_s"] for r in rows]))
         singles = []
         for p in recs[: a.singles]:
-            wall, status, text, _ = pihyst("fit", str(p), *COLUMNS, "-o", str(tmp / f"single-{p.stem}.json"))
-            assert status == 0, text
-            singles.append(wall)
+            run = pihyst("fit", str(p), *COLUMNS, "-o", str(tmp / f"single-{p.stem}.json"))
+            assert run["status"] == 0, run["output"]
+            singles.append(run["wall_s"])
+        one = runs[1]["cpu_s"]
+        serial = one["parent"] + one["forkserver"] + one["other"]  # CPU that a second core cannot share
+        parallel = one["workers"]
         out["batch"] = {
             "records": a.records, "jobs1_s": walls[1], "jobs2_s": walls[2], "ratio": walls[1] / walls[2],
             "identical_models": same, "per_record_jobs1_s": walls[1] / a.records,
             "per_record_jobs2_s": walls[2] / a.records, "mean_fit_time_s": fit_s,
             "single_fit_command_s": float(np.mean(singles)), "singles": len(singles),
+            "overhead_per_record_jobs1_s": walls[1] / a.records - fit_s,
+            "single_command_overhead_s": float(np.mean(singles)) - fit_s,
+            # user+sys CPU seconds of each role (psutil, sampled every 50 ms), and what they predict
+            # for an idle machine with Amdahl's law: T(jobs) = serial + parallel / jobs
+            "cpu_jobs1_s": _cpu(runs[1]), "cpu_jobs2_s": _cpu(runs[2]),
+            "cpu_per_record_worker_s": parallel / a.records,
+            "serial_fraction": serial / (serial + parallel),
+            "predicted_idle_ratio": (serial + parallel) / (serial + parallel / 2),
+            "utilisation_jobs2": sum(v for k, v in runs[2]["cpu_s"].items() if k != "worker_processes")
+            / walls[2],
         }
-        out["batch"]["overhead_per_record_jobs1_s"] = walls[1] / a.records - fit_s
-        out["batch"]["single_command_overhead_s"] = float(np.mean(singles)) - fit_s
         spec = tmp / "sweep.json"
         spec.write_text(json.dumps(sweep_doc(a.runs)))
-        wall, status, text, peak = pihyst("experiment", str(spec), "--sweep", "-o", str(tmp / "sweep"),
-                                          "--no-progress", memory=True)
-        assert status == 0, text
+        run = pihyst("experiment", str(spec), "--sweep", "-o", str(tmp / "sweep"), "--no-progress", pss=True)
+        assert run["status"] == 0, run["output"]
         n = sum(1 for _ in open(tmp / "sweep" / "table.csv")) - 1
-        out["sweep"] = {"points": a.runs, "rows": n, "wall_s": wall, "per_point_s": wall / a.runs,
-                        "peak_rss_tree_mb": peak}
+        out["sweep"] = {"points": a.runs, "rows": n, "wall_s": run["wall_s"],
+                        "per_point_s": run["wall_s"] / a.runs, "peak_rss_tree_mb": run["peak_rss_tree_mb"],
+                        "peak_pss_tree_mb": run["peak_pss_tree_mb"], "cpu_s": _cpu(run)}
     out["load_average_after"] = os.getloadavg()
     print(json.dumps(out, indent=2))
 
