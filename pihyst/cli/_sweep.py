@@ -4,7 +4,9 @@
 :mod:`pihyst.fleet`); ``--jobs N`` worker processes (default: the machine's cores). The tidy
 table (one row per run) is summarised on standard output (mean, standard deviation and worst
 rmse per swept value and controller) or printed whole with ``--json``; ``-o DIR`` saves
-``table.csv``, ``table.json``, ``sweep.json`` and ``figure.json`` (the spread) in a new folder.
+``table.csv``, ``table.json``, ``sweep.json`` and ``figure.json`` (the spread) in a new folder,
+with the journal ``sweep.jsonl`` that every point is appended to as it finishes: the same
+command run again after a kill resumes the sweep in that folder (see docs/fleets.md).
 """
 
 from __future__ import annotations
@@ -50,24 +52,42 @@ def cmd_sweep(args) -> int:
         check_result_folder(args.output)  # before the runs, not after them
     bar = nullcontext(None) if args.no_progress else tqdm_bar("sweep", delay=0.0)
     with bar as progress:
-        result = run_sweep(sweep, jobs=args.jobs, progress=progress)
-    table = result.table
-    saved = result.save(args.output) if args.output is not None else None
-    errors = table[table["error"].astype(str) != ""] if "error" in table else table.iloc[:0]
+        result = run_sweep(sweep, out_dir=args.output, jobs=args.jobs, progress=progress)
+    saved = result.folder if args.output is not None else None
+    errors = [(r.get("point"), r["error"]) for r in result.rows() if r.get("error")]
     if args.json:
-        doc = {"sweep": sweep.to_dict(), "table": json.loads(table.to_json(orient="records"))}
-        if saved is not None:
-            doc["saved_to"] = str(saved)
-        print(json.dumps(doc, indent=2))
+        _print_json(sweep, result, saved)
     else:
-        summary = _summary(table, [c for c in sweep.parameter_columns if c != "root_seed"])
-        print(f"{sweep.base.get('name', 'sweep')}: {sweep.size} points, {len(table)} rows")
+        params = [c for c in sweep.parameter_columns if c != "root_seed"]
+        summary = _summary(result.compact([*params, "point", "controller", "rmse_um"]), params)
+        rows = sum(1 for _ in result.rows())
+        print(f"{sweep.base.get('name', 'sweep')}: {sweep.size} points, {rows} rows")
+        if result.skipped:
+            print(f"{result.skipped} points were already in {result.journal} (resumed); {result.ran} ran now")
         if summary is not None:
             with pd.option_context("display.width", 160, "display.max_columns", 30,
                                    "display.max_rows", 500, "display.float_format", "{:.4f}".format):
                 print(summary.to_string(index=False))
         if saved is not None:
             print(f"saved to {saved}")
-    for _, row in errors.iterrows():
-        print(f"pihyst: sweep point {row['point']} failed: {row['error']}", file=sys.stderr)
-    return 1 if len(errors) else 0
+    for point, error in errors:
+        print(f"pihyst: sweep point {point} failed: {error}", file=sys.stderr)
+    return 1 if errors else 0
+
+
+def _print_json(sweep, result, saved) -> None:
+    """The sweep and its table as one JSON document, written a row at a time."""
+    import math
+
+    head = json.dumps({"sweep": sweep.to_dict()}, indent=2)[:-2]  # without the closing brace
+    out = sys.stdout
+    out.write(head + ',\n  "table": [')
+    sep = "\n    "
+    for row in result.rows():
+        clean = {k: None if isinstance(v, float) and not math.isfinite(v) else v for k, v in row.items()}
+        out.write(sep + json.dumps(clean, allow_nan=False, default=str))
+        sep = ",\n    "
+    out.write("\n  ]")
+    if saved is not None:
+        out.write(f',\n  "saved_to": {json.dumps(str(saved))}')
+    out.write("\n}\n")

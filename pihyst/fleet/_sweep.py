@@ -42,8 +42,11 @@ import itertools
 import json
 import math
 import os
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+import shutil
+import tempfile
+import weakref
+from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -54,8 +57,20 @@ from ..errors import ExperimentError, PihystError
 from ..files._outputs import new_result_folder
 from ..files._safe_read import read_json
 from ._executors import local_executor, submit_bounded, task_result
+from ._sweep_out import (
+    JOURNAL,
+    Journal,
+    doc_hash,
+    iter_rows,
+    scan,
+    sweep_folder,
+    table_columns,
+    write_csv,
+    write_json,
+)
 
-__all__ = ["MAX_POINTS", "SweepResult", "SweepSpec", "load_sweep", "run_point", "run_sweep", "sweep_figure"]
+__all__ = ["JOURNAL", "MAX_POINTS", "SweepResult", "SweepSpec", "load_sweep", "run_point", "run_sweep",
+           "sweep_figure"]
 
 MAX_POINTS = 100_000  # a sweep larger than this is a typing mistake (days of simulation)
 DISTRIBUTIONS = ("uniform", "log-uniform", "integers", "choice")
@@ -161,7 +176,7 @@ class SweepSpec:
             raise ExperimentError(f"the sweep has {n} points; at most {MAX_POINTS}: use fewer values")
         for path in (*grid, *params):
             _target(copy.deepcopy(base), path)
-        for i, point in enumerate(s.points()):
+        for i, point in enumerate(s.iter_points()):
             try:
                 s.point_spec(point)
             except PihystError as e:
@@ -181,11 +196,22 @@ class SweepSpec:
     def points(self) -> list[dict]:
         """Every point as ``{path: value}``: grid combinations (first parameter slowest), each
         with the random draws."""
-        rng = np.random.default_rng(self.seed)
-        draws = [{p: _draw(rng, p, d) for p, d in self.params} for _ in range(self.samples)] or [{}]
+        return list(self.iter_points())
+
+    def iter_points(self) -> Iterator[dict]:
+        """The points of :meth:`points` one at a time (the draws are made again for every grid
+        combination, from the same seed: the same values, without holding them all)."""
         paths = [p for p, _ in self.grid]
-        return [{**dict(zip(paths, combo, strict=True)), **d}
-                for combo in itertools.product(*(v for _, v in self.grid)) for d in draws]
+        for combo in itertools.product(*(v for _, v in self.grid)):
+            rng = np.random.default_rng(self.seed)
+            for _ in range(max(self.samples, 1)):
+                yield {**dict(zip(paths, combo, strict=True)),
+                       **{p: _draw(rng, p, d) for p, d in self.params}}
+
+    @property
+    def hash(self) -> str:
+        """A short digest of the sweep and the pihyst version (the first line of its journal)."""
+        return doc_hash(self.to_dict())
 
     def point_doc(self, point: Mapping[str, Any]) -> dict:
         """The specification document of one point."""
@@ -248,48 +274,99 @@ def run_point(index: int, doc: dict, point: dict) -> list[dict]:
 
 @dataclass(frozen=True, eq=False)
 class SweepResult:
-    """What :func:`run_sweep` returns: the sweep and its tidy table (one row per run)."""
+    """What :func:`run_sweep` returns: the sweep, its folder and journal, and how many points ran.
+
+    The rows stay on disk, in the journal; :attr:`table` reads them all into a DataFrame (its
+    memory grows with the runs), :meth:`rows` one at a time.
+
+    Attributes
+    ----------
+    sweep : SweepSpec
+    folder : Path
+        Where the journal and (with ``out_dir``) the table files are; a temporary folder,
+        removed with this result, when :func:`run_sweep` had no ``out_dir``.
+    ran, skipped : int
+        Points run now, and points found finished in the journal (a resumed sweep).
+    failed : int
+        Points with an error row.
+    """
 
     sweep: SweepSpec
-    table: pd.DataFrame
+    folder: Path
+    offsets: Any = field(repr=False)
+    ran: int = 0
+    skipped: int = 0
+    failed: int = 0
+
+    @property
+    def journal(self) -> Path:
+        """The journal, ``sweep.jsonl`` of :attr:`folder`."""
+        return self.folder / JOURNAL
+
+    def rows(self) -> Iterator[dict]:
+        """Every row, in point order, read from the journal one point at a time."""
+        return iter_rows(self.journal, self.offsets)
+
+    @property
+    def columns(self) -> list[str]:
+        """The table's columns (every key of the rows, in the order they first appear)."""
+        return table_columns(self.journal, self.offsets)
+
+    @property
+    def table(self) -> pd.DataFrame:
+        """The tidy table, one row per run, in point order (read whole from the journal)."""
+        return pd.DataFrame(list(self.rows()))
+
+    def compact(self, columns: list[str]) -> pd.DataFrame:
+        """Only ``columns`` of the table (those present): what a figure or a summary needs."""
+        return pd.DataFrame([{c: r[c] for c in columns if c in r} for r in self.rows()])
 
     def figure(self):
-        """The spread figure (:func:`sweep_figure`)."""
-        return sweep_figure(self.table, self.sweep)
+        """The spread figure (:func:`sweep_figure`), from the columns it plots."""
+        return sweep_figure(self.compact([*self.sweep.parameter_columns, "controller", "rmse_um"]),
+                            self.sweep)
+
+    def write(self, folder: Path) -> None:
+        """Write ``table.csv``, ``table.json``, ``sweep.json`` and (with plotly) ``figure.json``
+        into ``folder``, from the journal a row at a time."""
+        columns = self.columns
+        write_csv(folder / "table.csv", self.journal, self.offsets, columns)
+        write_json(folder / "table.json", self.journal, self.offsets, columns)
+        (folder / "sweep.json").write_text(json.dumps(self.sweep.to_dict(), indent=2) + "\n")
+        fig = self.figure()
+        if fig is not None:
+            (folder / "figure.json").write_text(fig.to_json())
 
     def save(self, out_dir: str | os.PathLike) -> Path:
-        """Write ``table.csv``, ``table.json``, ``sweep.json`` and (with plotly) ``figure.json``
-        into a new folder (:func:`pihyst.files._outputs.new_result_folder`: ``out_dir`` if new,
-        else a new subfolder of it; nothing is replaced); returns it."""
-        from ..files.export.text import csv_text
+        """The table files (:meth:`write`) in a new folder (``out_dir`` if new, else a new
+        subfolder of it; nothing is replaced, see :func:`pihyst.files._outputs.new_result_folder`);
+        returns it. :func:`run_sweep` with ``out_dir`` writes them into its own folder."""
+        return new_result_folder(out_dir, f"{self.sweep.base.get('name', 'sweep')}-sweep", self.write)
 
-        def fill(tmp: Path) -> None:
-            shown = self.table.copy()
-            for col in shown.columns:
-                if not pd.api.types.is_numeric_dtype(shown[col]):
-                    shown[col] = shown[col].map(lambda v: csv_text(v) if isinstance(v, str) else v)
-            shown.to_csv(tmp / "table.csv", index=False)
-            (tmp / "table.json").write_text(self.table.to_json(orient="records", indent=1))
-            (tmp / "sweep.json").write_text(json.dumps(self.sweep.to_dict(), indent=2) + "\n")
-            fig = self.figure()
-            if fig is not None:
-                (tmp / "figure.json").write_text(fig.to_json())
 
-        return new_result_folder(out_dir, f"{self.sweep.base.get('name', 'sweep')}-sweep", fill)
+def _point_hashes(sweep: SweepSpec) -> bytes:
+    """8 bytes of the hash of every point's specification, in point order."""
+    return b"".join(bytes.fromhex(doc_hash(sweep.point_doc(p))) for p in sweep.iter_points())
 
 
 def run_sweep(
     sweep: SweepSpec,
     *,
+    out_dir: str | os.PathLike | None = None,
     executor: cf.Executor | None = None,
     jobs: int | None = None,
     progress: Callable[[float, str], None] | None = None,
 ) -> SweepResult:
-    """Run every point of ``sweep``; the table is in point order whatever the executor.
+    """Run every point of ``sweep``, each point's rows appended to the journal as it finishes.
 
     Parameters
     ----------
     sweep : SweepSpec
+    out_dir : the folder of the journal and the table files: new (created), or an existing one,
+        which then gets a new subfolder, unless it (or one of its subfolders) holds the journal of
+        the same sweep, which is resumed: the points found there are not run again. Without it
+        the journal goes to a temporary folder, removed with the result, and no table file is
+        written.
     executor : where the points run; by default a local process pool of ``jobs`` processes
         (default: the machine's cores), shut down at the end. A given executor is left running.
     jobs : worker processes of the default executor; at most twice this many points are in
@@ -299,25 +376,53 @@ def run_sweep(
     Returns
     -------
     SweepResult
+        Its table is in point order and the same, bit for bit, whatever the executor.
     """
     if not isinstance(sweep, SweepSpec):
         raise ExperimentError(f"`sweep` must be a SweepSpec; got {type(sweep).__name__}")
-    points = sweep.points()
+    temporary = out_dir is None
+    if temporary:
+        folder, resumed = Path(tempfile.mkdtemp(prefix="pihyst-sweep-")), False
+    else:
+        folder, resumed = sweep_folder(out_dir, str(sweep.base.get("name", "sweep")), sweep.hash)
     own = executor is None
     pool: cf.Executor = local_executor(jobs) if executor is None else executor
-    width = jobs or int(getattr(pool, "_max_workers", 0) or os.cpu_count() or 1)
-    rows: dict[int, list[dict]] = {}
-    tasks = ((i, (run_point, i, sweep.point_doc(p), p)) for i, p in enumerate(points))
     try:
-        for i, future in submit_bounded(pool, tasks, in_flight=2 * width):
-            rows[i] = task_result(future, functools.partial(_failed_point, i, points[i]))
-            if progress is not None:
-                progress(len(rows) / len(points), f"{len(rows)}/{len(points)} points")
+        hashes = _point_hashes(sweep)
+        n = len(hashes) // 8
+        offsets = scan(folder / JOURNAL, hashes) if resumed else None
+        skipped = 0 if offsets is None else sum(at >= 0 for at in offsets)
+        width = jobs or int(getattr(pool, "_max_workers", 0) or os.cpu_count() or 1)
+        in_flight: dict[int, dict] = {}  # the points submitted and not finished
+
+        def tasks():
+            for i, p in enumerate(sweep.iter_points()):
+                if offsets is None or offsets[i] < 0:
+                    in_flight[i] = p
+                    yield i, (run_point, i, sweep.point_doc(p), p)
+
+        journal = Journal(folder / JOURNAL, sweep.hash, n)
+        finished = skipped
+        try:
+            for i, future in submit_bounded(pool, tasks(), in_flight=2 * width):
+                rows = task_result(future, functools.partial(_failed_point, i, in_flight.pop(i)))
+                journal.add(i, hashes[8 * i : 8 * i + 8].hex(), rows)
+                finished += 1
+                if progress is not None:
+                    progress(finished / n, f"{finished}/{n} points")
+        finally:
+            journal.close()
     finally:
         if own:
             pool.shutdown(wait=True, cancel_futures=True)
-    table = pd.DataFrame([r for i in range(len(points)) for r in rows[i]])
-    return SweepResult(sweep, table)
+    offsets = scan(folder / JOURNAL, hashes)
+    failed = len({r.get("point") for r in iter_rows(folder / JOURNAL, offsets) if r.get("error")})
+    result = SweepResult(sweep, folder, offsets, ran=finished - skipped, skipped=skipped, failed=failed)
+    if temporary:
+        weakref.finalize(result, shutil.rmtree, folder, True)
+    else:
+        result.write(folder)
+    return result
 
 
 def sweep_figure(table: pd.DataFrame, sweep: SweepSpec | None = None):
