@@ -311,3 +311,122 @@ def test_workbench_tables_view_plots_columns_and_escapes(tmp_path):
             panel._on_upload(None)
     finally:
         server.stop()
+
+
+# --------------------------------------------------------------------------------------------
+# Streaming, resuming, bounded memory (sweeps), and the lean parent of a batch
+
+
+class CountingExecutor(InlineExecutor):
+    """Serial, counting the tasks it is given."""
+
+    def __init__(self):
+        self.submitted = 0
+
+    def submit(self, fn, /, *args, **kwargs):
+        self.submitted += 1
+        return super().submit(fn, *args, **kwargs)
+
+
+def test_sweep_streams_to_its_journal_and_a_killed_sweep_resumes(tmp_path):
+    from pihyst.fleet import SWEEP_JOURNAL
+
+    sweep = _small_sweep()
+    out = tmp_path / "res"
+    first = run_sweep(sweep, out_dir=out, executor=InlineExecutor())
+    assert first.folder == out and (first.ran, first.skipped, first.failed) == (8, 0, 0)
+    lines = (out / SWEEP_JOURNAL).read_text().splitlines()
+    assert len(lines) == 1 + 8 and json.loads(lines[0])["sweep"] == sweep.hash
+    table, first_table = pd.read_csv(out / "table.csv"), first.table
+    files = {n: (out / n).read_bytes() for n in ("table.csv", "table.json", "sweep.json", "figure.json")}
+    # Killed after three points, the fourth line cut short, before the table files were written.
+    (out / SWEEP_JOURNAL).write_text("\n".join(lines[:4]) + "\n" + lines[4][: len(lines[4]) // 2])
+    for n in files:
+        (out / n).unlink()
+    counting = CountingExecutor()
+    resumed = run_sweep(sweep, out_dir=out, executor=counting)
+    assert resumed.folder == out and (resumed.ran, resumed.skipped) == (5, 3) and counting.submitted == 5
+    assert {n: (out / n).read_bytes() for n in files} == files  # the same table, bit for bit
+    pd.testing.assert_frame_equal(resumed.table, first_table, check_exact=True)
+    assert len(table) == 16 and list(table["point"]) == sorted(table["point"])
+    # A finished sweep run again runs nothing; another sweep never writes into its folder.
+    again = CountingExecutor()
+    assert run_sweep(sweep, out_dir=out, executor=again).skipped == 8 and again.submitted == 0
+    other = SweepSpec.from_dict({**sweep.to_dict(), "sweep": {"grid": {"actuator.load_kg": [0.01]}}})
+    elsewhere = run_sweep(other, out_dir=out, executor=InlineExecutor())
+    assert elsewhere.folder.parent == out and elsewhere.ran == 1
+    assert {n: (out / n).read_bytes() for n in files} == files
+
+
+def test_cli_sweep_resumes_in_the_folder_of_the_same_command(tmp_path, capsys):
+    sweep = _small_sweep()
+    spec = tmp_path / "sweep.json"
+    spec.write_text(json.dumps(sweep.to_dict()))
+    (tmp_path / "results").mkdir()
+    command = ["experiment", str(spec), "--sweep", "--jobs", "1", "-o", str(tmp_path / "results"),
+               "--no-progress"]
+    assert main(command) == 0
+    (folder,) = (tmp_path / "results").iterdir()  # an existing folder: a new subfolder of it
+    capsys.readouterr()
+    assert main(command) == 0
+    out = capsys.readouterr().out
+    assert "8 points were already in" in out and "0 ran now" in out
+    assert list((tmp_path / "results").iterdir()) == [folder]
+
+
+def _fake_point(index, doc, point):
+    """A point that costs memory while it runs (a 2 MB array) and returns one row of 30 cells."""
+    scratch = np.full(250_000, float(index))
+    return [{"point": index, "controller": "no-model", "rmse_um": float(scratch[0]) / 7.0, "error": "",
+             **{f"c{k}": f"value {index} {k}" for k in range(27)}}]
+
+
+def test_sweep_memory_does_not_grow_with_the_runs(tmp_path, monkeypatch):
+    """Run N and 4N points serially in this process: the peak of the Python allocations
+    (tracemalloc) is the same, bar a few hundred bytes a point (its offset and hash in the journal,
+    and the plotted columns). Holding the rows (about 3 kB a point here) until the end would add
+    hundreds of kilobytes."""
+    import tracemalloc
+
+    import pihyst.fleet._sweep as sweep_module
+
+    monkeypatch.setattr(sweep_module, "run_point", _fake_point)
+    base = get_experiment("table1").replace(signals=(Sine(10.0),), controllers=("no-model",),
+                                            protocols=("steady",), duration_s=0.5, repeats=1).to_dict()
+
+    def peak(n, name):
+        loads = [0.001 * i for i in range(n)]
+        sweep = SweepSpec.from_dict({**base, "sweep": {"grid": {"actuator.load_kg": loads}}})
+        tracemalloc.start()
+        try:
+            result = run_sweep(sweep, out_dir=tmp_path / name, executor=InlineExecutor())
+            top = tracemalloc.get_traced_memory()[1]
+        finally:
+            tracemalloc.stop()
+        assert result.ran == n and sum(1 for _ in result.rows()) == n
+        return top
+
+    peak(2, "warm-up")  # imports and first-call caches
+    n = 40
+    small, large = peak(n, "small"), peak(4 * n, "large")
+    assert large - small < 3 * n * 400, (small, large)
+    table = pd.read_csv(tmp_path / "large" / "table.csv")
+    assert len(table) == 4 * n and table["rmse_um"].iloc[-1] == (4 * n - 1) / 7.0
+
+
+def test_batch_parent_never_imports_pandas(records, tmp_path):
+    import subprocess
+    import sys
+
+    good, _, _ = records
+    code = (
+        "import sys\n"
+        "from pihyst.fleet import FitOptions, fit_batch\n"
+        f"o = FitOptions({OPTIONS.columns!r}, {OPTIONS.fit!r})\n"
+        f"r = fit_batch([{str(good[0])!r}], {str(tmp_path / 'o')!r}, options=o, jobs=1)\n"
+        "print(r.fitted, 'pandas' in sys.modules)\n"
+    )
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.split() == ["1", "False"]
+    assert pd.read_csv(tmp_path / "o" / "summary.csv")["status"].tolist() == ["ok"]

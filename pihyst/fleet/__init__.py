@@ -42,6 +42,7 @@ if TYPE_CHECKING:  # the public names, imported at first use (pihyst/_lazy.py)
     from ._batch import JOURNAL, SUMMARY_COLUMNS, BatchResult, FitOptions, fit_batch, fit_one, read_journal
     from ._executors import InlineExecutor, default_jobs, local_executor
     from ._sweep import SweepResult, SweepSpec, load_sweep, run_point, run_sweep, sweep_figure
+    from ._sweep_out import JOURNAL as SWEEP_JOURNAL
     from ._table import numeric_columns, read_result_table
 
 __getattr__, __dir__ = attach(__name__, __file__)
@@ -49,6 +50,7 @@ __getattr__, __dir__ = attach(__name__, __file__)
 __all__ = [
     "JOURNAL",
     "SUMMARY_COLUMNS",
+    "SWEEP_JOURNAL",
     "BatchResult",
     "FitOptions",
     "InlineExecutor",

@@ -329,23 +329,23 @@ def _append(journal, row: dict) -> None:
 
 
 def _write_summary(out_dir: Path, rows: list[dict]) -> None:
-    import pandas as pd
+    """``summary.csv`` and ``summary.json`` from the rows (with the csv module: the command that
+    runs the batch never imports pandas, which would cost it a second after the last fit)."""
+    import csv
+    import io
 
-    from ..files.export.text import csv_text
+    from ._sweep_out import csv_cell
 
-    flat = []
+    text = io.StringIO()
+    w = csv.writer(text, lineterminator="\n")
+    w.writerow(SUMMARY_COLUMNS)
     for r in rows:
-        cells = {k: r.get(k) for k in SUMMARY_COLUMNS}
-        for k in ("record", "path", "warnings", "error"):
-            if isinstance(cells[k], str):
-                cells[k] = csv_text(cells[k])  # names and messages from outside: never formulas
-        for k in ("creep_tau_s", "creep_w"):
-            values = cells[k]
-            if isinstance(values, list):
-                cells[k] = " ".join(f"{v:.17g}" for v in values)
-        flat.append(cells)
-    table = pd.DataFrame(flat, columns=list(SUMMARY_COLUMNS))
-    write_output(out_dir / "summary.csv", table.to_csv(index=False), force=True)
+        cells = {k: csv_cell(r.get(k)) for k in SUMMARY_COLUMNS}  # text escaped: never formulas
+        for k in ("creep_tau_s", "creep_w"):  # numbers, written as they are
+            if isinstance(r.get(k), list):
+                cells[k] = " ".join(f"{v:.17g}" for v in r[k])
+        w.writerow(cells.values())
+    write_output(out_dir / "summary.csv", text.getvalue(), force=True)
     write_output(out_dir / "summary.json", json.dumps(rows, indent=1, allow_nan=False, default=str) + "\n",
                  force=True)
 

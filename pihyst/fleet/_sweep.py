@@ -319,12 +319,16 @@ class SweepResult:
 
     def compact(self, columns: list[str]) -> pd.DataFrame:
         """Only ``columns`` of the table (those present): what a figure or a summary needs."""
-        return pd.DataFrame([{c: r[c] for c in columns if c in r} for r in self.rows()])
+        cells: dict[str, list] = {c: [] for c in dict.fromkeys(columns)}
+        for row in self.rows():
+            for c, values in cells.items():
+                values.append(row.get(c))
+        return pd.DataFrame({c: v for c, v in cells.items() if any(x is not None for x in v)})
 
     def figure(self):
         """The spread figure (:func:`sweep_figure`), from the columns it plots."""
-        return sweep_figure(self.compact([*self.sweep.parameter_columns, "controller", "rmse_um"]),
-                            self.sweep)
+        columns = ["point", *self.sweep.parameter_columns, "controller", "rmse_um"]
+        return sweep_figure(self.compact(columns), self.sweep)
 
     def write(self, folder: Path) -> None:
         """Write ``table.csv``, ``table.json``, ``sweep.json`` and (with plotly) ``figure.json``

@@ -29,7 +29,7 @@ from typing import Any
 from .. import __version__
 from ..files._outputs import OutputError, _stamp, check_result_folder, folder_mode
 
-__all__ = ["JOURNAL", "Journal", "doc_hash", "iter_rows", "scan", "sweep_folder", "table_columns",
+__all__ = ["JOURNAL", "Journal", "csv_cell", "doc_hash", "iter_rows", "scan", "sweep_folder", "table_columns",
            "write_csv", "write_json"]
 
 #: The sweep's journal in its folder.
@@ -168,18 +168,23 @@ def write_csv(target: Path, path: Path, offsets: Sequence[int], columns: list[st
     cells empty, numbers written exactly (``repr``)."""
     from ..files.export.text import csv_text
 
-    def cell(v: Any) -> str:
-        if v is None or (isinstance(v, float) and math.isnan(v)):
-            return ""
-        if isinstance(v, str):
-            return csv_text(v)
-        return repr(v) if isinstance(v, float) else str(v)
-
     with open(target, "w", encoding="utf-8", newline="") as f:
         w = csv.writer(f, lineterminator="\n")
         w.writerow([csv_text(c) for c in columns])
         for row in iter_rows(path, offsets):
-            w.writerow([cell(row.get(c)) for c in columns])
+            w.writerow([csv_cell(row.get(c)) for c in columns])
+
+
+def csv_cell(v: Any) -> str:
+    """One cell of a result table: text escaped (never a formula), None and NaN empty, a
+    number written exactly (``repr``)."""
+    from ..files.export.text import csv_text
+
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return ""
+    if isinstance(v, str):
+        return csv_text(v)
+    return repr(v) if isinstance(v, float) else str(v)
 
 
 def write_json(target: Path, path: Path, offsets: Sequence[int], columns: list[str]) -> None:
