@@ -7,7 +7,8 @@
 ``fit_one``                 the work of one record (bytes in, summary row and model out)
 ``SweepSpec``               an experiment specification with grids or random samples of
                             its parameters (``load_sweep`` reads one from JSON)
-``run_sweep``               every point of a sweep to one tidy table (one row per run)
+``run_sweep``               every point of a sweep to one tidy table (one row per run),
+                            streamed to its journal ``SWEEP_JOURNAL``; resumable
 ``sweep_figure``            the spread of the rmse over a sweep (Plotly)
 ``local_executor``          the default executor: a local process pool
 ``InlineExecutor``          a serial executor (each task runs when submitted)
@@ -19,8 +20,9 @@ Both :func:`fit_batch` and :func:`run_sweep` take any :class:`concurrent.futures
 ``distributed.Client(...).get_executor()`` (the optional extra ``pihyst[distributed]``). The
 results are the same, bit for bit, whichever runs them. See docs/fleets.md.
 
-Implementation: ``_batch``, ``_sweep``, ``_executors`` (the default pool, the bounded queue),
-``_table``.
+Implementation: ``_batch``, ``_sweep``, ``_sweep_out`` (the sweep's journal and the files
+built from it a row at a time), ``_executors`` (the default pool, the bounded queue),
+``_preload`` (what the pool's fork server loads before it forks a worker), ``_table``.
 
 Examples
 --------

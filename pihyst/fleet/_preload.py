@@ -10,7 +10,7 @@ module once; each worker is a fork of that server, so it starts with what the im
   numba's on-disk cache, or compiled into it when the cache is cold: then once, here, rather
   than once in every worker).
 
-Without it every worker spent about 1.5 s of CPU on these before its first record, in every
+Without it every worker spent one to two seconds of CPU on these before its first record, in every
 batch, which is time a second core cannot share (docs/fleets.md). The warm-up changes no result:
 a fit computes the same numbers whether its kernels were loaded before or at its call.
 

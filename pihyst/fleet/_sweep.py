@@ -25,8 +25,10 @@ load is ``actuator.load_kg``, its stiffness ``actuator.resonance_hz`` (at the fi
 and noise ``actuator.noise_um``.
 
 :func:`run_sweep` runs each point as :func:`pihyst.experiments.run_experiment` runs one
-specification, on any :class:`concurrent.futures.Executor`, and returns a tidy table: one row
-per run (the experiment's per-run rows, with the point's number and parameters in front). A
+specification, on any :class:`concurrent.futures.Executor`, into a tidy table: one row per run
+(the experiment's per-run rows, with the point's number and parameters in front). Each point's
+rows go to the sweep's journal as soon as it finishes, the table files are written from the
+journal at the end, and a killed sweep resumes from it (pihyst/fleet/_sweep_out.py). A
 point is a pure function of its specification, so the table is the same serial, in a process
 pool or on a Dask cluster, and each point's rows are exactly those of the single experiment.
 Workers know the chapter's controllers and experiments; one registered by the caller exists
