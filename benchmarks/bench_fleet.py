@@ -12,9 +12,11 @@
 
 Every command runs as a subprocess (as a user runs it), sampled every 50 ms with psutil: the
 user+sys CPU seconds of the command (``parent``), the fork server and the workers are reported
-beside the wall times, with the serial fraction they imply (the CPU of everything but the
-workers, which a second core cannot share) and the ratio Amdahl's law predicts from it for an
-idle machine. The machine may be shared, so the figures carry its load average beside them.
+beside the wall times, with the serial fraction they imply (the CPU a second core cannot share:
+the command's, the fork server's, and the start-up each worker pays before its first record,
+taken as the extra worker CPU at ``--jobs 2``) and the ratio Amdahl's law predicts from it for
+an idle machine, ``T(jobs) = serial + parallel / jobs``. The machine may be shared, so the
+figures carry its load average beside them.
 Run: ``python benchmarks/bench_fleet.py [--records 40] [--runs 200]``.
 """
 
@@ -186,9 +188,12 @@ def main() -> None:
             run = pihyst("fit", str(p), *COLUMNS, "-o", str(tmp / f"single-{p.stem}.json"))
             assert run["status"] == 0, run["output"]
             singles.append(run["wall_s"])
-        one = runs[1]["cpu_s"]
-        serial = one["parent"] + one["forkserver"] + one["other"]  # CPU that a second core cannot share
-        parallel = one["workers"]
+        one, two = runs[1]["cpu_s"], runs[2]["cpu_s"]
+        # CPU that a second core cannot share: the command's, the fork server's, and the start-up
+        # every worker pays before its first record (the second worker's extra CPU at --jobs 2).
+        startup = max(two["workers"] - one["workers"], 0.0)
+        serial = one["parent"] + one["forkserver"] + one["other"] + startup
+        parallel = one["workers"] - startup
         out["batch"] = {
             "records": a.records, "jobs1_s": walls[1], "jobs2_s": walls[2], "ratio": walls[1] / walls[2],
             "identical_models": same, "per_record_jobs1_s": walls[1] / a.records,
@@ -199,7 +204,7 @@ def main() -> None:
             # user+sys CPU seconds of each role (psutil, sampled every 50 ms), and what they predict
             # for an idle machine with Amdahl's law: T(jobs) = serial + parallel / jobs
             "cpu_jobs1_s": _cpu(runs[1]), "cpu_jobs2_s": _cpu(runs[2]),
-            "cpu_per_record_worker_s": parallel / a.records,
+            "cpu_per_record_worker_s": parallel / a.records, "cpu_worker_startup_s": startup,
             "serial_fraction": serial / (serial + parallel),
             "predicted_idle_ratio": (serial + parallel) / (serial + parallel / 2),
             "utilisation_jobs2": sum(v for k, v in runs[2]["cpu_s"].items() if k != "worker_processes")
