@@ -387,7 +387,7 @@ def run_sweep(
     if not isinstance(sweep, SweepSpec):
         raise ExperimentError(f"`sweep` must be a SweepSpec; got {type(sweep).__name__}")
     temporary = out_dir is None
-    if temporary:
+    if out_dir is None:
         folder, resumed = Path(tempfile.mkdtemp(prefix="pihyst-sweep-")), False
     else:
         folder, resumed = sweep_folder(out_dir, str(sweep.base.get("name", "sweep")), sweep.hash)
