@@ -82,3 +82,40 @@ def test_bad_creep_is_refused():
     m = pihyst.ModifiedPI(r=[0.0], w=[1.0], creep=Creep([1.0], [0.1]))
     with pytest.raises(ModelValidationError, match="creep states"):
         m.run([1.0], [0.0, np.nan])
+
+
+def test_lowpass_bank_equals_scipy_lfilter_bit_for_bit():
+    """The compiled creep low-pass does lfilter's operations in lfilter's order (same bits), so
+    dropping scipy.signal changed no fitted model."""
+    from scipy.signal import lfilter
+
+    from pihyst.model import lowpass_bank
+
+    rng = np.random.default_rng(7)
+    for _ in range(60):
+        n = int(rng.integers(1, 3000))
+        x = rng.normal(size=n) * 10 ** rng.uniform(-4, 4)
+        tau, dt = 10 ** rng.uniform(-4, 3, size=3), 10 ** rng.uniform(-5, -1)
+        c0 = rng.normal(size=3) * 10 ** rng.uniform(-3, 3)
+        out, last = lowpass_bank(x, tau, dt, c0)
+        for j, t in enumerate(tau):
+            a = float(np.exp(-dt / t))
+            ref = lfilter([1.0 - a], [1.0, -a], x, zi=[a * c0[j]])[0]
+            assert np.array_equal(ref.view(np.int64), out[:, j].view(np.int64))
+            assert last[j] == ref[-1]
+
+
+def test_a_fit_with_creep_does_not_import_scipy_signal(tmp_path):
+    import subprocess
+    import sys
+
+    code = ("import sys, numpy as np, pihyst\n"
+            "t = np.arange(6000) * 1e-3\n"
+            "x = 5 + 5 * np.sin(2 * np.pi * 2 * t)\n"
+            "res = pihyst.fit(x, 1.5 * x + 0.3 * (1 - np.exp(-t / 2)), dt=1e-3, creep=[2.0], n_play=4,\n"
+            "                 n_deadzone=1, delay=None, skip=0)\n"
+            "assert res.creep is not None\n"
+            "print('scipy.signal' in sys.modules)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                         cwd=tmp_path)
+    assert out.stdout.strip() == "False", out.stderr

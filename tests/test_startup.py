@@ -104,13 +104,14 @@ def test_a_model_without_fitting_needs_neither_scipy_tools_nor_pandas():
     assert "numba" in imported and not imported & {"scipy.signal", "scipy.optimize", "pandas", "plotly"}
 
 
-def test_scipy_signal_comes_at_the_first_creep_filter():
+def test_the_creep_filter_needs_no_scipy_signal():
+    """The creep low-pass is compiled (same bits as lfilter, tests/test_creep.py): running it
+    imports neither scipy.signal nor scipy.stats (about 1 s of every fitting process)."""
     code = ("import numpy as np\n"
             "from pihyst.model._creep import lowpass_bank\n"
-            "import sys; before = 'scipy.signal' in sys.modules\n"
             "bank, last = lowpass_bank(np.ones(20), [0.01, 0.1], 0.001)\n"
-            "assert not before and bank.shape == (20, 2) and 'scipy.signal' in sys.modules")
-    assert "scipy.signal" in _imported_after(code)
+            "assert bank.shape == (20, 2)")
+    assert not _imported_after(code) & {"scipy.signal", "scipy.stats"}
 
 
 @pytest.mark.parametrize("name", PACKAGES)

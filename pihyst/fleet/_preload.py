@@ -27,7 +27,7 @@ __all__ = ["MODULES", "WARM", "warm"]
 
 #: The modules imported before the warm-up (the lazy packages' heavy parts).
 MODULES = (
-    "numpy", "scipy.optimize", "scipy.signal", "pandas", "pihyst.identification._fit",
+    "numpy", "scipy.optimize", "pandas", "pihyst.identification._fit",
     "pihyst.files._tables", "pihyst.files.modelfile", "pihyst.experiments._runner",
     "pihyst.fleet._batch", "pihyst.fleet._sweep",
 )  # fmt: skip

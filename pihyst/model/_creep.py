@@ -23,12 +23,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._jit import njit  # numba's, with a record of what is compiled
-from .._lazy import lazy_function
 from ..errors import ModelValidationError
 from ..validate import vector
 from ._kernels import _play_sum_step, _saturation, creep_advance, creep_memory, creep_update
-
-lfilter = lazy_function("scipy.signal", "lfilter")  # scipy.signal takes ~1 s to import
 
 __all__ = ["Creep", "check_creep", "lowpass_bank", "per_sample_gain"]
 
@@ -84,6 +81,23 @@ def check_creep(creep) -> Creep | None:
     )
 
 
+@njit(cache=True)
+def _lowpass(x: np.ndarray, a: float, c0: float, out: np.ndarray) -> None:
+    """``c(k) = a c(k-1) + (1 - a) x(k)`` from ``c(-1) = c0`` into ``out`` (docs/delay-and-creep.md).
+
+    The same operations in the same order as SciPy's ``lfilter([1 - a], [1, -a], x, zi=[a c0])``
+    (direct form II transposed: ``y = z + b0 x`` then ``z = a y``), so the bits are the same
+    (tests/test_creep.py); compiled here, it spares every process the ~1 s import of
+    ``scipy.signal`` (which imports ``scipy.stats``).
+    """
+    b0 = 1.0 - a
+    z = a * c0
+    for k in range(x.size):
+        y = z + b0 * x[k]
+        out[k] = y
+        z = a * y
+
+
 def lowpass_bank(x: np.ndarray, tau: np.ndarray, dt: float, c0: np.ndarray | None = None) -> tuple:
     """Outputs of the low-pass operators on ``x``: array ``(n, len(tau))`` and the final states."""
     x = np.asarray(x, dtype=float)
@@ -94,7 +108,9 @@ def lowpass_bank(x: np.ndarray, tau: np.ndarray, dt: float, c0: np.ndarray | Non
     for j, t in enumerate(tau):
         a = float(np.exp(-dt / t))
         if x.size:
-            out[:, j] = lfilter([1.0 - a], [1.0, -a], x, zi=[a * c0[j]])[0]
+            col = np.empty(x.size)
+            _lowpass(x, a, float(c0[j]), col)
+            out[:, j] = col
             last[j] = out[-1, j]
     return out, last
 
