@@ -81,6 +81,62 @@ def digits_for(top: float, significant: int = 6) -> int:
     return int(min(7, max(0, significant - 1 - math.floor(math.log10(top)))))
 
 
+def box_text(v: float) -> str:
+    """A number as a text box shows it: the shortest text that reads back as the same float
+    (a value set in the box and read again never changes)."""
+    return repr(float(v))
+
+
+def parse(label: str, v: Any, *, example: str = "0.5") -> Any:
+    """A number typed in a text box: text is read as a float, and text that is no number is
+    refused aloud with the box's label and what to type (a viser number box would silently
+    empty itself instead, sending nothing). Other values pass through for :func:`number`."""
+    if isinstance(v, str):
+        s = v.strip()
+        try:
+            return float(s)
+        except ValueError:
+            raise InputRefused(f"{label}: type a number (for example {example}); got "
+                               f"{s[:40]!r}") from None
+    return v
+
+
+def number_box(state: TabState, handle, check: Callable[[float], Any], apply: Callable[[Any], None],
+               current: Callable[[], str] | None = None, *, example: str = "0.5") -> None:
+    """Wire the text box ``handle`` that holds a number: its text is :func:`parse`-d, checked
+    by ``check`` and passed to ``apply``; refused text is answered with a message naming the
+    box and the box shows ``current()`` again (default: the last text it accepted)."""
+    last = {"text": handle.value}
+
+    def checked(v):
+        return check(parse(handle.label, v, example=example))
+
+    def applied(v):
+        last["text"] = handle.value
+        apply(v)
+
+    handle.on_update(guard(state, handle, checked, applied, current or (lambda: last["text"])))
+
+
+#: Digits a slider's number box shows unclipped: viser 1.1.1 draws it 3 rem wide (about 34 px of
+#: text at its font), room for four digits, a minus sign and a point, or five digits unsigned.
+BOX_DIGITS = 4
+#: Arrow-key presses that move a parameter slider across its whole range (one press is 0.5 %).
+SLIDER_STEPS = 200
+
+
+def box_decimals(lo: float, hi: float) -> int:
+    """Decimals a slider over ``[lo, hi]`` shows: as many as fit its number box
+    (:data:`BOX_DIGITS`, one more when it cannot be negative) and at least enough for three
+    significant digits of its largest magnitude (0 to 7)."""
+    top = max(abs(lo), abs(hi))
+    if top <= 0 or not math.isfinite(top):
+        return 3
+    e = math.floor(math.log10(top))
+    fit = BOX_DIGITS + (lo >= 0) - max(1, e + 1)
+    return int(min(7, max(0, fit, 2 - e)))
+
+
 def guard(state: TabState, handle, check: Callable[[Any], Any], apply: Callable[[Any], None],
           current: Callable[[], Any]) -> Callable:
     """An ``on_update`` callback: ``apply(check(handle.value))``; a refused value is answered

@@ -10,8 +10,9 @@ fully or is refused with the path of the bad field; files are read through :mod:
 Size: a data record has at most :data:`pihyst.files._tables.MAX_SAMPLES` (4,000,000) rows, stored as
 base64 float64 (10.7 characters a sample), so its two columns take at most
 4e6 x 2 x 8 x 4/3 = 85.3 MB; :data:`MAX_BYTES` (120 MB) leaves 34.7 MB for the model, the
-fits and the experiments. :func:`dumps` refuses a document over the limit, so every session
-written can be read back.
+fits and the experiments. A validation record has the same per-column limit; the data and
+the validation record together must fit in the file. :func:`dumps` refuses a document over the
+limit (saying what to shorten), so every session written can be read back.
 
 Shape (version 1)::
 
@@ -25,7 +26,9 @@ Shape (version 1)::
      "actuator": {"load_kg": 0.0, "noise_um": 0.003},
      "data": null | {"name", "source", "input_column", "output_column", "dt", "skip",
                      "lag", "x_offset", "mode", "x": [...] | {"encoding": "base64-float64-le",
-                     "data": "..."}, "z": (the same)},
+                     "data": "..."}, "z": (the same), "auto_skip", "creep", "time_column", ...},
+     "validation": absent | {"name", "x", "z"} (a second record with the data's columns and
+                    dt, scored in the Loop view's notes; stored as the data's columns are),
      "fit": null | {...},
      "experiments": [{"name", "status", "spec", "table", ...}, ...]}
 """
@@ -151,12 +154,10 @@ def validate(doc: Any, *, figures: bool = True) -> dict:
 def _copy(doc: dict) -> dict:
     """A deep copy, except that the data columns are left for the schema to convert (they
     become new arrays there; copying millions of numbers twice is what this avoids)."""
-    data = doc.get("data")
-    if not isinstance(data, dict):
-        return copy.deepcopy(doc)
-    rest = {k: v for k, v in doc.items() if k != "data"}
-    out = copy.deepcopy(rest)
-    out["data"] = {k: (v if k in ("x", "z") else copy.deepcopy(v)) for k, v in data.items()}
+    big = [k for k in ("data", "validation") if isinstance(doc.get(k), dict)]
+    out = copy.deepcopy({k: v for k, v in doc.items() if k not in big})
+    for k in big:
+        out[k] = {c: (v if c in ("x", "z") else copy.deepcopy(v)) for c, v in doc[k].items()}
     return out
 
 
@@ -193,16 +194,18 @@ def dumps(doc: dict) -> str:
     which :func:`loads` refuses.
     """
     out = validate(stamp(doc), figures=False)
-    data = out.get("data")
-    if data:
-        for k in ("x", "z"):
-            a = data[k]
-            data[k] = encode_array(a) if a.size > COMPACT_ABOVE else a.tolist()
+    for part in ("data", "validation"):
+        columns = out.get(part)
+        if columns:
+            for k in ("x", "z"):
+                a = columns[k]
+                columns[k] = encode_array(a) if a.size > COMPACT_ABOVE else a.tolist()
     text = json.dumps(json_ready(out), indent=1, allow_nan=False) + "\n"
     if len(text) > MAX_BYTES:  # the text is ASCII (json.dumps escapes the rest)
         raise SessionError(
             f"this session would be {len(text) / 1e6:.1f} MB, over the {MAX_BYTES / 1e6:.0f} MB limit "
-            "of session files: delete some experiment results or load a shorter record")
+            "of session files: delete some experiment results, or load a shorter record or "
+            "validation record")
     return text
 
 

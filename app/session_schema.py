@@ -31,6 +31,7 @@ from .errors import SessionError
 WAVEFORMS = ("sine", "triangle", "sawtooth")
 SPACINGS = ("uniform", "importance")
 FIT_MODES = ("invertible", "unconstrained")
+CREEP_CHOICES = ("auto", "off")  # the "Creep" dropdown of *Data and fit*
 MODEL_KINDS = ("modified-pi", "rate-dependent-pi")
 # Widget ranges (app/panels/parameters.py) and memory caps.
 N_PLAY = (1, 20)  # "Play operators n+1" slider
@@ -62,12 +63,15 @@ ENCODING = "base64-float64-le"
 KEYS = {
     "": ("format", "version", "name", "description", "saved_at", "origin", "model", "structure",
          "mapping_c", "excitation", "actuator", "data", "fit", "rate_fit", "rate_model",
-         "experiments", "live_tracking", "tracking_signal", "tracking_protocol"),
+         "experiments", "live_tracking", "tracking_signal", "tracking_protocol", "validation"),
     "structure": ("n_play", "n_deadzone", "spacing", "mode"),
     "excitation": ("waveform", "amplitude", "offset", "frequency_hz", "cycles"),
     "actuator": ("load_kg", "noise_um"),
     "data": ("name", "source", "input_column", "output_column", "time_column", "input_unit",
-             "output_unit", "dt", "skip", "lag", "x_offset", "mode", "aligned", "x", "z"),
+             "output_unit", "dt", "skip", "lag", "x_offset", "mode", "aligned", "auto_skip", "creep",
+             "x", "z"),
+    # The validation record of *Data and fit*: another record with the data's columns and dt.
+    "validation": ("name", "x", "z"),
     "experiments[]": ("name", "status", "finished_at", "spec", "table", "info", "figure", "traces"),
     "traces[]": ("t", "desired", "measured"),
     "live_tracking": ("signal", "predictor", "frequency_hz", "pp_um", "duration_s"),
@@ -275,10 +279,33 @@ def _data(d: Any) -> None:
         v = d.get(key)
         if v is not None and (isinstance(v, bool) or not isinstance(v, (str, int))):
             raise _fail(f"data.{key}", "must be a column name or number", v)
-    if not isinstance(d.get("aligned", False), bool):
-        raise _fail("data.aligned", "must be true or false", d["aligned"])
+    for key in ("aligned", "auto_skip"):
+        if not isinstance(d.get(key, False), bool):
+            raise _fail(f"data.{key}", "must be true or false", d[key])
+    if "creep" in d:
+        choice("data.creep", d["creep"], CREEP_CHOICES)
     if "x_offset" in d and d["x_offset"] != "auto" and d["x_offset"] is not None:
         num("data.x_offset", d["x_offset"], -MAX_PARAMETER, MAX_PARAMETER)
+
+
+def _validation(v: Any, data: Any) -> None:
+    """The validation record: a name and two columns of the same length, each under the same
+    limits as the data's (:data:`pihyst.files._tables.MAX_SAMPLES`, finite, usable), read with
+    the data's columns and dt (so there is none without data)."""
+    v = obj("validation", v)
+    known_keys("validation", v)
+    if not data:
+        raise SessionError("validation holds a validation record but the session has no data: it "
+                           "is read with the data's columns and sample period; remove it or add the data")
+    text("validation.name", v.get("name", ""))
+    x = check_column("validation.x", v.get("x"))
+    z = check_column("validation.z", v.get("z"))
+    if x.size != z.size:
+        raise SessionError(f"validation.x and validation.z must have the same length; got {x.size} "
+                           f"and {z.size}")
+    if x.size < 2:
+        raise SessionError(f"validation.x must hold at least 2 samples; got {x.size}")
+    v["x"], v["z"] = x, z
 
 
 def check_column(where: str, v: Any) -> np.ndarray:
@@ -411,6 +438,8 @@ def check(out: dict, *, figures: bool = True) -> dict:
         _data(out["data"])
         model = modelfile.model_from_dict(out["model"])
         check_delay("model", float(getattr(model, "delay", 0.0) or 0.0), float(out["data"]["dt"]))
+    if out.get("validation") is not None:
+        _validation(out["validation"], out.get("data"))
     if out.get("fit") is not None:
         _fit(out["fit"])
     if out.get("rate_fit") is not None:

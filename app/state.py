@@ -35,14 +35,27 @@ log = logging.getLogger("app")
 
 
 def split_arrays(doc: dict) -> tuple[dict, dict]:
-    """The document without its data samples, and the samples as arrays."""
-    doc = copy.deepcopy(doc)
+    """The document without its data samples (nor its validation record), and the samples as
+    arrays."""
+    doc = copy.deepcopy({k: v for k, v in doc.items() if k != "validation"})
     d = doc.get("data")
     if not d:
         return doc, {}
     arrays = {"x": np.asarray(d["x"], dtype=float), "z": np.asarray(d["z"], dtype=float)}
     d["x"], d["z"] = [], []
     return doc, arrays
+
+
+def validation_of(doc: dict):
+    """The session's validation record as a ``pihyst.identification.Record`` (sampled at the
+    data's dt, its skip by the automatic rule, as when it was uploaded), or None."""
+    v, d = doc.get("validation"), doc.get("data")
+    if not v or not d:
+        return None
+    from pihyst.identification import Record
+
+    return Record(x=np.asarray(v["x"], dtype=float), z=np.asarray(v["z"], dtype=float),
+                  dt=float(d["dt"]), name=v.get("name", "validation record"), skip="auto")
 
 
 def tracking_of(doc: dict) -> dict | None:
@@ -73,9 +86,9 @@ class TabState:
         self.doc, self.arrays = split_arrays(initial)
         self.baseline = copy.deepcopy(initial)
         self.data_rev = 0
-        #: The validation record (pihyst.identification.Record) or None; this tab's only, not
-        #: saved in the session.
-        self.validation = None
+        #: The validation record (pihyst.identification.Record) or None; saved in the session
+        #: as its ``validation`` entry (:meth:`current_doc`).
+        self.validation = validation_of(initial)
         self.results_rev = 0
         self.version = 0
         self.saved_version = 0
@@ -115,6 +128,9 @@ class TabState:
             if doc.get("data"):
                 doc["data"]["x"] = self.arrays["x"].tolist()
                 doc["data"]["z"] = self.arrays["z"].tolist()
+                v = self.validation
+                if v is not None:
+                    doc["validation"] = {"name": v.name, "x": v.x.tolist(), "z": v.z.tolist()}
         return doc
 
     def get(self, path):
@@ -153,15 +169,18 @@ class TabState:
     def replace(self, doc: dict) -> None:
         """Make the validated session ``doc`` the state and its baseline; the caller holds the lock."""
         self.doc, self.arrays = split_arrays(doc)
+        self.validation = validation_of(doc)
         self.baseline = copy.deepcopy(doc)
         self.data_rev += 1
         self.results_rev += 1
 
     def set_data(self, meta: dict, x: np.ndarray, z: np.ndarray) -> None:
-        """Make ``x, z`` with ``meta`` the session's data; the last fit no longer applies."""
+        """Make ``x, z`` with ``meta`` the session's data; the last fit and the validation record
+        (read with the columns of the data before) no longer apply."""
         with self.lock:
             self.doc["data"] = dict(meta, x=[], z=[])
             self.doc["fit"] = None
+            self.validation = None
             self.arrays = {"x": np.asarray(x, dtype=float), "z": np.asarray(z, dtype=float)}
             self.data_rev += 1
 

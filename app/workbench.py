@@ -54,8 +54,10 @@ class Workbench:
                                     sync_widgets=self._sync_widgets)
         self.parameters = ParametersPanel(st, model_replaced=self.model_replaced,
                                           set_data=self._set_data)
+        # *Data and fit* right under the title, above the Session folder and the sliders.
         self.data = DataFitPanel(st, structure=self.parameters.chosen_structure,
-                                 model_replaced=self.model_replaced)
+                                 model_replaced=self.model_replaced,
+                                 order=self.session.title.order + 0.5)
         self.export = ExportPanel(st)
         self.parameters.build()
         self.data.build()

@@ -16,6 +16,7 @@ from pihyst.files.modelfile import model_to_dict
 from pihyst.identification import Record
 from pihyst.identification._alignment import align, parse_lag
 from pihyst.model import rezero
+from pihyst.validate import MAX_UNIT_CHARS, unit_label
 
 from .. import inputs, upload_guard
 from ..markup import text as esc
@@ -23,9 +24,38 @@ from ..state import TabState
 
 NO_TIME = "none (type dt)"
 MODES = ("invertible", "unconstrained")
+CREEP = ("auto", "off")
+#: Columns of an uploaded table shown in the chooser's preview, and values of each.
+PREVIEW_COLUMNS = 16
+PREVIEW_VALUES = 5
 
 #: The shipped real records (pihyst.files.datasets) by the label of their button.
 DATASETS = {"NTU P-885 (200 Hz)": "ntu-p885", "SmartHysteresis 150 V, 1 Hz": "smarthysteresis-150v-1hz"}
+
+
+def column_preview(df, usable: list[str]) -> str:
+    """A markdown table of the uploaded table's numeric columns: number, name, the first
+    :data:`PREVIEW_VALUES` values, minimum and maximum (names escaped, numbers to 5 digits)."""
+    rows = ["| # | column | first values | min | max |", "|---|---|---|---|---|"]
+    names = list(df.columns)
+    for c in usable[:PREVIEW_COLUMNS]:
+        v, _ = column(df, c)
+        first = ", ".join(f"{a:.5g}" for a in v[:PREVIEW_VALUES])
+        rows.append(f"| {names.index(c) + 1} | {esc(c, max_chars=40)} | {first} | {np.min(v):.5g} | "
+                    f"{np.max(v):.5g} |")
+    more = len(usable) - PREVIEW_COLUMNS
+    return "\n".join(rows) + (f"\n\n({more} more numeric columns not shown.)" if more > 0 else "")
+
+
+def check_unit(label: str, value, column_name) -> str:
+    """The unit typed in the box ``label`` (for the column ``column_name``), through the model
+    file's unit check (:func:`pihyst.validate.unit_label`); an empty box asks for one."""
+    u = inputs.text(label, value, max_len=MAX_UNIT_CHARS).strip()
+    if not u:
+        raise inputs.InputRefused(
+            f"type the {label.lower()}: the header of column {str(column_name)!r} names none (for "
+            "example V or um; a header such as 'voltage [V]' or 'x (um)' is read by itself)")
+    return unit_label(label, u, error=inputs.InputRefused)
 
 
 def parse_offset(value: str) -> float | str:
@@ -49,13 +79,15 @@ class DataFitPanel:
     """
 
     def __init__(self, state: TabState, *, structure: Callable[[], dict],
-                 model_replaced: Callable[[], None]):
+                 model_replaced: Callable[[], None], order: float | None = None):
         self.state = state
         self.structure = structure
         self.model_replaced = model_replaced
         self.uploaded: dict | None = None
         self._cancel = threading.Event()  # set by *Cancel fit*, read by the fit's progress
-        self.f_data = state.client.gui.add_folder("Data and fit", expand_by_default=False)
+        # Near the top of the control panel (``order``), open when the session holds data.
+        self.f_data = state.client.gui.add_folder("Data and fit", order=order,
+                                                  expand_by_default=bool(state.doc.get("data")))
 
     def build(self) -> None:
         """Fill the folder."""
@@ -68,17 +100,20 @@ class DataFitPanel:
             self.d_upload = gui.add_upload_button(
                 "Upload CSV / whitespace table", icon=viser.Icon.UPLOAD,
                 mime_type=".csv,.txt,.dat,.tsv,text/csv,text/plain")
+            self.d_preview = gui.add_markdown("")
             self.d_in = gui.add_dropdown("Input column", ("-",))
             self.d_out = gui.add_dropdown("Output column", ("-",))
             self.d_time = gui.add_dropdown("Time column", (NO_TIME,),
                                            hint="dt is read from it when there is one")
-            self.d_dt = gui.add_number("Sample period dt (s)", 1e-3, min=1e-9, max=1e3, step=1e-6)
-            self.d_in_unit = gui.add_text("Input unit", "V")
-            self.d_out_unit = gui.add_text("Output unit", "um")
+            self.d_dt = gui.add_text("Sample period dt (s)", "0.001")
+            self.d_in_unit = gui.add_text("Input unit", "", hint="read from the column's header "
+                                          "(e.g. 'voltage [V]'), else type it: V, um, ...")
+            self.d_out_unit = gui.add_text("Output unit", "", hint="read from the column's header "
+                                           "(e.g. 'x (um)'), else type it")
             self.d_use = gui.add_button("Use these columns")
-            self.d_skip = gui.add_number("Skip (s)", 0.0, min=0.0, step=1e-3,
-                                         hint="seconds at the start left out of the fit and "
-                                              "the scores (the start-up from rest)")
+            self.d_skip = gui.add_text("Skip (s)", "0",
+                                       hint="seconds at the start left out of the fit and the "
+                                            "scores (the start-up from rest)")
             self.d_auto_skip = gui.add_checkbox(
                 "Automatic skip", True, hint="the fit chooses the skip as `pihyst fit` does (until the "
                 "input has reached its minimum and its maximum once); off: the Skip box above")
@@ -88,13 +123,16 @@ class DataFitPanel:
                                               hint="plot the record against its input delayed by the "
                                                    "model's loop delay (the model's own frame)")
             self.d_mode = gui.add_dropdown("Mode", MODES)
+            self.d_creep = gui.add_dropdown(
+                "Creep", CREEP, hint="auto: one creep operator when the record spans enough "
+                "periods, as `pihyst fit` (docs/delay-and-creep.md); off: none (`--no-creep`)")
             self.d_fit = gui.add_button("Fit", icon=viser.Icon.PLAYER_PLAY)
             self.d_progress = gui.add_progress_bar(0.0, visible=False)
             self.d_cancel = gui.add_button("Cancel fit", visible=False)
             self.d_clear = gui.add_button("Clear data")
             self.d_status = gui.add_markdown(self._data_status())
-            self.d_tare_t0 = gui.add_number("Re-zero from (s)", 0.0, min=0.0, step=0.1)
-            self.d_tare_t1 = gui.add_number("Re-zero to (s)", 4.0, min=0.0, step=0.1)
+            self.d_tare_t0 = gui.add_text("Re-zero from (s)", "0")
+            self.d_tare_t1 = gui.add_text("Re-zero to (s)", "4")
             self.d_tare = gui.add_button("Re-zero on this window",
                                          hint="least-squares gain and offset of the model's output "
                                               "on [from, to); scores after it, with and without")
@@ -103,7 +141,7 @@ class DataFitPanel:
                 "Validation record", icon=viser.Icon.UPLOAD,
                 mime_type=".csv,.txt,.dat,.tsv,text/csv,text/plain",
                 hint="another record with the same columns as the loaded data: the Loop view's "
-                     "notes score the model on it beside the in-record score (not saved in the session)")
+                     "notes score the model on it beside the in-record score (saved in the session)")
             self.d_valid_status = gui.add_markdown("")
         for label, btn in self.d_quick.items():
             btn.on_click(job(f"Load {label}", lambda _, label=label: self._load_dataset(label)))
@@ -120,11 +158,20 @@ class DataFitPanel:
         self.d_cancel.on_click(safe(lambda _: self._cancel.set()))
         self.d_clear.on_click(safe(self._on_clear_data))
         self.d_tare.on_click(job("Re-zero", self._on_tare))
-        self.d_skip.on_update(inputs.guard(self.state, self.d_skip, self._check_skip,
-                                           self._apply_skip, self._skip_s))
+        inputs.number_box(self.state, self.d_skip, self._check_skip, self._apply_skip,
+                          lambda: inputs.box_text(self._skip_s()), example="1.5")
+        inputs.number_box(self.state, self.d_dt, lambda v: inputs.number(
+            "Sample period dt (s)", v, lo=0.0, lo_open=True, hi=1e3), lambda v: None, example="0.005")
+        for h in (self.d_tare_t0, self.d_tare_t1):
+            inputs.number_box(self.state, h, lambda v, h=h: inputs.number(h.label, v, lo=0.0),
+                              lambda v: None, example="4")
+        self.d_auto_skip.on_update(safe(self._on_auto_skip))
+        self.d_creep.on_update(safe(self._on_creep))
         self.d_time.on_update(safe(self._on_time_column))
+        self.d_in.on_update(safe(lambda _: self._unit_from_header(self.d_in, self.d_in_unit)))
+        self.d_out.on_update(safe(lambda _: self._unit_from_header(self.d_out, self.d_out_unit)))
         self.d_aligned.on_update(safe(self._on_aligned))
-        self._show_skip()
+        self.sync()
 
     # -- skip, in seconds ----------------------------------------------------------------------
     def _skip_s(self) -> float:
@@ -153,9 +200,33 @@ class DataFitPanel:
         st.touch()
 
     def _show_skip(self) -> None:
-        v = self._skip_s()
+        v = inputs.box_text(self._skip_s())
         if self.d_skip.value != v:
             self.d_skip.value = v
+
+    def _on_auto_skip(self, _) -> None:
+        self._set_data_key("auto_skip", inputs.flag("Automatic skip", self.d_auto_skip.value))
+
+    def _on_creep(self, _) -> None:
+        self._set_data_key("creep", inputs.option("Creep", self.d_creep.value, CREEP))
+
+    def _set_data_key(self, key: str, value) -> None:
+        """Keep a choice of this folder in the session's data (when there is data)."""
+        st = self.state
+        with st.lock:
+            d = st.doc.get("data")
+            if not d or d.get(key) == value:
+                return
+            d[key] = value
+        st.touch()
+
+    def _unit_from_header(self, choice, box) -> None:
+        """Read the unit of the column chosen in ``choice`` from its header into ``box``."""
+        if self.uploaded is None or choice.value not in self.uploaded["usable"]:
+            return
+        u = unit_of(choice.value)
+        if u:
+            box.value = u
 
     def _data_status(self) -> str:
         d = self.state.doc.get("data")
@@ -163,22 +234,57 @@ class DataFitPanel:
             return "No data loaded."
         n = len(self.state.arrays.get("x", ()))
         skip = int(d.get("skip", 0))
+        rule = "automatic" if d.get("auto_skip", True) else "as typed"
         return (f"**{esc(d.get('name', 'data'))}**: {n} samples, dt = {d['dt']:g} s "
                 f"({n * float(d['dt']):.4g} s); input column {esc(d.get('input_column', '?'))} "
-                f"({esc(d.get('input_unit', 'um'))}), output column "
-                f"{esc(d.get('output_column', '?'))} ({esc(d.get('output_unit', 'um'))}); skip "
-                f"{skip * float(d['dt']):.4g} s ({skip} samples).")
+                f"({esc(d.get('input_unit', '?'))}), output column "
+                f"{esc(d.get('output_column', '?'))} ({esc(d.get('output_unit', '?'))}); skip "
+                f"{skip * float(d['dt']):.4g} s ({skip} samples, {rule}).")
 
     def sync(self) -> None:
-        """Show the current session's data."""
+        """Show the current session's data: its columns, units, sample period, skip and the
+        fit's choices, and its validation record."""
         self.d_status.content = self._data_status()
         d = self.state.doc.get("data")
         if d:
-            self.d_dt.value = float(d["dt"])
-            self.d_in_unit.value = d.get("input_unit", "um")
-            self.d_out_unit.value = d.get("output_unit", "um")
-            self.d_aligned.value = bool(d.get("aligned", False))
+            with self.state.client.atomic():
+                self._show_columns(d)
+                self.d_dt.value = inputs.box_text(d["dt"])
+                self.d_in_unit.value = d.get("input_unit", "")
+                self.d_out_unit.value = d.get("output_unit", "")
+                self.d_aligned.value = bool(d.get("aligned", False))
+                self.d_auto_skip.value = bool(d.get("auto_skip", True))
+                self.d_creep.value = d.get("creep", "auto")
+                if d.get("mode") in MODES:
+                    self.d_mode.value = d["mode"]
         self._show_skip()
+        self._show_validation()
+
+    def _show_columns(self, d: dict) -> None:
+        """The column boxes show the data's columns: the uploaded table's when it is the one in
+        memory, else (a session opened, a bundled record) the columns the data came from."""
+        cols = [str(d.get(k)) for k in ("input_column", "output_column")]
+        tn = d.get("time_column")
+        up = self.uploaded
+        if up is not None and up["name"] == d.get("name") and set(cols) <= set(up["usable"]):
+            options = list(up["usable"])
+        else:
+            options = list(dict.fromkeys(cols + ([str(tn)] if tn is not None else [])))
+        self.d_in.options = options
+        self.d_out.options = options
+        self.d_in.value, self.d_out.value = cols
+        self.d_time.options = (NO_TIME, *options)
+        self.d_time.value = str(tn) if tn is not None else NO_TIME
+
+    def _show_validation(self) -> None:
+        v, d = self.state.validation, self.state.doc.get("data")
+        if v is None or not d:
+            self.d_valid_status.content = ""
+            return
+        self.d_valid_status.content = (
+            f"Validation record **{esc(v.name)}**: {v.n} samples ({v.duration:.4g} s), columns "
+            f"{esc(d.get('input_column'))} and {esc(d.get('output_column'))}. Its score is in the "
+            "Loop view's notes, beside the in-record one; it is saved in the session.")
 
     def _on_aligned(self, _) -> None:
         st = self.state
@@ -190,11 +296,12 @@ class DataFitPanel:
         st.touch()
 
     def set_data(self, meta: dict, x: np.ndarray, z: np.ndarray) -> None:
-        """Load ``x, z`` with ``meta`` as the session's data and show it."""
+        """Load ``x, z`` with ``meta`` as the session's data and show it (the automatic skip
+        and creep choices of this folder are kept with it)."""
+        meta = {"auto_skip": inputs.flag("Automatic skip", self.d_auto_skip.value),
+                "creep": inputs.option("Creep", self.d_creep.value, CREEP), **meta}
         self.state.set_data(meta, x, z)
-        self.d_dt.value = float(meta["dt"])
-        self._show_skip()
-        self.d_status.content = self._data_status()
+        self.sync()
         self.state.touch()
 
     def _load_dataset(self, label: str) -> None:
@@ -204,8 +311,6 @@ class DataFitPanel:
                            input_column=info.input_col, output_column=info.output_col,
                            dt=info.dt, skip=0, lag=0, input_unit=info.input_unit,
                            output_unit=info.output_unit), x, z)
-        self.d_in_unit.value = info.input_unit
-        self.d_out_unit.value = info.output_unit
         self.state.notify("Data loaded", f"{label}: {x.size} samples. Press Fit to identify a model.")
 
     def _on_upload_data(self, _) -> None:
@@ -235,25 +340,30 @@ class DataFitPanel:
             self.d_out.value = signals[1]
             self.d_time.value = found[0] if found else NO_TIME
             if found:
-                self.d_dt.value = found[1]
-            self.d_in_unit.value = unit_of(signals[0]) or "V"
-            self.d_out_unit.value = unit_of(signals[1]) or "um"
+                self.d_dt.value = inputs.box_text(found[1])
+            # A unit is read from the header or typed, never assumed (the boxes start empty).
+            self.d_in_unit.value = unit_of(signals[0]) or ""
+            self.d_out_unit.value = unit_of(signals[1]) or ""
+            self.d_preview.content = column_preview(df, usable)
         note = (f"**{esc(f.name)}**: {df.shape[0]} rows; numeric columns "
                 f"{', '.join(esc(c) for c in usable)}.")
         if found:
             note += f" Time column {esc(found[0])}: dt = {found[1]:.6g} s."
         if problems:
             note += " Not usable: " + " ".join(esc(p) for p in problems)
-        self.d_status.content = (note + " Check the columns and units, then press *Use these "
+        missing = [b.label.lower() for b in (self.d_in_unit, self.d_out_unit) if not b.value]
+        ask = f" Type the {' and the '.join(missing)} (the headers name none)." if missing else ""
+        self.d_status.content = (note + " The table above shows each column's first values and "
+                                 f"range.{ask} Check the columns and units, then press *Use these "
                                  "columns*.")
         if problems:
             self.state.notify("Some columns are not numeric", " ".join(problems), error=True)
 
     def _on_time_column(self, _) -> None:
-        if self.uploaded is None or self.d_time.value == NO_TIME:
-            return
+        if self.uploaded is None or self.d_time.value not in self.uploaded["usable"]:
+            return  # no time column, or a session's data whose table is not in memory
         name = inputs.option("Time column", self.d_time.value, self.uploaded["usable"])
-        self.d_dt.value = self._dt_of(name)
+        self.d_dt.value = inputs.box_text(self._dt_of(name))
 
     def _dt_of(self, name: str) -> float:
         t, name = column(self.uploaded["table"], name, role="time column")
@@ -270,16 +380,18 @@ class DataFitPanel:
         z, zn = column(df, zn, role="output column")
         if tn != NO_TIME:
             dt = self._dt_of(tn)
-            self.d_dt.value = dt
+            self.d_dt.value = inputs.box_text(dt)
         else:
-            dt = inputs.number("Sample period dt (s)", self.d_dt.value, lo=0.0, lo_open=True, hi=1e3)
-        units = [inputs.text(label, h.value, max_len=16).strip()
-                 for label, h in (("Input unit", self.d_in_unit), ("Output unit", self.d_out_unit))]
-        if not all(units):
-            raise pihyst.DataError("give the input and output units (for example V and um)")
+            dt = inputs.number("Sample period dt (s)", inputs.parse("Sample period dt (s)",
+                               self.d_dt.value, example="0.005"), lo=0.0, lo_open=True, hi=1e3)
+        units = [check_unit("Input unit", self.d_in_unit.value, xn),
+                 check_unit("Output unit", self.d_out_unit.value, zn)]
+        # The skip typed (seconds) is kept, in samples of the new dt, within the record.
+        skip_s = inputs.number("Skip (s)", inputs.parse("Skip (s)", self.d_skip.value), lo=0.0)
+        skip = min(round(skip_s / dt), x.size - 2)
         self.set_data(dict(name=self.uploaded["name"], source="upload", input_column=xn,
                            output_column=zn, time_column=None if tn == NO_TIME else tn, dt=dt,
-                           skip=0, lag=0, input_unit=units[0], output_unit=units[1]), x, z)
+                           skip=skip, lag=0, input_unit=units[0], output_unit=units[1]), x, z)
 
     def _on_upload_validation(self, _) -> None:
         st = self.state
@@ -298,27 +410,22 @@ class DataFitPanel:
             if abs(got - dt) > 1e-6 * dt:
                 raise pihyst.DataError(f"the validation record's sample period is {got:.6g} s, the "
                                        f"loaded data's {dt:.6g} s; resample it to {dt:.6g} s")
-        rec = Record(x=x, z=z, dt=dt, name=f.name, skip="auto")
-        st.set_validation(rec)
-        self.d_valid_status.content = (
-            f"Validation record **{esc(f.name)}**: {rec.n} samples ({rec.duration:.4g} s), columns "
-            f"{esc(d.get('input_column'))} and {esc(d.get('output_column'))}. Its score is in the "
-            "Loop view's notes, beside the in-record one; it is not saved in the session.")
+        st.set_validation(Record(x=x, z=z, dt=dt, name=f.name, skip="auto"))
+        self._show_validation()
         st.touch()
 
     def _on_clear_data(self, _) -> None:
         self.state.clear_data()
-        self.d_valid_status.content = ""
-        self.d_status.content = self._data_status()
-        self._show_skip()
+        self.d_preview.content = ""
+        self.sync()
         self.state.touch()
 
     def _on_tare(self, _) -> None:
         st = self.state
         if not st.doc.get("data"):
             raise pihyst.DataError("load or upload data first (or record the actuator)")
-        t0 = inputs.number("Re-zero from (s)", self.d_tare_t0.value, lo=0.0)
-        t1 = inputs.number("Re-zero to (s)", self.d_tare_t1.value, lo=0.0)
+        t0, t1 = (inputs.number(h.label, inputs.parse(h.label, h.value, example="4"), lo=0.0)
+                  for h in (self.d_tare_t0, self.d_tare_t1))
         if not t1 > t0:
             raise pihyst.DataError(f"re-zero: 'to' must be after 'from'; got {t0:g} s and {t1:g} s")
         with st.lock:
@@ -342,6 +449,7 @@ class DataFitPanel:
         x_offset = parse_offset(inputs.text("Input offset", self.d_xoff.value))
         mode = inputs.option("Mode", self.d_mode.value, MODES)
         auto_skip = inputs.flag("Automatic skip", self.d_auto_skip.value)
+        creep = inputs.option("Creep", self.d_creep.value, CREEP)
         d = st.doc["data"]
         skip = "auto" if auto_skip else int(d.get("skip", 0))
         structure = self.structure()
@@ -363,6 +471,7 @@ class DataFitPanel:
                 st.arrays["x"], st.arrays["z"], n_play=structure["n_play"],
                 n_deadzone=structure["n_deadzone"], mode=mode,
                 spacing=structure["spacing"], lag=lag, skip=skip, x_offset=x_offset,
+                creep="auto" if creep == "auto" else None,
                 dt=float(d["dt"]), input_unit=d.get("input_unit", "um"),
                 output_unit=d.get("output_unit", "um"), progress=progress)
         except ExperimentCancelled:
@@ -377,7 +486,8 @@ class DataFitPanel:
             st.doc["fit"] = res.summary()
             # The model carries the loop delay itself (docs/delay-and-creep.md): the record is
             # compared to it unshifted, so no lag is applied to the data on top of it.
-            st.doc["data"].update(lag=0, skip=int(res.skip))
+            st.doc["data"].update(lag=0, skip=int(res.skip), auto_skip=auto_skip, creep=creep,
+                                  mode=mode)
             st.doc["origin"] = f"fitted to {d.get('name', 'the loaded')} data"
             st.doc["structure"].update(n_play=res.model.n_play, n_deadzone=res.model.n_deadzone,
                                        spacing=structure["spacing"], mode=mode)

@@ -48,6 +48,13 @@ class ExportPanel:
         if m.kind != "modified-pi":
             raise pihyst.PihystError(f"the singularity-free controller needs a modified PI model; "
                                      f"this is {m.kind}")
+        if m.creep is not None:
+            # The mapping (eq. 23) has no creep operators; say which control gives a model without.
+            taus = ", ".join(f"{t:.4g}" for t in m.creep.tau)
+            raise pihyst.PihystError(
+                f"the singularity-free controller has no creep operators and this model has creep "
+                f"(tau {taus} s): set Creep to off in Data and fit and press Fit, or export the "
+                "Inverse model file (JSON), the exact inverse, which keeps the creep")
         _t, x = views.excitation(m, snap.excitation)
         return singularity_free_from_rest(m, x_min=float(np.min(x)), x_max=float(np.max(x)),
                                           c=snap.mapping_c)

@@ -53,7 +53,7 @@ def growing(h, label, lo, hi) -> Callable:
 
 
 
-def check_model(st: TabState, path, v) -> None:
+def check_model(st: TabState, path, v, label: str | None = None) -> None:
     """Refuse a parameter value the model's own validation rejects (the message is pihyst's)."""
     if path[0] != "model":
         return
@@ -66,7 +66,8 @@ def check_model(st: TabState, path, v) -> None:
     try:
         model_from_dict(m)
     except pihyst.PihystError as e:
-        raise inputs.InputRefused(f"{path[-2]}[{path[-1]}] = {inputs.fmt(v)} is refused: {e}") from None
+        name = label or f"{path[-2]}[{path[-1]}]"
+        raise inputs.InputRefused(f"{name} = {inputs.fmt(v)} is refused: {e}") from None
 
 
 class ParametersPanel:
@@ -188,12 +189,11 @@ class ParametersPanel:
         ex = self.state.doc["excitation"]
         with self.f_exc:
             self.e_wave = gui.add_dropdown("Waveform", WAVEFORMS, initial_value=ex["waveform"])
-            self.e_amp = gui.add_number("Amplitude p-p", float(ex["amplitude"]), min=1e-6,
-                                        max=AMPLITUDE_MAX)
-            self.e_off = gui.add_number("Minimum (offset)", float(ex["offset"]),
-                                        min=-AMPLITUDE_MAX, max=AMPLITUDE_MAX)
-            self.e_freq = gui.add_number("Frequency (Hz)", float(ex["frequency_hz"]),
-                                         min=FREQUENCY_RANGE[0], max=FREQUENCY_RANGE[1])
+            # Text boxes read as numbers (app/inputs.py number_box): typed text that is no
+            # number is refused aloud, where a number box would silently empty itself.
+            self.e_amp = gui.add_text("Amplitude p-p", inputs.box_text(ex["amplitude"]))
+            self.e_off = gui.add_text("Minimum (offset)", inputs.box_text(ex["offset"]))
+            self.e_freq = gui.add_text("Frequency (Hz)", inputs.box_text(ex["frequency_hz"]))
             self.e_cyc = gui.add_slider("Periods", 1, 10, 1, int(ex["cycles"]))
             self.e_download = gui.add_button(
                 "Download identification record (CSV)", icon=viser.Icon.DOWNLOAD,
@@ -211,10 +211,10 @@ class ParametersPanel:
             "frequency_hz": self._check_frequency,
             "cycles": lambda v: inputs.number("Periods", v, lo=1, hi=10, integer=True),
         }
-        for h, key in ((self.e_wave, "waveform"), (self.e_amp, "amplitude"),
-                       (self.e_off, "offset"), (self.e_freq, "frequency_hz"),
-                       (self.e_cyc, "cycles")):
+        for h, key in ((self.e_wave, "waveform"), (self.e_cyc, "cycles")):
             self._guard(h, ("excitation", key), checks[key])
+        for h, key in ((self.e_amp, "amplitude"), (self.e_off, "offset"), (self.e_freq, "frequency_hz")):
+            self._guard(h, ("excitation", key), checks[key], box=True)
 
     def _on_download_excitation(self, _) -> None:
         st = self.state
@@ -244,8 +244,9 @@ class ParametersPanel:
                     f"at least {inputs.fmt(cycles / (MAX_EXCITATION_SAMPLES * dt))} Hz")
         return f
 
-    def _guard(self, h, path, check) -> None:
-        """``h`` writes ``check(value)`` to ``path``; a refused value resets it with a message."""
+    def _guard(self, h, path, check, *, box: bool = False) -> None:
+        """``h`` writes ``check(value)`` to ``path``; a refused value resets it with a message.
+        ``box``: ``h`` is a text box holding a number (:func:`app.inputs.number_box`)."""
         st = self.state
 
         def apply(v):
@@ -255,7 +256,10 @@ class ParametersPanel:
                 st.set(path, v)
             st.touch()
 
-        h.on_update(inputs.guard(st, h, check, apply, lambda: st.get(path)))
+        if box:
+            inputs.number_box(st, h, check, apply, lambda: inputs.box_text(st.get(path)), example="10")
+        else:
+            h.on_update(inputs.guard(st, h, check, apply, lambda: st.get(path)))
 
     def _build_actuator(self) -> None:
         gui = self.state.client.gui
@@ -345,9 +349,11 @@ class ParametersPanel:
             lo, hi = min(lo, value), max(hi, value)
         else:
             hi = max(hi, value)
-        step = (hi - lo) / 2000.0
+        # Ten arrow presses move 5 % of the range (viser's slider has no modifier for a finer
+        # step: a finer value is typed in its box); the box shows what fits in it.
+        step = (hi - lo) / inputs.SLIDER_STEPS
         h = st.client.gui.add_slider(label, float(lo), float(hi), float(step), value)
-        h.precision = max(inputs.digits_for(max(abs(lo), abs(hi))), int(h.precision))
+        h.precision = inputs.box_decimals(lo, hi)
         self._param_widgets.append(h)
         span = max(abs(lo), abs(hi))
         limit = PARAMETER_RANGE_FACTOR * span
@@ -372,7 +378,7 @@ class ParametersPanel:
                 v = inputs.number(label, v, lo=0.0, hi=limit)
             else:
                 v = inputs.number(label, v, lo=-limit, hi=limit)
-            check_model(st, path, v)
+            check_model(st, path, v, label)
             if v > h.max:
                 h.max = inputs.nice_ceil(1.25 * v)
             if v < h.min:
@@ -428,9 +434,9 @@ class ParametersPanel:
         d = self.state.doc
         ex, act, st = d["excitation"], d["actuator"], d["structure"]
         self.e_wave.value = ex["waveform"]
-        self.e_amp.value = float(ex["amplitude"])
-        self.e_off.value = float(ex["offset"])
-        self.e_freq.value = float(ex["frequency_hz"])
+        self.e_amp.value = inputs.box_text(ex["amplitude"])
+        self.e_off.value = inputs.box_text(ex["offset"])
+        self.e_freq.value = inputs.box_text(ex["frequency_hz"])
         self.e_cyc.value = int(ex["cycles"])
         self.a_load.value = float(act["load_kg"])
         self.a_noise.value = float(act["noise_um"])

@@ -43,7 +43,8 @@ def cmd_apply(args, _record, _inputs) -> int:
         model = tared.model
     out = model(rec.x)
     columns = [(rec.input_name, rec.x), ("model_output", out)]
-    scores: dict = {"samples": int(rec.x.size), "kind": model.kind}
+    scores: dict = {"samples": int(rec.x.size), "kind": model.kind,
+                    "output_unit": getattr(model, "output_unit", None)}
     if args.lag is None and own_delay:
         scores["delay"] = own_delay
     if rec.z is not None:
@@ -84,22 +85,33 @@ def cmd_apply(args, _record, _inputs) -> int:
     if args.json:
         print(json.dumps(scores, indent=2))
     else:
-        print(f"{model.kind} on {rec.x.size} samples of {rec.input_name!r}"
+        u_in, u = _shown(getattr(model, "input_unit", "")), _shown(getattr(model, "output_unit", ""))
+        source = f"--dataset {args.dataset}" if args.dataset is not None else str(args.data)
+        what = f"input column {_shown(rec.input_name)!r} ({u_in})"
+        if rec.z is not None:
+            what += f" against output column {_shown(rec.output_name)!r} ({u})"
+        print(f"{model.kind} on {rec.x.size} samples of {_shown(source)}, {what}"
               + (f", with the model's delay {own_delay * 1e3:.4g} ms" if "delay" in scores else ""))
         if "tare" in scores:
             t = scores["tare"]
             print(f"tare on [{args.tare[0]:g}, {args.tare[1]:g}) s ({t['fitted_samples']} samples): "
-                  f"gain {t['gain']:.6g}, offset {t['offset']:.6g}; scored from {args.tare[1]:g} s on")
+                  f"gain {t['gain']:.6g}, offset {t['offset']:.6g} {u}; scored from {args.tare[1]:g} s on")
             w = scores["without_tare"]
-            print(f"without tare: rmse {w['rmse']:.4g} ({w['rmse_pct']:.3f} % of range), "
-                  f"max {w['max_error']:.4g} ({w['max_error_pct']:.3f} %)")
+            print(f"without tare: rmse {w['rmse']:.4g} {u} ({w['rmse_pct']:.3f} % of range), "
+                  f"max {w['max_error']:.4g} {u} ({w['max_error_pct']:.3f} %)")
         if rec.z is not None:
             print(("with tare:    " if "tare" in scores else "")
-                  + f"rmse {scores['rmse']:.4g} ({scores['rmse_pct']:.3f} % of range), "
-                  f"max {scores['max_error']:.4g} ({scores['max_error_pct']:.3f} %)")
+                  + f"rmse {scores['rmse']:.4g} {u} ({scores['rmse_pct']:.3f} % of range), "
+                  f"max {scores['max_error']:.4g} {u} ({scores['max_error_pct']:.3f} %) "
+                  f"on {scores['scored_samples']} samples")
         if args.output:
             print(f"wrote {args.output}")
     return 0
+
+
+def _shown(s: object) -> str:
+    """A file name, column header or unit as one printable line for the terminal."""
+    return "".join(c if c.isprintable() else "?" for c in str(s))[:200]
 
 
 def _error_scores(err: np.ndarray, measured: np.ndarray) -> dict:

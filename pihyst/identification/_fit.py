@@ -346,7 +346,7 @@ def _check_parts(records: list[Record], opts: Options, warns: list) -> tuple[lis
             raise DataError(
                 f"the training window of {ts} samples is longer than the {rec.n - skip} samples "
                 f"after the skip{_of(rec, records)}: no hold-out would be left. Shorten it, or "
-                "train on everything with train_fraction=1"
+                "train on everything (`--train-fraction 1`, the default; `train_fraction=1` in Python)"
             )
         parts.append(Part(x=rec.x, z=rec.z, skip=int(skip), skip_rule=rule, name=rec.name))
     x_offset = opts.offsets.x_offset

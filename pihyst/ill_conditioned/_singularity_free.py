@@ -393,8 +393,9 @@ class SingularityFreePI(DelayCreep):
             )
         if m.creep is not None:
             raise ModelValidationError(
-                "the singularity-free mapping has no creep operators: pass the model without "
-                "`creep` (model.replace(creep=None)) or use the exact inverse"
+                "the singularity-free mapping has no creep operators and this model has creep: "
+                "identify the model without creep (`pihyst fit --no-creep`) or use the exact "
+                "inverse (`pihyst invert`), which keeps the creep"
             )
         object.__setattr__(self, "delay", m.delay if self.delay is None else check_delay(self.delay, m.dt))
         cond = diagnose(m)
