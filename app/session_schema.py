@@ -148,8 +148,10 @@ def integer(where: str, v: Any, lo: int, hi: int | None = None) -> int:
 
 
 def numbers(where: str, v: Any, *, length: int | None = None, nonempty: bool = True,
-            limit: int = MAX_SAMPLES) -> np.ndarray:
-    """A list of finite numbers (or the compact encoding) as a float array."""
+            limit: int | None = None) -> np.ndarray:
+    """A list of finite numbers (or the compact encoding) as a float array (at most ``limit``,
+    default :data:`pihyst.files._tables.MAX_SAMPLES`, the data's limit)."""
+    limit = MAX_SAMPLES if limit is None else limit
     if isinstance(v, dict):
         if v.get("encoding") != ENCODING or not isinstance(v.get("data"), str):
             raise SessionError(f'{where} must be a list of numbers or {{"encoding": "{ENCODING}", '

@@ -201,6 +201,75 @@ def test_what_an_upload_under_the_data_cap_produces_can_be_saved_and_loaded(doc)
     assert MAX_SAMPLES * per_sample + largest < session.MAX_BYTES
 
 
+def _with_validation(doc, n=3000, m=2500):
+    import numpy as np
+
+    rng = np.random.default_rng(1)
+    x, xv = rng.normal(size=n), rng.normal(size=m)
+    doc["data"] = {"name": "r", "source": "upload", "input_column": "voltage [V]", "output_column": "x (um)",
+                   "time_column": "time", "dt": 5e-3, "skip": 300, "lag": 0, "auto_skip": False,
+                   "creep": "off", "input_unit": "V", "output_unit": "um", "x": x.tolist(),
+                   "z": (2 * x).tolist()}
+    doc["validation"] = {"name": "second.csv", "x": xv.tolist(), "z": (2 * xv + 0.1).tolist()}
+    return doc, xv
+
+
+def test_the_validation_record_and_the_data_choices_round_trip_losslessly(doc):
+    import numpy as np
+
+    from app.state import validation_of
+
+    doc, xv = _with_validation(doc)
+    text = session.dumps(doc)
+    assert text.count('"encoding": "base64-float64-le"') == 4  # data and validation, compact
+    back = session.loads(text)
+    assert np.array_equal(back["validation"]["x"], xv)
+    assert np.array_equal(back["validation"]["z"], 2 * xv + 0.1)
+    assert back["validation"]["name"] == "second.csv"
+    d = back["data"]
+    assert (d["skip"], d["auto_skip"], d["creep"], d["input_unit"], d["time_column"]) == \
+        (300, False, "off", "V", "time")
+    rec = validation_of(back)
+    assert rec.name == "second.csv" and rec.dt == 5e-3 and rec.n == xv.size
+    assert np.array_equal(rec.z, 2 * xv + 0.1)
+    assert validation_of(dict(back, validation=None)) is None
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda d: d.update(data=None), "the session has no data"),
+    (lambda d: d["validation"].update(z=[1.0, 2.0]), "validation.x and validation.z must have the same length"),
+    (lambda d: d["validation"].update(x=[1.0, float("nan")] * 1250), r"validation.x\[1\] must be a finite"),
+    (lambda d: d["validation"].update(x=[1.0], z=[1.0]), "at least 2 samples"),
+    (lambda d: d["validation"].update(t=[0.0]), "unknown key `validation.t`"),
+    (lambda d: d.update(validation=[1, 2]), "validation must be a JSON object"),
+    (lambda d: d["validation"].update(name=5), "validation.name must be text"),
+    (lambda d: d["data"].update(auto_skip="yes"), "data.auto_skip must be true or false"),
+    (lambda d: d["data"].update(creep="sometimes"), "data.creep must be one of auto, off"),
+])
+def test_a_malformed_validation_record_is_refused_by_its_path(doc, change, message):
+    doc, _ = _with_validation(doc)
+    change(doc)
+    with pytest.raises(SessionError, match=message):
+        session.validate(session.stamp(doc))
+
+
+def test_the_validation_record_has_the_datas_sample_limit(doc, monkeypatch):
+    from app import session_schema
+
+    monkeypatch.setattr(session_schema, "MAX_SAMPLES", 2000)
+    doc, _ = _with_validation(doc, n=1500, m=2500)
+    with pytest.raises(SessionError, match="validation.x holds 2500 numbers; at most 2000"):
+        session.validate(session.stamp(doc))
+
+
+def test_a_future_session_with_a_validation_record_is_refused_whole(doc):
+    doc, _ = _with_validation(doc)
+    doc = session.stamp(doc)
+    doc["version"] = session.VERSION + 1
+    with pytest.raises(SessionError, match="newer workbench; this one reads version 1: upgrade pihyst"):
+        session.loads(json.dumps(doc))
+
+
 def test_dumps_refuses_what_loads_would_refuse(doc, monkeypatch):
     monkeypatch.setattr(session, "MAX_BYTES", 1_000)
     with pytest.raises(SessionError, match="limit of session files"):

@@ -76,6 +76,10 @@ def test_upload_file_name_and_column_headers_are_text(open_tab):
     shown(page, name)
     for c in cols:
         shown(page, c)
+    fill(page, "Input unit", "V")  # the headers name no unit, and none is assumed
+    settle_input(page)
+    fill(page, "Output unit", "um")
+    settle_input(page)
     click(page, "Use these columns")
     wait_status(page, "400 samples")
     page.wait_for_function("([n]) => Array.from(document.querySelectorAll('.js-plotly-plot .gtitle'))"

@@ -264,6 +264,10 @@ def test_upload_real_data_and_fit(open_tab):
     settle_input(page)
     fill(page, "Sample period dt (s)", "0.005")
     settle_input(page)
+    fill(page, "Input unit", "V")  # a table without headers names no unit, and none is assumed
+    settle_input(page)
+    fill(page, "Output unit", "um")
+    settle_input(page)
     click(page, "Use these columns")
     page.get_by_text("8027 samples").first.wait_for()
     click(page, "Fit")
