@@ -58,6 +58,54 @@ def check_unit(label: str, value, column_name) -> str:
     return unit_label(label, u, error=inputs.InputRefused)
 
 
+def read_validation(d: dict | None, f) -> Record:
+    """The uploaded file ``f`` as a validation record: the loaded data's columns and dt."""
+    if not d:
+        raise pihyst.DataError("load or upload the data to fit first; the validation record is "
+                               "read with its columns")
+    df = read_table(f.content, name=f.name)  # checks the size against MAX_BYTES again
+    x, _ = column(df, d.get("input_column"), role="input column")
+    z, _ = column(df, d.get("output_column"), role="output column")
+    dt = float(d["dt"])
+    if d.get("time_column"):
+        t, tn = column(df, d["time_column"], role="time column")
+        got = sample_period(t, name=tn)
+        if abs(got - dt) > 1e-6 * dt:
+            raise pihyst.DataError(f"the validation record's sample period is {got:.6g} s, the "
+                                   f"loaded data's {dt:.6g} s; resample it to {dt:.6g} s")
+    return Record(x=x, z=z, dt=dt, name=f.name, skip="auto")
+
+
+def tare_note(st: TabState, t0: float, t1: float) -> str:
+    """The model re-zeroed on [t0, t1) s of the loaded data (:func:`pihyst.model.rezero`): its
+    gain, offset and the scores after ``t1`` with and without it, as markdown."""
+    if not t1 > t0:
+        raise pihyst.DataError(f"re-zero: 'to' must be after 'from'; got {t0:g} s and {t1:g} s")
+    with st.lock:
+        model, lag = st.model(), int(st.doc["data"].get("lag", 0) or 0)
+        dt = float(st.doc["data"]["dt"])
+        x, z = align(st.arrays["x"], st.arrays["z"], lag)
+    res = rezero(model, x, z, window=slice(round(t0 / dt), round(t1 / dt)))
+    unit = esc(st.doc["data"].get("output_unit", "um"))
+    return (f"Re-zeroed on [{t0:.4g}, {t1:.4g}) s: gain {res.tare.gain:.6g}, offset "
+            f"{res.tare.offset:.6g} {unit}. From {t1:.4g} s on: without rmse {res.raw.rmse:.4g} {unit} "
+            f"({res.raw.rmse_pct:.3f} %), max {res.raw.max_error:.4g}; with rmse {res.tared.rmse:.4g} "
+            f"{unit} ({res.tared.rmse_pct:.3f} %), max {res.tared.max_error:.4g}. The model is unchanged.")
+
+
+def data_status(d: dict | None, n: int) -> str:
+    """The loaded data in one line: name, samples, dt, columns with units, skip and its rule."""
+    if not d:
+        return "No data loaded."
+    skip = int(d.get("skip", 0))
+    rule = "automatic" if d.get("auto_skip", True) else "as typed"
+    return (f"**{esc(d.get('name', 'data'))}**: {n} samples, dt = {d['dt']:g} s "
+            f"({n * float(d['dt']):.4g} s); input column {esc(d.get('input_column', '?'))} "
+            f"({esc(d.get('input_unit', '?'))}), output column "
+            f"{esc(d.get('output_column', '?'))} ({esc(d.get('output_unit', '?'))}); skip "
+            f"{skip * float(d['dt']):.4g} s ({skip} samples, {rule}).")
+
+
 def parse_offset(value: str) -> float | str:
     """The input offset typed in the *Input offset (number or auto)* box."""
     xo = value.strip().lower()
@@ -229,17 +277,7 @@ class DataFitPanel:
             box.value = u
 
     def _data_status(self) -> str:
-        d = self.state.doc.get("data")
-        if not d:
-            return "No data loaded."
-        n = len(self.state.arrays.get("x", ()))
-        skip = int(d.get("skip", 0))
-        rule = "automatic" if d.get("auto_skip", True) else "as typed"
-        return (f"**{esc(d.get('name', 'data'))}**: {n} samples, dt = {d['dt']:g} s "
-                f"({n * float(d['dt']):.4g} s); input column {esc(d.get('input_column', '?'))} "
-                f"({esc(d.get('input_unit', '?'))}), output column "
-                f"{esc(d.get('output_column', '?'))} ({esc(d.get('output_unit', '?'))}); skip "
-                f"{skip * float(d['dt']):.4g} s ({skip} samples, {rule}).")
+        return data_status(self.state.doc.get("data"), len(self.state.arrays.get("x", ())))
 
     def sync(self) -> None:
         """Show the current session's data: its columns, units, sample period, skip and the
@@ -394,25 +432,9 @@ class DataFitPanel:
                            skip=skip, lag=0, input_unit=units[0], output_unit=units[1]), x, z)
 
     def _on_upload_validation(self, _) -> None:
-        st = self.state
-        d = st.doc.get("data")
-        if not d:
-            raise pihyst.DataError("load or upload the data to fit first; the validation record is "
-                                   "read with its columns")
-        f = self.d_valid.value
-        df = read_table(f.content, name=f.name)  # checks the size against MAX_BYTES again
-        x, _ = column(df, d.get("input_column"), role="input column")
-        z, _ = column(df, d.get("output_column"), role="output column")
-        dt = float(d["dt"])
-        if d.get("time_column"):
-            t, tn = column(df, d["time_column"], role="time column")
-            got = sample_period(t, name=tn)
-            if abs(got - dt) > 1e-6 * dt:
-                raise pihyst.DataError(f"the validation record's sample period is {got:.6g} s, the "
-                                       f"loaded data's {dt:.6g} s; resample it to {dt:.6g} s")
-        st.set_validation(Record(x=x, z=z, dt=dt, name=f.name, skip="auto"))
+        self.state.set_validation(read_validation(self.state.doc.get("data"), self.d_valid.value))
         self._show_validation()
-        st.touch()
+        self.state.touch()
 
     def _on_clear_data(self, _) -> None:
         self.state.clear_data()
@@ -421,25 +443,11 @@ class DataFitPanel:
         self.state.touch()
 
     def _on_tare(self, _) -> None:
-        st = self.state
-        if not st.doc.get("data"):
+        if not self.state.doc.get("data"):
             raise pihyst.DataError("load or upload data first (or record the actuator)")
         t0, t1 = (inputs.number(h.label, inputs.parse(h.label, h.value, example="4"), lo=0.0)
                   for h in (self.d_tare_t0, self.d_tare_t1))
-        if not t1 > t0:
-            raise pihyst.DataError(f"re-zero: 'to' must be after 'from'; got {t0:g} s and {t1:g} s")
-        with st.lock:
-            model, lag = st.model(), int(st.doc["data"].get("lag", 0) or 0)
-            dt = float(st.doc["data"]["dt"])
-            x, z = align(st.arrays["x"], st.arrays["z"], lag)
-        res = rezero(model, x, z, window=slice(round(t0 / dt), round(t1 / dt)))
-        unit = esc(st.doc["data"].get("output_unit", "um"))
-        self.d_tare_result.content = (
-            f"Re-zeroed on [{t0:.4g}, {t1:.4g}) s: gain {res.tare.gain:.6g}, offset "
-            f"{res.tare.offset:.6g} {unit}. From {t1:.4g} s on: without rmse {res.raw.rmse:.4g} {unit} "
-            f"({res.raw.rmse_pct:.3f} %), max {res.raw.max_error:.4g}; with rmse {res.tared.rmse:.4g} "
-            f"{unit} ({res.tared.rmse_pct:.3f} %), max {res.tared.max_error:.4g}. The model is unchanged."
-        )
+        self.d_tare_result.content = tare_note(self.state, t0, t1)
 
     def _on_fit(self, _) -> None:
         st = self.state
