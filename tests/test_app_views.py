@@ -168,6 +168,26 @@ def test_every_view_draws_every_example_session(name):
             go.Figure(fig.to_plotly_json())  # the unvalidated figure passes plotly's validation
 
 
+@pytest.mark.parametrize("name", ["ntu-p885-fit", "micron-10hz"])
+def test_a_model_with_an_output_lag_draws_every_view_with_its_lag(name):
+    """A model file with a `lag` block (docs/output-lag.md) loads into the workbench and every
+    view runs the lagged model (the loop's model trace is the lagged output, not the plain one)."""
+    from pihyst.model import Lag
+
+    doc = session.loads((REPO / "sessions" / f"{name}.json").read_bytes())
+    plain = pihyst.files.modelfile.model_from_dict(doc["model"])
+    lagged = plain.replace(lag=Lag(20 * plain.dt))
+    again = pihyst.files.modelfile.model_from_dict(pihyst.files.modelfile.model_to_dict(lagged))
+    assert again.lag is not None and again.lag.tau == lagged.lag.tau
+    s = snapshot(name, model=again)
+    for view in (views.loop_view, views.loading_view, views.inverse_view, views.mapping_view):
+        fig, note = view(s)
+        assert len(fig.data) >= 1 and note
+    first = [np.asarray(tr.y, float) for tr in views.loop_view(s)[0].data]
+    before = [np.asarray(tr.y, float) for tr in views.loop_view(snapshot(name, model=plain))[0].data]
+    assert first[0].shape == before[0].shape and not np.allclose(first[0], before[0], atol=1e-3)
+
+
 def test_rate_model_views_freeze_it_at_the_peak_rate():
     doc = session.loads((REPO / "sessions" / "micron-10hz.json").read_bytes())
     m = pihyst.files.modelfile.model_from_dict(doc["rate_model"])

@@ -329,6 +329,12 @@ class ParametersPanel:
             dt = float(m.get("dt", 1e-3))
             self._param_slider("delay (s)", ("model", "delay"), 0.0,
                                nice(max(3.0 * delay, 20.0 * dt, 1e-3)), kind="nonneg")
+            # The output lag after the hysteresis (docs/output-lag.md), when the model has one.
+            lag = m.get("lag")
+            if isinstance(lag, dict) and "tau" in lag:
+                tau = float(lag["tau"])
+                self._param_slider("output lag tau (s)", ("model", "lag", "tau"), 0.0,
+                                   nice(max(3.0 * tau, 20.0 * dt)), kind="positive")
         self._show_history()
 
     def _operator_sliders(self, folder, part, thresholds, weights, t_top, w_top) -> None:
