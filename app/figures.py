@@ -14,6 +14,11 @@ give plain strings, never escaped ones.
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
+from collections.abc import Iterator
+from dataclasses import dataclass
+
 import numpy as np
 import plotly.graph_objects as go
 
@@ -31,8 +36,129 @@ PALETTE = ("#1f5fa8", "#d9730d", "#2e7d32", "#7b1fa2", "#c62828", "#00838f", "#6
 
 _AXIS = dict(
     showline=True, linecolor="#888", mirror=True, ticks="outside", gridcolor="#e6e6e6",
-    zeroline=False, automargin=True,
+    zeroline=False, automargin=True, exponentformat="power", separatethousands=False,
 )
+
+
+@dataclass(frozen=True)
+class Page:
+    """The size a figure is laid out for (pixels of the Plotly element) and its text scale.
+
+    Figures are laid out in pixels so that no text lands on another: the gaps between
+    subplots hold their tick labels and axis titles, legends get the rows they wrap into, and
+    long titles are broken into lines that fit. ``scale`` is 1 for the workbench and larger in
+    presentation mode (every font grows by it)."""
+
+    width: float = 880.0
+    height: float = 600.0
+    scale: float = 1.0
+
+    @property
+    def tick(self) -> float:
+        """Tick labels (px): readable from a lecture hall's back rows on a projected 1080p."""
+        return 14.0 * self.scale
+
+    @property
+    def axis(self) -> float:
+        """Axis titles and the teaching grid's cell titles (px)."""
+        return 16.0 * self.scale
+
+    @property
+    def title(self) -> float:
+        return 18.0 * self.scale
+
+    @property
+    def legend(self) -> float:
+        return 14.0 * self.scale
+
+    @property
+    def label(self) -> float:
+        """Point labels of the teaching figures."""
+        return 14.0 * self.scale
+
+
+_DEFAULT_PAGE = Page()
+_PAGE: contextvars.ContextVar[Page] = contextvars.ContextVar("page", default=_DEFAULT_PAGE)
+
+
+@contextlib.contextmanager
+def page(width: float, height: float, scale: float = 1.0) -> Iterator[Page]:
+    """Lay the figures built inside the block out for a ``width`` x ``height`` px element and
+    fonts ``scale`` times the normal size (the plot panel sets it around a view's draw: the
+    views that build the figures do not know the screen)."""
+    token = _PAGE.set(Page(float(width), float(height), float(scale)))
+    try:
+        yield _PAGE.get()
+    finally:
+        _PAGE.reset(token)
+
+
+def current_page() -> Page:
+    """The page the figures are being laid out for (:func:`page`)."""
+    return _PAGE.get()
+
+
+#: Mean advance of a character as a fraction of the font size (Helvetica/Arial, digits and
+#: lower case; a little high, so that estimates err towards more room).
+_CHAR = 0.6
+
+
+def text_px(text: str, size: float) -> float:
+    """Estimated width in pixels of one line of ``text`` at font ``size``."""
+    return _CHAR * size * len(text)
+
+
+def wrap(text: str, max_px: float, size: float) -> list[str]:
+    """``text`` broken at spaces into lines at most ``max_px`` wide (a word longer than that
+    gets a line of its own)."""
+    lines: list[str] = []
+    for word in text.split(" "):
+        if lines and text_px(lines[-1] + " " + word, size) <= max_px:
+            lines[-1] += " " + word
+        else:
+            lines.append(word)
+    return lines or [""]
+
+
+def _wrapped(text: str, max_px: float, size: float) -> tuple[str, int]:
+    """Escaped Plotly text of ``text`` wrapped to ``max_px`` (lines joined by ``<br>``), and
+    its number of lines."""
+    lines = wrap(text, max_px, size)
+    return "<br>".join(markup.plot_text(s) for s in lines), len(lines)
+
+
+def legend_rows(names: list[str], width_px: float, size: float) -> int:
+    """Rows a horizontal Plotly legend of ``names`` takes in ``width_px`` (each entry is its
+    symbol, about 40 px, its text and a gap)."""
+    rows, used = 1, 0.0
+    for n in names:
+        w = 46.0 + text_px(n, size)
+        if used and used + w > width_px:
+            rows, used = rows + 1, 0.0
+        used += w
+    return rows
+
+
+def _legend_px(rows: int, size: float) -> float:
+    return rows * (1.45 * size + 2) + 6
+
+
+def _bottom_legend(size: float) -> dict:
+    """A horizontal legend at the bottom of the figure (in the bottom margin, which the layout
+    sizes to hold it)."""
+    return dict(orientation="h", x=0.0, xanchor="left", y=0.0, yanchor="bottom", yref="container",
+                font=dict(size=size), bgcolor="rgba(255,255,255,0)", tracegroupgap=0,
+                entrywidthmode="pixels")
+
+
+def _xaxis_px(p: Page, title_lines: int = 1, ticks: bool = True) -> float:
+    """Height below a subplot that its x tick labels and title take."""
+    return (1.5 * p.tick + 6 if ticks else 4) + title_lines * 1.3 * p.axis + 6
+
+
+def _yaxis_px(p: Page, tick_chars: int = 5) -> float:
+    """Width left of a subplot that its y tick labels and title take."""
+    return text_px("0" * tick_chars, p.tick) + 10 + 1.35 * p.axis + 6
 
 
 def decimate(*arrays: np.ndarray, n: int = MAX_POINTS) -> list[np.ndarray]:
@@ -48,23 +174,62 @@ def decimate(*arrays: np.ndarray, n: int = MAX_POINTS) -> list[np.ndarray]:
     return [np.asarray(a, dtype=np.float32)[idx] for a in arrays]
 
 
-def _layout(title: str, **axes) -> dict:
+def _layout(title: str, *, legend: bool = False, **axes) -> dict:
+    """The house layout for the current :class:`Page`: the title wrapped to the width with the
+    top margin that holds it, every axis's fonts, and (``legend=True``) a horizontal legend at
+    the bottom; callers size the bottom margin for it."""
+    p = current_page()
+    text, lines = _wrapped(title, p.width - 24, p.title)
+    top = lines * 1.35 * p.title + 18
     out = dict(
-        title=dict(text=markup.plot_text(title), x=0.01, xanchor="left", font=dict(size=14)),
-        margin=dict(l=60, r=16, t=40, b=44),
+        # Plotly centres the lines of a multi-line title about the anchored line (measured in
+        # Chromium: about 0.85 of the font size per further line up): moved down by that so
+        # the whole title starts 8 px below the top.
+        title=dict(text=text, x=0.01, xanchor="left", xref="container",
+                   y=1.0 - (8 + (lines - 1) * 0.85 * p.title) / p.height,
+                   yanchor="top", yref="container", font=dict(size=p.title)),
+        margin=dict(l=_yaxis_px(p), r=16, t=top, b=_xaxis_px(p)),
         paper_bgcolor="white", plot_bgcolor="white",
-        font=dict(family="Inter, Helvetica, Arial, sans-serif", size=12, color="#222"),
-        legend=dict(orientation="h", x=0.0, y=-0.14, yanchor="top", font=dict(size=11)),
-        hovermode="closest", uirevision="keep",
+        font=dict(family="Inter, Helvetica, Arial, sans-serif", size=p.tick, color="#222"),
+        showlegend=legend, hovermode="closest", uirevision="keep",
     )
+    if legend:
+        out["legend"] = _bottom_legend(p.legend)
     for name, spec in axes.items():
-        spec = {**_AXIS, **spec}
+        spec = {**_AXIS, "tickfont": dict(size=p.tick), **spec}
         if isinstance(spec.get("title"), str):  # plotly.js wants {"text": ...}
             spec["title"] = {"text": spec["title"]}
         if isinstance(spec.get("title"), dict):
-            spec["title"] = {**spec["title"], "text": markup.plot_text(spec["title"]["text"])}
+            spec["title"] = {"font": dict(size=p.axis), **spec["title"]}
+            t = spec["title"]["text"]  # a list: lines of a wrapped title
+            lines = [t] if isinstance(t, str) else t
+            spec["title"]["text"] = "<br>".join(markup.plot_text(s) for s in lines)
         out[name] = spec
     return out
+
+
+class _Frame:
+    """Pixel boxes of a figure's plot area as Plotly domains: ``x(a, b)`` from ``a`` to ``b``
+    px right of the left margin, ``y(a, b)`` from ``a`` to ``b`` px below the top margin."""
+
+    def __init__(self, layout: dict):
+        p = current_page()
+        m = layout["margin"]
+        self.w = max(p.width - m["l"] - m["r"], 50.0)
+        self.h = max(p.height - m["t"] - m["b"], 50.0)
+
+    def x(self, a: float, b: float) -> list[float]:
+        return [max(0.0, a / self.w), min(1.0, b / self.w)]
+
+    def y(self, a: float, b: float) -> list[float]:
+        return [max(0.0, 1.0 - b / self.h), min(1.0, 1.0 - a / self.h)]
+
+
+def _axis_title(text: str, width_px: float) -> tuple[dict, int]:
+    """An axis title wrapped to ``width_px`` (plain text in, escaped by :func:`_layout`) and
+    its number of lines."""
+    lines = wrap(text, width_px, current_page().axis)
+    return {"text": lines}, len(lines)
 
 
 def _line(x, y, name, color, *, width=2.0, dash=None, xaxis="x", yaxis="y", **kw) -> dict:
@@ -84,9 +249,12 @@ def _figure(traces: list[dict], layout: dict) -> go.Figure:
 
 def message(title: str, text: str) -> go.Figure:
     """An empty figure carrying a message (a view with nothing to draw yet)."""
+    p = current_page()
     layout = _layout(title, xaxis=dict(visible=False), yaxis=dict(visible=False))
-    layout["annotations"] = [dict(text=markup.plot_text(text), x=0.5, y=0.5, xref="paper", yref="paper",
-                                  showarrow=False, font=dict(size=13, color="#555"))]
+    size = 1.05 * p.tick
+    text, _ = _wrapped(text, p.width - 60, size)
+    layout["annotations"] = [dict(text=text, x=0.5, y=0.5, xref="paper", yref="paper",
+                                  showarrow=False, font=dict(size=size, color="#555"))]
     return _figure([], layout)
 
 
@@ -99,33 +267,62 @@ def residual_range(residual, start: int) -> list[float]:
     return [lo - pad, hi + pad]
 
 
+def error_range(error, scale: float) -> list[float] | None:
+    """An error axis's range when the error is round-off (below ``1e-9 * scale``, ``scale`` the
+    signal's range): ``+-1e-6 scale`` around zero, so the ticks read 0 instead of SI prefixes
+    of round-off ("20f"); None (autorange) otherwise."""
+    e = np.asarray(error, dtype=float)
+    e = e[np.isfinite(e)]
+    top = float(np.max(np.abs(e))) if e.size else 0.0
+    s = max(float(scale), 1e-300)
+    return [-1e-6 * s, 1e-6 * s] if top < 1e-9 * s else None
+
+
+def _legend_bottom(layout: dict, names: list[str], below_px: float) -> float:
+    """Give ``layout`` a bottom legend of ``names`` under ``below_px`` of axis text; the
+    bottom margin that holds both."""
+    p = current_page()
+    rows = legend_rows(names, p.width - 20, p.legend)
+    layout["legend"] = _bottom_legend(p.legend)
+    layout["showlegend"] = True
+    layout["margin"]["b"] = below_px + _legend_px(rows, p.legend)
+    return layout["margin"]["b"]
+
+
 def loop(x, z, *, units: tuple[str, str], t=None, data=None, title="Hysteresis loop",
          scored_from: int = 0) -> go.Figure:
     """The model's loop ``z(x)``; with ``data = (x, z, fitted, t)`` the measured loop drawn over
     the model's, and the residual ``fitted - z`` against time below it, its axis scaled to the
     scored samples (from ``scored_from`` on, as the score under the plot)."""
     ui, uo = units
-    traces = []
+    p = current_page()
     if data is None:
         layout = _layout(title, xaxis=dict(title=f"input x ({ui})"),
                          yaxis=dict(title=f"output z ({uo})"))
-        traces.append(_line(x, z, "model", MODEL))
-        return _figure(traces, layout)
+        return _figure([_line(x, z, "model", MODEL)], layout)
     dx, dz, fitted, dtime = data
     residual = np.asarray(fitted) - np.asarray(dz)
-    layout = _layout(
-        title,
-        xaxis=dict(title=f"input x ({ui})", anchor="y"),
-        yaxis=dict(title=f"output z ({uo})", domain=[0.36, 1.0]),
-        xaxis2=dict(title="time (s)", anchor="y2"),
-        yaxis2=dict(title=f"residual ({uo})", domain=[0.0, 0.2],
-                    range=residual_range(residual, scored_from)),
+    layout = _layout(title)
+    names = ["model on measured input", "measured", "residual (model - measured)"]
+    _legend_bottom(layout, names, _xaxis_px(p))
+    f = _Frame(layout)
+    gap = _xaxis_px(p)  # the loop's x tick labels and title sit between the two subplots
+    res_h = max(0.24 * (f.h - gap), 3.2 * p.tick)
+    layout.update(
+        xaxis=dict(_AXIS, title=dict(text=markup.plot_text(f"input x ({ui})"), font=dict(size=p.axis)),
+                   anchor="y", tickfont=dict(size=p.tick)),
+        yaxis=dict(_AXIS, title=dict(text=markup.plot_text(f"output z ({uo})"), font=dict(size=p.axis)),
+                   domain=f.y(0, f.h - gap - res_h), tickfont=dict(size=p.tick)),
+        xaxis2=dict(_AXIS, title=dict(text="time (s)", font=dict(size=p.axis)), anchor="y2",
+                    tickfont=dict(size=p.tick)),
+        yaxis2=dict(_AXIS, title=dict(text=markup.plot_text(f"residual ({uo})"), font=dict(size=p.axis)),
+                    domain=f.y(f.h - res_h, f.h), range=residual_range(residual, scored_from),
+                    nticks=4, tickfont=dict(size=p.tick)),
     )
     # The model first and the measured loop on top, thinner and darker, so both stay visible.
-    traces.append(_line(dx, fitted, "model on measured input", MODEL, width=2.2, opacity=0.75))
-    traces.append(_line(dx, dz, "measured", "#333333", width=1.0))
-    traces.append(_line(dtime, residual, "residual (model - measured)",
-                        BAD, width=1.0, xaxis="x2", yaxis="y2"))
+    traces = [_line(dx, fitted, names[0], MODEL, width=2.2, opacity=0.75),
+              _line(dx, dz, names[1], "#333333", width=1.0),
+              _line(dtime, residual, names[2], BAD, width=1.0, xaxis="x2", yaxis="y2")]
     return _figure(traces, layout)
 
 
@@ -133,14 +330,23 @@ def loading(u, phi, thresholds, slopes, bad, *, units: tuple[str, str]) -> go.Fi
     """Loading curve ``phi`` (eq. 5) over the play thresholds, with the slopes ``W_hi`` (eq. 6)
     as bars; the intervals and bars of non-positive slopes in red."""
     ui, uo = units
+    p = current_page()
     n = len(thresholds)
-    layout = _layout(
-        "Initial loading curve and its slopes",
-        xaxis=dict(title=f"input x - x_offset ({ui})", anchor="y"),
-        yaxis=dict(title=f"phi ({uo})", domain=[0.42, 1.0]),
-        xaxis2=dict(title="operator i", anchor="y2", tickmode="array",
-                    tickvals=list(range(n)), ticktext=[str(i) for i in range(n)]),
-        yaxis2=dict(title="W_hi", domain=[0.0, 0.28], zeroline=True, zerolinecolor="#444"),
+    layout = _layout("Initial loading curve and its slopes")
+    f = _Frame(layout)
+    gap = _xaxis_px(p)
+    bars_h = 0.3 * (f.h - gap)
+    layout.update(
+        xaxis=dict(_AXIS, title=dict(text=markup.plot_text(f"input x - x_offset ({ui})"),
+                                     font=dict(size=p.axis)), anchor="y", tickfont=dict(size=p.tick)),
+        yaxis=dict(_AXIS, title=dict(text=markup.plot_text(f"phi ({uo})"), font=dict(size=p.axis)),
+                   domain=f.y(0, f.h - gap - bars_h), tickfont=dict(size=p.tick)),
+        xaxis2=dict(_AXIS, title=dict(text="operator i", font=dict(size=p.axis)), anchor="y2",
+                    tickmode="array", tickvals=list(range(n)), ticktext=[str(i) for i in range(n)],
+                    tickfont=dict(size=p.tick)),
+        yaxis2=dict(_AXIS, title=dict(text="slope W_hi", font=dict(size=p.axis)),
+                    domain=f.y(f.h - bars_h, f.h), zeroline=True, zerolinecolor="#444", nticks=4,
+                    tickfont=dict(size=p.tick)),
     )
     traces = [_line(u, phi, "phi(x)", MODEL)]
     edges = [*list(thresholds), float(u[-1])]
@@ -167,27 +373,50 @@ def inverse(x, z, t, zd, runs: list[dict], *, units: tuple[str, str]) -> go.Figu
 
     ``runs`` are dicts ``{"key", "label", "x", "output"}`` (``key`` picks the colour)."""
     ui, uo = units
+    p = current_page()
     arrays = [x, z, zd] + [r["x"] for r in runs]
     lo = float(min(np.min(a) for a in arrays))
     hi = float(max(np.max(a) for a in arrays))
-    layout = _layout(
-        "Inverses on one desired trajectory: input against desired, output and error",
-        xaxis=dict(title=f"input ({ui}) / desired output ({uo})", domain=[0.0, 0.40], anchor="y"),
-        yaxis=dict(title=f"output ({uo}) / input ({ui})", scaleanchor="x", scaleratio=1.0,
-                   domain=[0.0, 1.0]),
-        xaxis2=dict(title="", domain=[0.52, 1.0], anchor="y2", matches="x3", showticklabels=False),
-        yaxis2=dict(title=f"output ({uo})", domain=[0.42, 1.0], anchor="x2"),
-        xaxis3=dict(title="time (s)", domain=[0.52, 1.0], anchor="y3"),
-        yaxis3=dict(title=f"error ({uo})", domain=[0.0, 0.32], anchor="x3", zeroline=True,
-                    zerolinecolor="#bbb"),
+    layout = _layout("Inverses on one desired trajectory: input against desired, output and error")
+    names = ["y = x", "forward model (input -> output)", "desired z_d"] + [r["label"] for r in runs]
+    f0 = _Frame(layout)
+    left_w = 0.42 * f0.w
+    same = ui == uo
+    x_title, x_lines = _axis_title(f"input or desired output ({ui})" if same else
+                                   f"input ({ui}) or desired output ({uo})", left_w)
+    _legend_bottom(layout, names, _xaxis_px(p, x_lines))
+    f = _Frame(layout)
+    gap_x = _yaxis_px(p) + 10  # the right column's y tick labels and titles
+    gap_y = 10.0  # the output's x axis shows no tick labels (it matches the error's)
+    err_h = 0.4 * (f.h - gap_y)
+    errors = np.concatenate([np.asarray(r["output"]) - np.asarray(zd) for r in runs]) if runs else [0.0]
+    y_title, _ = _axis_title(f"output or input ({uo})" if same else f"output ({uo}) or input ({ui})",
+                             f.h)
+    layout.update(
+        xaxis=dict(_AXIS, title=dict(x_title, font=dict(size=p.axis)), domain=f.x(0, left_w),
+                   anchor="y", tickfont=dict(size=p.tick)),
+        yaxis=dict(_AXIS, title=dict(y_title, font=dict(size=p.axis)), scaleanchor="x",
+                   scaleratio=1.0, domain=[0.0, 1.0], tickfont=dict(size=p.tick)),
+        xaxis2=dict(_AXIS, domain=f.x(left_w + gap_x, f.w), anchor="y2", matches="x3",
+                    showticklabels=False),
+        yaxis2=dict(_AXIS, title=dict(text=markup.plot_text(f"output ({uo})"), font=dict(size=p.axis)),
+                    domain=f.y(0, f.h - err_h - gap_y), anchor="x2", nticks=5, tickfont=dict(size=p.tick)),
+        xaxis3=dict(_AXIS, title=dict(text="time (s)", font=dict(size=p.axis)),
+                    domain=f.x(left_w + gap_x, f.w), anchor="y3", tickfont=dict(size=p.tick)),
+        yaxis3=dict(_AXIS, title=dict(text=markup.plot_text(f"error ({uo})"), font=dict(size=p.axis)),
+                    domain=f.y(f.h - err_h, f.h), anchor="x3", zeroline=True, zerolinecolor="#bbb",
+                    nticks=4, tickfont=dict(size=p.tick)),
     )
-    layout["legend"] = dict(orientation="h", x=0.0, y=-0.16, yanchor="top", font=dict(size=11))
-    layout["margin"] = dict(l=60, r=16, t=40, b=70)
+    for k in ("xaxis", "yaxis"):
+        layout[k]["title"]["text"] = "<br>".join(markup.plot_text(s) for s in layout[k]["title"]["text"])
+    er = error_range(errors, hi - lo)
+    if er is not None:
+        layout["yaxis3"]["range"] = er
     traces = [
-        dict(type="scatter", x=[lo, hi], y=[lo, hi], mode="lines", name="y = x",
+        dict(type="scatter", x=[lo, hi], y=[lo, hi], mode="lines", name=names[0],
              line=dict(color=FAINT, dash="dash", width=1.2)),
-        _line(x, z, "forward model (input -> output)", MODEL),
-        _line(t, zd, "desired z_d", "#222", width=2.6, dash="dot", xaxis="x2", yaxis="y2"),
+        _line(x, z, names[1], MODEL),
+        _line(t, zd, names[2], "#222", width=2.6, dash="dot", xaxis="x2", yaxis="y2"),
     ]
     for r in runs:
         c = INVERSE_COLORS[r["key"]]
@@ -201,16 +430,41 @@ def inverse(x, z, t, zd, runs: list[dict], *, units: tuple[str, str]) -> go.Figu
     return _figure(traces, layout)
 
 
-def rate_stack_segments(loops: list[tuple[float, np.ndarray, np.ndarray]], *,
-                        scale: tuple[float, float, float]) -> np.ndarray:
-    """Line segments ``(N, 2, 3)`` of loops placed at height ``rate`` in 3D: (x, rate, z)."""
-    segs = []
-    sx, sr, sz = scale
-    for rate, x, z in loops:
-        x, z = decimate(x, z, n=600)
-        p = np.stack([x * sx, np.full_like(x, rate * sr), z * sz], axis=1)
-        segs.append(np.stack([p[:-1], p[1:]], axis=1))
-    return np.concatenate(segs, axis=0) if segs else np.zeros((0, 2, 3), np.float32)
+def rate_stack(loops: list[tuple[float, tuple | None, tuple]], *, units: tuple[str, str],
+               source: str) -> go.Figure:
+    """The 3D rate stack: each loop ``(peak rate, (x, measured) or None, (x, model))`` drawn at
+    the height of its rate, the measured loops grey and the model's blue, on axes in the
+    model's ``units``; ``source`` says what drove them (in the title)."""
+    ui, uo = units
+    p = current_page()
+    traces = []
+    for kind, color, width, k in (("measured", "#8c8c8c", 2.0, 1), ("model", MODEL, 3.0, 2)):
+        xs, rs, zs = [], [], []
+        for loop_ in loops:
+            if loop_[k] is None:
+                continue
+            x, z = decimate(*loop_[k], n=400)
+            # One trace per kind: the loops joined with a gap (NaN) between them.
+            xs.append(np.append(x, np.nan))
+            rs.append(np.append(np.full(x.size, loop_[0], np.float32), np.nan))
+            zs.append(np.append(z, np.nan))
+        if xs:
+            traces.append(dict(type="scatter3d", mode="lines", name=kind, x=np.concatenate(xs),
+                               y=np.concatenate(rs), z=np.concatenate(zs),
+                               line=dict(color=color, width=width), hoverinfo="skip"))
+    layout = _layout(f"Loops at several input rates: {source}")
+    layout["margin"] = dict(l=0, r=0, t=layout["margin"]["t"], b=0)
+    layout["showlegend"] = True
+    layout["legend"] = dict(x=0.0, y=1.0, xanchor="left", yanchor="top", font=dict(size=p.legend))
+    axis = dict(tickfont=dict(size=0.85 * p.tick), backgroundcolor="white", gridcolor="#ddd",
+                exponentformat="power")
+    layout["scene"] = dict(
+        xaxis=dict(axis, title=dict(text=markup.plot_text(f"input x ({ui})"), font=dict(size=p.axis))),
+        yaxis=dict(axis, title=dict(text=markup.plot_text(f"peak rate ({ui}/s)"), font=dict(size=p.axis))),
+        zaxis=dict(axis, title=dict(text=markup.plot_text(f"output z ({uo})"), font=dict(size=p.axis))),
+        aspectmode="manual", aspectratio=dict(x=1.0, y=1.4, z=0.8),
+        camera=dict(eye=dict(x=1.6, y=-1.7, z=0.9)))
+    return _figure(traces, layout)
 
 
 def table_markdown(rows: list[dict], columns: list[str], *, digits: int = 4) -> str:
@@ -237,46 +491,47 @@ def _short_label(label: str) -> str:
     return text.split(" (")[0]
 
 
-#: The size the teaching grid is laid out for (the plot panel's width and TALL aspect).
-GRID_SIZE_PX = (900.0, 1035.0)
-_GRID_MARGIN = dict(l=64, r=16, t=64, b=24)
-_LABEL_FONT = 10
-_CHAR_PX = 7.0  # mean width of a character of the label font
-_OFFSETS = [(dx, dy) for r in (22, 36, 52) for dx, dy in
-            ((r, -r), (-r, -r), (r, r), (-r, r), (0, -r), (0, r), (r * 1.4, 0), (-r * 1.4, 0))]
+_OFFSETS = [(r * np.cos(a), r * np.sin(a)) for r in (1.6, 2.6, 3.8, 5.2, 6.8, 8.6)
+            for a in np.deg2rad([-45, -135, 45, 135, -90, 90, 0, 180, -20, -160, 20, 160, -65, -115,
+                                 65, 115])]
 
 
 def _boxes_overlap(a, b, pad: float = 3.0) -> bool:
     return not (a[2] + pad <= b[0] or b[2] + pad <= a[0] or a[3] + pad <= b[1] or b[3] + pad <= a[1])
 
 
-def place_labels(px: np.ndarray, py: np.ndarray, texts: list[str], area: tuple[float, float]) -> list:
-    """Offsets ``(ax, ay)`` in pixels of each point's label so that no two labels, and no label
-    and a marker, overlap, and every label stays inside the plot ``area = (width, height)``
-    (points in pixels from the top left). Greedy: each label takes the first free candidate of
-    eight directions at three distances; a point without one gets the farthest-apart candidate."""
+def _label_size(text: str, size: float) -> tuple[float, float]:
+    lines = text.split("<br>")
+    return max(text_px(s, size) for s in lines) + 6, len(lines) * 1.25 * size + 6
+
+
+def place_labels(px: np.ndarray, py: np.ndarray, texts: list[str], area: tuple[float, float],
+                 size: float = 14.0) -> list:
+    """Offsets ``(ax, ay)`` in pixels of each point's label (lines joined by ``<br>``, font
+    ``size``) so that no two labels, and no label and a marker, overlap, and every label stays
+    inside the plot ``area = (width, height)`` (points in pixels from the top left), or None
+    for a label with no such place (its point keeps its hover text). Greedy: each label takes
+    the first free candidate of sixteen directions at six distances (in units of the font
+    size)."""
     w_area, h_area = area
     markers = [(x - 5, y - 5, x + 5, y + 5) for x, y in zip(px, py, strict=True)]
     placed, out = [], []
     for x, y, t in zip(px, py, texts, strict=True):
-        w, h = len(t) * _CHAR_PX + 4, _LABEL_FONT + 6
-        best, best_score = None, -np.inf
-        for dx, dy in _OFFSETS:
-            cx, cy = x + dx, y + dy
-            box = (cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2)
-            inside = box[0] >= 0 and box[1] >= 0 and box[2] <= w_area and box[3] <= h_area
-            clashes = sum(_boxes_overlap(box, o) for o in placed + markers)
-            score = -clashes * 10 - (0 if inside else 100) - 0.01 * (abs(dx) + abs(dy))
-            if score > best_score:
-                best, best_score = (dx, dy, box), score
-            if inside and not clashes:
+        w, h = _label_size(t, size)
+        found = None
+        for fx, fy in _OFFSETS:
+            dx, dy = fx * size, fy * size
+            box = (x + dx - w / 2, y + dy - h / 2, x + dx + w / 2, y + dy + h / 2)
+            inside = box[0] >= 2 and box[1] >= 2 and box[2] <= w_area - 2 and box[3] <= h_area - 2
+            if inside and not any(_boxes_overlap(box, o) for o in placed + markers):
+                found = (dx, dy)
+                placed.append(box)
                 break
-        placed.append(best[2])
-        out.append((best[0], best[1]))
+        out.append(found)
     return out
 
 
-def _merge_coincident(px, py, texts, tol_px: float = 6.0) -> tuple[list[int], list[str]]:
+def _merge_coincident(px, py, texts, tol_px: float = 8.0) -> tuple[list[int], list[str]]:
     """Points closer than ``tol_px`` share one label (``"(a1, b1) = (a2, b2)"``)."""
     keep, out = [], []
     for i, t in enumerate(texts):
@@ -297,74 +552,119 @@ def _range(values: list[np.ndarray], pad: float = 0.08) -> list[float]:
     return [lo - pad * span, hi + pad * span]
 
 
-def teaching_grid(figs, *, title: str, size_px: tuple[float, float] = GRID_SIZE_PX) -> go.Figure:
-    """Chapter figures (``pihyst.ill_conditioned.Figure``: curves and labelled points) in a 2-column
-    grid, each with its own legend below it and its point labels placed apart (arrows point
-    to the markers)."""
-    rows = (len(figs) + 1) // 2
-    W, H = size_px
-    plot_w = W - _GRID_MARGIN["l"] - _GRID_MARGIN["r"]
-    plot_h = H - _GRID_MARGIN["t"] - _GRID_MARGIN["b"]
-    n_legend = max([len(f.curves) + (1 if f.points else 0) for f in figs] + [1])
-    gap = (44 + 18 * n_legend + 34) / plot_h if rows > 1 else 0.0  # ticks + title, legend, next title
-    height = (1.0 - gap * (rows - 1) - (44 + 18 * n_legend) / plot_h) / rows
-    col_domain = ([0.0, 0.44], [0.56, 1.0])
-    axes, traces, annotations, layout_legends = {}, [], [], {}
+#: Columns of the teaching grid by the width of the figure (px): three side by side from
+#: this width on, else two (one below ``GRID_ONE_COLUMN_PX``).
+GRID_THREE_COLUMNS_PX, GRID_ONE_COLUMN_PX = 1100.0, 520.0
+#: The smallest plot area of a cell of the teaching grid (px, times the text scale).
+GRID_MIN_PLOT_PX = 170.0
+
+
+def _grid_names(f) -> list[str]:
+    return [c.label for c in f.curves] + (["marked points (hover for values)"] if f.points else [])
+
+
+def teaching_grid(figs, *, title: str) -> go.Figure:
+    """Chapter figures (``pihyst.ill_conditioned.Figure``: curves and labelled points) in a grid
+    that fits the :class:`Page`: three columns on a wide page, two (or one) on a narrow one, each
+    cell with its title above, its own legend below and its point labels placed apart (arrows
+    point to the markers). The plots share the page's height down to ``GRID_MIN_PLOT_PX``; below
+    that the figure grows taller than the page (``layout.height`` says how tall)."""
+    p = current_page()
+    cols = 3 if p.width >= GRID_THREE_COLUMNS_PX else 1 if p.width < GRID_ONE_COLUMN_PX else 2
+    rows = (len(figs) + cols - 1) // cols
+    layout = _layout(title)
+    left = _yaxis_px(p)
+    layout["margin"] = dict(l=left, r=16, t=layout["margin"]["t"], b=8)
+    gap_x = _yaxis_px(p) + 18
+    cell_w = (p.width - left - 16 - (cols - 1) * gap_x) / cols
+    sub = 1.0 * p.axis  # the cells' titles
+    # Text heights per cell: title lines above; tick labels, axis title and legend below.
+    cell_titles = [wrap(f.title, cell_w + left - 8, sub) for f in figs]
+    x_titles = [wrap(f.x_label, cell_w, p.axis) for f in figs]
+    legends = [[wrap(n, cell_w - 50, p.legend) for n in _grid_names(f)] for f in figs]
+    in_row = [range(r * cols, min(len(figs), (r + 1) * cols)) for r in range(rows)]
+    above = [max(1.3 * sub * len(cell_titles[k]) + 10 for k in ks) for ks in in_row]
+    below = [max(_xaxis_px(p, len(x_titles[k])) + sum(len(n) for n in legends[k]) * (1.3 * p.legend + 2) + 12
+                 for k in ks) for ks in in_row]
+    text_h = sum(above) + sum(below)
+    plot_h = max(GRID_MIN_PLOT_PX * p.scale, (p.height - layout["margin"]["t"] - 8 - text_h) / rows)
+    height = layout["margin"]["t"] + 8 + text_h + rows * plot_h
+    layout["height"] = height
+    total_w, total_h = p.width - left - 16, height - layout["margin"]["t"] - 8
+    axes, traces, annotations = {}, [], []
+    y_px = 0.0
     for k, f in enumerate(figs):
-        row, col = divmod(k, 2)
+        row, col = divmod(k, cols)
+        if col == 0 and row:
+            y_px += above[row - 1] + plot_h + below[row - 1]
+        top_px = y_px + above[row]
+        x0_px = col * (cell_w + gap_x)
+        x_dom = [x0_px / total_w, min(1.0, (x0_px + cell_w) / total_w)]
+        y_dom = [max(0.0, 1.0 - (top_px + plot_h) / total_h), 1.0 - top_px / total_h]
         n = "" if k == 0 else str(k + 1)
-        top = 1.0 - row * (height + gap)
-        y_dom = [max(top - height, 0.0), min(top, 1.0)]
-        xs = [c.x for c in f.curves] + [np.array([p.x for p in f.points])]
-        ys = [c.y for c in f.curves] + [np.array([p.y for p in f.points])]
+        xs = [c.x for c in f.curves] + [np.array([pt.x for pt in f.points])]
+        ys = [c.y for c in f.curves] + [np.array([pt.y for pt in f.points])]
         xr, yr = _range(xs), _range(ys)
-        axes[f"xaxis{n}"] = dict(title=dict(text=f.x_label, font=dict(size=11)), range=xr,
-                                 domain=col_domain[col], anchor=f"y{n}")
-        axes[f"yaxis{n}"] = dict(title=dict(text=f.y_label, font=dict(size=11)), range=yr,
-                                 domain=y_dom, anchor=f"x{n}")
+        axes[f"xaxis{n}"] = dict(title=dict(text=x_titles[k]), range=xr, domain=x_dom,
+                                 anchor=f"y{n}", nticks=6)
+        axes[f"yaxis{n}"] = dict(title=dict(text=wrap(f.y_label, plot_h, p.axis)), range=yr,
+                                 domain=y_dom, anchor=f"x{n}", nticks=6)
         legend = "legend" if k == 0 else f"legend{k + 1}"
-        layout_legends[legend] = dict(
-            orientation="v", x=col_domain[col][0], xanchor="left", y=y_dom[0] - 44 / plot_h,
-            yanchor="top", font=dict(size=10), bgcolor="rgba(255,255,255,0)", tracegroupgap=0)
+        layout[legend] = dict(
+            orientation="v", x=x_dom[0], xanchor="left", xref="paper",
+            y=1.0 - (top_px + plot_h + _xaxis_px(p, len(x_titles[k])) + 4) / total_h, yanchor="top",
+            font=dict(size=p.legend), bgcolor="rgba(255,255,255,0)", tracegroupgap=0)
+        names = iter(legends[k])
         for j, c in enumerate(f.curves):
             is_diag = c.label == "y = x"
             color = FAINT if is_diag else PALETTE[j % len(PALETTE)]
-            traces.append(_line(c.x, c.y, c.label, color, width=1.6, dash="dash" if is_diag else None,
-                                xaxis=f"x{n}", yaxis=f"y{n}", legend=legend,
-                                hovertemplate=f"{markup.plot_text(c.label)}<br>%{{x:.4g}}, "
-                                              "%{y:.4g}<extra></extra>"))
+            tr = _line(c.x, c.y, "", color, width=1.6, dash="dash" if is_diag else None,
+                       xaxis=f"x{n}", yaxis=f"y{n}", legend=legend,
+                       hovertemplate=f"{markup.plot_text(c.label)}<br>%{{x:.4g}}, "
+                                     "%{y:.4g}<extra></extra>")
+            tr["name"] = "<br>".join(markup.plot_text(s) for s in next(names))
+            traces.append(tr)
         if f.points:
-            px = np.array([p.x for p in f.points], float)
-            py = np.array([p.y for p in f.points], float)
-            texts = [_short_label(p.label) for p in f.points]
-            area_w = plot_w * (col_domain[col][1] - col_domain[col][0])
-            area_h = plot_h * height
-            pix_x = (px - xr[0]) / (xr[1] - xr[0]) * area_w
-            pix_y = (yr[1] - py) / (yr[1] - yr[0]) * area_h
-            traces.append(dict(type="scatter", x=px.astype(np.float32), y=py.astype(np.float32),
-                               mode="markers", name="marked points (hover for values)",
-                               hovertext=[markup.plot_text(p.label) for p in f.points], hoverinfo="text",
-                               xaxis=f"x{n}", yaxis=f"y{n}", legend=legend,
-                               marker=dict(color=BAD, size=7)))
-            keep, texts = _merge_coincident(pix_x, pix_y, texts)
-            for (ax, ay), t, x0, y0 in zip(place_labels(pix_x[keep], pix_y[keep], texts,
-                                                        (area_w, area_h)),
-                                           texts, px[keep], py[keep], strict=True):
-                annotations.append(dict(x=float(x0), y=float(y0), xref=f"x{n}", yref=f"y{n}",
-                                        text=markup.plot_text(t), showarrow=True, arrowhead=0, arrowwidth=0.8,
-                                        arrowcolor=BAD, ax=float(ax), ay=float(ay),
-                                        font=dict(color=BAD, size=_LABEL_FONT)))
-        annotations.append(dict(text=f"<b>{markup.plot_text(f.title)}</b>", x=col_domain[col][0],
-                                xanchor="left",
-                                y=y_dom[1] + 6 / plot_h, yanchor="bottom", xref="paper",
-                                yref="paper", showarrow=False, font=dict(size=11)))
-    layout = _layout(title, **axes)
-    layout.update(layout_legends)
+            _point_labels(f, n, legend, "<br>".join(markup.plot_text(s) for s in next(names)),
+                          (xr, yr), (cell_w, plot_h), traces, annotations)
+        annotations.append(dict(text="<br>".join(f"<b>{markup.plot_text(s)}</b>" for s in cell_titles[k]),
+                                x=(x0_px - left + 8) / total_w,
+                                xanchor="left", align="left", y=y_dom[1] + 6 / total_h, yanchor="bottom",
+                                xref="paper", yref="paper", showarrow=False, font=dict(size=sub)))
+    layout.update(_layout(title, **axes))
     layout["annotations"] = annotations
-    layout["margin"] = dict(_GRID_MARGIN)
-    layout["title"]["y"] = 1.0 - 14 / H
-    layout["title"]["yanchor"] = "top"
+    layout["margin"] = dict(l=left, r=16, t=layout["margin"]["t"], b=8)
+    layout["height"] = height
+    layout["showlegend"] = True
+    lines = layout["title"]["text"].count("<br>")  # the title's y for the figure's own height
+    layout["title"]["y"] = 1.0 - (8 + lines * 0.85 * p.title) / height
     return _figure(traces, layout)
+
+
+def _point_labels(f, n: str, legend: str, name: str, ranges, area, traces: list, annotations: list) -> None:
+    """The marked points of teaching figure ``f`` (subplot ``n``) as a marker trace and labels
+    placed apart (coincident points share a label, long labels wrap)."""
+    p = current_page()
+    (xr, yr), (area_w, area_h) = ranges, area
+    px = np.array([pt.x for pt in f.points], float)
+    py = np.array([pt.y for pt in f.points], float)
+    pix_x = (px - xr[0]) / (xr[1] - xr[0]) * area_w
+    pix_y = (yr[1] - py) / (yr[1] - yr[0]) * area_h
+    traces.append(dict(type="scatter", x=px.astype(np.float32), y=py.astype(np.float32), mode="markers",
+                       name=name, hovertext=[markup.plot_text(pt.label) for pt in f.points],
+                       hoverinfo="text", xaxis=f"x{n}", yaxis=f"y{n}", legend=legend,
+                       marker=dict(color=BAD, size=7)))
+    keep, texts = _merge_coincident(pix_x, pix_y, [_short_label(pt.label) for pt in f.points])
+    texts = ["<br>".join(markup.plot_text(s) for s in wrap(t, 0.45 * area_w, p.label)) for t in texts]
+    for offset, t, x0, y0 in zip(place_labels(pix_x[keep], pix_y[keep], texts, (area_w, area_h),
+                                              size=p.label),
+                                 texts, px[keep], py[keep], strict=True):
+        if offset is None:
+            continue
+        ax, ay = offset
+        annotations.append(dict(x=float(x0), y=float(y0), xref=f"x{n}", yref=f"y{n}", text=t,
+                                showarrow=True, arrowhead=0, arrowwidth=0.8, arrowcolor=BAD,
+                                ax=float(ax), ay=float(ay), font=dict(color=BAD, size=p.label)))
 
 
 def rate(rates, slopes, intercepts, coefficients, r2, *, current=None) -> go.Figure:

@@ -12,7 +12,12 @@ CONTROL_WIDTH = 400
 # viser opens notifications (20em = 320 px wide) 1em right of the panel docked left: the plot
 # panel leaves room for them left of the control panel docked right, so they never cover it.
 NOTIFICATIONS_PX = 320 + 2 * 16
-MAX_PLOT_WIDTH, MIN_PLOT_WIDTH = 900, 520
+MAX_PLOT_WIDTH, MIN_PLOT_WIDTH = 1600, 520
+#: Fonts in presentation mode, times the normal ones (14 px tick labels become 20 px).
+PRESENTATION_SCALE = 1.45
+#: What the page shows above a figure in the plot panel: the title bar, the panel's tab, the
+#: view buttons and the presentation checkbox, and about three lines of the view's note.
+ABOVE_FIGURE_PX = 250
 
 
 def plot_width(viewport_px: float) -> int:
@@ -20,3 +25,20 @@ def plot_width(viewport_px: float) -> int:
     keeps the notifications clear of the controls)."""
     room = viewport_px - CONTROL_WIDTH - NOTIFICATIONS_PX
     return int(min(MAX_PLOT_WIDTH, max(MIN_PLOT_WIDTH, room)))
+
+
+def presentation_width(viewport_px: float) -> int:
+    """Width of the plot panel in presentation mode: the window less the minimized control
+    panel's rail."""
+    return int(max(MIN_PLOT_WIDTH, viewport_px - 60))
+
+
+def figure_height(width_px: float, viewport_height_px: float, *, tall: bool = False,
+                  presenting: bool = False) -> float:
+    """Height (px) of a figure ``width_px`` wide in a window ``viewport_height_px`` tall: what
+    the window leaves below the panel's header, at most ``PLOT_ASPECT`` of the width (a tall
+    figure, the teaching grid, may take the whole room) and at least 40 % of the width."""
+    room = viewport_height_px - (ABOVE_FIGURE_PX - (90 if presenting else 0))
+    if not tall:
+        room = min(room, PLOT_ASPECT * width_px)
+    return float(max(room, 0.4 * width_px))

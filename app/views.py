@@ -225,12 +225,29 @@ STACK_FREQUENCIES = (1.0, 5.0, 10.0, 15.0, 20.0)
 STACK_PP_UM = 12.5
 
 
-def rate_stack(s: Snapshot, cache: dict) -> list[tuple[float, np.ndarray, np.ndarray, np.ndarray]]:
-    """Loops of the simulated actuator at several frequencies, with the model on each input.
+StackLoop = tuple[float, np.ndarray, "np.ndarray | None", np.ndarray]
 
-    Returns ``(peak rate um/s, x, measured, model)`` per frequency, second period of each run
-    (the first is the start-up from rest). The actuator runs are cached per settings.
+
+def rate_stack(s: Snapshot, cache: dict) -> tuple[list[StackLoop], str]:
+    """Loops at several input rates, the model's on each input, and what drove them.
+
+    A model in um drives the simulated actuator's runs (sines of ``STACK_PP_UM`` at
+    ``STACK_FREQUENCIES``, cached per actuator settings) and is drawn over their measured
+    loops; a model in other units (a fit of a volts record) is run on the session's excitation
+    at the same frequencies, in its own units, with nothing measured to draw. Returns
+    ``(peak input rate per s, x, measured or None, model)`` per frequency, second period of each
+    run (the first is the start-up from rest), and a phrase naming the source.
     """
+    if s.units != ("um", "um"):
+        ex, out = s.excitation, []
+        pp, mean = float(ex["amplitude"]), float(ex["offset"]) + 0.5 * float(ex["amplitude"])
+        for f in STACK_FREQUENCIES:
+            dt = s.model.dt if s.model.kind == "rate-dependent-pi" else 1.0 / (400.0 * f)
+            x, _ = build_trajectory(Sine(f, pp_um=pp, mean_um=mean), duration_s=2.0 / f, lead_in_s=0.0,
+                                    ramp_s=0.25 / f, dt=dt)
+            half = x.size // 2
+            out.append((recording.peak_rate_um_s(pp, f), x[half:], None, run_model(s.model, x)[half:]))
+        return out, f"the model on {pp:g} {s.units[0]} p-p sines (no measurement in {s.units[0]})"
     key = (s.actuator["load_kg"], s.actuator["noise_um"])
     if key not in cache:
         cache.clear()
@@ -242,12 +259,7 @@ def rate_stack(s: Snapshot, cache: dict) -> list[tuple[float, np.ndarray, np.nda
         half = rec.x.size // 2
         model = run_model(s.model, rec.x)[half:]
         out.append((recording.peak_rate_um_s(STACK_PP_UM, f), rec.x[half:], rec.z[half:], model))
-    return out
-
-
-def stack_top_rate() -> float:
-    """Peak input rate of the stack's fastest loop, um/s."""
-    return recording.peak_rate_um_s(STACK_PP_UM, STACK_FREQUENCIES[-1])
+    return out, "the simulated actuator (grey) and the model on its inputs (blue)"
 
 
 def record_excitation(actuator: dict, ex: dict) -> recording.Recording:

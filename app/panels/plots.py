@@ -23,7 +23,16 @@ import pihyst
 from pihyst.files.modelfile import model_to_dict
 
 from .. import figures, transport, views
-from ..layout import CONTROL_WIDTH, MAX_PLOT_WIDTH, PLOT_ASPECT, TALL_ASPECT, plot_width
+from ..layout import (
+    CONTROL_WIDTH,
+    MAX_PLOT_WIDTH,
+    PLOT_ASPECT,
+    PRESENTATION_SCALE,
+    TALL_ASPECT,
+    figure_height,
+    plot_width,
+    presentation_width,
+)
 from ..markup import text as esc
 from ..state import TabState
 from ..view_types import Snapshot, View, state_key
@@ -34,6 +43,10 @@ log = logging.getLogger("app")
 
 PLOT_CONFIG = {"displaylogo": False, "responsive": True}
 EXPERIMENTS = "Experiments"
+STACK_ASPECT = 0.75
+#: The plot panel's padding: a figure is this much narrower than the panel (measured in
+#: Chromium: a 614 px panel holds a 593.5 px figure).
+FIGURE_PADDING_PX = 21
 
 
 class PlotsPanel:
@@ -60,8 +73,12 @@ class PlotsPanel:
         self.panel.dock_left()
         # On connect nothing is docked yet: the 3D canvas spans the viewport. Set once per tab
         # (a reload follows a resized window); the user may drag the panel wider afterwards.
-        self.width = plot_width(client.camera.image_width or 1600)
+        self.viewport = (client.camera.image_width or 1600, client.camera.image_height or 1000)
+        self.width = plot_width(self.viewport[0])
         self.panel.set_width(self.width)
+        #: Presentation mode: one view, large fonts, the control panel minimized and the plot
+        #: panel across the window. Kept while views are switched (a setting of this tab).
+        self.presenting = False
         self.views: list[View] = [
             View("Loop", views.loop_view, ("model", "excitation", "data", "data_rev", "fit")),
             View("Loading curve", views.loading_view, ("model", "excitation")),
@@ -81,6 +98,9 @@ class PlotsPanel:
         with self.panel.add_tab("Plots"):
             names = [*groups, EXPERIMENTS]
             self.selector = gui.add_button_group(f"Showing: {self.active}", names)
+            self.present = gui.add_checkbox("Presentation mode", False,
+                                            hint="Large fonts, the plots across the window, the "
+                                                 "controls minimized (open them with their arrow).")
             for name, members in groups.items():
                 with gui.add_folder(None, visible=name == self.active) as box:
                     for v in members:
@@ -101,20 +121,56 @@ class PlotsPanel:
             with gui.add_folder(None, visible=False) as box:
                 experiments_tab()
             self.boxes[EXPERIMENTS] = box
+            self.stack_on = gui.add_checkbox("Show the 3D rate stack", False,
+                                             hint="Loops of the model at several input rates, in 3D "
+                                                  "(follows the model after every change).")
+            with gui.add_folder(None, visible=False) as self.stack_box:
+                self.stack_plot = gui.add_plotly(
+                    self._payload(figures.message("Loops at several input rates", "computing..."),
+                                  STACK_ASPECT), aspect=STACK_ASPECT, config=None)
         safe, setter = state.safe, state.setter
         self.selector.on_click(safe(lambda _: self.show(self.selector.value)))
         self.t_signal.on_update(safe(setter(("tracking_signal",), self.t_signal)))
         self.t_protocol.on_update(safe(setter(("tracking_protocol",), self.t_protocol)))
-        scene = client.scene
-        scene.set_up_direction("+z")
-        scene.add_grid("/grid", width=20.0, height=20.0, plane="xy", cell_size=1.0,
-                       position=(7.5, 7.5, 0.0))
-        client.camera.position = (44.0, -30.0, 28.0)
-        client.camera.look_at = (7.5, 7.5, 6.0)
+        self.present.on_update(safe(lambda _: self.set_presenting(self.present.value)))
+        self.stack_on.on_update(safe(lambda _: self.show_stack(self.stack_on.value)))
+
+    @property
+    def figure_width(self) -> float:
+        """Width in px of a figure in the plot panel (the panel less its padding)."""
+        return self.width - FIGURE_PADDING_PX
+
+    @property
+    def scale(self) -> float:
+        return PRESENTATION_SCALE if self.presenting else 1.0
 
     def _payload(self, fig, aspect: float) -> transport.Payload:
         return transport.lighten(fig, aspect=aspect, config=PLOT_CONFIG,
-                                 width_px=getattr(self, "width", MAX_PLOT_WIDTH) - 40)
+                                 width_px=getattr(self, "width", MAX_PLOT_WIDTH) - FIGURE_PADDING_PX)
+
+    def set_presenting(self, on: bool) -> None:
+        """Presentation mode on or off: the control panel minimized (or expanded back), the plot
+        panel across the window (or back to its width), every view drawn again at the fonts of
+        the mode, and the 3D stack hidden while presenting."""
+        self.presenting = bool(on)
+        self.width = presentation_width(self.viewport[0]) if on else plot_width(self.viewport[0])
+        main = self.state.client.gui.main_panel
+        with self.state.client.atomic():
+            if on:
+                main.minimize()
+            else:
+                main.expand()
+            self.panel.set_width(self.width)
+            self.stack_box.visible = self.stack_on.value and not on
+            self.stack_on.visible = not on
+        self.forget()
+        self.state.wake.set()
+
+    def show_stack(self, on: bool) -> None:
+        """Show (and draw, once the state rests) or hide the 3D rate stack."""
+        self.stack_box.visible = bool(on) and not self.presenting
+        self.cache.pop("stack_key", None)
+        self.state.wake.set()
 
     def show(self, name: str) -> None:
         """Show the view (or the *Experiments* tab) ``name``, hide the others; the worker draws
@@ -133,9 +189,10 @@ class PlotsPanel:
         return [v for v in self.views if v.group == self.active]
 
     def forget(self) -> None:
-        """Draw every view again at the next update."""
+        """Draw every view again at the next update (the 3D stack too)."""
         for v in self.views:
             v.last_key = None
+        self.cache.pop("stack_key", None)
 
     def draw(self, v: View, snap: Snapshot) -> None:
         """Compute view ``v`` from ``snap`` and show it; a failure shows its message instead."""
@@ -143,69 +200,63 @@ class PlotsPanel:
             signals = sorted({k.split(" | ")[0] for k in snap.tracking["traces"]})
             if tuple(self.t_signal.options) != tuple(signals):
                 self.t_signal.options = signals
-        try:
-            fig, note = v.compute(snap)
-        except pihyst.PihystError as e:
-            fig = figures.message(v.name, "not available for this model")
-            note = f"**{esc(e, max_chars=1000)}**"
-        except Exception as e:
-            log.error("view %s failed:\n%s", v.name, traceback.format_exc())
-            fig, note = figures.message(v.name, "failed"), f"**Internal error:** {esc(e)}"
-        payload = self._payload(fig, v.aspect)
+        w = self.figure_width
+        h = figure_height(w, self.viewport[1], tall=v.name.startswith("Mapping"), presenting=self.presenting)
+        with figures.page(w, h, self.scale):
+            try:
+                fig, note = v.compute(snap)
+            except pihyst.PihystError as e:
+                fig = figures.message(v.name, "not available for this model")
+                note = f"**{esc(e, max_chars=1000)}**"
+            except Exception as e:
+                log.error("view %s failed:\n%s", v.name, traceback.format_exc())
+                fig, note = figures.message(v.name, "failed"), f"**Internal error:** {esc(e)}"
+        # The teaching grid may be taller than the page (layout.height); the element follows.
+        aspect = float(fig.layout.height or h) / w
+        payload = self._payload(fig, aspect)
         with self.state.client.atomic():
+            if abs(aspect - v.aspect) > 1e-3:
+                v.aspect = aspect
+                v.plot.aspect = aspect
             v.plot.figure = payload
             v.note.content = note
 
     def draw_stack(self, snap: Snapshot) -> None:
-        """Draw the 3D rate stack: the actuator's loops when its settings changed, the model's
-        when the model or the actuator did."""
-        act_key = state_key({"a": snap.actuator}, ("a",))
-        key = state_key({"m": model_to_dict(snap.model), "a": snap.actuator}, ("m", "a"))
+        """Draw the 3D rate stack when it is shown and its inputs changed: the model, its units,
+        the actuator's settings and (for a model not in um) the excitation."""
+        if not self.stack_on.value or self.presenting:
+            return
+        key = state_key({"m": model_to_dict(snap.model), "a": snap.actuator, "e": snap.excitation,
+                         "w": self.width}, ("m", "a", "e", "w"))
         if key == self.cache.get("stack_key"):
             return
         try:
-            self._draw_stack(snap, measured=act_key != self.cache.get("stack_act_key"))
-            self.cache["stack_key"] = key
-            self.cache["stack_act_key"] = act_key
+            loops, source = views.rate_stack(snap, self.cache)
+            w = self.figure_width
+            with figures.page(w, w * STACK_ASPECT, self.scale):
+                fig = figures.rate_stack(_visible(loops), units=snap.units, source=source)
         except pihyst.PihystError as e:
             log.info("3D stack not drawn: %s", e)
-
-    def _draw_stack(self, s: Snapshot, *, measured: bool) -> None:
-        loops = views.rate_stack(s, self.cache)
-        um = s.units == ("um", "um")
-        scale = (1.0, 15.0 / views.stack_top_rate(), 1.0)
-        scene = self.state.client.scene
-        if measured:
-            meas = figures.rate_stack_segments(_visible([(r, x, z) for r, x, z, _ in loops]), scale=scale)
-            scene.add_line_segments("/stack/measured", meas, colors=(140, 140, 140), line_width=1.5)
-            # Rate labels on their own axis beside the loops, thinned so that neighbours are at
-            # least 2.5 scene units apart (the bottom rates crowd together otherwise), and the
-            # three axes named.
-            x_axis = max(float(x.max()) for _, x, _, _ in loops) + 1.5
-            last = -np.inf
-            for rate, _, _, _ in loops:
-                y = rate * scale[1]
-                if y - last >= 2.5:
-                    scene.add_label(f"/stack/label_{int(rate)}", f"{rate:.0f} um/s",
-                                    position=(x_axis, y, 0.0))
-                    last = y
-            top = views.stack_top_rate() * scale[1]
-            scene.add_label("/stack/axis_x", "input x (um)", position=(7.5, -2.0, 0.0))
-            scene.add_label("/stack/axis_rate", "peak rate (um/s)", position=(7.5, top + 3.0, 0.0))
-            scene.add_label("/stack/axis_z", "output z (um)", position=(-1.5, 0.0, 16.0))
-        if um:
-            mod = figures.rate_stack_segments(_visible([(r, x, m) for r, x, _, m in loops]), scale=scale)
-            scene.add_line_segments("/stack/model", mod, colors=(31, 95, 168), line_width=2.5)
+            with figures.page(self.figure_width, self.figure_width * STACK_ASPECT, self.scale):
+                fig = figures.message("Loops at several input rates", f"not available: {e}")
+        self.stack_plot.figure = self._payload(fig, STACK_ASPECT)
+        self.cache["stack_key"] = key
 
 
 STACK_TOLERANCE_UM = 0.02
 
 
 def _visible(loops):
-    """The stack's loops with the points within ``STACK_TOLERANCE_UM`` of the kept polyline
-    dropped (:func:`app.transport.simplify`)."""
+    """The stack's loops ``(rate, x, measured or None, model)`` as ``(rate, (x, measured) or
+    None, (x, model))``, the points within ``STACK_TOLERANCE_UM`` (in the model's units) of
+    each kept polyline dropped (:func:`app.transport.simplify`)."""
     out = []
-    for rate, x, z in loops:
-        keep = transport.simplify(x, z, STACK_TOLERANCE_UM, STACK_TOLERANCE_UM)
-        out.append((rate, np.asarray(x)[keep], np.asarray(z)[keep]))
+    for rate, x, meas, mod in loops:
+        x = np.asarray(x)
+        k_mod = transport.simplify(x, mod, STACK_TOLERANCE_UM, STACK_TOLERANCE_UM)
+        m = None
+        if meas is not None:
+            k = transport.simplify(x, meas, STACK_TOLERANCE_UM, STACK_TOLERANCE_UM)
+            m = (x[k], np.asarray(meas)[k])
+        out.append((rate, m, (x[k_mod], np.asarray(mod)[k_mod])))
     return out
