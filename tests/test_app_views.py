@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from html import unescape
 from pathlib import Path
 
@@ -103,22 +104,26 @@ def test_well_conditioned_text_does_not_contradict_itself():
     assert not fig.layout.title.text.startswith("Ill-conditioned")
 
 
+def _plain(text: str) -> str:
+    """A figure text without its line breaks, bold tags and no-break spaces."""
+    return re.sub(r"</?b>", "", text.replace("<br>", " ")).replace("\u00a0", " ")
+
+
 def test_mapping_figure_has_legends_and_labels_apart():
     fig, _ = views.mapping_view(snapshot("chapter-6-1-ill-conditioned"))
     assert sum(1 for t in fig.data if t.showlegend is not False) >= 10
     legends = {t.legend for t in fig.data}
     assert len(legends) == 6
-    labels = {part for a in fig.layout.annotations if a.showarrow for part in a.text.split(" = ")}
+    labels = {part for a in fig.layout.annotations if a.showarrow for part in _plain(a.text).split(" = ")}
     assert {"a1", "a8", "b2", "b5", "(a3, b3)", "turn"} <= labels
 
 
 def test_mapping_view_draws_the_teaching_figures_of_the_chapter_example():
     s = snapshot("chapter-6-1-ill-conditioned")
     fig, note = views.mapping_view(s)
-    titles = [a.text for a in fig.layout.annotations if not a.showarrow]
-    assert [t.split("Fig. ")[-1].rstrip(")</b>") for t in titles] == ["16", "17", "18", "20", "21",
-                                                                       "22"]
-    labels = {p for a in fig.layout.annotations if a.showarrow for p in a.text.split(" = ")}
+    titles = [_plain(a.text) for a in fig.layout.annotations if not a.showarrow]
+    assert [t.split("Fig. ")[-1].rstrip(")") for t in titles] == ["16", "17", "18", "20", "21", "22"]
+    labels = {p for a in fig.layout.annotations if a.showarrow for p in _plain(a.text).split(" = ")}
     assert {"a1", "a8", "b2", "b5", "(a3, b3)"} <= labels
     assert "reproduces the desired loop" in note and "not an inverse" in note
 
@@ -446,3 +451,75 @@ def test_a_failing_job_is_reported_and_frees_the_tab():
     assert st.running_job is None
     assert st.client.notifications[-1] == ("Cannot do that", PAYLOADS[2])
     assert "<" not in st.status.get("message")
+
+
+def test_figure_fonts_are_readable_and_grow_in_presentation_mode():
+    s = snapshot("default")
+    for scale, tick, title in ((1.0, 14, 16), (1.45, 20, 23)):
+        with figures.page(600, 400, scale):
+            fig, _ = views.inverse_view(s)
+        lay = fig.layout
+        assert lay.title.font.size >= title
+        for ax in ("xaxis", "yaxis", "xaxis3", "yaxis3"):
+            assert lay[ax].tickfont.size >= tick and lay[ax].title.font.size >= title
+        assert lay.legend.font.size >= tick
+
+
+def test_long_titles_wrap_to_the_page_and_the_margin_holds_them():
+    with figures.page(600, 400):
+        fig = figures.message("a rather long title " * 6, "nothing yet")
+    lines = fig.layout.title.text.split("<br>")
+    assert len(lines) >= 2
+    assert all(figures.text_px(t, fig.layout.title.font.size) <= 600 - 24 for t in lines)
+    assert fig.layout.margin.t >= len(lines) * fig.layout.title.font.size
+
+
+def test_teaching_grid_columns_follow_the_width_and_it_fits_the_height():
+    s = snapshot("chapter-6-1-ill-conditioned")
+    for width, cols in ((1150, 3), (600, 2)):
+        with figures.page(width, 900):
+            fig, _ = views.mapping_view(s)
+        starts = {round(fig.layout[f"xaxis{n}"].domain[0], 3) for n in ("", "2", "3", "4", "5", "6")}
+        assert len(starts) == cols
+    with figures.page(1150, 900):
+        fig, _ = views.mapping_view(s)
+    assert fig.layout.height == pytest.approx(900, abs=1)  # three columns of two rows fit the page
+
+
+def test_placed_labels_never_overlap_each_other_or_leave_the_plot():
+    rng = np.random.default_rng(3)
+    px, py = rng.uniform(0, 300, 14), rng.uniform(0, 200, 14)
+    texts = [f"a{i} = b{i}" for i in range(14)]
+    offsets = figures.place_labels(px, py, texts, (300.0, 200.0), size=14.0)
+    boxes = []
+    for (x, y, t, o) in zip(px, py, texts, offsets, strict=True):
+        if o is None:
+            continue
+        w, h = figures._label_size(t, 14.0)
+        boxes.append((x + o[0] - w / 2, y + o[1] - h / 2, x + o[0] + w / 2, y + o[1] + h / 2))
+    assert len(boxes) >= 7
+    assert all(b[0] >= 0 and b[1] >= 0 and b[2] <= 300 and b[3] <= 200 for b in boxes)
+    assert not any(figures._boxes_overlap(a, b, pad=0) for i, a in enumerate(boxes) for b in boxes[i + 1:])
+
+
+def test_round_off_errors_get_a_range_that_reads_zero():
+    assert figures.error_range(np.array([2e-14, -1e-14]), 12.0) == pytest.approx([-1.2e-5, 1.2e-5])
+    assert figures.error_range(np.array([0.02, -0.01]), 12.0) is None
+
+
+def test_rate_stack_follows_the_model_units():
+    cache: dict = {}
+    loops, source = views.rate_stack(snapshot("default"), cache)
+    assert all(meas is not None for _, _, meas, _ in loops) and "actuator" in source
+    s = snapshot("ntu-p885-fit")
+    assert s.units == ("V", "um")
+    loops, source = views.rate_stack(s, cache)
+    assert [meas for _, _, meas, _ in loops] == [None] * len(views.STACK_FREQUENCIES)
+    x = loops[0][1]
+    assert np.ptp(x) == pytest.approx(s.excitation["amplitude"], rel=1e-3)
+    np.testing.assert_allclose(loops[0][3][-5:], s.model(np.concatenate([x, x]))[-5:], atol=0.5)
+    with figures.page(800, 600):
+        fig = figures.rate_stack([(r, None, (x, z)) for r, x, _, z in loops], units=s.units, source=source)
+    assert fig.layout.scene.xaxis.title.text == "input x (V)"
+    assert fig.layout.scene.yaxis.title.text == "peak rate (V/s)"
+    assert [t.name for t in fig.data] == ["model"]

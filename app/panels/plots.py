@@ -60,6 +60,10 @@ class PlotsPanel:
     experiments_tab : builds the *Experiments* tab (called inside that tab).
     """
 
+    #: The browser window's size (px) when the tab connected, and presentation mode.
+    viewport: tuple[float, float] = (1600.0, 1000.0)
+    presenting = False
+
     def __init__(self, state: TabState, *, rate_controls: Callable[[], None],
                  live_controls: Callable[[], None], experiments_tab: Callable[[], None]):
         self.state = state

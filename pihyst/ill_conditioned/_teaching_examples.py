@@ -208,7 +208,7 @@ def fig20_breakpoints(model: ModifiedPI, x, *, c: float | None = None) -> Figure
         x_label=xl,
         y_label=f"y, z ({model.output_unit})",
         note=f"Table 3's constant: b2 - a2 = b8 - a8 = {sf.offset:.4g} on the rising direct segments, "
-        f"b5 - a5 = {-sf.offset:.4g} on the falling one.",
+        f"b5 - a5 = {0.0 - sf.offset:.4g} on the falling one.",
     )
 
 
