@@ -40,10 +40,12 @@ def _expected_rows(cli: dict) -> list[list[str]]:
     for k, name in enumerate(c["names"]):
         span = c["output_range"][k]
         row = [name, f"{c['rates'][k]:.4g}", f"{span:.4g}"]
-        for m in ("rate_independent", "rate_dependent"):
+        # Every model the comparison carries (the output lag and the slowest record's own fit too),
+        # then the leave-one-rate-out score of each model that has one.
+        for m in ("rate_independent", "rate_dependent", "lag", "lowest_rate_alone"):
             pct = c[f"{m}_pct"][k]
             row.append(f"{pct / 100.0 * span:.4g} ({pct:.4g} %)")
-        row += [f"{c[f'loro_{m}_pct'][k]:.4g}" for m in ("rate_independent", "rate_dependent")]
+        row += [f"{c[f'loro_{m}_pct'][k]:.4g}" for m in ("rate_independent", "rate_dependent", "lag")]
         rows.append(row)
     return rows
 
