@@ -430,3 +430,26 @@ def test_batch_parent_never_imports_pandas(records, tmp_path):
     assert p.returncode == 0, p.stderr
     assert p.stdout.split() == ["1", "False"]
     assert pd.read_csv(tmp_path / "o" / "summary.csv")["status"].tolist() == ["ok"]
+
+
+def test_batch_validation_scores_equal_fit_validate_and_apply_tare(records, tmp_path, capsys):
+    """A batch row's cross-record score is the one `pihyst fit --validate` gives (one rule,
+    pihyst.identification.score), and with --tare T0:T1 the one `pihyst apply --tare` gives."""
+    good, _, _ = records
+    cols = ["--input-col", "v", "--output-col", "um", "--dt", "0.005", "--n-play", "6", "--n-deadzone", "3"]
+    for tare in ([], ["--tare", "1:4"]):
+        out = tmp_path / ("tared" if tare else "raw")
+        assert main(["fit", "--batch", str(good[0]), "--validate", str(good[1]), *cols, *tare, "-o", str(out),
+                     "--jobs", "1", "--no-progress"]) == 0
+        row = json.loads((out / "summary.json").read_text())[0]
+        v = row["validation"][0]
+        capsys.readouterr()
+        assert main(["fit", str(good[0]), "--validate", str(good[1]), *cols, *tare, "--json",
+                     "--no-progress"]) == 0
+        scored = json.loads(capsys.readouterr().out)["scores"][-1]
+        assert v["rmse"] == pytest.approx(scored["rmse"], rel=1e-9)
+        assert v["max_error_pct"] == pytest.approx(scored["max_error_pct"], rel=1e-9)
+        if tare:
+            assert "re-zeroed on [1, 4) s" in scored["label"]
+            assert v["tare_gain"] == pytest.approx(scored["tare"]["gain"], rel=1e-9)
+            assert v["tare_offset"] == pytest.approx(scored["tare"]["offset"], rel=1e-9)

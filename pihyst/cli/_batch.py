@@ -83,6 +83,8 @@ def _options(args):
         "refine": not args.no_refine, "input_unit": args.input_unit or "um",
         "output_unit": args.output_unit or "um",
     }
+    if args.tare is not None:  # only then, so the options (and resumes) of batches without it stay
+        fit["validation_tare"] = list(args.tare)
     return FitOptions(columns, fit)
 
 

@@ -387,9 +387,9 @@ def _fit_records(args) -> tuple[list, list]:
 def _cmd_fit(args) -> int:
     from ..identification._fit import fit
 
-    if args.tare is not None and (args.rate or args.batch or not args.validate):
-        mode = " (not with --rate)" if args.rate else " (not with --batch)" if args.batch else ""
-        raise PihystError(f"--tare re-zeroes the --validate records of one fit; give --validate FILE{mode}")
+    if args.tare is not None and (args.rate or not args.validate):
+        mode = " (not with --rate)" if args.rate else ""
+        raise PihystError(f"--tare re-zeroes the --validate records of a fit; give --validate FILE{mode}")
     if args.batch:
         from ._batch import cmd_fit_batch
 

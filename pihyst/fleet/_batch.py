@@ -75,6 +75,7 @@ SUMMARY_COLUMNS = (
 _FIT_KEYS = (
     "n_play", "n_deadzone", "mode", "spacing", "delay", "lag", "max_lag", "max_delay", "creep",
     "period", "skip", "train_fraction", "train_seconds", "refine", "input_unit", "output_unit",
+    "validation_tare",
 )  # fmt: skip
 _COLUMN_KEYS = ("input_col", "output_col", "time_col", "dt")
 
@@ -132,20 +133,23 @@ def _one_line(e: BaseException) -> str:
     return " ".join(str(e).split())[:300] or type(e).__name__
 
 
-def _score_validation(model, rec, skip_rule) -> dict:
-    """The fitted ``model`` on another record (cross-record score), from the skip rule and the
-    model's own delay on (as ``pihyst apply`` scores)."""
-    import numpy as np
-
-    from ..identification import auto_skip
-    from ..scoring import score
+def _score_validation(model, rec, skip_rule, tare_window=None, name: str = "") -> dict:
+    """The fitted ``model`` on another record (cross-record score), exactly as ``pihyst fit
+    --validate`` and ``pihyst apply`` score it (:func:`pihyst.identification.score`): from the
+    record's skip (the fit's bounded rule for ``"auto"``) and the model's own delay on; with
+    ``tare_window`` ``(t0, t1)`` s, re-zeroed on it first and scored from ``t1`` on."""
+    from ..identification import Record, score
+    from ..identification._validation import window_tare
 
     if not math.isclose(rec.dt, model.dt, rel_tol=1e-9):
         raise DataError(f"its sample period {rec.dt:g} s differs from the fitted record's {model.dt:g} s")
-    skip = auto_skip(rec.x) if skip_rule == "auto" else round(skip_rule / rec.dt)
-    start = skip + math.ceil(float(getattr(model, "delay", 0.0) or 0.0) / rec.dt - 1e-9)
-    s = score(rec.z, np.asarray(model(rec.x)), skip=start)
-    return {"rmse": s.rmse, "rmse_pct": s.rmse_pct, "max_error_pct": s.max_error_pct}
+    skip = "auto" if skip_rule == "auto" else round(skip_rule / rec.dt)
+    s = score(model, Record.from_table(rec, name=name, skip=skip),
+              tare=None if tare_window is None else window_tare(tuple(tare_window)))
+    out = {"rmse": s.rmse, "rmse_pct": s.rmse_pct, "max_error_pct": s.max_error_pct}
+    if s.tare is not None:
+        out.update(tare_gain=s.tare["gain"], tare_offset=s.tare["offset"])
+    return out
 
 
 def fit_one(
@@ -175,7 +179,7 @@ def fit_one(
             row.update(samples=int(rec.x.size), dt=rec.dt)
             skip = o.get("skip", "auto")
             train_seconds = o.get("train_seconds")
-            kwargs = {k: v for k, v in o.items() if k not in ("skip", "train_seconds")}
+            kwargs = {k: v for k, v in o.items() if k not in ("skip", "train_seconds", "validation_tare")}
             res = fit(
                 rec.x, rec.z, dt=rec.dt, skip="auto" if skip == "auto" else round(skip / rec.dt),
                 train_samples=None if train_seconds is None else round(train_seconds / rec.dt),
@@ -188,7 +192,8 @@ def fit_one(
                     continue  # the record itself: its score is the in-record one
                 try:
                     vrec = load_record(vdata, name=vname, **options.columns)
-                    scores.append({"record": vname, **_score_validation(res.model, vrec, skip)})
+                    scores.append({"record": vname, **_score_validation(
+                        res.model, vrec, skip, o.get("validation_tare"), vname)})
                 except PihystError as e:
                     caught.append(f"validation record {vname}: {_one_line(e)}")
         caught += [str(w.message) for w in seen if _for_users(w.category)]
