@@ -9,7 +9,6 @@ files load unchanged; a known hysteresis-plus-lag model is recovered from record
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
 
 import numpy as np
 import pytest
@@ -22,6 +21,7 @@ from pihyst.model._operators import thresholds_uniform
 from pihyst.rate import RateDependentPI, fit_rate
 
 from .test_fused import _base, _creep, signal
+from .test_rate_records import Rec
 
 DT = 1e-3
 TAU = 3.3e-3
@@ -132,14 +132,6 @@ def test_model_files_with_a_lag_round_trip_bit_for_bit_and_old_files_are_unchang
 
 
 # -- identification: a known hysteresis-plus-lag model from records at 3 rates ----------------------
-
-@dataclass(frozen=True)
-class Rec:
-    x: np.ndarray
-    z: np.ndarray
-    dt: float
-    name: str = ""
-    skip: int | str = "auto"
 
 
 def _triangles(rate: float, amp: float = 12.5, periods: int = 4, rest: int = 200) -> np.ndarray:

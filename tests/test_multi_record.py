@@ -116,6 +116,19 @@ def halves(tmp_path_factory):
     return d
 
 
+def _assert_apply_scores(capsys, model, record, options, val) -> dict:
+    """`pihyst apply MODEL RECORD OPTIONS --skip S --json` scores what the fit's validation score
+    ``val`` says, on the same samples; returns apply's report."""
+    code, out, err = _run(capsys, "apply", model, record, *options,
+                          "--skip", repr(val["skip_samples"] * 0.005), "--json")
+    assert code == 0, err
+    applied = json.loads(out)
+    assert applied["scored_samples"] == val["samples"]
+    for key in ("rmse", "max_error", "rmse_pct"):
+        assert applied[key] == pytest.approx(val[key], rel=1e-12)
+    return applied
+
+
 def test_a_validation_score_equals_pihyst_apply_on_the_same_file(halves, capsys):
     model = halves / "m.json"
     cols = ["--input-col", "1", "--output-col", "2", "--dt", "0.005"]
@@ -126,15 +139,7 @@ def test_a_validation_score_equals_pihyst_apply_on_the_same_file(halves, capsys)
     labels = [s["label"] for s in rep["scores"]]
     assert labels == ["in-record training window", "in-record hold-out: same session, later samples",
                       "validation second.csv: another record"]
-    val = rep["scores"][2]
-    code, out, err = _run(capsys, "apply", model, halves / "second.csv", *cols,
-                          "--skip", repr(val["skip_samples"] * 0.005), "--json")
-    assert code == 0, err
-    applied = json.loads(out)
-    assert applied["scored_samples"] == val["samples"]
-    assert applied["rmse"] == pytest.approx(val["rmse"], rel=1e-12)
-    assert applied["max_error"] == pytest.approx(val["max_error"], rel=1e-12)
-    assert applied["rmse_pct"] == pytest.approx(val["rmse_pct"], rel=1e-12)
+    _assert_apply_scores(capsys, model, halves / "second.csv", cols, rep["scores"][2])
     code, out, _ = _run(capsys, "fit", halves / "first.csv", *cols, "--validate", halves / "second.csv",
                         "--train-fraction", "0.7")
     assert "in-record hold-out: same session, later samples" in out
@@ -159,13 +164,7 @@ def test_fit_tare_scores_validation_records_as_apply_tare_does(halves, capsys):
     assert raw["label"] == "validation moved.csv: another record"
     assert tared["label"] == "validation moved.csv: another record, re-zeroed on [1, 5) s"
     assert tared["rmse"] < 0.5 * raw["rmse"]
-    code, out, err = _run(capsys, "apply", model, moved, *cols, "--tare", "1:5",
-                          "--skip", repr(tared["skip_samples"] * 0.005), "--json")
-    assert code == 0, err
-    applied = json.loads(out)
-    assert applied["scored_samples"] == tared["samples"]
-    assert applied["rmse"] == pytest.approx(tared["rmse"], rel=1e-12)
-    assert applied["max_error"] == pytest.approx(tared["max_error"], rel=1e-12)
+    applied = _assert_apply_scores(capsys, model, moved, [*cols, "--tare", "1:5"], tared)
     assert applied["tare"]["gain"] == pytest.approx(tared["tare"]["gain"], rel=1e-12)
     assert applied["tare"]["offset"] == pytest.approx(tared["tare"]["offset"], rel=1e-12)
     assert tared["tare"]["window_s"] == [1.0, 5.0]
