@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 import plotly.graph_objects as go
 
+from . import decimate as decimation
 from . import markup
 
 MAX_POINTS = 1200
@@ -36,15 +37,10 @@ _AXIS = dict(
 
 
 def decimate(*arrays: np.ndarray, n: int = MAX_POINTS) -> list[np.ndarray]:
-    """Every k-th sample of each array (same k), at most about ``n`` points, as float32.
-
-    The last sample is kept so a trace ends where the signal ends.
-    """
-    size = len(arrays[0])
-    step = max(1, int(np.ceil(size / n)))
-    idx = np.arange(0, size, step)
-    if size and idx[-1] != size - 1:
-        idx = np.append(idx, size - 1)
+    """The same samples of each array, at most about ``n`` points, as float32: the first two
+    arrays are a trace ``(x, y)`` whose extremes are kept (:func:`app.decimate.indices`, the
+    smallest and largest values of each run of samples), so peaks survive the decimation."""
+    idx = decimation.indices(arrays[0], arrays[1 % len(arrays)], n)
     return [np.asarray(a, dtype=np.float32)[idx] for a in arrays]
 
 
