@@ -3,16 +3,27 @@
 Only the workbench's own page connects (:mod:`app.origin`: Origin, Host and, beyond loopback, a
 token), uploads are bounded by the server's own record (:mod:`app.upload_guard`), and a malformed
 client message is dropped without closing its connection (:mod:`app.wire`).
+
+Page open is made short in two ways: at start a background thread computes the views of the
+session every tab opens once (:func:`warm`), which loads the compiled kernels from numba's cache
+and the views' imports before any tab waits for them; and a new tab is sent Plotly's script
+(about 1.6 MB) before its panels are built (:func:`send_plotly_js`), so the browser reads it while
+the server builds the tab, instead of after.
 """
 
 from __future__ import annotations
 
+import functools
 import logging
 import threading
 import time
 from pathlib import Path
 
 import viser
+from viser import _messages as viser_messages
+
+import pihyst
+import pihyst.files.modelfile
 
 from . import markup, origin, resources, upload_guard, wire
 from .session import SessionStore
@@ -26,6 +37,60 @@ upload_guard.install()  # before any client's GUI exists: viser binds its handle
 origin.install()  # before viser builds its websockets server
 wire.install()
 LOOPBACK = origin.LOOPBACK_HOSTS
+
+
+def warm(doc: dict) -> None:
+    """Compute the views of the session ``doc`` once and throw them away (run at server start,
+    on a thread of its own): the first tab then finds numba's kernels loaded from its cache and
+    the views' modules imported. A view the session does not allow is skipped."""
+    from . import transport, views
+    from .state import split_arrays
+    from .view_types import Snapshot
+
+    t0 = time.perf_counter()
+    try:
+        d, arrays = split_arrays(doc)
+        data = None if not d.get("data") else {k: v for k, v in d["data"].items() if k not in ("x", "z")}
+        snap = Snapshot(model=pihyst.files.modelfile.model_from_dict(d["model"]),
+                        excitation=dict(d["excitation"]), actuator=dict(d["actuator"]),
+                        mapping_c=float(d["mapping_c"]), data=data, fit=d.get("fit"), arrays=arrays)
+    except pihyst.PihystError as e:
+        log.info("warm-up skipped: %s", e)
+        return
+    for view in (views.loop_view, views.inverse_view, views.mapping_view, views.loading_view):
+        try:
+            transport.lighten(view(snap)[0], aspect=0.68)
+        except pihyst.PihystError:
+            continue
+        except Exception:  # a bug shows in the tab that draws the view; the warm-up only logs it
+            log.exception("warm-up of %s failed", view.__name__)
+    log.info("warm-up done in %.2f s", time.perf_counter() - t0)
+
+
+@functools.cache
+def _plotly_js() -> str:
+    import plotly
+
+    return (Path(plotly.__file__).parent / "package_data" / "plotly.min.js").read_text(encoding="utf-8")
+
+
+def send_plotly_js(client: viser.ClientHandle) -> None:
+    """Send Plotly's script to a new tab now, as viser does at a tab's first Plotly figure.
+
+    viser 1.1.1 keeps whether it was sent in ``client.gui._setup_plotly_js`` and sends it with a
+    ``RunJavascriptMessage``; when either is missing (another viser) nothing is done here and
+    viser sends the script itself, later."""
+    gui = client.gui
+    message = getattr(viser_messages, "RunJavascriptMessage", None)
+    if message is None or getattr(gui, "_setup_plotly_js", None) is not False:
+        return
+    try:
+        source = _plotly_js()
+    except OSError as e:
+        log.info("Plotly's script not sent early: %s", e)
+        return
+    gui._websock_interface.queue_message(message(source=source))
+    gui._setup_plotly_js = True
 
 
 class WorkbenchServer:
@@ -57,6 +122,8 @@ class WorkbenchServer:
             log.info("removed the leftover temporary file %s", p)
         path = Path(session) if session is not None else EXAMPLES / "default.json"
         self.initial = session_read(path)  # regular files only, capped, fully validated
+        self.warming = threading.Thread(target=warm, args=(self.initial,), name="warm-up", daemon=True)
+        self.warming.start()
         self.tabs: dict[int, Workbench] = {}
         self._gone: set[int] = set()  # tabs that closed before they were built
         self._lock = threading.Lock()
@@ -81,6 +148,7 @@ class WorkbenchServer:
 
     def _connect(self, client: viser.ClientHandle) -> None:
         try:
+            send_plotly_js(client)
             wb = Workbench(client, self.store, self.initial)
         except Exception as e:  # a bug: tell this tab and the log, keep serving the others
             log.exception("tab %s could not be built", client.client_id)
