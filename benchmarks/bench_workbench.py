@@ -1,4 +1,5 @@
-"""Speed of the workbench's slider-to-figure path for the default session.
+"""Speed of the workbench's slider-to-figure path: the default session, the shipped NTU fit
+session (8027 samples of a real record) and that record resampled to 14,000 samples.
 
 Run ``python benchmarks/bench_workbench.py``. One slider move changes one weight of the
 model; the worker then rebuilds the model from the session document (``pihyst.files.modelfile``),
@@ -30,10 +31,24 @@ ASPECT = {"mapping_view": 1.15}
 
 
 def _snapshot(doc: dict) -> views.Snapshot:
+    d = doc.get("data")
+    arrays = {"x": np.asarray(d["x"], float), "z": np.asarray(d["z"], float)} if d else {}
     return views.Snapshot(
         model=modelfile.model_from_dict(doc["model"]), excitation=doc["excitation"],
-        actuator=doc["actuator"], mapping_c=doc["mapping_c"],
+        actuator=doc["actuator"], mapping_c=doc["mapping_c"], fit=doc.get("fit"), arrays=arrays,
+        data={k: v for k, v in d.items() if k not in ("x", "z")} if d else None,
     )
+
+
+def _resampled(doc: dict, n: int) -> dict:
+    """The session with its record linearly resampled to ``n`` samples (as bench_browser.py)."""
+    doc = copy.deepcopy(doc)
+    d = doc["data"]
+    x, z = np.asarray(d["x"], float), np.asarray(d["z"], float)
+    old, new = np.arange(x.size), np.linspace(0.0, x.size - 1.0, n)
+    d["x"], d["z"] = np.interp(new, old, x), np.interp(new, old, z)
+    d["dt"] = float(d["dt"]) * (x.size - 1) / (n - 1)
+    return doc
 
 
 def _reference_loop(s: views.Snapshot) -> str:
@@ -53,20 +68,19 @@ def _stats(v) -> str:
     return f"{p50:7.2f} ms  (25-75 %: {p25:.2f}-{p75:.2f}, 5-95 %: {p5:.2f}-{p95:.2f})"
 
 
-def main() -> None:
-    doc = session.loads((REPO / "sessions" / "default.json").read_bytes())
+def _moves(doc: dict, label: str, moves: int) -> float:
+    """Print the per-view figures of ``moves`` slider moves on ``doc``; the loop view's median."""
     w0 = list(doc["model"]["play"]["w"])
     rng = np.random.default_rng(0)
     for f in VIEWS:  # warm-up: numba caches, plotly validators
         f(_snapshot(doc))[0].to_json()
-    _reference_loop(_snapshot(doc))
-
     per_view = {f.__name__: [] for f in VIEWS}
     sent = {f.__name__: [] for f in VIEWS}
-    plain = {f.__name__: [] for f in VIEWS}
+    points = {f.__name__: [] for f in VIEWS}
     totals = []
-    for _ in range(MOVES):
-        d = copy.deepcopy(doc)
+    for _ in range(moves):
+        d = copy.copy(doc)
+        d["model"] = copy.deepcopy(doc["model"])
         d["model"]["play"]["w"][1] = w0[1] * (1 + rng.uniform(-0.3, 0.3))
         t0 = time.perf_counter()
         s = _snapshot(d)
@@ -78,23 +92,32 @@ def main() -> None:
                 totals.append(time.perf_counter() - t0)
             per_view[f.__name__].append(time.perf_counter() - t1)
             sent[f.__name__].append(len(p.json) + len(note))
-            plain[f.__name__].append(len(fig.to_json()) + len(note))
+            points[f.__name__].append(p.points)
+    print(f"{label}, {moves} slider moves")
+    for name, v in per_view.items():
+        print(f"  {name:14s} {_stats(v)}   sent {np.median(sent[name]) / 1024:.1f} KB, "
+              f"{np.median(points[name]):.0f} points")
+    print(f"  {'whole update':14s} {_stats(totals)}   (model rebuilt + the loop on show) target < 30 ms")
+    return float(np.median(per_view["loop_view"]))
 
+
+def main() -> None:
+    doc = session.loads((REPO / "sessions" / "default.json").read_bytes())
+    ntu = session.loads((REPO / "sessions" / "ntu-p885-fit.json").read_bytes())
+    _reference_loop(_snapshot(doc))
+    loop_fast = _moves(doc, "default session", MOVES)
+    loop_ntu = _moves(ntu, "NTU fit session (8027 samples)", MOVES // 4)
+    loop_14k = _moves(_resampled(ntu, 14_000), "NTU record resampled to 14,000 samples", MOVES // 4)
     ref = []
     for _ in range(MOVES // 4):
         t0 = time.perf_counter()
         ref_size = len(_reference_loop(_snapshot(doc)))
         ref.append(time.perf_counter() - t0)
-
-    print(f"workbench slider-to-figure path, default session, {MOVES} slider moves")
-    for name, v in per_view.items():
-        print(f"  {name:14s} {_stats(v)}   sent {np.median(sent[name]) / 1024:.1f} KB "
-              f"(plain to_json {np.median(plain[name]) / 1024:.1f} KB)")
-    print(f"  {'whole update':14s} {_stats(totals)}   (model rebuilt + the loop on show) target < 30 ms")
-    loop_fast = float(np.median(per_view["loop_view"]))
     print(f"  reference loop figure (make_subplots, template, float64, 10x samples): "
           f"{_stats(ref)}, {ref_size / 1024:.0f} KB")
-    print(f"  loop view vs reference: {float(np.median(ref)) / loop_fast:.1f}x faster")
+    r = float(np.median(ref))
+    print(f"  loop view vs reference: default session {r / loop_fast:.1f}x faster; "
+          f"NTU {r / loop_ntu:.1f}x, 14,000 samples {r / loop_14k:.1f}x")
 
 
 if __name__ == "__main__":
