@@ -1,5 +1,59 @@
+"""Shared helpers and fixtures of the test suite, and its two markers.
+
+``e2e`` marks every browser test (each test under tests/e2e gets it here, whether or not its
+module says so); ``slow`` marks the long experiment, crash-safety and start-up tests. The fast
+selection is ``python -m pytest -m "not slow and not e2e"`` (docs/testing.md).
+"""
+
+from pathlib import Path
+
 import numpy as np
 import pytest
+
+_E2E = Path(__file__).resolve().parent / "e2e"
+
+#: Tests marked ``slow`` here, by ``file::function`` (every parameter), with why: each took a
+#: second or more in the fast selection's profile (docs/testing.md). Kept here rather than in the
+#: files so that the list is in one place; tests/test_markers.py checks that every entry names a
+#: test that exists.
+SLOW = {
+    "test_app_main.py::test_sigterm_stops_the_server_and_its_tabs": "a workbench process and its tabs",
+    "test_app_main.py::test_a_bad_option_is_one_line_and_exit_code_2": "a workbench process per case",
+    "test_app_session.py::test_concurrent_saves_from_other_processes_are_detected_too": "processes",
+    "test_fuzz.py::test_mutated_sessions_load_or_raise_session_errors": "300 fuzzed sessions drawn",
+    "test_bench.py::test_bench_json_has_finite_c_rows": "a benchmark, with a C compiler",
+    "test_cli.py::test_bench_runs_small": "a benchmark",
+    "test_cli.py::test_subprocess_fit": "a fit in a pihyst process",
+    "test_cli.py::test_experiment_output_keeps_what_was_in_the_folder": "a chapter experiment",
+    "test_fleet.py::test_serial_pool_and_dask_give_identical_models_and_tables": "a process pool and dask",
+    "test_fleet.py::test_sweep_is_identical_serial_pool_and_dask": "a process pool and dask",
+    "test_fleet.py::test_batch_model_is_the_single_fit_model": "fits",
+    "test_fleet.py::test_cli_sweep_writes_table_and_figure": "a sweep of experiments",
+    "test_fleet.py::test_cli_batch_names_failures_and_expands_globs": "fits",
+    "test_startup.py::test_the_command_line_reports_a_cold_cache_once": "pihyst processes, a cold cache",
+    "test_startup.py::test_scipy_signal_comes_at_the_first_creep_filter": "a Python process",
+    "test_startup.py::test_a_model_without_fitting_needs_neither_scipy_tools_nor_pandas": "a Python process",
+    "test_startup.py::test_lazy_module_and_function_import_at_first_use": "a Python process",
+    "test_readme.py::test_library_snippet_runs_on_its_own_names": "a Python process",
+    "test_hostile_exports.py::test_cli_export_of_a_lone_surrogate_unit_is_a_clean_refusal": "a process",
+    "test_hostile_exports.py::test_hostile_units_cannot_add_code_to_a_c_header": "a C compiler per case",
+    "test_hostile_exports.py::test_headers_at_the_extremes_of_dt_compile_and_match_python": "a C compiler",
+}
+
+
+def _key(item) -> str:
+    return f"{Path(str(item.path)).name}::{getattr(item, 'originalname', item.name)}"
+
+
+def pytest_collection_modifyitems(config, items):
+    """Every test under tests/e2e is a browser test: mark it ``e2e``; the tests in
+    :data:`SLOW` are marked ``slow``."""
+    for item in items:
+        path = Path(str(item.path)).resolve()
+        if _E2E in path.parents:
+            item.add_marker(pytest.mark.e2e)
+        elif path.parent == _E2E.parent and _key(item) in SLOW:
+            item.add_marker(pytest.mark.slow)
 
 
 def random_model(rng: np.random.Generator, *, n_play=None, n_deadzone=None, well_conditioned=True):
