@@ -453,3 +453,16 @@ def test_batch_validation_scores_equal_fit_validate_and_apply_tare(records, tmp_
             assert "re-zeroed on [1, 4) s" in scored["label"]
             assert v["tare_gain"] == pytest.approx(scored["tare"]["gain"], rel=1e-9)
             assert v["tare_offset"] == pytest.approx(scored["tare"]["offset"], rel=1e-9)
+
+
+def test_a_planted_deeply_nested_journal_line_is_skipped_not_a_recursion_error(records, tmp_path):
+    """A batch journal line nested 100,000 deep (damaged or planted) is skipped like a line cut
+    short: the batch resumes and fits that record again instead of crashing."""
+    good, _, _ = records
+    out = tmp_path / "out"
+    fit_batch(good[:1], out, options=OPTIONS, executor=InlineExecutor())
+    journal = out / JOURNAL
+    journal.write_text(journal.read_text() + "[" * 100_000 + "\n")
+    assert read_journal(out)  # the good line is still read
+    again = fit_batch(good[:1], out, options=OPTIONS, executor=InlineExecutor())
+    assert again.fitted == 0 and again.rows[0]["status"] == "ok"

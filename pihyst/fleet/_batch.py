@@ -45,7 +45,7 @@ from typing import Any
 from .. import __version__
 from ..errors import DataError, PihystError
 from ..files._outputs import OutputError, check_result_folder, folder_mode, write_output
-from ..files._safe_read import read_bytes
+from ..files._safe_read import parse_json, read_bytes
 from ..files._tables import MAX_BYTES
 from ._executors import local_executor, submit_bounded, task_result
 
@@ -268,9 +268,9 @@ def read_journal(out_dir: str | os.PathLike) -> dict[str, dict]:
         return rows
     text = read_bytes(path, what=f"batch journal {path}", max_bytes=1 << 30).decode("utf-8", "replace")
     for line in text.splitlines():
-        try:
-            row = json.loads(line)
-        except json.JSONDecodeError:
+        try:  # bounded depth and size: a planted or damaged line is skipped, never a RecursionError
+            row = parse_json(line, what="a batch journal line")
+        except PihystError:
             continue
         if isinstance(row, dict) and isinstance(row.get("path"), str):
             rows[row["path"]] = row

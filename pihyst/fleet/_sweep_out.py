@@ -56,7 +56,7 @@ def journal_sweep(folder: Path) -> str | None:
     try:
         with open(path, "rb") as f:
             head = json.loads(f.readline(_HEADER_BYTES))
-    except (OSError, ValueError):
+    except (OSError, ValueError, RecursionError):  # a damaged or planted line: not this sweep's
         return None
     return head.get("sweep") if isinstance(head, dict) and isinstance(head.get("sweep"), str) else None
 
@@ -129,12 +129,12 @@ def scan(path: Path, hashes: bytes) -> array:
             if not line.startswith(b'{"point"'):
                 continue
             try:
-                doc = json.loads(line)
+                doc = json.loads(line)  # rows may hold NaN (a run's undefined score): not parse_json
                 i = doc["point"]
                 ok = isinstance(i, int) and 0 <= i < n and doc["hash"] == hashes[8 * i : 8 * i + 8].hex() \
                     and isinstance(doc["rows"], list)
-            except (ValueError, KeyError, TypeError):
-                continue  # a line cut short by a kill: that point runs again
+            except (ValueError, KeyError, TypeError, RecursionError):
+                continue  # a line cut short by a kill (or planted, nested past Python's stack): runs again
             if ok:
                 offsets[i] = start
     return offsets
