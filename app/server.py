@@ -80,7 +80,7 @@ def send_plotly_js(client: viser.ClientHandle) -> None:
     viser 1.1.1 keeps whether it was sent in ``client.gui._setup_plotly_js`` and sends it with a
     ``RunJavascriptMessage``; when either is missing (another viser) nothing is done here and
     viser sends the script itself, later."""
-    gui = client.gui
+    gui = getattr(client, "gui", None)
     message = getattr(viser_messages, "RunJavascriptMessage", None)
     if message is None or getattr(gui, "_setup_plotly_js", None) is not False:
         return

@@ -31,7 +31,7 @@ SLOW = {
     "test_fleet.py::test_cli_sweep_writes_table_and_figure": "a sweep of experiments",
     "test_fleet.py::test_cli_batch_names_failures_and_expands_globs": "fits",
     "test_startup.py::test_the_command_line_reports_a_cold_cache_once": "pihyst processes, a cold cache",
-    "test_startup.py::test_scipy_signal_comes_at_the_first_creep_filter": "a Python process",
+    "test_startup.py::test_the_creep_filter_needs_no_scipy_signal": "a Python process",
     "test_startup.py::test_a_model_without_fitting_needs_neither_scipy_tools_nor_pandas": "a Python process",
     "test_startup.py::test_lazy_module_and_function_import_at_first_use": "a Python process",
     "test_readme.py::test_library_snippet_runs_on_its_own_names": "a Python process",

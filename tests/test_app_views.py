@@ -189,7 +189,9 @@ def test_a_model_with_an_output_lag_draws_every_view_with_its_lag(name):
         assert len(fig.data) >= 1 and note
     first = [np.asarray(tr.y, float) for tr in views.loop_view(s)[0].data]
     before = [np.asarray(tr.y, float) for tr in views.loop_view(snapshot(name, model=plain))[0].data]
-    assert first[0].shape == before[0].shape and not np.allclose(first[0], before[0], atol=1e-3)
+    # The model trace changed with the lag (its decimation keeps each run's extremes, so even its
+    # point count may differ).
+    assert first[0].shape != before[0].shape or not np.allclose(first[0], before[0], atol=1e-3)
 
 
 def test_rate_model_views_freeze_it_at_the_peak_rate():

@@ -82,9 +82,12 @@ def test_upload_file_name_and_column_headers_are_text(open_tab):
     settle_input(page)
     click(page, "Use these columns")
     wait_status(page, "400 samples")
+    # Long titles wrap at spaces (app/figure_page.py): compare without the whitespace.
     page.wait_for_function("([n]) => Array.from(document.querySelectorAll('.js-plotly-plot .gtitle'))"
-                           ".some(e => e.textContent.includes(n))", arg=[name], timeout=30_000)
-    assert f"Hysteresis loop: model and {name}" in plot_title(page)
+                           ".some(e => e.textContent.replace(/\\s+/g, '').includes(n.replace(/\\s+/g, '')))",
+                           arg=[name], timeout=30_000)
+    squeeze = lambda text: "".join(text.split())  # noqa: E731 (the lines of a wrapped title)
+    assert squeeze(f"Hysteresis loop: model and {name}") in squeeze(plot_title(page))
     assert_inert(page)
 
 
