@@ -507,6 +507,10 @@ def main(argv: list[str] | None = None) -> int:
     parser = _build_parser()
     args = parser.parse_args(argv)
     batch = getattr(args, "batch", None)  # `fit --batch` checks its own records and columns
+    if (batch or getattr(args, "sweep", False)) and getattr(args, "jobs", None) != 0:
+        from ..fleet._executors import start_fork_server
+
+        start_fork_server()  # its warm-up runs beside this process's imports (pihyst.fleet)
     if getattr(args, "dataset", None) is None and hasattr(args, "input_col") and not batch:
         if not args.data:  # None, or no file for fit's list
             parser.error(f"{args.command}: name a data file, or a shipped record with --dataset NAME")

@@ -64,16 +64,24 @@ def local_executor(jobs: int | None = None) -> cf.ProcessPoolExecutor:
     """
     if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1):
         raise PihystError(f"`jobs` must be a whole number of processes >= 1; got {jobs!r}")
-    ctx: multiprocessing.context.BaseContext
+    ctx = start_fork_server() or multiprocessing.get_context("spawn")  # spawn: no fork server here
+    return cf.ProcessPoolExecutor(max_workers=jobs or default_jobs(), mp_context=ctx)
+
+
+def start_fork_server() -> multiprocessing.context.BaseContext | None:
+    """Start the warm fork server of :func:`local_executor` now (idempotent; returns at once) and
+    return its context, or ``None`` on a platform without one. The command line calls it first
+    thing for ``--batch`` and ``--sweep``, so the server's warm-up overlaps the command's own
+    imports and record reading instead of following them."""
     try:
         ctx = multiprocessing.get_context("forkserver")
         ctx.set_forkserver_preload(_PRELOAD)
         from multiprocessing import forkserver
 
         forkserver.ensure_running()  # returns at once: the server warms up while the caller goes on
-    except ValueError:  # no fork server on this platform
-        ctx = multiprocessing.get_context("spawn")
-    return cf.ProcessPoolExecutor(max_workers=jobs or default_jobs(), mp_context=ctx)
+    except ValueError:
+        return None
+    return ctx
 
 
 def submit_bounded(
