@@ -127,13 +127,12 @@ def record_session(folder: Path) -> Path:
     """The NTU fit session with its record linearly resampled to ``RECORD_SAMPLES`` samples
     (same duration, a shorter sample period), written (and so validated) by app.session."""
     from app import session
+    from tests.e2e.helpers import resampled_session
 
-    doc = session.loads((REPO / "sessions" / "ntu-p885-fit.json").read_bytes())
+    doc = resampled_session(session.loads((REPO / "sessions" / "ntu-p885-fit.json").read_bytes()),
+                            RECORD_SAMPLES)
     d = doc["data"]
-    x, z = np.asarray(d["x"], float), np.asarray(d["z"], float)
-    old, new = np.arange(x.size), np.linspace(0.0, x.size - 1.0, RECORD_SAMPLES)
-    d["x"], d["z"] = np.interp(new, old, x).tolist(), np.interp(new, old, z).tolist()
-    d["dt"] = float(d["dt"]) * (x.size - 1) / (RECORD_SAMPLES - 1)
+    d["x"], d["z"] = d["x"].tolist(), d["z"].tolist()
     d["name"] = f"NTU P-885 resampled to {RECORD_SAMPLES} samples"
     doc["name"] = "record14k"
     path = folder / "record14k.json"

@@ -14,6 +14,7 @@ full float64 arrays, no decimation). The browser's side is measured by bench_bro
 from __future__ import annotations
 
 import copy
+import sys
 import time
 from pathlib import Path
 
@@ -21,10 +22,13 @@ import numpy as np
 import plotly.graph_objects as go
 from plotly.subplots import make_subplots
 
-from app import session, transport, views
-from pihyst.files import modelfile
-
 REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))  # this checkout's app/ and tests/, wherever it is run from
+
+from app import session, transport, views  # noqa: E402
+from pihyst.files import modelfile  # noqa: E402
+from tests.e2e.helpers import resampled_session  # noqa: E402
+
 MOVES = 200
 VIEWS = (views.loop_view, views.loading_view, views.inverse_view, views.mapping_view)
 ASPECT = {"mapping_view": 1.15}
@@ -38,17 +42,6 @@ def _snapshot(doc: dict) -> views.Snapshot:
         actuator=doc["actuator"], mapping_c=doc["mapping_c"], fit=doc.get("fit"), arrays=arrays,
         data={k: v for k, v in d.items() if k not in ("x", "z")} if d else None,
     )
-
-
-def _resampled(doc: dict, n: int) -> dict:
-    """The session with its record linearly resampled to ``n`` samples (as bench_browser.py)."""
-    doc = copy.deepcopy(doc)
-    d = doc["data"]
-    x, z = np.asarray(d["x"], float), np.asarray(d["z"], float)
-    old, new = np.arange(x.size), np.linspace(0.0, x.size - 1.0, n)
-    d["x"], d["z"] = np.interp(new, old, x), np.interp(new, old, z)
-    d["dt"] = float(d["dt"]) * (x.size - 1) / (n - 1)
-    return doc
 
 
 def _reference_loop(s: views.Snapshot) -> str:
@@ -107,7 +100,7 @@ def main() -> None:
     _reference_loop(_snapshot(doc))
     loop_fast = _moves(doc, "default session", MOVES)
     loop_ntu = _moves(ntu, "NTU fit session (8027 samples)", MOVES // 4)
-    loop_14k = _moves(_resampled(ntu, 14_000), "NTU record resampled to 14,000 samples", MOVES // 4)
+    loop_14k = _moves(resampled_session(ntu, 14_000), "NTU record resampled to 14,000 samples", MOVES // 4)
     ref = []
     for _ in range(MOVES // 4):
         t0 = time.perf_counter()

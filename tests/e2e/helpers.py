@@ -136,3 +136,30 @@ def pihyst_cli(*args: str) -> str:
                           env=env, cwd=REPO, check=False)
     assert done.returncode == 0, done.stderr
     return done.stdout
+
+
+def resampled_session(doc: dict, n: int) -> dict:
+    """A copy of a session document with its record linearly resampled to ``n`` samples (the same
+    duration, a shorter sample period): the 14,000-sample case of the speed tests and benchmarks."""
+    import copy
+
+    doc = copy.deepcopy(doc)
+    d = doc["data"]
+    x, z = np.asarray(d["x"], float), np.asarray(d["z"], float)
+    old, new = np.arange(x.size), np.linspace(0.0, x.size - 1.0, n)
+    d["x"], d["z"] = np.interp(new, old, x), np.interp(new, old, z)
+    d["dt"] = float(d["dt"]) * (x.size - 1) / (n - 1)
+    return doc
+
+
+def use_columns(page, samples: int, *, input_unit: str = "V", output_unit: str = "um") -> None:
+    """After an upload: type the units (the headers name none, and none is assumed), press *Use
+    these columns* and wait until the record of ``samples`` samples is loaded."""
+    page.get_by_text("Check the columns and units").wait_for(timeout=20_000)
+    fill(page, "Input unit", input_unit)
+    settle_input(page)
+    fill(page, "Output unit", output_unit)
+    settle_input(page)
+    click(page, "Use these columns")
+    page.get_by_text(f"{samples} samples").first.wait_for()
+

@@ -9,7 +9,15 @@ import pytest
 
 import pihyst
 
-from .helpers import click, fill, ntu_csv, open_folder, pihyst_cli, settle_input, upload, wait_status
+from .helpers import (
+    click,
+    ntu_csv,
+    open_folder,
+    pihyst_cli,
+    upload,
+    use_columns,
+    wait_status,
+)
 
 pytestmark = pytest.mark.e2e
 
@@ -20,13 +28,7 @@ def test_browser_fit_equals_the_command_line(open_tab, tmp_path):
     page = open_tab()
     open_folder(page, "Data and fit")
     upload(page, "Upload CSV / whitespace table", data)
-    page.get_by_text("Check the columns and units").wait_for(timeout=20_000)
-    fill(page, "Input unit", "V")  # the headers name no unit, and none is assumed
-    settle_input(page)
-    fill(page, "Output unit", "um")
-    settle_input(page)
-    click(page, "Use these columns")
-    page.get_by_text("3000 samples").first.wait_for()
+    use_columns(page, 3000)
     click(page, "Fit")
     wait_status(page, "Fit done", timeout=240_000)
     open_folder(page, "Export")

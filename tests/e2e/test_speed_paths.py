@@ -25,7 +25,7 @@ from pihyst import scoring
 from pihyst.files import modelfile
 from pihyst.identification._alignment import align
 
-from .helpers import slider_row, slider_value, tab
+from .helpers import resampled_session, slider_row, slider_value, tab
 from .serving import NotStarted, start_workbench, stop_workbench
 
 REPO = Path(__file__).resolve().parents[2]
@@ -44,16 +44,6 @@ def _snapshot(doc: dict) -> views.Snapshot:
     return views.Snapshot(model=modelfile.model_from_dict(doc["model"]), excitation=doc["excitation"],
                           actuator=doc["actuator"], mapping_c=float(doc["mapping_c"]), data=data,
                           fit=doc.get("fit"), arrays=arrays)
-
-
-def _resampled(doc: dict, n: int) -> dict:
-    """The session with its record linearly resampled to ``n`` samples (as bench_browser.py)."""
-    d = doc["data"]
-    x, z = np.asarray(d["x"], float), np.asarray(d["z"], float)
-    old, new = np.arange(x.size), np.linspace(0.0, x.size - 1.0, n)
-    d["x"], d["z"] = np.interp(new, old, x), np.interp(new, old, z)
-    d["dt"] = float(d["dt"]) * (x.size - 1) / (n - 1)
-    return doc
 
 
 def _library_score(doc: dict) -> scoring.Score:
@@ -103,7 +93,7 @@ def test_decimation_ignores_non_finite_samples():
 
 
 def test_residual_keeps_its_spike_and_scores_come_from_the_full_record():
-    doc = _resampled(_doc(), 14_000)
+    doc = resampled_session(_doc(), 14_000)
     d = doc["data"]
     d["z"] = np.array(d["z"])
     d["z"][4321] += 30.0  # a spike that every-k-th decimation (k = 12) would have dropped

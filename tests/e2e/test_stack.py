@@ -7,7 +7,16 @@ import re
 
 import pytest
 
-from .helpers import click, fill, ntu_csv, nudge_slider, open_folder, settle_input, upload, wait_status
+from .helpers import (
+    click,
+    ntu_csv,
+    nudge_slider,
+    open_folder,
+    settle_input,
+    upload,
+    use_columns,
+    wait_status,
+)
 
 pytestmark = pytest.mark.e2e
 T = 240_000
@@ -58,13 +67,7 @@ def test_stack_is_off_by_default_and_follows_a_slider_and_a_fit(open_tab, tmp_pa
     # no simulated-actuator loops (they are in um).
     open_folder(page, "Data and fit")
     upload(page, "Upload CSV / whitespace table", ntu_csv(tmp_path / "rec.csv", slice(0, 2000)))
-    page.get_by_text("Check the columns and units").wait_for(timeout=20_000)
-    fill(page, "Input unit", "V")  # the headers name no unit, and none is assumed
-    settle_input(page)
-    fill(page, "Output unit", "um")
-    settle_input(page)
-    click(page, "Use these columns")
-    page.get_by_text("2000 samples").first.wait_for()
+    use_columns(page, 2000)
     click(page, "Fit")
     wait_status(page, "Fit done", timeout=T)
     wait_stack(page, "st.x === 'input x (V)'")
