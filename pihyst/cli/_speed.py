@@ -303,6 +303,22 @@ def run_benchmarks(*, samples: int = 1_000_000, reference_samples: int = 50_000,
     return out
 
 
+def _c_rows(block: dict) -> list[str]:
+    """The per-signal rows (C against the numba kernel) and the worst ratio of a C-header block
+    of the bench report."""
+    out = []
+    for sig, rows in block["signals"].items():
+        for name, r in rows.items():
+            out.append(
+                f"  {sig:12s} {name:8s} C {r['c_ns_per_sample']:6.2f} ns/sample  kernel "
+                f"{r['kernel_ns_per_sample']:6.2f} ns/sample  ratio {r['ratio']:.3f}  "
+                f"(max |diff| {r['max_abs_diff']:.1e}); whole call "
+                f"{r['call_ns_per_sample']:6.2f} ns/sample"
+            )
+    out.append(f"  worst kernel / C ratio {block['worst_ratio']:.3f}")
+    return out
+
+
 def format_report(res: dict) -> str:
     """The benchmark figures as aligned text."""
     lines = [
@@ -323,15 +339,7 @@ def format_report(res: dict) -> str:
             f"the model's exported C header, {c['compiler']} {c['flags']}, against the numba kernels on "
             f"the same inputs ({c['timer']} of {c['repeats']}; outputs agree to 1e-9)"
         )
-        for sig, rows in c["signals"].items():
-            for name, f in rows.items():
-                lines.append(
-                    f"  {sig:12s} {name:8s} C {f['c_ns_per_sample']:6.2f} ns/sample  kernel "
-                    f"{f['kernel_ns_per_sample']:6.2f} ns/sample  ratio {f['ratio']:.3f}  "
-                    f"(max |diff| {f['max_abs_diff']:.1e}); whole call "
-                    f"{f['call_ns_per_sample']:6.2f} ns/sample"
-                )
-        lines.append(f"  worst kernel / C ratio {c['worst_ratio']:.3f}")
+        lines += _c_rows(c)
     f = res.get("fitted_c_header")
     if f is not None and not f["available"]:
         lines.append(f"the default fitted model's C header: skipped, {f['reason']}")
@@ -343,15 +351,7 @@ def format_report(res: dict) -> str:
             f"dead-zone operators, delay {d['delay_samples']:.3f} samples, creep tau {taus} s) against "
             f"its exported C header, {f['compiler']} {f['flags']} ({f['timer']} of {f['repeats']})"
         )
-        for sig, rows in f["signals"].items():
-            for name, r in rows.items():
-                lines.append(
-                    f"  {sig:12s} {name:8s} C {r['c_ns_per_sample']:6.2f} ns/sample  kernel "
-                    f"{r['kernel_ns_per_sample']:6.2f} ns/sample  ratio {r['ratio']:.3f}  "
-                    f"(max |diff| {r['max_abs_diff']:.1e}); whole call "
-                    f"{r['call_ns_per_sample']:6.2f} ns/sample"
-                )
-        lines.append(f"  worst kernel / C ratio {f['worst_ratio']:.3f}")
+        lines += _c_rows(f)
     i = res["identification"]
     lines.append(
         f"identification, {i['samples']:,} samples (delay, skip and creep given): "
