@@ -152,9 +152,11 @@ def resampled_session(doc: dict, n: int) -> dict:
     return doc
 
 
-def use_columns(page, samples: int, *, input_unit: str = "V", output_unit: str = "um") -> None:
-    """After an upload: type the units (the headers name none, and none is assumed), press *Use
-    these columns* and wait until the record of ``samples`` samples is loaded."""
+def load_record(page, path: Path, samples: int, *, input_unit: str = "V", output_unit: str = "um") -> None:
+    """Upload ``path`` in *Data and fit*, type the units (the headers name none, and none is
+    assumed), press *Use these columns* and wait until the record of ``samples`` samples is loaded."""
+    open_folder(page, "Data and fit")
+    upload(page, "Upload CSV / whitespace table", path)
     page.get_by_text("Check the columns and units").wait_for(timeout=20_000)
     fill(page, "Input unit", input_unit)
     settle_input(page)

@@ -11,11 +11,10 @@ import pihyst
 
 from .helpers import (
     click,
+    load_record,
     ntu_csv,
     open_folder,
     pihyst_cli,
-    upload,
-    use_columns,
     wait_status,
 )
 
@@ -26,9 +25,7 @@ pytestmark = pytest.mark.e2e
 def test_browser_fit_equals_the_command_line(open_tab, tmp_path):
     data = ntu_csv(tmp_path / "rec.csv")
     page = open_tab()
-    open_folder(page, "Data and fit")
-    upload(page, "Upload CSV / whitespace table", data)
-    use_columns(page, 3000)
+    load_record(page, data, 3000)
     click(page, "Fit")
     wait_status(page, "Fit done", timeout=240_000)
     open_folder(page, "Export")

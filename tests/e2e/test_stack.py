@@ -9,12 +9,10 @@ import pytest
 
 from .helpers import (
     click,
+    load_record,
     ntu_csv,
     nudge_slider,
-    open_folder,
     settle_input,
-    upload,
-    use_columns,
     wait_status,
 )
 
@@ -65,9 +63,7 @@ def test_stack_is_off_by_default_and_follows_a_slider_and_a_fit(open_tab, tmp_pa
     wait_stack(page, "st.model.some((v, k) => Math.abs(v - arg[k]) > 1e-6)", before["model"])
     # A fit of a volts record: the stack turns to the fitted model in its own units, and shows
     # no simulated-actuator loops (they are in um).
-    open_folder(page, "Data and fit")
-    upload(page, "Upload CSV / whitespace table", ntu_csv(tmp_path / "rec.csv", slice(0, 2000)))
-    use_columns(page, 2000)
+    load_record(page, ntu_csv(tmp_path / "rec.csv", slice(0, 2000)), 2000)
     click(page, "Fit")
     wait_status(page, "Fit done", timeout=T)
     wait_stack(page, "st.x === 'input x (V)'")

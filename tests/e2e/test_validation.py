@@ -10,11 +10,11 @@ import pytest
 
 from .helpers import (
     click,
+    load_record,
     ntu_csv,
     open_folder,
     pihyst_cli,
     upload,
-    use_columns,
     wait_status,
 )
 
@@ -26,9 +26,7 @@ def test_validation_record_scored_beside_the_in_record_score(open_tab, tmp_path)
     data = ntu_csv(tmp_path / "first.csv", slice(0, 3000))
     other = ntu_csv(tmp_path / "second.csv", slice(3000, 6000))
     page = open_tab()
-    open_folder(page, "Data and fit")
-    upload(page, "Upload CSV / whitespace table", data)
-    use_columns(page, 3000)
+    load_record(page, data, 3000)
     click(page, "Fit")
     wait_status(page, "Fit done", timeout=240_000)
     upload(page, "Validation record", other)
