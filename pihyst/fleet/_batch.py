@@ -139,13 +139,12 @@ def _score_validation(model, rec, skip_rule, tare_window=None, name: str = "") -
     record's skip (the fit's bounded rule for ``"auto"``) and the model's own delay on; with
     ``tare_window`` ``(t0, t1)`` s, re-zeroed on it first and scored from ``t1`` on."""
     from ..identification import Record, score
-    from ..identification._validation import window_tare
 
     if not math.isclose(rec.dt, model.dt, rel_tol=1e-9):
         raise DataError(f"its sample period {rec.dt:g} s differs from the fitted record's {model.dt:g} s")
     skip = "auto" if skip_rule == "auto" else round(skip_rule / rec.dt)
     s = score(model, Record.from_table(rec, name=name, skip=skip),
-              tare=None if tare_window is None else window_tare(tuple(tare_window)))
+              tare_window=None if tare_window is None else tuple(tare_window))
     out = {"rmse": s.rmse, "rmse_pct": s.rmse_pct, "max_error_pct": s.max_error_pct}
     if s.tare is not None:
         out.update(tare_gain=s.tare["gain"], tare_offset=s.tare["offset"])

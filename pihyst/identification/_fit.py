@@ -40,7 +40,7 @@ from ._problem import Linear, Part, Problem
 from ._record import Record, check_arrays
 from ._result import FitResult, RecordFit
 from ._rules import MIN_TRAIN_PERIODS, NEAR_PERIODS, FitWarning, beyond_warning, skip_rule
-from ._validation import score, window_tare
+from ._validation import score
 
 __all__ = ["FitResult", "fit"]
 
@@ -220,7 +220,7 @@ def fit(
 
 
 def _validation_tare(window, validate):
-    """The :func:`score` hook of ``validation_tare`` (checked), ``None`` without one."""
+    """``validation_tare`` checked: ``(t0, t1)`` seconds, or ``None`` without one."""
     if window is None:
         return None
     if not validate:
@@ -232,7 +232,7 @@ def _validation_tare(window, validate):
         raise PihystError(f"`validation_tare` must be (t0, t1) in seconds; got {window!r}") from None
     if not (math.isfinite(t0) and math.isfinite(t1) and 0 <= t0 < t1):
         raise PihystError(f"`validation_tare` must be (t0, t1) seconds with 0 <= t0 < t1; got {window!r}")
-    return window_tare((t0, t1))
+    return (t0, t1)
 
 
 #: The play operator counts ``n_play="auto"`` tries on the validation records.
@@ -270,7 +270,7 @@ def _choose_n_play(records, validate, kw, progress, tare=None) -> FitResult:
 
 def identify(records: list[Record], opts: Options, progress=None, validate=(), tare=None) -> FitResult:
     """The stages of :func:`fit` on checked records and options; ``validate`` records are scored
-    (re-zeroed first by the :func:`score` hook ``tare``, if given)."""
+    (re-zeroed first on the window ``tare``, ``(t0, t1)`` seconds, if given)."""
     prog = Progress(progress)
     warns: list[FitWarning] = []
     parts, x_off = _check_parts(records, opts, warns)
@@ -345,7 +345,7 @@ def _checked(res: FitResult, pb: Problem, opts: Options, period, warns: list, va
         warns.extend(s.warnings)
     if tare is None:
         return dataclasses.replace(res, warnings=tuple(warns), validation=raw)
-    tared = tuple(score(res.model, rec, train_range=(lo, hi), tare=tare) for rec in validate)
+    tared = tuple(score(res.model, rec, train_range=(lo, hi), tare_window=tare) for rec in validate)
     return dataclasses.replace(res, warnings=tuple(warns), validation=tared, validation_raw=raw)
 
 

@@ -10,9 +10,8 @@ which run on the held first input sample, and the record's skip are left out of 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -26,7 +25,7 @@ if TYPE_CHECKING:
     from ..model._tare import Tare
 
 __all__ = ["HOLDOUT_LABEL", "Rezeroed", "Score", "rezero_on_window", "score", "scored_from",
-           "validation_label", "window_tare"]
+           "validation_label"]
 
 HOLDOUT_LABEL = "in-record hold-out: same session, later samples"
 TRAIN_LABEL = "in-record training window"
@@ -77,15 +76,6 @@ def rezero_on_window(model, x: np.ndarray, z: np.ndarray, dt: float,
         x, z = z, x
     t = tare(model, x, z, window=slice(start, stop))
     return Rezeroed(with_tare(model, t), t, stop - start, stop)
-
-
-def window_tare(window: tuple[float, float]) -> Callable:
-    """The :func:`score` hook that re-zeroes a model on ``[t0, t1)`` seconds of each record."""
-    def hook(model, record: Record):
-        r = rezero_on_window(model, record.x, record.z, record.dt, window)
-        return r.model, r.scored_from
-    hook.window = tuple(window)  # type: ignore[attr-defined]
-    return hook
 
 
 @dataclass(frozen=True)
@@ -145,7 +135,7 @@ def from_errors(label: str, name: str, e: np.ndarray, measured: np.ndarray, skip
 
 
 def score(model: ModifiedPI, record: Record, *, train_range: tuple[float, float] | None = None,
-          tare: Callable | None = None) -> Score:
+          tare_window: tuple[float, float] | None = None) -> Score:
     """Score ``model`` on ``record`` as ``pihyst apply`` does (module docstring).
 
     Parameters
@@ -155,9 +145,9 @@ def score(model: ModifiedPI, record: Record, *, train_range: tuple[float, float]
         out of the score.
     train_range : the training input range ``(lo, hi)``; with it, inputs beyond it are counted
         and warned about (``validation-beyond-range``).
-    tare : a hook for re-zeroing: ``tare(model, record) -> (model, first_scored_sample)``
-        (e.g. :func:`window_tare`); the returned model is scored from that sample on (or from
-        the usual first sample, if later), as ``pihyst apply --tare`` scores.
+    tare_window : ``(t0, t1)`` seconds: the model is first re-zeroed on ``[t0, t1)`` of the record
+        (:func:`rezero_on_window`) and scored from ``t1`` on (or from the usual first sample, if
+        later), as ``pihyst apply --tare T0:T1`` scores.
     """
     warnings: list[FitWarning] = []
     if record.skip == AUTO:
@@ -166,16 +156,15 @@ def score(model: ModifiedPI, record: Record, *, train_range: tuple[float, float]
     else:
         skip = int(record.skip)
     first, applied = 0, None
-    if tare is not None:
-        model, first = tare(model, record)
-        from ..model._tare import tare_of
-
-        t = tare_of(model)
-        applied = {"gain": t.gain, "offset": t.offset, "window_s": list(getattr(tare, "window", ()))}
+    run: Any = model  # the model as scored: re-zeroed, if asked
+    if tare_window is not None:
+        r = rezero_on_window(model, record.x, record.z, record.dt, tare_window)
+        run, first = r.model, r.scored_from
+        applied = {"gain": r.tare.gain, "offset": r.tare.offset, "window_s": list(tare_window)}
     start = max(scored_from(skip, float(getattr(model, "delay", 0.0) or 0.0), record.dt), int(first))
-    out = model(record.x)
+    out = run(record.x)
     rows = slice(start, record.n)
-    label = validation_label(record.name, getattr(tare, "window", None))
+    label = validation_label(record.name, tare_window)
     s = from_errors(label, record.name, out[rows] - record.z[rows], record.z[rows], skip,
                     record.x[rows], train_range)
     if train_range is not None:
