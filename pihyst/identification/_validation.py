@@ -160,7 +160,7 @@ def score(model: ModifiedPI, record: Record, *, train_range: tuple[float, float]
     if tare_window is not None:
         r = rezero_on_window(model, record.x, record.z, record.dt, tare_window)
         run, first = r.model, r.scored_from
-        applied = {"gain": r.tare.gain, "offset": r.tare.offset, "window_s": list(tare_window)}
+        applied = {**r.tare.to_dict(), "window_s": list(tare_window)}  # as `pihyst apply --json`
     start = max(scored_from(skip, float(getattr(model, "delay", 0.0) or 0.0), record.dt), int(first))
     out = run(record.x)
     rows = slice(start, record.n)
