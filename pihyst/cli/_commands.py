@@ -507,7 +507,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = _build_parser()
     args = parser.parse_args(argv)
     batch = getattr(args, "batch", None)  # `fit --batch` checks its own records and columns
-    if (batch or getattr(args, "sweep", False)) and getattr(args, "jobs", None) != 0:
+    if batch or getattr(args, "sweep", False):
         from ..fleet._executors import start_fork_server
 
         start_fork_server()  # its warm-up runs beside this process's imports (pihyst.fleet)
