@@ -108,9 +108,7 @@ def lowpass_bank(x: np.ndarray, tau: np.ndarray, dt: float, c0: np.ndarray | Non
     for j, t in enumerate(tau):
         a = float(np.exp(-dt / t))
         if x.size:
-            col = np.empty(x.size)
-            _lowpass(x, a, float(c0[j]), col)
-            out[:, j] = col
+            _lowpass(x, a, float(c0[j]), out[:, j])  # written in place (a strided column)
             last[j] = out[-1, j]
     return out, last
 
