@@ -323,15 +323,44 @@ def bench_inputs(n=1200):
             "chirp": 5 + 5.5 * np.sin(2 * np.pi * (1 + 40 * t) * t)}
 
 
+#: Largest difference allowed between the batch loop's mechanism position and the reference
+#: loop's, um. The batch loop solves the amplifier's and the switching lag's low-passes and the
+#: mechanism between samples in exact rearrangements of the reference's recurrences (see
+#: pihyst/actuator/_kernel.py), which round differently: over these benches the two differ by at
+#: most 7.5e-14 um (sums of tens of terms of up to 20 um, each rounded at 2e-16 relative). The
+#: bound is ten thousand times that and still five orders of magnitude below the A/D's step
+#: (3.8e-4 um) and the interferometer noise (3e-3 um); a wrong coefficient or a sub-step out of
+#: place moves the position by far more.
+POSITION_TOLERANCE_UM = 1e-9
+
+
+def assert_matches_reference(act, run, reference, seed):
+    """The D/A output bit for bit, the position to :data:`POSITION_TOLERANCE_UM`, and the A/D
+    reading bit for bit except where the reference's reading lies within that tolerance of a
+    quantisation boundary (rounding there may pick the level next to it: one step apart)."""
+    p = act.params
+    dac, measured, true_pos = reference
+    np.testing.assert_array_equal(run.dac_v, dac)
+    np.testing.assert_allclose(run.true_displacement_um, true_pos, rtol=0, atol=POSITION_TOLERANCE_UM)
+    differ = np.flatnonzero(run.displacement_um != measured)
+    if differ.size:
+        lo, hi = p.sensor_range_um
+        lsb = (hi - lo) / (2**p.adc_bits - 1)
+        noise = np.random.default_rng(seed if p.session == 0 else (seed, p.session)).normal(
+            0.0, p.noise_um, true_pos.size)
+        reading = p.sensor_offset_um + p.sensor_gain * true_pos[differ] + noise[differ]
+        levels = (np.clip(reading, lo, hi) - lo) / lsb + 0.5
+        to_boundary = np.abs(levels - np.round(levels)) * lsb
+        assert np.all(to_boundary <= p.sensor_gain * POSITION_TOLERANCE_UM), differ
+        np.testing.assert_allclose(np.abs(run.displacement_um[differ] - measured[differ]), lsb, rtol=1e-9)
+
+
 @pytest.mark.parametrize("name", sorted(BENCHES))
-def test_compiled_batch_loop_equals_the_reference_loop_bit_for_bit(name):
+def test_compiled_batch_loop_equals_the_reference_loop_to_rounding(name):
     act = Actuator(BENCHES[name])
     for volts in bench_inputs().values():
         run = act.run(volts, seed=5)
-        dac, measured, true_pos = _reference.reference_run(act, volts, seed=5)
-        np.testing.assert_array_equal(run.dac_v, dac)
-        np.testing.assert_array_equal(run.displacement_um, measured)
-        np.testing.assert_array_equal(run.true_displacement_um, true_pos)
+        assert_matches_reference(act, run, _reference.reference_run(act, volts, seed=5), seed=5)
 
 
 def test_reference_loop_compiled_equals_it_in_plain_python():
@@ -397,9 +426,7 @@ def test_the_memory_stack_grows_past_its_first_size():
     chain.play(volts, np.zeros(volts.size))
     assert chain.depth > first
     run = act.run(volts)
-    for got, expected in zip((run.dac_v, run.displacement_um, run.true_displacement_um),
-                             _reference.reference_run(act, volts), strict=True):
-        np.testing.assert_array_equal(got, expected)
+    assert_matches_reference(act, run, _reference.reference_run(act, volts), seed=0)
 
 
 def test_simulator_speed_times_the_compiled_loop_beside_the_reference():
@@ -416,3 +443,32 @@ def test_simulator_speed_times_the_compiled_loop_beside_the_reference():
             assert c["factor"] == pytest.approx(bench["simulated_s"] / c["compiled_s"])
     text = format_simulator_report(res)
     assert "median of 2" in text and "load average" in text and text.count("ratio") == 6
+
+
+def test_the_switching_lag_turns_only_where_the_reference_recurrence_turns():
+    # Held commands let the lagged input settle to within rounding of the field; the batch loop's
+    # four-sub-step form must then not turn it by rounding (a turn of 1e-16 still opens a new
+    # Everett term, a step of a grid cell's mass in the output), and at the next step it must
+    # leave the plateau in the direction the reference recurrence does.
+    act = Actuator(ActuatorParams())
+    coeffs, _, _, _, substeps, delay_sub = act._constants
+    volts = np.repeat([3.0, 7.5, 7.5000001, 2.0, 2.0, 9.0, 0.0, 4.0], 60)
+    n = volts.size
+    hold = delay_sub // substeps + 1
+    field, switched = np.empty(n * substeps), np.empty(n * substeps)
+    _kernel._drive(volts, 0, n, np.zeros(hold + n), hold, delay_sub % substeps, np.empty(n), coeffs,
+                   substeps, _kernel._powers(coeffs, substeps), 0.0, 0.0, field, switched)
+    expected = np.empty(field.size)
+    u_h = 0.0
+    for s, u in enumerate(field):  # the reference loop's lag, on the same field
+        u_h += (u - u_h) * coeffs[6]
+        expected[s] = u_h
+    np.testing.assert_allclose(switched, expected, rtol=0, atol=1e-14)
+    np.testing.assert_array_equal(turns(switched), turns(expected))
+
+
+def turns(x):
+    """Sub-steps at which ``x`` moves against its last move (what the memory stack records)."""
+    moves = np.flatnonzero(np.diff(x))
+    direction = np.sign(np.diff(x)[moves])
+    return moves[1:][direction[1:] != direction[:-1]]

@@ -48,6 +48,11 @@ COEFFS = (
 )
 #: Sub-steps per batch: each stage runs over a batch before the next (the chain has no feedback).
 BATCH_SUBSTEPS = 4096
+#: Distance of the normalised input from its lagged copy (both in [0, 1]) times the smaller of
+#: the lag's two weights below which :func:`_drive` steps the lag one sub-step at a time, as the
+#: reference: far above the rounding (~1e-15) of its four-sub-step form, so that form never turns
+#: the lagged input where the reference would not.
+LAG_GUARD = 1e-12
 #: Names of the entries of the ``state`` array of :func:`advance`, in order.
 STATE = ("v_amp", "u_switched", "position", "velocity")
 
@@ -157,13 +162,30 @@ def _cell(value: float, n: int) -> tuple[int, float]:
 
 
 @njit(cache=True, nogil=True)
-def _drive(volts, start, stop, ext, hold, rest, dac, coeffs, substeps, v_amp, u_h, field, switched):
+def _drive(volts, start, stop, ext, hold, rest, dac, coeffs, substeps, powers, v_amp, u_h, field,
+           switched):
     """Stage 1 over samples ``start:stop``: D/A, amplifier low-pass, switching lag.
 
     Writes the stack's normalised voltage ``u`` and its lagged copy ``u_h`` per sub-step.
+    ``powers[0, i]`` is ``(1 - amp_decay) ** i`` and ``powers[1, i]`` is ``(1 - sw_decay) ** i``
+    (:func:`_powers`).
+
+    The amplifier's target is held over each of a sample's two runs of sub-steps (before
+    ``rest`` the older D/A output, then the newer), so its low-pass ``v += (target - v) * decay``
+    is solved in closed form over a run, ``v_j = target + (v_0 - target) (1 - decay)^j``: one
+    subtraction, multiplication and addition per run carried from sub-step to sub-step, not one
+    per sub-step. The switching lag ``u_h += (u - u_h) * decay`` is advanced four sub-steps at a
+    time, ``u_h(j + i) = b^i u_h(j) + y_i`` with ``y_i = b y_(i-1) + decay u(j + i - 1)`` and
+    ``b = 1 - decay``: the ``y_i`` need only the inputs, so what is carried is one multiplication
+    and one addition per four sub-steps. The strides start at each sample's first sub-step,
+    whatever the batch, so a record played in batches is played with the same arithmetic.
     """
-    full_v, amp_gain, amp_decay, sw_decay = coeffs[3], coeffs[4], coeffs[5], coeffs[6]
+    full_v, amp_gain, sw_decay = coeffs[3], coeffs[4], coeffs[6]
     dac_lo, dac_hi, dac_step = coeffs[7], coeffs[8], coeffs[9]
+    amp = powers[0]
+    b, b2, b3, b4 = powers[1, 1], powers[1, 2], powers[1, 3], powers[1, 4]
+    guard = LAG_GUARD / min(sw_decay, b) if b > 0.0 else np.inf
+    quads = substeps // 4 * 4
     s = 0
     for k in range(start, stop):
         level = dac_lo + np.rint((min(max(volts[k], dac_lo), dac_hi) - dac_lo) / dac_step) * dac_step
@@ -171,15 +193,50 @@ def _drive(volts, start, stop, ext, hold, rest, dac, coeffs, substeps, v_amp, u_
         ext[hold + k] = level
         early = amp_gain * ext[k]  # sub-steps before `rest` still see the older sample
         late = amp_gain * ext[k + 1]
-        for j in range(substeps):
-            target = early if j < rest else late
-            v_amp += (target - v_amp) * amp_decay
-            u = min(max(v_amp, 0.0), full_v) / full_v
-            u_h += (u - u_h) * sw_decay
-            field[s] = u
-            switched[s] = u_h
-            s += 1
+        away = v_amp - early
+        for j in range(rest):
+            field[s + j] = min(max(early + away * amp[j + 1], 0.0), full_v) / full_v
+        if rest > 0:
+            v_amp = early + away * amp[rest]
+        away = v_amp - late
+        for j in range(rest, substeps):
+            field[s + j] = min(max(late + away * amp[j - rest + 1], 0.0), full_v) / full_v
+        v_amp = late + away * amp[substeps - rest]
+        for j in range(0, quads, 4):
+            u0, u1, u2, u3 = field[s + j], field[s + j + 1], field[s + j + 2], field[s + j + 3]
+            y1 = sw_decay * u0
+            y2 = b * y1 + sw_decay * u1
+            y3 = b * y2 + sw_decay * u2
+            y4 = b * y3 + sw_decay * u3
+            c1 = b * u_h + y1
+            c2 = b2 * u_h + y2
+            c3 = b3 * u_h + y3
+            if (abs(u0 - u_h) > guard and abs(u1 - c1) > guard and abs(u2 - c2) > guard
+                    and abs(u3 - c3) > guard):
+                switched[s + j] = c1
+                switched[s + j + 1] = c2
+                switched[s + j + 2] = c3
+                u_h = b4 * u_h + y4
+                switched[s + j + 3] = u_h
+            else:  # u_h within rounding of u: step as the reference, which never turns there
+                for i in range(4):
+                    u_h += (field[s + j + i] - u_h) * sw_decay
+                    switched[s + j + i] = u_h
+        for j in range(quads, substeps):
+            u_h += (field[s + j] - u_h) * sw_decay
+            switched[s + j] = u_h
+        s += substeps
     return v_amp, u_h
+
+
+@njit(cache=True)
+def _powers(coeffs, substeps):
+    """Rows ``(1 - amp_decay) ** i`` and ``(1 - sw_decay) ** i`` for ``i = 0 .. max(substeps, 4)``."""
+    out = np.empty((2, max(substeps, 4) + 1))
+    for i in range(out.shape[1]):
+        out[0, i] = (1.0 - coeffs[5]) ** i
+        out[1, i] = (1.0 - coeffs[6]) ** i
+    return out
 
 
 @njit(cache=True, nogil=True)
@@ -247,74 +304,104 @@ def _hysteresis(table, stack, depth, values, m):
 
 
 @njit(cache=True, nogil=True)
-def _free_strain(coeffs, field, hyst, m):
-    """Stage 3a: replace ``hyst[:m]`` (the Preisach output) by the stack's free strain, um.
+def _free_strain(coeffs, field, hyst, samples, substeps, strain):
+    """Stage 3a: the stack's free strain, um, of each sub-step of ``samples`` samples, from the
+    field ``field`` and the Preisach output ``hyst``, into ``strain[j, k]`` (sub-step ``j`` of
+    sample ``k``: the motion stage reads it a sub-step at a time across the samples).
 
     The normalised strain mixes the reversible part (the field) and the irreversible one (the
-    Preisach output); the stack softens towards the top. No state, so the loop vectorises.
+    Preisach output); the stack softens towards the top. No state.
     """
     eta, soft, stroke = coeffs[0], coeffs[1], coeffs[2]
     qnorm = 1.0 - 0.5 * soft
     quad = 0.5 * soft
     linear = 1.0 - eta
-    for s in range(m):
+    for s in range(samples * substeps):
         p = linear * field[s] + eta * hyst[s]
         hyst[s] = stroke * (p - quad * p * p) / qnorm
+    for j in range(substeps):
+        for k in range(samples):
+            strain[j, k] = hyst[k * substeps + j]
+
+
+@njit(cache=True, inline="always")
+def _substep(coeffs, creep_gain, creep_decay, x, f):
+    """One sub-step of creep and mechanism, as the reference loop writes it, on the state
+    ``x = (position, velocity, creep_0, creep_1, ...)`` in place, from the free strain ``f``."""
+    phi00, phi01, phi10, phi11, gamma0, gamma1 = coeffs[15:21]
+    total = f
+    for c in range(creep_gain.shape[0]):
+        x[2 + c] += (creep_gain[c] * f - x[2 + c]) * creep_decay[c]
+        total += x[2 + c]
+    pos, vel = x[0], x[1]
+    x[0] = phi00 * pos + phi01 * vel + gamma0 * total
+    x[1] = phi10 * pos + phi11 * vel + gamma1 * total
+
+
+@njit(cache=True)
+def motion_map(coeffs, creep_gain, creep_decay, substeps):
+    """The creep and mechanism over one sample as one linear map, ``x' = A x + B f``.
+
+    The state ``x`` is ``(position, velocity, creep_0, creep_1, ...)`` at a sample's start and
+    ``f`` the free strain of its sub-steps. Between two A/D samples the chain from the free
+    strain on is linear (first-order creep relaxations, the exact discretisation of the
+    mechanism with the strain held over a sub-step), so ``substeps`` sub-steps of it are one
+    matrix: column ``c`` of ``A`` is the sub-step recurrence (:func:`_substep`, the reference
+    loop's arithmetic) played from the unit state ``c`` with no strain, column ``j`` of ``B``
+    from rest with a unit strain at sub-step ``j`` only.
+
+    Returns
+    -------
+    ndarray
+        ``[A | B]``, shape ``(2 + n_creep, 2 + n_creep + substeps)``.
+    """
+    dim = 2 + creep_gain.shape[0]
+    out = np.zeros((dim, dim + substeps))
+    x = np.empty(dim)
+    for col in range(dim + substeps):
+        x[:] = 0.0
+        if col < dim:
+            x[col] = 1.0
+        for j in range(substeps):
+            _substep(coeffs, creep_gain, creep_decay, x, 1.0 if col == dim + j else 0.0)
+        out[:, col] = x
+    return out
 
 
 @njit(cache=True, nogil=True)
-def _motion(start, stop, noise, coeffs, creep_gain, creep_decay, creep, substeps, pos, vel, free,
-            measured, true_pos):
+def _motion(start, stop, noise, coeffs, step_map, state, substeps, strain, part, measured, true_pos):
     """Stage 3b over samples ``start:stop``: A/D, creep, mechanism, from the free strain.
 
-    The first four creep relaxations are held in registers (a relaxation kept in memory adds a
-    store and a load to its chain every sub-step); any further ones are updated in ``creep``.
-    The sum ``free + creep[0] + creep[1] + ...`` is accumulated in that order, as the reference.
+    ``state`` is ``(position, velocity, creep_0, ...)``, moved on in place one sample at a time
+    by ``step_map`` (:func:`motion_map`). The strain's part ``B f`` of every sample of the batch
+    is formed first, a sub-step at a time across the samples (``part[r, k] += B[r, j] f[j, k]``,
+    in the order of ``j`` for each sample: loops the compiler vectorises, and the same sums
+    whatever the batch); then the state is carried from sample to sample, which is one product
+    and ``len(state)`` additions deep per sample instead of the sub-steps' recurrences.
     """
     adc_lo, adc_hi, lsb, sensor_offset, sensor_gain = coeffs[10:15]
-    phi00, phi01, phi10, phi11, gamma0, gamma1 = coeffs[15:21]
-    n_creep = creep_gain.shape[0]
-    g0 = g1 = g2 = g3 = d0 = d1 = d2 = d3 = c0 = c1 = c2 = c3 = 0.0
-    if n_creep > 0:
-        g0, d0, c0 = creep_gain[0], creep_decay[0], creep[0]
-    if n_creep > 1:
-        g1, d1, c1 = creep_gain[1], creep_decay[1], creep[1]
-    if n_creep > 2:
-        g2, d2, c2 = creep_gain[2], creep_decay[2], creep[2]
-    if n_creep > 3:
-        g3, d3, c3 = creep_gain[3], creep_decay[3], creep[3]
-    s = 0
-    for k in range(start, stop):
-        reading = sensor_offset + sensor_gain * pos + noise[k]
+    dim = state.shape[0]
+    samples = stop - start
+    part[:, :samples] = 0.0
+    for j in range(substeps):
+        for r in range(dim):
+            coef = step_map[r, dim + j]
+            for k in range(samples):
+                part[r, k] += coef * strain[j, k]
+    x = state.copy()
+    nxt = np.empty(dim)
+    for k in range(samples):
+        reading = sensor_offset + sensor_gain * x[0] + noise[start + k]
         reading = min(max(reading, adc_lo), adc_hi)
-        measured[k] = adc_lo + np.floor((reading - adc_lo) / lsb + 0.5) * lsb
-        true_pos[k] = pos
-        for _ in range(substeps):
-            f = free[s]
-            total = f
-            if n_creep > 0:
-                c0 += (g0 * f - c0) * d0
-                total += c0
-                if n_creep > 1:
-                    c1 += (g1 * f - c1) * d1
-                    total += c1
-                    if n_creep > 2:
-                        c2 += (g2 * f - c2) * d2
-                        total += c2
-                        if n_creep > 3:
-                            c3 += (g3 * f - c3) * d3
-                            total += c3
-                            for c in range(4, n_creep):
-                                creep[c] += (creep_gain[c] * f - creep[c]) * creep_decay[c]
-                                total += creep[c]
-            new_pos = phi00 * pos + phi01 * vel + gamma0 * total
-            vel = phi10 * pos + phi11 * vel + gamma1 * total
-            pos = new_pos
-            s += 1
-    for c, value in enumerate((c0, c1, c2, c3)):
-        if c < n_creep:
-            creep[c] = value
-    return pos, vel
+        measured[start + k] = adc_lo + np.floor((reading - adc_lo) / lsb + 0.5) * lsb
+        true_pos[start + k] = x[0]
+        for r in range(dim):
+            acc = part[r, k]
+            for c in range(dim):
+                acc += step_map[r, c] * x[c]
+            nxt[r] = acc
+        x[:] = nxt
+    state[:] = x
 
 
 @njit(cache=True, nogil=True)
@@ -350,7 +437,7 @@ def advance(volts, noise, coeffs, creep_gain, creep_decay, table, substeps, dela
         The memory stack (a larger array if it grew) and its depth.
     """
     n = volts.shape[0]
-    v_amp, u_h, pos, vel = state[0], state[1], state[2], state[3]
+    v_amp, u_h = state[0], state[1]
     measured = np.empty(n)
     true_pos = np.empty(n)
     dac = np.empty(n)
@@ -362,19 +449,26 @@ def advance(volts, noise, coeffs, creep_gain, creep_decay, table, substeps, dela
     batch = max(1, BATCH_SUBSTEPS // substeps)
     field = np.empty(batch * substeps)  # u: the stack's normalised voltage, per sub-step
     hyst = np.empty(batch * substeps)  # u_h, then the Preisach output of it
+    powers = _powers(coeffs, substeps)
+    step_map = motion_map(coeffs, creep_gain, creep_decay, substeps)
+    strain = np.empty((substeps, batch))  # the free strain, sub-step by sample
+    part = np.empty((step_map.shape[0], batch))  # the strain's part of each sample's map
+    x = np.empty(2 + creep.shape[0])  # position, velocity, creep relaxations
+    x[0], x[1] = state[2], state[3]
+    x[2:] = creep
     for start in range(0, n, batch):
         stop = min(n, start + batch)
         m = (stop - start) * substeps
-        v_amp, u_h = _drive(volts, start, stop, ext, hold, rest, dac, coeffs, substeps, v_amp, u_h,
-                            field, hyst)
+        v_amp, u_h = _drive(volts, start, stop, ext, hold, rest, dac, coeffs, substeps, powers, v_amp,
+                            u_h, field, hyst)
         if stack.shape[0] < depth + m + 2:  # a sub-step adds at most one extremum
             grown = np.empty(max(2 * stack.shape[0], depth + m + 2))
             grown[: stack.shape[0]] = stack
             stack = grown
         depth = _hysteresis(table, stack, depth, hyst, m)
-        _free_strain(coeffs, field, hyst, m)
-        pos, vel = _motion(start, stop, noise, coeffs, creep_gain, creep_decay, creep, substeps, pos,
-                           vel, hyst, measured, true_pos)
+        _free_strain(coeffs, field, hyst, stop - start, substeps, strain)
+        _motion(start, stop, noise, coeffs, step_map, x, substeps, strain, part, measured, true_pos)
     line[:] = ext[n:]
-    state[0], state[1], state[2], state[3] = v_amp, u_h, pos, vel
+    state[0], state[1], state[2], state[3] = v_amp, u_h, x[0], x[1]
+    creep[:] = x[2:]
     return measured, true_pos, dac, stack, depth
