@@ -372,7 +372,8 @@ def test_reference_loop_compiled_equals_it_in_plain_python():
         np.testing.assert_array_equal(a, b)
 
 
-@pytest.mark.parametrize("name", ["default", "latency 5.2 ms, 7 sub-steps", "given session"])
+@pytest.mark.parametrize("name", ["default", "latency 5.2 ms, 7 sub-steps", "given session",
+                                  "six creep terms", "no creep terms"])
 def test_a_record_played_in_batches_equals_it_played_whole(name):
     act = Actuator(BENCHES[name])
     volts = np.concatenate(list(bench_inputs().values()))
@@ -387,6 +388,9 @@ def test_a_record_played_in_batches_equals_it_played_whole(name):
 
 
 def test_hysteresis_stage_equals_push_and_output_per_value_through_ties_and_wipe_outs():
+    # the stack and its depth bit for bit; the output to rounding: the stage interpolates the
+    # Everett table once along the fixed corner of the term that holds the current input, which
+    # regroups the bilinear sum (measured: at most 1.1e-16, outputs are of order 0.1 to 1)
     table = _everett_table(ActuatorParams(preisach_grid=21))
     rng = np.random.default_rng(4)
     # values on a coarse grid, so exact ties with the current input, the extremum two back and
@@ -412,7 +416,7 @@ def test_hysteresis_stage_equals_push_and_output_per_value_through_ties_and_wipe
         part = got[a:b]
         fused_depth = _kernel._hysteresis(table, fused_stack, fused_depth, part, part.size)
         assert fused_depth == depth_after[b - 1]
-    np.testing.assert_array_equal(got, expected)
+    np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-15)
     np.testing.assert_array_equal(fused_stack[:depth], stack[:depth])
 
 

@@ -243,14 +243,18 @@ def _powers(coeffs, substeps):
 def _hysteresis(table, stack, depth, values, m):
     """Stage 2: replace ``values[:m]`` (the lagged input) by the Preisach output, in order.
 
-    Equals :func:`preisach_push` then :func:`preisach_output` per value. ``stack`` must have
-    room for ``depth + m + 1`` entries. After each push that changes the stack's shape, an
-    inner loop runs while the input keeps its direction and wipes nothing out: it has no call
-    in it, so what it needs (the partial sum, the bounds, the fixed corner's cell) stays in
-    registers.
+    Equals :func:`preisach_push` then :func:`preisach_output` per value, to rounding (the stack
+    itself bit for bit). ``stack`` must have room for ``depth + m + 1`` entries. After each push
+    that changes the stack's shape, the run of inputs that keep the direction and wipe nothing
+    out is found first (a scan of comparisons); over that run only the Everett term that holds
+    the current input changes, and its other corner is fixed, so the table is interpolated once
+    at that corner into a line over the cells the run crosses (the run is monotone) and the run
+    is evaluated from the line: two loads and a linear interpolation per input, in a loop with
+    no branch the compiler must keep.
     """
     n = table.shape[0]
     inf = np.inf
+    line = np.empty(n)
     s = 0
     while s < m:
         depth = preisach_push(stack, depth, values[s])
@@ -267,58 +271,65 @@ def _hysteresis(table, stack, depth, values, m):
         else:
             wipe = inf if rising else -inf
         floor = stack[0] if depth == 3 else -inf
+        # the run: the inputs after this one that neither reverse, wipe out nor return to rest
+        e = s + 1
+        if rising:  # (the tests joined by `&`, not `and`: one branch per input, not three)
+            while e < m:
+                u = values[e]
+                if not ((u > floor) & (top <= u) & (u < wipe)):
+                    break
+                top = u
+                e += 1
+        else:
+            while e < m:
+                u = values[e]
+                if not ((u > floor) & (wipe < u) & (u <= top)):
+                    break
+                top = u
+                e += 1
+        stack[depth - 1] = top  # what preisach_push does for each of them
+        first, last = values[s], top
+        lo_cell = _cell(min(first, last), n)[0]
+        hi_cell = _cell(max(first, last), n)[0] + 1
         ci, ct = _cell(fixed, n)
-        closes = depth % 2 == 0  # E(current, last minimum) closes the sum; else E(last max, current)
-        while True:
-            if closes:
-                if top <= fixed:  # E = 0 (and partial is never -0.0, so partial + 0.0 is partial)
-                    values[s] = partial
-                else:
-                    i, ta = _cell(top, n)
-                    values[s] = partial + (
-                        (1 - ta) * (1 - ct) * table[i, ci]
-                        + ta * (1 - ct) * table[i + 1, ci]
-                        + (1 - ta) * ct * table[i, ci + 1]
-                        + ta * ct * table[i + 1, ci + 1]
-                    )
-            else:
-                if fixed <= top:
-                    values[s] = partial
-                else:
-                    j, tb = _cell(top, n)
-                    values[s] = partial - (
-                        (1 - ct) * (1 - tb) * table[ci, j]
-                        + ct * (1 - tb) * table[ci + 1, j]
-                        + (1 - ct) * tb * table[ci, j + 1]
-                        + ct * tb * table[ci + 1, j + 1]
-                    )
-            s += 1
-            if s >= m:
-                break
-            u = values[s]
-            if not (u > floor and ((rising and top <= u < wipe) or ((not rising) and wipe < u <= top))):
-                break  # a reversal, a wipe-out or a return to rest: preisach_push decides
-            stack[depth - 1] = u  # what preisach_push does here: no reversal, no wipe-out
-            top = u
+        if depth % 2 == 0:  # E(current, last minimum) closes the sum: the column at the minimum
+            for i in range(lo_cell, hi_cell + 1):
+                line[i] = (1 - ct) * table[i, ci] + ct * table[i, ci + 1]
+            for t in range(s, e):
+                u = values[t]
+                i, ta = _cell(u, n)
+                term = (1 - ta) * line[i] + ta * line[i + 1]
+                values[t] = partial + term if u > fixed else partial
+        else:  # E(last maximum, current) closes it: the row at the maximum
+            for j in range(lo_cell, hi_cell + 1):
+                line[j] = (1 - ct) * table[ci, j] + ct * table[ci + 1, j]
+            for t in range(s, e):
+                u = values[t]
+                j, tb = _cell(u, n)
+                term = (1 - tb) * line[j] + tb * line[j + 1]
+                values[t] = partial - term if fixed > u else partial
+        s = e
     return depth
 
 
 @njit(cache=True, nogil=True)
 def _free_strain(coeffs, field, hyst, samples, substeps, strain):
-    """Stage 3a: the stack's free strain, um, of each sub-step of ``samples`` samples, from the
-    field ``field`` and the Preisach output ``hyst``, into ``strain[j, k]`` (sub-step ``j`` of
-    sample ``k``: the motion stage reads it a sub-step at a time across the samples).
+    """Stage 3a: the stack's free strain, in units of ``stroke_um / (1 - softening / 2)``, of each
+    sub-step of ``samples`` samples, from the field ``field`` and the Preisach output ``hyst``,
+    into ``strain[j, k]`` (sub-step ``j`` of sample ``k``: the motion stage reads it a sub-step at a
+    time across the samples).
 
     The normalised strain mixes the reversible part (the field) and the irreversible one (the
-    Preisach output); the stack softens towards the top. No state.
+    Preisach output); the stack softens towards the top. No state. The constant factor
+    ``stroke_um / (1 - softening / 2)`` of the reference's ``stroke * (p - soft / 2 p^2) / qnorm``
+    is in the motion's map instead (:func:`motion_map`), which is linear in the strain.
     """
-    eta, soft, stroke = coeffs[0], coeffs[1], coeffs[2]
-    qnorm = 1.0 - 0.5 * soft
+    eta, soft = coeffs[0], coeffs[1]
     quad = 0.5 * soft
     linear = 1.0 - eta
-    for s in range(samples * substeps):
+    for s in range(samples * substeps):  # a pass the compiler vectorises, then the transposition
         p = linear * field[s] + eta * hyst[s]
-        hyst[s] = stroke * (p - quad * p * p) / qnorm
+        hyst[s] = p - quad * p * p
     for j in range(substeps):
         for k in range(samples):
             strain[j, k] = hyst[k * substeps + j]
@@ -348,7 +359,8 @@ def motion_map(coeffs, creep_gain, creep_decay, substeps):
     mechanism with the strain held over a sub-step), so ``substeps`` sub-steps of it are one
     matrix: column ``c`` of ``A`` is the sub-step recurrence (:func:`_substep`, the reference
     loop's arithmetic) played from the unit state ``c`` with no strain, column ``j`` of ``B``
-    from rest with a unit strain at sub-step ``j`` only.
+    from rest with a unit strain at sub-step ``j`` only, times the strain's unit
+    ``stroke_um / (1 - softening / 2)`` (:func:`_free_strain` leaves that factor out).
 
     Returns
     -------
@@ -356,6 +368,7 @@ def motion_map(coeffs, creep_gain, creep_decay, substeps):
         ``[A | B]``, shape ``(2 + n_creep, 2 + n_creep + substeps)``.
     """
     dim = 2 + creep_gain.shape[0]
+    scale = coeffs[2] / (1.0 - 0.5 * coeffs[1])  # stroke_um / (1 - softening / 2): the strain's unit
     out = np.zeros((dim, dim + substeps))
     x = np.empty(dim)
     for col in range(dim + substeps):
@@ -364,7 +377,7 @@ def motion_map(coeffs, creep_gain, creep_decay, substeps):
             x[col] = 1.0
         for j in range(substeps):
             _substep(coeffs, creep_gain, creep_decay, x, 1.0 if col == dim + j else 0.0)
-        out[:, col] = x
+        out[:, col] = x if col < dim else x * scale
     return out
 
 
@@ -388,6 +401,9 @@ def _motion(start, stop, noise, coeffs, step_map, state, substeps, strain, part,
             coef = step_map[r, dim + j]
             for k in range(samples):
                 part[r, k] += coef * strain[j, k]
+    if dim == 6:
+        _carry6(start, samples, noise, coeffs, step_map, state, part, measured, true_pos)
+        return
     x = state.copy()
     nxt = np.empty(dim)
     for k in range(samples):
@@ -402,6 +418,35 @@ def _motion(start, stop, noise, coeffs, step_map, state, substeps, strain, part,
             nxt[r] = acc
         x[:] = nxt
     state[:] = x
+
+
+@njit(cache=True, inline="always")
+def _row(step_map, r, x0, x1, x2, x3, x4, x5):
+    """Row ``r`` of the state's part of :func:`motion_map` times the state, summed in pairs."""
+    return ((step_map[r, 0] * x0 + step_map[r, 1] * x1) + (step_map[r, 2] * x2 + step_map[r, 3] * x3)
+            + (step_map[r, 4] * x4 + step_map[r, 5] * x5))
+
+
+@njit(cache=True, nogil=True)
+def _carry6(start, samples, noise, coeffs, step_map, state, part, measured, true_pos):
+    """The sample-to-sample part of :func:`_motion` for a state of six (four creep relaxations,
+    the default bench): the state in registers, the products summed in pairs, so what is carried
+    from one sample to the next is a product and four additions."""
+    adc_lo, adc_hi, lsb, sensor_offset, sensor_gain = coeffs[10:15]
+    x0, x1, x2, x3, x4, x5 = state[0], state[1], state[2], state[3], state[4], state[5]
+    for k in range(samples):
+        reading = sensor_offset + sensor_gain * x0 + noise[start + k]
+        reading = min(max(reading, adc_lo), adc_hi)
+        measured[start + k] = adc_lo + np.floor((reading - adc_lo) / lsb + 0.5) * lsb
+        true_pos[start + k] = x0
+        n0 = part[0, k] + _row(step_map, 0, x0, x1, x2, x3, x4, x5)
+        n1 = part[1, k] + _row(step_map, 1, x0, x1, x2, x3, x4, x5)
+        n2 = part[2, k] + _row(step_map, 2, x0, x1, x2, x3, x4, x5)
+        n3 = part[3, k] + _row(step_map, 3, x0, x1, x2, x3, x4, x5)
+        n4 = part[4, k] + _row(step_map, 4, x0, x1, x2, x3, x4, x5)
+        n5 = part[5, k] + _row(step_map, 5, x0, x1, x2, x3, x4, x5)
+        x0, x1, x2, x3, x4, x5 = n0, n1, n2, n3, n4, n5
+    state[0], state[1], state[2], state[3], state[4], state[5] = x0, x1, x2, x3, x4, x5
 
 
 @njit(cache=True, nogil=True)
