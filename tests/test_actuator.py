@@ -461,7 +461,7 @@ def test_the_switching_lag_turns_only_where_the_reference_recurrence_turns():
     hold = delay_sub // substeps + 1
     field, switched = np.empty(n * substeps), np.empty(n * substeps)
     _kernel._drive(volts, 0, n, np.zeros(hold + n), hold, delay_sub % substeps, np.empty(n), coeffs,
-                   substeps, _kernel._powers(coeffs, substeps), 0.0, 0.0, field, switched)
+                   substeps, _kernel.powers(coeffs, substeps), 0.0, 0.0, field, switched)
     expected = np.empty(field.size)
     u_h = 0.0
     for s, u in enumerate(field):  # the reference loop's lag, on the same field

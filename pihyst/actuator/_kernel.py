@@ -2,43 +2,59 @@
 
 One call of :func:`advance` plays a batch of D/A samples through the whole chain of chapter
 section 5.1 (Fig. 12), sub-step by sub-step, and leaves the chain's state in the arrays it was
-given, so that a record played in batches equals the record played in one call.
+given, so that a record played in batches equals the record played in one call, bit for bit:
+every rearrangement below is aligned to the samples (whole samples are what a batch holds), so
+the arithmetic of a sub-step does not depend on where a batch starts.
 
-The arithmetic of every sub-step is that of the reference loop
-(:func:`pihyst.actuator._reference.simulate`), term for term and in the same order, so the two
-agree bit for bit. What is saved is repeated work, not arithmetic:
+The physics, the discretisation and the sub-steps are those of the reference loop
+(:func:`pihyst.actuator._reference.simulate`); the arithmetic is an exact rearrangement of it,
+so the two agree to rounding, not bit for bit (tests/test_actuator.py: the D/A output bit for
+bit, the position within 1e-9 um, measured at most 7.5e-14 um; the A/D reading bit for bit but
+where the reference's reading is within that of a quantisation boundary; the Preisach stage's
+output within 1e-12 relative and its memory stack bit for bit). Each stage's loop was bound by
+its own recurrence (a subtraction, a multiplication and an addition per sub-step, which the next
+sub-step waits for); the rearrangements shorten what is carried from one sub-step to the next:
 
+* the amplifier's target is held over each of a sample's two runs of sub-steps (the delayed D/A
+  output changes once per sample, at a sub-step remainder of the loop latency), so its low-pass
+  is solved in closed form over a run, ``v_j = target + (v_0 - target) (1 - decay)^j``, from
+  powers computed once (:func:`powers`);
+* the switching lag is advanced four sub-steps at a time, ``u_h(j + i) = b^i u_h(j) + y_i`` with
+  ``b = 1 - decay`` and ``y_i`` from the inputs alone; where the lagged input is within rounding
+  of the field (a held command) that form could turn it by 1e-16 where the reference, which
+  moves it monotonically towards the field, does not, and a turn of any size opens a new Everett
+  term (a step of a grid cell's mass in the output), so there the lag steps as the reference
+  (:data:`LAG_GUARD`) and turns exactly where the reference turns;
+* between two A/D samples the chain from the free strain on is linear (first-order creep
+  relaxations, the exact discretisation of the mechanism), so a sample of it is one matrix
+  (:func:`motion_map`, columns played by the reference's own sub-step): the strain's part of it is
+  formed for the whole batch in loops the compiler vectorises, and what is carried from sample to
+  sample is one product and a few additions (for the default four creep relaxations, the state is
+  in registers and the products are summed in pairs);
 * the Preisach output ``sum_k [E(M_k, m_{k-1}) - E(M_k, m_k)]`` is a running sum over the memory
   stack in which only the last term involves the current input; the partial sum before it is
-  kept while the stack below the current input is unchanged (the stack's depth tells: a
-  reversal or a wipe-out always changes it), so a sub-step evaluates one Everett function
-  instead of one or two per extremum;
-* the loop latency is split into whole samples and a sub-step remainder once, so the delayed
-  command of a sub-step is one of two values read per sample (no division per sub-step);
-* while the current input keeps its direction and wipes nothing out, the stack is updated in
-  registers (the same tests as :func:`preisach_push`, on cached values) and the Everett term
-  that holds it is evaluated with its fixed corner's grid cell found once; that inner loop has
-  no call in it, so its cache is never spilled to memory;
+  kept while the stack below the current input is unchanged (a reversal or a wipe-out always
+  changes its depth). After each such change the run of inputs that keep the direction and wipe
+  nothing out is found by a scan of two comparisons per input, and the Everett term that holds
+  them, whose other corner is fixed, is interpolated once at that corner into a line over the
+  cells the run crosses: a run costs two loads and a linear interpolation per input;
+* the free strain (the Preisach output mixed with the field, softened) has no state, so it is a
+  pass of its own that the compiler vectorises; its constant factor is in the motion's matrix;
 * the chain has no feedback (the command drives the amplifier, the amplifier the stack, the
-  stack the mechanism), so each stage runs over a batch of sub-steps before the next: short
-  loops whose iterations overlap in the processor, not one long one (one loop for the whole
-  chain measured about twice as slow; running the drive beside the motion of the batch before,
-  in one loop, gained nothing);
-* the free strain (the Preisach output mixed with the field, softened) has no state, so it is
-  a pass of its own that the compiler vectorises, and the motion loop keeps the first four creep
-  relaxations in registers: what is left in each stage's loop is its own recurrence (a
-  subtraction, a multiplication and an addition per sub-step);
+  stack the mechanism), so each stage runs over a batch of sub-steps before the next;
 * the memory stack starts small and grows when a batch could need room, instead of being sized
   for the worst case of one reversal per sub-step.
 """
-
 from __future__ import annotations
 
 import numpy as np
 
 from .._jit import njit
 
-__all__ = ["BATCH_SUBSTEPS", "COEFFS", "STATE", "advance", "everett", "preisach_output", "preisach_push"]
+__all__ = [
+    "BATCH_SUBSTEPS", "COEFFS", "STATE", "advance", "everett", "motion_map", "powers", "preisach_output",
+    "preisach_push",
+]
 
 #: Names of the entries of the ``coeffs`` array of :func:`advance`, in order.
 COEFFS = (
@@ -168,7 +184,7 @@ def _drive(volts, start, stop, ext, hold, rest, dac, coeffs, substeps, powers, v
 
     Writes the stack's normalised voltage ``u`` and its lagged copy ``u_h`` per sub-step.
     ``powers[0, i]`` is ``(1 - amp_decay) ** i`` and ``powers[1, i]`` is ``(1 - sw_decay) ** i``
-    (:func:`_powers`).
+    (:func:`powers`).
 
     The amplifier's target is held over each of a sample's two runs of sub-steps (before
     ``rest`` the older D/A output, then the newer), so its low-pass ``v += (target - v) * decay``
@@ -177,8 +193,11 @@ def _drive(volts, start, stop, ext, hold, rest, dac, coeffs, substeps, powers, v
     per sub-step. The switching lag ``u_h += (u - u_h) * decay`` is advanced four sub-steps at a
     time, ``u_h(j + i) = b^i u_h(j) + y_i`` with ``y_i = b y_(i-1) + decay u(j + i - 1)`` and
     ``b = 1 - decay``: the ``y_i`` need only the inputs, so what is carried is one multiplication
-    and one addition per four sub-steps. The strides start at each sample's first sub-step,
-    whatever the batch, so a record played in batches is played with the same arithmetic.
+    and one addition per four sub-steps. Where ``u_h`` comes within :data:`LAG_GUARD` of the
+    field, four sub-steps are stepped as the reference steps them instead, so that rounding never
+    turns ``u_h`` (the reference moves it monotonically towards the field). The strides start at
+    each sample's first sub-step, whatever the batch, so a record played in batches is played
+    with the same arithmetic.
     """
     full_v, amp_gain, sw_decay = coeffs[3], coeffs[4], coeffs[6]
     dac_lo, dac_hi, dac_step = coeffs[7], coeffs[8], coeffs[9]
@@ -230,7 +249,7 @@ def _drive(volts, start, stop, ext, hold, rest, dac, coeffs, substeps, powers, v
 
 
 @njit(cache=True)
-def _powers(coeffs, substeps):
+def powers(coeffs, substeps):
     """Rows ``(1 - amp_decay) ** i`` and ``(1 - sw_decay) ** i`` for ``i = 0 .. max(substeps, 4)``."""
     out = np.empty((2, max(substeps, 4) + 1))
     for i in range(out.shape[1]):
@@ -272,18 +291,22 @@ def _hysteresis(table, stack, depth, values, m):
             wipe = inf if rising else -inf
         floor = stack[0] if depth == 3 else -inf
         # the run: the inputs after this one that neither reverse, wipe out nor return to rest
+        # (rising, the floor is -inf: the stack is three deep only after a fall from the first
+        # maximum; falling, the input must stay above both the floor and the extremum it would
+        # wipe out; the tests joined by `&`, not `and`: one branch per input)
         e = s + 1
-        if rising:  # (the tests joined by `&`, not `and`: one branch per input, not three)
+        if rising:
             while e < m:
                 u = values[e]
-                if not ((u > floor) & (top <= u) & (u < wipe)):
+                if not ((top <= u) & (u < wipe)):
                     break
                 top = u
                 e += 1
         else:
+            above = max(floor, wipe)
             while e < m:
                 u = values[e]
-                if not ((u > floor) & (wipe < u) & (u <= top)):
+                if not ((above < u) & (u <= top)):
                     break
                 top = u
                 e += 1
@@ -450,8 +473,8 @@ def _carry6(start, samples, noise, coeffs, step_map, state, part, measured, true
 
 
 @njit(cache=True, nogil=True)
-def advance(volts, noise, coeffs, creep_gain, creep_decay, table, substeps, delay_sub,
-            state, creep, line, stack, depth):
+def advance(volts, noise, coeffs, powers, step_map, table, substeps, delay_sub, state, creep, line,
+            stack, depth):
     """Play ``volts`` (one D/A request per sample) through the chain from the given state.
 
     Parameters
@@ -461,8 +484,9 @@ def advance(volts, noise, coeffs, creep_gain, creep_decay, table, substeps, dela
         sample.
     coeffs : ndarray
         The constants named by :data:`COEFFS`.
-    creep_gain, creep_decay : ndarray
-        Gain and per-sub-step decay of each creep relaxation.
+    powers, step_map : ndarray
+        The low-passes' decays to the powers of the sub-steps (:func:`powers`) and the creep and
+        mechanism over one sample (:func:`motion_map`), both from ``coeffs``, computed once.
     table : ndarray
         Everett table.
     substeps, delay_sub : int
@@ -494,8 +518,6 @@ def advance(volts, noise, coeffs, creep_gain, creep_decay, table, substeps, dela
     batch = max(1, BATCH_SUBSTEPS // substeps)
     field = np.empty(batch * substeps)  # u: the stack's normalised voltage, per sub-step
     hyst = np.empty(batch * substeps)  # u_h, then the Preisach output of it
-    powers = _powers(coeffs, substeps)
-    step_map = motion_map(coeffs, creep_gain, creep_decay, substeps)
     strain = np.empty((substeps, batch))  # the free strain, sub-step by sample
     part = np.empty((step_map.shape[0], batch))  # the strain's part of each sample's map
     x = np.empty(2 + creep.shape[0])  # position, velocity, creep relaxations

@@ -3,10 +3,11 @@
 :func:`simulate` is the original sub-step loop (the full Preisach sum over the memory stack at
 every sub-step, the delayed command found by division, the stack sized for the worst case), and
 :func:`reference_run` the original :meth:`Actuator.run` around it (converters and pre-history in
-NumPy). Tests compare :mod:`._kernel` with it, bit for bit; ``benchmarks/bench_actuator.py``
-times it beside the compiled loop. ``simulate.py_func`` is the same loop in plain Python. The
-Preisach helpers here are the original ones too, compiled apart from the loop (so called, not
-inlined, as the original was): the reference runs at the original speed.
+NumPy). Tests compare :mod:`._kernel` with it (to rounding, as that module's docstring says);
+``benchmarks/bench_actuator.py`` times it beside the compiled loop. ``simulate.py_func`` is the
+same loop in plain Python. The Preisach helpers here are the original ones too, compiled apart
+from the loop (so called, not inlined, as the original was): the reference runs at the original
+speed.
 """
 
 from __future__ import annotations

@@ -43,7 +43,7 @@ from .. import _jit  # noqa: F401  (records this module's compilations too)
 from .._lazy import lazy_function
 from ..errors import ActuatorError
 from ..validate import integer, number
-from ._kernel import COEFFS, advance
+from ._kernel import COEFFS, advance, motion_map, powers
 
 expm = lazy_function("scipy.linalg", "expm")  # scipy.linalg: ~0.3 s to import
 
@@ -471,7 +471,8 @@ class Actuator:
         creep_gain = np.full(times.size, p.creep_per_decade)
         creep_decay = 1.0 - np.exp(-h / times)
         delay_sub = round((p.latency_s - p.dt / 2) / h)
-        return coeffs, creep_gain, creep_decay, self._everett, p.substeps, delay_sub
+        return (coeffs, powers(coeffs, p.substeps), motion_map(coeffs, creep_gain, creep_decay, p.substeps),
+                self._everett, p.substeps, delay_sub)
 
     def _at_rest(self) -> _Chain:
         """The chain at rest: de-energised stack, amplifier at 0 V, mechanism still, D/A at 0 V."""
@@ -484,9 +485,9 @@ class _Chain:
 
     def __init__(self, constants: tuple):
         self.constants = constants
-        creep_gain, substeps, delay_sub = constants[1], constants[4], constants[5]
+        step_map, substeps, delay_sub = constants[2], constants[4], constants[5]
         self.state = np.zeros(4)
-        self.creep = np.zeros(creep_gain.size)
+        self.creep = np.zeros(step_map.shape[0] - 2)
         self.line = np.zeros(delay_sub // substeps + 1)
         self.stack = np.zeros(64)
         self.depth = 1
@@ -494,8 +495,8 @@ class _Chain:
     def play(self, volts: np.ndarray, noise: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(measured, true_pos, dac)`` of the D/A requests ``volts`` with ``noise`` (um) added
         to the readings; the state moves on."""
-        coeffs, creep_gain, creep_decay, table, substeps, delay_sub = self.constants
+        coeffs, powers_, step_map, table, substeps, delay_sub = self.constants
         measured, true_pos, dac, self.stack, self.depth = advance(
-            volts, noise, coeffs, creep_gain, creep_decay, table, substeps, delay_sub,
+            volts, noise, coeffs, powers_, step_map, table, substeps, delay_sub,
             self.state, self.creep, self.line, self.stack, self.depth)
         return measured, true_pos, dac
