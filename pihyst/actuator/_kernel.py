@@ -35,9 +35,9 @@ sub-step waits for); the rearrangements shorten what is carried from one sub-ste
   stack in which only the last term involves the current input; the partial sum before it is
   kept while the stack below the current input is unchanged (a reversal or a wipe-out always
   changes its depth). After each such change the run of inputs that keep the direction and wipe
-  nothing out is found by a scan of two comparisons per input, and the Everett term that holds
-  them, whose other corner is fixed, is interpolated once at that corner into a line over the
-  cells the run crosses: a run costs two loads and a linear interpolation per input;
+  nothing out is found by a scan of comparisons (four inputs at a time), and the Everett term
+  that holds them, whose other corner is fixed, is interpolated once at that corner into a line
+  over the cells the run crosses: a run costs two loads and a linear interpolation per input;
 * the free strain (the Preisach output mixed with the field, softened) has no state, so it is a
   pass of its own that the compiler vectorises; its constant factor is in the motion's matrix;
 * the chain has no feedback (the command drives the amplifier, the amplifier the stack, the
@@ -293,9 +293,15 @@ def _hysteresis(table, stack, depth, values, m):
         # the run: the inputs after this one that neither reverse, wipe out nor return to rest
         # (rising, the floor is -inf: the stack is three deep only after a fall from the first
         # maximum; falling, the input must stay above both the floor and the extremum it would
-        # wipe out; the tests joined by `&`, not `and`: one branch per input)
+        # wipe out; the tests joined by `&`, not `and`: one branch per four inputs, then per one)
         e = s + 1
         if rising:
+            while e + 4 <= m:  # four at a time: monotone and the last below the bound is all four
+                u0, u1, u2, u3 = values[e], values[e + 1], values[e + 2], values[e + 3]
+                if not ((top <= u0) & (u0 <= u1) & (u1 <= u2) & (u2 <= u3) & (u3 < wipe)):
+                    break
+                top = u3
+                e += 4
             while e < m:
                 u = values[e]
                 if not ((top <= u) & (u < wipe)):
@@ -304,6 +310,12 @@ def _hysteresis(table, stack, depth, values, m):
                 e += 1
         else:
             above = max(floor, wipe)
+            while e + 4 <= m:
+                u0, u1, u2, u3 = values[e], values[e + 1], values[e + 2], values[e + 3]
+                if not ((u0 <= top) & (u1 <= u0) & (u2 <= u1) & (u3 <= u2) & (above < u3)):
+                    break
+                top = u3
+                e += 4
             while e < m:
                 u = values[e]
                 if not ((above < u) & (u <= top)):
