@@ -327,7 +327,7 @@ def bench_inputs(n=1200):
 #: loop's, um. The batch loop solves the amplifier's and the switching lag's low-passes and the
 #: mechanism between samples in exact rearrangements of the reference's recurrences (see
 #: pihyst/actuator/_kernel.py), which round differently: over these benches the two differ by at
-#: most 7.5e-14 um (sums of tens of terms of up to 20 um, each rounded at 2e-16 relative). The
+#: most 7.8e-14 um (sums of tens of terms of up to 20 um, each rounded at 2e-16 relative). The
 #: bound is ten thousand times that and still five orders of magnitude below the A/D's step
 #: (3.8e-4 um) and the interferometer noise (3e-3 um); a wrong coefficient or a sub-step out of
 #: place moves the position by far more.

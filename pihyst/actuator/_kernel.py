@@ -9,7 +9,7 @@ the arithmetic of a sub-step does not depend on where a batch starts.
 The physics, the discretisation and the sub-steps are those of the reference loop
 (:func:`pihyst.actuator._reference.simulate`); the arithmetic is an exact rearrangement of it,
 so the two agree to rounding, not bit for bit (tests/test_actuator.py: the D/A output bit for
-bit, the position within 1e-9 um, measured at most 7.5e-14 um; the A/D reading bit for bit but
+bit, the position within 1e-9 um, measured at most 7.8e-14 um; the A/D reading bit for bit but
 where the reference's reading is within that of a quantisation boundary; the Preisach stage's
 output within 1e-12 relative and its memory stack bit for bit). Each stage's loop was bound by
 its own recurrence (a subtraction, a multiplication and an addition per sub-step, which the next
@@ -182,7 +182,8 @@ def _drive(volts, start, stop, ext, hold, rest, dac, coeffs, substeps, powers, v
            switched):
     """Stage 1 over samples ``start:stop``: D/A, amplifier low-pass, switching lag.
 
-    Writes the stack's normalised voltage ``u`` and its lagged copy ``u_h`` per sub-step.
+    Writes the stack's normalised voltage ``u`` and its lagged copy ``u_h`` per sub-step. The
+    D/A outputs of the batch are quantised first, in a pass of their own.
     ``powers[0, i]`` is ``(1 - amp_decay) ** i`` and ``powers[1, i]`` is ``(1 - sw_decay) ** i``
     (:func:`powers`).
 
@@ -200,26 +201,28 @@ def _drive(volts, start, stop, ext, hold, rest, dac, coeffs, substeps, powers, v
     with the same arithmetic.
     """
     full_v, amp_gain, sw_decay = coeffs[3], coeffs[4], coeffs[6]
+    # u = min(max(v, 0), full_v) / full_v as a product (to rounding; 0 and 1 exactly, monotone)
+    per_volt = 1.0 / full_v
     dac_lo, dac_hi, dac_step = coeffs[7], coeffs[8], coeffs[9]
     amp = powers[0]
     b, b2, b3, b4 = powers[1, 1], powers[1, 2], powers[1, 3], powers[1, 4]
     guard = LAG_GUARD / min(sw_decay, b) if b > 0.0 else np.inf
     quads = substeps // 4 * 4
     s = 0
+    for k in range(start, stop):  # the D/A outputs of the batch first: a pass the compiler vectorises
+        dac[k] = dac_lo + np.rint((min(max(volts[k], dac_lo), dac_hi) - dac_lo) / dac_step) * dac_step
+    ext[hold + start : hold + stop] = dac[start:stop]
     for k in range(start, stop):
-        level = dac_lo + np.rint((min(max(volts[k], dac_lo), dac_hi) - dac_lo) / dac_step) * dac_step
-        dac[k] = level
-        ext[hold + k] = level
         early = amp_gain * ext[k]  # sub-steps before `rest` still see the older sample
         late = amp_gain * ext[k + 1]
         away = v_amp - early
         for j in range(rest):
-            field[s + j] = min(max(early + away * amp[j + 1], 0.0), full_v) / full_v
+            field[s + j] = min(max(early + away * amp[j + 1], 0.0) * per_volt, 1.0)
         if rest > 0:
             v_amp = early + away * amp[rest]
         away = v_amp - late
         for j in range(rest, substeps):
-            field[s + j] = min(max(late + away * amp[j - rest + 1], 0.0), full_v) / full_v
+            field[s + j] = min(max(late + away * amp[j - rest + 1], 0.0) * per_volt, 1.0)
         v_amp = late + away * amp[substeps - rest]
         for j in range(0, quads, 4):
             u0, u1, u2, u3 = field[s + j], field[s + j + 1], field[s + j + 2], field[s + j + 3]
