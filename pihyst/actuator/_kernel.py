@@ -428,7 +428,8 @@ def _motion(start, stop, noise, coeffs, step_map, state, substeps, strain, part,
     is formed first, a sub-step at a time across the samples (``part[r, k] += B[r, j] f[j, k]``,
     in the order of ``j`` for each sample: loops the compiler vectorises, and the same sums
     whatever the batch); then the state is carried from sample to sample, which is one product
-    and ``len(state)`` additions deep per sample instead of the sub-steps' recurrences.
+    and ``len(state)`` additions deep per sample instead of the sub-steps' recurrences (a state
+    of six, four creep relaxations, in registers by :func:`_carry6`).
     """
     adc_lo, adc_hi, lsb, sensor_offset, sensor_gain = coeffs[10:15]
     dim = state.shape[0]
