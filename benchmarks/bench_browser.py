@@ -27,6 +27,22 @@ and the websocket has gone quiet. Printed:
 - the load average (``os.getloadavg()``) before each case, since the machine may be shared;
 - each figure beside the default session's, measured in the same run, and the server-side path
   alone (model rebuilt, loop view computed and serialised) as a second reference.
+
+``--profile`` measures where the browser spends a press instead (``PROFILED``: the NTU Loop view
+and the teaching Mapping view, and a page open of the NTU session). Each press is marked in the
+page (``performance.mark`` at the ``keydown`` and one frame after ``Plotly.react`` settles) and,
+inside those windows only, it prints
+
+- ``Plotly.react``'s own time per call (wrapped in the page) and ``JSON.parse`` of the figures;
+- the renderer main thread's time from a Chromium trace, by kind (script, forced and scheduled
+  style and layout with their counts, paint and compositing, GC), each event's own time without
+  its children;
+- a V8 CPU profile's samples by what they run: Plotly's axes, defaults, traces, margins, legends
+  and annotations text, the rest of ``Plotly.react``; viser's React and message handling; GC;
+  native (style, layout and paint outside JavaScript).
+
+A page open prints its timeline: the first websocket message, Plotly's script evaluated
+(``window.Plotly`` assigned) and the first real figure, with the main thread's time by kind.
 """
 
 from __future__ import annotations
@@ -243,6 +259,232 @@ def run_case(browser, case: Case, session: Path, viewport: dict, presses: int) -
             stop_workbench(proc)
     return {"case": case, "load": load, "first_ms": first_ms, "views": per_view, "errors": errors}
 
+# -- --profile: where a press's time goes in the browser --------------------------------------------
+
+PROFILED = (("ntu", "Loop"), ("teaching", "Mapping (z-y)"))
+
+#: Installed once the view is on show: marks around each press, Plotly.react and JSON.parse timed.
+HOOK_JS = """() => {
+    if (window.__prof) return;
+    const P = window.__prof = {parse: 0, react: 0, n: 0};
+    const parse = JSON.parse;
+    JSON.parse = function (s, r) {
+        if (typeof s !== 'string' || s.length < 5000) return parse.call(this, s, r);
+        const t = performance.now();
+        try { return parse.call(this, s, r); } finally { P.parse += performance.now() - t; }
+    };
+    document.addEventListener('keydown', () => performance.mark('bench-press'), true);
+    const react = Plotly.react;
+    Plotly.react = function (...a) {
+        const t = performance.now(); P.n++;
+        const out = react.apply(this, a);
+        P.react += performance.now() - t;
+        const drawn = () => setTimeout(() => performance.mark('bench-drawn'), 0);
+        Promise.resolve(out).then(() => requestAnimationFrame(drawn));
+        return out;
+    };
+}"""
+
+#: Installed before the page's scripts: when Plotly was defined (its script evaluated), and when
+#: the control panel ("Save session") and the plot panel (its first Plotly element) were mounted.
+OPEN_JS = """(() => {
+    let plotly;
+    Object.defineProperty(window, 'Plotly', {configurable: true, get: () => plotly,
+        set: (v) => { plotly = v;
+            if (window.__plotlyAt === undefined) window.__plotlyAt = performance.now(); }});
+    const seen = () => {
+        const text = document.body ? document.body.innerText : '';
+        if (window.__controlsAt === undefined && text.includes('Save session'))
+            window.__controlsAt = performance.now();
+        if (window.__plotAt === undefined && document.querySelector('.js-plotly-plot'))
+            window.__plotAt = performance.now();
+        if (window.__controlsAt === undefined || window.__plotAt === undefined) requestAnimationFrame(seen);
+    };
+    requestAnimationFrame(seen);
+})();"""
+
+TRACE_CATEGORIES = ["devtools.timeline", "disabled-by-default-devtools.timeline", "v8", "v8.execute",
+                    "blink.user_timing", "disabled-by-default-v8.gc", "blink", "loading"]
+
+#: Trace event names (prefixes) by kind; an event's own time is its duration less its children's.
+KINDS = (("GC", ("MinorGC", "MajorGC", "V8.GC", "BlinkGC", "V8.GCScavenger")),
+         ("style and layout", ("Layout", "UpdateLayoutTree", "Document::updateStyle", "Document::recalcStyle",
+                               "LocalFrameView::performLayout", "Document::rebuildLayoutTree")),
+         ("paint and compositing", ("Paint", "PrePaint", "Layerize", "UpdateLayer", "CompositeLayers",
+                                    "Commit", "PaintArtifactCompositor",
+                                    "LocalFrameView::pushPaintArtifactToCompositor")),
+         ("script", ("FunctionCall", "EvaluateScript", "v8.", "V8.", "RunMicrotasks", "TimerFire",
+                     "FireAnimationFrame", "EventDispatch", "HandlePostMessage", "ProfileCall")))
+
+#: CPU-profile samples by the first of these functions on their stack (Plotly's own names in its
+#: minified script, as V8 infers them), checked in this order.
+SAMPLE_GROUPS = (("GC", ("(garbage collector)",)), ("JSON.parse of the figure", ("parse",)),
+                 ("Plotly: axes, ticks and their labels", ("Rr.draw", "Rr.drawOne", "Rr.drawLabels")),
+                 ("Plotly: supplyDefaults", ("ui.supplyDefaults",)),
+                 ("Plotly: traces (calc and draw)", ("Pu.drawData", "ui.doCalcdata")),
+                 ("Plotly: margins (automargin)", ("Pu.drawMarginPushers", "ui.doAutoMargin")),
+                 ("Plotly: legends, annotations, titles text", ("p0.convertToTspans",)),
+                 ("Plotly: the rest of Plotly.react", ("Plotly.react",)),
+                 ("viser 3D scene (three.js)", ("Id.render",)))
+
+
+def _windows(events: list) -> list[tuple[float, float]]:
+    marks = sorted((e["ts"], e["name"]) for e in events if e.get("name") in ("bench-press", "bench-drawn"))
+    out, start = [], None
+    for ts, name in marks:
+        if name == "bench-press":
+            start = ts
+        elif start is not None:
+            out.append((start, ts))
+            start = None
+    return out
+
+
+def _main_thread(events: list) -> list:
+    names = {(e["pid"], e["tid"]): e["args"]["name"] for e in events
+             if e.get("ph") == "M" and e.get("name") == "thread_name"}
+    busy = {}
+    for e in events:
+        key = (e.get("pid"), e.get("tid"))
+        if names.get(key) == "CrRendererMain":
+            busy[key] = busy.get(key, 0) + 1
+    main = max(busy, key=busy.get) if busy else None
+    mine = (e for e in events if (e.get("pid"), e.get("tid")) == main and e.get("ph") == "X" and "dur" in e)
+    return sorted(mine, key=lambda e: (e["ts"], -e["dur"]))
+
+
+def trace_split(events: list, windows: list) -> tuple[dict, int]:
+    """Own time (us) of the main thread's trace events by kind inside ``windows`` (all if empty),
+    and the number of forced style-and-layout updates (geometry read by JavaScript)."""
+    stack: list = []
+    own: list = []
+    for e in _main_thread(events):
+        while stack and stack[-1][0] <= e["ts"]:
+            stack.pop()
+        if stack:
+            stack[-1][1][0] -= min(e["dur"], stack[-1][0] - e["ts"])
+        rec = [e["dur"]]
+        stack.append((e["ts"] + e["dur"], rec))
+        own.append((e, rec))
+    out: dict = {}
+    forced = 0
+    for e, rec in own:
+        if windows and not any(a <= e["ts"] < b for a, b in windows):
+            continue
+        forced += e["name"] == "Blink.ForcedStyleAndLayout.UpdateTime"
+        kind = next((k for k, names in KINDS if e["name"].startswith(names)), "other (browser tasks)")
+        out[kind] = out.get(kind, 0) + max(rec[0], 0)
+    return out, forced
+
+
+def sample_split(profile: dict, windows: list) -> dict:
+    """Microseconds of CPU-profile samples inside ``windows`` by :data:`SAMPLE_GROUPS`."""
+    nodes = {n["id"]: n for n in profile["nodes"]}
+    parent = {c: n["id"] for n in profile["nodes"] for c in n.get("children", [])}
+    t, out = profile["startTime"], {}
+    for sample, dt in zip(profile["samples"], profile["timeDeltas"], strict=True):
+        t += dt
+        if not any(a <= t < b for a, b in windows):
+            continue
+        chain, k = [], sample
+        while k is not None:
+            chain.append(nodes[k]["callFrame"]["functionName"])
+            k = parent.get(k)
+        if chain[0] in ("(idle)", "(program)"):
+            group = "idle" if chain[0] == "(idle)" else "native (style, layout, paint outside JS)"
+        else:
+            group = next((g for g, names in SAMPLE_GROUPS if any(f in names for f in chain)),
+                         "other JS (viser's React, message decoding)")
+        out[group] = out.get(group, 0) + dt
+    return out
+
+
+def _print_split(title: str, split: dict, n: int) -> None:
+    print(f"    {title}:")
+    for k, v in sorted(split.items(), key=lambda kv: -kv[1]):
+        print(f"      {k:46s} {v / 1e3 / n:7.1f} ms")
+
+
+def profile_presses(browser, case: Case, session: Path, view: str, viewport: dict, presses: int) -> None:
+    """Print where the browser spends a press in ``view`` of ``case`` (see the module docstring)."""
+    import json
+
+    with tempfile.TemporaryDirectory() as tmp:
+        proc, url, _log = start_workbench(tmp, command=[sys.executable, "-m", "app", "--session",
+                                                        str(session)],
+                                          env=dict(os.environ, PYTHONPATH=str(REPO)))
+        try:
+            ctx = browser.new_context(viewport=viewport)
+            page = ctx.new_page()
+            frames: list[int] = []
+            page.on("websocket", lambda ws: ws.on(
+                "framereceived", lambda f: frames.append(len(f) if isinstance(f, (bytes, str)) else 0)))
+            page.goto(url)
+            page.get_by_text("Save session").wait_for(timeout=120_000)
+            _quiet(page, frames, 2000)
+            _show(page, frames, view)
+            page.evaluate(HOOK_JS)
+            _presses(page, frames, view, 0)  # two warm-up presses
+            page.evaluate("() => { for (const k in window.__prof) window.__prof[k] = 0; }")
+            cdp = ctx.new_cdp_session(page)
+            cdp.send("Profiler.enable")
+            cdp.send("Profiler.setSamplingInterval", {"interval": 250})
+            cdp.send("Profiler.start")
+            browser.start_tracing(page=page, categories=TRACE_CATEGORIES)
+            m = _presses(page, frames, view, presses)
+            trace = json.loads(browser.stop_tracing())
+            profile = cdp.send("Profiler.stop")["profile"]
+            pr = page.evaluate("() => window.__prof")
+            ctx.close()
+        finally:
+            stop_workbench(proc)
+    events = trace["traceEvents"] if isinstance(trace, dict) else trace
+    wins = _windows(events)
+    n, calls = max(len(wins), 1), max(pr["n"], 1)
+    split, forced = trace_split(events, wins)
+    la = os.getloadavg()
+    print(f"- {case.label}, {view}  [load average {la[0]:.2f} {la[1]:.2f} {la[2]:.2f}]")
+    print(f"    press-to-redraw {_fmt(m)}")
+    print(f"    {len(wins)} press windows (keydown to a frame after Plotly.react settled), mean "
+          f"{np.mean([b - a for a, b in wins]) / 1e3 if wins else float('nan'):.1f} ms; "
+          f"{pr['n']} Plotly.react calls: {pr['react'] / calls:.1f} ms each, JSON.parse "
+          f"{pr['parse'] / calls:.1f} ms each; forced style-and-layout updates per press {forced / n:.0f}")
+    _print_split("main thread per press, Chromium trace (own time)", split, n)
+    _print_split("main thread per press, V8 CPU profile samples", sample_split(profile, wins), n)
+
+
+def profile_open(browser, case: Case, session: Path, viewport: dict) -> None:
+    """Print the page-open timeline of ``case`` and the main thread's time by kind until its first figure."""
+    import json
+
+    with tempfile.TemporaryDirectory() as tmp:
+        proc, url, _log = start_workbench(tmp, command=[sys.executable, "-m", "app", "--session",
+                                                        str(session)],
+                                          env=dict(os.environ, PYTHONPATH=str(REPO)))
+        try:
+            ctx = browser.new_context(viewport=viewport)
+            page = ctx.new_page()
+            page.add_init_script(OPEN_JS)
+            page.add_init_script(FIRST_JS.replace("__FIND__", FIND_JS)
+                                 .replace("__PATTERN__", repr(TITLES["Loop"])))
+            browser.start_tracing(page=page, categories=TRACE_CATEGORIES)
+            page.goto(url)
+            page.wait_for_function("() => window.__firstFigure !== undefined", timeout=120_000)
+            trace = json.loads(browser.stop_tracing())
+            at = page.evaluate("() => [window.__plotlyAt, window.__controlsAt, window.__plotAt, "
+                               "window.__firstFigure]")
+            ctx.close()
+        finally:
+            stop_workbench(proc)
+    events = trace["traceEvents"] if isinstance(trace, dict) else trace
+    split, forced = trace_split(events, [])
+    la = os.getloadavg()
+    fmt = [f"{v / 1e3:.2f} s" if v is not None else "-" for v in at]
+    print(f"- page open, {case.label}  [load average {la[0]:.2f} {la[1]:.2f} {la[2]:.2f}]")
+    print(f"    from navigation start: Plotly's script evaluated {fmt[0]}, control panel mounted {fmt[1]}, "
+          f"plot panel mounted {fmt[2]}, first figure {fmt[3]}; forced style-and-layout updates {forced}")
+    _print_split("main thread until the first figure, Chromium trace (own time)", split, 1)
+
 
 def _fmt(m: Measured) -> str:
     kb = np.median(m.sizes) / 1024 if m.sizes else float("nan")
@@ -286,6 +528,8 @@ def main() -> None:
     ap.add_argument("--viewport", default="1366x768", help="browser window, WIDTHxHEIGHT")
     ap.add_argument("--cases", nargs="*", default=[c.key for c in CASES],
                     choices=[c.key for c in CASES])
+    ap.add_argument("--profile", action="store_true",
+                    help="where the browser spends a press and a page open, instead of the timings")
     args = ap.parse_args()
     w, h = (int(v) for v in args.viewport.lower().split("x"))
     viewport = {"width": w, "height": h}
@@ -294,6 +538,15 @@ def main() -> None:
     results = []
     with tempfile.TemporaryDirectory() as tmp, sync_playwright() as p:
         browser = p.chromium.launch(executable_path="/usr/bin/chromium", args=CHROMIUM_ARGS)
+        if args.profile:
+            by_key = {c.key: c for c in CASES}
+            ntu = REPO / "sessions" / by_key["ntu"].session
+            profile_open(browser, by_key["ntu"], ntu, viewport)
+            for key, view in PROFILED:
+                profile_presses(browser, by_key[key], REPO / "sessions" / by_key[key].session, view, viewport,
+                                args.presses)
+            browser.close()
+            return
         cases = [c for c in CASES if c.key in args.cases]
         paths = [record_session(Path(tmp)) if c.session == "record14k" else REPO / "sessions" / c.session
                  for c in cases]
