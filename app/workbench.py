@@ -51,6 +51,17 @@ class Workbench:
         gui.main_panel.dock_right()
         gui.main_panel.set_width(CONTROL_WIDTH)
         gui.set_panel_label("pihyst workbench")
+        # The plot panel and its worker first: the view on show is drawn while the controls are
+        # still being built, so its figure reaches the browser before the control panels' many
+        # messages instead of after them (page open, benchmarks/bench_browser.py --profile).
+        self.experiments = ExperimentsPanel(st)
+        self.rate = RatePanel(st, model_replaced=self.model_replaced)
+        self.plots = PlotsPanel(st, rate_controls=self.rate.build,
+                                live_controls=lambda: build_live_controls(st),
+                                experiments_tab=self.experiments.build_tab)
+        self.threads = TabWorker(st, self.plots)
+        self.threads.worker.start()
+        st.touch()
         self.session = SessionPanel(st, forget_views=self._forget_views,
                                     sync_widgets=self._sync_widgets)
         self.parameters = ParametersPanel(st, model_replaced=self.model_replaced,
@@ -67,14 +78,7 @@ class Workbench:
         self.tables.build()
         self.parameters.build_sliders()
         self.parameters.title_changed = self.session.refresh_title
-        self.experiments = ExperimentsPanel(st)
-        self.rate = RatePanel(st, model_replaced=self.model_replaced)
-        self.plots = PlotsPanel(st, rate_controls=self.rate.build,
-                                live_controls=lambda: build_live_controls(st),
-                                experiments_tab=self.experiments.build_tab)
         self.session.refresh_title()
-        self.threads = TabWorker(st, self.plots)
-        self.threads.worker.start()
         st.touch()
         st.saved_version = st.version  # autosave only what the user changed
         self.threads.autosaver.start()
