@@ -4,11 +4,13 @@ Only the workbench's own page connects (:mod:`app.origin`: Origin, Host and, bey
 token), uploads are bounded by the server's own record (:mod:`app.upload_guard`), and a malformed
 client message is dropped without closing its connection (:mod:`app.wire`).
 
-Page open is made short in two ways: at start a background thread computes the views of the
+Page open is made short in three ways: at start a background thread computes the views of the
 session every tab opens once (:func:`warm`), which loads the compiled kernels from numba's cache
-and the views' imports before any tab waits for them; and a new tab is sent Plotly's script
-(about 1.6 MB) before its panels are built (:func:`send_plotly_js`), so the browser reads it while
-the server builds the tab, instead of after.
+and the views' imports before any tab waits for them; a new tab is sent Plotly's script (about
+4.8 MB, plotly.js 4.1.1) before its panels are built (:func:`send_plotly_js`), so the browser
+reads it while the server builds the tab, instead of after; and the tab builds its plot panel and
+starts the worker that draws the view on show before the control panels
+(:class:`~app.workbench.Workbench`), so the first figure does not wait for every widget's message.
 """
 
 from __future__ import annotations
