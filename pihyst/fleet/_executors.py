@@ -10,18 +10,71 @@ finishes, so the inputs and results held at any time do not grow with the number
 from __future__ import annotations
 
 import concurrent.futures as cf
+import json
 import multiprocessing
 import os
+import sys
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
 from ..errors import PihystError
 
-__all__ = ["InlineExecutor", "default_jobs", "local_executor", "submit_bounded", "task_result"]
+__all__ = [
+    "ENV", "InlineExecutor", "compile_seconds", "default_jobs", "local_executor", "start_fork_server",
+    "submit_bounded", "task_result", "warm_spec",
+]  # fmt: skip
 
 #: What the fork server imports once, before it forks any worker: pihyst/fleet/_preload.py
-#: imports the modules of a fit and an experiment and loads a fit's compiled kernels.
+#: imports the modules of a fit and an experiment and runs the task's kernels once.
 _PRELOAD = ["pihyst.fleet._preload"]
+#: The environment variable that names the fork server's warm-up task (JSON, :func:`warm_spec`);
+#: set only for the start of the server, which reads it when it imports pihyst/fleet/_preload.py.
+ENV = "PIHYST_FLEET_WARMUP"
+
+
+def warm_spec(task: str, options: Any = None) -> str:
+    """What the fork server warms up on before its first fork (the value of :data:`ENV`).
+
+    Parameters
+    ----------
+    task : ``"fit"``, ``"sweep"`` or ``"sweep-file"``
+        ``"fit"``: ``options`` is the batch's :class:`~pihyst.fleet.FitOptions` (None: the fit's
+        defaults); ``"sweep"``: ``options`` is the document of the sweep's first point (None: a
+        short run of the chapter's Table 1 experiment); ``"sweep-file"``: ``options`` is
+        ``{"path": SPEC, "overrides": {...}}``, a sweep specification file that the server reads
+        itself (the command line's, so that it starts the server before it imports pandas).
+
+    Returns
+    -------
+    str
+        JSON: ``{"task": ..., "options": ...}``.
+    """
+    if task == "fit":
+        body = None if options is None else {"columns": dict(options.columns), "fit": dict(options.fit)}
+    elif task in ("sweep", "sweep-file"):
+        body = options
+    else:
+        raise PihystError(f"unknown warm-up task {task!r}: 'fit', 'sweep' or 'sweep-file'")
+    return json.dumps({"task": task, "options": body}, allow_nan=False, default=str)
+
+
+def compile_seconds() -> float:
+    """Seconds this process spent compiling pihyst's kernels so far (pihyst/_jit.py; 0 while
+    numba's cache is warm, and before any kernel module is imported). In a worker of the default
+    pool they include the fork server's, inherited with its memory."""
+    jit = sys.modules.get("pihyst._jit")
+    return 0.0 if jit is None else float(jit.compiled().seconds)
+
+
+def compiled_in_task(fn: Callable[..., Any], *args: Any) -> tuple[Any, list[float]]:
+    """``fn(*args)`` and ``[fork server, task]``: the seconds the warm fork server spent
+    compiling kernels before this worker was forked (pihyst/fleet/_preload.py; 0 outside it) and
+    the seconds this call spent. Both are 0 while numba's cache is warm; the caller reports a
+    cold cache from them (:func:`pihyst.fleet.fit_batch` ``compiled_s``)."""
+    preload = sys.modules.get("pihyst.fleet._preload")
+    before = compile_seconds()
+    out = fn(*args)
+    return out, [float(getattr(preload, "COMPILED_S", 0.0)), compile_seconds() - before]
 
 
 class InlineExecutor(cf.Executor):
@@ -52,7 +105,7 @@ def default_jobs() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def local_executor(jobs: int | None = None) -> cf.ProcessPoolExecutor:
+def local_executor(jobs: int | None = None, warm: str | None = None) -> cf.ProcessPoolExecutor:
     """A process pool of ``jobs`` workers (default :func:`default_jobs`).
 
     The workers start from a fork server (not a fork of the caller, which may run threads, such
@@ -60,25 +113,40 @@ def local_executor(jobs: int | None = None) -> cf.ProcessPoolExecutor:
     fit's compiled kernels once (pihyst/fleet/_preload.py), so a worker's first task costs what
     its later ones cost. The fork server is started here, so its warm-up (about a second) runs
     on another core while the caller reads the records; it serves every later pool of the
-    calling process.
+    calling process; ``warm`` (:func:`warm_spec`) names the task it warms up on, when this call
+    starts it.
     """
     if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1):
         raise PihystError(f"`jobs` must be a whole number of processes >= 1; got {jobs!r}")
-    ctx = start_fork_server() or multiprocessing.get_context("spawn")  # spawn: no fork server here
+    ctx = start_fork_server(warm) or multiprocessing.get_context("spawn")  # spawn: no fork server here
     return cf.ProcessPoolExecutor(max_workers=jobs or default_jobs(), mp_context=ctx)
 
 
-def start_fork_server() -> multiprocessing.context.BaseContext | None:
+def start_fork_server(warm: str | None = None) -> multiprocessing.context.BaseContext | None:
     """Start the warm fork server of :func:`local_executor` now (idempotent; returns at once) and
     return its context, or ``None`` on a platform without one. The command line calls it first
     thing for ``--batch`` and ``--sweep``, so the server's warm-up overlaps the command's own
-    imports and record reading instead of following them."""
+    imports and record reading instead of following them.
+
+    ``warm`` (:func:`warm_spec`) is the task the server runs once before its first fork, with the
+    options of the real tasks; it is passed in the server's environment (:data:`ENV`, set only
+    while the server starts), and ignored when the server is running already.
+    """
     try:
         ctx = multiprocessing.get_context("forkserver")
         ctx.set_forkserver_preload(_PRELOAD)
         from multiprocessing import forkserver
 
-        forkserver.ensure_running()  # returns at once: the server warms up while the caller goes on
+        before = os.environ.get(ENV)
+        if warm is not None:
+            os.environ[ENV] = warm
+        try:
+            forkserver.ensure_running()  # returns at once: the server warms up while the caller goes on
+        finally:
+            if before is None:
+                os.environ.pop(ENV, None)
+            else:
+                os.environ[ENV] = before
     except ValueError:
         return None
     return ctx
