@@ -23,7 +23,7 @@ from contextlib import nullcontext
 
 from ..errors import PihystError
 
-__all__ = ["add_batch_arguments", "cmd_fit_batch", "expand"]
+__all__ = ["add_batch_arguments", "cmd_fit_batch", "expand", "fork_server_warmup"]
 
 _GLOB = set("*?[")
 
@@ -88,6 +88,29 @@ def _options(args):
     return FitOptions(columns, fit)
 
 
+def fork_server_warmup(args) -> str | None:
+    """What the pool's fork server warms up on for this command (pihyst/fleet/_preload.py): the
+    batch's own fit options, or the sweep's first point; None (the defaults) for options that
+    the command itself will refuse with its own message."""
+    from ..fleet._executors import warm_spec
+
+    try:
+        if getattr(args, "batch", None):
+            return warm_spec("fit", _options(args))
+        overrides = {k: getattr(args, k) for k in ("seed", "repeats") if getattr(args, k, None) is not None}
+        return warm_spec("sweep-file", {"path": args.name, "overrides": overrides}) if args.name else None
+    except (PihystError, TypeError, ValueError):
+        return None
+
+
+def _compile_notice(seconds: float) -> None:
+    """The cold-cache line of a batch or sweep, whose kernels compile in the workers (the
+    command's own cold-cache line counts only its own process)."""
+    if seconds > 0:
+        print(f"pihyst: compiling kernels (first run, {seconds:.1f} s in the workers): numba's cache was "
+              "cold and is warm now; `pihyst warm` does this once after install", file=sys.stderr)
+
+
 def cmd_fit_batch(args) -> int:
     """Handler of ``pihyst fit --batch`` (returns the exit status)."""
     from ..fleet import fit_batch
@@ -107,6 +130,7 @@ def cmd_fit_batch(args) -> int:
     with bar as progress:
         res = fit_batch(records, args.output, options=_options(args), validation=validation,
                         jobs=args.jobs, force=args.force, progress=progress)
+    _compile_notice(res.compiled_s)
     failed = [r for r in res.rows if r.get("status") != "ok"]
     if args.json:
         print(json.dumps({"out_dir": str(res.out_dir), "records": len(res.rows), "fitted": res.fitted,

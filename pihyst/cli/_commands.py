@@ -509,8 +509,10 @@ def main(argv: list[str] | None = None) -> int:
     batch = getattr(args, "batch", None)  # `fit --batch` checks its own records and columns
     if batch or getattr(args, "sweep", False):
         from ..fleet._executors import start_fork_server
+        from ._batch import fork_server_warmup
 
-        start_fork_server()  # its warm-up runs beside this process's imports (pihyst.fleet)
+        # its warm-up (the command's own fit options or sweep point) runs beside this process's imports
+        start_fork_server(fork_server_warmup(args))
     if getattr(args, "dataset", None) is None and hasattr(args, "input_col") and not batch:
         if not args.data:  # None, or no file for fit's list
             parser.error(f"{args.command}: name a data file, or a shipped record with --dataset NAME")

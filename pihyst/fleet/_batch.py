@@ -47,7 +47,7 @@ from ..errors import DataError, PihystError
 from ..files._outputs import OutputError, check_result_folder, folder_mode, write_output
 from ..files._safe_read import parse_json, read_bytes
 from ..files._tables import MAX_BYTES
-from ._executors import local_executor, submit_bounded, task_result
+from ._executors import compiled_in_task, local_executor, submit_bounded, task_result, warm_spec
 
 __all__ = [
     "JOURNAL",
@@ -225,6 +225,15 @@ def fit_one(
     return row
 
 
+def _fit_task(name: str, data: bytes, options: FitOptions, validation: Sequence[tuple[str, bytes]]) -> dict:
+    """:func:`fit_one` as a batch submits it: its row, with the seconds spent compiling kernels
+    (``[fork server, this fit]``, 0 with a warm cache) under ``"_compiled_s"``, which the batch
+    takes out of the row before it journals it."""
+    row, compiled = compiled_in_task(fit_one, name, data, options, validation)
+    row["_compiled_s"] = compiled
+    return row
+
+
 def _for_users(category: type[Warning]) -> bool:
     # NumPy's floating-point RuntimeWarnings are about intermediate numbers the fit checks
     # itself (as the command line, which does not show them either).
@@ -247,6 +256,9 @@ class BatchResult:
     fitted, skipped, failed : int
         Records fitted now (a model file written), skipped as already in the journal with the
         same options and bytes, and whose row is an error (now or before).
+    compiled_s : float
+        Seconds the workers (and the fork server before them) spent compiling kernels: 0 while
+        numba's cache is warm; more means it was cold (the command line says so).
     """
 
     out_dir: Path
@@ -254,6 +266,7 @@ class BatchResult:
     fitted: int
     skipped: int
     failed: int
+    compiled_s: float = 0.0
 
 
 def read_journal(out_dir: str | os.PathLike) -> dict[str, dict]:
@@ -403,7 +416,7 @@ def fit_batch(
     own = executor is None
     # The default pool first: its fork server warms up on another core while this process
     # reads and hashes the records (pihyst/fleet/_preload.py).
-    pool: cf.Executor = local_executor(jobs) if executor is None else executor
+    pool: cf.Executor = local_executor(jobs, warm_spec("fit", options)) if executor is None else executor
     try:
         return _run_batch(paths, out, options, validation, pool, jobs, force, progress)
     finally:
@@ -420,6 +433,7 @@ def _run_batch(paths, out, options, validation, pool, jobs, force, progress) -> 
     done: dict[int, dict] = {}
     todo = []
     fitted = skipped = 0
+    compiled = [0.0, 0.0]  # seconds compiling kernels: the fork server's (once), the tasks' (summed)
     for i, p in enumerate(paths):
         key = os.path.abspath(p)
         base = {"record": p.name, "path": key, "options_hash": options.hash}
@@ -454,10 +468,12 @@ def _run_batch(paths, out, options, validation, pool, jobs, force, progress) -> 
                     done[i] = {**base, "status": "error", "error": _one_line(e), "digest": None}
                     _append(journal, done[i])
                     continue
-                yield (i, base), (fit_one, p.name, data, options, vdata)
+                yield (i, base), (_fit_task, p.name, data, options, vdata)
 
         for (i, base), future in submit_bounded(pool, tasks(), in_flight=2 * (jobs or _workers(pool))):
             row = {**base, **task_result(future)}
+            server_s, task_s = row.pop("_compiled_s", None) or (0.0, 0.0)
+            compiled = [max(compiled[0], server_s), compiled[1] + task_s]
             _save_model(row, out, names[i], force)
             _append(journal, row)
             done[i] = row
@@ -469,7 +485,7 @@ def _run_batch(paths, out, options, validation, pool, jobs, force, progress) -> 
     if progress is not None:
         progress(1.0, "done")
     failed = sum(r.get("status") != "ok" for r in rows)
-    return BatchResult(out, rows, fitted, skipped, failed)
+    return BatchResult(out, rows, fitted, skipped, failed, compiled_s=sum(compiled))
 
 
 def _workers(pool: cf.Executor) -> int:

@@ -58,7 +58,7 @@ import pandas as pd
 from ..errors import ExperimentError, PihystError
 from ..files._outputs import new_result_folder
 from ..files._safe_read import read_json
-from ._executors import local_executor, submit_bounded, task_result
+from ._executors import compiled_in_task, local_executor, submit_bounded, task_result, warm_spec
 from ._sweep_out import (
     JOURNAL,
     Journal,
@@ -274,6 +274,19 @@ def run_point(index: int, doc: dict, point: dict) -> list[dict]:
     return [{**front, **row, "error": ""} for row in table.to_dict(orient="records")]
 
 
+def _point_task(index: int, doc: dict, point: dict) -> tuple[list[dict], list[float]]:
+    """:func:`run_point` as a sweep submits it: its rows, and the seconds spent compiling
+    kernels (``[fork server, this point]``, 0 with a warm cache)."""
+    return compiled_in_task(run_point, index, doc, point)
+
+
+def first_point_doc(sweep: SweepSpec) -> dict | None:
+    """The document of the sweep's first point (what the fork server warms up on), or None."""
+    for point in sweep.iter_points():
+        return sweep.point_doc(point)
+    return None
+
+
 @dataclass(frozen=True, eq=False)
 class SweepResult:
     """What :func:`run_sweep` returns: the sweep, its folder and journal, and how many points ran.
@@ -291,6 +304,9 @@ class SweepResult:
         Points run now, and points found finished in the journal (a resumed sweep).
     failed : int
         Points with an error row.
+    compiled_s : float
+        Seconds the workers (and the fork server before them) spent compiling kernels: 0 while
+        numba's cache is warm; more means it was cold (the command line says so).
     """
 
     sweep: SweepSpec
@@ -299,6 +315,7 @@ class SweepResult:
     ran: int = 0
     skipped: int = 0
     failed: int = 0
+    compiled_s: float = 0.0
 
     @property
     def journal(self) -> Path:
@@ -392,7 +409,9 @@ def run_sweep(
     else:
         folder, resumed = sweep_folder(out_dir, str(sweep.base.get("name", "sweep")), sweep.hash)
     own = executor is None
-    pool: cf.Executor = local_executor(jobs) if executor is None else executor
+    pool: cf.Executor = (local_executor(jobs, warm_spec("sweep", first_point_doc(sweep))) if executor is None
+                         else executor)
+    compiled = [0.0, 0.0]  # seconds compiling kernels: the fork server's (once), the points' (summed)
     try:
         hashes = _point_hashes(sweep)
         n = len(hashes) // 8
@@ -405,13 +424,16 @@ def run_sweep(
             for i, p in enumerate(sweep.iter_points()):
                 if offsets is None or offsets[i] < 0:
                     in_flight[i] = p
-                    yield i, (run_point, i, sweep.point_doc(p), p)
+                    yield i, (_point_task, i, sweep.point_doc(p), p)
 
         journal = Journal(folder / JOURNAL, sweep.hash, n)
         finished = skipped
         try:
             for i, future in submit_bounded(pool, tasks(), in_flight=2 * width):
-                rows = task_result(future, functools.partial(_failed_point, i, in_flight.pop(i)))
+                failed_point = functools.partial(_failed_point, i, in_flight.pop(i))
+                rows = task_result(future, lambda e, f=failed_point: (f(e), [0.0, 0.0]))
+                rows, (server_s, task_s) = rows
+                compiled = [max(compiled[0], server_s), compiled[1] + task_s]
                 journal.add(i, hashes[8 * i : 8 * i + 8].hex(), rows)
                 finished += 1
                 if progress is not None:
@@ -423,7 +445,8 @@ def run_sweep(
             pool.shutdown(wait=True, cancel_futures=True)
     offsets = scan(folder / JOURNAL, hashes)
     failed = len({r.get("point") for r in iter_rows(folder / JOURNAL, offsets) if r.get("error")})
-    result = SweepResult(sweep, folder, offsets, ran=finished - skipped, skipped=skipped, failed=failed)
+    result = SweepResult(sweep, folder, offsets, ran=finished - skipped, skipped=skipped, failed=failed,
+                         compiled_s=sum(compiled))
     if temporary:
         weakref.finalize(result, shutil.rmtree, folder, True)
     else:
