@@ -466,3 +466,102 @@ def test_a_planted_deeply_nested_journal_line_is_skipped_not_a_recursion_error(r
     assert read_journal(out)  # the good line is still read
     again = fit_batch(good[:1], out, options=OPTIONS, executor=InlineExecutor())
     assert again.fitted == 0 and again.rows[0]["status"] == "ok"
+
+
+# -- the fork server's warm-up (pihyst/fleet/_preload.py) ------------------------------------------
+
+_SIGNATURES = '''
+import json, os, sys
+from numba.core.registry import CPUDispatcher
+
+def signatures():
+    """Every pihyst kernel's compiled (or cache-loaded) argument types so far."""
+    out = {}
+    for name, module in list(sys.modules.items()):
+        if name.startswith("pihyst"):
+            for key, value in list(vars(module).items()):
+                if isinstance(value, CPUDispatcher):
+                    out[f"{name}.{key}"] = sorted(map(str, value.signatures))
+    return out
+
+import pihyst.fleet._preload as preload
+before = signatures()
+'''
+
+
+def _in_fresh_process(env_value: str, then: str) -> dict:
+    """Run the warm-up in a fresh process (as the fork server does, from ``PIHYST_FLEET_WARMUP``),
+    then ``then``; returns the warm-up's state and the kernel signatures ``then`` added."""
+    import os
+    import subprocess
+    import sys
+
+    from pihyst.fleet._executors import ENV
+
+    code = _SIGNATURES + then + '''
+after = signatures()
+new = {k: sorted(set(v) - set(before.get(k, []))) for k, v in after.items()}
+print(json.dumps({"warm": preload.WARM, "error": preload.WARM_ERROR,
+                  "new": {k: v for k, v in new.items() if v}}))
+'''
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600,
+                       env={**os.environ, ENV: env_value})
+    assert p.returncode == 0, p.stderr
+    return json.loads(p.stdout.splitlines()[-1])
+
+
+def test_fork_server_warm_up_runs_every_kernel_of_the_batch_fit(records):
+    """After the warm-up with the batch's options, a real record's fit calls no kernel with
+    argument types the warm-up did not load: a worker forked then starts with all of them."""
+    from pihyst.fleet._executors import warm_spec
+
+    good, _, _ = records
+    for options in (OPTIONS, FitOptions(OPTIONS.columns, {"n_play": 5, "creep": None, "delay": 0.0})):
+        out = _in_fresh_process(warm_spec("fit", options), f'''
+from pihyst.fleet import FitOptions, fit_one
+row = fit_one("r", open({str(good[1])!r}, "rb").read(), FitOptions({options.columns!r}, {options.fit!r}))
+assert row["status"] == "ok", row
+''')
+        assert out["warm"] and out["error"] is None, out
+        assert out["new"] == {}, out["new"]
+
+
+def test_fork_server_warm_up_runs_every_kernel_of_the_sweep_point():
+    from pihyst.fleet._executors import warm_spec
+    from pihyst.fleet._sweep import first_point_doc
+
+    sweep = _small_sweep()
+    points = sweep.points()
+    out = _in_fresh_process(warm_spec("sweep", first_point_doc(sweep)), f'''
+from pihyst.fleet import run_point
+rows = run_point(5, {sweep.point_doc(points[5])!r}, {points[5]!r})
+assert rows and not any(r["error"] for r in rows), rows
+''')
+    assert out["warm"] and out["error"] is None, out
+    assert out["new"] == {}, out["new"]
+
+
+def test_a_failed_warm_up_is_kept_with_its_reason_not_silent():
+    bad = json.dumps({"task": "fit", "options": {"columns": {}, "fit": {"n_pla": 4}}})
+    out = _in_fresh_process(bad, "")
+    assert not out["warm"] and "n_pla" in out["error"], out
+
+
+def test_cli_batch_reports_a_cold_kernel_cache_of_its_workers(records, tmp_path):
+    """Kernels compiled in the fork server or the workers (numba's cache cold) are reported on
+    stderr, as a single command reports its own; with the cache warm, nothing is said."""
+    import os
+    import subprocess
+    import sys
+
+    good, _, _ = records
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba-cache")}
+    notices = []
+    for out in ("cold", "warm"):
+        p = subprocess.run([sys.executable, "-m", "pihyst.cli", "fit", "--batch", str(good[0]), "--input-col",
+                            "v", "--output-col", "um", "--dt", "0.005", "--n-play", "4", "--n-deadzone", "2",
+                            "--jobs", "1", "--no-progress", "-o", str(tmp_path / out)],
+                           capture_output=True, text=True, timeout=900, env=env)
+        assert p.returncode == 0, p.stderr
+        notices.append("compiling kernels (first run" in p.stderr)
+    assert notices == [True, False]
