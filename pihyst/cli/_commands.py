@@ -385,15 +385,15 @@ def _fit_records(args) -> tuple[list, list]:
 
 
 def _cmd_fit(args) -> int:
-    from ..identification._fit import fit
-
     if args.tare is not None and (args.rate or not args.validate):
         mode = " (not with --rate)" if args.rate else ""
         raise PihystError(f"--tare re-zeroes the --validate records of a fit; give --validate FILE{mode}")
-    if args.batch:
+    if args.batch:  # before the fit's import: a batch's parent process never fits (nor imports numba)
         from ._batch import cmd_fit_batch
 
         return cmd_fit_batch(args)
+    from ..identification._fit import fit
+
     if args.jobs:
         raise PihystError("--jobs goes with --batch (one fit runs in one process)")
     if args.rate:
