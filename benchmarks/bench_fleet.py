@@ -17,7 +17,17 @@ the command's, the fork server's, and the start-up each worker pays before its f
 taken as the extra worker CPU at ``--jobs 2``) and the ratio Amdahl's law predicts from it for
 an idle machine, ``T(jobs) = serial + parallel / jobs``. The machine may be shared, so the
 figures carry its load average beside them.
-Run: ``python benchmarks/bench_fleet.py [--records 40] [--runs 200]``.
+
+Beside the batch ratio, the reference measured in the same run: what two cores deliver at that
+moment on the same work without any of the batch's machinery. The same fits (``fit_one`` on the
+same records with the same options) run in one plain process, then split between two plain
+processes started together, timed from a start signal sent once every process has imported
+and read its records (``reference_ratio`` = one process / two). A batch ratio near the
+reference ratio means the batch loses little to its serial part; a low reference means the
+machine's other load, not the batch, held the second core. ``--repeat K`` measures K rounds,
+each in the order jobs 1, reference 1, reference 2, jobs 2, and reports every round and the
+medians.
+Run: ``python benchmarks/bench_fleet.py [--records 40] [--runs 200] [--repeat 3]``.
 """
 
 from __future__ import annotations
@@ -140,6 +150,47 @@ def pihyst(*args: str, pss: bool = False) -> dict:
 
 COLUMNS = ("--input-col", "x_um", "--output-col", "z_um", "--dt", "0.001", "--no-progress")
 
+#: One plain process of the reference: imports, reads its records, says "ready", waits for a
+#: line on stdin, fits its records with the batch's own options (``fit_one``), prints figures.
+_REFERENCE = """
+import json, sys, time
+from pihyst.cli._batch import _options
+from pihyst.cli._commands import _build_parser
+from pihyst.fleet import fit_one
+paths = sys.argv[1:]
+args = _build_parser().parse_args(["fit", "--batch", *paths, *COLUMNS_HERE, "-o", "unused"])
+options = _options(args)
+data = [(p, open(p, "rb").read()) for p in paths]
+fit_one(*data[-1], options)  # warm, as the fork server is: imports and kernels loaded
+print("ready", flush=True)
+sys.stdin.readline()
+wall, cpu = time.perf_counter(), time.process_time()
+for name, b in data:
+    assert fit_one(name, b, options)["status"] == "ok"
+print(json.dumps({"wall_s": time.perf_counter() - wall, "cpu_s": time.process_time() - cpu}), flush=True)
+""".replace("COLUMNS_HERE", repr(COLUMNS[:-1]))
+
+
+def reference(paths: list[Path], processes: int) -> dict:
+    """The fits of ``paths`` split between ``processes`` plain processes (largest first, dealt
+    in turn), started together: wall time from the start signal to the last one's end, and
+    their summed CPU."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    shares = [sorted(paths, key=lambda p: -p.stat().st_size)[i::processes] for i in range(processes)]
+    procs = [subprocess.Popen([sys.executable, "-c", _REFERENCE, *map(str, share)], env=env,
+                              stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True) for share in shares]
+    for p in procs:
+        assert p.stdout.readline().strip() == "ready"
+    t = time.perf_counter()
+    for p in procs:
+        p.stdin.write("go\n")
+        p.stdin.flush()
+    figures = [json.loads(p.stdout.readline()) for p in procs]
+    wall = time.perf_counter() - t
+    for p in procs:
+        p.wait()
+    return {"wall_s": wall, "cpu_s": sum(f["cpu_s"] for f in figures), "load_average": os.getloadavg()[0]}
+
 
 def sweep_doc(runs: int) -> dict:
     from pihyst.experiments import Sine, get_experiment
@@ -161,55 +212,85 @@ def _cpu(run: dict) -> dict:
     return {k: round(v, 3) if isinstance(v, float) else v for k, v in run["cpu_s"].items()}
 
 
+def measure_round(tmp: Path, recs: list[Path], a, k: int) -> dict:
+    """One round: the batch with ``--jobs 1``, the reference in one and in two processes, the
+    batch with ``--jobs 2``; the figures of the module docstring."""
+    runs, ref, loads = {}, {}, {}
+    for step in ("jobs1", "ref1", "ref2", "jobs2"):
+        loads[step] = os.getloadavg()[0]
+        if step.startswith("ref"):
+            ref[int(step[-1])] = reference(recs, int(step[-1]))
+            continue
+        jobs = int(step[-1])
+        run = pihyst("fit", "--batch", str(tmp / "rec" / "*.csv"), *COLUMNS,
+                     "-o", str(tmp / f"jobs{jobs}-{k}"), "--jobs", str(jobs))
+        assert run["status"] == 0, run["output"]
+        runs[jobs] = run
+    walls = {j: r["wall_s"] for j, r in runs.items()}
+    same = all((tmp / f"jobs1-{k}" / p.with_suffix(".json").name).read_bytes()
+               == (tmp / f"jobs2-{k}" / p.with_suffix(".json").name).read_bytes() for p in recs)
+    rows = json.loads((tmp / f"jobs1-{k}" / "summary.json").read_text())
+    fit_s = float(np.mean([r["time_s"] for r in rows]))
+    one, two = runs[1]["cpu_s"], runs[2]["cpu_s"]
+    # CPU that a second core cannot share: the command's, the fork server's, and the start-up
+    # every worker pays before its first record (the second worker's extra CPU at --jobs 2).
+    # Part of that extra CPU is two busy cores slowing each other (shared caches, the other
+    # load): the reference's own extra CPU in two processes measures that part.
+    startup = max(two["workers"] - one["workers"], 0.0)
+    inflation = ref[2]["cpu_s"] / ref[1]["cpu_s"] - 1.0
+    serial = one["parent"] + one["forkserver"] + one["other"] + startup
+    parallel = one["workers"] - startup
+    return {
+        "records": a.records, "jobs1_s": walls[1], "jobs2_s": walls[2], "ratio": walls[1] / walls[2],
+        "reference_1proc_s": ref[1]["wall_s"], "reference_2proc_s": ref[2]["wall_s"],
+        "reference_ratio": ref[1]["wall_s"] / ref[2]["wall_s"],
+        "reference_cpu_1proc_s": ref[1]["cpu_s"], "reference_cpu_2proc_s": ref[2]["cpu_s"],
+        "load_average_1min": loads,
+        "identical_models": same, "per_record_jobs1_s": walls[1] / a.records,
+        "per_record_jobs2_s": walls[2] / a.records, "mean_fit_time_s": fit_s,
+        "overhead_per_record_jobs1_s": walls[1] / a.records - fit_s,
+        # user+sys CPU seconds of each role (psutil, sampled every 50 ms), and what they predict
+        # for an idle machine with Amdahl's law: T(jobs) = serial + parallel / jobs
+        "cpu_jobs1_s": _cpu(runs[1]), "cpu_jobs2_s": _cpu(runs[2]),
+        "cpu_parent_s": one["parent"], "cpu_forkserver_s": one["forkserver"],
+        "cpu_per_record_worker_s": parallel / a.records, "cpu_worker_startup_s": startup,
+        "cpu_worker_startup_beyond_reference_s": max(startup - inflation * one["workers"], 0.0),
+        "serial_fraction": serial / (serial + parallel),
+        "predicted_idle_ratio": (serial + parallel) / (serial + parallel / 2),
+        "utilisation_jobs2": sum(v for k, v in runs[2]["cpu_s"].items() if k != "worker_processes")
+        / walls[2],
+    }
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--records", type=int, default=40)
     ap.add_argument("--singles", type=int, default=5, help="single `pihyst fit` runs for the overhead")
     ap.add_argument("--runs", type=int, default=200, help="sweep points")
+    ap.add_argument("--repeat", type=int, default=1, help="rounds of the batch figures (alternated)")
     a = ap.parse_args()
     out: dict = {"cores": os.cpu_count(), "load_average_before": os.getloadavg()}
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         (tmp / "rec").mkdir()
         recs = make_records(tmp / "rec", a.records)
-        runs = {}
-        for jobs in (1, 2):
-            run = pihyst("fit", "--batch", str(tmp / "rec" / "*.csv"), *COLUMNS,
-                         "-o", str(tmp / f"jobs{jobs}"), "--jobs", str(jobs))
-            assert run["status"] == 0, run["output"]
-            runs[jobs] = run
-        walls = {j: r["wall_s"] for j, r in runs.items()}
-        same = all((tmp / "jobs1" / p.with_suffix(".json").name).read_bytes()
-                   == (tmp / "jobs2" / p.with_suffix(".json").name).read_bytes() for p in recs)
-        rows = json.loads((tmp / "jobs1" / "summary.json").read_text())
-        fit_s = float(np.mean([r["time_s"] for r in rows]))
+        rounds = [measure_round(tmp, recs, a, k) for k in range(a.repeat)]
+        out["batch"] = rounds[0] if a.repeat == 1 else {
+            "rounds": rounds,
+            "median": {key: float(np.median([r[key] for r in rounds]))
+                       for key in ("ratio", "reference_ratio", "jobs1_s", "jobs2_s", "serial_fraction",
+                                   "cpu_worker_startup_s", "cpu_parent_s", "cpu_forkserver_s",
+                                   "predicted_idle_ratio", "overhead_per_record_jobs1_s")},
+        }
         singles = []
         for p in recs[: a.singles]:
             run = pihyst("fit", str(p), *COLUMNS, "-o", str(tmp / f"single-{p.stem}.json"))
             assert run["status"] == 0, run["output"]
             singles.append(run["wall_s"])
-        one, two = runs[1]["cpu_s"], runs[2]["cpu_s"]
-        # CPU that a second core cannot share: the command's, the fork server's, and the start-up
-        # every worker pays before its first record (the second worker's extra CPU at --jobs 2).
-        startup = max(two["workers"] - one["workers"], 0.0)
-        serial = one["parent"] + one["forkserver"] + one["other"] + startup
-        parallel = one["workers"] - startup
-        out["batch"] = {
-            "records": a.records, "jobs1_s": walls[1], "jobs2_s": walls[2], "ratio": walls[1] / walls[2],
-            "identical_models": same, "per_record_jobs1_s": walls[1] / a.records,
-            "per_record_jobs2_s": walls[2] / a.records, "mean_fit_time_s": fit_s,
-            "single_fit_command_s": float(np.mean(singles)), "singles": len(singles),
-            "overhead_per_record_jobs1_s": walls[1] / a.records - fit_s,
-            "single_command_overhead_s": float(np.mean(singles)) - fit_s,
-            # user+sys CPU seconds of each role (psutil, sampled every 50 ms), and what they predict
-            # for an idle machine with Amdahl's law: T(jobs) = serial + parallel / jobs
-            "cpu_jobs1_s": _cpu(runs[1]), "cpu_jobs2_s": _cpu(runs[2]),
-            "cpu_per_record_worker_s": parallel / a.records, "cpu_worker_startup_s": startup,
-            "serial_fraction": serial / (serial + parallel),
-            "predicted_idle_ratio": (serial + parallel) / (serial + parallel / 2),
-            "utilisation_jobs2": sum(v for k, v in runs[2]["cpu_s"].items() if k != "worker_processes")
-            / walls[2],
-        }
+        fit_s = float(np.mean([r["mean_fit_time_s"] for r in rounds]))
+        out["single_fit_command_s"] = float(np.mean(singles))
+        out["singles"] = len(singles)
+        out["single_command_overhead_s"] = float(np.mean(singles)) - fit_s
         spec = tmp / "sweep.json"
         spec.write_text(json.dumps(sweep_doc(a.runs)))
         run = pihyst("experiment", str(spec), "--sweep", "-o", str(tmp / "sweep"), "--no-progress", pss=True)
