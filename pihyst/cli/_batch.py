@@ -23,7 +23,7 @@ from contextlib import nullcontext
 
 from ..errors import PihystError
 
-__all__ = ["add_batch_arguments", "cmd_fit_batch", "expand", "fork_server_warmup"]
+__all__ = ["add_batch_arguments", "cmd_fit_batch", "expand", "fork_server_warmup", "worker_notices"]
 
 _GLOB = set("*?[")
 
@@ -103,12 +103,17 @@ def fork_server_warmup(args) -> str | None:
         return None
 
 
-def _compile_notice(seconds: float) -> None:
-    """The cold-cache line of a batch or sweep, whose kernels compile in the workers (the
-    command's own cold-cache line counts only its own process)."""
-    if seconds > 0:
-        print(f"pihyst: compiling kernels (first run, {seconds:.1f} s in the workers): numba's cache was "
-              "cold and is warm now; `pihyst warm` does this once after install", file=sys.stderr)
+def worker_notices(res) -> None:
+    """The lines of a batch or sweep (``res``) about its workers' kernels, on stderr: a cold
+    cache (they compile in the workers; the command's own cold-cache line counts only its own
+    process) and a failed warm-up of the fork server."""
+    if res.compiled_s > 0:
+        print(f"pihyst: compiling kernels (first run, {res.compiled_s:.1f} s in the workers): numba's "
+              "cache was cold and is warm now; `pihyst warm` does this once after install", file=sys.stderr)
+    if res.warm_error:
+        shown = "".join(c if c.isprintable() else repr(c)[1:-1] for c in res.warm_error)
+        print(f"pihyst: the workers' warm-up failed ({shown}); each worker loaded its kernels "
+              "itself (slower, same results); please report it", file=sys.stderr)
 
 
 def cmd_fit_batch(args) -> int:
@@ -130,7 +135,7 @@ def cmd_fit_batch(args) -> int:
     with bar as progress:
         res = fit_batch(records, args.output, options=_options(args), validation=validation,
                         jobs=args.jobs, force=args.force, progress=progress)
-    _compile_notice(res.compiled_s)
+    worker_notices(res)
     failed = [r for r in res.rows if r.get("status") != "ok"]
     if args.json:
         print(json.dumps({"out_dir": str(res.out_dir), "records": len(res.rows), "fitted": res.fitted,

@@ -53,9 +53,9 @@ def cmd_sweep(args) -> int:
     bar = nullcontext(None) if args.no_progress else tqdm_bar("sweep", delay=0.0)
     with bar as progress:
         result = run_sweep(sweep, out_dir=args.output, jobs=args.jobs, progress=progress)
-    from ._batch import _compile_notice
+    from ._batch import worker_notices
 
-    _compile_notice(result.compiled_s)
+    worker_notices(result)
     saved = result.folder if args.output is not None else None
     errors = [(r.get("point"), r["error"]) for r in result.rows() if r.get("error")]
     if args.json:

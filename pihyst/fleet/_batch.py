@@ -47,7 +47,14 @@ from ..errors import DataError, PihystError
 from ..files._outputs import OutputError, check_result_folder, folder_mode, write_output
 from ..files._safe_read import parse_json, read_bytes
 from ..files._tables import MAX_BYTES
-from ._executors import compiled_in_task, local_executor, submit_bounded, task_result, warm_spec
+from ._executors import (
+    WorkerReports,
+    compiled_in_task,
+    local_executor,
+    submit_bounded,
+    task_result,
+    warm_spec,
+)
 
 __all__ = [
     "JOURNAL",
@@ -226,11 +233,11 @@ def fit_one(
 
 
 def _fit_task(name: str, data: bytes, options: FitOptions, validation: Sequence[tuple[str, bytes]]) -> dict:
-    """:func:`fit_one` as a batch submits it: its row, with the seconds spent compiling kernels
-    (``[fork server, this fit]``, 0 with a warm cache) under ``"_compiled_s"``, which the batch
+    """:func:`fit_one` as a batch submits it: its row, with the worker's report on its kernels
+    (:func:`~pihyst.fleet._executors.compiled_in_task`) under ``"_worker"``, which the batch
     takes out of the row before it journals it."""
-    row, compiled = compiled_in_task(fit_one, name, data, options, validation)
-    row["_compiled_s"] = compiled
+    row, report = compiled_in_task(fit_one, name, data, options, validation)
+    row["_worker"] = report
     return row
 
 
@@ -259,6 +266,8 @@ class BatchResult:
     compiled_s : float
         Seconds the workers (and the fork server before them) spent compiling kernels: 0 while
         numba's cache is warm; more means it was cold (the command line says so).
+    warm_error : str or None
+        Why the fork server's warm-up failed, if it did (the command line says so).
     """
 
     out_dir: Path
@@ -267,6 +276,7 @@ class BatchResult:
     skipped: int
     failed: int
     compiled_s: float = 0.0
+    warm_error: str | None = None
 
 
 def read_journal(out_dir: str | os.PathLike) -> dict[str, dict]:
@@ -433,7 +443,7 @@ def _run_batch(paths, out, options, validation, pool, jobs, force, progress) -> 
     done: dict[int, dict] = {}
     todo = []
     fitted = skipped = 0
-    compiled = [0.0, 0.0]  # seconds compiling kernels: the fork server's (once), the tasks' (summed)
+    workers = WorkerReports()  # kernels compiled in the workers, a failed warm-up
     for i, p in enumerate(paths):
         key = os.path.abspath(p)
         base = {"record": p.name, "path": key, "options_hash": options.hash}
@@ -472,8 +482,7 @@ def _run_batch(paths, out, options, validation, pool, jobs, force, progress) -> 
 
         for (i, base), future in submit_bounded(pool, tasks(), in_flight=2 * (jobs or _workers(pool))):
             row = {**base, **task_result(future)}
-            server_s, task_s = row.pop("_compiled_s", None) or (0.0, 0.0)
-            compiled = [max(compiled[0], server_s), compiled[1] + task_s]
+            workers.add(row.pop("_worker", None))
             _save_model(row, out, names[i], force)
             _append(journal, row)
             done[i] = row
@@ -485,7 +494,8 @@ def _run_batch(paths, out, options, validation, pool, jobs, force, progress) -> 
     if progress is not None:
         progress(1.0, "done")
     failed = sum(r.get("status") != "ok" for r in rows)
-    return BatchResult(out, rows, fitted, skipped, failed, compiled_s=sum(compiled))
+    return BatchResult(out, rows, fitted, skipped, failed, compiled_s=workers.compiled_s,
+                       warm_error=workers.warm_error)
 
 
 def _workers(pool: cf.Executor) -> int:

@@ -20,8 +20,8 @@ from typing import Any
 from ..errors import PihystError
 
 __all__ = [
-    "ENV", "InlineExecutor", "compile_seconds", "default_jobs", "local_executor", "start_fork_server",
-    "submit_bounded", "task_result", "warm_spec",
+    "ENV", "InlineExecutor", "WorkerReports", "compile_seconds", "compiled_in_task", "default_jobs",
+    "local_executor", "start_fork_server", "submit_bounded", "task_result", "warm_spec",
 ]  # fmt: skip
 
 #: What the fork server imports once, before it forks any worker: pihyst/fleet/_preload.py
@@ -66,15 +66,49 @@ def compile_seconds() -> float:
     return 0.0 if jit is None else float(jit.compiled().seconds)
 
 
-def compiled_in_task(fn: Callable[..., Any], *args: Any) -> tuple[Any, list[float]]:
-    """``fn(*args)`` and ``[fork server, task]``: the seconds the warm fork server spent
-    compiling kernels before this worker was forked (pihyst/fleet/_preload.py; 0 outside it) and
-    the seconds this call spent. Both are 0 while numba's cache is warm; the caller reports a
-    cold cache from them (:func:`pihyst.fleet.fit_batch` ``compiled_s``)."""
+def compiled_in_task(fn: Callable[..., Any], *args: Any) -> tuple[Any, list]:
+    """``fn(*args)`` and what the worker reports about its kernels: ``[fork server's seconds,
+    this call's seconds, warm-up error]``. The first is what the warm fork server spent
+    compiling before this worker was forked (pihyst/fleet/_preload.py; 0 outside it), the second
+    what this call spent; both are 0 while numba's cache is warm. The third is why the server's
+    warm-up failed (None when it worked, or outside a fork server). :class:`WorkerReports`
+    gathers them for the caller."""
     preload = sys.modules.get("pihyst.fleet._preload")
     before = compile_seconds()
     out = fn(*args)
-    return out, [float(getattr(preload, "COMPILED_S", 0.0)), compile_seconds() - before]
+    return out, [float(getattr(preload, "COMPILED_S", 0.0)), compile_seconds() - before,
+                 getattr(preload, "WARM_ERROR", None)]
+
+
+class WorkerReports:
+    """What the tasks of a batch or sweep said about their kernels (:func:`compiled_in_task`).
+
+    Attributes
+    ----------
+    compiled_s : float
+        Seconds spent compiling kernels: the fork server's once, plus every task's. 0 while
+        numba's cache is warm; more means it was cold.
+    warm_error : str or None
+        Why the fork server's warm-up failed (the workers then loaded their kernels themselves).
+    """
+
+    def __init__(self) -> None:
+        self._server_s = 0.0
+        self._tasks_s = 0.0
+        self.warm_error: str | None = None
+
+    def add(self, report: list | None) -> None:
+        """Take one task's report (None: a task that failed before it could report)."""
+        if not report:
+            return
+        server_s, task_s, warm_error = report
+        self._server_s = max(self._server_s, float(server_s))
+        self._tasks_s += float(task_s)
+        self.warm_error = self.warm_error or warm_error
+
+    @property
+    def compiled_s(self) -> float:
+        return self._server_s + self._tasks_s
 
 
 class InlineExecutor(cf.Executor):

@@ -106,8 +106,9 @@ def _sweep_file_point(body: dict) -> dict | None:
 
 
 def _warm_sweep(doc: dict | None) -> None:
-    """:func:`run_point` on the sweep's first point, shortened to one short run per controller;
-    without a point, the fit's warm-up and a short run of the chapter's Table 1 experiment."""
+    """:func:`run_point` on the sweep's first point, shortened to one short run per controller
+    (the same controllers, so the same kernels); without a point, a short run of the chapter's
+    Table 1 experiment."""
     from ._sweep import run_point
 
     if doc is None:
@@ -137,7 +138,6 @@ def warm(spec: str | None = None) -> str | None:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             if doc.get("task") in ("sweep", "sweep-file"):
-                _warm_fit(None)
                 body = doc.get("options")
                 _warm_sweep(_sweep_file_point(body) if doc["task"] == "sweep-file" else body)
             else:

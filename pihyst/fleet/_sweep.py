@@ -58,7 +58,14 @@ import pandas as pd
 from ..errors import ExperimentError, PihystError
 from ..files._outputs import new_result_folder
 from ..files._safe_read import read_json
-from ._executors import compiled_in_task, local_executor, submit_bounded, task_result, warm_spec
+from ._executors import (
+    WorkerReports,
+    compiled_in_task,
+    local_executor,
+    submit_bounded,
+    task_result,
+    warm_spec,
+)
 from ._sweep_out import (
     JOURNAL,
     Journal,
@@ -274,9 +281,9 @@ def run_point(index: int, doc: dict, point: dict) -> list[dict]:
     return [{**front, **row, "error": ""} for row in table.to_dict(orient="records")]
 
 
-def _point_task(index: int, doc: dict, point: dict) -> tuple[list[dict], list[float]]:
-    """:func:`run_point` as a sweep submits it: its rows, and the seconds spent compiling
-    kernels (``[fork server, this point]``, 0 with a warm cache)."""
+def _point_task(index: int, doc: dict, point: dict) -> tuple[list[dict], list]:
+    """:func:`run_point` as a sweep submits it: its rows, and the worker's report on its kernels
+    (:func:`~pihyst.fleet._executors.compiled_in_task`)."""
     return compiled_in_task(run_point, index, doc, point)
 
 
@@ -307,6 +314,8 @@ class SweepResult:
     compiled_s : float
         Seconds the workers (and the fork server before them) spent compiling kernels: 0 while
         numba's cache is warm; more means it was cold (the command line says so).
+    warm_error : str or None
+        Why the fork server's warm-up failed, if it did (the command line says so).
     """
 
     sweep: SweepSpec
@@ -316,6 +325,7 @@ class SweepResult:
     skipped: int = 0
     failed: int = 0
     compiled_s: float = 0.0
+    warm_error: str | None = None
 
     @property
     def journal(self) -> Path:
@@ -411,7 +421,7 @@ def run_sweep(
     own = executor is None
     pool: cf.Executor = (local_executor(jobs, warm_spec("sweep", first_point_doc(sweep))) if executor is None
                          else executor)
-    compiled = [0.0, 0.0]  # seconds compiling kernels: the fork server's (once), the points' (summed)
+    workers = WorkerReports()  # kernels compiled in the workers, a failed warm-up
     try:
         hashes = _point_hashes(sweep)
         n = len(hashes) // 8
@@ -431,9 +441,8 @@ def run_sweep(
         try:
             for i, future in submit_bounded(pool, tasks(), in_flight=2 * width):
                 failed_point = functools.partial(_failed_point, i, in_flight.pop(i))
-                rows = task_result(future, lambda e, f=failed_point: (f(e), [0.0, 0.0]))
-                rows, (server_s, task_s) = rows
-                compiled = [max(compiled[0], server_s), compiled[1] + task_s]
+                rows, report = task_result(future, lambda e, f=failed_point: (f(e), None))
+                workers.add(report)
                 journal.add(i, hashes[8 * i : 8 * i + 8].hex(), rows)
                 finished += 1
                 if progress is not None:
@@ -446,7 +455,7 @@ def run_sweep(
     offsets = scan(folder / JOURNAL, hashes)
     failed = len({r.get("point") for r in iter_rows(folder / JOURNAL, offsets) if r.get("error")})
     result = SweepResult(sweep, folder, offsets, ran=finished - skipped, skipped=skipped, failed=failed,
-                         compiled_s=sum(compiled))
+                         compiled_s=workers.compiled_s, warm_error=workers.warm_error)
     if temporary:
         weakref.finalize(result, shutil.rmtree, folder, True)
     else:
