@@ -45,8 +45,9 @@ MODULES = (
     "pihyst.fleet._batch", "pihyst.fleet._sweep",
 )  # fmt: skip
 
-#: Seconds of the synthetic warm-up record and its sample period when the batch gives none.
-_SECONDS, _DT = 3.0, 1e-3
+#: Seconds of the synthetic warm-up record (20 periods of its 10 Hz input: enough for the automatic
+#: creep stage to try and keep a creep operator) and its sample period when the batch gives none.
+_SECONDS, _DT = 2.0, 1e-3
 
 
 def _synthetic_record(dt: float) -> bytes:
@@ -56,10 +57,10 @@ def _synthetic_record(dt: float) -> bytes:
     from ..model import Creep, ModifiedPI
 
     t = np.arange(round(_SECONDS / dt)) * dt
-    x = 6.0 - 6.0 * np.cos(2 * np.pi * 2.0 * t) * np.exp(-0.3 * t)
+    x = 6.0 - 6.0 * np.cos(2 * np.pi * 10.0 * t) * np.exp(-0.3 * t)
     truth = ModifiedPI(r=np.linspace(0.0, 5.0, 5), w=np.array([0.6, 0.12, 0.1, 0.08, 0.05]),
                        d=np.array([0.0, 4.0]), ws=np.array([1.0, -0.05]), delay=3 * dt,
-                       creep=Creep(tau=np.array([0.05, 0.5]), w=np.array([0.01, 0.02])))
+                       creep=Creep(tau=np.array([1.5]), w=np.array([0.1])))
     table = np.column_stack([x, truth(x)])
     return ("x,z\n" + "".join(f"{a:.17g},{b:.17g}\n" for a, b in table)).encode()
 
