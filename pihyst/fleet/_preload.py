@@ -73,7 +73,9 @@ def _warm_fit(body: dict | None) -> None:
     fit_options = {} if body is None else dict(body.get("fit") or {})
     columns = {} if body is None else dict(body.get("columns") or {})
     dt = columns.get("dt")
-    dt = dt if isinstance(dt, (int, float)) and 1e-5 <= dt <= 0.1 else _DT
+    # The batch's sample period where the record stays short and its 10 Hz input well sampled
+    # (the kernels are the same for every period).
+    dt = dt if isinstance(dt, (int, float)) and 2e-4 <= dt <= 5e-3 else _DT
     for o in (fit_options, {}):  # the batch's options; the defaults if they do not fit this record
         row = fit_one("warm-up", _synthetic_record(dt), FitOptions({"input_col": "x", "output_col": "z",
                                                                     "dt": dt}, o))
