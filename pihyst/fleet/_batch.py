@@ -47,7 +47,14 @@ from ..errors import DataError, PihystError
 from ..files._outputs import OutputError, check_result_folder, folder_mode, write_output
 from ..files._safe_read import parse_json, read_bytes
 from ..files._tables import MAX_BYTES
-from ._executors import local_executor, submit_bounded, task_result
+from ._executors import (
+    WorkerReports,
+    compiled_in_task,
+    local_executor,
+    submit_bounded,
+    task_result,
+    warm_spec,
+)
 
 __all__ = [
     "JOURNAL",
@@ -225,6 +232,15 @@ def fit_one(
     return row
 
 
+def _fit_task(name: str, data: bytes, options: FitOptions, validation: Sequence[tuple[str, bytes]]) -> dict:
+    """:func:`fit_one` as a batch submits it: its row, with the worker's report on its kernels
+    (:func:`~pihyst.fleet._executors.compiled_in_task`) under ``"_worker"``, which the batch
+    takes out of the row before it journals it."""
+    row, report = compiled_in_task(fit_one, name, data, options, validation)
+    row["_worker"] = report
+    return row
+
+
 def _for_users(category: type[Warning]) -> bool:
     # NumPy's floating-point RuntimeWarnings are about intermediate numbers the fit checks
     # itself (as the command line, which does not show them either).
@@ -247,6 +263,11 @@ class BatchResult:
     fitted, skipped, failed : int
         Records fitted now (a model file written), skipped as already in the journal with the
         same options and bytes, and whose row is an error (now or before).
+    compiled_s : float
+        Seconds the workers (and the fork server before them) spent compiling kernels: 0 while
+        numba's cache is warm; more means it was cold (the command line says so).
+    warm_error : str or None
+        Why the fork server's warm-up failed, if it did (the command line says so).
     """
 
     out_dir: Path
@@ -254,6 +275,8 @@ class BatchResult:
     fitted: int
     skipped: int
     failed: int
+    compiled_s: float = 0.0
+    warm_error: str | None = None
 
 
 def read_journal(out_dir: str | os.PathLike) -> dict[str, dict]:
@@ -403,7 +426,7 @@ def fit_batch(
     own = executor is None
     # The default pool first: its fork server warms up on another core while this process
     # reads and hashes the records (pihyst/fleet/_preload.py).
-    pool: cf.Executor = local_executor(jobs) if executor is None else executor
+    pool: cf.Executor = local_executor(jobs, warm_spec("fit", options)) if executor is None else executor
     try:
         return _run_batch(paths, out, options, validation, pool, jobs, force, progress)
     finally:
@@ -420,6 +443,7 @@ def _run_batch(paths, out, options, validation, pool, jobs, force, progress) -> 
     done: dict[int, dict] = {}
     todo = []
     fitted = skipped = 0
+    workers = WorkerReports()  # kernels compiled in the workers, a failed warm-up
     for i, p in enumerate(paths):
         key = os.path.abspath(p)
         base = {"record": p.name, "path": key, "options_hash": options.hash}
@@ -454,10 +478,11 @@ def _run_batch(paths, out, options, validation, pool, jobs, force, progress) -> 
                     done[i] = {**base, "status": "error", "error": _one_line(e), "digest": None}
                     _append(journal, done[i])
                     continue
-                yield (i, base), (fit_one, p.name, data, options, vdata)
+                yield (i, base), (_fit_task, p.name, data, options, vdata)
 
         for (i, base), future in submit_bounded(pool, tasks(), in_flight=2 * (jobs or _workers(pool))):
             row = {**base, **task_result(future)}
+            workers.add(row.pop("_worker", None))
             _save_model(row, out, names[i], force)
             _append(journal, row)
             done[i] = row
@@ -469,7 +494,8 @@ def _run_batch(paths, out, options, validation, pool, jobs, force, progress) -> 
     if progress is not None:
         progress(1.0, "done")
     failed = sum(r.get("status") != "ok" for r in rows)
-    return BatchResult(out, rows, fitted, skipped, failed)
+    return BatchResult(out, rows, fitted, skipped, failed, compiled_s=workers.compiled_s,
+                       warm_error=workers.warm_error)
 
 
 def _workers(pool: cf.Executor) -> int:
