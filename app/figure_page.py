@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import contextvars
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 from . import markup
@@ -27,6 +27,9 @@ class Page:
     width: float = 880.0
     height: float = 600.0
     scale: float = 1.0
+    #: The figure must fit the page's height (the whole view on screen): a figure that can
+    #: re-plan itself does (:func:`grid_plan`) rather than grow taller.
+    fit: bool = False
 
     @property
     def tick(self) -> float:
@@ -57,11 +60,11 @@ _PAGE: contextvars.ContextVar[Page] = contextvars.ContextVar("page", default=_DE
 
 
 @contextlib.contextmanager
-def page(width: float, height: float, scale: float = 1.0) -> Iterator[Page]:
+def page(width: float, height: float, scale: float = 1.0, *, fit: bool = False) -> Iterator[Page]:
     """Lay the figures built inside the block out for a ``width`` x ``height`` px element and
     fonts ``scale`` times the normal size (the plot panel sets it around a view's draw: the
-    views that build the figures do not know the screen)."""
-    token = _PAGE.set(Page(float(width), float(height), float(scale)))
+    views that build the figures do not know the screen); ``fit``: see :attr:`Page.fit`."""
+    token = _PAGE.set(Page(float(width), float(height), float(scale), bool(fit)))
     try:
         yield _PAGE.get()
     finally:
@@ -134,3 +137,164 @@ def xaxis_px(p: Page, title_lines: int = 1, ticks: bool = True) -> float:
 def yaxis_px(p: Page, tick_chars: int = 5) -> float:
     """Width left of a subplot that its y tick labels and title take."""
     return text_px("0" * tick_chars, p.tick) + 10 + 1.35 * p.axis + 6
+
+
+# -- the teaching grid's plan: how many columns, where the legends go, at what text scale --------
+#: Columns of the teaching grid tried, widest page first: three side by side from this width
+#: on, else two (one below ``GRID_ONE_COLUMN_PX``).
+GRID_THREE_COLUMNS_PX, GRID_ONE_COLUMN_PX = 1100.0, 520.0
+#: A cell's plot area at least this tall (px, times the text scale) with its legend under it;
+#: the plans with one legend for the grid, or none, may go down to ``GRID_SMALL_PLOT_PX``.
+GRID_MIN_PLOT_PX, GRID_SMALL_PLOT_PX = 150.0, 100.0
+#: A cell's plot area at least this wide (px, times the text scale).
+GRID_MIN_CELL_PX = 150.0
+#: Text scales tried in presentation mode when the page's own does not fit the grid.
+GRID_SCALES = (1.45, 1.3, 1.15, 1.0)
+#: Where the teaching grid's legends go, in the order tried: under each cell; one legend in a
+#: column right of the grid; one under the grid; none (the view's caption names the curves).
+LEGEND_MODES = ("cells", "side", "bottom", "none")
+#: Widths of the side legend's column tried, as fractions of the page.
+SIDE_LEGEND_FRACTIONS = (0.24, 0.3)
+
+
+@dataclass(frozen=True)
+class GridCell:
+    """The texts of one cell of the teaching grid (plain strings)."""
+
+    title: str
+    x_label: str
+    y_label: str
+    names: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class GridPlan:
+    """Where everything of the teaching grid goes on a page, in pixels.
+
+    ``legend`` is one of :data:`LEGEND_MODES`: under each cell (``legends``), or one legend for
+    the grid (``shared_names``, wrapped) in a column ``legend_w`` wide right of the grid or
+    ``legend_h`` tall under it, or none. ``above[r]`` and ``below[r]`` are the text heights over
+    and under the plots of row ``r``; ``height`` the figure's height (the page's, unless the
+    plan needs more: then it does not :attr:`fit`)."""
+
+    page: Page
+    cols: int
+    rows: int
+    legend: str
+    left: float
+    gap_x: float
+    cell_w: float
+    plot_h: float
+    top: float
+    above: tuple[float, ...]
+    below: tuple[float, ...]
+    legend_w: float
+    legend_h: float
+    height: float
+    titles: tuple[tuple[str, ...], ...]
+    x_titles: tuple[tuple[str, ...], ...]
+    y_titles: tuple[tuple[str, ...], ...]
+    legends: tuple[tuple[tuple[str, ...], ...], ...]
+    shared_names: tuple[tuple[str, ...], ...]
+
+    @property
+    def least_plot(self) -> float:
+        return (GRID_MIN_PLOT_PX if self.legend == "cells" else GRID_SMALL_PLOT_PX) * self.page.scale
+
+    @property
+    def fits(self) -> bool:
+        """The plots reach their smallest size within the page, the side legend within its
+        column's height."""
+        return (self.height <= self.page.height + 0.5 and self.cell_w >= GRID_MIN_CELL_PX * self.page.scale
+                and (self.legend != "side" or self.legend_h <= self.page.height - self.top - 8))
+
+
+def legend_line_px(p: Page) -> float:
+    """Height of one line of a legend entry (px)."""
+    return 1.3 * p.legend + 2
+
+
+def shared_legend_px(names: list[tuple[str, ...]], width_px: float, p: Page) -> float:
+    """Height of a horizontal legend of ``names`` (each its wrapped lines) in ``width_px``: the
+    entries fill rows left to right, each row as tall as its entry of the most lines."""
+    rows, used, tallest = [], 0.0, 0
+    for lines in names:
+        w = 46.0 + max(text_px(s, p.legend) for s in lines)
+        if used and used + w > width_px:
+            rows.append(tallest)
+            used, tallest = 0.0, 0
+        used += w
+        tallest = max(tallest, len(lines))
+    rows.append(tallest)
+    return sum(n * 1.3 * p.legend + 4 for n in rows) + 8
+
+
+def _legend_names(p: Page, legend: str, names: list[str], width_px: float):
+    """The shared legend's wrapped names and its size: width of its column (side) and height."""
+    if legend == "side":
+        lines = [tuple(wrap(n, width_px - 50, p.legend)) for n in names]
+        return lines, width_px, sum(len(n) for n in lines) * legend_line_px(p) + 10
+    lines = [tuple(wrap(n, p.width - 80, p.legend)) for n in names]
+    return lines, 0.0, (shared_legend_px(lines, p.width - 20, p) if legend == "bottom" else 0.0)
+
+
+def _grid_plan(p: Page, title_px: float, cells: list[GridCell], shared_names: list[str], cols: int,
+               legend: str, side_px: float = 0.0) -> GridPlan:
+    rows = (len(cells) + cols - 1) // cols
+    in_row = [range(r * cols, min(len(cells), (r + 1) * cols)) for r in range(rows)]
+    names, legend_w, legend_h = _legend_names(p, legend, shared_names, side_px)
+    y_lines = 1
+    for _ in range(4):  # the y titles wrap to the plots' height, which their width changes
+        left = text_px("0" * 5, p.tick) + 10 + y_lines * 1.35 * p.axis + 6
+        gap_x = left + 18
+        cell_w = (p.width - legend_w - left - 16 - (cols - 1) * gap_x) / cols
+        titles = [tuple(wrap(c.title, cell_w + left - 8, p.axis)) for c in cells]
+        x_titles = [tuple(wrap(c.x_label, cell_w, p.axis)) for c in cells]
+        legends = [tuple(tuple(wrap(n, cell_w - 50, p.legend)) for n in c.names) for c in cells]
+        # Over a row: its cells' titles and half a tick label (the top tick sticks out); under
+        # it: tick labels and the axis title, and each cell's own legend.
+        own = [sum(len(n) for n in lg) * legend_line_px(p) if legend == "cells" else 0.0 for lg in legends]
+        above = [max(1.3 * p.axis * len(titles[k]) + 8 + 0.6 * p.tick for k in ks) for ks in in_row]
+        below = [max(xaxis_px(p, len(x_titles[k])) + 12 + own[k] for k in ks) for ks in in_row]
+        bottom = legend_h if legend == "bottom" else 0.0
+        plot_h = (p.height - title_px - 8 - bottom - sum(above) - sum(below)) / rows
+        lines = max(len(wrap(c.y_label, max(plot_h, 40.0), p.axis)) for c in cells)
+        if lines <= y_lines:
+            break
+        y_lines = lines
+    y_titles = [tuple(wrap(c.y_label, max(plot_h, 40.0), p.axis)) for c in cells]
+    least = (GRID_MIN_PLOT_PX if legend == "cells" else GRID_SMALL_PLOT_PX) * p.scale
+    height = p.height + max(0.0, rows * (least - plot_h))
+    return GridPlan(p, cols, rows, legend, left, gap_x, cell_w, max(plot_h, least), title_px,
+                    tuple(above), tuple(below), legend_w, legend_h, height, tuple(titles),
+                    tuple(x_titles), tuple(y_titles), tuple(legends), tuple(names))
+
+
+def grid_plan(cells: list[GridCell], shared_names: list[str], title_px: Callable[[Page], float]
+              ) -> GridPlan:
+    """The plan of the teaching grid of ``cells`` on the current :func:`page`.
+
+    Tried in order, the first that fits (:attr:`GridPlan.fits`) is taken: three columns on a
+    wide page (two on a narrow one, one on the narrowest) and then the other count, each cell
+    with its legend under it. On a page that must be fitted (:attr:`Page.fit`: the view on
+    screen) then the other legend modes of :data:`LEGEND_MODES` in turn (``shared_names`` for
+    one legend for the grid), each at the page's text scale and, in presentation mode, at the
+    smaller :data:`GRID_SCALES` (never below the workbench's). When none fits, the first, taller
+    than the page. ``title_px`` gives the figure title's height for a page."""
+    p = current_page()
+    first = 3 if p.width >= GRID_THREE_COLUMNS_PX else 1 if p.width < GRID_ONE_COLUMN_PX else 2
+    counts = [first] + [c for c in (3, 2) if c != first and p.width >= GRID_ONE_COLUMN_PX]
+    scales = [p.scale] + [s for s in GRID_SCALES if 1.0 <= s < p.scale and p.fit]
+    fallback = None
+    for legend in LEGEND_MODES if p.fit else LEGEND_MODES[:1]:
+        for s in scales:
+            q = Page(p.width, p.height, s, p.fit)
+            top = title_px(q)
+            for cols in counts:
+                for frac in (SIDE_LEGEND_FRACTIONS if legend == "side" else (0.0,)):
+                    plan = _grid_plan(q, top, cells, shared_names, cols, legend, frac * p.width)
+                    if plan.fits:
+                        return plan
+                    fallback = fallback or plan
+    assert fallback is not None
+    return fallback

@@ -14,19 +14,35 @@ give plain strings, never escaped ones.
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import plotly.graph_objects as go
 
 from . import decimate as decimation
 from . import markup
-from .figure_page import Page, current_page, legend_rows, page, text_px, wrap
+from .figure_page import (
+    GRID_MIN_PLOT_PX,
+    GRID_ONE_COLUMN_PX,
+    GRID_THREE_COLUMNS_PX,
+    GridCell,
+    GridPlan,
+    Page,
+    current_page,
+    grid_plan,
+    legend_rows,
+    page,
+    text_px,
+    wrap,
+)
 from .figure_page import bottom_legend as _bottom_legend
 from .figure_page import legend_px as _legend_px
 from .figure_page import wrapped as _wrapped
 from .figure_page import xaxis_px as _xaxis_px
 from .figure_page import yaxis_px as _yaxis_px
 
-__all__ = ["Page", "current_page", "legend_rows", "page", "text_px", "wrap"]  # with the figures below
+__all__ = ["GRID_MIN_PLOT_PX", "GRID_ONE_COLUMN_PX", "GRID_THREE_COLUMNS_PX", "Page", "current_page",
+           "legend_rows", "page", "text_px", "wrap"]  # with the figures below
 
 MAX_POINTS = 1200
 MODEL = "#1f5fa8"
@@ -430,96 +446,165 @@ def _range(values: list[np.ndarray], pad: float = 0.08) -> list[float]:
     return [lo - pad * span, hi + pad * span]
 
 
-#: Columns of the teaching grid by the width of the figure (px): three side by side from
-#: this width on, else two (one below ``GRID_ONE_COLUMN_PX``).
-GRID_THREE_COLUMNS_PX, GRID_ONE_COLUMN_PX = 1100.0, 520.0
-#: The smallest plot area of a cell of the teaching grid (px, times the text scale).
-GRID_MIN_PLOT_PX = 170.0
+POINTS_NAME = "marked points (hover for values)"
+DIAGONAL = "y = x"
 
 
 def _grid_names(f) -> list[str]:
-    return [c.label for c in f.curves] + (["marked points (hover for values)"] if f.points else [])
+    return [c.label for c in f.curves] + ([POINTS_NAME] if f.points else [])
+
+
+def _fig_tag(title: str, k: int) -> str:
+    """``"... (chapter Fig. 17)"`` -> ``"Fig. 17"``; else the cell's number."""
+    m = re.search(r"Fig\.\s?(\d+)", title)
+    return f"Fig. {m.group(1)}" if m else f"({k + 1})"
+
+
+def _shared_name(f, k: int, label: str) -> str:
+    """A curve's entry in the legend under the whole grid: its figure's tag and its label
+    (the diagonal and the marked points are one entry for every cell)."""
+    return label if label in (DIAGONAL, POINTS_NAME) else f"{_fig_tag(f.title, k)}: {label}"
+
+
+def _grid_cells(figs) -> tuple[list[GridCell], list[str]]:
+    cells = [GridCell(f.title, f.x_label, f.y_label, tuple(_grid_names(f))) for f in figs]
+    shared: list[str] = []
+    for k, f in enumerate(figs):
+        for n in _grid_names(f):
+            s = _shared_name(f, k, n)
+            if s not in shared:
+                shared.append(s)
+    return cells, shared
+
+
+#: Words for the colours of the teaching grid's curves (:data:`PALETTE`), for its caption.
+COLOR_WORDS = dict(zip(PALETTE, ("blue", "orange", "green", "purple", "red", "teal", "brown", "pink",
+                                 "olive", "slate"), strict=True))
+
+
+def grid_key(figs, *, title: str) -> str:
+    """Markdown naming the teaching grid's curves by colour, for the view's caption, when the
+    grid on the current :class:`Page` has no legend (:func:`teaching_grid`); else empty. Names
+    are shown as text (:func:`app.markup.text`)."""
+    cells, shared_names = _grid_cells(figs)
+    if grid_plan(cells, shared_names, lambda q: _title_px(title, q)).legend != "none":
+        return ""
+    parts = []
+    for k, f in enumerate(figs):
+        words = [("grey dashes" if c.label == DIAGONAL else COLOR_WORDS[PALETTE[j % len(PALETTE)]])
+                 + f": {markup.text(c.label)}" for j, c in enumerate(f.curves)]
+        if f.points:
+            words.append(f"red dots: {POINTS_NAME}")
+        parts.append(f"{markup.text(_fig_tag(f.title, k))}: " + "; ".join(words))
+    return ("**Curves** (the window is too short for legends; hover a curve for its name): "
+            + ". ".join(parts) + ".")
+
+
+def _title_px(title: str, q: Page) -> float:
+    with page(q.width, q.height, q.scale, fit=q.fit):
+        return float(_layout(title)["margin"]["t"])
 
 
 def teaching_grid(figs, *, title: str) -> go.Figure:
     """Chapter figures (``pihyst.ill_conditioned.Figure``: curves and labelled points) in a grid
-    that fits the :class:`Page`: three columns on a wide page, two (or one) on a narrow one, each
-    cell with its title above, its own legend below and its point labels placed apart (arrows
-    point to the markers). The plots share the page's height down to ``GRID_MIN_PLOT_PX``; below
-    that the figure grows taller than the page (``layout.height`` says how tall)."""
+    that fits the :class:`Page` (:func:`app.figure_page.grid_plan`): three columns on a wide page,
+    two (or one) on a narrow one, each cell with its title above, its own legend below (or one
+    legend under the whole grid when the page is short, each entry named by its figure) and its
+    point labels placed apart (arrows point to the markers). In presentation mode the text may
+    shrink towards the workbench's size to fit. When even the smallest plan does not fit, the
+    figure grows taller than the page (``layout.height`` says how tall); with no legend,
+    :func:`grid_key` names the curves for the caption."""
     p = current_page()
-    cols = 3 if p.width >= GRID_THREE_COLUMNS_PX else 1 if p.width < GRID_ONE_COLUMN_PX else 2
-    rows = (len(figs) + cols - 1) // cols
-    layout = _layout(title)
-    left = _yaxis_px(p)
-    layout["margin"] = dict(l=left, r=16, t=layout["margin"]["t"], b=8)
-    gap_x = _yaxis_px(p) + 18
-    cell_w = (p.width - left - 16 - (cols - 1) * gap_x) / cols
-    sub = 1.0 * p.axis  # the cells' titles
-    # Text heights per cell: title lines above; tick labels, axis title and legend below.
-    cell_titles = [wrap(f.title, cell_w + left - 8, sub) for f in figs]
-    x_titles = [wrap(f.x_label, cell_w, p.axis) for f in figs]
-    legends = [[wrap(n, cell_w - 50, p.legend) for n in _grid_names(f)] for f in figs]
-    in_row = [range(r * cols, min(len(figs), (r + 1) * cols)) for r in range(rows)]
-    above = [max(1.3 * sub * len(cell_titles[k]) + 10 for k in ks) for ks in in_row]
-    below = [max(_xaxis_px(p, len(x_titles[k])) + sum(len(n) for n in legends[k]) * (1.3 * p.legend + 2) + 12
-                 for k in ks) for ks in in_row]
-    text_h = sum(above) + sum(below)
-    plot_h = max(GRID_MIN_PLOT_PX * p.scale, (p.height - layout["margin"]["t"] - 8 - text_h) / rows)
-    height = layout["margin"]["t"] + 8 + text_h + rows * plot_h
-    layout["height"] = height
-    total_w, total_h = p.width - left - 16, height - layout["margin"]["t"] - 8
-    axes, traces, annotations = {}, [], []
+    cells, shared_names = _grid_cells(figs)
+    plan = grid_plan(cells, shared_names, lambda q: _title_px(title, q))
+    with page(p.width, p.height, plan.page.scale, fit=p.fit):
+        return _draw_grid(figs, title, plan, shared_names)
+
+
+def _entry(plan: GridPlan, f, k: int, j: int, label: str, index: dict, shown: set) -> dict:
+    """Legend name of entry ``j`` (``label``) of cell ``k``, wrapped as planned; under one legend
+    for the grid also its group and whether it shows (once for each name); with no legend, the
+    name for hover only."""
+    if plan.legend == "cells":
+        return dict(name="<br>".join(markup.plot_text(t) for t in plan.legends[k][j]))
+    s = _shared_name(f, k, label)
+    if plan.legend == "none":
+        return dict(name=markup.plot_text(s), showlegend=False)
+    first = s not in shown
+    shown.add(s)
+    return dict(name="<br>".join(markup.plot_text(t) for t in plan.shared_names[index[s]]),
+                showlegend=first, legendgroup=s)
+
+
+def _draw_grid(figs, title: str, plan: GridPlan, shared_names: list[str]) -> go.Figure:
+    p = current_page()
+    cols, left, cell_w, plot_h = plan.cols, plan.left, plan.cell_w, plan.plot_h
+    bottom = 8.0 + (plan.legend_h if plan.legend == "bottom" else 0.0)
+    height = plan.height
+    total_w, total_h = p.width - left - 16 - plan.legend_w, height - plan.top - bottom
+    axes, traces, annotations, legends = {}, [], [], {}
+    index = {n: i for i, n in enumerate(shared_names)}
+    shown: set[str] = set()
     y_px = 0.0
     for k, f in enumerate(figs):
         row, col = divmod(k, cols)
         if col == 0 and row:
-            y_px += above[row - 1] + plot_h + below[row - 1]
-        top_px = y_px + above[row]
-        x0_px = col * (cell_w + gap_x)
+            y_px += plan.above[row - 1] + plot_h + plan.below[row - 1]
+        top_px = y_px + plan.above[row]
+        x0_px = col * (cell_w + plan.gap_x)
         x_dom = [x0_px / total_w, min(1.0, (x0_px + cell_w) / total_w)]
         y_dom = [max(0.0, 1.0 - (top_px + plot_h) / total_h), 1.0 - top_px / total_h]
         n = "" if k == 0 else str(k + 1)
         xs = [c.x for c in f.curves] + [np.array([pt.x for pt in f.points])]
         ys = [c.y for c in f.curves] + [np.array([pt.y for pt in f.points])]
         xr, yr = _range(xs), _range(ys)
-        axes[f"xaxis{n}"] = dict(title=dict(text=x_titles[k]), range=xr, domain=x_dom,
+        axes[f"xaxis{n}"] = dict(title=dict(text=list(plan.x_titles[k])), range=xr, domain=x_dom,
                                  anchor=f"y{n}", nticks=6)
-        axes[f"yaxis{n}"] = dict(title=dict(text=wrap(f.y_label, plot_h, p.axis)), range=yr,
-                                 domain=y_dom, anchor=f"x{n}", nticks=6)
-        legend = "legend" if k == 0 else f"legend{k + 1}"
-        layout[legend] = dict(
-            orientation="v", x=x_dom[0], xanchor="left", xref="paper",
-            y=1.0 - (top_px + plot_h + _xaxis_px(p, len(x_titles[k])) + 4) / total_h, yanchor="top",
-            font=dict(size=p.legend), bgcolor="rgba(255,255,255,0)", tracegroupgap=0)
-        names = iter(legends[k])
+        axes[f"yaxis{n}"] = dict(title=dict(text=list(plan.y_titles[k])), range=yr, domain=y_dom,
+                                 anchor=f"x{n}", nticks=6)
+        if plan.legend != "cells":
+            legend = "legend"
+        else:
+            legend = "legend" if k == 0 else f"legend{k + 1}"
+            legends[legend] = dict(
+                orientation="v", x=x_dom[0], xanchor="left", xref="paper",
+                y=1.0 - (top_px + plot_h + _xaxis_px(p, len(plan.x_titles[k])) + 4) / total_h,
+                yanchor="top", font=dict(size=p.legend), bgcolor="rgba(255,255,255,0)", tracegroupgap=0)
+
         for j, c in enumerate(f.curves):
-            is_diag = c.label == "y = x"
+            is_diag = c.label == DIAGONAL
             color = FAINT if is_diag else PALETTE[j % len(PALETTE)]
             tr = _line(c.x, c.y, "", color, width=1.6, dash="dash" if is_diag else None,
                        xaxis=f"x{n}", yaxis=f"y{n}", legend=legend,
                        hovertemplate=f"{markup.plot_text(c.label)}<br>%{{x:.4g}}, "
                                      "%{y:.4g}<extra></extra>")
-            tr["name"] = "<br>".join(markup.plot_text(s) for s in next(names))
+            tr.update(_entry(plan, f, k, j, c.label, index, shown))
             traces.append(tr)
         if f.points:
-            _point_labels(f, n, legend, "<br>".join(markup.plot_text(s) for s in next(names)),
+            _point_labels(f, n, legend, _entry(plan, f, k, len(f.curves), POINTS_NAME, index, shown),
                           (xr, yr), (cell_w, plot_h), traces, annotations)
-        annotations.append(dict(text="<br>".join(f"<b>{markup.plot_text(s)}</b>" for s in cell_titles[k]),
-                                x=(x0_px - left + 8) / total_w,
-                                xanchor="left", align="left", y=y_dom[1] + 6 / total_h, yanchor="bottom",
-                                xref="paper", yref="paper", showarrow=False, font=dict(size=sub)))
-    layout.update(_layout(title, **axes))
+        annotations.append(dict(text="<br>".join(f"<b>{markup.plot_text(s)}</b>" for s in plan.titles[k]),
+                                x=(x0_px - left + 8) / total_w, xanchor="left", align="left",
+                                y=y_dom[1] + (0.6 * p.tick + 4) / total_h, yanchor="bottom",
+                                xref="paper", yref="paper", showarrow=False, font=dict(size=p.axis)))
+    layout = _layout(title, **axes)
+    layout.update(legends)
+    if plan.legend == "bottom":
+        layout["legend"] = _bottom_legend(p.legend)
+    if plan.legend == "side":  # in the right margin, from the top of the plots down
+        layout["legend"] = dict(orientation="v", x=1.0 + 12 / total_w, xanchor="left", xref="paper",
+                                y=1.0, yanchor="top", yref="paper", font=dict(size=p.legend),
+                                bgcolor="rgba(255,255,255,0)", tracegroupgap=0)
     layout["annotations"] = annotations
-    layout["margin"] = dict(l=left, r=16, t=layout["margin"]["t"], b=8)
+    layout["margin"] = dict(l=left, r=16 + plan.legend_w, t=plan.top, b=bottom)
     layout["height"] = height
-    layout["showlegend"] = True
+    layout["showlegend"] = plan.legend != "none"
     lines = layout["title"]["text"].count("<br>")  # the title's y for the figure's own height
     layout["title"]["y"] = 1.0 - (8 + lines * 0.85 * p.title) / height
     return _figure(traces, layout)
 
 
-def _point_labels(f, n: str, legend: str, name: str, ranges, area, traces: list, annotations: list) -> None:
+def _point_labels(f, n: str, legend: str, entry: dict, ranges, area, traces: list, annotations: list) -> None:
     """The marked points of teaching figure ``f`` (subplot ``n``) as a marker trace and labels
     placed apart (coincident points share a label, long labels wrap)."""
     p = current_page()
@@ -529,7 +614,7 @@ def _point_labels(f, n: str, legend: str, name: str, ranges, area, traces: list,
     pix_x = (px - xr[0]) / (xr[1] - xr[0]) * area_w
     pix_y = (yr[1] - py) / (yr[1] - yr[0]) * area_h
     traces.append(dict(type="scatter", x=px.astype(np.float32), y=py.astype(np.float32), mode="markers",
-                       name=name, hovertext=[markup.plot_text(pt.label) for pt in f.points],
+                       **entry, hovertext=[markup.plot_text(pt.label) for pt in f.points],
                        hoverinfo="text", xaxis=f"x{n}", yaxis=f"y{n}", legend=legend,
                        marker=dict(color=BAD, size=7)))
     keep, texts = _merge_coincident(pix_x, pix_y, [_short_label(pt.label) for pt in f.points])

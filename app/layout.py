@@ -13,6 +13,9 @@ CONTROL_WIDTH = 400
 # panel leaves room for them left of the control panel docked right, so they never cover it.
 NOTIFICATIONS_PX = 320 + 2 * 16
 MAX_PLOT_WIDTH, MIN_PLOT_WIDTH = 1600, 520
+#: viser's docks keep about 124 px of the 3D canvas between the panels docked left and right
+#: (measured in Chromium: asking for more squeezes both panels, the controls too).
+CANVAS_MIN_PX = 128
 #: Fonts in presentation mode, times the normal ones (14 px tick labels become 20 px).
 PRESENTATION_SCALE = 1.45
 #: What the page shows above a figure in the plot panel: the title bar, the panel's tab, the
@@ -20,10 +23,21 @@ PRESENTATION_SCALE = 1.45
 ABOVE_FIGURE_PX = 250
 
 
-def plot_width(viewport_px: float) -> int:
+#: The view laid out to fit the window whole (its six plots on screen without scrolling): its
+#: caption sits under the figure, and its plot panel takes the notifications' room too.
+FITS_SCREEN = "Mapping (z-y)"
+#: What the page shows above the figure of :data:`FITS_SCREEN` (measured in Chromium): the
+#: title bar, the panel's tab, the view buttons and the presentation checkbox; and the room
+#: kept under it.
+GRID_ABOVE_PX, GRID_BELOW_PX = 200, 8
+
+
+def plot_width(viewport_px: float, *, wide: bool = False) -> int:
     """Width of the plot panel for a browser viewport ``viewport_px`` wide (at least 1272 px
-    keeps the notifications clear of the controls)."""
-    room = viewport_px - CONTROL_WIDTH - NOTIFICATIONS_PX
+    keeps the notifications clear of the controls); ``wide``: the window less the control
+    panel and the least of the 3D canvas viser keeps between them (notifications then open over
+    the controls' left side while they show)."""
+    room = viewport_px - CONTROL_WIDTH - (CANVAS_MIN_PX if wide else NOTIFICATIONS_PX)
     return int(min(MAX_PLOT_WIDTH, max(MIN_PLOT_WIDTH, room)))
 
 
@@ -31,6 +45,24 @@ def presentation_width(viewport_px: float) -> int:
     """Width of the plot panel in presentation mode: the window less the minimized control
     panel's rail."""
     return int(max(MIN_PLOT_WIDTH, viewport_px - 60))
+
+
+#: A window shorter than this (px) cannot show the grid of :data:`FITS_SCREEN` beside the
+#: control panel with readable text (its plots would be under 100 px tall): that view then
+#: takes the window, the controls minimized as in presentation mode (their arrow opens them).
+TAKE_WINDOW_BELOW_PX = 900
+
+
+def takes_window(viewport_width_px: float, viewport_height_px: float) -> bool:
+    """Whether the view :data:`FITS_SCREEN` takes the whole window of that size."""
+    return viewport_height_px < TAKE_WINDOW_BELOW_PX or plot_width(viewport_width_px, wide=True) < 900
+
+
+def grid_height(viewport_height_px: float, *, presenting: bool = False) -> float:
+    """Height (px) of the figure of :data:`FITS_SCREEN` in a window ``viewport_height_px``
+    tall: all the window leaves under the panel's header."""
+    del presenting  # the header is the same in presentation mode
+    return float(max(viewport_height_px - GRID_ABOVE_PX - GRID_BELOW_PX, 200.0))
 
 
 def figure_height(width_px: float, viewport_height_px: float, *, tall: bool = False,

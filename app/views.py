@@ -290,11 +290,12 @@ def mapping_view(s: Snapshot) -> tuple[go.Figure, str]:
     ok, _ = conditioning_text(m)
     title = ("Ill-conditioned hysteresis and the singularity-free domain" if not ok else
              "The singularity-free construction on a well-conditioned model (the map is the identity)")
-    fig = figures.teaching_grid([figs[k] for k in order],
-                                title=f"{title} (chapter Fig. 16, 17, 18, 20, 21, 22)")
+    cells, title = [figs[k] for k in order], f"{title} (chapter Fig. 16, 17, 18, 20, 21, 22)"
+    fig = figures.teaching_grid(cells, title=title)
     note = " ".join(f"**Fig. {k[3:]}:** {esc(figs[k].note, max_chars=2000)}"
                     for k in ("fig17", "fig20", "fig22"))
-    return fig, (f"{frozen}{start}c = {s.mapping_c:g} (eq. 23). {note} "
+    key = figures.grid_key(cells, title=title)  # the curves' names when the grid has no legend
+    return fig, ((key + "\n\n" if key else "") + f"{frozen}{start}c = {s.mapping_c:g} (eq. 23). {note} "
                  f"{esc(figs['fig16'].note, max_chars=2000)}")
 
 

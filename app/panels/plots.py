@@ -25,13 +25,16 @@ from pihyst.files.modelfile import model_to_dict
 from .. import figures, transport, views
 from ..layout import (
     CONTROL_WIDTH,
+    FITS_SCREEN,
     MAX_PLOT_WIDTH,
     PLOT_ASPECT,
     PRESENTATION_SCALE,
     TALL_ASPECT,
     figure_height,
+    grid_height,
     plot_width,
     presentation_width,
+    takes_window,
 )
 from ..markup import text as esc
 from ..state import TabState
@@ -63,6 +66,9 @@ class PlotsPanel:
     #: The browser window's size (px) when the tab connected, and presentation mode.
     viewport: tuple[float, float] = (1600.0, 1000.0)
     presenting = False
+    #: Whether this panel minimized the control panel (presentation mode, or a view that takes
+    #: the window).
+    minimized = False
 
     def __init__(self, state: TabState, *, rate_controls: Callable[[], None],
                  live_controls: Callable[[], None], experiments_tab: Callable[[], None]):
@@ -116,11 +122,15 @@ class PlotsPanel:
                         if v.name == "Tracking":
                             self.t_signal = gui.add_dropdown("Signal", ("-",))
                             self.t_protocol = gui.add_dropdown("Protocol", ("steady", "from-rest"))
-                        v.note = gui.add_markdown("")
-                        v.aspect = TALL_ASPECT if v.name.startswith("Mapping") else PLOT_ASPECT
+                        fits = v.name == FITS_SCREEN  # its caption under the figure (app/layout.py)
+                        if not fits:
+                            v.note = gui.add_markdown("")
+                        v.aspect = TALL_ASPECT if fits else PLOT_ASPECT
                         v.plot = gui.add_plotly(
                             self._payload(figures.message(v.name, "computing..."), v.aspect),
                             aspect=v.aspect, config=None)
+                        if fits:
+                            v.note = gui.add_markdown("")
                 self.boxes[name] = box
             with gui.add_folder(None, visible=False) as box:
                 experiments_tab()
@@ -157,18 +167,32 @@ class PlotsPanel:
         panel across the window (or back to its width), every view drawn again at the fonts of
         the mode, and the 3D stack hidden while presenting."""
         self.presenting = bool(on)
-        self.width = presentation_width(self.viewport[0]) if on else plot_width(self.viewport[0])
-        main = self.state.client.gui.main_panel
-        with self.state.client.atomic():
-            if on:
-                main.minimize()
-            else:
-                main.expand()
-            self.panel.set_width(self.width)
-            self.stack_box.visible = self.stack_on.value and not on
-            self.stack_on.visible = not on
+        self._arrange()
         self.forget()
         self.state.wake.set()
+
+    def _arrange(self) -> bool:
+        """Minimize or expand the control panel and size the plot panel for the mode and the
+        view on show: presentation mode, and the view that fits the screen on a short window
+        (:func:`app.layout.takes_window`), take the window; True when the width changed."""
+        vw, vh = self.viewport
+        fits = self.active == FITS_SCREEN
+        take = self.presenting or (fits and takes_window(vw, vh))
+        width = presentation_width(vw) if take else plot_width(vw, wide=fits)
+        main = self.state.client.gui.main_panel
+        changed = width != self.width
+        with self.state.client.atomic():
+            if take != self.minimized:
+                if take:
+                    main.minimize()
+                else:
+                    main.expand()
+            if changed:
+                self.panel.set_width(width)
+            self.stack_box.visible = self.stack_on.value and not self.presenting
+            self.stack_on.visible = not self.presenting
+        self.minimized, self.width = take, width
+        return changed
 
     def show_stack(self, on: bool) -> None:
         """Show (and draw, once the state rests) or hide the 3D rate stack."""
@@ -181,11 +205,13 @@ class PlotsPanel:
         it if it is out of date."""
         if name not in self.boxes:
             raise pihyst.PihystError(f"no view named {name!r}; pick one of {', '.join(self.boxes)}")
+        self.active = name
         with self.state.client.atomic():
             for n, box in self.boxes.items():
                 box.visible = n == name
             self.selector.label = f"Showing: {name}"
-        self.active = name
+            if self._arrange():
+                self.forget()
         self.state.wake.set()
 
     def shown_views(self) -> list[View]:
@@ -205,8 +231,9 @@ class PlotsPanel:
             if tuple(self.t_signal.options) != tuple(signals):
                 self.t_signal.options = signals
         w = self.figure_width
-        h = figure_height(w, self.viewport[1], tall=v.name.startswith("Mapping"), presenting=self.presenting)
-        with figures.page(w, h, self.scale):
+        h = (grid_height(self.viewport[1], presenting=self.presenting) if v.name == FITS_SCREEN
+             else figure_height(w, self.viewport[1], presenting=self.presenting))
+        with figures.page(w, h, self.scale, fit=v.name == FITS_SCREEN):
             try:
                 fig, note = v.compute(snap)
             except pihyst.PihystError as e:
