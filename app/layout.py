@@ -41,10 +41,16 @@ def plot_width(viewport_px: float, *, wide: bool = False) -> int:
     return int(min(MAX_PLOT_WIDTH, max(MIN_PLOT_WIDTH, room)))
 
 
+#: What a window keeps beside the plot panel when the control panel is minimized: its rail
+#: and the least of the 3D canvas (measured in Chromium at 1366 and 1920 px: a panel asked
+#: wider is shown 163 px short of the window, and a figure laid out for more is squeezed).
+MINIMIZED_RESERVE_PX = 163
+
+
 def presentation_width(viewport_px: float) -> int:
     """Width of the plot panel in presentation mode: the window less the minimized control
-    panel's rail."""
-    return int(max(MIN_PLOT_WIDTH, viewport_px - 60))
+    panel's rail and the least of the 3D canvas."""
+    return int(max(MIN_PLOT_WIDTH, viewport_px - MINIMIZED_RESERVE_PX))
 
 
 #: A window shorter than this (px) cannot show the grid of :data:`FITS_SCREEN` beside the
