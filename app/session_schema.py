@@ -45,6 +45,8 @@ LOAD_KG = (0.0, 1.0)  # "Tip load" slider (its range grows to 1 kg)
 NOISE_UM = (0.0, 1.0)  # "Sensor noise" slider (its range grows to 1 um)
 MAPPING_C = (1e-6, 1e3)
 LIVE_SIGNALS = ("sine", "triangle")  # the live tracking run (app/panels/live.py)
+#: The plot panel's views (its row of view buttons, app/panels/plots.py).
+VIEWS = ("Loop", "Loading curve", "Inverse", "Mapping (z-y)", "Rate", "Tracking", "Experiments")
 LIVE_FREQUENCY_HZ = (0.1, 50.0)
 LIVE_PP_UM = (0.5, 14.0)
 LIVE_DURATION_S = (0.2, 2.0)
@@ -64,7 +66,7 @@ KEYS = {
     "": ("format", "version", "name", "description", "saved_at", "origin", "model", "structure",
          "mapping_c", "excitation", "actuator", "data", "fit", "rate_fit", "rate_model",
          "experiments", "live_tracking", "tracking_signal", "tracking_protocol", "rate_records",
-         "validation"),
+         "validation", "presentation"),
     "structure": ("n_play", "n_deadzone", "spacing", "mode"),
     "excitation": ("waveform", "amplitude", "offset", "frequency_hz", "cycles"),
     "actuator": ("load_kg", "noise_um"),
@@ -79,6 +81,8 @@ KEYS = {
     "rate_records": ("input_column", "output_column", "time_column", "dt", "input_unit",
                      "output_unit", "records", "fit", "model"),
     "rate_records.records[]": ("name", "rows", "rate", "x", "z"),
+    # The plot panel as it was saved: presentation mode on or off, and the view on show.
+    "presentation": ("on", "view"),
 }
 
 
@@ -432,6 +436,19 @@ def _live(live: Any) -> None:
 MAX_RATE_RECORDS = 12
 
 
+def _presentation(v: Any) -> None:
+    """The plot panel's mode when saved: ``{"on": true|false, "view": one of VIEWS}``."""
+    obj("presentation", v)
+    known_keys("presentation", v)
+    for k in ("on", "view"):
+        if k not in v:
+            raise SessionError(f"presentation.{k} is missing: give presentation.on (true or false) "
+                               "and presentation.view (a view's name)")
+    if not isinstance(v["on"], bool):
+        raise _fail("presentation.on", "must be true or false", v["on"])
+    choice("presentation.view", v["view"], VIEWS)
+
+
 def _rate_records(rr: Any) -> None:
     """The Rate tab's uploaded records: one column choice for all, each record's samples (kept
     in the compact encoding), and the fit from them (a pihyst summary) with its model."""
@@ -530,6 +547,8 @@ def check(out: dict, *, figures: bool = True) -> dict:
     out["experiments"] = exps
     if out.get("live_tracking") is not None:
         _live(out["live_tracking"])
+    if "presentation" in out:
+        _presentation(out["presentation"])
     for k in ("tracking_signal", "tracking_protocol", "saved_at", "origin"):
         if k in out:
             text(k, out[k], optional=True)

@@ -98,6 +98,7 @@ class Workbench:
             self.data.sync()
             self.experiments.sync()
             self.rate.sync()
+            self.plots.sync()
             self.session.refresh_title()
 
     def apply_session(self, doc: dict, how: str) -> None:

@@ -568,3 +568,40 @@ def test_saved_sessions_get_the_users_usual_permissions(tmp_path, doc):
     os.umask(umask)
     for f in (p, a):
         assert f.stat().st_mode & 0o777 == 0o666 & ~umask
+
+
+# -- the plot panel's mode and view (issue 22: a lecturer's session opens presenting) -----------
+def test_presentation_mode_and_view_round_trip_through_the_store(tmp_path, doc):
+    store = SessionStore(tmp_path)
+    doc["presentation"] = {"on": True, "view": "Mapping (z-y)"}
+    store.save("lecture", doc)
+    assert store.load("lecture")["presentation"] == {"on": True, "view": "Mapping (z-y)"}
+    assert session.loads(session.dumps(doc))["presentation"] == doc["presentation"]
+    doc["presentation"] = {"on": False, "view": "Loop"}
+    assert session.loads(session.dumps(doc))["presentation"] == {"on": False, "view": "Loop"}
+
+
+def test_a_session_without_the_presentation_key_loads_as_before(doc):
+    assert "presentation" not in doc  # the shipped sessions predate it
+    back = session.loads(session.dumps(doc))
+    assert "presentation" not in back
+
+
+@pytest.mark.parametrize("value, message", [
+    ({"on": "yes", "view": "Loop"}, r"presentation\.on must be true or false; got 'yes'"),
+    ({"on": 1, "view": "Loop"}, r"presentation\.on must be true or false; got 1"),
+    ({"on": True, "view": "Mapping"},
+     r"presentation\.view must be one of Loop, .*Mapping \(z-y\).*; got 'Mapping'"),
+    ({"on": True, "view": 3}, r"presentation\.view must be one of"),
+    ({"on": True}, r"presentation\.view is missing"),
+    ({"view": "Loop"}, r"presentation\.on is missing"),
+    ({"on": True, "view": "Loop", "font": 2},
+     r"unknown key `presentation\.font`; known keys of presentation: on, view"),
+    (["on"], r"presentation must be a JSON object; got list"),
+    (None, r"presentation must be a JSON object; got None"),
+])
+def test_a_malformed_presentation_entry_is_refused_with_its_path(doc, value, message):
+    doc = session.stamp(doc)
+    doc["presentation"] = value
+    with pytest.raises(SessionError, match=message):
+        session.validate(doc)

@@ -148,6 +148,7 @@ class PlotsPanel:
         self.t_protocol.on_update(safe(setter(("tracking_protocol",), self.t_protocol)))
         self.present.on_update(safe(lambda _: self.set_presenting(self.present.value)))
         self.stack_on.on_update(safe(lambda _: self.show_stack(self.stack_on.value)))
+        self.sync()
 
     @property
     def figure_width(self) -> float:
@@ -168,8 +169,30 @@ class PlotsPanel:
         the mode, and the 3D stack hidden while presenting."""
         self.presenting = bool(on)
         self._arrange()
+        self._record()
         self.forget()
         self.state.wake.set()
+
+    def _record(self) -> None:
+        """Keep the mode and the view on show in the session document (saved with it, restored
+        by :meth:`sync`; not an edit: nothing is marked unsaved)."""
+        with self.state.lock:
+            self.state.doc["presentation"] = {"on": self.presenting, "view": self.active}
+
+    def sync(self) -> None:
+        """Show the session's saved view and presentation mode (its ``presentation`` entry); a
+        session without one leaves both as they are."""
+        saved = self.state.doc.get("presentation")
+        if not saved:
+            return
+        view, on = saved["view"], bool(saved["on"])
+        if view != self.active:
+            self.show(view)
+        if on != self.present.value:
+            self.present.value = on  # runs set_presenting (viser calls back at once)
+        if on != self.presenting:  # a handle whose callback did not run (tests without a browser)
+            self.set_presenting(on)
+        self._record()
 
     def _arrange(self) -> bool:
         """Minimize or expand the control panel and size the plot panel for the mode and the
@@ -206,6 +229,7 @@ class PlotsPanel:
         if name not in self.boxes:
             raise pihyst.PihystError(f"no view named {name!r}; pick one of {', '.join(self.boxes)}")
         self.active = name
+        self._record()
         with self.state.client.atomic():
             for n, box in self.boxes.items():
                 box.visible = n == name
