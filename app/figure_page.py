@@ -277,24 +277,28 @@ def grid_plan(cells: list[GridCell], shared_names: list[str], title_px: Callable
     Tried in order, the first that fits (:attr:`GridPlan.fits`) is taken: three columns on a
     wide page (two on a narrow one, one on the narrowest) and then the other count, each cell
     with its legend under it. On a page that must be fitted (:attr:`Page.fit`: the view on
-    screen) then the other legend modes of :data:`LEGEND_MODES` in turn (``shared_names`` for
-    one legend for the grid), each at the page's text scale and, in presentation mode, at the
-    smaller :data:`GRID_SCALES` (never below the workbench's). When none fits, the first, taller
-    than the page. ``title_px`` gives the figure title's height for a page."""
+    screen) also the other legend modes of :data:`LEGEND_MODES` (``shared_names`` for one legend
+    for the grid), and in presentation mode the smaller text scales of :data:`GRID_SCALES`
+    (never below the workbench's): every mode with a legend at a scale before a smaller scale,
+    and no legend only after every scale with one. When none fits, the first, taller than the
+    page. ``title_px`` gives the figure title's height for a page."""
     p = current_page()
     first = 3 if p.width >= GRID_THREE_COLUMNS_PX else 1 if p.width < GRID_ONE_COLUMN_PX else 2
     counts = [first] + [c for c in (3, 2) if c != first and p.width >= GRID_ONE_COLUMN_PX]
     scales = [p.scale] + [s for s in GRID_SCALES if 1.0 <= s < p.scale and p.fit]
+    modes = LEGEND_MODES if p.fit else LEGEND_MODES[:1]
+    # Larger text before a legend under each cell; any legend before none.
+    tries = [(m, s) for s in scales for m in modes if m != "none"] + [("none", s) for s in scales
+                                                                     if "none" in modes]
     fallback = None
-    for legend in LEGEND_MODES if p.fit else LEGEND_MODES[:1]:
-        for s in scales:
-            q = Page(p.width, p.height, s, p.fit)
-            top = title_px(q)
-            for cols in counts:
-                for frac in (SIDE_LEGEND_FRACTIONS if legend == "side" else (0.0,)):
-                    plan = _grid_plan(q, top, cells, shared_names, cols, legend, frac * p.width)
-                    if plan.fits:
-                        return plan
-                    fallback = fallback or plan
+    for legend, s in tries:
+        q = Page(p.width, p.height, s, p.fit)
+        top = title_px(q)
+        for cols in counts:
+            for frac in (SIDE_LEGEND_FRACTIONS if legend == "side" else (0.0,)):
+                plan = _grid_plan(q, top, cells, shared_names, cols, legend, frac * p.width)
+                if plan.fits:
+                    return plan
+                fallback = fallback or plan
     assert fallback is not None
     return fallback

@@ -13,6 +13,7 @@ import pytest
 import pihyst
 import pihyst.experiments
 from app import figures, session, views
+from app.figure_page import GRID_SMALL_PLOT_PX
 from app.session import json_ready
 
 REPO = Path(__file__).resolve().parents[1]
@@ -734,3 +735,65 @@ def test_rate_stack_follows_the_model_units():
     assert fig.layout.scene.xaxis.title.text == "input x (V)"
     assert fig.layout.scene.yaxis.title.text == "peak rate (V/s)"
     assert [t.name for t in fig.data] == ["model"]
+
+
+# -- the Mapping view fits the window (issue 22: the plots own the screen) -----------------------
+def _screen_page(viewport, presenting):
+    """The page the plot panel lays the Mapping view out for in a window ``viewport``."""
+    from app import layout
+    from app.panels.plots import FIGURE_PADDING_PX
+
+    vw, vh = viewport
+    take = presenting or layout.takes_window(vw, vh)
+    width = layout.presentation_width(vw) if take else layout.plot_width(vw, wide=True)
+    scale = layout.PRESENTATION_SCALE if presenting else 1.0
+    return width - FIGURE_PADDING_PX, layout.grid_height(vh, presenting=presenting), scale
+
+
+def _cell_boxes(fig):
+    lay = fig.layout
+    return [(lay[f"xaxis{n}"].domain, lay[f"yaxis{n}"].domain) for n in ("", "2", "3", "4", "5", "6")]
+
+
+@pytest.mark.parametrize("viewport", [(1366, 768), (1920, 1080)])
+@pytest.mark.parametrize("presenting", [False, True])
+@pytest.mark.parametrize("name", ["default", "chapter-6-1-ill-conditioned"])
+def test_mapping_view_fits_the_window_page_with_readable_text(viewport, presenting, name):
+    w, h, scale = _screen_page(viewport, presenting)
+    with figures.page(w, h, scale, fit=True):
+        fig, note = views.mapping_view(snapshot(name))
+    lay = fig.layout
+    assert lay.height <= h + 0.5  # no taller than the room under the panel's header
+    assert lay.font.size >= 14 and lay.title.font.size >= 16
+    boxes = _cell_boxes(fig)
+    for (x0, x1), (y0, y1) in boxes:
+        assert 0.0 <= x0 < x1 <= 1.0 and 0.0 <= y0 < y1 <= 1.0
+        plot_h = (y1 - y0) * (lay.height - lay.margin.t - lay.margin.b)
+        assert plot_h >= GRID_SMALL_PLOT_PX - 1
+    for i, (a, b) in enumerate(boxes):  # no two cells share any of the plot area
+        for c, d in boxes[i + 1:]:
+            assert a[1] <= c[0] or c[1] <= a[0] or b[1] <= d[0] or d[1] <= b[0]
+    shown = sum(1 for t in fig.data if t.showlegend is not False)
+    # Either the figure has legends, or the caption names every curve by its colour.
+    assert (lay.showlegend and shown >= 8) or ("**Curves**" in note and "its reflection" in note)
+
+
+def test_a_page_that_need_not_fit_keeps_each_cells_legend_and_grows():
+    s = snapshot("chapter-6-1-ill-conditioned")
+    with figures.page(1100, 560):
+        fig, note = views.mapping_view(s)
+    assert fig.layout.height > 560 and fig.layout.legend6.orientation == "v"
+    assert "**Curves**" not in note
+    with figures.page(1100, 560, fit=True):
+        fitted, note = views.mapping_view(s)
+    assert fitted.layout.height <= 560.5
+
+
+def test_presentation_text_shrinks_only_as_far_as_the_grid_needs():
+    s = snapshot("default")
+    with figures.page(1757, 872, 1.45, fit=True):  # presentation at 1920 x 1080
+        big, _ = views.mapping_view(s)
+    with figures.page(1203, 560, 1.45, fit=True):  # presentation at 1366 x 768
+        small, _ = views.mapping_view(s)
+    assert 14.0 <= small.layout.font.size <= big.layout.font.size <= 14.0 * 1.45
+    assert big.layout.font.size > 14.0
