@@ -277,28 +277,39 @@ def grid_plan(cells: list[GridCell], shared_names: list[str], title_px: Callable
     Tried in order, the first that fits (:attr:`GridPlan.fits`) is taken: three columns on a
     wide page (two on a narrow one, one on the narrowest) and then the other count, each cell
     with its legend under it. On a page that must be fitted (:attr:`Page.fit`: the view on
-    screen) also the other legend modes of :data:`LEGEND_MODES` (``shared_names`` for one legend
-    for the grid), and in presentation mode the smaller text scales of :data:`GRID_SCALES`
-    (never below the workbench's): every mode with a legend at a scale before a smaller scale,
-    and no legend only after every scale with one. When none fits, the first, taller than the
-    page. ``title_px`` gives the figure title's height for a page."""
+    screen) also one legend for the grid (``shared_names``), beside or under it, whichever leaves
+    the larger plots, and in presentation mode the smaller text scales of :data:`GRID_SCALES`
+    (never below the workbench's): every legend mode at a scale before a smaller scale, and no
+    legend (:data:`LEGEND_MODES`) only after every scale with one. When none fits, the first,
+    taller than the page. ``title_px`` gives the figure title's height for a page."""
     p = current_page()
     first = 3 if p.width >= GRID_THREE_COLUMNS_PX else 1 if p.width < GRID_ONE_COLUMN_PX else 2
     counts = [first] + [c for c in (3, 2) if c != first and p.width >= GRID_ONE_COLUMN_PX]
     scales = [p.scale] + [s for s in GRID_SCALES if 1.0 <= s < p.scale and p.fit]
-    modes = LEGEND_MODES if p.fit else LEGEND_MODES[:1]
-    # Larger text before a legend under each cell; any legend before none.
-    tries = [(m, s) for s in scales for m in modes if m != "none"] + [("none", s) for s in scales
-                                                                     if "none" in modes]
-    fallback = None
-    for legend, s in tries:
-        q = Page(p.width, p.height, s, p.fit)
+    made: list[GridPlan] = []
+
+    def fitting(q: Page, legends: tuple[str, ...]) -> list[GridPlan]:
+        """The plans with these legend modes on ``q`` that fit, in the order tried."""
         top = title_px(q)
-        for cols in counts:
-            for frac in (SIDE_LEGEND_FRACTIONS if legend == "side" else (0.0,)):
-                plan = _grid_plan(q, top, cells, shared_names, cols, legend, frac * p.width)
-                if plan.fits:
-                    return plan
-                fallback = fallback or plan
-    assert fallback is not None
-    return fallback
+        plans = [_grid_plan(q, top, cells, shared_names, cols, legend, frac * p.width)
+                 for legend in legends for cols in counts
+                 for frac in (SIDE_LEGEND_FRACTIONS if legend == "side" else (0.0,))]
+        made.extend(plans)
+        return [g for g in plans if g.fits]
+
+    def area(g: GridPlan) -> float:
+        return g.cell_w * g.plot_h
+
+    # Larger text before smaller; at a scale, a legend under each cell (the first column count
+    # that fits), else the one legend for the grid that leaves the largest plots; no legend
+    # only when no scale takes one.
+    for s in scales:
+        q = Page(p.width, p.height, s, p.fit)
+        if fit := fitting(q, ("cells",)):
+            return fit[0]
+        if p.fit and (fit := fitting(q, ("side", "bottom"))):
+            return max(fit, key=area)
+    for s in scales if p.fit else ():
+        if fit := fitting(Page(p.width, p.height, s, p.fit), ("none",)):
+            return max(fit, key=area)
+    return made[0]  # none fits: the first, grown taller than the page
