@@ -559,9 +559,9 @@ def _draw_grid(figs, title: str, plan: GridPlan, shared_names: list[str]) -> go.
         ys = [c.y for c in f.curves] + [np.array([pt.y for pt in f.points])]
         xr, yr = _range(xs), _range(ys)
         axes[f"xaxis{n}"] = dict(title=dict(text=list(plan.x_titles[k])), range=xr, domain=x_dom,
-                                 anchor=f"y{n}", nticks=6)
+                                 anchor=f"y{n}", nticks=6, automargin=False)
         axes[f"yaxis{n}"] = dict(title=dict(text=list(plan.y_titles[k])), range=yr, domain=y_dom,
-                                 anchor=f"x{n}", nticks=6)
+                                 anchor=f"x{n}", nticks=6, automargin=False)
         if plan.legend != "cells":
             legend = "legend"
         else:
