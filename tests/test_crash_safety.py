@@ -1,7 +1,8 @@
 """Crash safety shown: a writer killed with SIGKILL at random moments never leaves a corrupt file.
 
-A subprocess saves two alternating versions of a model file (pihyst.save) or of a session
-autosave (SessionStore.autosave) as fast as it can; the test kills it at a random moment after
+A process saves two alternating versions of a model file (pihyst.save) or of a session
+autosave (SessionStore.autosave) as fast as it can (each writer a fresh child forked from one
+launcher, which imported pihyst and built the documents once); the test kills it at a random moment after
 its first complete write, then checks that the file loads and is one of the two versions. The
 temporary files the kills leave behind are exactly the ones the server's start-up cleanup
 removes, at once: they carry the killed writer's process id.
@@ -29,27 +30,51 @@ KILLS = 20
 
 pytestmark = pytest.mark.slow
 
-MODEL_WRITER = """
-import sys
+#: Runs the writer ``WRITE`` (a script's body, which prints one line after its first complete
+#: write) in a fresh child forked for each line read from stdin, and answers each with the
+#: signal that ended that child. The imports and the documents are made once, before the forks:
+#: a kill costs a fork, not a Python start-up. Each child is its own process (its own pid in the
+#: temporary file names), killed by the test with SIGKILL.
+LAUNCHER = """
+import os, sys, tempfile
+{setup}
+def write():
+{write}
+for _ in sys.stdin:
+    pid = os.fork()
+    if pid == 0:
+        try:
+            write()
+        finally:
+            os._exit(1)
+    _, status = os.waitpid(pid, 0)
+    print("ended", os.WTERMSIG(status) if os.WIFSIGNALED(status) else -1, flush=True)
+"""
+
+MODEL_SETUP = """
 import numpy as np
 import pihyst
 path = sys.argv[1]
 n = 3000
 a = pihyst.ModifiedPI(r=np.linspace(0, 10, n), w=np.full(n, 0.01))
 b = pihyst.ModifiedPI(r=np.linspace(0, 20, n), w=np.full(n, 0.02))
-i = 0
-while True:
-    pihyst.save(a if i % 2 == 0 else b, path)
-    if i == 0:
-        print("ready", flush=True)
-    i += 1
+with tempfile.TemporaryDirectory() as scratch:  # a first save elsewhere: its imports, made once
+    pihyst.save(a, os.path.join(scratch, "m.json"))
 """
 
-SESSION_WRITER = """
-import json, sys
+MODEL_WRITE = """
+    i = 0
+    while True:
+        pihyst.save(a if i % 2 == 0 else b, path)
+        if i == 0:
+            print(os.getpid(), "ready", flush=True)
+        i += 1
+"""
+
+SESSION_SETUP = """
+import json
 import numpy as np
 from app.session import SessionStore
-store = SessionStore(sys.argv[1])
 doc = json.loads(open(sys.argv[2]).read())
 n = 200_000
 x = np.sin(np.arange(n) * 1e-3) * 5.0
@@ -58,39 +83,65 @@ for amp in (3.0, 4.0):
     d = dict(doc, excitation=dict(doc["excitation"], amplitude=amp))
     d["data"] = dict(doc["data"], x=x.tolist(), z=(0.9 * x).tolist(), skip=0, lag=0)
     docs.append(d)
-i = 0
-while True:
-    path = store.autosave("crash", "tab1", docs[i % 2])
-    if i == 0:
-        print(path, flush=True)
-    i += 1
+with tempfile.TemporaryDirectory() as scratch:  # a first save elsewhere: its imports, made once
+    SessionStore(scratch).autosave("crash", "tab1", docs[0])
+"""
+
+SESSION_WRITE = """
+    store = SessionStore(sys.argv[1])  # in the child: its own run id, as a new server run has
+    i = 0
+    while True:
+        path = store.autosave("crash", "tab1", docs[i % 2])
+        if i == 0:
+            print(os.getpid(), path, flush=True)
+        i += 1
 """
 
 
-def _kill_at_random(script: str, args: list[str], rng: random.Random) -> str:
-    """Run ``script`` until it prints its first line, kill it at a random moment; that line."""
-    env = dict(os.environ, PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    p = subprocess.Popen([sys.executable, "-c", script, *args], stdout=subprocess.PIPE, env=env,
-                         cwd=REPO)
-    try:
-        first = p.stdout.readline().strip().decode()
-        assert first
+class Writers:
+    """The launcher process of :data:`LAUNCHER`; :meth:`kill_at_random` is one writer killed."""
+
+    def __init__(self, setup: str, write: str, args: list[str]):
+        env = dict(os.environ, PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+        script = LAUNCHER.format(setup=setup, write=write.strip("\n"))
+        self.proc = subprocess.Popen([sys.executable, "-c", script, *args], stdin=subprocess.PIPE,
+                                     stdout=subprocess.PIPE, env=env, cwd=REPO, text=True)
+
+    def kill_at_random(self, rng: random.Random) -> str:
+        """Start a writer, wait for its first line, kill it at a random moment; that line."""
+        self.proc.stdin.write("go\n")
+        self.proc.stdin.flush()
+        first = self.proc.stdout.readline().split(" ", 1)
+        assert len(first) == 2, first  # "<pid> <what it wrote>", after its first complete write
         time.sleep(rng.uniform(0.0, 0.3))
-    finally:
-        p.send_signal(signal.SIGKILL)
-        p.wait()
-        p.stdout.close()
-    return first
+        os.kill(int(first[0]), signal.SIGKILL)
+        assert self.proc.stdout.readline().split() == ["ended", str(int(signal.SIGKILL))]
+        return first[1].strip()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.proc.stdin.close()
+        try:
+            self.proc.wait(timeout=30)
+        finally:
+            if self.proc.poll() is None:
+                self.proc.kill()
+                self.proc.wait()
+            self.proc.stdout.close()
 
 
 def test_model_file_survives_sigkill_during_saves(tmp_path):
     path = tmp_path / "m.json"
     rng = random.Random(1)
-    for _ in range(KILLS):
-        assert _kill_at_random(MODEL_WRITER, [str(path)], rng) == "ready"
-        m = pihyst.load(path)  # intact and loadable every time
-        assert float(m.r[-1]) in (10.0, 20.0)
-        assert m.n_play == 3000
+    with Writers(MODEL_SETUP, MODEL_WRITE, [str(path)]) as writers:
+        for _ in range(KILLS):
+            assert writers.kill_at_random(rng) == "ready"
+            m = pihyst.load(path)  # intact and loadable every time
+            assert float(m.r[-1]) in (10.0, 20.0)
+            assert m.n_play == 3000
+    assert writers.proc.returncode == 0
 
 
 def test_session_autosave_survives_sigkill(tmp_path):
@@ -99,12 +150,15 @@ def test_session_autosave_survives_sigkill(tmp_path):
     rng = random.Random(2)
     seen = set()
     written = []
-    for _ in range(KILLS):
-        path = Path(_kill_at_random(SESSION_WRITER, [str(tmp_path), str(src)], rng))
-        doc = session.read(path)  # each run autosaves to its own file (its run id in the name)
-        assert doc["data"]["x"].size == 200_000
-        seen.add(doc["excitation"]["amplitude"])
-        written.append(path)
+    with Writers(SESSION_SETUP, SESSION_WRITE, [str(tmp_path), str(src)]) as writers:
+        for _ in range(KILLS):
+            path = Path(writers.kill_at_random(rng))
+            doc = session.read(path)  # each run autosaves to its own file (its run id in the name)
+            assert doc["data"]["x"].size == 200_000
+            seen.add(doc["excitation"]["amplitude"])
+            written.append(path)
+    assert writers.proc.returncode == 0
+    assert len(set(written)) == KILLS
     assert seen <= {3.0, 4.0}
     # what the kills left behind is removed by the next start at once (the writers are dead),
     # and nothing else; the autosaves kept are the newest of each run

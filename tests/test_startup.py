@@ -220,12 +220,54 @@ def test_the_command_line_reports_a_cold_cache_once(tmp_path):
     assert "compiling" not in second.stderr, second.stderr
 
 
+#: The kernel modules (numba's cache has one index file per kernel beside each).
+KERNEL_MODULES = ("pihyst/model/_kernels.py", "pihyst/model/_creep.py", "pihyst/rate/_kernels.py",
+                  "pihyst/ill_conditioned/_singularity_free.py", "pihyst/ill_conditioned/_exact_inverse.py",
+                  "pihyst/actuator/_kernel.py")
+
+
+def _copy_of_the_cache(dest: Path, leave_out: str) -> int:
+    """This checkout's numba cache copied into ``dest`` as ``NUMBA_CACHE_DIR`` lays it out, without
+    the files of the kernels of module ``leave_out`` (e.g. ``"_creep"``); the files copied.
+
+    The cache is read where numba keeps it for this process (``NUMBA_CACHE_DIR`` if set, else
+    ``__pycache__`` beside each module). Whatever is missing from it (a fresh checkout) is
+    compiled by the first process that needs it, as from an empty cache.
+    """
+    import hashlib
+    import shutil
+
+    from numba import config
+
+    copied = 0
+    for module in KERNEL_MODULES:
+        folder = (ROOT / module).parent
+        # numba's layout under a cache folder: the module's folder name and the SHA-1 of its path
+        sub = f"{folder.name}_{hashlib.sha1(str(folder).encode()).hexdigest()}"
+        source = Path(config.CACHE_DIR) / sub if config.CACHE_DIR else folder / "__pycache__"
+        stem = Path(module).stem
+        for f in sorted(source.glob(f"{stem}.*")) if stem != leave_out else ():
+            if f.suffix in (".nbi", ".nbc"):
+                (dest / sub).mkdir(parents=True, exist_ok=True)
+                shutil.copy2(f, dest / sub / f.name)
+                copied += 1
+    return copied
+
+
 @pytest.mark.slow
 def test_warm_fills_the_cache_for_later_processes(tmp_path):
-    env = {**os.environ, "PYTHONPATH": str(ROOT), "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    # A copy of the warm cache without the creep kernel's entries: `pihyst warm` compiles what is
+    # missing (the creep low-pass, whatever else a fresh checkout lacks) and loads the rest; the
+    # next process compiles nothing, so every kernel warm runs, that one included, was in the
+    # cache. (Compiling all of them from an empty cache proves the same, at 40 s more.)
+    cache = tmp_path / "cache"
+    _copy_of_the_cache(cache, leave_out="_creep")
+    assert not list(cache.rglob("_creep.*"))
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "NUMBA_CACHE_DIR": str(cache)}
     warm = [sys.executable, "-m", "pihyst.cli", "warm", "--json"]
     first = json.loads(subprocess.run(warm, capture_output=True, text=True, env=env, check=True,
                                       timeout=1200).stdout)
+    assert list(cache.rglob("_creep._lowpass-*.nbi"))  # written by the first run
     second = json.loads(subprocess.run(warm, capture_output=True, text=True, env=env, check=True,
                                        timeout=1200).stdout)
     assert first["compiled"] > 0 and first["compile_s"] > 0
