@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -11,7 +12,6 @@ import time
 from pathlib import Path
 
 import msgspec
-import pytest
 import viser
 from websockets.sync.client import connect
 
@@ -19,25 +19,50 @@ REPO = Path(__file__).resolve().parents[1]
 ENV = {**os.environ, "PYTHONPATH": str(REPO)}
 
 
-def _run(*args, timeout=60):
-    return subprocess.run([sys.executable, "-m", "app", *args], cwd=REPO, env=ENV, capture_output=True,
-                          text=True, timeout=timeout)
-
-
-@pytest.mark.parametrize("args", [
+BAD_OPTIONS = [
     ["--port", "99999"], ["--port", "-1"], ["--port", "65536"], ["--port", "eighty"],
     ["--host", "256.1.1.1"], ["--host", "evil.invalid"], ["--host", "8.8.8.8"],
     ["--allow-origin", "javascript:alert(1)"], ["--allow-origin", "https://x.org/admin"],
     ["--port", "0", "--sessions-dir", "{file}"],
-])
-def test_a_bad_option_is_one_line_and_exit_code_2(args, tmp_path):
+]
+
+#: One process for every case: each but the last through ``app.__main__.main`` with its output
+#: captured, reported as a JSON line; the last as ``python -m app`` runs it, its exit the
+#: process's own. A case that raised anything but SystemExit ends the process in a traceback.
+BAD_OPTION_RUNNER = """
+import contextlib, io, json, sys
+from app.__main__ import main
+cases = json.loads(sys.argv[1])
+for argv in cases[:-1]:
+    with contextlib.redirect_stdout(io.StringIO()) as out, contextlib.redirect_stderr(io.StringIO()) as err:
+        try:
+            code = main(argv)
+        except SystemExit as e:
+            code = e.code
+    print(json.dumps({"argv": argv, "code": code, "stdout": out.getvalue(), "stderr": err.getvalue()}),
+          flush=True)
+sys.exit(main(cases[-1]))
+"""
+
+
+def _one_line_refusal(code, stdout, stderr):
+    assert code == 2, (stdout, stderr)
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("pihyst-workbench: "), stderr
+    assert "Traceback" not in stdout + stderr
+
+
+def test_a_bad_option_is_one_line_and_exit_code_2(tmp_path):
     plain = tmp_path / "a-file"
     plain.write_text("not a folder")
-    r = _run(*[a.format(file=plain) for a in args])
-    assert r.returncode == 2, (r.stdout, r.stderr)
-    lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("pihyst-workbench: "), r.stderr
-    assert "Traceback" not in r.stdout + r.stderr
+    cases = [[a.format(file=plain) for a in args] for args in BAD_OPTIONS]
+    r = subprocess.run([sys.executable, "-c", BAD_OPTION_RUNNER, json.dumps(cases)], cwd=REPO, env=ENV,
+                       capture_output=True, text=True, timeout=120)
+    reports = [json.loads(line) for line in r.stdout.splitlines()]
+    assert [c["argv"] for c in reports] == cases[:-1], (r.stdout, r.stderr)
+    for case in reports:
+        _one_line_refusal(case["code"], case["stdout"], case["stderr"])
+    _one_line_refusal(r.returncode, "", r.stderr)  # the last case, the process's own exit and stderr
     assert plain.read_text() == "not a folder"
 
 

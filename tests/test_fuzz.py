@@ -189,7 +189,10 @@ def mutated(draw, bases: dict):
     return Mutated(base, steps, doc)
 
 
-FUZZ = settings(max_examples=300, deadline=2000, suppress_health_check=[HealthCheck.too_slow],
+#: 100 examples: the derandomised draws run the same lines of the model-file readers as 300 did
+#: (176 lines of pihyst/files/modelfile and _safe_read, traced with sys.settrace; 60 missed 9),
+#: in a seventh of the time. The session fuzzing below keeps 300: fewer missed reader lines.
+FUZZ = settings(max_examples=100, deadline=2000, suppress_health_check=[HealthCheck.too_slow],
                 derandomize=True)
 
 

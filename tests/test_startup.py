@@ -204,22 +204,6 @@ def test_startup_times_are_medians_with_ratios_to_the_first():
     assert "load average 1.50 0.75 0.25" in format_startup_report(res, [1.5, 0.75, 0.25])
 
 
-def test_the_command_line_reports_a_cold_cache_once(tmp_path):
-    # a fresh numba cache: the first run compiles and says so, the second loads and says nothing
-    model = tmp_path / "m.json"
-    data = tmp_path / "x.csv"
-    pihyst.save(pihyst.ModifiedPI(r=[0.0, 1.0], w=[0.6, 0.3], d=[0.0], ws=[1.0]), model)
-    data.write_text("x\n" + "\n".join(str(0.01 * k) for k in range(100)) + "\n")
-    env = {**os.environ, "PYTHONPATH": str(ROOT), "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
-    args = [sys.executable, "-m", "pihyst.cli", "apply", str(model), str(data), "--input-col", "x",
-            "--dt", "0.001", "-o", str(tmp_path / "out.csv")]
-    first = subprocess.run(args, capture_output=True, text=True, env=env, timeout=600)
-    second = subprocess.run([*args, "--force"], capture_output=True, text=True, env=env, timeout=600)
-    assert first.returncode == 0 and second.returncode == 0, first.stderr + second.stderr
-    assert first.stderr.count("pihyst: compiling kernels (first run, ") == 1, first.stderr
-    assert "compiling" not in second.stderr, second.stderr
-
-
 #: The kernel modules (numba's cache has one index file per kernel beside each).
 KERNEL_MODULES = ("pihyst/model/_kernels.py", "pihyst/model/_creep.py", "pihyst/rate/_kernels.py",
                   "pihyst/ill_conditioned/_singularity_free.py", "pihyst/ill_conditioned/_exact_inverse.py",
@@ -228,7 +212,8 @@ KERNEL_MODULES = ("pihyst/model/_kernels.py", "pihyst/model/_creep.py", "pihyst/
 
 def _copy_of_the_cache(dest: Path, leave_out: str) -> int:
     """This checkout's numba cache copied into ``dest`` as ``NUMBA_CACHE_DIR`` lays it out, without
-    the files of the kernels of module ``leave_out`` (e.g. ``"_creep"``); the files copied.
+    the files that ``leave_out`` begins (a module's folder and cache file names, e.g.
+    ``"pihyst/model/_creep."``: every kernel of that module); the number of files copied.
 
     The cache is read where numba keeps it for this process (``NUMBA_CACHE_DIR`` if set, else
     ``__pycache__`` beside each module). Whatever is missing from it (a fresh checkout) is
@@ -245,13 +230,32 @@ def _copy_of_the_cache(dest: Path, leave_out: str) -> int:
         # numba's layout under a cache folder: the module's folder name and the SHA-1 of its path
         sub = f"{folder.name}_{hashlib.sha1(str(folder).encode()).hexdigest()}"
         source = Path(config.CACHE_DIR) / sub if config.CACHE_DIR else folder / "__pycache__"
-        stem = Path(module).stem
-        for f in sorted(source.glob(f"{stem}.*")) if stem != leave_out else ():
-            if f.suffix in (".nbi", ".nbc"):
+        for f in sorted(source.glob(f"{Path(module).stem}.*")):
+            if f.suffix in (".nbi", ".nbc") and not f"{Path(module).parent}/{f.name}".startswith(leave_out):
                 (dest / sub).mkdir(parents=True, exist_ok=True)
                 shutil.copy2(f, dest / sub / f.name)
                 copied += 1
     return copied
+
+
+def test_the_command_line_reports_a_cold_cache_once(tmp_path):
+    # a cold numba cache: the first run compiles and says so, the second loads and says nothing
+    model = tmp_path / "m.json"
+    data = tmp_path / "x.csv"
+    pihyst.save(pihyst.ModifiedPI(r=[0.0, 1.0], w=[0.6, 0.3], d=[0.0], ws=[1.0]), model)
+    data.write_text("x\n" + "\n".join(str(0.01 * k) for k in range(100)) + "\n")
+    # a copy of the cache without the forward kernel: the first run compiles it (the kernels it
+    # calls load from the copy), as a fresh install compiles every one
+    cache = tmp_path / "cache"
+    _copy_of_the_cache(cache, leave_out="pihyst/model/_kernels.forward-")
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "NUMBA_CACHE_DIR": str(cache)}
+    args = [sys.executable, "-m", "pihyst.cli", "apply", str(model), str(data), "--input-col", "x",
+            "--dt", "0.001", "-o", str(tmp_path / "out.csv")]
+    first = subprocess.run(args, capture_output=True, text=True, env=env, timeout=600)
+    second = subprocess.run([*args, "--force"], capture_output=True, text=True, env=env, timeout=600)
+    assert first.returncode == 0 and second.returncode == 0, first.stderr + second.stderr
+    assert first.stderr.count("pihyst: compiling kernels (first run, ") == 1, first.stderr
+    assert "compiling" not in second.stderr, second.stderr
 
 
 @pytest.mark.slow
@@ -261,7 +265,7 @@ def test_warm_fills_the_cache_for_later_processes(tmp_path):
     # next process compiles nothing, so every kernel warm runs, that one included, was in the
     # cache. (Compiling all of them from an empty cache proves the same, at 40 s more.)
     cache = tmp_path / "cache"
-    _copy_of_the_cache(cache, leave_out="_creep")
+    _copy_of_the_cache(cache, leave_out="pihyst/model/_creep.")
     assert not list(cache.rglob("_creep.*"))
     env = {**os.environ, "PYTHONPATH": str(ROOT), "NUMBA_CACHE_DIR": str(cache)}
     warm = [sys.executable, "-m", "pihyst.cli", "warm", "--json"]
