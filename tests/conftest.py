@@ -88,3 +88,30 @@ def random_input(rng: np.random.Generator, n: int = 2000, span: float = 12.0) ->
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)
+
+
+@pytest.fixture(scope="session")
+def bench_json():
+    """``pihyst bench --samples 2000 --reference-samples 200 --json``, run once in this process for
+    every test that reads its figures (tests/test_bench.py, tests/test_cli.py): its exit code and
+    its JSON. Its slow parts at test sizes: the simulator timing at 0.2 s and 2 rounds (as
+    tests/test_actuator.py times it), each start-up once, the fit timing best of one; the command
+    still runs and reports every part. No timing is asserted on.
+    """
+    import contextlib
+    import functools
+    import io
+    import json
+
+    from pihyst.cli import _speed
+    from pihyst.cli._commands import main
+
+    with pytest.MonkeyPatch.context() as mp:
+        small = functools.partial(_speed.simulator_speed, seconds=0.2, rounds=2)
+        mp.setattr(_speed, "simulator_speed", small)
+        mp.setattr(_speed, "startup_times", functools.partial(_speed.startup_times, repeats=1))
+        mp.setattr(_speed, "bench_fit", functools.partial(_speed.bench_fit, repeats=1))
+        with contextlib.redirect_stdout(io.StringIO()) as out:
+            code = main(["bench", "--samples", "2000", "--reference-samples", "200", "--json",
+                         "--no-progress"])
+    return code, json.loads(out.getvalue())

@@ -1,20 +1,19 @@
 """``pihyst bench``: the C-header comparison rows are produced (no timing is asserted)."""
 
-import json
 import math
 
 import pytest
 
 from pihyst.cli import _speed as bench
-from pihyst.cli._commands import main
 
 from .c_driver import needs_cc
 
 
 @needs_cc
-def test_bench_json_has_finite_c_rows(capsys):
-    assert main(["bench", "--samples", "2000", "--reference-samples", "200", "--json"]) == 0
-    res = json.loads(capsys.readouterr().out)
+def test_bench_json_has_finite_c_rows(bench_json):
+    code, res = bench_json  # `pihyst bench --json` at small sizes (tests/conftest.py)
+    assert code == 0
+    assert res["fit"]["seconds"] > 0 and res["simulator"]["benches"] and res["startup"]
     c = res["c_header"]
     assert c["available"] is True
     assert set(c["signals"]) == set(res["forward"])

@@ -165,11 +165,12 @@ def test_usage_errors_exit_2(run):
     assert_one_line_error(run("fit", check=False), "name a data file")
 
 
-def test_bench_runs_small(run):
-    p = run("bench", "--samples", 20000, "--reference-samples", 2000, "--json", "--no-fit")
-    res = json.loads(p.stdout)
+def test_bench_runs_small(bench_json):
+    code, res = bench_json  # `pihyst bench --json` at small sizes (tests/conftest.py)
+    assert code == 0
     assert set(res["forward"]) == {"sinusoid", "random-walk"}
     assert res["step"]["us_per_step"] > 0
+    assert res["simulator"]["benches"] and res["startup"]["import numpy"]["ratio"] == 1.0
 
 
 def test_invert_and_export_other_kinds(tmp_path, run):
