@@ -154,6 +154,19 @@ KIND_MODELS = {
 }
 
 
+#: What the driver prints with each kind's clean header, computed once per kind: every pair of
+#: hostile labels is compared with the same clean program.
+_CLEAN_OUTPUTS: dict[str, np.ndarray] = {}
+HOSTILE_INPUT = np.concatenate([np.linspace(0, 2.5, 60), np.linspace(2.5, 0.3, 60)])
+
+
+def _clean_output(label: str, header_clean: str, folder: Path) -> np.ndarray:
+    if label not in _CLEAN_OUTPUTS:
+        _CLEAN_OUTPUTS[label] = run_c(folder, "model.h", header_clean, DRIVER,
+                                      (repr(float(v)) for v in HOSTILE_INPUT))
+    return _CLEAN_OUTPUTS[label]
+
+
 @needs_cc
 @pytest.mark.parametrize("label", sorted(KIND_MODELS))
 @pytest.mark.parametrize("pair", [(0, 1), (2, 3), (4, 5), (6, 0)])
@@ -172,16 +185,22 @@ def test_hostile_units_cannot_add_code_to_a_c_header(tmp_path, no_unit_check, la
     assert "\n#include" not in header
     assert header.isascii()
 
-    z = np.concatenate([np.linspace(0, 2.5, 60), np.linspace(2.5, 0.3, 60)])
+    # The hostile header compiled once, with -Wall -Werror, into the object whose symbols are
+    # read below and which is linked into the program that runs.
     (tmp_path / "clean").mkdir()
-    want = run_c(tmp_path / "clean", "model.h", header_clean, DRIVER, (repr(float(v)) for v in z))
-    got = run_c(tmp_path, "model.h", header, DRIVER, (repr(float(v)) for v in z))
+    want = _clean_output(label, header_clean, tmp_path / "clean")
+    (tmp_path / "model.h").write_text(header)
+    (tmp_path / "main.c").write_text(DRIVER)
+    obj, exe = tmp_path / "main.o", tmp_path / "drive"
+    cmd = [CC, "-std=c99", "-O2", "-Wall", "-Werror", "-c", "-o", str(obj), str(tmp_path / "main.c")]
+    subprocess.run(cmd, check=True, capture_output=True, text=True)
+    subprocess.run([CC, "-o", str(exe), str(obj)], check=True, capture_output=True, text=True)
+    out = subprocess.run([str(exe)], input="\n".join(repr(float(v)) for v in HOSTILE_INPUT), check=True,
+                         capture_output=True, text=True).stdout
+    got = np.array([[float(t) for t in line.split()] for line in out.splitlines()])
     np.testing.assert_array_equal(got, want)
 
     # The object's defined symbols: main and the header's own prefixed functions, nothing planted.
-    obj = tmp_path / "main.o"
-    cmd = [CC, "-std=c99", "-O2", "-Wall", "-Werror", "-c", "-o", str(obj), str(tmp_path / "main.c")]
-    subprocess.run(cmd, check=True, capture_output=True, text=True)
     nm = shutil.which("nm")
     if nm is None:
         pytest.skip("no nm on this machine")
@@ -191,7 +210,7 @@ def test_hostile_units_cannot_add_code_to_a_c_header(tmp_path, no_unit_check, la
     assert {s for s in symbols if s != "main" and not s.startswith(("pihyst_", "."))} == set()
     ctors = subprocess.run([nm, str(obj)], check=True, capture_output=True, text=True).stdout
     assert "pwn" not in ctors
-    exe = subprocess.run([str(tmp_path / "drive")], input="1.0\n", capture_output=True, text=True, timeout=30)
+    exe = subprocess.run([str(exe)], input="1.0\n", capture_output=True, text=True, timeout=30)
     assert "PWNED" not in exe.stdout
 
 
