@@ -30,6 +30,7 @@ SLOW = {
     "test_fleet.py::test_batch_model_is_the_single_fit_model": "fits",
     "test_fleet.py::test_cli_sweep_writes_table_and_figure": "a sweep of experiments",
     "test_fleet.py::test_cli_batch_names_failures_and_expands_globs": "fits",
+    "test_fleet.py::test_batch_parent_never_imports_pandas": "a Python process and a fit",
     "test_startup.py::test_the_command_line_reports_a_cold_cache_once": "pihyst processes, a cold cache",
     "test_startup.py::test_the_creep_filter_needs_no_scipy_signal": "a Python process",
     "test_startup.py::test_a_model_without_fitting_needs_neither_scipy_tools_nor_pandas": "a Python process",
