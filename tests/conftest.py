@@ -33,6 +33,7 @@ SLOW = {
     "test_fleet.py::test_batch_parent_never_imports_pandas": "a Python process and a fit",
     "test_startup.py::test_the_command_line_reports_a_cold_cache_once": "pihyst processes, a cold cache",
     "test_startup.py::test_the_creep_filter_needs_no_scipy_signal": "a Python process",
+    "test_creep.py::test_a_fit_with_creep_does_not_import_scipy_signal": "a Python process and a fit",
     "test_startup.py::test_a_model_without_fitting_needs_neither_scipy_tools_nor_pandas": "a Python process",
     "test_startup.py::test_lazy_module_and_function_import_at_first_use": "a Python process",
     "test_readme.py::test_library_snippet_runs_on_its_own_names": "a Python process",
