@@ -30,8 +30,10 @@ SLOW = {
     "test_fleet.py::test_batch_model_is_the_single_fit_model": "fits",
     "test_fleet.py::test_cli_sweep_writes_table_and_figure": "a sweep of experiments",
     "test_fleet.py::test_cli_batch_names_failures_and_expands_globs": "fits",
+    "test_fleet.py::test_batch_parent_never_imports_pandas": "a Python process and a fit",
     "test_startup.py::test_the_command_line_reports_a_cold_cache_once": "pihyst processes, a cold cache",
     "test_startup.py::test_the_creep_filter_needs_no_scipy_signal": "a Python process",
+    "test_creep.py::test_a_fit_with_creep_does_not_import_scipy_signal": "a Python process and a fit",
     "test_startup.py::test_a_model_without_fitting_needs_neither_scipy_tools_nor_pandas": "a Python process",
     "test_startup.py::test_lazy_module_and_function_import_at_first_use": "a Python process",
     "test_readme.py::test_library_snippet_runs_on_its_own_names": "a Python process",
@@ -88,3 +90,30 @@ def random_input(rng: np.random.Generator, n: int = 2000, span: float = 12.0) ->
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)
+
+
+@pytest.fixture(scope="session")
+def bench_json():
+    """``pihyst bench --samples 2000 --reference-samples 200 --json``, run once in this process for
+    every test that reads its figures (tests/test_bench.py, tests/test_cli.py): its exit code and
+    its JSON. Its slow parts at test sizes: the simulator timing at 0.2 s and 2 rounds (as
+    tests/test_actuator.py times it), each start-up once, the fit timing best of one; the command
+    still runs and reports every part. No timing is asserted on.
+    """
+    import contextlib
+    import functools
+    import io
+    import json
+
+    from pihyst.cli import _speed
+    from pihyst.cli._commands import main
+
+    with pytest.MonkeyPatch.context() as mp:
+        small = functools.partial(_speed.simulator_speed, seconds=0.2, rounds=2)
+        mp.setattr(_speed, "simulator_speed", small)
+        mp.setattr(_speed, "startup_times", functools.partial(_speed.startup_times, repeats=1))
+        mp.setattr(_speed, "bench_fit", functools.partial(_speed.bench_fit, repeats=1))
+        with contextlib.redirect_stdout(io.StringIO()) as out:
+            code = main(["bench", "--samples", "2000", "--reference-samples", "200", "--json",
+                         "--no-progress"])
+    return code, json.loads(out.getvalue())
