@@ -20,6 +20,7 @@ from pathlib import Path
 
 import pytest
 
+from .helpers import click, select_option, tab
 from .serving import CHROMIUM_ARGS, NotStarted, start_workbench, stop_workbench
 
 REPO = Path(__file__).resolve().parents[2]
@@ -69,38 +70,114 @@ def server(tmp_path_factory):
     stop_workbench(proc)
 
 
-@pytest.fixture
-def page_errors():
-    """Errors seen by the pages of this test (filled by ``open_tab``)."""
+@pytest.fixture(scope="session")
+def _unreported():
+    """Page and console errors seen by any watched page that no test has failed with yet."""
     return []
 
 
-@pytest.fixture
-def open_tab(browser, server, page_errors, request):
-    """``open_tab(viewport=None)`` opens a new browser tab on the workbench and waits for its
-    loop figure; at teardown the test fails if any page saw a page or console error."""
-    contexts = []
+@pytest.fixture(autouse=True)
+def page_errors(_unreported):
+    """Errors seen by the pages of this test (filled by every page :func:`tabs` opens).
+
+    A page shared by several tests (a module's fixture) reports what it saw to the test that
+    runs when it saw it, or to the next test when it saw it between tests (building the
+    fixture); the test fails at teardown with them listed, after its own tabs were closed."""
+    yield _unreported
+    if _unreported:
+        seen = list(_unreported)
+        _unreported.clear()
+        pytest.fail("the page reported errors:\n" + "\n".join(seen), pytrace=False)
+
+
+def wait_ready(page, timeout: int = 60_000) -> None:
+    """Wait until the workbench in ``page`` is built: its Save button and its loop figure."""
+    page.get_by_text("Save session").wait_for(timeout=timeout)
+    page.wait_for_function(
+        "() => Array.from(document.querySelectorAll('.js-plotly-plot')).some("
+        "d => d._fullData && d._fullData.length > 0 && (d.layout.title.text || '')"
+        ".startsWith('Hysteresis loop'))", timeout=timeout)
+
+
+@pytest.fixture(scope="session")
+def tabs(browser, server, _unreported):
+    """``tabs.open(viewport=None)`` opens a watched tab on the workbench (its own browser
+    context) and waits until it is built; ``tabs.close(page)`` closes it. Every tab still open
+    is closed at the end of the session. For tabs that a module's tests share (a teaching
+    session loaded once, a record fitted once); a test's own tab is :func:`open_tab`."""
+
+    class Tabs:
+        def __init__(self):
+            self.contexts = {}
+
+        def open(self, viewport=None):
+            ctx = browser.new_context(viewport=viewport or VIEWPORT, accept_downloads=True)
+            page = ctx.new_page()
+            self.contexts[page] = ctx
+            page.on("console", _console)
+            page.on("pageerror", lambda e: _unreported.append(f"pageerror: {e}"))
+            page.goto(server["url"])
+            wait_ready(page)
+            return page
+
+        def close(self, page):
+            ctx = self.contexts.pop(page, None)
+            if ctx is not None:
+                ctx.close()
 
     def _console(msg):
         if msg.type == "error" and not any(h.search(msg.text) for h in HARMLESS):
-            page_errors.append(f"console.error: {msg.text}")
+            _unreported.append(f"console.error: {msg.text}")
+
+    t = Tabs()
+    yield t
+    for ctx in list(t.contexts.values()):
+        ctx.close()
+
+
+@pytest.fixture
+def open_tab(tabs):
+    """``open_tab(viewport=None)`` opens a new browser tab on the workbench and waits for its
+    loop figure; its tabs close at the test's end, and the test fails if any page saw a page or
+    console error (:func:`page_errors`)."""
+    mine = []
 
     def _open(viewport=None):
-        ctx = browser.new_context(viewport=viewport or VIEWPORT, accept_downloads=True)
-        contexts.append(ctx)
-        page = ctx.new_page()
-        page.on("console", _console)
-        page.on("pageerror", lambda e: page_errors.append(f"pageerror: {e}"))
-        page.goto(server["url"])
-        page.get_by_text("Save session").wait_for(timeout=60_000)
-        page.wait_for_function(
-            "() => Array.from(document.querySelectorAll('.js-plotly-plot')).some("
-            "d => d._fullData && d._fullData.length > 0 && (d.layout.title.text || '')"
-            ".startsWith('Hysteresis loop'))", timeout=60_000)
+        page = tabs.open(viewport)
+        mine.append(page)
         return page
 
     yield _open
-    for ctx in contexts:
-        ctx.close()
-    if page_errors:
-        pytest.fail("the page reported errors:\n" + "\n".join(page_errors), pytrace=False)
+    for page in mine:
+        tabs.close(page)
+
+
+TEACHING = "chapter-6-1-ill-conditioned"
+#: Every parameter slider's label and value, in page order.
+SLIDERS = """() => Array.from(document.querySelectorAll('[role=slider]')).map(s => {
+    const row = s.closest('.mantine-Slider-root').parentElement.parentElement.parentElement;
+    const label = row.querySelector('label');
+    return [label ? label.textContent : '', s.getAttribute('aria-valuenow')];
+})"""
+
+
+@pytest.fixture(scope="session")
+def _teaching_page(tabs):
+    page = tabs.open()
+    select_option(page, "Saved sessions", TEACHING)
+    click(page, "Load selected session")
+    page.get_by_text(f"Session '{TEACHING}' loaded").first.wait_for(timeout=90_000)
+    page.get_by_text("ill-conditioned").first.wait_for(timeout=90_000)
+    return page, page.evaluate(SLIDERS)
+
+
+@pytest.fixture
+def teaching_tab(_teaching_page):
+    """A tab with the chapter's ill-conditioned example (section 6.1) loaded, shared by the tests
+    that only read it: they switch views and read figures, and never change the model or the
+    session (checked after each test: every slider keeps its value). It shows the Loop view
+    when a test starts."""
+    page, sliders = _teaching_page
+    tab(page, "Loop")
+    yield page
+    assert page.evaluate(SLIDERS) == sliders, "a test changed the shared teaching tab's model"

@@ -111,10 +111,22 @@ def settle_input(page) -> None:
     page.wait_for_timeout(THROTTLE_MS)
 
 
+def has_figure(page, prefix: str, timeout: int = 20_000) -> None:
+    """Wait until the page holds a Plotly figure whose title starts with ``prefix``."""
+    page.wait_for_function("([p]) => Array.from(document.querySelectorAll('.js-plotly-plot'))"
+                           ".some(d => (d.layout.title.text || '').startsWith(p))", arg=[prefix],
+                           timeout=timeout)
+
+
 def wait_status(page, text: str, timeout: int = 30_000) -> None:
     """Wait until the page shows ``text`` (in the status line, or anywhere: the status line
     keeps the last message after its notification closed)."""
     page.get_by_text(text).first.wait_for(timeout=timeout)
+
+
+def notification(page, text: str, timeout: int = 30_000):
+    """A message shown as a self-closing notification and kept in the status line."""
+    wait_status(page, text, timeout=timeout)
 
 
 REPO = Path(__file__).resolve().parents[2]
@@ -131,11 +143,30 @@ def ntu_csv(path: Path, rows: slice = slice(0, 3000)) -> Path:
 
 def pihyst_cli(*args: str) -> str:
     """Run ``python -m pihyst.cli ARGS`` on this checkout's code; its stdout (it must succeed)."""
-    env = {**os.environ, "PYTHONPATH": str(REPO)}
-    done = subprocess.run([sys.executable, "-m", "pihyst.cli", *args], capture_output=True, text=True,
-                          env=env, cwd=REPO, check=False)
-    assert done.returncode == 0, done.stderr
-    return done.stdout
+    return pihyst_cli_start(*args).result()
+
+
+class CliRun:
+    """A ``pihyst`` command running beside the test (:func:`pihyst_cli_start`)."""
+
+    def __init__(self, args: tuple[str, ...]):
+        env = {**os.environ, "PYTHONPATH": str(REPO)}
+        self.args = args
+        self.proc = subprocess.Popen([sys.executable, "-m", "pihyst.cli", *args], stdout=subprocess.PIPE,
+                                     stderr=subprocess.PIPE, text=True, env=env, cwd=REPO)
+
+    def result(self, timeout: float = 600.0) -> str:
+        """Its stdout, once it has finished (it must succeed)."""
+        out, err = self.proc.communicate(timeout=timeout)
+        assert self.proc.returncode == 0, f"pihyst {' '.join(self.args)}: {err}"
+        return out
+
+
+def pihyst_cli_start(*args: str) -> CliRun:
+    """Start ``python -m pihyst.cli ARGS`` on this checkout's code and return at once: the
+    command runs (on the other core) while the browser does its part; ``.result()`` is its
+    stdout."""
+    return CliRun(args)
 
 
 def resampled_session(doc: dict, n: int) -> dict:
