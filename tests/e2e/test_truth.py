@@ -102,15 +102,8 @@ def test_uploaded_volts_record_is_labelled_and_timed(open_tab, tmp_path):
     assert page.get_by_text("input column u_V (V)", exact=False).count() >= 1
 
 
-def load_session(page, name: str) -> None:
-    select_option(page, "Saved sessions", name)
-    click(page, "Load selected session")
-    wait_text(page, f"Session '{name}' loaded")
-
-
-def test_ill_conditioned_inverse_tab_shows_three_inverses_with_errors(open_tab):
-    page = open_tab()
-    load_session(page, "chapter-6-1-ill-conditioned")
+def test_ill_conditioned_inverse_tab_shows_three_inverses_with_errors(teaching_tab):
+    page = teaching_tab  # the chapter-6-1-ill-conditioned session, loaded
     tab(page, "Inverse")
     page.wait_for_function(
         "() => Array.from(document.querySelectorAll('.js-plotly-plot')).some(d => d._fullData && "
@@ -185,15 +178,16 @@ OVERLAPS = """(prefix) => {
 }"""
 
 
-def test_mapping_figure_labels_do_not_overlap(open_tab):
-    page = open_tab()
-    load_session(page, "chapter-6-1-ill-conditioned")
+def test_mapping_figure_labels_do_not_overlap(teaching_tab):
+    page = teaching_tab  # the chapter-6-1-ill-conditioned session, loaded
     tab(page, "Mapping (z-y)")
     page.wait_for_function(
         "() => Array.from(document.querySelectorAll('.js-plotly-plot')).some(d => d._fullData && "
         "d._fullData.length > 6 && (d.layout.title.text || '').startsWith('Ill-conditioned'))",
         timeout=T)
-    page.wait_for_timeout(500)  # let Plotly finish laying out after the last update
+    # Plotly lays out text (automargin) in animation frames after the figure exists: wait for
+    # two frames with nothing left to redraw.
+    page.evaluate("() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
     res = page.evaluate(OVERLAPS, "Ill-conditioned")
     assert res["n"] > 40, res
     assert res["overlaps"] == [], res["overlaps"]
