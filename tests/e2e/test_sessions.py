@@ -1,5 +1,5 @@
-"""Sessions in a real browser: planted markup shows as text, autosaves restore, and a save over
-another tab's is refused (issue 17)."""
+"""Sessions in a real browser: a saved session restores in a fresh tab, planted markup shows as
+text, autosaves restore, and a save over another tab's is refused (issue 17)."""
 
 from __future__ import annotations
 
@@ -12,10 +12,22 @@ import pytest
 
 from app import session
 
-from .helpers import click, fill, select_option, settle_input, wait_status
+from .helpers import (
+    click,
+    figure_y,
+    fill,
+    notification,
+    nudge_slider,
+    select_option,
+    settle_input,
+    slider_value,
+    wait_figure_change,
+    wait_status,
+)
 
 pytestmark = pytest.mark.e2e
 REPO = Path(__file__).resolve().parents[2]
+LOOP = "Hysteresis loop"
 PAYLOADS = ('<iframe srcdoc="<script>parent.__pwned=1</script>"></iframe>',
             "<style>*{color:rgb(255, 0, 0) !important}</style>",
             "<img src=x onerror=window.__pwned=2>",
@@ -94,3 +106,44 @@ def test_a_save_over_another_tabs_save_is_refused_and_said(open_tab, server):
     wait_status(b, "was saved by another tab at")
     assert b.get_by_text("Saved as e2e-race.json").count() == 0
     assert (server["sessions"] / "e2e-race.json").read_text() == saved  # a's save is kept
+
+
+def test_session_saved_restores_in_a_fresh_tab(open_tab, server):
+    page = open_tab()
+    before = figure_y(page, LOOP)
+    nudge_slider(page, "w_h3", 40)
+    wait_figure_change(page, LOOP, before)
+    wait_status(page, "Autosaved at")
+    value = slider_value(page, "w_h3")
+    folder = server["sessions"] / "autosave"  # this tab's own autosave, within a few seconds
+
+    def autosaved():
+        for f in folder.glob("default.tab*.json"):
+            if json.loads(f.read_text())["model"]["play"]["w"][3] == pytest.approx(value):
+                return True
+        return False
+
+    for _ in range(240):
+        if autosaved():
+            break
+        page.wait_for_timeout(250)
+    assert autosaved()
+    assert "autosave" not in " ".join(p.name for p in server["sessions"].glob("*.json"))
+    fill(page, "Session name", "e2e-saved")
+    settle_input(page)
+    click(page, "Save session")
+    notification(page, "Saved as e2e-saved.json")
+    saved = json.loads((server["sessions"] / "e2e-saved.json").read_text())
+    assert saved["model"]["play"]["w"][3] == pytest.approx(value)
+
+    fresh = open_tab()
+    assert slider_value(fresh, "w_h3") != pytest.approx(value)
+    select_option(fresh, "Saved sessions", "e2e-saved")
+    click(fresh, "Load selected session")
+    fresh.get_by_text("Session e2e-saved").first.wait_for()
+    fresh.wait_for_function(  # the rebuilt sliders show the saved value
+        "([v]) => { const l = Array.from(document.querySelectorAll('label')).find("
+        "e => e.textContent === 'w_h3'); const s = l && l.closest('div').parentElement"
+        ".querySelector('[role=slider]'); return s && Math.abs(parseFloat("
+        "s.getAttribute('aria-valuenow')) - v) < 1e-9; }", arg=[value], timeout=15_000)
+    assert slider_value(fresh, "w_h3") == pytest.approx(value, abs=1e-9)
