@@ -55,8 +55,8 @@ def type_in_slider_box(page, label: str, text: str) -> None:
     box.press("Enter")
 
 
-def test_typed_value_beyond_the_slider_reaches_the_model_or_is_refused(open_tab):
-    page = open_tab()
+def test_typed_value_beyond_the_slider_reaches_the_model_or_is_refused(default_tab):
+    page = default_tab
     open_folder(page, "Export")
     type_in_slider_box(page, "w_h1", "2")
     page.wait_for_function(
@@ -69,8 +69,8 @@ def test_typed_value_beyond_the_slider_reaches_the_model_or_is_refused(open_tab)
     assert export_model(page)["play"]["w"][1] == 2.0
 
 
-def test_scores_follow_a_slider_move(open_tab):
-    page = open_tab()
+def test_scores_follow_a_slider_move(default_tab):
+    page = default_tab
     open_folder(page, "Data and fit")
     click(page, "Load NTU P-885 (200 Hz)")
     page.wait_for_function("() => document.body.innerText.includes('Model on screen against NTU')",
@@ -83,8 +83,8 @@ def test_scores_follow_a_slider_move(open_tab):
         arg=before, timeout=T)
 
 
-def test_uploaded_volts_record_is_labelled_and_timed(open_tab, tmp_path):
-    page = open_tab()
+def test_uploaded_volts_record_is_labelled_and_timed(default_tab, tmp_path):
+    page = default_tab
     open_folder(page, "Data and fit")
     rows = ["time_s,u_V,z_um"] + [f"{k * 2e-4:.6f},{5 + 4 * __import__('math').sin(k / 50):.6f},"
                                   f"{6 + 5 * __import__('math').sin(k / 50 - 0.1):.6f}"
@@ -117,8 +117,8 @@ def test_ill_conditioned_inverse_tab_shows_three_inverses_with_errors(teaching_t
         assert "error rmse" in item.text_content()
 
 
-def test_undo_restores_the_previous_model_exactly(open_tab):
-    page = open_tab()
+def test_undo_restores_the_previous_model_exactly(default_tab):
+    page = default_tab
     open_folder(page, "Export")
     before = export_model(page)
     v0 = slider_value(page, "w_h1")
@@ -140,8 +140,8 @@ def test_undo_restores_the_previous_model_exactly(open_tab):
     assert export_model(page) == before
 
 
-def test_live_tracking_follows_a_slider_move(open_tab):
-    page = open_tab()
+def test_live_tracking_follows_a_slider_move(default_tab):
+    page = default_tab
     tab(page, "Tracking")
     page.wait_for_function(
         "() => Array.from(document.querySelectorAll('.js-plotly-plot')).some(d => d._fullData && "
@@ -199,8 +199,8 @@ NOTE_HAS = """([start, text]) => Array.from(document.querySelectorAll('p, div'))
          && e.textContent.includes(text))"""
 
 
-def test_live_tracking_advances_the_loop_delay_with_the_chosen_predictor(open_tab):
-    page = open_tab()
+def test_live_tracking_advances_the_loop_delay_with_the_chosen_predictor(default_tab):
+    page = default_tab
     tab(page, "Tracking")
     page.wait_for_function(NOTE_HAS, arg=["Live tracking", "no loop delay"], timeout=T)
     open_folder(page, "Loop delay")
