@@ -15,7 +15,7 @@ import pytest
 
 from tests.test_app_views import rate_csv
 
-from .helpers import click, fill, pihyst_cli, select_option, tab, upload, wait_status
+from .helpers import click, fill, pihyst_cli_start, select_option, tab, upload, wait_status
 
 pytestmark = pytest.mark.e2e
 
@@ -57,6 +57,10 @@ def test_rate_model_from_uploaded_records_matches_the_cli_and_survives_the_sessi
         path = tmp_path / f"tri_{f:g}hz.csv"
         path.write_bytes(rate_csv(f))
         files.append(path)
+    # `pihyst fit --rate` on the same files runs beside the browser (its numbers are compared below).
+    cli_run = pihyst_cli_start("fit", *map(str, files), "--rate", "--json", "--input-col", "input",
+                               "--output-col", "output", "--time-col", "time", "--input-unit", "V",
+                               "--output-unit", "um")
     page = open_tab()
     tab(page, "Rate")
     for k, path in enumerate(files):
@@ -68,9 +72,7 @@ def test_rate_model_from_uploaded_records_matches_the_cli_and_survives_the_sessi
     page.get_by_text("Verdict:").first.wait_for(timeout=30_000)
     shown = _table_rows(page)
 
-    cli = json.loads(pihyst_cli("fit", *map(str, files), "--rate", "--json", "--input-col", "input",
-                                "--output-col", "output", "--time-col", "time", "--input-unit", "V",
-                                "--output-unit", "um"))
+    cli = json.loads(cli_run.result())
     expected = _expected_rows(cli)
     print("browser rows:", shown, "\npihyst fit --rate --json rows:", expected)
     assert shown == expected
