@@ -13,6 +13,7 @@ notification, not a console message; the pattern stays in case a build logs it).
 
 from __future__ import annotations
 
+import difflib
 import os
 import re
 import shutil
@@ -21,6 +22,7 @@ from pathlib import Path
 import pytest
 
 from .helpers import click, select_option, tab
+from .reuse import FOLDERS, SNAPSHOT, reset
 from .serving import CHROMIUM_ARGS, NotStarted, start_workbench, stop_workbench
 
 REPO = Path(__file__).resolve().parents[2]
@@ -111,14 +113,22 @@ def tabs(browser, server, _unreported):
             self.contexts = {}
 
         def open(self, viewport=None):
-            ctx = browser.new_context(viewport=viewport or VIEWPORT, accept_downloads=True)
-            page = ctx.new_page()
-            self.contexts[page] = ctx
-            page.on("console", _console)
-            page.on("pageerror", lambda e: _unreported.append(f"pageerror: {e}"))
-            page.goto(server["url"])
-            wait_ready(page)
-            return page
+            return self.open_many(1, viewport)[0]
+
+        def open_many(self, n: int, viewport=None):
+            """``n`` tabs loading side by side (each its own renderer), returned once all are built."""
+            pages = []
+            for _ in range(n):
+                ctx = browser.new_context(viewport=viewport or VIEWPORT, accept_downloads=True)
+                page = ctx.new_page()
+                self.contexts[page] = ctx
+                page.on("console", _console)
+                page.on("pageerror", lambda e: _unreported.append(f"pageerror: {e}"))
+                page.goto(server["url"], wait_until="commit")
+                pages.append(page)
+            for page in pages:
+                wait_ready(page)
+            return pages
 
         def close(self, page):
             ctx = self.contexts.pop(page, None)
@@ -147,6 +157,12 @@ def open_tab(tabs):
         mine.append(page)
         return page
 
+    def _many(n: int, viewport=None):
+        pages = tabs.open_many(n, viewport)
+        mine.extend(pages)
+        return pages
+
+    _open.many = _many  # ``open_tab.many(2)``: two tabs opened side by side
     yield _open
     for page in mine:
         tabs.close(page)
@@ -183,98 +199,6 @@ def teaching_tab(_teaching_page):
     assert page.evaluate(SLIDERS) == sliders, "a test changed the shared teaching tab's model"
 
 
-#: The folders of the control panel (app/panels), whose expanded state a reset restores.
-FOLDERS = ("Data and fit", "Session", "Structure", "Play operators (r_i, w_hi)",
-           "Dead-zone operators (d_j, w_sj)", "Rate coefficients (c_i)", "Mapping constant c (eq. 23)",
-           "Loop delay", "Excitation", "Simulated actuator", "Export", "Tables (batch, sweep)")
-#: What a user sees of a tab, notifications left out: the status line's lines (times and autosave
-#: file names masked), the rest of the page's text, the visible boxes' values and buttons (with
-#: whether they are enabled), every slider's value, which folders are expanded and the figures
-#: drawn (title and trace lengths).
-SNAPSHOT = """(folders) => {
-    const mask = s => s.replace(/\\d\\d:\\d\\d:\\d\\d/g, 'T').replace(/autosave\\/[^)\\s]+/g, 'autosave/F');
-    const note = e => e.closest('.mantine-Notification-root');
-    const shown = e => { const r = e.getBoundingClientRect(); return r.width > 0 && r.height > 0; };
-    const small = document.querySelector('small');
-    const status = small ? mask(small.innerText).split('\\n') : [];
-    let text = document.body.innerText;
-    for (const n of document.querySelectorAll('.mantine-Notification-root'))
-        text = text.replace(n.innerText, '');
-    if (small) text = text.replace(small.innerText, '');
-    const fold = folders.map(t => {
-        const title = Array.from(document.querySelectorAll('.mantine-Paper-root')).find(
-            p => p.textContent.trim() === t);
-        const box = title && title.parentElement.closest('.mantine-Paper-root');
-        return box ? box.getBoundingClientRect().height > title.getBoundingClientRect().height + 10 : null;
-    });
-    return {
-        status: status,
-        text: mask(text),
-        inputs: Array.from(document.querySelectorAll('input, textarea')).filter(
-            e => e.type !== 'file' && e.type !== 'hidden' && !note(e) && shown(e)).map(
-            e => e.type === 'checkbox' ? e.checked : e.value),
-        buttons: Array.from(document.querySelectorAll('button')).filter(b => !note(b) && shown(b)).map(
-            b => [b.innerText.trim(), b.disabled]),
-        sliders: Array.from(document.querySelectorAll('[role=slider]')).map(
-            s => s.getAttribute('aria-valuenow')),
-        folders: fold,
-        figures: Array.from(document.querySelectorAll('.js-plotly-plot')).filter(shown).map(
-            d => [(d.layout && d.layout.title && d.layout.title.text) || '',
-                  d._fullData ? d._fullData.map(t => t.y ? t.y.length : 0) : null]),
-    };
-}"""
-#: The status lines a reset leaves: its own message, and the autosave of the loaded session.
-RESET_STATUS = ("Session loaded (T): Session 'default' loaded.", "Autosaved at T (autosave/F).")
-#: ``[same, what differs]`` of the tab's snapshot against a fresh tab's (``ref``), the reset's
-#: status lines allowed.
-SAME_AS_FRESH = """([ref, folders, allowed]) => {
-    const now = (""" + SNAPSHOT + """)(folders);
-    const diff = Object.keys(ref).filter(
-        k => k !== 'status' && JSON.stringify(now[k]) !== JSON.stringify(ref[k]));
-    if (now.status[0] !== allowed[0] || !now.status.every(l => allowed.includes(l))) diff.push('status');
-    return diff.length === 0 ? true : diff;
-}"""
-#: Mark the notifications on screen, so that the reset's own is told from them.
-MARK_NOTES = """() => { for (const n of document.querySelectorAll('.mantine-Notification-root'))
-    n.dataset.e2eOld = '1'; }"""
-NEW_NOTE = """(text) => Array.from(document.querySelectorAll('.mantine-Notification-root')).some(
-    n => !n.dataset.e2eOld && n.innerText.includes(text))"""
-#: Close the notifications of earlier tests and the reset's own (viser's WebGL notice stays, as
-#: in a fresh tab).
-CLOSE_NOTES = """() => { for (const n of document.querySelectorAll('.mantine-Notification-root'))
-    if (!/webgl/i.test(n.innerText)) { const b = n.querySelector('button.mantine-Notification-closeButton');
-        if (b) b.click(); } }"""
-
-
-def _reset(page, ref: dict) -> bool | list:
-    """Make ``page`` show what a fresh tab shows, through the app's own controls: close the
-    notifications, collapse or expand the folders as a fresh tab has them, show the Loop view and
-    load the default session with *Load selected session*; then wait until the tab's snapshot is
-    a fresh tab's (``ref``). True when it is, else what still differs (or the error)."""
-    from playwright.sync_api import Error as PlaywrightError
-
-    try:
-        page.evaluate(CLOSE_NOTES)
-        now = page.evaluate(SNAPSHOT, list(FOLDERS))
-        for title, is_open, was_open in zip(FOLDERS, now["folders"], ref["folders"], strict=True):
-            if is_open is not None and was_open is not None and is_open != was_open:
-                page.get_by_text(title, exact=True).first.click()  # a folder's title toggles it
-        tab(page, "Loop")
-        page.evaluate(MARK_NOTES)
-        select_option(page, "Saved sessions", "default")
-        click(page, "Load selected session")
-        page.wait_for_function(NEW_NOTE, arg="Session 'default' loaded.", timeout=30_000)
-        page.evaluate(CLOSE_NOTES)
-        try:
-            page.wait_for_function(SAME_AS_FRESH, arg=[ref, list(FOLDERS), list(RESET_STATUS)],
-                                   timeout=20_000)
-        except PlaywrightError:
-            return page.evaluate(SAME_AS_FRESH, [ref, list(FOLDERS), list(RESET_STATUS)])
-        return True
-    except PlaywrightError as e:
-        return [str(e).splitlines()[0]]
-
-
 class _Reused:
     """The tab :func:`default_tab` hands on from test to test, a fresh tab's snapshot, and counts."""
 
@@ -296,36 +220,49 @@ def _reused(tabs):
 
 
 @pytest.fixture
-def default_tab(tabs, _reused):
+def default_tab(tabs, _reused, request):
     """A tab on the default session that shows what a fresh tab shows, for a test that starts from
     the default session but is not about a new tab, autosaves or the notifications of a new tab.
 
     The tab the previous such test used is reset through the app's own controls
-    (:func:`_reset`: its notifications closed, its folders as a fresh tab has them, the Loop view,
-    the default session loaded), which is much cheaper than opening a tab (Plotly's script and
+    (:func:`tests.e2e.reuse.reset`: its notifications closed, its folders as a fresh tab has them,
+    the Loop view, the default session loaded), which is much cheaper than opening a tab (Plotly's script and
     viser's client are not loaded again). It is used only when its text, boxes, buttons (and
     whether they are enabled: nothing to undo), sliders, folders and figures are then those of a
     fresh tab, and its status line holds only the load's message and its autosave; otherwise it
     is closed and a new tab opened. Page errors are reported as for :func:`open_tab`."""
     r = _reused
     if r.page is not None:
-        done = _reset(r.page, r.ref)
+        done = reset(r.page, r.ref)
         if done is True:
             r.resets += 1
         else:
-            r.refused.append(done)
+            r.refused.append((request.node.name, done, _what_differs(r.page, r.ref)))
             tabs.close(r.page)
             r.page = None
     if r.page is None:
         r.page = tabs.open()
         r.opened += 1
-        if r.ref is None:
-            r.ref = r.page.evaluate(SNAPSHOT, list(FOLDERS))
+        r.ref = r.page.evaluate(SNAPSHOT, list(FOLDERS))  # what this tab showed when fresh
     return r.page
+
+
+def _what_differs(page, ref: dict) -> list:
+    """The first lines of text and the boxes that differ from ``ref`` (for the run's summary)."""
+    try:
+        now = page.evaluate(SNAPSHOT, list(FOLDERS))
+    except Exception as e:  # the page may be gone: the summary says so
+        return [f"no snapshot: {e}"[:200]]
+    diff = difflib.unified_diff(ref["text"].splitlines(), now["text"].splitlines(), lineterm="", n=0)
+    lines = [d for d in diff if d[:1] in "+-" and d[:3] not in ("---", "+++")]
+    boxes = [(a, b) for a, b in zip(ref["inputs"], now["inputs"], strict=False) if a != b]
+    return lines[:4] + boxes[:4] + now["status"]
 
 
 def pytest_terminal_summary(terminalreporter):
     """How often :func:`default_tab` reset its tab and how often it opened one (and why)."""
     for r in _REUSED:
         terminalreporter.write_line(f"default_tab: {r.resets} resets, {r.opened} tabs opened; a reset "
-                                    f"refused {len(r.refused)} times: {r.refused[:6]}")
+                                    f"refused {len(r.refused)} times")
+        for name, why, lines in r.refused:
+            terminalreporter.write_line(f"  before {name}: {why} {lines}")

@@ -37,10 +37,11 @@ def _uncheck(page, label: str) -> None:
 
 
 @pytest.mark.slow
-def test_columns_skip_units_and_validation_survive_use_and_a_session_round_trip(open_tab, tmp_path):
+def test_columns_skip_units_and_validation_survive_use_and_a_session_round_trip(default_tab, open_tab,
+                                                                              tmp_path):
     data, table = _record(tmp_path / "volts.csv", slice(0, 3000))
     other, _ = _record(tmp_path / "second.csv", slice(3000, 6000))
-    page = open_tab()
+    page = default_tab
     open_folder(page, "Data and fit")
     upload(page, "Upload CSV / whitespace table", data)
     page.get_by_text("Check the columns and units").wait_for(timeout=20_000)
@@ -93,9 +94,9 @@ def test_columns_skip_units_and_validation_survive_use_and_a_session_round_trip(
 
 
 @pytest.mark.slow
-def test_a_unit_the_header_does_not_name_is_asked_for_and_reaches_the_model_file(open_tab, tmp_path):
+def test_a_unit_the_header_does_not_name_is_asked_for_and_reaches_the_model_file(default_tab, tmp_path):
     data, _ = _record(tmp_path / "plain.csv", slice(0, 3000), header="time,input,output")
-    page = open_tab()
+    page = default_tab
     open_folder(page, "Data and fit")
     upload(page, "Upload CSV / whitespace table", data)
     page.get_by_text("Type the input unit and the output unit").first.wait_for(timeout=20_000)

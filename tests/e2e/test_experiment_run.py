@@ -28,8 +28,8 @@ def _checkbox(page, label: str, checked: bool) -> None:
 
 
 @pytest.mark.slow
-def test_experiment_runs_to_a_table_and_cancel_stops_one(open_tab):
-    page = open_tab()
+def test_experiment_runs_to_a_table_and_cancel_stops_one(default_tab):
+    page = default_tab
     tab(page, "Experiments")
     _checkbox(page, "Quick run", True)
     click(page, "Start experiment")

@@ -60,8 +60,8 @@ def plot_title(page) -> str:
                          ".map(e => e.textContent).join(' | ')")
 
 
-def test_upload_file_name_and_column_headers_are_text(open_tab):
-    page = open_tab()
+def test_upload_file_name_and_column_headers_are_text(default_tab):
+    page = default_tab
     t = np.arange(400) * 1e-3
     cols = (IFRAME, STYLE, LINK, BOLD)
     rows = "\n".join(",".join(f"{v:.6f}" for v in (np.sin(t[i] * 20) * (k + 1) for k in range(4)))
@@ -91,8 +91,8 @@ def test_upload_file_name_and_column_headers_are_text(open_tab):
     assert_inert(page)
 
 
-def test_an_error_message_echoing_a_typed_value_is_text(open_tab):
-    page = open_tab()
+def test_an_error_message_echoing_a_typed_value_is_text(default_tab):
+    page = default_tab
     open_folder(page, "Data and fit")
     click(page, "Load NTU P-885 (200 Hz)")
     wait_status(page, "Press Fit to identify a model")
@@ -122,8 +122,8 @@ def upload_session(page, path: Path) -> None:
         .set_input_files(str(path))
 
 
-def test_session_values_are_text_where_they_are_shown_or_refused(open_tab, tmp_path):
-    page = open_tab()
+def test_session_values_are_text_where_they_are_shown_or_refused(default_tab, tmp_path):
+    page = default_tab
 
     def waveform(doc):
         doc["excitation"]["waveform"] = IFRAME

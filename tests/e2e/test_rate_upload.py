@@ -51,7 +51,8 @@ def _expected_rows(cli: dict) -> list[list[str]]:
 
 
 @pytest.mark.slow
-def test_rate_model_from_uploaded_records_matches_the_cli_and_survives_the_session(open_tab, tmp_path):
+def test_rate_model_from_uploaded_records_matches_the_cli_and_survives_the_session(default_tab, open_tab,
+                                                                                 tmp_path):
     files = []
     for f in (1.0, 3.0, 8.0):
         path = tmp_path / f"tri_{f:g}hz.csv"
@@ -61,7 +62,7 @@ def test_rate_model_from_uploaded_records_matches_the_cli_and_survives_the_sessi
     cli_run = pihyst_cli_start("fit", *map(str, files), "--rate", "--json", "--input-col", "input",
                                "--output-col", "output", "--time-col", "time", "--input-unit", "V",
                                "--output-unit", "um")
-    page = open_tab()
+    page = default_tab
     tab(page, "Rate")
     for k, path in enumerate(files):
         upload(page, "Upload a rate record", path)
@@ -69,7 +70,7 @@ def test_rate_model_from_uploaded_records_matches_the_cli_and_survives_the_sessi
     assert page.get_by_role("cell", name="tri_8hz.csv").count() == 1
     click(page, "Fit rate model from these records")
     wait_status(page, "Rate model fitted", timeout=240_000)
-    page.get_by_text("Verdict:").first.wait_for(timeout=30_000)
+    page.get_by_text("Verdict:").first.wait_for(timeout=240_000)  # 30 s was too short at a load of 17
     shown = _table_rows(page)
 
     cli = json.loads(cli_run.result())

@@ -48,11 +48,33 @@ def _default() -> dict:
     return json.loads((REPO / "sessions" / "default.json").read_text())
 
 
-def test_markup_planted_in_a_session_description_shows_as_text(open_tab, server):
-    description = " ".join(PAYLOADS)
-    doc = dict(_default(), name="planted", description=description)
+RUN = "20200101T000000-1-abcdef"  # a run before this server: its tab ids were the same
+FUTURE = time.time() + 3600  # the newest autosave in the folder, so it is the one offered
+
+
+@pytest.fixture(scope="module")
+def planted(tabs, server):
+    """One tab opened after three files were planted in the sessions folder (a tab lists the
+    saved sessions and offers the newest autosave when it opens): a session whose description
+    holds markup, one whose name does, and an earlier run's autosave."""
+    doc = dict(_default(), name="planted", description=" ".join(PAYLOADS))
     (server["sessions"] / "planted.json").write_text(json.dumps(doc))
-    page = open_tab()  # lists the planted session
+    doc = dict(_default(), name="<img src=x onerror=window.__pwned=4>")
+    (server["sessions"] / "badname.json").write_text(json.dumps(doc))
+    folder = server["sessions"] / "autosave"
+    folder.mkdir(exist_ok=True)
+    path = folder / f"restoreme.tab0.{RUN}.json"
+    path.write_text(session.dumps(dict(_default(), name="restoreme",
+                                       description="unsaved work from the crashed run")))
+    os.utime(path, (FUTURE, FUTURE))
+    page = tabs.open()  # lists the planted sessions and offers the planted autosave
+    yield page
+    tabs.close(page)
+    path.unlink(missing_ok=True)
+
+
+def test_markup_planted_in_a_session_description_shows_as_text(planted):
+    page = planted
     select_option(page, "Saved sessions", "planted")
     click(page, "Load selected session")
     page.get_by_text("Session planted").first.wait_for()
@@ -63,10 +85,8 @@ def test_markup_planted_in_a_session_description_shows_as_text(open_tab, server)
     assert page.evaluate(INJECTED) == CLEAN
 
 
-def test_a_planted_session_with_a_markup_name_is_refused_as_text(open_tab, server):
-    doc = dict(_default(), name="<img src=x onerror=window.__pwned=4>")
-    (server["sessions"] / "badname.json").write_text(json.dumps(doc))
-    page = open_tab()
+def test_a_planted_session_with_a_markup_name_is_refused_as_text(planted):
+    page = planted
     select_option(page, "Saved sessions", "badname")
     click(page, "Load selected session")
     wait_status(page, "is not allowed")
@@ -74,28 +94,20 @@ def test_a_planted_session_with_a_markup_name_is_refused_as_text(open_tab, serve
     assert "onerror=window.__pwned=4" in page.evaluate("() => document.body.innerText")
 
 
-def test_an_earlier_runs_autosave_is_offered_and_restored(open_tab, server):
-    folder = server["sessions"] / "autosave"
-    folder.mkdir(exist_ok=True)
-    run = "20200101T000000-1-abcdef"  # a run before this server: its tab ids were the same
-    path = folder / f"restoreme.tab0.{run}.json"
-    path.write_text(session.dumps(dict(_default(), name="restoreme",
-                                       description="unsaved work from the crashed run")))
-    future = time.time() + 3600  # the newest autosave in the folder, so it is the one offered
-    os.utime(path, (future, future))
-    page = open_tab()
-    when = time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(future))
+def test_an_earlier_runs_autosave_is_offered_and_restored(planted, server):
+    page = planted
+    when = time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(FUTURE))
     page.get_by_text("Newest autosave: session restoreme").first.wait_for()
-    select_option(page, "Autosaves", f"{when} · restoreme · tab0, earlier run {run}")
+    select_option(page, "Autosaves", f"{when} · restoreme · tab0, earlier run {RUN}")
     click(page, "Restore autosave")
     page.get_by_text("Session restoreme").first.wait_for()
     page.get_by_text("unsaved work from the crashed run").first.wait_for()
     wait_status(page, "restored from its autosave")
-    path.unlink()
+    (server["sessions"] / "autosave" / f"restoreme.tab0.{RUN}.json").unlink()
 
 
 def test_a_save_over_another_tabs_save_is_refused_and_said(open_tab, server):
-    a, b = open_tab(), open_tab()  # both open before either saves
+    a, b = open_tab.many(2)  # both open before either saves
     for page in (a, b):
         fill(page, "Session name", "e2e-race")
         settle_input(page)

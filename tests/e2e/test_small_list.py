@@ -59,8 +59,8 @@ def _clipped(page) -> list:
 
 
 @pytest.mark.parametrize("session", ["chapter-6-1-ill-conditioned", "ntu-p885-fit"])
-def test_number_boxes_fit_their_values_and_ten_presses_move_five_percent(open_tab, session):
-    page = open_tab()
+def test_number_boxes_fit_their_values_and_ten_presses_move_five_percent(default_tab, session):
+    page = default_tab
     _load(page, session)
     page.locator("label").filter(has_text=re.compile("^w_h0$")).first.wait_for()
     for folder in ("Dead-zone operators (d_j, w_sj)", "Mapping constant c (eq. 23)", "Loop delay"):
@@ -83,8 +83,8 @@ def test_number_boxes_fit_their_values_and_ten_presses_move_five_percent(open_ta
     assert not _clipped(page), _clipped(page)
 
 
-def test_text_in_a_number_box_is_refused_aloud(open_tab):
-    page = open_tab()
+def test_text_in_a_number_box_is_refused_aloud(default_tab):
+    page = default_tab
     open_folder(page, "Excitation")
     box = field(page, "Frequency (Hz)")
     before = box.input_value()
@@ -102,14 +102,14 @@ def test_text_in_a_number_box_is_refused_aloud(open_tab):
                            "e => e.value === '12.5')")
 
 
-def test_exports_of_a_model_with_delay_and_creep(open_tab, tmp_path):
+def test_exports_of_a_model_with_delay_and_creep(default_tab, tmp_path):
     doc = json.loads((REPO / "sessions" / "default.json").read_text())
     m = modelfile.model_from_dict(doc["model"]).replace(
         delay=0.004, creep=Creep(tau=[20.0], w=[0.3], c0=[0.0]))
     doc.update(name="with-creep", model=modelfile.model_to_dict(m))
     path = tmp_path / "with-creep.json"
     path.write_text(json.dumps(doc))
-    page = open_tab()
+    page = default_tab
     upload(page, "Open a session file", path)
     page.get_by_text("Session with-creep").first.wait_for(timeout=30_000)
     open_folder(page, "Export")

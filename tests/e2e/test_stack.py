@@ -51,8 +51,8 @@ def _checkbox(page, label: str, checked: bool) -> None:
 
 
 @pytest.mark.slow
-def test_stack_is_off_by_default_and_follows_a_slider_and_a_fit(open_tab, tmp_path):
-    page = open_tab()
+def test_stack_is_off_by_default_and_follows_a_slider_and_a_fit(default_tab, tmp_path):
+    page = default_tab
     assert stack_state(page) is None  # not drawn, not in the page
     _checkbox(page, "Show the 3D rate stack", True)
     wait_stack(page, "st.model !== null && st.names.includes('measured')")

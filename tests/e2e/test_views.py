@@ -101,8 +101,8 @@ def test_notifications_never_cover_the_session_buttons(open_tab):
     assert 2 <= cover["most"] <= 1 + 2, cover
 
 
-def test_weight_slider_changes_loop(open_tab):
-    page = open_tab()
+def test_weight_slider_changes_loop(default_tab):
+    page = default_tab
     before = figure_y(page, LOOP)
     v0 = slider_value(page, "w_h1")
     nudge_slider(page, "w_h1", 25)
@@ -122,7 +122,7 @@ def test_weight_slider_changes_loop(open_tab):
 
 
 def test_two_tabs_stay_independent(open_tab):
-    a, b = open_tab(), open_tab()
+    a, b = open_tab.many(2)  # both open before either changes
     before_b = figure_y(b, LOOP)
     v_b = slider_value(b, "w_h2")
     before_a = figure_y(a, LOOP)
@@ -159,8 +159,8 @@ def test_ill_conditioned_example_warns_and_maps(teaching_tab):
     assert {"a1", "a3", "b2", "b5"} <= set(labels)
 
 
-def test_structure_change_rebuilds_the_sliders(open_tab):
-    page = open_tab()
+def test_structure_change_rebuilds_the_sliders(default_tab):
+    page = default_tab
     open_folder(page, "Structure")
     nudge_slider(page, "Play operators n+1", 4, key="ArrowLeft")
     settle_input(page)

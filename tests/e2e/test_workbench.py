@@ -30,8 +30,8 @@ LOOP = "Hysteresis loop"
 
 
 @pytest.mark.slow
-def test_upload_real_data_and_fit(open_tab):
-    page = open_tab()
+def test_upload_real_data_and_fit(default_tab):
+    page = default_tab
     open_folder(page, "Data and fit")
     upload(page, "Upload CSV / whitespace table", REPO / "static/data/ntu_p885_identification.dat")
     page.get_by_text("Check the columns and units").wait_for(timeout=20_000)
@@ -51,8 +51,8 @@ def test_upload_real_data_and_fit(open_tab):
     assert page.get_by_text("rmse").count() >= 1
 
 
-def test_model_file_downloads_and_loads(open_tab, tmp_path):
-    page = open_tab()
+def test_model_file_downloads_and_loads(default_tab, tmp_path):
+    page = default_tab
     open_folder(page, "Export")
     with page.expect_download() as dl:  # one click saves the file, with its full name
         click(page, "Model file (JSON)")
@@ -65,8 +65,8 @@ def test_model_file_downloads_and_loads(open_tab, tmp_path):
                                             rel=1e-6)
 
 
-def test_malformed_upload_shows_an_error(open_tab, tmp_path):
-    page = open_tab()
+def test_malformed_upload_shows_an_error(default_tab, tmp_path):
+    page = default_tab
     bad = tmp_path / "garbage.csv"
     bad.write_text("time,volts\nabc,def\nghi,jkl\n")
     open_folder(page, "Data and fit")
@@ -81,8 +81,8 @@ def test_malformed_upload_shows_an_error(open_tab, tmp_path):
 
 
 @pytest.mark.slow
-def test_oversized_upload_is_refused_and_the_app_keeps_running(open_tab, tmp_path):
-    page = open_tab()
+def test_oversized_upload_is_refused_and_the_app_keeps_running(default_tab, tmp_path):
+    page = default_tab
     big = tmp_path / "big.csv"
     line = "1.234567890123,2.345678901234,3.456789012345\n"
     big.write_text(line * (51 * 2**20 // len(line) + 1))

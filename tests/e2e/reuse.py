@@ -1,0 +1,106 @@
+"""Reset a workbench tab to what a fresh tab shows, through the app's own controls, and tell
+whether it does (the browser tests' ``default_tab``, tests/e2e/conftest.py).
+
+Opening a tab costs seconds (Plotly's script and viser's client are loaded and run again); a
+reset costs a session load. A tab is reused only when, after the reset, its snapshot
+(:data:`SNAPSHOT`) is a fresh tab's.
+"""
+
+from __future__ import annotations
+
+from .helpers import click, select_option, tab
+
+#: The folders of the control panel (app/panels), whose expanded state a reset restores.
+FOLDERS = ("Data and fit", "Session", "Structure", "Play operators (r_i, w_hi)",
+           "Dead-zone operators (d_j, w_sj)", "Rate coefficients (c_i)", "Mapping constant c (eq. 23)",
+           "Loop delay", "Excitation", "Simulated actuator", "Export", "Tables (batch, sweep)")
+#: What a user sees of a tab, notifications left out: the status line's lines (times and autosave
+#: file names masked), the rest of the page's text, the visible boxes' values and buttons (with
+#: whether they are enabled), every slider's value, which folders are expanded and the figures
+#: drawn (title and trace lengths).
+SNAPSHOT = """(folders) => {
+    const mask = s => s.replace(/\\d\\d:\\d\\d:\\d\\d/g, 'T').replace(/autosave\\/[^)\\s]+/g, 'autosave/F');
+    const note = e => e.closest('.mantine-Notification-root');
+    const shown = e => { const r = e.getBoundingClientRect(); return r.width > 0 && r.height > 0; };
+    const small = document.querySelector('small');
+    const status = small ? mask(small.innerText).split('\\n') : [];
+    let text = document.body.innerText;
+    for (const n of document.querySelectorAll('.mantine-Notification-root'))
+        text = text.replace(n.innerText, '');
+    if (small) text = text.replace(small.innerText, '');
+    const fold = folders.map(t => {
+        const title = Array.from(document.querySelectorAll('.mantine-Paper-root')).find(
+            p => p.textContent.trim() === t);
+        const box = title && title.parentElement.closest('.mantine-Paper-root');
+        return box ? box.getBoundingClientRect().height > title.getBoundingClientRect().height + 10 : null;
+    });
+    return {
+        status: status,
+        text: mask(text),
+        inputs: Array.from(document.querySelectorAll('input, textarea')).filter(
+            e => e.type !== 'file' && e.type !== 'hidden' && !note(e) && shown(e)).map(
+            e => e.type === 'checkbox' ? e.checked : e.value),
+        buttons: Array.from(document.querySelectorAll('button')).filter(b => !note(b) && shown(b)).map(
+            b => [b.innerText.trim(), b.disabled]),
+        sliders: Array.from(document.querySelectorAll('[role=slider]')).map(
+            s => s.getAttribute('aria-valuenow')),
+        folders: fold,
+        figures: Array.from(document.querySelectorAll('.js-plotly-plot')).filter(shown).map(
+            d => [(d.layout && d.layout.title && d.layout.title.text) || '',
+                  d._fullData ? d._fullData.map(t => t.y ? t.y.length : 0) : null]),
+    };
+}"""
+#: The status lines a reset leaves: its own message, and the autosave of the loaded session.
+RESET_STATUS = ("Session loaded (T): Session 'default' loaded.", "Autosaved at T (autosave/F).")
+#: What differs (a list of the snapshot's keys) between the tab and a fresh tab's snapshot
+#: (``ref``), the reset's status lines allowed.
+SAME_AS_FRESH = """([ref, folders, allowed]) => {
+    const now = (""" + SNAPSHOT + """)(folders);
+    const diff = Object.keys(ref).filter(
+        k => k !== 'status' && JSON.stringify(now[k]) !== JSON.stringify(ref[k]));
+    if (!now.status.includes(allowed[0]) || !now.status.every(l => allowed.includes(l))) diff.push('status');
+    return diff;
+}"""
+#: True when the tab shows what a fresh tab shows (a predicate for ``wait_for_function``, which
+#: waits for a truthy value: an empty list of differences would not do).
+IS_FRESH = "(args) => (" + SAME_AS_FRESH + ")(args).length === 0"
+#: Mark the notifications on screen, so that the reset's own is told from them.
+MARK_NOTES = """() => { for (const n of document.querySelectorAll('.mantine-Notification-root'))
+    n.dataset.e2eOld = '1'; }"""
+NEW_NOTE = """(text) => Array.from(document.querySelectorAll('.mantine-Notification-root')).some(
+    n => !n.dataset.e2eOld && n.innerText.includes(text))"""
+#: Close the notifications of earlier tests and the reset's own (viser's WebGL notice stays, as
+#: in a fresh tab).
+CLOSE_NOTES = """() => { for (const n of document.querySelectorAll('.mantine-Notification-root'))
+    if (!/webgl/i.test(n.innerText)) { const b = n.querySelector('button.mantine-Notification-closeButton');
+        if (b) b.click(); } }"""
+
+
+def reset(page, ref: dict, timeout: int = 20_000) -> bool | list:
+    """Make ``page`` show what a fresh tab shows, through the app's own controls: close the
+    notifications, collapse or expand the folders as a fresh tab has them, show the Loop view and
+    load the default session with *Load selected session*; then wait until the tab's snapshot is
+    a fresh tab's (``ref``), at most ``timeout`` ms. True when it is, else what still differs (or
+    the error)."""
+    from playwright.sync_api import Error as PlaywrightError
+
+    try:
+        page.evaluate(CLOSE_NOTES)
+        now = page.evaluate(SNAPSHOT, list(FOLDERS))
+        for title, is_open, was_open in zip(FOLDERS, now["folders"], ref["folders"], strict=True):
+            if is_open is not None and was_open is not None and is_open != was_open:
+                page.get_by_text(title, exact=True).first.click()  # a folder's title toggles it
+        tab(page, "Loop")
+        page.evaluate(MARK_NOTES)
+        select_option(page, "Saved sessions", "default")
+        click(page, "Load selected session")
+        page.wait_for_function(NEW_NOTE, arg="Session 'default' loaded.", timeout=30_000)
+        page.evaluate(CLOSE_NOTES)
+        try:
+            page.wait_for_function(IS_FRESH, arg=[ref, list(FOLDERS), list(RESET_STATUS)],
+                                   timeout=timeout)
+        except PlaywrightError:
+            return page.evaluate(SAME_AS_FRESH, [ref, list(FOLDERS), list(RESET_STATUS)]) or ["timeout"]
+        return True
+    except PlaywrightError as e:
+        return [str(e).splitlines()[0]]
