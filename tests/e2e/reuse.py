@@ -36,7 +36,7 @@ SNAPSHOT = """(folders) => {
     });
     return {
         status: status,
-        text: mask(text),
+        text: mask(text).split('\\n').map(l => l.trim()).filter(l => l).join('\\n'),  // blank lines vary
         inputs: Array.from(document.querySelectorAll('input, textarea')).filter(
             e => e.type !== 'file' && e.type !== 'hidden' && !note(e) && shown(e)).map(
             e => e.type === 'checkbox' ? e.checked : e.value),
@@ -76,7 +76,7 @@ CLOSE_NOTES = """() => { for (const n of document.querySelectorAll('.mantine-Not
         if (b) b.click(); } }"""
 
 
-def reset(page, ref: dict, timeout: int = 20_000) -> bool | list:
+def reset(page, ref: dict, timeout: int = 10_000) -> bool | list:
     """Make ``page`` show what a fresh tab shows, through the app's own controls: close the
     notifications, collapse or expand the folders as a fresh tab has them, show the Loop view and
     load the default session with *Load selected session*; then wait until the tab's snapshot is
