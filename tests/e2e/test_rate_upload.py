@@ -15,7 +15,7 @@ import pytest
 
 from tests.test_app_views import rate_csv
 
-from .helpers import click, fill, pihyst_cli, select_option, tab, upload, wait_status
+from .helpers import click, fill, pihyst_cli_start, select_option, tab, upload, wait_status
 
 pytestmark = pytest.mark.e2e
 
@@ -51,13 +51,18 @@ def _expected_rows(cli: dict) -> list[list[str]]:
 
 
 @pytest.mark.slow
-def test_rate_model_from_uploaded_records_matches_the_cli_and_survives_the_session(open_tab, tmp_path):
+def test_rate_model_from_uploaded_records_matches_the_cli_and_survives_the_session(default_tab, open_tab,
+                                                                                 tmp_path):
     files = []
     for f in (1.0, 3.0, 8.0):
         path = tmp_path / f"tri_{f:g}hz.csv"
         path.write_bytes(rate_csv(f))
         files.append(path)
-    page = open_tab()
+    # `pihyst fit --rate` on the same files runs beside the browser (its numbers are compared below).
+    cli_run = pihyst_cli_start("fit", *map(str, files), "--rate", "--json", "--input-col", "input",
+                               "--output-col", "output", "--time-col", "time", "--input-unit", "V",
+                               "--output-unit", "um")
+    page = default_tab
     tab(page, "Rate")
     for k, path in enumerate(files):
         upload(page, "Upload a rate record", path)
@@ -65,12 +70,10 @@ def test_rate_model_from_uploaded_records_matches_the_cli_and_survives_the_sessi
     assert page.get_by_role("cell", name="tri_8hz.csv").count() == 1
     click(page, "Fit rate model from these records")
     wait_status(page, "Rate model fitted", timeout=240_000)
-    page.get_by_text("Verdict:").first.wait_for(timeout=30_000)
+    page.get_by_text("Verdict:").first.wait_for(timeout=240_000)  # 30 s was too short at a load of 17
     shown = _table_rows(page)
 
-    cli = json.loads(pihyst_cli("fit", *map(str, files), "--rate", "--json", "--input-col", "input",
-                                "--output-col", "output", "--time-col", "time", "--input-unit", "V",
-                                "--output-unit", "um"))
+    cli = json.loads(cli_run.result())
     expected = _expected_rows(cli)
     print("browser rows:", shown, "\npihyst fit --rate --json rows:", expected)
     assert shown == expected
