@@ -507,7 +507,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = _build_parser()
     args = parser.parse_args(argv)
     batch = getattr(args, "batch", None)  # `fit --batch` checks its own records and columns
-    if batch or getattr(args, "sweep", False):
+    # `experiment --sweep` runs a sweep; `excitation --sweep F0 F1` is a chirp's band, no pool
+    if batch or (args.command == "experiment" and getattr(args, "sweep", False)):
         from ..fleet._executors import start_fork_server
         from ._batch import fork_server_warmup
 
