@@ -33,6 +33,7 @@ import importlib
 import json
 import os
 import warnings
+from typing import Any
 
 from ._executors import ENV, compile_seconds
 
@@ -137,11 +138,11 @@ def warm(spec: str | None = None) -> str | None:
     try:
         for name in MODULES:
             importlib.import_module(name)
-        doc = json.loads(spec) if spec else {"task": "fit", "options": None}
+        doc: dict[str, Any] = json.loads(spec) if spec else {"task": "fit", "options": None}
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             if doc.get("task") in ("sweep", "sweep-file"):
-                body = doc.get("options")
+                body: Any = doc.get("options")
                 _warm_sweep(_sweep_file_point(body) if doc["task"] == "sweep-file" else body)
             else:
                 _warm_fit(doc.get("options"))

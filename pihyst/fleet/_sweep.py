@@ -261,6 +261,11 @@ def _cells(point: Mapping[str, Any]) -> dict:
             (json.dumps(v) if isinstance(v, (list, dict)) else v) for p, v in point.items()}
 
 
+def _no_report(failed_point, error: BaseException) -> tuple[Any, None]:
+    """A point whose task raised: its failed rows, and no worker report."""
+    return failed_point(error), None
+
+
 def _failed_point(index: int, point: Mapping[str, Any], e: BaseException) -> list[dict]:
     """The row of a point whose task raised (a worker that died, a bug): the others go on."""
     return [{"point": index, **_cells(point),
@@ -441,7 +446,7 @@ def run_sweep(
         try:
             for i, future in submit_bounded(pool, tasks(), in_flight=2 * width):
                 failed_point = functools.partial(_failed_point, i, in_flight.pop(i))
-                rows, report = task_result(future, lambda e, f=failed_point: (f(e), None))
+                rows, report = task_result(future, functools.partial(_no_report, failed_point))
                 workers.add(report)
                 journal.add(i, hashes[8 * i : 8 * i + 8].hex(), rows)
                 finished += 1
