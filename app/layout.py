@@ -53,17 +53,6 @@ def presentation_width(viewport_px: float) -> int:
     return int(max(MIN_PLOT_WIDTH, viewport_px - MINIMIZED_RESERVE_PX))
 
 
-#: A window shorter than this (px) cannot show the grid of :data:`FITS_SCREEN` beside the
-#: control panel with readable text (its plots would be under 100 px tall): that view then
-#: takes the window, the controls minimized as in presentation mode (their arrow opens them).
-TAKE_WINDOW_BELOW_PX = 900
-
-
-def takes_window(viewport_width_px: float, viewport_height_px: float) -> bool:
-    """Whether the view :data:`FITS_SCREEN` takes the whole window of that size."""
-    return viewport_height_px < TAKE_WINDOW_BELOW_PX or plot_width(viewport_width_px, wide=True) < 900
-
-
 def grid_height(viewport_height_px: float, *, presenting: bool = False) -> float:
     """Height (px) of the figure of :data:`FITS_SCREEN` in a window ``viewport_height_px``
     tall: all the window leaves under the panel's header."""

@@ -34,7 +34,6 @@ from ..layout import (
     grid_height,
     plot_width,
     presentation_width,
-    takes_window,
 )
 from ..markup import text as esc
 from ..state import TabState
@@ -196,11 +195,12 @@ class PlotsPanel:
 
     def _arrange(self) -> bool:
         """Minimize or expand the control panel and size the plot panel for the mode and the
-        view on show: presentation mode, and the view that fits the screen on a short window
-        (:func:`app.layout.takes_window`), take the window; True when the width changed."""
-        vw, vh = self.viewport
+        view on show: presentation mode takes the window; the view that fits the screen takes the
+        notifications' room too (the controls stay: their sliders are what a demo moves); True
+        when the width changed."""
+        vw = self.viewport[0]
         fits = self.active == FITS_SCREEN
-        take = self.presenting or (fits and takes_window(vw, vh))
+        take = self.presenting
         width = presentation_width(vw) if take else plot_width(vw, wide=fits)
         main = self.state.client.gui.main_panel
         changed = width != self.width

@@ -1,6 +1,7 @@
 """The Mapping (z-y) view on screen whole (issue 22, "the plots own the screen"): its six plots
-inside the window at 1366x768 and 1920x1080, in the workbench and in presentation mode, with no
-text on another; and presentation mode saved in a session and restored when it is loaded.
+inside the window at 1920x1080 in the workbench and at both 1366x768 and 1920x1080 in
+presentation mode, with no text on another (a 1366x768 workbench keeps its controls and may
+scroll the grid); and presentation mode saved in a session and restored when it is loaded.
 """
 
 from __future__ import annotations
@@ -73,15 +74,17 @@ def mapping_on_screen(page, *, font_at_least: float = 0.0) -> dict:
     return {"box": page.evaluate(FIGURE, PREFIXES), "text": page.evaluate(TEXT_BOXES, PREFIXES)}
 
 
-def _problems(box: dict, text: dict) -> list[str]:
+def _problems(box: dict, text: dict, *, whole: bool = True) -> list[str]:
+    """What is wrong with the shown figure: text on text, cut or small text, and (``whole``) a
+    figure not inside the window and the plot panel's unscrolled area."""
     out = []
-    inside = (box["left"] >= -0.5 and box["top"] >= -0.5 and box["right"] <= box["vw"] + 1
+    inside = not whole or (box["left"] >= -0.5 and box["top"] >= -0.5 and box["right"] <= box["vw"] + 1
               and box["bottom"] <= box["vh"] + 1)
     if not inside:
         out.append(f"figure {box['width']:.0f}x{box['height']:.0f} at ({box['left']:.0f}, {box['top']:.0f})"
                    f" leaves the {box['vw']}x{box['vh']} window")
     area = box["area"]
-    if (area is None or area["scrollTop"] > 0 or box["bottom"] > area["bottom"] + 1
+    if whole and (area is None or area["scrollTop"] > 0 or box["bottom"] > area["bottom"] + 1
             or box["top"] < area["top"]):
         out.append(f"figure not inside the plot panel's unscrolled area: {area}")
     if text["overlaps"] or text["cut"]:
@@ -105,13 +108,18 @@ def test_the_mapping_view_fits_the_window_with_no_text_on_another(open_tab, view
             tab(page, MAPPING)
             seen = mapping_on_screen(page, font_at_least=14.0 if not presenting else 0.0)
             sizes[(name, presenting)] = (round(seen["box"]["width"]), round(seen["box"]["height"]))
-            problems = _problems(seen["box"], seen["text"])
+            # A window under 900 px tall keeps the controls beside the grid (its sliders are what
+            # a teaching demo moves): there the grid may scroll, but no text lands on another.
+            whole = presenting or viewport["height"] >= 900
+            problems = _problems(seen["box"], seen["text"], whole=whole)
+            if not presenting and not page.get_by_text("Load selected session").first.is_visible():
+                problems.append("the controls were hidden in the workbench's own layout")
             if problems:
                 bad[(name, presenting)] = problems
             tab(page, "Loop")
             if presenting:
                 _checkbox(page, "Presentation mode", False)
-        # Every other view gives the controls back (the Mapping view may take a short window).
+        # Every other view shows the controls too.
         page.get_by_text("Load selected session").first.wait_for(state="visible", timeout=T)
     assert not bad, (bad, sizes)
 
