@@ -70,7 +70,7 @@ NO_CHANGE_MS = 2500  # a view whose figure has not changed this long after a pre
 RECORD_SAMPLES = 14_000
 #: A pattern (JavaScript RegExp) of the title of the figure watched in each view; in the Tracking
 #: view the live run's (a message when the model is not in um).
-TITLES = {"Loop": "^Hysteresis loop", "Inverse": "^Inverses on one", "Mapping (z-y)": "chapter Fig. 16",
+TITLES = {"Loop": "^Hysteresis loop", "Inverse": "^Inverses on one", "Mapping (z-y)": "chapter(\\s|<br>)+Fig\\. 16",
           "Tracking": "^(Tracking: live|Live tracking)", "Loading curve": "^Initial loading"}
 PLACEHOLDER = "computing..."  # the annotation of a view's figure before its first draw
 
