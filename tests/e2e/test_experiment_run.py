@@ -7,6 +7,7 @@ from __future__ import annotations
 import re
 
 import pytest
+from playwright.sync_api import expect
 
 from .helpers import (
     click,
@@ -34,7 +35,8 @@ def test_experiment_runs_to_a_table_and_cancel_stops_one(default_tab):
     _checkbox(page, "Quick run", True)
     click(page, "Start experiment")
     page.get_by_text("table1 done").first.wait_for(timeout=120_000)
-    assert page.get_by_role("progressbar").first.get_attribute("aria-valuenow") == "100"
+    # The bar's update is its own message: it may arrive just after the status line's.
+    expect(page.get_by_role("progressbar").first).to_have_attribute("aria-valuenow", "100", timeout=30_000)
     page.get_by_text("rate-independent").first.wait_for()
     assert page.get_by_role("cell", name="rate-dependent").count() >= 1
     assert page.evaluate("() => Array.from(document.querySelectorAll('.js-plotly-plot'))"
