@@ -48,6 +48,7 @@ A page open prints its timeline: the first websocket message, Plotly's script ev
 from __future__ import annotations
 
 import argparse
+import contextlib
 import copy
 import os
 import re
@@ -70,7 +71,8 @@ NO_CHANGE_MS = 2500  # a view whose figure has not changed this long after a pre
 RECORD_SAMPLES = 14_000
 #: A pattern (JavaScript RegExp) of the title of the figure watched in each view; in the Tracking
 #: view the live run's (a message when the model is not in um).
-TITLES = {"Loop": "^Hysteresis loop", "Inverse": "^Inverses on one", "Mapping (z-y)": "chapter(\\s|<br>)+Fig\\. 16",
+TITLES = {"Loop": "^Hysteresis loop", "Inverse": "^Inverses on one",
+          "Mapping (z-y)": "chapter(\\s|<br>)+Fig\\. 16",  # a wrapped title breaks before "Fig."
           "Tracking": "^(Tracking: live|Live tracking)", "Loading curve": "^Initial loading"}
 PLACEHOLDER = "computing..."  # the annotation of a view's figure before its first draw
 
@@ -405,39 +407,48 @@ def _print_split(title: str, split: dict, n: int) -> None:
         print(f"      {k:46s} {v / 1e3 / n:7.1f} ms")
 
 
-def profile_presses(browser, case: Case, session: Path, view: str, viewport: dict, presses: int) -> None:
-    """Print where the browser spends a press in ``view`` of ``case`` (see the module docstring)."""
-    import json
-
+@contextlib.contextmanager
+def _served_page(browser, session: Path, viewport: dict):
+    """``(context, page, url)``: a fresh page of its own browser context beside a workbench server
+    started on ``session``; the context and the server are closed afterwards."""
     with tempfile.TemporaryDirectory() as tmp:
         proc, url, _log = start_workbench(tmp, command=[sys.executable, "-m", "app", "--session",
                                                         str(session)],
                                           env=dict(os.environ, PYTHONPATH=str(REPO)))
         try:
             ctx = browser.new_context(viewport=viewport)
-            page = ctx.new_page()
-            frames: list[int] = []
-            page.on("websocket", lambda ws: ws.on(
-                "framereceived", lambda f: frames.append(len(f) if isinstance(f, (bytes, str)) else 0)))
-            page.goto(url)
-            page.get_by_text("Save session").wait_for(timeout=120_000)
-            _quiet(page, frames, 2000)
-            _show(page, frames, view)
-            page.evaluate(HOOK_JS)
-            _presses(page, frames, view, 0)  # two warm-up presses
-            page.evaluate("() => { for (const k in window.__prof) window.__prof[k] = 0; }")
-            cdp = ctx.new_cdp_session(page)
-            cdp.send("Profiler.enable")
-            cdp.send("Profiler.setSamplingInterval", {"interval": 250})
-            cdp.send("Profiler.start")
-            browser.start_tracing(page=page, categories=TRACE_CATEGORIES)
-            m = _presses(page, frames, view, presses)
-            trace = json.loads(browser.stop_tracing())
-            profile = cdp.send("Profiler.stop")["profile"]
-            pr = page.evaluate("() => window.__prof")
-            ctx.close()
+            try:
+                yield ctx, ctx.new_page(), url
+            finally:
+                ctx.close()
         finally:
             stop_workbench(proc)
+
+
+def profile_presses(browser, case: Case, session: Path, view: str, viewport: dict, presses: int) -> None:
+    """Print where the browser spends a press in ``view`` of ``case`` (see the module docstring)."""
+    import json
+
+    with _served_page(browser, session, viewport) as (ctx, page, url):
+        frames: list[int] = []
+        page.on("websocket", lambda ws: ws.on(
+            "framereceived", lambda f: frames.append(len(f) if isinstance(f, (bytes, str)) else 0)))
+        page.goto(url)
+        page.get_by_text("Save session").wait_for(timeout=120_000)
+        _quiet(page, frames, 2000)
+        _show(page, frames, view)
+        page.evaluate(HOOK_JS)
+        _presses(page, frames, view, 0)  # two warm-up presses
+        page.evaluate("() => { for (const k in window.__prof) window.__prof[k] = 0; }")
+        cdp = ctx.new_cdp_session(page)
+        cdp.send("Profiler.enable")
+        cdp.send("Profiler.setSamplingInterval", {"interval": 250})
+        cdp.send("Profiler.start")
+        browser.start_tracing(page=page, categories=TRACE_CATEGORIES)
+        m = _presses(page, frames, view, presses)
+        trace = json.loads(browser.stop_tracing())
+        profile = cdp.send("Profiler.stop")["profile"]
+        pr = page.evaluate("() => window.__prof")
     events = trace["traceEvents"] if isinstance(trace, dict) else trace
     wins = _windows(events)
     n, calls = max(len(wins), 1), max(pr["n"], 1)
@@ -457,25 +468,16 @@ def profile_open(browser, case: Case, session: Path, viewport: dict) -> None:
     """Print the page-open timeline of ``case`` and the main thread's time by kind until its first figure."""
     import json
 
-    with tempfile.TemporaryDirectory() as tmp:
-        proc, url, _log = start_workbench(tmp, command=[sys.executable, "-m", "app", "--session",
-                                                        str(session)],
-                                          env=dict(os.environ, PYTHONPATH=str(REPO)))
-        try:
-            ctx = browser.new_context(viewport=viewport)
-            page = ctx.new_page()
-            page.add_init_script(OPEN_JS)
-            page.add_init_script(FIRST_JS.replace("__FIND__", FIND_JS)
-                                 .replace("__PATTERN__", repr(TITLES["Loop"])))
-            browser.start_tracing(page=page, categories=TRACE_CATEGORIES)
-            page.goto(url)
-            page.wait_for_function("() => window.__firstFigure !== undefined", timeout=120_000)
-            trace = json.loads(browser.stop_tracing())
-            at = page.evaluate("() => [window.__plotlyAt, window.__controlsAt, window.__plotAt, "
-                               "window.__firstFigure]")
-            ctx.close()
-        finally:
-            stop_workbench(proc)
+    with _served_page(browser, session, viewport) as (_ctx, page, url):
+        page.add_init_script(OPEN_JS)
+        page.add_init_script(FIRST_JS.replace("__FIND__", FIND_JS)
+                             .replace("__PATTERN__", repr(TITLES["Loop"])))
+        browser.start_tracing(page=page, categories=TRACE_CATEGORIES)
+        page.goto(url)
+        page.wait_for_function("() => window.__firstFigure !== undefined", timeout=120_000)
+        trace = json.loads(browser.stop_tracing())
+        at = page.evaluate("() => [window.__plotlyAt, window.__controlsAt, window.__plotAt, "
+                           "window.__firstFigure]")
     events = trace["traceEvents"] if isinstance(trace, dict) else trace
     split, forced = trace_split(events, [])
     la = os.getloadavg()
