@@ -14,7 +14,7 @@ from .helpers import click, select_option, tab
 FOLDERS = ("Data and fit", "Session", "Structure", "Play operators (r_i, w_hi)",
            "Dead-zone operators (d_j, w_sj)", "Rate coefficients (c_i)", "Mapping constant c (eq. 23)",
            "Loop delay", "Excitation", "Simulated actuator", "Export", "Tables (batch, sweep)")
-#: What a user sees of a tab, notifications left out: the status line's lines (times and autosave
+#: What a user sees of a tab, notifications counted but not read: the status line's lines (times and autosave
 #: file names masked), the rest of the page's text, the visible boxes' values and buttons (with
 #: whether they are enabled), every slider's value, which folders are expanded and the figures
 #: drawn (title and trace lengths).
@@ -45,6 +45,10 @@ SNAPSHOT = """(folders) => {
         sliders: Array.from(document.querySelectorAll('[role=slider]')).map(
             s => s.getAttribute('aria-valuenow')),
         folders: fold,
+        // notifications left on screen (viser's WebGL notice aside): an upload's progress has
+        // no close button, so a tab that still shows one is not a fresh tab
+        notes: Array.from(document.querySelectorAll('.mantine-Notification-root')).filter(
+            n => !/webgl/i.test(n.innerText)).length,
         figures: Array.from(document.querySelectorAll('.js-plotly-plot')).filter(shown).map(
             d => [(d.layout && d.layout.title && d.layout.title.text) || '',
                   d._fullData ? d._fullData.map(t => t.y ? t.y.length : 0) : null]),

@@ -36,7 +36,9 @@ def test_experiment_runs_to_a_table_and_cancel_stops_one(default_tab):
     click(page, "Start experiment")
     page.get_by_text("table1 done").first.wait_for(timeout=120_000)
     # The bar's update is its own message: it may arrive just after the status line's.
-    expect(page.get_by_role("progressbar").first).to_have_attribute("aria-valuenow", "100", timeout=30_000)
+    # (the Experiments panel's bar: an upload's notification elsewhere may hold a progress bar too)
+    bar = page.locator("[role=progressbar]:not(.mantine-Notification-root *)").first
+    expect(bar).to_have_attribute("aria-valuenow", "100", timeout=30_000)
     page.get_by_text("rate-independent").first.wait_for()
     assert page.get_by_role("cell", name="rate-dependent").count() >= 1
     assert page.evaluate("() => Array.from(document.querySelectorAll('.js-plotly-plot'))"
