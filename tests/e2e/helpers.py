@@ -111,6 +111,20 @@ def settle_input(page) -> None:
     page.wait_for_timeout(THROTTLE_MS)
 
 
+def checkbox(page, label: str):
+    """The checkbox of the control labelled ``label`` (its first match)."""
+    lab = page.locator("label").filter(has_text=re.compile(f"^{re.escape(label)}$")).first
+    return lab.locator("xpath=ancestor::div[.//input[@type='checkbox']][1]").locator(
+        "input[type=checkbox]")
+
+
+def set_checkbox(page, label: str, checked: bool) -> None:
+    """Tick or untick the checkbox labelled ``label``, and let the value leave the browser before
+    the next widget's message."""
+    checkbox(page, label).set_checked(checked)
+    settle_input(page)
+
+
 def has_figure(page, prefix: str, timeout: int = 20_000) -> None:
     """Wait until the page holds a Plotly figure whose title starts with ``prefix``."""
     page.wait_for_function("([p]) => Array.from(document.querySelectorAll('.js-plotly-plot'))"

@@ -4,8 +4,6 @@ ends in a table and a figure, and a long run is cancelled and not kept.
 
 from __future__ import annotations
 
-import re
-
 import pytest
 from playwright.sync_api import expect
 
@@ -13,6 +11,7 @@ from .helpers import (
     click,
     fill,
     has_figure,
+    set_checkbox,
     settle_input,
     tab,
 )
@@ -20,19 +19,11 @@ from .helpers import (
 pytestmark = pytest.mark.e2e
 
 
-def _checkbox(page, label: str, checked: bool) -> None:
-    lab = page.locator("label").filter(has_text=re.compile(f"^{re.escape(label)}$")).first
-    box = lab.locator("xpath=ancestor::div[.//input[@type='checkbox']][1]").locator(
-        "input[type=checkbox]")
-    box.set_checked(checked)
-    settle_input(page)  # the value leaves the browser before the next widget's message
-
-
 @pytest.mark.slow
 def test_experiment_runs_to_a_table_and_cancel_stops_one(default_tab):
     page = default_tab
     tab(page, "Experiments")
-    _checkbox(page, "Quick run", True)
+    set_checkbox(page, "Quick run", True)
     click(page, "Start experiment")
     page.get_by_text("table1 done").first.wait_for(timeout=120_000)
     # The bar's update is its own message: it may arrive just after the status line's.
@@ -47,7 +38,7 @@ def test_experiment_runs_to_a_table_and_cancel_stops_one(default_tab):
     has_figure(page, "Tracking")
 
     tab(page, "Experiments")
-    _checkbox(page, "Quick run", False)
+    set_checkbox(page, "Quick run", False)
     # The full table1 with 300 repeats: minutes of simulation, cancelled below. (With its own 3
     # repeats it can finish before a click arrives: the simulator runs ~900x real time.)
     fill(page, "Repeats", "300")

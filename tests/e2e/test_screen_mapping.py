@@ -7,13 +7,12 @@ scroll the grid); and presentation mode saved in a session and restored when it 
 from __future__ import annotations
 
 import json
-import re
 from pathlib import Path
 
 import pytest
 from playwright.sync_api import expect
 
-from .helpers import click, fill, select_option, settle_input, tab, wait_status
+from .helpers import checkbox, click, fill, select_option, set_checkbox, settle_input, tab, wait_status
 from .test_layout import TEXT_BOXES, _load
 
 pytestmark = pytest.mark.e2e
@@ -47,21 +46,8 @@ FIGURE = """(prefixes) => {
 }"""
 
 
-def _checkbox(page, label: str, checked: bool) -> None:
-    lab = page.locator("label").filter(has_text=re.compile(f"^{re.escape(label)}$")).first
-    lab.locator("xpath=ancestor::div[.//input[@type='checkbox']][1]").locator(
-        "input[type=checkbox]").set_checked(checked)
-    settle_input(page)
-
-
-def _present_box(page):
-    lab = page.locator("label").filter(has_text=re.compile("^Presentation mode$")).first
-    return lab.locator("xpath=ancestor::div[.//input[@type='checkbox']][1]").locator(
-        "input[type=checkbox]")
-
-
 def _presenting(page) -> bool:
-    return _present_box(page).is_checked()
+    return checkbox(page, "Presentation mode").is_checked()
 
 
 def mapping_on_screen(page, *, font_at_least: float = 0.0) -> dict:
@@ -104,7 +90,7 @@ def test_the_mapping_view_fits_the_window_with_no_text_on_another(open_tab, view
         _load(page, name)
         for presenting in (False, True):
             if presenting:
-                _checkbox(page, "Presentation mode", True)
+                set_checkbox(page, "Presentation mode", True)
             tab(page, MAPPING)
             seen = mapping_on_screen(page, font_at_least=14.0 if not presenting else 0.0)
             sizes[(name, presenting)] = (round(seen["box"]["width"]), round(seen["box"]["height"]))
@@ -118,7 +104,7 @@ def test_the_mapping_view_fits_the_window_with_no_text_on_another(open_tab, view
                 bad[(name, presenting)] = problems
             tab(page, "Loop")
             if presenting:
-                _checkbox(page, "Presentation mode", False)
+                set_checkbox(page, "Presentation mode", False)
         # Every other view shows the controls too.
         page.get_by_text("Load selected session").first.wait_for(state="visible", timeout=T)
     assert not bad, (bad, sizes)
@@ -137,14 +123,14 @@ def test_a_session_saved_presenting_opens_presenting_and_a_save_keeps_the_mode(o
     select_option(page, "Saved sessions", "lecture")
     click(page, "Load selected session")
     page.get_by_text(f"Showing: {MAPPING}", exact=True).wait_for(timeout=T)
-    expect(_present_box(page)).to_be_checked(timeout=T)
+    expect(checkbox(page, "Presentation mode")).to_be_checked(timeout=T)
     assert _presenting(page)
     seen = mapping_on_screen(page)
     assert not _problems(seen["box"], seen["text"]), seen
     assert not page.get_by_text("Load selected session").first.is_visible()  # the controls minimized
     # Out of presentation mode on another view, a save records that, and loading the lecture
     # again brings presentation mode back.
-    _checkbox(page, "Presentation mode", False)
+    set_checkbox(page, "Presentation mode", False)
     tab(page, "Inverse")
     page.get_by_text("Load selected session").first.wait_for(state="visible", timeout=T)
     fill(page, "Session name", "after-lecture")
@@ -156,7 +142,7 @@ def test_a_session_saved_presenting_opens_presenting_and_a_save_keeps_the_mode(o
     select_option(page, "Saved sessions", "lecture")
     click(page, "Load selected session")
     page.get_by_text(f"Showing: {MAPPING}", exact=True).wait_for(timeout=T)
-    expect(_present_box(page)).to_be_checked(timeout=T)
+    expect(checkbox(page, "Presentation mode")).to_be_checked(timeout=T)
 
 
 def test_an_old_session_without_the_mode_loads_as_before(open_tab):

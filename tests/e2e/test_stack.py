@@ -3,8 +3,6 @@ a slider move and a fit (issue 22, "the screen belongs to the plots")."""
 
 from __future__ import annotations
 
-import re
-
 import pytest
 
 from .helpers import (
@@ -12,7 +10,7 @@ from .helpers import (
     load_record,
     ntu_csv,
     nudge_slider,
-    settle_input,
+    set_checkbox,
     wait_status,
 )
 
@@ -43,18 +41,11 @@ def wait_stack(page, predicate_js: str, arg=None):
         + "); }", arg=[STACK, arg], timeout=T)
 
 
-def _checkbox(page, label: str, checked: bool) -> None:
-    lab = page.locator("label").filter(has_text=re.compile(f"^{re.escape(label)}$")).first
-    lab.locator("xpath=ancestor::div[.//input[@type='checkbox']][1]").locator(
-        "input[type=checkbox]").set_checked(checked)
-    settle_input(page)
-
-
 @pytest.mark.slow
 def test_stack_is_off_by_default_and_follows_a_slider_and_a_fit(default_tab, tmp_path):
     page = default_tab
     assert stack_state(page) is None  # not drawn, not in the page
-    _checkbox(page, "Show the 3D rate stack", True)
+    set_checkbox(page, "Show the 3D rate stack", True)
     wait_stack(page, "st.model !== null && st.names.includes('measured')")
     before = stack_state(page)
     assert before["x"] == "input x (um)" and before["z"] == "output z (um)"
@@ -71,7 +62,7 @@ def test_stack_is_off_by_default_and_follows_a_slider_and_a_fit(default_tab, tmp
     assert after["z"] == "output z (um)" and after["y"] == "peak rate (V/s)"
     assert after["names"] == ["model"], after["names"]
     assert after["model"] != before["model"]
-    _checkbox(page, "Show the 3D rate stack", False)
+    set_checkbox(page, "Show the 3D rate stack", False)
     page.wait_for_function("(p) => !Array.from(document.querySelectorAll('.js-plotly-plot')).some("
                            "d => d.offsetParent !== null && (d.layout.title.text || '').startsWith(p))",
                            arg=STACK, timeout=T)
