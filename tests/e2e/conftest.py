@@ -119,16 +119,23 @@ def tabs(browser, server, _unreported):
             """``n`` tabs loading side by side (each its own renderer), returned once all are built."""
             pages = []
             for _ in range(n):
-                ctx = browser.new_context(viewport=viewport or VIEWPORT, accept_downloads=True)
-                page = ctx.new_page()
-                self.contexts[page] = ctx
-                page.on("console", _console)
-                page.on("pageerror", lambda e: _unreported.append(f"pageerror: {e}"))
+                page = self.new_page(viewport)
                 page.goto(server["url"], wait_until="commit")
                 pages.append(page)
             for page in pages:
                 wait_ready(page)
             return pages
+
+        def new_page(self, viewport=None):
+            """A watched tab (its own browser context) that has not been navigated yet: for a test
+            that opens it itself (after an init script, or on another server). Close it with
+            :meth:`close`."""
+            ctx = browser.new_context(viewport=viewport or VIEWPORT, accept_downloads=True)
+            page = ctx.new_page()
+            self.contexts[page] = ctx
+            page.on("console", _console)
+            page.on("pageerror", lambda e: _unreported.append(f"pageerror: {e}"))
+            return page
 
         def close(self, page):
             ctx = self.contexts.pop(page, None)

@@ -33,12 +33,9 @@ ORDER_JS = """(() => {
 })();"""
 
 
-def test_the_plot_panel_is_mounted_before_the_controls(browser, server):
-    ctx = browser.new_context(viewport={"width": 1366, "height": 768})
-    errors: list[str] = []
+def test_the_plot_panel_is_mounted_before_the_controls(tabs, server):
+    page = tabs.new_page({"width": 1366, "height": 768})  # its page errors fail the test
     try:
-        page = ctx.new_page()
-        page.on("pageerror", lambda e: errors.append(str(e)))
         page.add_init_script(ORDER_JS)
         page.goto(server["url"])
         page.wait_for_function("() => ![window.__plotAt, window.__controlsAt, window.__figureAt]"
@@ -48,6 +45,5 @@ def test_the_plot_panel_is_mounted_before_the_controls(browser, server):
         assert plot <= controls, (f"the plot panel was mounted {plot - controls:.0f} ms after the controls; "
                                   "build it first (app/workbench.py)")
         assert figure >= plot
-        assert errors == []
     finally:
-        ctx.close()
+        tabs.close(page)

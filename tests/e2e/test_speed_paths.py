@@ -205,12 +205,9 @@ def _model_matches(page, doc: dict, w1: float) -> bool:
 
 @pytest.mark.e2e
 @pytest.mark.slow
-def test_a_model_change_always_redraws(browser, ntu_server):
-    ctx = browser.new_context(viewport={"width": 1366, "height": 768})
-    errors: list[str] = []
+def test_a_model_change_always_redraws(tabs, ntu_server):
+    page = tabs.new_page({"width": 1366, "height": 768})  # its page errors fail the test
     try:
-        page = ctx.new_page()
-        page.on("pageerror", lambda e: errors.append(str(e)))
         page.goto(ntu_server)
         page.get_by_text("Save session").wait_for(timeout=90_000)
         doc = _doc()
@@ -239,9 +236,8 @@ def test_a_model_change_always_redraws(browser, ntu_server):
         page.wait_for_timeout(500)
         tab(page, "Loop")
         _wait_matches(page, doc, hidden_value)
-        assert errors == []
     finally:
-        ctx.close()
+        tabs.close(page)
 
 
 def _wait_matches(page, doc: dict, value: float, timeout_s: float = 30.0) -> None:
