@@ -53,10 +53,9 @@ def presentation_width(viewport_px: float) -> int:
     return int(max(MIN_PLOT_WIDTH, viewport_px - MINIMIZED_RESERVE_PX))
 
 
-def grid_height(viewport_height_px: float, *, presenting: bool = False) -> float:
+def grid_height(viewport_height_px: float) -> float:
     """Height (px) of the figure of :data:`FITS_SCREEN` in a window ``viewport_height_px``
-    tall: all the window leaves under the panel's header."""
-    del presenting  # the header is the same in presentation mode
+    tall: all the window leaves under the panel's header (the same in presentation mode)."""
     return float(max(viewport_height_px - GRID_ABOVE_PX - GRID_BELOW_PX, 200.0))
 
 

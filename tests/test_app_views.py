@@ -747,7 +747,7 @@ def _screen_page(viewport, presenting):
     take = presenting
     width = layout.presentation_width(vw) if take else layout.plot_width(vw, wide=True)
     scale = layout.PRESENTATION_SCALE if presenting else 1.0
-    return width - FIGURE_PADDING_PX, layout.grid_height(vh, presenting=presenting), scale
+    return width - FIGURE_PADDING_PX, layout.grid_height(vh), scale
 
 
 def _cell_boxes(fig):

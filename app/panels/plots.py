@@ -255,7 +255,7 @@ class PlotsPanel:
             if tuple(self.t_signal.options) != tuple(signals):
                 self.t_signal.options = signals
         w = self.figure_width
-        h = (grid_height(self.viewport[1], presenting=self.presenting) if v.name == FITS_SCREEN
+        h = (grid_height(self.viewport[1]) if v.name == FITS_SCREEN
              else figure_height(w, self.viewport[1], presenting=self.presenting))
         with figures.page(w, h, self.scale, fit=v.name == FITS_SCREEN):
             try:
