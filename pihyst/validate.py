@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from ._bounds import bounded
 from .errors import ModelValidationError, PihystError
 
 _REAL = (int, float, np.integer, np.floating)
@@ -47,16 +48,8 @@ def number(
     """``v`` as a float, checked to be finite (and positive, >= 0, or within bounds if asked)."""
     if not is_number(v):
         raise error(f"`{name}` must be a finite number; got {v!r}")
-    f = float(v)
-    if positive and not f > 0:
-        raise error(f"`{name}` must be a positive number; got {v!r}")
-    if nonneg and not f >= 0:
-        raise error(f"`{name}` must be a number >= 0; got {v!r}")
-    if minimum is not None and f < minimum:
-        raise error(f"`{name}` must be at least {minimum:g}; got {v!r}")
-    if maximum is not None and f > maximum:
-        raise error(f"`{name}` must be at most {maximum:g}; got {v!r}")
-    return f
+    return bounded(name, float(v), positive=positive, nonneg=nonneg, minimum=minimum, maximum=maximum,
+                   error=error, quoted=v)
 
 
 def integer(

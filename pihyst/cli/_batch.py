@@ -70,9 +70,9 @@ def expand(patterns: list[str], *, option: str = "--batch") -> list[str]:
     return unique
 
 
-def _options(args):
-    from ..fleet import FitOptions
-
+def _option_dicts(args) -> tuple[dict, dict]:
+    """The batch's column and fit options from the command line (:class:`~pihyst.fleet.FitOptions`'
+    two mappings), without importing NumPy."""
     columns = {"input_col": args.input_col, "output_col": args.output_col, "time_col": args.time_col,
                "dt": args.dt}
     fit = {
@@ -85,7 +85,13 @@ def _options(args):
     }
     if args.tare is not None:  # only then, so the options (and resumes) of batches without it stay
         fit["validation_tare"] = list(args.tare)
-    return FitOptions(columns, fit)
+    return columns, fit
+
+
+def _options(args):
+    from ..fleet import FitOptions
+
+    return FitOptions(*_option_dicts(args))
 
 
 def fork_server_warmup(args) -> str | None:
@@ -96,7 +102,7 @@ def fork_server_warmup(args) -> str | None:
 
     try:
         if getattr(args, "batch", None):
-            return warm_spec("fit", _options(args))
+            return warm_spec("fit", _option_dicts(args))  # no NumPy yet: the server starts first
         overrides = {k: getattr(args, k) for k in ("seed", "repeats") if getattr(args, k, None) is not None}
         return warm_spec("sweep-file", {"path": args.name, "overrides": overrides}) if args.name else None
     except (PihystError, TypeError, ValueError):

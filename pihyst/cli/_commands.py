@@ -23,6 +23,7 @@ from ._bench import add_bench_parser
 from ._excitation import add_excitation_parser
 from ._experiment import add_experiment_parser
 from ._report import write_and_report
+from ._types import float_arg
 from ._warm import add_warm_parser, cold_cache_notice, compile_record
 
 # Sample periods the command line takes: 1 ns (1 GHz) to an hour. Outside that a number is a
@@ -35,25 +36,16 @@ LONG_FACTOR = 1000.0
 MAX_UNIT_CHARS = 40
 
 
-def _float_arg(s: str, what: str, **checks) -> float:
-    from ..validate import number  # at use: it imports NumPy, which `pihyst --help` never needs
-
-    try:
-        return number("value", float(s), **checks, error=PihystError)
-    except ValueError:  # not a number (float), or out of range (PihystError is a ValueError)
-        raise argparse.ArgumentTypeError(f"expected {what}; got {s!r}") from None
-
-
 def _positive_float(s: str) -> float:
-    return _float_arg(s, "a positive number", positive=True)
+    return float_arg(s, "a positive number", positive=True)
 
 
 def _nonneg_float(s: str) -> float:
-    return _float_arg(s, "a number >= 0", nonneg=True)
+    return float_arg(s, "a number >= 0", nonneg=True)
 
 
 def _dt(s: str) -> float:
-    return _float_arg(s, f"a sample period between {DT_MIN:g} and {DT_MAX:g} s", minimum=DT_MIN,
+    return float_arg(s, f"a sample period between {DT_MIN:g} and {DT_MAX:g} s", minimum=DT_MIN,
                       maximum=DT_MAX)
 
 
@@ -74,8 +66,8 @@ def _tare_window(s: str) -> tuple[float, float]:
     t0, sep, t1 = s.partition(":")
     if not sep:
         raise argparse.ArgumentTypeError(f"expected T0:T1 in seconds (e.g. 1:5); got {s!r}")
-    a = _float_arg(t0, "T0:T1 with T0 a number of seconds >= 0", nonneg=True)
-    b = _float_arg(t1, "T0:T1 with T1 a number of seconds >= 0", nonneg=True)
+    a = float_arg(t0, "T0:T1 with T0 a number of seconds >= 0", nonneg=True)
+    b = float_arg(t1, "T0:T1 with T1 a number of seconds >= 0", nonneg=True)
     if not b > a:
         raise argparse.ArgumentTypeError(f"--tare T0:T1 must end after it starts; got {s!r}")
     return a, b
@@ -98,7 +90,7 @@ def _lag(s: str) -> int | str:
 def _auto_or_seconds(s: str) -> float | str:
     if s.strip().lower() == "auto":
         return "auto"
-    return _float_arg(s, '"auto" or a number of seconds >= 0', nonneg=True)
+    return float_arg(s, '"auto" or a number of seconds >= 0', nonneg=True)
 
 
 def _n_play(s: str) -> int | str:

@@ -19,6 +19,7 @@ import json
 
 from ..errors import PihystError
 from ..files._outputs import check_output, write_output
+from ._types import float_arg
 
 __all__ = ["add_excitation_parser", "cmd_excitation"]
 
@@ -28,21 +29,12 @@ DT_MIN, DT_MAX = 1e-9, 3600.0
 MAX_UNIT_CHARS = 40
 
 
-def _number(s: str, what: str, **checks) -> float:
-    from ..validate import number  # at use: it imports NumPy, which `pihyst --help` never needs
-
-    try:
-        return number("value", float(s), **checks, error=PihystError)
-    except ValueError:  # not a number, or out of range (PihystError is a ValueError)
-        raise argparse.ArgumentTypeError(f"expected {what}; got {s!r}") from None
-
-
 def _finite(s: str) -> float:
-    return _number(s, "a finite number")
+    return float_arg(s, "a finite number")
 
 
 def _positive(s: str) -> float:
-    return _number(s, "a positive number", positive=True)
+    return float_arg(s, "a positive number", positive=True)
 
 
 def _unit(s: str) -> str:

@@ -38,9 +38,10 @@ def warm_spec(task: str, options: Any = None) -> str:
     Parameters
     ----------
     task : ``"fit"``, ``"sweep"`` or ``"sweep-file"``
-        ``"fit"``: ``options`` is the batch's :class:`~pihyst.fleet.FitOptions` (None: the fit's
-        defaults); ``"sweep"``: ``options`` is the document of the sweep's first point (None: a
-        short run of the chapter's Table 1 experiment); ``"sweep-file"``: ``options`` is
+        ``"fit"``: ``options`` is the batch's :class:`~pihyst.fleet.FitOptions`, or its two
+        mappings ``(columns, fit)`` (the command line's, before it imports NumPy; None: the
+        fit's defaults); ``"sweep"``: ``options`` is the document of the sweep's first point
+        (None: a short run of the chapter's Table 1 experiment); ``"sweep-file"``: ``options`` is
         ``{"path": SPEC, "overrides": {...}}``, a sweep specification file that the server reads
         itself (the command line's, so that it starts the server before it imports pandas).
 
@@ -50,7 +51,9 @@ def warm_spec(task: str, options: Any = None) -> str:
         JSON: ``{"task": ..., "options": ...}``.
     """
     if task == "fit":
-        body = None if options is None else {"columns": dict(options.columns), "fit": dict(options.fit)}
+        columns, fit = (None, None) if options is None else (
+            options if isinstance(options, tuple) else (options.columns, options.fit))
+        body = None if options is None else {"columns": dict(columns), "fit": dict(fit)}
     elif task in ("sweep", "sweep-file"):
         body = options
     else:

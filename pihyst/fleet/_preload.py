@@ -3,9 +3,11 @@
 :func:`pihyst.fleet.local_executor` starts its workers from a fork server that imports this
 module once; each worker is a fork of that server, so it starts with what the import did:
 
-- the modules a fit and an experiment use (NumPy, SciPy's ``optimize`` and ``signal``, pandas,
-  the identification, model-file and experiment modules), which pihyst's packages import only
-  at first use (pihyst/_lazy.py) and a fresh worker would otherwise import at its first task;
+- the modules its task uses (:data:`MODULES`: NumPy, SciPy's ``optimize``, pandas, the
+  identification and model-file modules, and the batch's or the experiments' own), which
+  pihyst's packages import only at first use (pihyst/_lazy.py) and a fresh worker would
+  otherwise import at its first task (a later pool of the same process with the other task
+  imports the rest in its workers);
 - numba's compiled kernels of the real task, loaded from numba's on-disk cache (or compiled
   into it when the cache is cold: then once, here, rather than once in every worker). The
   warm-up runs the task's own function, :func:`~pihyst.fleet.fit_one` or
@@ -39,12 +41,14 @@ from ._executors import ENV, compile_seconds
 
 __all__ = ["COMPILED_S", "MODULES", "WARM", "WARM_ERROR", "warm"]
 
-#: The modules imported before the warm-up (the lazy packages' heavy parts).
-MODULES = (
-    "numpy", "scipy.optimize", "pandas", "pihyst.identification._fit",
-    "pihyst.files._tables", "pihyst.files.modelfile", "pihyst.experiments._runner",
-    "pihyst.fleet._batch", "pihyst.fleet._sweep",
-)  # fmt: skip
+#: The modules imported before the warm-up (the lazy packages' heavy parts), by task: a batch's
+#: workers never run an experiment, a sweep's never read a batch's records.
+MODULES = {
+    "fit": ("numpy", "scipy.optimize", "pandas", "pihyst.identification._fit", "pihyst.files._tables",
+            "pihyst.files.modelfile", "pihyst.fleet._batch"),
+    "sweep": ("numpy", "scipy.optimize", "pandas", "pihyst.identification._fit",
+              "pihyst.files.modelfile", "pihyst.experiments._runner", "pihyst.fleet._sweep"),
+}
 
 #: Seconds of the synthetic warm-up record (20 periods of its 10 Hz input: enough for the automatic
 #: creep stage to try and keep a creep operator) and its sample period when the batch gives none.
@@ -62,6 +66,9 @@ def _synthetic_record(dt: float) -> bytes:
     truth = ModifiedPI(r=np.linspace(0.0, 5.0, 5), w=np.array([0.6, 0.12, 0.1, 0.08, 0.05]),
                        d=np.array([0.0, 4.0]), ws=np.array([1.0, -0.05]), delay=3 * dt,
                        creep=Creep(tau=np.array([1.5]), w=np.array([0.1])))
+    # Read-only, as a record's arrays are: the model then runs the kernel specialisation (numba
+    # compiles one per array flags) that every fit runs, not one that only this record would load.
+    x.setflags(write=False)
     table = np.column_stack([x, truth(x)])
     return ("x,z\n" + "".join(f"{a:.17g},{b:.17g}\n" for a, b in table)).encode()
 
@@ -132,16 +139,17 @@ def _warm_sweep(doc: dict | None) -> None:
 
 
 def warm(spec: str | None = None) -> str | None:
-    """Import :data:`MODULES` and run the warm-up task ``spec``
+    """Import the task's :data:`MODULES` and run the warm-up task ``spec``
     (:func:`pihyst.fleet._executors.warm_spec`; default: the fit's defaults); ``None`` when it all
     worked, else the one-line reason it did not."""
     try:
-        for name in MODULES:
-            importlib.import_module(name)
         doc: dict[str, Any] = json.loads(spec) if spec else {"task": "fit", "options": None}
+        sweep = doc.get("task") in ("sweep", "sweep-file")
+        for name in MODULES["sweep" if sweep else "fit"]:
+            importlib.import_module(name)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            if doc.get("task") in ("sweep", "sweep-file"):
+            if sweep:
                 body: Any = doc.get("options")
                 _warm_sweep(_sweep_file_point(body) if doc["task"] == "sweep-file" else body)
             else:
