@@ -570,25 +570,21 @@ def test_cli_batch_reports_a_cold_kernel_cache_of_its_workers(records, tmp_path)
 def test_a_failed_warm_up_of_the_pool_reaches_the_batch_result(records, tmp_path):
     """The workers report a fork server whose warm-up failed: the batch result (and the command
     line, on stderr) says so, and the records are fitted all the same."""
-    import os
     import subprocess
     import sys
 
-    from pihyst.fleet._executors import ENV
-
     good, _, _ = records
+    bad = json.dumps({"task": "fit", "options": {"columns": {}, "fit": {"n_pla": 4}}})
     code = (
         "import json\n"
         "from pihyst.fleet import FitOptions, fit_batch\n"
         "from pihyst.fleet._executors import start_fork_server\n"
-        "start_fork_server()  # no task named: the server takes the (bad) one of the environment\n"
+        f"start_fork_server({bad!r})  # a warm-up task the server cannot run\n"
         f"o = FitOptions({OPTIONS.columns!r}, {OPTIONS.fit!r})\n"
         f"r = fit_batch([{str(good[0])!r}], {str(tmp_path / 'o')!r}, options=o, jobs=1)\n"
         "print(json.dumps([r.fitted, r.warm_error]))\n"
     )
-    bad = json.dumps({"task": "fit", "options": {"columns": {}, "fit": {"n_pla": 4}}})
-    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600,
-                       env={**os.environ, ENV: bad})
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stderr
     fitted, error = json.loads(p.stdout.splitlines()[-1])
     assert fitted == 1 and "n_pla" in error

@@ -102,3 +102,24 @@ print(json.dumps({{"kernels": signatures(), "delay": row["delay_s"], "creep": ro
     extra = {k: sorted(set(v) - used.get(k, set())) for k, v in warm["kernels"].items()}
     extra = {k: v for k, v in extra.items() if v and not k.endswith("._creep._lowpass")}
     assert extra == {}, extra
+
+
+def test_a_warm_up_in_the_callers_environment_is_never_read(tmp_path):
+    """Only the pool names its fork server's warm-up: a ``PIHYST_FLEET_WARMUP`` that the caller's
+    environment happens to hold (here one that cannot run) is not passed on."""
+    from pihyst.files import _datasets as datasets
+
+    rec = tmp_path / "r.csv"
+    np.savetxt(rec, np.loadtxt(datasets.path("ntu-p885"))[:1000, [0, 4]], delimiter=",", header="v,um",
+               comments="")
+    bad = json.dumps({"task": "fit", "options": {"columns": {}, "fit": {"n_pla": 4}}})
+    out = _run(f'''
+import json
+from pihyst.fleet import FitOptions, fit_batch
+from pihyst.fleet._executors import start_fork_server
+start_fork_server()
+o = FitOptions({{"input_col": "v", "output_col": "um", "dt": 0.005}}, {{"n_play": 5}})
+r = fit_batch([{str(rec)!r}], {str(tmp_path / "out")!r}, options=o, jobs=1)
+print(json.dumps({{"fitted": r.fitted, "warm_error": r.warm_error}}))
+''', {ENV: bad})
+    assert out == {"fitted": 1, "warm_error": None}, out

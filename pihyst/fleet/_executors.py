@@ -166,8 +166,9 @@ def start_fork_server(warm: str | None = None) -> multiprocessing.context.BaseCo
     imports and record reading instead of following them.
 
     ``warm`` (:func:`warm_spec`) is the task the server runs once before its first fork, with the
-    options of the real tasks; it is passed in the server's environment (:data:`ENV`, set only
-    while the server starts), and ignored when the server is running already.
+    options of the real tasks (None: the fit's defaults); it is passed in the server's environment
+    (:data:`ENV`, set only while the server starts: a value in the caller's environment is never
+    read), and ignored when the server is running already.
     """
     try:
         ctx = multiprocessing.get_context("forkserver")
@@ -175,7 +176,9 @@ def start_fork_server(warm: str | None = None) -> multiprocessing.context.BaseCo
         from multiprocessing import forkserver
 
         before = os.environ.get(ENV)
-        if warm is not None:
+        if warm is None:  # the fit's defaults: never a value the user's environment happens to hold
+            os.environ.pop(ENV, None)
+        else:
             os.environ[ENV] = warm
         try:
             forkserver.ensure_running()  # returns at once: the server warms up while the caller goes on
