@@ -447,6 +447,8 @@ def _range(values: list[np.ndarray], pad: float = 0.08) -> list[float]:
 
 
 POINTS_NAME = "marked points (hover for values)"
+#: Names of the teaching grid's traces of point labels and of their leader lines (in no legend).
+LABELS_NAME, LEADERS_NAME = "point labels", "point label leaders"
 DIAGONAL = "y = x"
 
 
@@ -510,7 +512,7 @@ def teaching_grid(figs, *, title: str) -> go.Figure:
     that fits the :class:`Page` (:func:`app.figure_page.grid_plan`): three columns on a wide page,
     two (or one) on a narrow one, each cell with its title above, its own legend below (or one
     legend under the whole grid when the page is short, each entry named by its figure) and its
-    point labels placed apart (arrows point to the markers). In presentation mode the text may
+    point labels placed apart (leader lines point to the markers). In presentation mode the text may
     shrink towards the workbench's size to fit. When even the smallest plan does not fit, the
     figure grows taller than the page (``layout.height`` says how tall); with no legend,
     :func:`grid_key` names the curves for the caption."""
@@ -605,8 +607,15 @@ def _draw_grid(figs, title: str, plan: GridPlan, shared_names: list[str]) -> go.
 
 
 def _point_labels(f, n: str, legend: str, entry: dict, ranges, area, traces: list, annotations: list) -> None:
-    """The marked points of teaching figure ``f`` (subplot ``n``) as a marker trace and labels
-    placed apart (coincident points share a label, long labels wrap)."""
+    """The marked points of teaching figure ``f`` (subplot ``n``) as a marker trace, and their
+    labels placed apart (coincident points share a label, long labels wrap) as a text trace
+    with a trace of leader lines from each point to its label's edge.
+
+    The labels are a trace rather than arrow annotations because Plotly measures every
+    annotation's text box on each redraw (a forced style-and-layout update of the whole page
+    per annotation: about 200 per slider step for the grid's 16 labels), while a trace's texts
+    are placed without measuring them (benchmarks/bench_plotly_figures.py). ``annotations``
+    is left to the cells' titles."""
     p = current_page()
     (xr, yr), (area_w, area_h) = ranges, area
     px = np.array([pt.x for pt in f.points], float)
@@ -619,15 +628,34 @@ def _point_labels(f, n: str, legend: str, entry: dict, ranges, area, traces: lis
                        marker=dict(color=BAD, size=7)))
     keep, texts = _merge_coincident(pix_x, pix_y, [_short_label(pt.label) for pt in f.points])
     texts = ["<br>".join(markup.plot_text(s) for s in wrap(t, 0.45 * area_w, p.label)) for t in texts]
+    per_x, per_y = (xr[1] - xr[0]) / area_w, (yr[1] - yr[0]) / area_h  # data units per pixel
+    at_x, at_y, shown, lead_x, lead_y = [], [], [], [], []
     for offset, t, x0, y0 in zip(place_labels(pix_x[keep], pix_y[keep], texts, (area_w, area_h),
                                               size=p.label),
                                  texts, px[keep], py[keep], strict=True):
         if offset is None:
             continue
-        ax, ay = offset
-        annotations.append(dict(x=float(x0), y=float(y0), xref=f"x{n}", yref=f"y{n}", text=t,
-                                showarrow=True, arrowhead=0, arrowwidth=0.8, arrowcolor=BAD,
-                                ax=float(ax), ay=float(ay), font=dict(color=BAD, size=p.label)))
+        dx, dy = offset  # the label's centre, px right of and below the point
+        at_x.append(x0 + dx * per_x)
+        at_y.append(y0 - dy * per_y)
+        shown.append(t)
+        w, h = _label_size(t, p.label)
+        # The leader line runs from the point to where it meets the label's box (less 2 px).
+        reach = 1.0 - min(w / 2 / max(abs(dx), 1e-9), h / 2 / max(abs(dy), 1e-9))
+        reach = max(reach - 2.0 / max(float(np.hypot(dx, dy)), 1e-9), 0.0)
+        lead_x += [x0, x0 + reach * dx * per_x, np.nan]
+        lead_y += [y0, y0 - reach * dy * per_y, np.nan]
+    if not shown:
+        return
+    traces.append(dict(type="scatter", mode="lines", x=np.array(lead_x, np.float32),
+                       y=np.array(lead_y, np.float32), xaxis=f"x{n}", yaxis=f"y{n}", legend=legend,
+                       line=dict(color=BAD, width=0.8), hoverinfo="skip", showlegend=False,
+                       name=LEADERS_NAME))
+    traces.append(dict(type="scatter", mode="text", x=np.array(at_x, np.float32),
+                       y=np.array(at_y, np.float32), text=shown, textposition="middle center",
+                       textfont=dict(color=BAD, size=p.label), xaxis=f"x{n}", yaxis=f"y{n}",
+                       legend=legend, hoverinfo="skip", showlegend=False, cliponaxis=False,
+                       name=LABELS_NAME))
 
 
 def rate(rates, slopes, intercepts, coefficients, r2, *, current=None) -> go.Figure:

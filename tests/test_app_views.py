@@ -110,22 +110,52 @@ def _plain(text: str) -> str:
     return re.sub(r"</?b>", "", text.replace("<br>", " ")).replace("\u00a0", " ")
 
 
+def _point_labels(fig) -> set[str]:
+    """The teaching grid's point labels (a text trace per cell), each part of a shared label."""
+    return {part for t in fig.data if t.name == figures.LABELS_NAME
+            for s in t.text for part in _plain(s).split(" = ")}
+
+
 def test_mapping_figure_has_legends_and_labels_apart():
     fig, _ = views.mapping_view(snapshot("chapter-6-1-ill-conditioned"))
     assert sum(1 for t in fig.data if t.showlegend is not False) >= 10
     legends = {t.legend for t in fig.data}
     assert len(legends) == 6
-    labels = {part for a in fig.layout.annotations if a.showarrow for part in _plain(a.text).split(" = ")}
-    assert {"a1", "a8", "b2", "b5", "(a3, b3)", "turn"} <= labels
+    assert {"a1", "a8", "b2", "b5", "(a3, b3)", "turn"} <= _point_labels(fig)
+
+
+def test_mapping_point_labels_are_a_text_trace_with_leader_lines_from_the_points():
+    """No arrow annotations (Plotly measures each one on every redraw): each cell's labels are a
+    text trace, and each label's leader line starts at one of the cell's marked points and ends
+    short of the label's centre, away from the point."""
+    fig, _ = views.mapping_view(snapshot("chapter-6-1-ill-conditioned"))
+    assert not any(a.showarrow for a in fig.layout.annotations)
+    by_axes: dict = {}
+    for t in fig.data:
+        by_axes.setdefault((t.xaxis, t.yaxis), {})[t.name] = t
+    cells = [c for c in by_axes.values() if figures.LABELS_NAME in c]
+    assert len(cells) >= 3
+    for c in cells:
+        labels, leaders = c[figures.LABELS_NAME], c[figures.LEADERS_NAME]
+        points = next(t for t in c.values() if t.mode == "markers")
+        assert labels.mode == "text" and labels.hoverinfo == "skip" and len(labels.text) == len(labels.x)
+        lx, ly = np.asarray(leaders.x, float).reshape(-1, 3), np.asarray(leaders.y, float).reshape(-1, 3)
+        assert len(lx) == len(labels.x) and np.isnan(lx[:, 2]).all()
+        px, py = np.asarray(points.x, float), np.asarray(points.y, float)
+        for (x0, x1, _), (y0, y1, _), cx, cy in zip(lx, ly, labels.x, labels.y, strict=True):
+            assert np.min(np.hypot(px - x0, py - y0)) < 1e-6 * (1 + abs(x0) + abs(y0))
+            # the end lies on the segment from the point to the label's centre, short of it
+            to_end, to_centre = np.array([x1 - x0, y1 - y0]), np.array([cx - x0, cy - y0])
+            along = np.dot(to_end, to_centre) / np.dot(to_centre, to_centre)
+            assert 0.0 <= along < 1.0
 
 
 def test_mapping_view_draws_the_teaching_figures_of_the_chapter_example():
     s = snapshot("chapter-6-1-ill-conditioned")
     fig, note = views.mapping_view(s)
-    titles = [_plain(a.text) for a in fig.layout.annotations if not a.showarrow]
+    titles = [_plain(a.text) for a in fig.layout.annotations]
     assert [t.split("Fig. ")[-1].rstrip(")") for t in titles] == ["16", "17", "18", "20", "21", "22"]
-    labels = {p for a in fig.layout.annotations if a.showarrow for p in _plain(a.text).split(" = ")}
-    assert {"a1", "a8", "b2", "b5", "(a3, b3)"} <= labels
+    assert {"a1", "a8", "b2", "b5", "(a3, b3)"} <= _point_labels(fig)
     assert "reproduces the desired loop" in note and "not an inverse" in note
 
 

@@ -154,8 +154,8 @@ def test_ill_conditioned_example_warns_and_maps(teaching_tab):
     has_figure(page, "Ill-conditioned hysteresis")
     page.get_by_text("reproduces the desired loop").first.wait_for()
     labels = page.evaluate("() => Array.from(document.querySelectorAll('.js-plotly-plot'))"
-                           ".flatMap(d => (d.layout.annotations || []).filter(a => a.showarrow)"
-                           ".flatMap(a => a.text.split(' = ')))")
+                           ".flatMap(d => d.data.filter(t => t.name === 'point labels')"
+                           ".flatMap(t => t.text.flatMap(s => s.split(' = '))))")
     assert {"a1", "a3", "b2", "b5"} <= set(labels)
 
 
