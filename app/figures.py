@@ -538,6 +538,18 @@ def _entry(plan: GridPlan, f, k: int, j: int, label: str, index: dict, shown: se
                 showlegend=first, legendgroup=s)
 
 
+#: Axes whose room the layout plans (no margin pushed, automargin off) and whose tick labels it
+#: spaces (:func:`_tick_count`): labels never turned and never hidden, so Plotly need not measure
+#: each label on every redraw to turn or hide it (benchmarks/bench_plotly_figures.py).
+_FLAT_TICKS = dict(automargin=False, tickangle=0, ticklabeloverflow="allow")
+
+
+def _tick_count(length_px: float, per_label_px: float) -> int:
+    """Most ticks on an axis ``length_px`` long whose labels each take ``per_label_px`` (Plotly
+    rounds the tick step up, so it shows at most this many): 3 to 6."""
+    return int(min(6, max(3, length_px // per_label_px)))
+
+
 def _draw_grid(figs, title: str, plan: GridPlan, shared_names: list[str]) -> go.Figure:
     p = current_page()
     cols, left, cell_w, plot_h = plan.cols, plan.left, plan.cell_w, plan.plot_h
@@ -560,10 +572,11 @@ def _draw_grid(figs, title: str, plan: GridPlan, shared_names: list[str]) -> go.
         xs = [c.x for c in f.curves] + [np.array([pt.x for pt in f.points])]
         ys = [c.y for c in f.curves] + [np.array([pt.y for pt in f.points])]
         xr, yr = _range(xs), _range(ys)
+        x_ticks = _tick_count(cell_w, text_px("-0.25", p.tick) + p.tick)
         axes[f"xaxis{n}"] = dict(title=dict(text=list(plan.x_titles[k])), range=xr, domain=x_dom,
-                                 anchor=f"y{n}", nticks=6, automargin=False)
+                                 anchor=f"y{n}", nticks=x_ticks, **_FLAT_TICKS)
         axes[f"yaxis{n}"] = dict(title=dict(text=list(plan.y_titles[k])), range=yr, domain=y_dom,
-                                 anchor=f"x{n}", nticks=6, automargin=False)
+                                 anchor=f"x{n}", nticks=_tick_count(plot_h, 2.2 * p.tick), **_FLAT_TICKS)
         if plan.legend != "cells":
             legend = "legend"
         else:
@@ -598,7 +611,8 @@ def _draw_grid(figs, title: str, plan: GridPlan, shared_names: list[str]) -> go.
                                 y=1.0, yanchor="top", yref="paper", font=dict(size=p.legend),
                                 bgcolor="rgba(255,255,255,0)", tracegroupgap=0)
     layout["annotations"] = annotations
-    layout["margin"] = dict(l=left, r=16 + plan.legend_w, t=plan.top, b=bottom)
+    # Every margin is the plan's: nothing may push one (a push redraws the whole figure).
+    layout["margin"] = dict(l=left, r=16 + plan.legend_w, t=plan.top, b=bottom, autoexpand=False)
     layout["height"] = height
     layout["showlegend"] = plan.legend != "none"
     lines = layout["title"]["text"].count("<br>")  # the title's y for the figure's own height
