@@ -45,7 +45,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from benchmarks.bench_browser import TRACE_CATEGORIES, _main_thread, trace_split  # noqa: E402
+from benchmarks.bench_browser import TRACE_CATEGORIES, trace_split  # noqa: E402
 from tests.e2e.serving import CHROMIUM_ARGS  # noqa: E402
 
 VIEWPORT = (1366, 768)
@@ -290,6 +290,24 @@ def overflow_allowed(doc: dict, *_):
     return doc
 
 
+def auto_ticks(doc: dict, *_):
+    """Undoes the planned ticks (the figures before them): the grid's six ticks at most and the
+    loop's x axes with Plotly's own count, labels turned or hidden by Plotly as it finds them,
+    margins pushed by what needs room."""
+    layout = doc["layout"]
+    layout["margin"].pop("autoexpand", None)
+    for k in _axes(layout, "x") + _axes(layout, "y"):
+        ax = layout[k]
+        if ax.pop("tickangle", None) is None:
+            continue
+        ax.pop("ticklabeloverflow", None)
+        if "range" in ax:  # the teaching grid's axes had at most six ticks
+            ax["nticks"] = 6
+        else:  # the loop's x axes had Plotly's own count
+            ax.pop("nticks", None)
+    return doc
+
+
 def _chain(*fs):
     def f(doc, w, h):
         for g in fs:
@@ -301,6 +319,8 @@ def _chain(*fs):
 VARIANTS = {
     "today": lambda d, *_: d,
     "labels-as-arrows": labels_as_arrows,
+    "auto-ticks": auto_ticks,
+    "as-main (arrows, auto ticks)": lambda d, w, h: auto_ticks(labels_as_arrows(d, w, h)),
     "labels-as-text": labels_as_text,
     "no-legend": no_legend,
     "one-legend": one_legend,
@@ -351,11 +371,9 @@ def _workbench_view(page, case: str):
             stop_workbench(proc)
 
 
-def _traced(trace: bytes, names: list[str]) -> tuple[dict, dict]:
-    """Per variant, from a traced run of :data:`RUN_JS`: the forced style-and-layout updates
-    per call (mean) and the renderer main thread's CPU time per call (ms, median; the thread
-    time of its top-level tasks inside the call's marks, which other processes' load changes
-    little)."""
+def _forced(trace: bytes, names: list[str]) -> dict:
+    """Forced style-and-layout updates per call of each variant (mean), from a traced run of
+    :data:`RUN_JS` (the calls' ``performance.mark`` windows)."""
     t = json.loads(trace)
     events = t["traceEvents"] if isinstance(t, dict) else t
     marks = sorted((e["ts"], e["name"]) for e in events
@@ -368,18 +386,8 @@ def _traced(trace: bytes, names: list[str]) -> tuple[dict, dict]:
             open_at[int(v)] = ts
         elif int(v) in open_at:
             windows.setdefault(int(v), []).append((open_at.pop(int(v)), ts))
-    top, end = [], -1.0
-    for e in _main_thread(events):
-        if e["ts"] >= end:
-            end = e["ts"] + e["dur"]
-            top.append(e)
-    forced, cpu = {}, {}
-    for v, name in enumerate(names):
-        wins = windows.get(v, [])
-        per = [sum(e.get("tdur", e["dur"]) for e in top if a <= e["ts"] < b) / 1e3 for a, b in wins]
-        cpu[name] = float(np.median(per)) if per else float("nan")
-        forced[name] = trace_split(events, wins)[1] / max(len(wins), 1) if wins else float("nan")
-    return forced, cpu
+    return {name: trace_split(events, windows[v])[1] / len(windows[v]) if windows.get(v) else float("nan")
+            for v, name in enumerate(names)}
 
 
 def _run_case(browser, page, case: str, names: list[str], pattern: str | None, args) -> None:
@@ -396,7 +404,7 @@ def _run_case(browser, page, case: str, names: list[str], pattern: str | None, a
     elements = dict(zip(names, counts, strict=True))
     browser.start_tracing(page=page, categories=TRACE_CATEGORIES)
     page.evaluate(RUN_JS, [batch, args.trace_calls, w, h, pattern])
-    forced, cpu = _traced(browser.stop_tracing(), names)
+    forced = _forced(browser.stop_tracing(), names)
     la = os.getloadavg()
     ref = float(np.median(times["today"]))
     print(f"- {case}: figure {w:.0f}x{h:.0f} px, {len(pair[0]) / 1024:.1f} KB  "
@@ -405,8 +413,7 @@ def _run_case(browser, page, case: str, names: list[str], pattern: str | None, a
         t = np.asarray(times[v])
         print(f"    {v:28s} median {np.median(t):6.1f} ms  p90 {np.percentile(t, 90):6.1f} ms  "
               f"= {np.median(t) / ref:4.2f}x today   {elements[v]:5d} elements, "
-              f"{forced[v]:4.0f} forced layouts, main thread CPU {cpu[v]:6.1f} ms "
-              f"= {cpu[v] / cpu['today']:4.2f}x per call")
+              f"{forced[v]:4.0f} forced style-and-layout updates per call")
 
 
 def main() -> None:
