@@ -14,16 +14,18 @@ config) for two values of the slider ``w_h1``:
 - ``loop``: the shipped NTU fit session (sessions/ntu-p885-fit.json), Loop view with the record
   and its residual, for the same window;
 
-and times them in headless Chromium (``/usr/bin/chromium``, the flags of tests/e2e/serving.py)
-with plotly.min.js from the installed plotly package, as the figure is sent today and in
-variants (JSON rewrites of the same figure, :data:`VARIANTS`). Per round, each variant in turn
-(after one round not counted, the order rotates every round, so that a drift of the machine's speed spreads over all):
-``Plotly.newPlot`` once (not timed), then ``--calls`` calls alternating the two figures, each
-timed from ``JSON.parse`` of the figure to the frame after ``Plotly.react`` settled (as the
-workbench's press-to-redraw). Printed: each variant's median and p90 per call and its ratio
-to the figure as sent today in the same run, the number of SVG/HTML elements the figure
-makes, and (one traced round) the forced style-and-layout updates per call; with the load
-average, since the machine may be shared.
+and times them in headless Chromium (``/usr/bin/chromium``, the flags of tests/e2e/serving.py),
+alone in a page with plotly.min.js from the installed plotly package or (``--in-app``) in the
+workbench's own page beside its figure of the view (its styles and its DOM: what a forced layout
+costs depends on the page), as the figure is sent today and in variants (JSON rewrites of the
+same figure, :data:`VARIANTS`; some restore the figure as it was before this benchmark's
+findings, to compare in one run). Each variant gets a div, drawn once (not timed); then every
+round times one call per variant, the order rotating each round so that a drift of the
+machine's speed spreads over all, each call from ``JSON.parse`` of the figure to the frame
+after ``Plotly.react`` settled (as viser's client does at an update), alternating the two
+figures. Printed: each variant's median and p90 per call and its ratio to the figure as sent
+today in the same run, the elements its div holds, and (a traced run) the forced
+style-and-layout updates per call; with the load average, since the machine may be shared.
 """
 
 from __future__ import annotations
@@ -92,8 +94,9 @@ def _snapshot(doc: dict):
 
     d, arrays = split_arrays(doc)
     data = None if not d.get("data") else {k: v for k, v in d["data"].items() if k not in ("x", "z")}
-    return Snapshot(model=pihyst.files.modelfile.model_from_dict(d["model"]), excitation=dict(d["excitation"]),
-                    actuator=dict(d["actuator"]), mapping_c=float(d["mapping_c"]), data=data,
+    return Snapshot(model=pihyst.files.modelfile.model_from_dict(d["model"]),
+                    excitation=dict(d["excitation"]), actuator=dict(d["actuator"]),
+                    mapping_c=float(d["mapping_c"]), data=data,
                     fit=d.get("fit"), arrays=arrays)
 
 
@@ -117,8 +120,7 @@ def figures_of(case: str) -> tuple[list[str], float, float]:
         with figures.page(w, h, 1.0, fit=fits):
             fig, _ = view(_snapshot(d))
         height = float(fig.layout.height or h)
-        out.append(transport.lighten(fig, aspect=height / w, config=PLOT_CONFIG, width_px=panel - FIGURE_PADDING_PX
-                                     ).to_json())
+        out.append(transport.lighten(fig, aspect=height / w, config=PLOT_CONFIG, width_px=w).to_json())
     return out, float(w), height
 
 
@@ -377,7 +379,7 @@ def _forced(trace: bytes, names: list[str]) -> dict:
     t = json.loads(trace)
     events = t["traceEvents"] if isinstance(t, dict) else t
     marks = sorted((e["ts"], e["name"]) for e in events
-                   if str(e.get("name", "")).startswith("bench-") and e.get("ph") in ("R", "I", "n", "b", "i"))
+                   if str(e.get("name", "")).startswith("bench-") and e.get("ph") in ("R", "I", "i"))
     windows: dict[int, list] = {}
     open_at: dict[int, float] = {}
     for ts, name in marks:
@@ -437,7 +439,8 @@ def main() -> None:
             page.set_content("<html><body style='margin:0'></body></html>")
             page.add_script_tag(content=js)
         la = os.getloadavg()
-        print(f"Plotly.react of the workbench's figures {'in the workbench page' if args.in_app else 'alone'}: "
+        where = "in the workbench page" if args.in_app else "alone"
+        print(f"Plotly.react of the workbench's figures {where}: "
               f"headless Chromium, window {VIEWPORT[0]}x{VIEWPORT[1]}, {args.calls} calls per variant, "
               f"{os.cpu_count()} CPUs  [load average {la[0]:.2f} {la[1]:.2f} {la[2]:.2f}]")
         for case in args.cases:
