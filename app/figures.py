@@ -14,6 +14,7 @@ give plain strings, never escaped ones.
 
 from __future__ import annotations
 
+import functools
 import re
 
 import numpy as np
@@ -489,7 +490,7 @@ def grid_key(figs, *, title: str) -> str:
     grid on the current :class:`Page` has no legend (:func:`teaching_grid`); else empty. Names
     are shown as text (:func:`app.markup.text`)."""
     cells, shared_names = _grid_cells(figs)
-    if grid_plan(cells, shared_names, lambda q: _title_px(title, q)).legend != "none":
+    if _plan(tuple(cells), tuple(shared_names), title, current_page()).legend != "none":
         return ""
     parts = []
     for k, f in enumerate(figs):
@@ -500,6 +501,15 @@ def grid_key(figs, *, title: str) -> str:
         parts.append(f"{markup.text(_fig_tag(f.title, k))}: " + "; ".join(words))
     return ("**Curves** (the window is too short for legends; hover a curve for its name): "
             + ". ".join(parts) + ".")
+
+
+@functools.lru_cache(maxsize=16)
+def _plan(cells: tuple[GridCell, ...], shared_names: tuple[str, ...], title: str, q: Page) -> GridPlan:
+    """The teaching grid's plan (:func:`app.figure_page.grid_plan`) on page ``q``: kept for the
+    same texts and page, since a slider step redraws the grid with the same plan, and the view
+    asks for it twice (the figure and :func:`grid_key`)."""
+    with page(q.width, q.height, q.scale, fit=q.fit):
+        return grid_plan(list(cells), list(shared_names), lambda r: _title_px(title, r))
 
 
 def _title_px(title: str, q: Page) -> float:
@@ -518,7 +528,7 @@ def teaching_grid(figs, *, title: str) -> go.Figure:
     :func:`grid_key` names the curves for the caption."""
     p = current_page()
     cells, shared_names = _grid_cells(figs)
-    plan = grid_plan(cells, shared_names, lambda q: _title_px(title, q))
+    plan = _plan(tuple(cells), tuple(shared_names), title, p)
     with page(p.width, p.height, plan.page.scale, fit=p.fit):
         return _draw_grid(figs, title, plan, shared_names)
 
