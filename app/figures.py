@@ -33,17 +33,20 @@ from .figure_page import (
     grid_plan,
     legend_rows,
     page,
+    place_labels,
     text_px,
     wrap,
 )
 from .figure_page import bottom_legend as _bottom_legend
+from .figure_page import label_size as _label_size
 from .figure_page import legend_px as _legend_px
+from .figure_page import merge_coincident as _merge_coincident
 from .figure_page import wrapped as _wrapped
 from .figure_page import xaxis_px as _xaxis_px
 from .figure_page import yaxis_px as _yaxis_px
 
 __all__ = ["GRID_MIN_PLOT_PX", "GRID_ONE_COLUMN_PX", "GRID_THREE_COLUMNS_PX", "Page", "current_page",
-           "legend_rows", "page", "text_px", "wrap"]  # with the figures below
+           "legend_rows", "page", "place_labels", "text_px", "wrap"]  # with the figures below
 
 MAX_POINTS = 1200
 MODEL = "#1f5fa8"
@@ -384,60 +387,6 @@ def _short_label(label: str) -> str:
     if text.startswith("(") and text.endswith(")") and text[1:-1].isdigit():
         return f"(a{text[1:-1]}, b{text[1:-1]})"
     return text.split(" (")[0]
-
-
-_OFFSETS = [(r * np.cos(a), r * np.sin(a)) for r in (1.6, 2.6, 3.8, 5.2, 6.8, 8.6)
-            for a in np.deg2rad([-45, -135, 45, 135, -90, 90, 0, 180, -20, -160, 20, 160, -65, -115,
-                                 65, 115])]
-
-
-def _boxes_overlap(a, b, pad: float = 3.0) -> bool:
-    return not (a[2] + pad <= b[0] or b[2] + pad <= a[0] or a[3] + pad <= b[1] or b[3] + pad <= a[1])
-
-
-def _label_size(text: str, size: float) -> tuple[float, float]:
-    lines = text.split("<br>")
-    return max(text_px(s, size) for s in lines) + 6, len(lines) * 1.25 * size + 6
-
-
-def place_labels(px: np.ndarray, py: np.ndarray, texts: list[str], area: tuple[float, float],
-                 size: float = 14.0) -> list:
-    """Offsets ``(ax, ay)`` in pixels of each point's label (lines joined by ``<br>``, font
-    ``size``) so that no two labels, and no label and a marker, overlap, and every label stays
-    inside the plot ``area = (width, height)`` (points in pixels from the top left), or None
-    for a label with no such place (its point keeps its hover text). Greedy: each label takes
-    the first free candidate of sixteen directions at six distances (in units of the font
-    size)."""
-    w_area, h_area = area
-    markers = [(x - 5, y - 5, x + 5, y + 5) for x, y in zip(px, py, strict=True)]
-    placed, out = [], []
-    for x, y, t in zip(px, py, texts, strict=True):
-        w, h = _label_size(t, size)
-        found = None
-        for fx, fy in _OFFSETS:
-            dx, dy = fx * size, fy * size
-            box = (x + dx - w / 2, y + dy - h / 2, x + dx + w / 2, y + dy + h / 2)
-            inside = box[0] >= 2 and box[1] >= 2 and box[2] <= w_area - 2 and box[3] <= h_area - 2
-            if inside and not any(_boxes_overlap(box, o) for o in placed + markers):
-                found = (dx, dy)
-                placed.append(box)
-                break
-        out.append(found)
-    return out
-
-
-def _merge_coincident(px, py, texts, tol_px: float = 8.0) -> tuple[list[int], list[str]]:
-    """Points closer than ``tol_px`` share one label (``"(a1, b1) = (a2, b2)"``)."""
-    keep, out = [], []
-    for i, t in enumerate(texts):
-        for k, j in enumerate(keep):
-            if abs(px[i] - px[j]) < tol_px and abs(py[i] - py[j]) < tol_px:
-                out[k] += f" = {t}"
-                break
-        else:
-            keep.append(i)
-            out.append(t)
-    return keep, out
 
 
 def _range(values: list[np.ndarray], pad: float = 0.08) -> list[float]:

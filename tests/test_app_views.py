@@ -12,7 +12,7 @@ import pytest
 
 import pihyst
 import pihyst.experiments
-from app import figures, session, views
+from app import figure_page, figures, session, views
 from app.figure_page import GRID_SMALL_PLOT_PX
 from app.session import json_ready
 
@@ -737,11 +737,11 @@ def test_placed_labels_never_overlap_each_other_or_leave_the_plot():
     for (x, y, t, o) in zip(px, py, texts, offsets, strict=True):
         if o is None:
             continue
-        w, h = figures._label_size(t, 14.0)
+        w, h = figure_page.label_size(t, 14.0)
         boxes.append((x + o[0] - w / 2, y + o[1] - h / 2, x + o[0] + w / 2, y + o[1] + h / 2))
     assert len(boxes) >= 7
     assert all(b[0] >= 0 and b[1] >= 0 and b[2] <= 300 and b[3] <= 200 for b in boxes)
-    assert not any(figures._boxes_overlap(a, b, pad=0) for i, a in enumerate(boxes) for b in boxes[i + 1:])
+    assert not any(figure_page.boxes_overlap(a, b, pad=0) for i, a in enumerate(boxes) for b in boxes[i + 1:])
 
 
 def test_round_off_errors_get_a_range_that_reads_zero():
