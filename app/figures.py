@@ -14,6 +14,7 @@ give plain strings, never escaped ones.
 
 from __future__ import annotations
 
+import functools
 import re
 
 import numpy as np
@@ -32,17 +33,20 @@ from .figure_page import (
     grid_plan,
     legend_rows,
     page,
+    place_labels,
     text_px,
     wrap,
 )
 from .figure_page import bottom_legend as _bottom_legend
+from .figure_page import label_size as _label_size
 from .figure_page import legend_px as _legend_px
+from .figure_page import merge_coincident as _merge_coincident
 from .figure_page import wrapped as _wrapped
 from .figure_page import xaxis_px as _xaxis_px
 from .figure_page import yaxis_px as _yaxis_px
 
 __all__ = ["GRID_MIN_PLOT_PX", "GRID_ONE_COLUMN_PX", "GRID_THREE_COLUMNS_PX", "Page", "current_page",
-           "legend_rows", "page", "text_px", "wrap"]  # with the figures below
+           "legend_rows", "page", "place_labels", "text_px", "wrap"]  # with the figures below
 
 MAX_POINTS = 1200
 MODEL = "#1f5fa8"
@@ -385,60 +389,6 @@ def _short_label(label: str) -> str:
     return text.split(" (")[0]
 
 
-_OFFSETS = [(r * np.cos(a), r * np.sin(a)) for r in (1.6, 2.6, 3.8, 5.2, 6.8, 8.6)
-            for a in np.deg2rad([-45, -135, 45, 135, -90, 90, 0, 180, -20, -160, 20, 160, -65, -115,
-                                 65, 115])]
-
-
-def _boxes_overlap(a, b, pad: float = 3.0) -> bool:
-    return not (a[2] + pad <= b[0] or b[2] + pad <= a[0] or a[3] + pad <= b[1] or b[3] + pad <= a[1])
-
-
-def _label_size(text: str, size: float) -> tuple[float, float]:
-    lines = text.split("<br>")
-    return max(text_px(s, size) for s in lines) + 6, len(lines) * 1.25 * size + 6
-
-
-def place_labels(px: np.ndarray, py: np.ndarray, texts: list[str], area: tuple[float, float],
-                 size: float = 14.0) -> list:
-    """Offsets ``(ax, ay)`` in pixels of each point's label (lines joined by ``<br>``, font
-    ``size``) so that no two labels, and no label and a marker, overlap, and every label stays
-    inside the plot ``area = (width, height)`` (points in pixels from the top left), or None
-    for a label with no such place (its point keeps its hover text). Greedy: each label takes
-    the first free candidate of sixteen directions at six distances (in units of the font
-    size)."""
-    w_area, h_area = area
-    markers = [(x - 5, y - 5, x + 5, y + 5) for x, y in zip(px, py, strict=True)]
-    placed, out = [], []
-    for x, y, t in zip(px, py, texts, strict=True):
-        w, h = _label_size(t, size)
-        found = None
-        for fx, fy in _OFFSETS:
-            dx, dy = fx * size, fy * size
-            box = (x + dx - w / 2, y + dy - h / 2, x + dx + w / 2, y + dy + h / 2)
-            inside = box[0] >= 2 and box[1] >= 2 and box[2] <= w_area - 2 and box[3] <= h_area - 2
-            if inside and not any(_boxes_overlap(box, o) for o in placed + markers):
-                found = (dx, dy)
-                placed.append(box)
-                break
-        out.append(found)
-    return out
-
-
-def _merge_coincident(px, py, texts, tol_px: float = 8.0) -> tuple[list[int], list[str]]:
-    """Points closer than ``tol_px`` share one label (``"(a1, b1) = (a2, b2)"``)."""
-    keep, out = [], []
-    for i, t in enumerate(texts):
-        for k, j in enumerate(keep):
-            if abs(px[i] - px[j]) < tol_px and abs(py[i] - py[j]) < tol_px:
-                out[k] += f" = {t}"
-                break
-        else:
-            keep.append(i)
-            out.append(t)
-    return keep, out
-
-
 def _range(values: list[np.ndarray], pad: float = 0.08) -> list[float]:
     v = np.concatenate([np.asarray(a, float).ravel() for a in values if np.size(a)])
     lo, hi = float(np.min(v)), float(np.max(v))
@@ -447,6 +397,8 @@ def _range(values: list[np.ndarray], pad: float = 0.08) -> list[float]:
 
 
 POINTS_NAME = "marked points (hover for values)"
+#: Names of the teaching grid's traces of point labels and of their leader lines (in no legend).
+LABELS_NAME, LEADERS_NAME = "point labels", "point label leaders"
 DIAGONAL = "y = x"
 
 
@@ -487,7 +439,7 @@ def grid_key(figs, *, title: str) -> str:
     grid on the current :class:`Page` has no legend (:func:`teaching_grid`); else empty. Names
     are shown as text (:func:`app.markup.text`)."""
     cells, shared_names = _grid_cells(figs)
-    if grid_plan(cells, shared_names, lambda q: _title_px(title, q)).legend != "none":
+    if _plan(tuple(cells), tuple(shared_names), title, current_page()).legend != "none":
         return ""
     parts = []
     for k, f in enumerate(figs):
@@ -500,6 +452,15 @@ def grid_key(figs, *, title: str) -> str:
             + ". ".join(parts) + ".")
 
 
+@functools.lru_cache(maxsize=16)
+def _plan(cells: tuple[GridCell, ...], shared_names: tuple[str, ...], title: str, q: Page) -> GridPlan:
+    """The teaching grid's plan (:func:`app.figure_page.grid_plan`) on page ``q``: kept for the
+    same texts and page, since a slider step redraws the grid with the same plan, and the view
+    asks for it twice (the figure and :func:`grid_key`)."""
+    with page(q.width, q.height, q.scale, fit=q.fit):
+        return grid_plan(list(cells), list(shared_names), lambda r: _title_px(title, r))
+
+
 def _title_px(title: str, q: Page) -> float:
     with page(q.width, q.height, q.scale, fit=q.fit):
         return float(_layout(title)["margin"]["t"])
@@ -510,13 +471,13 @@ def teaching_grid(figs, *, title: str) -> go.Figure:
     that fits the :class:`Page` (:func:`app.figure_page.grid_plan`): three columns on a wide page,
     two (or one) on a narrow one, each cell with its title above, its own legend below (or one
     legend under the whole grid when the page is short, each entry named by its figure) and its
-    point labels placed apart (arrows point to the markers). In presentation mode the text may
+    point labels placed apart (leader lines point to the markers). In presentation mode the text may
     shrink towards the workbench's size to fit. When even the smallest plan does not fit, the
     figure grows taller than the page (``layout.height`` says how tall); with no legend,
     :func:`grid_key` names the curves for the caption."""
     p = current_page()
     cells, shared_names = _grid_cells(figs)
-    plan = grid_plan(cells, shared_names, lambda q: _title_px(title, q))
+    plan = _plan(tuple(cells), tuple(shared_names), title, p)
     with page(p.width, p.height, plan.page.scale, fit=p.fit):
         return _draw_grid(figs, title, plan, shared_names)
 
@@ -534,6 +495,18 @@ def _entry(plan: GridPlan, f, k: int, j: int, label: str, index: dict, shown: se
     shown.add(s)
     return dict(name="<br>".join(markup.plot_text(t) for t in plan.shared_names[index[s]]),
                 showlegend=first, legendgroup=s)
+
+
+#: Axes whose room the layout plans (no margin pushed, automargin off) and whose tick labels it
+#: spaces (:func:`_tick_count`): labels never turned and never hidden, so Plotly need not measure
+#: each label on every redraw to turn or hide it (benchmarks/bench_plotly_figures.py).
+_FLAT_TICKS = dict(automargin=False, tickangle=0, ticklabeloverflow="allow")
+
+
+def _tick_count(length_px: float, per_label_px: float) -> int:
+    """Most ticks on an axis ``length_px`` long whose labels each take ``per_label_px`` (Plotly
+    rounds the tick step up, so it shows at most this many): 3 to 6."""
+    return int(min(6, max(3, length_px // per_label_px)))
 
 
 def _draw_grid(figs, title: str, plan: GridPlan, shared_names: list[str]) -> go.Figure:
@@ -558,10 +531,11 @@ def _draw_grid(figs, title: str, plan: GridPlan, shared_names: list[str]) -> go.
         xs = [c.x for c in f.curves] + [np.array([pt.x for pt in f.points])]
         ys = [c.y for c in f.curves] + [np.array([pt.y for pt in f.points])]
         xr, yr = _range(xs), _range(ys)
+        x_ticks = _tick_count(cell_w, text_px("-0.25", p.tick) + p.tick)
         axes[f"xaxis{n}"] = dict(title=dict(text=list(plan.x_titles[k])), range=xr, domain=x_dom,
-                                 anchor=f"y{n}", nticks=6, automargin=False)
+                                 anchor=f"y{n}", nticks=x_ticks, **_FLAT_TICKS)
         axes[f"yaxis{n}"] = dict(title=dict(text=list(plan.y_titles[k])), range=yr, domain=y_dom,
-                                 anchor=f"x{n}", nticks=6, automargin=False)
+                                 anchor=f"x{n}", nticks=_tick_count(plot_h, 2.2 * p.tick), **_FLAT_TICKS)
         if plan.legend != "cells":
             legend = "legend"
         else:
@@ -596,7 +570,8 @@ def _draw_grid(figs, title: str, plan: GridPlan, shared_names: list[str]) -> go.
                                 y=1.0, yanchor="top", yref="paper", font=dict(size=p.legend),
                                 bgcolor="rgba(255,255,255,0)", tracegroupgap=0)
     layout["annotations"] = annotations
-    layout["margin"] = dict(l=left, r=16 + plan.legend_w, t=plan.top, b=bottom)
+    # Every margin is the plan's: nothing may push one (a push redraws the whole figure).
+    layout["margin"] = dict(l=left, r=16 + plan.legend_w, t=plan.top, b=bottom, autoexpand=False)
     layout["height"] = height
     layout["showlegend"] = plan.legend != "none"
     lines = layout["title"]["text"].count("<br>")  # the title's y for the figure's own height
@@ -605,8 +580,15 @@ def _draw_grid(figs, title: str, plan: GridPlan, shared_names: list[str]) -> go.
 
 
 def _point_labels(f, n: str, legend: str, entry: dict, ranges, area, traces: list, annotations: list) -> None:
-    """The marked points of teaching figure ``f`` (subplot ``n``) as a marker trace and labels
-    placed apart (coincident points share a label, long labels wrap)."""
+    """The marked points of teaching figure ``f`` (subplot ``n``) as a marker trace, and their
+    labels placed apart (coincident points share a label, long labels wrap) as a text trace
+    with a trace of leader lines from each point to its label's edge.
+
+    The labels are a trace rather than arrow annotations because Plotly measures every
+    annotation's text box on each redraw (a forced style-and-layout update of the whole page
+    per annotation: about 200 per slider step for the grid's 16 labels), while a trace's texts
+    are placed without measuring them (benchmarks/bench_plotly_figures.py). ``annotations``
+    is left to the cells' titles."""
     p = current_page()
     (xr, yr), (area_w, area_h) = ranges, area
     px = np.array([pt.x for pt in f.points], float)
@@ -619,15 +601,34 @@ def _point_labels(f, n: str, legend: str, entry: dict, ranges, area, traces: lis
                        marker=dict(color=BAD, size=7)))
     keep, texts = _merge_coincident(pix_x, pix_y, [_short_label(pt.label) for pt in f.points])
     texts = ["<br>".join(markup.plot_text(s) for s in wrap(t, 0.45 * area_w, p.label)) for t in texts]
+    per_x, per_y = (xr[1] - xr[0]) / area_w, (yr[1] - yr[0]) / area_h  # data units per pixel
+    at_x, at_y, shown, lead_x, lead_y = [], [], [], [], []
     for offset, t, x0, y0 in zip(place_labels(pix_x[keep], pix_y[keep], texts, (area_w, area_h),
                                               size=p.label),
                                  texts, px[keep], py[keep], strict=True):
         if offset is None:
             continue
-        ax, ay = offset
-        annotations.append(dict(x=float(x0), y=float(y0), xref=f"x{n}", yref=f"y{n}", text=t,
-                                showarrow=True, arrowhead=0, arrowwidth=0.8, arrowcolor=BAD,
-                                ax=float(ax), ay=float(ay), font=dict(color=BAD, size=p.label)))
+        dx, dy = offset  # the label's centre, px right of and below the point
+        at_x.append(x0 + dx * per_x)
+        at_y.append(y0 - dy * per_y)
+        shown.append(t)
+        w, h = _label_size(t, p.label)
+        # The leader line runs from the point to where it meets the label's box (less 2 px).
+        reach = 1.0 - min(w / 2 / max(abs(dx), 1e-9), h / 2 / max(abs(dy), 1e-9))
+        reach = max(reach - 2.0 / max(float(np.hypot(dx, dy)), 1e-9), 0.0)
+        lead_x += [x0, x0 + reach * dx * per_x, np.nan]
+        lead_y += [y0, y0 - reach * dy * per_y, np.nan]
+    if not shown:
+        return
+    traces.append(dict(type="scatter", mode="lines", x=np.array(lead_x, np.float32),
+                       y=np.array(lead_y, np.float32), xaxis=f"x{n}", yaxis=f"y{n}", legend=legend,
+                       line=dict(color=BAD, width=0.8), hoverinfo="skip", showlegend=False,
+                       name=LEADERS_NAME))
+    traces.append(dict(type="scatter", mode="text", x=np.array(at_x, np.float32),
+                       y=np.array(at_y, np.float32), text=shown, textposition="middle center",
+                       textfont=dict(color=BAD, size=p.label), xaxis=f"x{n}", yaxis=f"y{n}",
+                       legend=legend, hoverinfo="skip", showlegend=False, cliponaxis=False,
+                       name=LABELS_NAME))
 
 
 def rate(rates, slopes, intercepts, coefficients, r2, *, current=None) -> go.Figure:
