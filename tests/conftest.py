@@ -37,6 +37,7 @@ SLOW = {
     "test_startup.py::test_a_model_without_fitting_needs_neither_scipy_tools_nor_pandas": "a Python process",
     "test_startup.py::test_lazy_module_and_function_import_at_first_use": "a Python process",
     "test_readme.py::test_library_snippet_runs_on_its_own_names": "a Python process",
+    "test_identification.py::test_single_thread_blas_limits_scipys_own_blas_too": "a Python process",
     "test_hostile_exports.py::test_cli_export_of_a_lone_surrogate_unit_is_a_clean_refusal": "a process",
     "test_hostile_exports.py::test_hostile_units_cannot_add_code_to_a_c_header": "a C compiler per case",
     "test_hostile_exports.py::test_headers_at_the_extremes_of_dt_compile_and_match_python": "a C compiler",

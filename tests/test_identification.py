@@ -288,3 +288,39 @@ def test_work_is_bounded_by_the_inputs():
         pihyst.fit(x, z, dt=1e-3, n_play=100_000)
     with pytest.raises(pihyst.DataError, match="no hold-out would be left"):
         pihyst.fit(x, z, dt=1e-3, train_samples=10**6)
+
+
+#: In a fresh Python whose BLAS thread counts are left to the libraries: the thread count of every
+#: BLAS library inside :func:`single_thread_blas` (the wrapped function imports scipy.optimize, as
+#: a fit does) and after it.
+_BLAS_PROBE = """
+import json, threadpoolctl
+import numpy
+from pihyst.identification._solver import single_thread_blas
+def threads():
+    return {i["filepath"]: i["num_threads"] for i in threadpoolctl.threadpool_info()
+            if i["user_api"] == "blas"}
+def inside():
+    import scipy.optimize  # what the fits import first, inside the limit
+    return threads()
+print(json.dumps({"inside": single_thread_blas(inside)(), "after": threads()}))
+"""
+
+
+def test_single_thread_blas_limits_scipys_own_blas_too():
+    """SciPy's OpenBLAS, loaded by the fit itself, runs on one thread inside the limit as NumPy's
+    does (the SVDs of least_squares were many times slower on every core of a busy machine)."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")}
+    out = subprocess.run([sys.executable, "-c", _BLAS_PROBE], capture_output=True, text=True, env=env,
+                         check=True)
+    seen = json.loads(out.stdout)
+    assert len(seen["inside"]) >= 1 and set(seen["inside"].values()) == {1}, seen
+    assert set(seen["after"]) == set(seen["inside"])  # the same libraries, none loaded later
+    if (os.cpu_count() or 1) > 1:  # the limit is undone after the call: the libraries use every core
+        assert max(seen["after"].values()) > 1, seen

@@ -18,7 +18,6 @@ model runs:
 from __future__ import annotations
 
 import functools
-from contextlib import nullcontext
 from dataclasses import dataclass
 
 import numpy as np
@@ -41,6 +40,11 @@ def single_thread_blas(fn):
     The least-squares problems here are tall and narrow (thousands of rows, tens of columns):
     a multi-threaded BLAS spends far longer starting and synchronising threads than computing,
     and on a busy machine ten times longer. The limit is process-wide while ``fn`` runs.
+
+    threadpoolctl limits the libraries loaded when the limit is set, and SciPy ships its own
+    OpenBLAS, apart from NumPy's, loaded with ``scipy.linalg``: it is loaded first (the fits
+    import it anyway, through ``scipy.optimize``), or the SVDs of ``least_squares`` would run
+    on every core.
     """
     try:
         from threadpoolctl import threadpool_limits
@@ -49,7 +53,10 @@ def single_thread_blas(fn):
 
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
-        with (threadpool_limits(limits=1, user_api="blas") if threadpool_limits else nullcontext()):
+        if threadpool_limits is None:  # pragma: no cover
+            return fn(*args, **kwargs)
+        import scipy.linalg  # noqa: F401  SciPy's own BLAS, loaded before the limit is set
+        with threadpool_limits(limits=1, user_api="blas"):
             return fn(*args, **kwargs)
 
     return wrapper
