@@ -5,10 +5,19 @@ module says so); ``slow`` marks the long experiment, crash-safety and start-up t
 selection is ``python -m pytest -m "not slow and not e2e"`` (docs/testing.md).
 """
 
+import os
 from pathlib import Path
 
-import numpy as np
-import pytest
+# One BLAS thread per test process (set before NumPy loads its BLAS; inherited by the xdist
+# workers, the workbench servers and the pihyst processes the tests start): the workers already
+# take one core each, and a second BLAS thread per process on a busy 2-core machine makes the
+# small matrix products and SVDs of the tests many times slower (docs/testing.md). A value set
+# by the caller is kept.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
 
 _E2E = Path(__file__).resolve().parent / "e2e"
 
