@@ -53,6 +53,75 @@ SLOW = {
 }
 
 
+#: The workloads of ``pihyst warm`` (pihyst/cli/_warm.py ``WORKLOADS``) split into one group per
+#: process, the groups of about equal compile time: the experiment compiles the simulated
+#: actuator's kernels (about 60 % of the whole on a cold cache), the rest the models' kernels.
+WARM_GROUPS = (("experiment",), ("models", "fit", "ill-conditioned"))
+WARM_CODE = """
+import sys
+from pihyst.cli._warm import WORKLOADS
+for name, work in WORKLOADS:
+    if name in sys.argv[1:]:
+        work()
+"""
+#: Kernel modules that the warm-up always compiles into: a current cache index (``.nbi``) of
+#: each says the cache is warm.
+_KERNEL_MODULES = ("pihyst/model/_kernels.py", "pihyst/rate/_kernels.py", "pihyst/actuator/_kernel.py")
+_REPO = _E2E.parents[1]
+
+
+def _cache_is_cold() -> bool:
+    """True when numba's cache beside the sources (pihyst/_jit.py) lacks a current index file of a
+    kernel module: a fresh checkout (CI's clean clone), or sources changed since the last run."""
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return False  # a cache elsewhere: the first tests compile what it lacks, as without this
+    for rel in _KERNEL_MODULES:
+        src = _REPO / rel
+        index = list((src.parent / "__pycache__").glob(f"{src.stem}.*.nbi"))
+        if not any(f.stat().st_mtime >= src.stat().st_mtime for f in index):
+            return True
+    return False
+
+
+def pytest_configure(config):
+    """With xdist workers and a cold numba cache, compile every kernel once, before the workers
+    start, in one process per group of :data:`WARM_GROUPS` (the cores split the work).
+
+    Otherwise every worker, workbench server and ``pihyst`` process the tests start compiles the
+    kernels it first calls, several of them the same kernels at the same time. The warm-up runs
+    inside the pytest command, so the suite's time includes it. A warm-up that fails is reported
+    and the run goes on (the tests that call the kernel then fail with the error).
+    """
+    import subprocess
+    import sys
+    import time
+
+    workers = len(getattr(config.option, "tx", None) or [])
+    if (hasattr(config, "workerinput") or workers < 2 or config.option.collectonly
+            or not _cache_is_cold()):
+        return
+    t0 = time.perf_counter()
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+        p for p in (str(_REPO), os.environ.get("PYTHONPATH", "")) if p)}
+    procs = [subprocess.Popen([sys.executable, "-c", WARM_CODE, *group], cwd=_REPO, env=env,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+             for group in WARM_GROUPS]
+    failed = [f"{' '.join(g)}: {err.strip().splitlines()[-1] if err.strip() else p.returncode}"
+              for g, p in zip(WARM_GROUPS, procs, strict=True)
+              for err in [p.communicate()[1]] if p.returncode != 0]
+    line = (f"numba's cache was cold: compiled the kernels in {len(procs)} processes before the "
+            f"workers started ({time.perf_counter() - t0:.1f} s)")
+    config.stash[_WARMED] = line + ("; the warm-up failed: " + "; ".join(failed) if failed else "")
+
+
+_WARMED = pytest.StashKey[str]()
+
+
+def pytest_report_header(config):
+    """Say that the kernels were compiled up front (:func:`pytest_configure`)."""
+    return config.stash.get(_WARMED, None)
+
+
 def _key(item) -> str:
     return f"{Path(str(item.path)).name}::{getattr(item, 'originalname', item.name)}"
 
