@@ -54,12 +54,18 @@ SLOW = {
 
 
 #: The workloads of ``pihyst warm`` (pihyst/cli/_warm.py ``WORKLOADS``) split into one group per
-#: process, the groups of about equal compile time: the experiment compiles the simulated
-#: actuator's kernels (about 60 % of the whole on a cold cache), the rest the models' kernels.
-WARM_GROUPS = (("experiment",), ("models", "fit", "ill-conditioned"))
+#: process, the groups of about equal compile time. The experiment's own part is the simulated
+#: actuator's kernels (the largest), run first (``actuator``) while the other process compiles
+#: the models' kernels, which the experiment's controllers then load from the cache.
+WARM_GROUPS = (("actuator", "experiment"), ("models", "fit", "ill-conditioned"))
 WARM_CODE = """
 import sys
+import numpy as np
 from pihyst.cli._warm import WORKLOADS
+if "actuator" in sys.argv[1:]:
+    from pihyst.actuator import Actuator, ActuatorParams
+    act = Actuator(ActuatorParams())
+    act.run(np.linspace(0.0, 1.0, 200) * act.params.full_voltage)
 for name, work in WORKLOADS:
     if name in sys.argv[1:]:
         work()
