@@ -134,13 +134,26 @@ def _key(item) -> str:
 
 def pytest_collection_modifyitems(config, items):
     """Every test under tests/e2e is a browser test: mark it ``e2e``; the tests in
-    :data:`SLOW` are marked ``slow``."""
+    :data:`SLOW` are marked ``slow``. Then the modules are ordered longest first: the browser
+    modules, then those with a slow test, then the rest (each group in collection order).
+
+    ``--dist loadscope`` hands the modules out in this order (``--no-loadscope-reorder`` in
+    pyproject.toml; xdist's own reordering puts the modules with the most tests first, which
+    left the browser modules, few tests of many seconds each, to the end, where one of them on
+    one worker was the run's tail while the other worker had finished). Long first, the many
+    short modules at the end fill in whichever worker is free.
+    """
+    rank = {}
     for item in items:
         path = Path(str(item.path)).resolve()
         if _E2E in path.parents:
             item.add_marker(pytest.mark.e2e)
         elif path.parent == _E2E.parent and _key(item) in SLOW:
             item.add_marker(pytest.mark.slow)
+        here = 0 if item.get_closest_marker("e2e") else 1 if item.get_closest_marker("slow") else 2
+        rank[path] = min(rank.get(path, 2), here)
+    order = {item: k for k, item in enumerate(items)}
+    items.sort(key=lambda item: (rank[Path(str(item.path)).resolve()], order[item]))
 
 
 def random_model(rng: np.random.Generator, *, n_play=None, n_deadzone=None, well_conditioned=True):
