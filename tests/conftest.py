@@ -5,10 +5,19 @@ module says so); ``slow`` marks the long experiment, crash-safety and start-up t
 selection is ``python -m pytest -m "not slow and not e2e"`` (docs/testing.md).
 """
 
+import os
 from pathlib import Path
 
-import numpy as np
-import pytest
+# One BLAS thread per test process (set before NumPy loads its BLAS; inherited by the xdist
+# workers, the workbench servers and the pihyst processes the tests start): the workers already
+# take one core each, and a second BLAS thread per process on a busy 2-core machine makes the
+# small matrix products and SVDs of the tests many times slower (docs/testing.md). A value set
+# by the caller is kept.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
 
 _E2E = Path(__file__).resolve().parent / "e2e"
 
@@ -37,10 +46,86 @@ SLOW = {
     "test_startup.py::test_a_model_without_fitting_needs_neither_scipy_tools_nor_pandas": "a Python process",
     "test_startup.py::test_lazy_module_and_function_import_at_first_use": "a Python process",
     "test_readme.py::test_library_snippet_runs_on_its_own_names": "a Python process",
+    "test_identification.py::test_single_thread_blas_limits_scipys_own_blas_too": "a Python process",
     "test_hostile_exports.py::test_cli_export_of_a_lone_surrogate_unit_is_a_clean_refusal": "a process",
     "test_hostile_exports.py::test_hostile_units_cannot_add_code_to_a_c_header": "a C compiler per case",
     "test_hostile_exports.py::test_headers_at_the_extremes_of_dt_compile_and_match_python": "a C compiler",
 }
+
+
+#: The workloads of ``pihyst warm`` (pihyst/cli/_warm.py ``WORKLOADS``) split into one group per
+#: process, the groups of about equal compile time. The experiment's own part is the simulated
+#: actuator's kernels (the largest), run first (``actuator``) while the other process compiles
+#: the models' kernels, which the experiment's controllers then load from the cache.
+WARM_GROUPS = (("actuator", "experiment"), ("models", "fit", "ill-conditioned"))
+WARM_CODE = """
+import sys
+import numpy as np
+from pihyst.cli._warm import WORKLOADS
+if "actuator" in sys.argv[1:]:
+    from pihyst.actuator import Actuator, ActuatorParams
+    act = Actuator(ActuatorParams())
+    act.run(np.linspace(0.0, 1.0, 200) * act.params.full_voltage)
+for name, work in WORKLOADS:
+    if name in sys.argv[1:]:
+        work()
+"""
+#: Kernel modules that the warm-up always compiles into: a current cache index (``.nbi``) of
+#: each says the cache is warm.
+_KERNEL_MODULES = ("pihyst/model/_kernels.py", "pihyst/rate/_kernels.py", "pihyst/actuator/_kernel.py")
+_REPO = _E2E.parents[1]
+
+
+def _cache_is_cold() -> bool:
+    """True when numba's cache beside the sources (pihyst/_jit.py) lacks a current index file of a
+    kernel module: a fresh checkout (CI's clean clone), or sources changed since the last run."""
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return False  # a cache elsewhere: the first tests compile what it lacks, as without this
+    for rel in _KERNEL_MODULES:
+        src = _REPO / rel
+        index = list((src.parent / "__pycache__").glob(f"{src.stem}.*.nbi"))
+        if not any(f.stat().st_mtime >= src.stat().st_mtime for f in index):
+            return True
+    return False
+
+
+def pytest_configure(config):
+    """With xdist workers and a cold numba cache, compile every kernel once, before the workers
+    start, in one process per group of :data:`WARM_GROUPS` (the cores split the work).
+
+    Otherwise every worker, workbench server and ``pihyst`` process the tests start compiles the
+    kernels it first calls, several of them the same kernels at the same time. The warm-up runs
+    inside the pytest command, so the suite's time includes it. A warm-up that fails is reported
+    and the run goes on (the tests that call the kernel then fail with the error).
+    """
+    import subprocess
+    import sys
+    import time
+
+    workers = len(getattr(config.option, "tx", None) or [])
+    if (hasattr(config, "workerinput") or workers < 2 or config.option.collectonly
+            or not _cache_is_cold()):
+        return
+    t0 = time.perf_counter()
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+        p for p in (str(_REPO), os.environ.get("PYTHONPATH", "")) if p)}
+    procs = [subprocess.Popen([sys.executable, "-c", WARM_CODE, *group], cwd=_REPO, env=env,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+             for group in WARM_GROUPS]
+    failed = [f"{' '.join(g)}: {err.strip().splitlines()[-1] if err.strip() else p.returncode}"
+              for g, p in zip(WARM_GROUPS, procs, strict=True)
+              for err in [p.communicate()[1]] if p.returncode != 0]
+    line = (f"numba's cache was cold: compiled the kernels in {len(procs)} processes before the "
+            f"workers started ({time.perf_counter() - t0:.1f} s)")
+    config.stash[_WARMED] = line + ("; the warm-up failed: " + "; ".join(failed) if failed else "")
+
+
+_WARMED = pytest.StashKey[str]()
+
+
+def pytest_report_header(config):
+    """Say that the kernels were compiled up front (:func:`pytest_configure`)."""
+    return config.stash.get(_WARMED, None)
 
 
 def _key(item) -> str:
@@ -49,13 +134,26 @@ def _key(item) -> str:
 
 def pytest_collection_modifyitems(config, items):
     """Every test under tests/e2e is a browser test: mark it ``e2e``; the tests in
-    :data:`SLOW` are marked ``slow``."""
+    :data:`SLOW` are marked ``slow``. Then the modules are ordered longest first: the browser
+    modules, then those with a slow test, then the rest (each group in collection order).
+
+    ``--dist loadscope`` hands the modules out in this order (``--no-loadscope-reorder`` in
+    pyproject.toml; xdist's own reordering puts the modules with the most tests first, which
+    left the browser modules, few tests of many seconds each, to the end, where one of them on
+    one worker was the run's tail while the other worker had finished). Long first, the many
+    short modules at the end fill in whichever worker is free.
+    """
+    rank = {}
     for item in items:
         path = Path(str(item.path)).resolve()
         if _E2E in path.parents:
             item.add_marker(pytest.mark.e2e)
         elif path.parent == _E2E.parent and _key(item) in SLOW:
             item.add_marker(pytest.mark.slow)
+        here = 0 if item.get_closest_marker("e2e") else 1 if item.get_closest_marker("slow") else 2
+        rank[path] = min(rank.get(path, 2), here)
+    order = {item: k for k, item in enumerate(items)}
+    items.sort(key=lambda item: (rank[Path(str(item.path)).resolve()], order[item]))
 
 
 def random_model(rng: np.random.Generator, *, n_play=None, n_deadzone=None, well_conditioned=True):
