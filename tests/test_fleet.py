@@ -470,12 +470,13 @@ def test_a_planted_deeply_nested_journal_line_is_skipped_not_a_recursion_error(r
 
 # -- the fork server's warm-up (pihyst/fleet/_preload.py) ------------------------------------------
 
-_SIGNATURES = '''
+#: Code for a fresh process: ``signatures()``, every pihyst kernel's compiled (or cache-loaded)
+#: argument types so far (tests/test_fleet_startup.py uses it too).
+KERNEL_SIGNATURES = '''
 import json, os, sys
 from numba.core.registry import CPUDispatcher
 
 def signatures():
-    """Every pihyst kernel's compiled (or cache-loaded) argument types so far."""
     out = {}
     for name, module in list(sys.modules.items()):
         if name.startswith("pihyst"):
@@ -483,7 +484,8 @@ def signatures():
                 if isinstance(value, CPUDispatcher):
                     out[f"{name}.{key}"] = sorted(map(str, value.signatures))
     return out
-
+'''
+_SIGNATURES = KERNEL_SIGNATURES + '''
 import pihyst.fleet._preload as preload
 before = signatures()
 '''

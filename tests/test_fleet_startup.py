@@ -12,19 +12,7 @@ import numpy as np
 
 from pihyst.fleet._executors import ENV, warm_spec
 
-_SIGNATURES = '''
-import json, sys
-from numba.core.registry import CPUDispatcher
-
-def signatures():
-    out = {}
-    for name, module in list(sys.modules.items()):
-        if name.startswith("pihyst"):
-            for key, value in list(vars(module).items()):
-                if isinstance(value, CPUDispatcher):
-                    out[f"{name}.{key}"] = sorted(map(str, value.signatures))
-    return out
-'''
+from .test_fleet import KERNEL_SIGNATURES as _SIGNATURES
 
 
 def _run(code: str, env: dict[str, str] | None = None) -> dict:
