@@ -556,7 +556,7 @@ def _draw_grid(figs, title: str, plan: GridPlan, shared_names: list[str]) -> go.
             traces.append(tr)
         if f.points:
             _point_labels(f, n, legend, _entry(plan, f, k, len(f.curves), POINTS_NAME, index, shown),
-                          (xr, yr), (cell_w, plot_h), traces, annotations)
+                          (xr, yr), (cell_w, plot_h), traces)
         annotations.append(dict(text="<br>".join(f"<b>{markup.plot_text(s)}</b>" for s in plan.titles[k]),
                                 x=(x0_px - left + 8) / total_w, xanchor="left", align="left",
                                 y=y_dom[1] + (0.6 * p.tick + 4) / total_h, yanchor="bottom",
@@ -579,7 +579,7 @@ def _draw_grid(figs, title: str, plan: GridPlan, shared_names: list[str]) -> go.
     return _figure(traces, layout)
 
 
-def _point_labels(f, n: str, legend: str, entry: dict, ranges, area, traces: list, annotations: list) -> None:
+def _point_labels(f, n: str, legend: str, entry: dict, ranges, area, traces: list) -> None:
     """The marked points of teaching figure ``f`` (subplot ``n``) as a marker trace, and their
     labels placed apart (coincident points share a label, long labels wrap) as a text trace
     with a trace of leader lines from each point to its label's edge.
@@ -587,8 +587,8 @@ def _point_labels(f, n: str, legend: str, entry: dict, ranges, area, traces: lis
     The labels are a trace rather than arrow annotations because Plotly measures every
     annotation's text box on each redraw (a forced style-and-layout update of the whole page
     per annotation: about 200 per slider step for the grid's 16 labels), while a trace's texts
-    are placed without measuring them (benchmarks/bench_plotly_figures.py). ``annotations``
-    is left to the cells' titles."""
+    are placed without measuring them (benchmarks/bench_plotly_figures.py); the grid's only
+    annotations are the cells' titles."""
     p = current_page()
     (xr, yr), (area_w, area_h) = ranges, area
     px = np.array([pt.x for pt in f.points], float)
