@@ -130,6 +130,18 @@ def _axes(layout: dict, letter: str):
     return [k for k in layout if re.match(f"^{letter}axis\\d*$", k)]
 
 
+def _every_axis(layout: dict) -> list[str]:
+    """The layout's x axes, then its y axes."""
+    return _axes(layout, "x") + _axes(layout, "y")
+
+
+def _set_on_axes(doc: dict, **values) -> dict:
+    """``doc`` with ``values`` set on every axis of its layout."""
+    for k in _every_axis(doc["layout"]):
+        doc["layout"][k].update(values)
+    return doc
+
+
 def _area(layout: dict, width: float, height: float, xa: str, ya: str) -> tuple[float, float]:
     m = layout["margin"]
     w = width - m["l"] - m["r"]
@@ -225,9 +237,7 @@ def one_legend(doc: dict, *_):
 def no_autoexpand(doc: dict, *_):
     layout = doc["layout"]
     layout["margin"]["autoexpand"] = False
-    for k in _axes(layout, "x") + _axes(layout, "y"):
-        layout[k]["automargin"] = False
-    return doc
+    return _set_on_axes(doc, automargin=False)
 
 
 def _nice_ticks(lo: float, hi: float, n: int = 5) -> list[float]:
@@ -241,7 +251,7 @@ def _nice_ticks(lo: float, hi: float, n: int = 5) -> list[float]:
 def tick_arrays(doc: dict, *_):
     """Explicit tickvals and ticktext on the axes with a fixed range."""
     layout = doc["layout"]
-    for k in _axes(layout, "x") + _axes(layout, "y"):
+    for k in _every_axis(layout):
         r = layout[k].get("range")
         if r:
             v = _nice_ticks(*r)
@@ -250,9 +260,7 @@ def tick_arrays(doc: dict, *_):
 
 
 def few_ticks(doc: dict, *_):
-    for k in _axes(doc["layout"], "x") + _axes(doc["layout"], "y"):
-        doc["layout"][k]["nticks"] = 4
-    return doc
+    return _set_on_axes(doc, nticks=4)
 
 
 def no_cell_titles(doc: dict, *_):
@@ -262,9 +270,7 @@ def no_cell_titles(doc: dict, *_):
 
 
 def fixed_range(doc: dict, *_):
-    for k in _axes(doc["layout"], "x") + _axes(doc["layout"], "y"):
-        doc["layout"][k]["fixedrange"] = True
-    return doc
+    return _set_on_axes(doc, fixedrange=True)
 
 
 def no_modebar(doc: dict, *_):
@@ -273,23 +279,17 @@ def no_modebar(doc: dict, *_):
 
 
 def no_grid(doc: dict, *_):
-    for k in _axes(doc["layout"], "x") + _axes(doc["layout"], "y"):
-        doc["layout"][k]["showgrid"] = False
-    return doc
+    return _set_on_axes(doc, showgrid=False)
 
 
 def flat_ticks(doc: dict, *_):
     """Tick labels never turned (``tickangle=0``: Plotly skips measuring them for overlap)."""
-    for k in _axes(doc["layout"], "x") + _axes(doc["layout"], "y"):
-        doc["layout"][k]["tickangle"] = 0
-    return doc
+    return _set_on_axes(doc, tickangle=0)
 
 
 def overflow_allowed(doc: dict, *_):
     """``ticklabeloverflow="allow"``: Plotly skips measuring each tick label against the div."""
-    for k in _axes(doc["layout"], "x") + _axes(doc["layout"], "y"):
-        doc["layout"][k]["ticklabeloverflow"] = "allow"
-    return doc
+    return _set_on_axes(doc, ticklabeloverflow="allow")
 
 
 def auto_ticks(doc: dict, *_):
@@ -298,7 +298,7 @@ def auto_ticks(doc: dict, *_):
     margins pushed by what needs room."""
     layout = doc["layout"]
     layout["margin"].pop("autoexpand", None)
-    for k in _axes(layout, "x") + _axes(layout, "y"):
+    for k in _every_axis(layout):
         ax = layout[k]
         if ax.pop("tickangle", None) is None:
             continue
