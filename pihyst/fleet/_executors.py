@@ -50,10 +50,11 @@ def warm_spec(task: str, options: Any = None) -> str:
     str
         JSON: ``{"task": ..., "options": ...}``.
     """
-    if task == "fit":
-        columns, fit = (None, None) if options is None else (
-            options if isinstance(options, tuple) else (options.columns, options.fit))
-        body = None if options is None else {"columns": dict(columns), "fit": dict(fit)}
+    if task == "fit" and options is None:
+        body = None
+    elif task == "fit":
+        columns, fit = options if isinstance(options, tuple) else (options.columns, options.fit)
+        body = {"columns": dict(columns), "fit": dict(fit)}
     elif task in ("sweep", "sweep-file"):
         body = options
     else:

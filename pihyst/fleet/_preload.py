@@ -43,11 +43,10 @@ __all__ = ["COMPILED_S", "MODULES", "WARM", "WARM_ERROR", "warm"]
 
 #: The modules imported before the warm-up (the lazy packages' heavy parts), by task: a batch's
 #: workers never run an experiment, a sweep's never read a batch's records.
+_SHARED = ("numpy", "scipy.optimize", "pandas", "pihyst.identification._fit", "pihyst.files.modelfile")
 MODULES = {
-    "fit": ("numpy", "scipy.optimize", "pandas", "pihyst.identification._fit", "pihyst.files._tables",
-            "pihyst.files.modelfile", "pihyst.fleet._batch"),
-    "sweep": ("numpy", "scipy.optimize", "pandas", "pihyst.identification._fit",
-              "pihyst.files.modelfile", "pihyst.experiments._runner", "pihyst.fleet._sweep"),
+    "fit": (*_SHARED, "pihyst.files._tables", "pihyst.fleet._batch"),
+    "sweep": (*_SHARED, "pihyst.experiments._runner", "pihyst.fleet._sweep"),
 }
 
 #: Seconds of the synthetic warm-up record (20 periods of its 10 Hz input: enough for the automatic
