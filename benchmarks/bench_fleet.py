@@ -27,7 +27,7 @@ reference ratio means the batch loses little to its serial part; a low reference
 machine's other load, not the batch, held the second core. ``--repeat K`` measures K rounds,
 each in the order jobs 1, reference 1, reference 2, jobs 2, and reports every round and the
 medians.
-Run: ``python benchmarks/bench_fleet.py [--records 40] [--runs 200] [--repeat 3]``.
+Run: ``python benchmarks/bench_fleet.py [--records 40] [--seconds 3] [--runs 200] [--repeat 3]``.
 """
 
 from __future__ import annotations
@@ -46,16 +46,17 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def make_records(folder: Path, n: int) -> list[Path]:
-    """``n`` records of the simulated actuator: 3 s of the 10 Hz identification sine after the
-    ramp, tip loads 0 to 40 g, own noise seeds."""
+def make_records(folder: Path, n: int, seconds: float = 3.0) -> list[Path]:
+    """``n`` records of the simulated actuator: ``seconds`` of the 10 Hz identification sine after
+    the ramp (0.8 s of lead-in and ramp before it, sampled at 1 kHz), tip loads 0 to 40 g, own
+    noise seeds."""
     from pihyst.actuator import Actuator, ActuatorParams
     from pihyst.experiments import Sine, build_trajectory
 
     paths = []
     for i in range(n):
         act = Actuator(ActuatorParams(load_kg=0.04 * i / max(n - 1, 1)))
-        z, _ = build_trajectory(Sine(10.0, pp_um=13.0), duration_s=3.0, lead_in_s=0.5, ramp_s=0.3,
+        z, _ = build_trajectory(Sine(10.0, pp_um=13.0), duration_s=seconds, lead_in_s=0.5, ramp_s=0.3,
                                 dt=1e-3)
         volts = z / act.nominal_gain_um_per_v
         run = act.run(volts, seed=1000 + i)
@@ -231,6 +232,7 @@ def measure_round(tmp: Path, recs: list[Path], a, k: int) -> dict:
                == (tmp / f"jobs2-{k}" / p.with_suffix(".json").name).read_bytes() for p in recs)
     rows = json.loads((tmp / f"jobs1-{k}" / "summary.json").read_text())
     fit_s = float(np.mean([r["time_s"] for r in rows]))
+    samples = int(np.median([r["samples"] for r in rows]))
     one, two = runs[1]["cpu_s"], runs[2]["cpu_s"]
     # CPU that a second core cannot share: the command's, the fork server's, and the start-up
     # every worker pays before its first record (the second worker's extra CPU at --jobs 2).
@@ -241,7 +243,8 @@ def measure_round(tmp: Path, recs: list[Path], a, k: int) -> dict:
     serial = one["parent"] + one["forkserver"] + one["other"] + startup
     parallel = one["workers"] - startup
     return {
-        "records": a.records, "jobs1_s": walls[1], "jobs2_s": walls[2], "ratio": walls[1] / walls[2],
+        "records": a.records, "record_samples": samples,
+        "jobs1_s": walls[1], "jobs2_s": walls[2], "ratio": walls[1] / walls[2],
         "reference_1proc_s": ref[1]["wall_s"], "reference_2proc_s": ref[2]["wall_s"],
         "reference_ratio": ref[1]["wall_s"] / ref[2]["wall_s"],
         "reference_cpu_1proc_s": ref[1]["cpu_s"], "reference_cpu_2proc_s": ref[2]["cpu_s"],
@@ -268,12 +271,16 @@ def main() -> None:
     ap.add_argument("--singles", type=int, default=5, help="single `pihyst fit` runs for the overhead")
     ap.add_argument("--runs", type=int, default=200, help="sweep points")
     ap.add_argument("--repeat", type=int, default=1, help="rounds of the batch figures (alternated)")
+    ap.add_argument("--seconds", type=float, default=3.0,
+                    help="seconds of the identification sine per record (3: a 3,800-sample record whose "
+                         "fit takes about a quarter of a second; 6: 6,800 samples, about as long to fit "
+                         "as the shipped NTU record's 8,027)")
     a = ap.parse_args()
     out: dict = {"cores": os.cpu_count(), "load_average_before": os.getloadavg()}
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         (tmp / "rec").mkdir()
-        recs = make_records(tmp / "rec", a.records)
+        recs = make_records(tmp / "rec", a.records, a.seconds)
         rounds = [measure_round(tmp, recs, a, k) for k in range(a.repeat)]
         out["batch"] = rounds[0] if a.repeat == 1 else {
             "rounds": rounds,
