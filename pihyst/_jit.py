@@ -10,7 +10,8 @@ silently slow (``pihyst: compiling kernels (first run, N s)``, from :func:`compi
 
 The record comes from numba's own ``numba:compile`` event, which fires only when a kernel is
 really compiled (a kernel loaded from the cache fires nothing). Importing this module imports
-numba; only the kernel modules import it.
+numba, and the part of SciPy numba loads at its first kernel (below); only the kernel modules
+import it.
 """
 
 from __future__ import annotations
@@ -21,6 +22,17 @@ from dataclasses import dataclass
 
 from numba import njit
 from numba.core import event
+
+from ._lazy import import_module
+
+# numba imports scipy.linalg.cython_blas (its BLAS for np.dot and the like) the first time it
+# loads or compiles any kernel, so every process that runs one imports SciPy there. Importing it
+# here instead, through pihyst's import_module, keeps SciPy's first import from importing NumPy's
+# unused submodules (pihyst/_lazy.py); numba then finds it imported.
+try:
+    import_module("scipy.linalg.cython_blas")
+except ImportError:  # pragma: no cover - SciPy is a dependency; numba runs without it
+    pass
 
 __all__ = ["Compiled", "compiled", "njit"]
 

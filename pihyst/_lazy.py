@@ -25,11 +25,15 @@ package would have done by importing it.
 from __future__ import annotations
 
 import ast
+import contextlib
 import importlib
 import importlib.machinery
+import importlib.util
 import os
 import sys
-from collections.abc import Callable
+import threading
+from collections.abc import Callable, Iterator
+from types import ModuleType
 
 
 def _lazy_block(tree: ast.Module) -> list[ast.ImportFrom]:
@@ -99,6 +103,66 @@ def attach(package: str, init_file: str) -> tuple[Callable[[str], object], Calla
     return __getattr__, __dir__
 
 
+_SCIPY_LOCK = threading.Lock()
+_scipy_imported = False
+
+
+def import_module(name: str) -> ModuleType:
+    """:func:`importlib.import_module`, except that the first import of SciPy does not import
+    the submodules that NumPy loads only on use (``numpy.f2py``, ``numpy.testing``, ...).
+
+    SciPy 1.17 builds an array-API namespace of NumPy at its first import
+    (``scipy._lib.array_api_compat.numpy``): it runs ``from numpy import *`` and reads every name
+    of ``dir(numpy)``, and NumPy 2 lists its lazily loaded submodules in both, so each one is
+    imported, ``numpy.f2py`` with ``charset_normalizer`` and every text encoding Python has
+    among them: about 200 modules and a third of ``import scipy.optimize``'s time, in every
+    process that fits. pihyst uses none of them. While SciPy's first import runs here, those
+    names are left out of ``numpy.__all__`` and ``dir(numpy)``, and both are restored after it;
+    the submodules still load as usual when anything uses them (``numpy.random`` and the like
+    are attributes NumPy imports at first access). SciPy's array-API namespace then lacks them
+    as attributes, which none of SciPy's functions reads (only SciPy's own tests do).
+
+    A lock keeps two threads from doing this at once; a process that imported SciPy before
+    pihyst did is left as it is. docs/testing.md ("Start-up") has the figures.
+    """
+    global _scipy_imported
+    if name.partition(".")[0] == "scipy" and not _scipy_imported:
+        with _SCIPY_LOCK:
+            if not _scipy_imported:
+                with _numpy_submodules_unlisted():
+                    module = importlib.import_module(name)
+                _scipy_imported = True
+                return module
+    return importlib.import_module(name)
+
+
+@contextlib.contextmanager
+def _numpy_submodules_unlisted() -> Iterator[None]:
+    """NumPy's not yet imported submodules left out of ``numpy.__all__`` and ``dir(numpy)``
+    inside the block (nothing is done when SciPy, or its array-API namespace, is already
+    loaded: it would not be built again)."""
+    if "scipy._lib._array_api" in sys.modules:
+        yield
+        return
+    import numpy
+
+    names = getattr(numpy, "__all__", None)
+    dir_of = vars(numpy).get("__dir__")
+    unloaded = {n for n in names or () if n not in vars(numpy) and f"numpy.{n}" not in sys.modules
+                and importlib.util.find_spec(f"numpy.{n}") is not None}
+    if not unloaded or not isinstance(names, list) or not callable(dir_of):
+        yield
+        return
+    namespace = vars(numpy)  # the module's own dict: dir() and ``import *`` read it
+    namespace["__all__"] = [n for n in names if n not in unloaded]
+    namespace["__dir__"] = lambda: [n for n in dir_of() if n not in unloaded]
+    try:
+        yield
+    finally:
+        namespace["__all__"] = names
+        namespace["__dir__"] = dir_of
+
+
 class LazyModule:
     """A module imported at the first access of one of its attributes.
 
@@ -114,7 +178,7 @@ class LazyModule:
     def __getattr__(self, attribute: str) -> object:
         if attribute.startswith("__"):  # copy, pickle and doctest probe these; no import for them
             raise AttributeError(attribute)
-        value = getattr(importlib.import_module(self.__name), attribute)
+        value = getattr(import_module(self.__name), attribute)
         setattr(self, attribute, value)
         return value
 
@@ -134,7 +198,7 @@ def lazy_function(module: str, name: str) -> Callable:
 
     def call(*args, **kwargs):
         if not found:
-            found.append(getattr(importlib.import_module(module), name))
+            found.append(getattr(import_module(module), name))
         return found[0](*args, **kwargs)
 
     call.__name__ = call.__qualname__ = name

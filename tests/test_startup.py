@@ -192,6 +192,68 @@ def test_lazy_module_and_function_import_at_first_use():
     assert _imported_after(code) >= {"pandas", "scipy.linalg"}
 
 
+def _probe(code: str) -> dict:
+    """The JSON that ``code`` prints last, run in a fresh interpreter."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                         cwd=ROOT, timeout=300, check=True).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+#: The names of NumPy's lazily loaded submodules that ``numpy.__all__`` lists (NumPy 2).
+_NUMPY_LAZY = ("import numpy, sys\n"
+               "lazy = sorted(n for n in numpy.__all__ if n not in vars(numpy))\n")
+
+
+def test_a_fit_imports_none_of_numpys_unused_submodules_and_numpy_is_left_as_it_was():
+    """SciPy's first import through pihyst (pihyst/_lazy.py ``import_module``) builds its
+    array-API namespace without importing NumPy's lazily loaded submodules (``numpy.f2py`` pulls
+    in ``charset_normalizer`` and every text encoding): a whole fit imports none of them, and
+    ``numpy.__all__`` and ``dir(numpy)`` are the same objects and names after it as before."""
+    code = _NUMPY_LAZY + (
+        "before_all, before_dir = numpy.__all__, sorted(dir(numpy))\n"
+        "import pihyst\n"
+        "x = 6 - 6 * numpy.cos(numpy.linspace(0, 60, 1500))\n"
+        "truth = pihyst.ModifiedPI(r=[0.0, 2.0, 4.0], w=[0.6, 0.2, 0.1], d=[0.0, 3.0], ws=[1.0, -0.05])\n"
+        "pihyst.identification.fit(x, truth(x), n_play=3, n_deadzone=2)\n"
+        "import json\n"
+        "print(json.dumps({'lazy': lazy, 'loaded': sorted(n for n in lazy if f'numpy.{n}' in sys.modules),\n"
+        "    'charset': 'charset_normalizer' in sys.modules, 'optimize': 'scipy.optimize' in sys.modules,\n"
+        "    'same_all': numpy.__all__ is before_all, 'same_dir': sorted(dir(numpy)) == before_dir}))")
+    out = _probe(code)
+    assert out["optimize"], "the fit did not import scipy.optimize: the probe tests nothing"
+    if not out["lazy"]:
+        pytest.skip("this NumPy lists no lazily loaded submodule in numpy.__all__")
+    assert {"f2py", "testing"} <= set(out["lazy"])
+    # SciPy and pihyst import some of them themselves (numpy.random, numpy.fft, ...); the two
+    # that cost the most, and that nothing a fit runs uses, stay unloaded
+    assert not {"f2py", "testing"} & set(out["loaded"]) and not out["charset"]
+    assert out["same_all"] and out["same_dir"]
+
+
+def test_numpys_submodules_still_load_on_use_after_scipy():
+    code = _NUMPY_LAZY + (
+        "from pihyst._lazy import import_module\n"
+        "opt = import_module('scipy.optimize')\n"
+        "assert 'numpy.f2py' not in sys.modules\n"
+        "import numpy.testing\n"
+        "numpy.testing.assert_allclose(opt.least_squares(lambda p: p - 2.0, [0.0]).x, [2.0])\n"
+        "import json\n"
+        "print(json.dumps({'f2py': bool(numpy.f2py.__name__), 'random': numpy.random.rand(3).size,\n"
+        "                  'star': sorted(set(lazy) - set(numpy.__all__))}))")
+    out = _probe(code)
+    assert out == {"f2py": True, "random": 3, "star": []}
+
+
+def test_scipy_imported_before_pihyst_is_left_as_it_is():
+    code = _NUMPY_LAZY + (
+        "import scipy.optimize\n"
+        "from pihyst._lazy import import_module\n"
+        "assert import_module('scipy.optimize') is scipy.optimize\n"
+        "import json; print(json.dumps({'f2py': 'numpy.f2py' in sys.modules or not lazy}))")
+    assert _probe(code) == {"f2py": True}
+
+
 def test_startup_times_are_medians_with_ratios_to_the_first():
     from pihyst.cli._speed import format_startup_report, startup_times
 

@@ -31,12 +31,12 @@ reason is kept in :data:`WARM_ERROR`. Kernels compiled here (a cold cache) are c
 
 from __future__ import annotations
 
-import importlib
 import json
 import os
 import warnings
 from typing import Any
 
+from .._lazy import import_module
 from ._executors import ENV, compile_seconds
 
 __all__ = ["COMPILED_S", "MODULES", "WARM", "WARM_ERROR", "warm"]
@@ -145,7 +145,7 @@ def warm(spec: str | None = None) -> str | None:
         doc: dict[str, Any] = json.loads(spec) if spec else {"task": "fit", "options": None}
         sweep = doc.get("task") in ("sweep", "sweep-file")
         for name in MODULES["sweep" if sweep else "fit"]:
-            importlib.import_module(name)
+            import_module(name)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             if sweep:

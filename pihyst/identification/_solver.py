@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._lazy import lazy_function
+from .._lazy import import_module, lazy_function
 from ..model import _kernels as kernels
 from ..model._creep import lowpass_bank
 from ..model._delay import delayed
@@ -55,7 +55,7 @@ def single_thread_blas(fn):
     def wrapper(*args, **kwargs):
         if threadpool_limits is None:  # pragma: no cover
             return fn(*args, **kwargs)
-        import scipy.linalg  # noqa: F401  SciPy's own BLAS, loaded before the limit is set
+        import_module("scipy.linalg")  # SciPy's own BLAS, loaded before the limit is set
         with threadpool_limits(limits=1, user_api="blas"):
             return fn(*args, **kwargs)
 
