@@ -123,7 +123,7 @@ def import_module(name: str) -> ModuleType:
     as attributes, which none of SciPy's functions reads (only SciPy's own tests do).
 
     A lock keeps two threads from doing this at once; a process that imported SciPy before
-    pihyst did is left as it is. docs/testing.md ("Start-up") has the figures.
+    pihyst did is left as it is. docs/architecture.md ("Start-up") has the figures.
     """
     global _scipy_imported
     if name.partition(".")[0] == "scipy" and not _scipy_imported:
