@@ -1,4 +1,4 @@
-"""Plotly figures of the workbench: plain arrays in, a ``go.Figure`` out.
+"""Plotly figures of the workbench: plain arrays in, plain Plotly dicts out (:class:`app.transport.Figure`).
 
 Nothing here computes a model quantity; the arrays come from ``pihyst`` calls made in
 :mod:`app.views`, and the figures of results come from :mod:`pihyst.experiments` (:func:`house`
@@ -18,7 +18,6 @@ import functools
 import re
 
 import numpy as np
-import plotly.graph_objects as go
 
 from . import decimate as decimation
 from . import markup
@@ -44,6 +43,7 @@ from .figure_page import merge_coincident as _merge_coincident
 from .figure_page import wrapped as _wrapped
 from .figure_page import xaxis_px as _xaxis_px
 from .figure_page import yaxis_px as _yaxis_px
+from .transport import Figure
 
 __all__ = ["GRID_MIN_PLOT_PX", "GRID_ONE_COLUMN_PX", "GRID_THREE_COLUMNS_PX", "Page", "current_page",
            "legend_rows", "page", "place_labels", "text_px", "wrap"]  # with the figures below
@@ -138,14 +138,14 @@ def _line(x, y, name, color, *, width=2.0, dash=None, xaxis="x", yaxis="y", **kw
     )
 
 
-def _figure(traces: list[dict], layout: dict) -> go.Figure:
-    """A figure from plain trace and layout dicts, not validated by plotly.py: validation is
-    most of the cost of building a figure, the browser's Plotly checks the same JSON anyway,
-    and the unit tests exercise every figure."""
-    return go.Figure(data=traces, layout=layout, _validate=False)
+def _figure(traces: list[dict], layout: dict) -> Figure:
+    """A figure of plain trace and layout dicts (:class:`app.transport.Figure`): plotly.py's
+    figure objects are built only when asked for, never on the slider-to-screen path; the
+    browser's Plotly checks the same JSON anyway, and the unit tests exercise every figure."""
+    return Figure(traces, layout)
 
 
-def message(title: str, text: str) -> go.Figure:
+def message(title: str, text: str) -> Figure:
     """An empty figure carrying a message (a view with nothing to draw yet)."""
     p = current_page()
     layout = _layout(title, xaxis=dict(visible=False), yaxis=dict(visible=False))
@@ -188,7 +188,7 @@ def _legend_bottom(layout: dict, names: list[str], below_px: float) -> float:
 
 
 def loop(x, z, *, units: tuple[str, str], t=None, data=None, title="Hysteresis loop",
-         scored_from: int = 0) -> go.Figure:
+         scored_from: int = 0) -> Figure:
     """The model's loop ``z(x)``; with ``data = (x, z, fitted, t)`` the measured loop drawn over
     the model's, and the residual ``fitted - z`` against time below it, its axis scaled to the
     scored samples (from ``scored_from`` on, as the score under the plot)."""
@@ -224,7 +224,7 @@ def loop(x, z, *, units: tuple[str, str], t=None, data=None, title="Hysteresis l
     return _figure(traces, layout)
 
 
-def loading(u, phi, thresholds, slopes, bad, *, units: tuple[str, str]) -> go.Figure:
+def loading(u, phi, thresholds, slopes, bad, *, units: tuple[str, str]) -> Figure:
     """Loading curve ``phi`` (eq. 5) over the play thresholds, with the slopes ``W_hi`` (eq. 6)
     as bars; the intervals and bars of non-positive slopes in red."""
     ui, uo = units
@@ -265,7 +265,7 @@ INVERSE_STYLE = {"eq13": (1.8, None), "singularity-free": (4.0, None), "exact": 
                  "inverse": (1.8, None)}
 
 
-def inverse(x, z, t, zd, runs: list[dict], *, units: tuple[str, str]) -> go.Figure:
+def inverse(x, z, t, zd, runs: list[dict], *, units: tuple[str, str]) -> Figure:
     """Left: the forward loop, each inverse drawn as (desired, input) and y = x. Right, top:
     the model's output driven by each inverse against the desired ``z_d``; bottom: the errors.
 
@@ -329,7 +329,7 @@ def inverse(x, z, t, zd, runs: list[dict], *, units: tuple[str, str]) -> go.Figu
 
 
 def rate_stack(loops: list[tuple[float, tuple | None, tuple]], *, units: tuple[str, str],
-               source: str) -> go.Figure:
+               source: str) -> Figure:
     """The 3D rate stack: each loop ``(peak rate, (x, measured) or None, (x, model))`` drawn at
     the height of its rate, the measured loops grey and the model's blue, on axes in the
     model's ``units``; ``source`` says what drove them (in the title)."""
@@ -466,7 +466,7 @@ def _title_px(title: str, q: Page) -> float:
         return float(_layout(title)["margin"]["t"])
 
 
-def teaching_grid(figs, *, title: str) -> go.Figure:
+def teaching_grid(figs, *, title: str) -> Figure:
     """Chapter figures (``pihyst.ill_conditioned.Figure``: curves and labelled points) in a grid
     that fits the :class:`Page` (:func:`app.figure_page.grid_plan`): three columns on a wide page,
     two (or one) on a narrow one, each cell with its title above, its own legend below (or one
@@ -509,7 +509,7 @@ def _tick_count(length_px: float, per_label_px: float) -> int:
     return int(min(6, max(3, length_px // per_label_px)))
 
 
-def _draw_grid(figs, title: str, plan: GridPlan, shared_names: list[str]) -> go.Figure:
+def _draw_grid(figs, title: str, plan: GridPlan, shared_names: list[str]) -> Figure:
     p = current_page()
     cols, left, cell_w, plot_h = plan.cols, plan.left, plan.cell_w, plan.plot_h
     bottom = 8.0 + (plan.legend_h if plan.legend == "bottom" else 0.0)
@@ -631,7 +631,7 @@ def _point_labels(f, n: str, legend: str, entry: dict, ranges, area, traces: lis
                        name=LABELS_NAME))
 
 
-def rate(rates, slopes, intercepts, coefficients, r2, *, current=None) -> go.Figure:
+def rate(rates, slopes, intercepts, coefficients, r2, *, current=None) -> Figure:
     """Identified slopes ``W_hi`` against rate with their straight lines (chapter Fig. 11)."""
     rates = np.asarray(rates, dtype=float)
     slopes = np.asarray(slopes, dtype=float)
@@ -653,7 +653,7 @@ def rate(rates, slopes, intercepts, coefficients, r2, *, current=None) -> go.Fig
     return _figure(traces, layout)
 
 
-def house(spec: dict) -> go.Figure:
+def house(spec: dict) -> Figure:
     """A figure pihyst laid out as Plotly's figure dict (:func:`pihyst.experiments.tracking_figure_dict`)
     in the workbench's presentation: its title and axes in the house layout, its texts escaped
     (:func:`app.markup.plot_text`: the traces' names may be names from a session), its line

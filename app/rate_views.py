@@ -18,10 +18,10 @@ appears here without new code.
 from __future__ import annotations
 
 import numpy as np
-import plotly.graph_objects as go
 
 from . import figures
 from .markup import text as esc
+from .transport import Figure
 from .view_types import Snapshot
 
 __all__ = ["comparison_models", "rate_comparison_note", "rate_records_note", "rate_view"]
@@ -35,7 +35,7 @@ _SHOWN = frozenset(("names", "rates", "skips", "output_range", "verdict", "struc
                     "rate_terms_earned"))
 
 
-def rate_view(s: Snapshot) -> tuple[go.Figure, str]:
+def rate_view(s: Snapshot) -> tuple[Figure, str]:
     """Slopes against rate with their lines (chapter Fig. 11), from the session's rate fit."""
     rf = s.rate_fit
     if not rf:

@@ -107,6 +107,67 @@ def _default(o):
     raise TypeError(f"cannot send {type(o).__name__} in a figure")
 
 
+class Figure:
+    """A workbench figure as the plain Plotly dicts it was built from (:mod:`app.figures`).
+
+    Building a ``plotly.graph_objects.Figure`` costs more than the view that computes the
+    arrays (plotly.py wraps every trace and layout key in objects, even unvalidated), and the
+    browser's Plotly reads the same JSON, so the plot panel sends the dicts as they are
+    (:func:`lighten`). Anything else asked of the figure (``fig.data``, ``fig.layout.title``,
+    ``update_layout``, ``to_json``...) goes to a ``go.Figure`` built from the dicts on first use
+    (:attr:`plotly`); from then on that figure, with any change made to it, is what
+    :func:`lighten` sends. The document sent is the same either way (tests/test_app_figure_dicts.py).
+    """
+
+    __slots__ = ("_plotly", "layout_dict", "traces")
+
+    def __init__(self, traces: list[dict], layout: dict):
+        self.traces = traces
+        self.layout_dict = layout
+        self._plotly: go.Figure | None = None
+
+    @property
+    def plotly(self) -> go.Figure:
+        """The figure as plotly.py's ``go.Figure`` (built once, not validated)."""
+        if self._plotly is None:
+            self._plotly = go.Figure(data=self.traces, layout=self.layout_dict, _validate=False)
+        return self._plotly
+
+    @property
+    def height(self) -> float | None:
+        """The figure's ``layout.height`` (px), if it sets one."""
+        if self._plotly is not None:
+            return self._plotly.layout.height
+        return self.layout_dict.get("height")
+
+    def parts(self) -> tuple[list[dict], dict]:
+        """Copies of the traces and the layout (its plotly.py template left out) to send."""
+        if self._plotly is not None:
+            return figure_parts(self._plotly)
+        return ([dict(t) for t in self.traces],
+                {k: v for k, v in self.layout_dict.items() if k != "template"})
+
+    def to_json(self) -> str:
+        return self.plotly.to_json()
+
+    def __getattr__(self, name: str):
+        return getattr(self.plotly, name)
+
+
+def figure_parts(fig) -> tuple[list[dict], dict]:
+    """Copies of the trace dicts and the layout dict of ``fig`` (a :class:`Figure` or a
+    ``go.Figure``, read from plotly.py's own property dicts: arrays unconverted), without the
+    default plotly.py template (which the workbench's figures override)."""
+    if isinstance(fig, Figure):
+        return fig.parts()
+    return [dict(t) for t in fig._data], {k: v for k, v in fig._layout.items() if k != "template"}
+
+
+def figure_height(fig) -> float | None:
+    """``layout.height`` of ``fig`` (a :class:`Figure` or a ``go.Figure``), if set."""
+    return fig.height if isinstance(fig, Figure) else fig.layout.height
+
+
 @dataclass(frozen=True)
 class Payload:
     """A figure ready to send: viser's ``GuiPlotlyHandle.figure`` setter only calls
@@ -120,13 +181,13 @@ class Payload:
         return self.json
 
 
-def lighten(fig: go.Figure, *, aspect: float, config: dict | None = None,
+def lighten(fig: Figure | go.Figure, *, aspect: float, config: dict | None = None,
             width_px: float = PLOT_WIDTH_PX, tolerance_px: float = TOLERANCE_PX) -> Payload:
-    """``fig`` as JSON with its line traces reduced to the points visible at ``width_px`` wide
-    and ``width_px * aspect`` tall (see the module docstring); other traces unchanged. The
-    default plotly.py template (which the workbench's figures override) is not sent."""
-    traces = [dict(t) for t in fig._data]  # plotly.py's own property dicts, arrays unconverted
-    layout = {k: v for k, v in fig._layout.items() if k != "template"}
+    """``fig`` (a :class:`Figure` or a ``go.Figure``) as JSON with its line traces reduced to
+    the points visible at ``width_px`` wide and ``width_px * aspect`` tall (see the module
+    docstring); other traces unchanged. The default plotly.py template (which the workbench's
+    figures override) is not sent."""
+    traces, layout = figure_parts(fig)
     margin = layout.get("margin") or {}
     w = width_px - float(margin.get("l", 80)) - float(margin.get("r", 80))
     h = width_px * aspect - float(margin.get("t", 100)) - float(margin.get("b", 80))

@@ -16,7 +16,6 @@ escapes them).
 from __future__ import annotations
 
 import numpy as np
-import plotly.graph_objects as go
 
 import pihyst
 import pihyst.identification
@@ -42,6 +41,7 @@ from pihyst.ill_conditioned import _teaching_examples as teaching
 from . import figures, session_schema
 from .markup import text as esc
 from .rate_views import rate_view
+from .transport import Figure
 from .view_types import Snapshot
 
 __all__ = ["LIVE_LEAD_IN_S", "Snapshot", "rate_view"]  # with the views and helpers below; rate_view
@@ -101,7 +101,7 @@ def conditioning_text(model) -> tuple[bool, str]:
 # -- views ------------------------------------------------------------------------------------
 
 
-def loop_view(s: Snapshot) -> tuple[go.Figure, str]:
+def loop_view(s: Snapshot) -> tuple[Figure, str]:
     """Hysteresis loop of the model on the excitation; with data loaded, the measured loop, the
     residual and the scores of the model on screen (:func:`pihyst.scoring.score`)."""
     if s.data is None:
@@ -178,7 +178,7 @@ def validation_note(s: Snapshot) -> str:
             f"{sc.max_error:.4g} {u} ({sc.max_error_pct:.2f} %).{warn}")
 
 
-def loading_view(s: Snapshot) -> tuple[go.Figure, str]:
+def loading_view(s: Snapshot) -> tuple[Figure, str]:
     """Loading curve (eq. 5) with its slopes (eq. 6), non-positive ones highlighted."""
     m, frozen = rate_independent(s.model, s.excitation)
     r = np.asarray(m.r)
@@ -192,7 +192,7 @@ def loading_view(s: Snapshot) -> tuple[go.Figure, str]:
     return fig, frozen + ("" if ok else "**Conditioning warning.** ") + text
 
 
-def inverse_view(s: Snapshot) -> tuple[go.Figure, str]:
+def inverse_view(s: Snapshot) -> tuple[Figure, str]:
     """The inverses of the model on one desired trajectory: eq. 12-13 when it is one; for an
     ill-conditioned model the forced eq. 13 parameters, the singularity-free controller and
     the exact inverse side by side, each scored on the last period."""
@@ -271,7 +271,7 @@ def record_excitation(actuator: dict, ex: dict) -> recording.Recording:
                                        cycles=int(ex["cycles"]), frequency_hz=ex["frequency_hz"], seed=1)
 
 
-def mapping_view(s: Snapshot) -> tuple[go.Figure, str]:
+def mapping_view(s: Snapshot) -> tuple[Figure, str]:
     """The chapter's teaching sequence Fig. 16, 17, 18, 20, 21, 22 (:mod:`pihyst.ill_conditioned`).
 
     The loop is a periodic triangle from the model's ``x_offset`` (the de-energised start, the
@@ -299,7 +299,7 @@ def mapping_view(s: Snapshot) -> tuple[go.Figure, str]:
                  f"{esc(figs['fig16'].note, max_chars=2000)}")
 
 
-def tracking_view(s: Snapshot) -> tuple[go.Figure, str]:
+def tracking_view(s: Snapshot) -> tuple[Figure, str]:
     """Desired and measured trajectories and the errors of the latest tracking experiment."""
     tr = s.tracking
     if not tr:
@@ -339,7 +339,7 @@ def live_settings(live: dict | None) -> dict:
     return {**LIVE_DEFAULT, **(live or {})}
 
 
-def live_tracking_view(s: Snapshot) -> tuple[go.Figure, str]:
+def live_tracking_view(s: Snapshot) -> tuple[Figure, str]:
     """The controller of the model on screen run on the simulated actuator: a short run (lead-in
     then the scored window) at the chosen signal and frequency (:func:`pihyst.experiments.live_tracking`)."""
     cfg = live_settings(s.live)

@@ -267,7 +267,7 @@ class PlotsPanel:
                 log.error("view %s failed:\n%s", v.name, traceback.format_exc())
                 fig, note = figures.message(v.name, "failed"), f"**Internal error:** {esc(e)}"
         # The teaching grid may be taller than the page (layout.height); the element follows.
-        aspect = float(fig.layout.height or h) / w
+        aspect = float(transport.figure_height(fig) or h) / w
         payload = self._payload(fig, aspect)
         with self.state.client.atomic():
             if abs(aspect - v.aspect) > 1e-3:
