@@ -63,6 +63,13 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
+from benchmarks.browser_timeline import (  # noqa: E402
+    PROBE_SERVER,
+    TIMELINE_JS,
+    print_open_timeline,
+    print_press_timeline,
+    server_events,
+)
 from tests.e2e.serving import CHROMIUM_ARGS, NotStarted, start_workbench, stop_workbench  # noqa: E402
 
 SLIDER = "w_h1"
@@ -331,173 +338,6 @@ SAMPLE_GROUPS = (("GC", ("(garbage collector)",)), ("JSON.parse of the figure", 
                  ("viser 3D scene (three.js)", ("Id.render",)))
 
 
-#: Run instead of ``python -m app`` for the press timeline: the server prints one line per event
-#: (``PRESS-PROBE`` and a JSON list ``[event, wall-clock seconds, detail]``) to its output, which
-#: the harness reads: a slider message received (viser's dispatch), the state touched (the
-#: callback applied it), the view's draw started, its payload (lighten and JSON) started and
-#: ended, the draw ended (messages queued), each message serialised for the wire (its type and,
-#: for a GUI update, the properties set) and each websocket frame sent (its bytes). Only this
-#: harness patches these; the shipped server is unchanged.
-PROBE_SERVER = r"""
-import json, sys, time
-def out(ev, detail=None):
-    print("PRESS-PROBE " + json.dumps([ev, time.time(), detail]), flush=True)
-from viser import _messages
-from viser.infra import _infra
-import websockets.asyncio.server as wss
-handle = _infra.WebsockMessageHandler._handle_incoming_message
-async def handled(self, client_id, message):
-    if isinstance(message, _messages.GuiUpdateMessage):
-        out("recv")
-    return await handle(self, client_id, message)
-_infra.WebsockMessageHandler._handle_incoming_message = handled
-serial = _messages.Message.as_serializable_dict
-def serialised(self, *a, **k):
-    kind = type(self).__name__
-    if isinstance(self, _messages.GuiUpdateMessage):
-        kind += ":" + ",".join(sorted(self.updates))
-    out("msg", kind)
-    return serial(self, *a, **k)
-_messages.Message.as_serializable_dict = serialised
-send = wss.ServerConnection.send
-async def sent(self, message, *a, **k):
-    r = await send(self, message, *a, **k)
-    out("send", len(message))
-    return r
-wss.ServerConnection.send = sent
-from app import state
-from app.panels import plots
-touch = state.TabState.touch
-def touched(self):
-    out("touch")
-    return touch(self)
-state.TabState.touch = touched
-draw, payload = plots.PlotsPanel.draw, plots.PlotsPanel._payload
-def drawn(self, v, snap):
-    out("draw0", v.name)
-    r = draw(self, v, snap)
-    out("draw1", v.name)
-    return r
-def paid(self, fig, aspect):
-    out("pay0")
-    r = payload(self, fig, aspect)
-    out("pay1", len(r.json))
-    return r
-plots.PlotsPanel.draw, plots.PlotsPanel._payload = drawn, paid
-from app.__main__ import main
-sys.exit(main(sys.argv[1:]))
-"""
-
-#: Installed before the page's scripts (press timeline): the page's side of each press in
-#: wall-clock ms (``performance.timeOrigin + performance.now()``, the server's clock on this
-#: machine): the keydown, the client's message handed to viser's websocket worker, each batch of
-#: messages the worker hands back (their types, the figure's JSON length), long tasks.
-TIMELINE_JS = """(() => {
-    const T = window.__tl = [];
-    const now = () => performance.timeOrigin + performance.now();
-    const W = window.Worker;
-    window.Worker = class extends W {
-        constructor(...a) {
-            super(...a);
-            this.addEventListener('message', (e) => {
-                const d = e.data;
-                if (!d || d.type !== 'message_batch') return;
-                const kinds = d.messages.map(m => m.type === 'GuiUpdateMessage'
-                    ? 'GuiUpdateMessage:' + Object.keys(m.updates || {}).sort().join(',') : m.type);
-                const fig = d.messages.reduce((s, m) => s + ((m.updates && m.updates._plotly_json_str)
-                    ? m.updates._plotly_json_str.length : 0), 0);
-                T.push({ev: 'batch', t: now(), kinds, fig});
-            });
-        }
-        postMessage(m, ...r) {
-            if (m && m.type === 'send') T.push({ev: 'post', t: now(), kind: m.message && m.message.type});
-            return super.postMessage(m, ...r);
-        }
-    };
-    document.addEventListener('keydown', () => T.push({ev: 'keydown', t: now()}), true);
-    try {
-        new PerformanceObserver(l => { for (const e of l.getEntries())
-            T.push({ev: 'longtask', t: performance.timeOrigin + e.startTime, dur: e.duration}); })
-            .observe({entryTypes: ['longtask']});
-    } catch (e) {}
-})();"""
-
-#: The steps of a press, in order: (label, where the time is read).
-TIMELINE_STEPS = (
-    ("client message handed to the websocket worker", "post"),
-    ("server: slider message received", "recv"),
-    ("server: callback applied it (state touched)", "touch"),
-    ("server: view draw started (worker woke)", "draw0"),
-    ("server: view computed, payload started", "pay0"),
-    ("server: payload (lighten + JSON) done", "pay1"),
-    ("server: draw done (messages queued)", "draw1"),
-    ("server: frame with the figure sent", "send_fig"),
-    ("page: batch with the figure handed over", "batch_fig"),
-    ("page: Plotly.react started", "react0"),
-    ("page: Plotly.react returned", "react1"),
-    ("page: frame after Plotly.react settled", "drawn"),
-)
-
-
-def press_timeline(page_events: list, server_events: list) -> tuple[dict, dict, dict]:
-    """Per press (keydown to the next keydown) the time of each of :data:`TIMELINE_STEPS` after
-    the keydown (ms; the first occurrence in the press), the server's messages by type, and the
-    page's other numbers (batches, long tasks, frames). Returns medians over the presses."""
-    keys = sorted(e["t"] for e in page_events if e["ev"] == "keydown")
-    srv = [(t * 1e3, ev, d) for ev, t, d in server_events]
-    steps: dict[str, list[float]] = {k: [] for _, k in TIMELINE_STEPS}
-    kinds: dict[str, list[int]] = {}
-    other: dict[str, list[float]] = {"batches": [], "messages": [], "long tasks (ms)": [],
-                                     "frames sent": [], "bytes sent": []}
-    for i, k0 in enumerate(keys):
-        k1 = keys[i + 1] if i + 1 < len(keys) else float("inf")
-        pe = [e for e in page_events if k0 <= e["t"] < k1]
-        se = [(t, ev, d) for t, ev, d in srv if k0 - 50 <= t < k1]
-        first: dict[str, float] = {}
-        for e in pe:
-            first.setdefault(e["ev"], e["t"] - k0)
-            if e["ev"] == "batch" and e["fig"]:
-                first.setdefault("batch_fig", e["t"] - k0)
-        draw1 = None
-        for t, ev, _d in se:
-            first.setdefault(ev, t - k0)
-            if ev == "draw1":
-                draw1 = t
-            if ev == "send" and draw1 is not None:
-                first.setdefault("send_fig", t - k0)
-        for _, key in TIMELINE_STEPS:
-            if key in first:
-                steps[key].append(first[key])
-        count: dict[str, int] = {}
-        for _t, ev, d in se:
-            if ev == "msg":
-                count[d] = count.get(d, 0) + 1
-        for name in set(count) | set(kinds):
-            kinds.setdefault(name, []).append(count.get(name, 0))
-        batches = [e for e in pe if e["ev"] == "batch"]
-        other["batches"].append(len(batches))
-        other["messages"].append(sum(len(e["kinds"]) for e in batches))
-        other["long tasks (ms)"].append(sum(e["dur"] for e in pe if e["ev"] == "longtask"))
-        other["frames sent"].append(sum(1 for _t, ev, _d in se if ev == "send"))
-        other["bytes sent"].append(sum(d for _t, ev, d in se if ev == "send"))
-    med = lambda v: float(np.median(v)) if v else float("nan")  # noqa: E731
-    return ({k: med(v) for k, v in steps.items() if v}, {k: med(v) for k, v in kinds.items()},
-            {k: med(v) for k, v in other.items()})
-
-
-def _print_timeline(page_events: list, server_events: list) -> None:
-    steps, kinds, other = press_timeline(page_events, server_events)
-    print("    press timeline (median ms after the keydown; server and page on one wall clock):")
-    prev = 0.0
-    for label, key in TIMELINE_STEPS:
-        if key in steps:
-            print(f"      {label:50s} {steps[key]:7.1f}  (+{steps[key] - prev:5.1f})")
-            prev = steps[key]
-    print("    server messages per press (median count): "
-          + "; ".join(f"{k} {v:g}" for k, v in sorted(kinds.items(), key=lambda kv: -kv[1]) if v))
-    print("    page per press (median): " + "; ".join(f"{k} {v:g}" for k, v in other.items()))
-
-
 def _windows(events: list) -> list[tuple[float, float]]:
     marks = sorted((e["ts"], e["name"]) for e in events if e.get("name") in ("bench-press", "bench-drawn"))
     out, start = [], None
@@ -617,8 +457,7 @@ def profile_presses(browser, case: Case, session: Path, view: str, viewport: dic
         page.evaluate("() => { window.__tl.length = 0; }")
         timed = _presses(page, frames, view, presses)
         page_events = page.evaluate("() => window.__tl")
-        server_events = [json.loads(line.split("PRESS-PROBE ", 1)[1]) for line in logs[0][n_log:]
-                         if line.startswith("PRESS-PROBE ")]
+        srv = server_events(logs[0][n_log:])
         page.evaluate("() => { for (const k in window.__prof) window.__prof[k] = 0; }")
         cdp = ctx.new_cdp_session(page)
         cdp.send("Profiler.enable")
@@ -629,27 +468,67 @@ def profile_presses(browser, case: Case, session: Path, view: str, viewport: dic
         trace = json.loads(browser.stop_tracing())
         profile = cdp.send("Profiler.stop")["profile"]
         pr = page.evaluate("() => window.__prof")
+        traced_events = page.evaluate("() => window.__tl")[len(page_events):]
     events = trace["traceEvents"] if isinstance(trace, dict) else trace
     wins = _windows(events)
+    early = _before_figure(wins, traced_events)
     n, calls = max(len(wins), 1), max(pr["n"], 1)
     split, forced = trace_split(events, wins)
     la = os.getloadavg()
     print(f"- {case.label}, {view}  [load average {la[0]:.2f} {la[1]:.2f} {la[2]:.2f}]")
     print(f"    press-to-redraw {_fmt(timed)} (untraced); {_fmt(m)} (traced and profiled)")
-    _print_timeline(page_events, server_events)
+    print_press_timeline(page_events, srv)
     print(f"    {len(wins)} press windows (keydown to a frame after Plotly.react settled), mean "
           f"{np.mean([b - a for a, b in wins]) / 1e3 if wins else float('nan'):.1f} ms; "
           f"{pr['n']} Plotly.react calls: {pr['react'] / calls:.1f} ms each, JSON.parse "
           f"{pr['parse'] / calls:.1f} ms each; forced style-and-layout updates per press {forced / n:.0f}")
     _print_split("main thread per press, Chromium trace (own time)", split, n)
     _print_split("main thread per press, V8 CPU profile samples", sample_split(profile, wins), n)
+    if early:
+        _print_split(f"of which between the keydown and the figure's batch ({len(early)} presses, "
+                     f"mean {np.mean([b - a for a, b in early]) / 1e3:.1f} ms), V8 CPU profile samples",
+                     sample_split(profile, early), len(early))
+        _print_split("and by Chromium trace event (own time, the 8 largest)",
+                     dict(sorted(_by_name(events, early).items(), key=lambda kv: -kv[1])[:8]), len(early))
+
+
+def _by_name(events: list, windows: list) -> dict:
+    """Own time (us) of the main thread's trace events inside ``windows``, by event name."""
+    stack: list = []
+    out: dict = {}
+    for e in _main_thread(events):
+        while stack and stack[-1][0] <= e["ts"]:
+            stack.pop()
+        if stack:
+            stack[-1][1][0] -= min(e["dur"], stack[-1][0] - e["ts"])
+        rec = [e["dur"]]
+        stack.append((e["ts"] + e["dur"], rec))
+        if any(a <= e["ts"] < b for a, b in windows):
+            out.setdefault(e["name"], []).append(rec)
+    return {k: sum(max(r[0], 0) for r in v) for k, v in out.items()}
+
+
+def _before_figure(windows: list, page_events: list) -> list[tuple[float, float]]:
+    """The part of each press window (trace clock, us) from the keydown to the page's batch with
+    the figure (:data:`benchmarks.browser_timeline.TIMELINE_JS`, wall clock, ms), matched in
+    order; the two clocks are tied by each keydown's mark."""
+    keys = [e["t"] for e in page_events if e["ev"] == "keydown"]
+    out = []
+    for (a, _b), k0, k1 in zip(windows, keys, [*keys[1:], float("inf")], strict=False):
+        fig = next((e["t"] for e in page_events if e["ev"] == "batch" and e["fig"] and k0 <= e["t"] < k1),
+                   None)
+        if fig is not None:
+            out.append((a, a + (fig - k0) * 1e3))
+    return out
 
 
 def profile_open(browser, case: Case, session: Path, viewport: dict) -> None:
     """Print the page-open timeline of ``case`` and the main thread's time by kind until its first figure."""
     import json
 
-    with _served_page(browser, session, viewport) as (_ctx, page, url):
+    logs: list = []
+    with _served_page(browser, session, viewport, probed=True, log=logs) as (_ctx, page, url):
+        page.add_init_script(TIMELINE_JS)
         page.add_init_script(OPEN_JS)
         page.add_init_script(FIRST_JS.replace("__FIND__", FIND_JS)
                              .replace("__PATTERN__", repr(TITLES["Loop"])))
@@ -659,6 +538,8 @@ def profile_open(browser, case: Case, session: Path, viewport: dict) -> None:
         trace = json.loads(browser.stop_tracing())
         at = page.evaluate("() => [window.__plotlyAt, window.__controlsAt, window.__plotAt, "
                            "window.__firstFigure]")
+        page_events, origin = page.evaluate("() => [window.__tl, performance.timeOrigin]")
+        srv = server_events(logs[0])
     events = trace["traceEvents"] if isinstance(trace, dict) else trace
     split, forced = trace_split(events, [])
     la = os.getloadavg()
@@ -666,6 +547,7 @@ def profile_open(browser, case: Case, session: Path, viewport: dict) -> None:
     print(f"- page open, {case.label}  [load average {la[0]:.2f} {la[1]:.2f} {la[2]:.2f}]")
     print(f"    from navigation start: Plotly's script evaluated {fmt[0]}, control panel mounted {fmt[1]}, "
           f"plot panel mounted {fmt[2]}, first figure {fmt[3]}; forced style-and-layout updates {forced}")
+    print_open_timeline(origin, at, page_events, srv)
     _print_split("main thread until the first figure, Chromium trace (own time)", split, 1)
 
 

@@ -119,7 +119,7 @@ def figures_of(case: str) -> tuple[list[str], float, float]:
         d["model"]["play"]["w"][1] = float(d["model"]["play"]["w"][1]) * (1.0 + step)
         with figures.page(w, h, 1.0, fit=fits):
             fig, _ = view(_snapshot(d))
-        height = float(fig.layout.height or h)
+        height = float(transport.figure_height(fig) or h)
         out.append(transport.lighten(fig, aspect=height / w, config=PLOT_CONFIG, width_px=w).to_json())
     return out, float(w), height
 
