@@ -151,6 +151,10 @@ class Figure:
         return self.plotly.to_json()
 
     def __getattr__(self, name: str):
+        # Only what plotly.py's figure has; never this class's own slots (not yet set while an
+        # instance is copied or unpickled) nor Python's special names.
+        if name.startswith("__") or name in Figure.__slots__:
+            raise AttributeError(name)
         return getattr(self.plotly, name)
 
 

@@ -80,3 +80,14 @@ def test_the_height_is_read_without_building_the_go_figure():
     h = transport.figure_height(fig)
     assert fig._plotly is None
     assert h == fig.plotly.layout.height and h > 400.0  # the grid grows taller than a small page
+
+
+def test_a_figure_copies_as_a_figure():
+    import copy
+
+    with figures.page(600.0, 420.0):
+        fig = figures.message("Loop", "computing...")
+    twin = copy.deepcopy(fig)
+    assert isinstance(twin, transport.Figure) and twin._plotly is None
+    sent = [json.loads(transport.lighten(f, aspect=0.7).json) for f in (twin, fig)]
+    assert sent[0] == sent[1]
