@@ -63,6 +63,13 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
+from benchmarks.browser_timeline import (  # noqa: E402
+    PROBE_SERVER,
+    TIMELINE_JS,
+    print_open_timeline,
+    print_press_timeline,
+    server_events,
+)
 from tests.e2e.serving import CHROMIUM_ARGS, NotStarted, start_workbench, stop_workbench  # noqa: E402
 
 SLIDER = "w_h1"
@@ -277,11 +284,12 @@ HOOK_JS = """() => {
     };
     document.addEventListener('keydown', () => performance.mark('bench-press'), true);
     const react = Plotly.react;
+    const tl = (ev) => window.__tl && window.__tl.push({ev, t: performance.timeOrigin + performance.now()});
     Plotly.react = function (...a) {
-        const t = performance.now(); P.n++;
+        const t = performance.now(); P.n++; tl('react0');
         const out = react.apply(this, a);
-        P.react += performance.now() - t;
-        const drawn = () => setTimeout(() => performance.mark('bench-drawn'), 0);
+        P.react += performance.now() - t; tl('react1');
+        const drawn = () => setTimeout(() => { performance.mark('bench-drawn'); tl('drawn'); }, 0);
         Promise.resolve(out).then(() => requestAnimationFrame(drawn));
         return out;
     };
@@ -408,13 +416,16 @@ def _print_split(title: str, split: dict, n: int) -> None:
 
 
 @contextlib.contextmanager
-def _served_page(browser, session: Path, viewport: dict):
+def _served_page(browser, session: Path, viewport: dict, *, probed: bool = False, log: list | None = None):
     """``(context, page, url)``: a fresh page of its own browser context beside a workbench server
-    started on ``session``; the context and the server are closed afterwards."""
+    started on ``session`` (``probed``: with :data:`PROBE_SERVER`'s patches); the server's output
+    lines go to ``log``; the context and the server are closed afterwards."""
+    start = [sys.executable, "-c", PROBE_SERVER] if probed else [sys.executable, "-m", "app"]
     with tempfile.TemporaryDirectory() as tmp:
-        proc, url, _log = start_workbench(tmp, command=[sys.executable, "-m", "app", "--session",
-                                                        str(session)],
-                                          env=dict(os.environ, PYTHONPATH=str(REPO)))
+        proc, url, lines = start_workbench(tmp, command=[*start, "--session", str(session)],
+                                           env=dict(os.environ, PYTHONPATH=str(REPO)))
+        if log is not None:
+            log.append(lines)
         try:
             ctx = browser.new_context(viewport=viewport)
             try:
@@ -429,16 +440,24 @@ def profile_presses(browser, case: Case, session: Path, view: str, viewport: dic
     """Print where the browser spends a press in ``view`` of ``case`` (see the module docstring)."""
     import json
 
-    with _served_page(browser, session, viewport) as (ctx, page, url):
+    logs: list = []
+    with _served_page(browser, session, viewport, probed=True, log=logs) as (ctx, page, url):
         frames: list[int] = []
         page.on("websocket", lambda ws: ws.on(
             "framereceived", lambda f: frames.append(len(f) if isinstance(f, (bytes, str)) else 0)))
+        page.add_init_script(TIMELINE_JS)
         page.goto(url)
         page.get_by_text("Save session").wait_for(timeout=120_000)
         _quiet(page, frames, 2000)
         _show(page, frames, view)
         page.evaluate(HOOK_JS)
         _presses(page, frames, view, 0)  # two warm-up presses
+        # The press timeline first, without the trace and the CPU profile (they slow the page).
+        n_log = len(logs[0])
+        page.evaluate("() => { window.__tl.length = 0; }")
+        timed = _presses(page, frames, view, presses)
+        page_events = page.evaluate("() => window.__tl")
+        srv = server_events(logs[0][n_log:])
         page.evaluate("() => { for (const k in window.__prof) window.__prof[k] = 0; }")
         cdp = ctx.new_cdp_session(page)
         cdp.send("Profiler.enable")
@@ -449,26 +468,67 @@ def profile_presses(browser, case: Case, session: Path, view: str, viewport: dic
         trace = json.loads(browser.stop_tracing())
         profile = cdp.send("Profiler.stop")["profile"]
         pr = page.evaluate("() => window.__prof")
+        traced_events = page.evaluate("() => window.__tl")[len(page_events):]
     events = trace["traceEvents"] if isinstance(trace, dict) else trace
     wins = _windows(events)
+    early = _before_figure(wins, traced_events)
     n, calls = max(len(wins), 1), max(pr["n"], 1)
     split, forced = trace_split(events, wins)
     la = os.getloadavg()
     print(f"- {case.label}, {view}  [load average {la[0]:.2f} {la[1]:.2f} {la[2]:.2f}]")
-    print(f"    press-to-redraw {_fmt(m)}")
+    print(f"    press-to-redraw {_fmt(timed)} (untraced); {_fmt(m)} (traced and profiled)")
+    print_press_timeline(page_events, srv)
     print(f"    {len(wins)} press windows (keydown to a frame after Plotly.react settled), mean "
           f"{np.mean([b - a for a, b in wins]) / 1e3 if wins else float('nan'):.1f} ms; "
           f"{pr['n']} Plotly.react calls: {pr['react'] / calls:.1f} ms each, JSON.parse "
           f"{pr['parse'] / calls:.1f} ms each; forced style-and-layout updates per press {forced / n:.0f}")
     _print_split("main thread per press, Chromium trace (own time)", split, n)
     _print_split("main thread per press, V8 CPU profile samples", sample_split(profile, wins), n)
+    if early:
+        _print_split(f"of which between the keydown and the figure's batch ({len(early)} presses, "
+                     f"mean {np.mean([b - a for a, b in early]) / 1e3:.1f} ms), V8 CPU profile samples",
+                     sample_split(profile, early), len(early))
+        _print_split("and by Chromium trace event (own time, the 8 largest)",
+                     dict(sorted(_by_name(events, early).items(), key=lambda kv: -kv[1])[:8]), len(early))
+
+
+def _by_name(events: list, windows: list) -> dict:
+    """Own time (us) of the main thread's trace events inside ``windows``, by event name."""
+    stack: list = []
+    out: dict = {}
+    for e in _main_thread(events):
+        while stack and stack[-1][0] <= e["ts"]:
+            stack.pop()
+        if stack:
+            stack[-1][1][0] -= min(e["dur"], stack[-1][0] - e["ts"])
+        rec = [e["dur"]]
+        stack.append((e["ts"] + e["dur"], rec))
+        if any(a <= e["ts"] < b for a, b in windows):
+            out.setdefault(e["name"], []).append(rec)
+    return {k: sum(max(r[0], 0) for r in v) for k, v in out.items()}
+
+
+def _before_figure(windows: list, page_events: list) -> list[tuple[float, float]]:
+    """The part of each press window (trace clock, us) from the keydown to the page's batch with
+    the figure (:data:`benchmarks.browser_timeline.TIMELINE_JS`, wall clock, ms), matched in
+    order; the two clocks are tied by each keydown's mark."""
+    keys = [e["t"] for e in page_events if e["ev"] == "keydown"]
+    out = []
+    for (a, _b), k0, k1 in zip(windows, keys, [*keys[1:], float("inf")], strict=False):
+        fig = next((e["t"] for e in page_events if e["ev"] == "batch" and e["fig"] and k0 <= e["t"] < k1),
+                   None)
+        if fig is not None:
+            out.append((a, a + (fig - k0) * 1e3))
+    return out
 
 
 def profile_open(browser, case: Case, session: Path, viewport: dict) -> None:
     """Print the page-open timeline of ``case`` and the main thread's time by kind until its first figure."""
     import json
 
-    with _served_page(browser, session, viewport) as (_ctx, page, url):
+    logs: list = []
+    with _served_page(browser, session, viewport, probed=True, log=logs) as (_ctx, page, url):
+        page.add_init_script(TIMELINE_JS)
         page.add_init_script(OPEN_JS)
         page.add_init_script(FIRST_JS.replace("__FIND__", FIND_JS)
                              .replace("__PATTERN__", repr(TITLES["Loop"])))
@@ -478,6 +538,8 @@ def profile_open(browser, case: Case, session: Path, viewport: dict) -> None:
         trace = json.loads(browser.stop_tracing())
         at = page.evaluate("() => [window.__plotlyAt, window.__controlsAt, window.__plotAt, "
                            "window.__firstFigure]")
+        page_events, origin = page.evaluate("() => [window.__tl, performance.timeOrigin]")
+        srv = server_events(logs[0])
     events = trace["traceEvents"] if isinstance(trace, dict) else trace
     split, forced = trace_split(events, [])
     la = os.getloadavg()
@@ -485,6 +547,7 @@ def profile_open(browser, case: Case, session: Path, viewport: dict) -> None:
     print(f"- page open, {case.label}  [load average {la[0]:.2f} {la[1]:.2f} {la[2]:.2f}]")
     print(f"    from navigation start: Plotly's script evaluated {fmt[0]}, control panel mounted {fmt[1]}, "
           f"plot panel mounted {fmt[2]}, first figure {fmt[3]}; forced style-and-layout updates {forced}")
+    print_open_timeline(origin, at, page_events, srv)
     _print_split("main thread until the first figure, Chromium trace (own time)", split, 1)
 
 
