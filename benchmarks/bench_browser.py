@@ -363,9 +363,10 @@ def _main_thread(events: list) -> list:
     return sorted(mine, key=lambda e: (e["ts"], -e["dur"]))
 
 
-def trace_split(events: list, windows: list) -> tuple[dict, int]:
-    """Own time (us) of the main thread's trace events by kind inside ``windows`` (all if empty),
-    and the number of forced style-and-layout updates (geometry read by JavaScript)."""
+def _own_times(events: list) -> list:
+    """The main thread's trace events with their own time: ``(event, [us])`` pairs, each
+    event's duration less that of the events nested in it (the lists are filled in as the
+    nested events are read, so read them after the whole list is built)."""
     stack: list = []
     own: list = []
     for e in _main_thread(events):
@@ -376,9 +377,15 @@ def trace_split(events: list, windows: list) -> tuple[dict, int]:
         rec = [e["dur"]]
         stack.append((e["ts"] + e["dur"], rec))
         own.append((e, rec))
+    return own
+
+
+def trace_split(events: list, windows: list) -> tuple[dict, int]:
+    """Own time (us) of the main thread's trace events by kind inside ``windows`` (all if empty),
+    and the number of forced style-and-layout updates (geometry read by JavaScript)."""
     out: dict = {}
     forced = 0
-    for e, rec in own:
+    for e, rec in _own_times(events):
         if windows and not any(a <= e["ts"] < b for a, b in windows):
             continue
         forced += e["name"] == "Blink.ForcedStyleAndLayout.UpdateTime"
@@ -494,15 +501,8 @@ def profile_presses(browser, case: Case, session: Path, view: str, viewport: dic
 
 def _by_name(events: list, windows: list) -> dict:
     """Own time (us) of the main thread's trace events inside ``windows``, by event name."""
-    stack: list = []
     out: dict = {}
-    for e in _main_thread(events):
-        while stack and stack[-1][0] <= e["ts"]:
-            stack.pop()
-        if stack:
-            stack[-1][1][0] -= min(e["dur"], stack[-1][0] - e["ts"])
-        rec = [e["dur"]]
-        stack.append((e["ts"] + e["dur"], rec))
+    for e, rec in _own_times(events):
         if any(a <= e["ts"] < b for a, b in windows):
             out.setdefault(e["name"], []).append(rec)
     return {k: sum(max(r[0], 0) for r in v) for k, v in out.items()}
