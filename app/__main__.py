@@ -27,6 +27,16 @@ def _port_refusal(text: str) -> str | None:
     return None
 
 
+def _autosave_refusal(text: str) -> str | None:
+    try:
+        value = float(text)
+    except ValueError:
+        value = None
+    if value is None or not 0.1 <= value <= 3600.0:
+        return f"`--autosave-seconds` must be a number of seconds from 0.1 to 3600; got {text!r}"
+    return None
+
+
 def _check_host(host: str) -> str | None:
     """Why the server cannot listen on ``host``, or None.
 
@@ -66,14 +76,18 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--allow-origin", metavar="URL", action="append", default=[],
                    help="also accept pages from this origin, e.g. https://bench.example.org behind a "
                         "reverse proxy (repeatable)")
+    p.add_argument("--autosave-seconds", default="3", metavar="S",
+                   help="how often each tab saves what changed to its autosave file (default 3)")
     args = p.parse_args(argv)
-    why = _port_refusal(args.port) or _check_host(args.host)
+    why = _port_refusal(args.port) or _autosave_refusal(args.autosave_seconds) or _check_host(args.host)
     if why is not None:
         p.exit(2, f"pihyst-workbench: {why}\n")
 
     # Imported here, not at the top: argument errors answer at once, without loading viser.
+    from . import worker
     from .server import WorkbenchServer
 
+    worker.AUTOSAVE_S = float(args.autosave_seconds)  # read by every tab's autosave loop
     try:
         wb = WorkbenchServer(args.host, int(args.port), session=args.session,
                              sessions_dir=args.sessions_dir, allow_origins=tuple(args.allow_origin))

@@ -22,6 +22,8 @@ from .view_types import ViewDrawer, state_key
 
 log = logging.getLogger("app")
 
+#: Seconds between a tab's autosaves (``python -m app --autosave-seconds S`` sets it for the
+#: server's tabs; each loop reads it before every wait).
 AUTOSAVE_S = 3.0
 STACK_SETTLE_S = 0.3  # the 3D stack follows once the sliders rest this long
 VIEW_INPUTS = ("model", "excitation", "data", "fit", "actuator", "mapping_c",

@@ -28,6 +28,7 @@ _E2E = Path(__file__).resolve().parent / "e2e"
 SLOW = {
     "test_app_main.py::test_sigterm_stops_the_server_and_its_tabs": "a workbench process and its tabs",
     "test_app_main.py::test_a_bad_option_is_one_line_and_exit_code_2": "a workbench process per case",
+    "test_app_main.py::test_a_tab_autosaves_every_3_s_unless_the_server_is_told_otherwise": "waits 3 s",
     "test_app_session.py::test_concurrent_saves_from_other_processes_are_detected_too": "processes",
     "test_fuzz.py::test_mutated_sessions_load_or_raise_session_errors": "300 fuzzed sessions drawn",
     "test_bench.py::test_bench_json_has_finite_c_rows": "a benchmark, with a C compiler",
@@ -126,6 +127,23 @@ _WARMED = pytest.StashKey[str]()
 def pytest_report_header(config):
     """Say that the kernels were compiled up front (:func:`pytest_configure`)."""
     return config.stash.get(_WARMED, None)
+
+
+_REUSE_LINES: list[str] = []
+
+
+@pytest.hookimpl(optionalhook=True)  # an xdist hook: pytest without xdist does not know it
+def pytest_testnodedown(node, error):
+    """Keep what an xdist worker said of its reused browser tabs (tests/e2e/conftest.py)."""
+    lines = getattr(node, "workeroutput", {}).get("reuse") or []
+    _REUSE_LINES.extend(f"{node.gateway.id} {line}" for line in lines)
+
+
+def pytest_terminal_summary(terminalreporter):
+    """With xdist workers: each worker's resets and opened tabs of ``default_tab``, and why a reset
+    was refused (a run in one process prints them itself)."""
+    for line in _REUSE_LINES:
+        terminalreporter.write_line(line)
 
 
 def _key(item) -> str:

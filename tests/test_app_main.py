@@ -23,6 +23,7 @@ BAD_OPTIONS = [
     ["--port", "99999"], ["--port", "-1"], ["--port", "65536"], ["--port", "eighty"],
     ["--host", "256.1.1.1"], ["--host", "evil.invalid"], ["--host", "8.8.8.8"],
     ["--allow-origin", "javascript:alert(1)"], ["--allow-origin", "https://x.org/admin"],
+    ["--autosave-seconds", "0"], ["--autosave-seconds", "soon"], ["--autosave-seconds", "nan"],
     ["--port", "0", "--sessions-dir", "{file}"],
 ]
 
@@ -97,3 +98,39 @@ def test_sigterm_stops_the_server_and_its_tabs(tmp_path):
     assert "pihyst workbench: stopped" in rest
     assert "Traceback" not in rest
     assert not [p for p in sessions.rglob("*.tmp")]
+
+
+def test_a_tab_autosaves_every_3_s_unless_the_server_is_told_otherwise(tmp_path):
+    """The default period (app/worker.py ``AUTOSAVE_S``): a change is autosaved no sooner than 3 s
+    after the loop starts, then once; ``--autosave-seconds`` is what the browser tests' server
+    takes (0.5 s, tests/e2e/conftest.py), the default is kept for everyone else."""
+    import threading
+    from types import SimpleNamespace
+
+    from app import worker
+
+    assert worker.AUTOSAVE_S == 3.0
+    saved, lines = [], []
+    done = threading.Event()
+
+    def autosave(name, tab, doc):
+        saved.append((time.monotonic(), name, tab))
+        done.set()
+        return tmp_path / f"{name}.{tab}.json"
+
+    state = SimpleNamespace(
+        closed=threading.Event(), version=1, saved_version=0, client=SimpleNamespace(client_id=7),
+        current_doc=lambda: {"name": "work"}, store=SimpleNamespace(autosave=autosave),
+        status=SimpleNamespace(set=lambda key, template, **values: lines.append((key, template))))
+    t0 = time.monotonic()
+    threads = worker.TabWorker(state, plots=None)
+    threads.autosaver.start()
+    try:
+        assert done.wait(60.0), "no autosave within 60 s"
+        assert saved[0][0] - t0 >= 2.99, saved  # not before the first period is over
+        assert saved[0][1:] == ("work", "tab7") and state.saved_version == 1
+        assert lines == [("autosave", "Autosaved at {at} (autosave/{file}).")]
+    finally:
+        state.closed.set()
+        threads.autosaver.join(10.0)
+    assert len(saved) == 1  # nothing changed since: nothing saved again
