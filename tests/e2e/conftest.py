@@ -17,6 +17,7 @@ import difflib
 import os
 import re
 import shutil
+import sys
 from pathlib import Path
 
 import pytest
@@ -60,12 +61,20 @@ def browser():
         b.close()
 
 
+#: How often the tabs of the tests' server autosave (``--autosave-seconds``; the default is 3 s,
+#: tests/test_app_main.py checks it): a test that waits for an autosave waits a sixth as long.
+AUTOSAVE_SECONDS = "0.5"
+
+
 @pytest.fixture(scope="session")
 def server(tmp_path_factory):
-    """URL and sessions folder of a workbench server on a free port."""
+    """URL and sessions folder of a workbench server on a free port, its tabs autosaving every
+    :data:`AUTOSAVE_SECONDS`."""
     sessions = tmp_path_factory.mktemp("sessions")
     try:
-        proc, url, lines = start_workbench(sessions, timeout_s=60)
+        proc, url, lines = start_workbench(
+            sessions, command=[sys.executable, "-m", "app", "--autosave-seconds", AUTOSAVE_SECONDS],
+            timeout_s=60)
     except NotStarted as e:
         pytest.fail(str(e))
     yield {"url": url, "sessions": sessions, "log": lines}
@@ -207,13 +216,33 @@ def teaching_tab(_teaching_page):
 
 
 class _Reused:
-    """The tab :func:`default_tab` hands on from test to test, a fresh tab's snapshot, and counts."""
+    """A tab handed on from test to test (:func:`default_tab`, or a module's fixture), the snapshot
+    it showed when fresh, and counts."""
 
-    def __init__(self):
+    def __init__(self, name: str):
+        self.name = name
         self.page = None
         self.ref = None
         self.resets = self.opened = 0
         self.refused: list = []
+
+    def take(self, tabs, user: str):
+        """The tab, reset to what a fresh tab shows (:func:`tests.e2e.reuse.reset`), or a new
+        tab when the reset cannot make it fresh (it is then closed). ``user`` names the test or
+        fixture that takes it (for the run's summary)."""
+        if self.page is not None:
+            done = reset(self.page, self.ref)
+            if done is True:
+                self.resets += 1
+            else:
+                self.refused.append((user, done, _what_differs(self.page, self.ref)))
+                tabs.close(self.page)
+                self.page = None
+        if self.page is None:
+            self.page = tabs.open()
+            self.opened += 1
+            self.ref = self.page.evaluate(SNAPSHOT, list(FOLDERS))  # what this tab showed when fresh
+        return self.page
 
 
 _REUSED: list[_Reused] = []
@@ -221,7 +250,8 @@ _REUSED: list[_Reused] = []
 
 @pytest.fixture(scope="session")
 def _reused(tabs):
-    r = _Reused()
+    """The tab of :func:`default_tab`; a module's fixture may take it too (``_reused.take``)."""
+    r = _Reused("default_tab")
     _REUSED.append(r)
     return r
 
@@ -233,25 +263,13 @@ def default_tab(tabs, _reused, request):
 
     The tab the previous such test used is reset through the app's own controls
     (:func:`tests.e2e.reuse.reset`: its notifications closed, its folders as a fresh tab has them,
-    the Loop view, the default session loaded), which is much cheaper than opening a tab (Plotly's script and
-    viser's client are not loaded again). It is used only when its text, boxes, buttons (and
-    whether they are enabled: nothing to undo), sliders, folders and figures are then those of a
-    fresh tab, and its status line holds only the load's message and its autosave; otherwise it
-    is closed and a new tab opened. Page errors are reported as for :func:`open_tab`."""
-    r = _reused
-    if r.page is not None:
-        done = reset(r.page, r.ref)
-        if done is True:
-            r.resets += 1
-        else:
-            r.refused.append((request.node.name, done, _what_differs(r.page, r.ref)))
-            tabs.close(r.page)
-            r.page = None
-    if r.page is None:
-        r.page = tabs.open()
-        r.opened += 1
-        r.ref = r.page.evaluate(SNAPSHOT, list(FOLDERS))  # what this tab showed when fresh
-    return r.page
+    the Loop view, the default session loaded, the autosave list refreshed), which is much cheaper
+    than opening a tab (Plotly's script and viser's client are not loaded again). It is used only
+    when its text, boxes, buttons (and whether they are enabled: nothing to undo), sliders,
+    folders and figures are then those of a fresh tab, and its status line holds only the load's
+    message and its autosave; otherwise it is closed and a new tab opened. Page errors are
+    reported as for :func:`open_tab`."""
+    return _reused.take(tabs, request.node.name)
 
 
 def _what_differs(page, ref: dict) -> list:
@@ -266,10 +284,24 @@ def _what_differs(page, ref: dict) -> list:
     return lines[:4] + boxes[:4] + now["status"]
 
 
-def pytest_terminal_summary(terminalreporter):
+def _reuse_lines() -> list[str]:
     """How often :func:`default_tab` reset its tab and how often it opened one (and why)."""
+    lines = []
     for r in _REUSED:
-        terminalreporter.write_line(f"default_tab: {r.resets} resets, {r.opened} tabs opened; a reset "
-                                    f"refused {len(r.refused)} times")
-        for name, why, lines in r.refused:
-            terminalreporter.write_line(f"  before {name}: {why} {lines}")
+        lines.append(f"{r.name}: {r.resets} resets, {r.opened} tabs opened; a reset refused "
+                     f"{len(r.refused)} times")
+        lines += [f"  before {name}: {why} {diff}" for name, why, diff in r.refused]
+    return lines
+
+
+def pytest_sessionfinish(session):
+    """An xdist worker hands its lines of :func:`_reuse_lines` to the controller, which prints
+    them (tests/conftest.py ``pytest_terminal_summary``)."""
+    if hasattr(session.config, "workeroutput"):
+        session.config.workeroutput["reuse"] = _reuse_lines()
+
+
+def pytest_terminal_summary(terminalreporter):
+    """In one process: :func:`_reuse_lines`."""
+    for line in _reuse_lines():
+        terminalreporter.write_line(line)

@@ -156,8 +156,20 @@ def ntu_csv(path: Path, rows: slice = slice(0, 3000)) -> Path:
 
 
 def pihyst_cli(*args: str) -> str:
-    """Run ``python -m pihyst.cli ARGS`` on this checkout's code; its stdout (it must succeed)."""
-    return pihyst_cli_start(*args).result()
+    """Run ``pihyst ARGS`` in this process (:func:`pihyst.cli.main`, the command line's own entry
+    point, on this checkout's code); its stdout (it must succeed). For a test about what a command
+    prints or computes, not about its process: starting Python with NumPy and SciPy costs seconds
+    of CPU time. A command that runs beside the browser is :func:`pihyst_cli_start`."""
+    import contextlib
+    import io
+
+    from pihyst.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main(list(args))
+    assert code == 0, f"pihyst {' '.join(args)}: exit {code}: {err.getvalue()}"
+    return out.getvalue()
 
 
 class CliRun:

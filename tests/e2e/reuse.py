@@ -17,9 +17,14 @@ FOLDERS = ("Data and fit", "Session", "Structure", "Play operators (r_i, w_hi)",
 #: What a user sees of a tab, notifications counted but not read: the status line's lines (times and autosave
 #: file names masked), the rest of the page's text, the visible boxes' values and buttons (with
 #: whether they are enabled), every slider's value, which folders are expanded and the figures
-#: drawn (title and trace lengths).
+#: drawn (title and trace lengths). The list of autosaves (its note and the *Autosaves* box) is
+#: masked: it shows the sessions folder, not the tab (a fresh tab lists the autosaves in the
+#: folder when it opens, which the earlier tests' autosaves change), and :func:`reset` refreshes it.
 SNAPSHOT = """(folders) => {
-    const mask = s => s.replace(/\\d\\d:\\d\\d:\\d\\d/g, 'T').replace(/autosave\\/[^)\\s]+/g, 'autosave/F');
+    const mask = s => s.replace(/\\d\\d:\\d\\d:\\d\\d/g, 'T').replace(/autosave\\/[^)\\s]+/g, 'autosave/F')
+        .replace(/Newest autosave: [^\\n]*|No autosaves to restore\\./g, 'AUTOSAVES');
+    const listLabel = Array.from(document.querySelectorAll('label')).find(l => l.textContent === 'Autosaves');
+    const listId = listLabel ? listLabel.htmlFor : null;
     const note = e => e.closest('.mantine-Notification-root');
     const shown = e => { const r = e.getBoundingClientRect(); return r.width > 0 && r.height > 0; };
     const small = document.querySelector('small');
@@ -39,7 +44,7 @@ SNAPSHOT = """(folders) => {
         text: mask(text).split('\\n').map(l => l.trim()).filter(l => l).join('\\n'),  // blank lines vary
         inputs: Array.from(document.querySelectorAll('input, textarea')).filter(
             e => e.type !== 'file' && e.type !== 'hidden' && !note(e) && shown(e)).map(
-            e => e.type === 'checkbox' ? e.checked : e.value),
+            e => e.type === 'checkbox' ? e.checked : listId && e.id === listId ? 'AUTOSAVES' : e.value),
         buttons: Array.from(document.querySelectorAll('button')).filter(b => !note(b) && shown(b)).map(
             b => [b.innerText.trim(), b.disabled]),
         sliders: Array.from(document.querySelectorAll('[role=slider]')).map(
@@ -82,8 +87,9 @@ CLOSE_NOTES = """() => { for (const n of document.querySelectorAll('.mantine-Not
 
 def reset(page, ref: dict, timeout: int = 10_000) -> bool | list:
     """Make ``page`` show what a fresh tab shows, through the app's own controls: close the
-    notifications, collapse or expand the folders as a fresh tab has them, show the Loop view and
-    load the default session with *Load selected session*; then wait until the tab's snapshot is
+    notifications, collapse or expand the folders as a fresh tab has them, show the Loop view,
+    load the default session with *Load selected session* and list the sessions folder's
+    autosaves now with *Refresh the autosave list*; then wait until the tab's snapshot is
     a fresh tab's (``ref``), at most ``timeout`` ms. True when it is, else what still differs (or
     the error)."""
     from playwright.sync_api import Error as PlaywrightError
@@ -99,6 +105,7 @@ def reset(page, ref: dict, timeout: int = 10_000) -> bool | list:
         select_option(page, "Saved sessions", "default")
         click(page, "Load selected session")
         page.wait_for_function(NEW_NOTE, arg="Session 'default' loaded.", timeout=30_000)
+        click(page, "Refresh the autosave list")  # what a tab opened now lists
         page.evaluate(CLOSE_NOTES)
         try:
             page.wait_for_function(IS_FRESH, arg=[ref, list(FOLDERS), list(RESET_STATUS)],

@@ -38,24 +38,25 @@ def _download_model(page, path):
 
 
 @pytest.fixture(scope="module")
-def fitted(tabs, tmp_path_factory):
+def fitted(tabs, _reused, tmp_path_factory):
     """A tab with the NTU record's first 3000 samples uploaded and fitted, the model it
-    exports, and `pihyst fit` of the same file (run beside the browser's fit)."""
+    exports, and `pihyst fit` of the same file (run beside the browser's fit). The tab is
+    ``default_tab``'s (reset to a fresh tab's state first), which the next test that takes it
+    resets again."""
     folder = tmp_path_factory.mktemp("one-score")
     data = ntu_csv(folder / "rec.csv")
     cli_model = folder / "cli.model.json"
     cli = pihyst_cli_start("fit", str(data), "--input-col", "input", "--output-col", "output", "--time-col",
                            "time", "--input-unit", "V", "--output-unit", "um", "--no-progress", "-o",
                            str(cli_model))
-    page = tabs.open()
+    page = _reused.take(tabs, "the fitted fixture of test_one_score.py")
     load_record(page, data, 3000)
     click(page, "Fit")
     wait_status(page, "Fit done", timeout=240_000)
     model = _download_model(page, folder / "browser.model.json")
     open_folder(page, "Export")  # closed again: the tests open what they use
     cli.result()
-    yield {"page": page, "data": data, "browser": model, "cli": cli_model, "folder": folder}
-    tabs.close(page)
+    return {"page": page, "data": data, "browser": model, "cli": cli_model, "folder": folder}
 
 
 @pytest.mark.slow

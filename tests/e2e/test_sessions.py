@@ -106,8 +106,8 @@ def test_an_earlier_runs_autosave_is_offered_and_restored(planted, server):
     (server["sessions"] / "autosave" / f"restoreme.tab0.{RUN}.json").unlink()
 
 
-def test_a_save_over_another_tabs_save_is_refused_and_said(open_tab, server):
-    a, b = open_tab.many(2)  # both open before either saves
+def test_a_save_over_another_tabs_save_is_refused_and_said(default_tab, open_tab, server):
+    a, b = default_tab, open_tab()  # both open before either saves
     for page in (a, b):
         fill(page, "Session name", "e2e-race")
         settle_input(page)
@@ -120,8 +120,8 @@ def test_a_save_over_another_tabs_save_is_refused_and_said(open_tab, server):
     assert (server["sessions"] / "e2e-race.json").read_text() == saved  # a's save is kept
 
 
-def test_session_saved_restores_in_a_fresh_tab(open_tab, server):
-    page = open_tab()
+def test_session_saved_restores_in_a_fresh_tab(default_tab, open_tab, server):
+    page = default_tab  # the tab that saves; the one it restores in is new
     before = figure_y(page, LOOP)
     nudge_slider(page, "w_h3", 40)
     wait_figure_change(page, LOOP, before)

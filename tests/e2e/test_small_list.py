@@ -22,7 +22,6 @@ from .helpers import (
     ntu_csv,
     open_folder,
     pihyst_cli,
-    pihyst_cli_start,
     select_option,
     settle_input,
     slider_row,
@@ -135,12 +134,12 @@ def test_apply_names_the_file_and_columns_and_gives_units(tmp_path):
     model = tmp_path / "m.json"
     pihyst_cli("fit", str(data), "--input-col", "input", "--output-col", "output", "--time-col", "time",
                "--input-unit", "V", "--output-unit", "um", "--no-creep", "--no-progress", "-o", str(model))
-    applied = [pihyst_cli_start("apply", str(model), str(data), "--input-col", "input", "--output-col",
-                                "output", "--time-col", "time", "--skip", "1", *json_flag)
-               for json_flag in ((), ("--json",))]  # the two runs side by side
-    out = applied[0].result()
+    applied = [pihyst_cli("apply", str(model), str(data), "--input-col", "input", "--output-col",
+                          "output", "--time-col", "time", "--skip", "1", *json_flag)
+               for json_flag in ((), ("--json",))]
+    out = applied[0]
     assert f"samples of {data}, input column 'input' (V) against output column 'output' (um)" in out
     assert re.search(r"rmse [0-9.e+-]+ um \([0-9.]+ % of range\), max [0-9.e+-]+ um", out), out
     assert "samples of '" not in out
-    scores = json.loads(applied[1].result())
+    scores = json.loads(applied[1])
     assert scores["output_unit"] == "um"
