@@ -85,6 +85,14 @@ CLOSE_NOTES = """() => { for (const n of document.querySelectorAll('.mantine-Not
         if (b) b.click(); } }"""
 
 
+def _fold_as(page, ref: dict) -> None:
+    """Collapse or expand the folders that differ from ``ref``'s (a folder's title toggles it)."""
+    now = page.evaluate(SNAPSHOT, list(FOLDERS))
+    for title, is_open, was_open in zip(FOLDERS, now["folders"], ref["folders"], strict=True):
+        if is_open is not None and was_open is not None and is_open != was_open:
+            page.get_by_text(title, exact=True).first.click()
+
+
 def reset(page, ref: dict, timeout: int = 10_000) -> bool | list:
     """Make ``page`` show what a fresh tab shows, through the app's own controls: close the
     notifications, collapse or expand the folders as a fresh tab has them, show the Loop view,
@@ -96,10 +104,7 @@ def reset(page, ref: dict, timeout: int = 10_000) -> bool | list:
 
     try:
         page.evaluate(CLOSE_NOTES)
-        now = page.evaluate(SNAPSHOT, list(FOLDERS))
-        for title, is_open, was_open in zip(FOLDERS, now["folders"], ref["folders"], strict=True):
-            if is_open is not None and was_open is not None and is_open != was_open:
-                page.get_by_text(title, exact=True).first.click()  # a folder's title toggles it
+        _fold_as(page, ref)
         tab(page, "Loop")
         page.evaluate(MARK_NOTES)
         select_option(page, "Saved sessions", "default")
@@ -107,6 +112,7 @@ def reset(page, ref: dict, timeout: int = 10_000) -> bool | list:
         page.wait_for_function(NEW_NOTE, arg="Session 'default' loaded.", timeout=30_000)
         click(page, "Refresh the autosave list")  # what a tab opened now lists
         page.evaluate(CLOSE_NOTES)
+        _fold_as(page, ref)  # the load may have moved folders (a record's folder goes to the top)
         try:
             page.wait_for_function(IS_FRESH, arg=[ref, list(FOLDERS), list(RESET_STATUS)],
                                    timeout=timeout)

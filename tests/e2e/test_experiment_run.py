@@ -20,8 +20,10 @@ pytestmark = pytest.mark.e2e
 
 
 @pytest.mark.slow
-def test_experiment_runs_to_a_table_and_cancel_stops_one(default_tab):
-    page = default_tab
+def test_experiment_runs_to_a_table_and_cancel_stops_one(open_tab):
+    # A tab of its own: the status line keeps "Experiment table1 cancelled." and no control clears
+    # it, so default_tab's reset would refuse the tab after this test (a 10 s wait, then a new tab).
+    page = open_tab()
     tab(page, "Experiments")
     set_checkbox(page, "Quick run", True)
     click(page, "Start experiment")
