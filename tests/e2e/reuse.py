@@ -85,12 +85,14 @@ CLOSE_NOTES = """() => { for (const n of document.querySelectorAll('.mantine-Not
         if (b) b.click(); } }"""
 
 
-def _fold_as(page, ref: dict) -> None:
-    """Collapse or expand the folders that differ from ``ref``'s (a folder's title toggles it)."""
+def _fold_as(page, ref: dict) -> dict:
+    """Collapse or expand the folders that differ from ``ref``'s (a folder's title toggles it);
+    the snapshot taken before."""
     now = page.evaluate(SNAPSHOT, list(FOLDERS))
     for title, is_open, was_open in zip(FOLDERS, now["folders"], ref["folders"], strict=True):
         if is_open is not None and was_open is not None and is_open != was_open:
             page.get_by_text(title, exact=True).first.click()
+    return now
 
 
 def reset(page, ref: dict, timeout: int = 10_000) -> bool | list:
@@ -99,12 +101,13 @@ def reset(page, ref: dict, timeout: int = 10_000) -> bool | list:
     load the default session with *Load selected session* and list the sessions folder's
     autosaves now with *Refresh the autosave list*; then wait until the tab's snapshot is
     a fresh tab's (``ref``), at most ``timeout`` ms. True when it is, else what still differs (or
-    the error)."""
+    the error). A status line that was there before the load and is still there after it (no
+    control clears it) is refused at once."""
     from playwright.sync_api import Error as PlaywrightError
 
     try:
         page.evaluate(CLOSE_NOTES)
-        _fold_as(page, ref)
+        before = _fold_as(page, ref)["status"]
         tab(page, "Loop")
         page.evaluate(MARK_NOTES)
         select_option(page, "Saved sessions", "default")
@@ -112,7 +115,10 @@ def reset(page, ref: dict, timeout: int = 10_000) -> bool | list:
         page.wait_for_function(NEW_NOTE, arg="Session 'default' loaded.", timeout=30_000)
         click(page, "Refresh the autosave list")  # what a tab opened now lists
         page.evaluate(CLOSE_NOTES)
-        _fold_as(page, ref)  # the load may have moved folders (a record's folder goes to the top)
+        now = _fold_as(page, ref)  # the load may have moved folders (a record's folder goes to the top)
+        kept = [line for line in now["status"] if line in before and line not in RESET_STATUS]
+        if kept:  # a status line the load left as it was (a fit's summary, an experiment's end)
+            return ["status", *kept]  # stays until its own event: refused at once, not after the wait
         try:
             page.wait_for_function(IS_FRESH, arg=[ref, list(FOLDERS), list(RESET_STATUS)],
                                    timeout=timeout)

@@ -51,8 +51,7 @@ def _expected_rows(cli: dict) -> list[list[str]]:
 
 
 @pytest.mark.slow
-def test_rate_model_from_uploaded_records_matches_the_cli_and_survives_the_session(default_tab, open_tab,
-                                                                                 tmp_path):
+def test_rate_model_from_uploaded_records_matches_the_cli_and_survives_the_session(open_tab, tmp_path):
     files = []
     for f in (1.0, 3.0, 8.0):
         path = tmp_path / f"tri_{f:g}hz.csv"
@@ -62,7 +61,9 @@ def test_rate_model_from_uploaded_records_matches_the_cli_and_survives_the_sessi
     cli_run = pihyst_cli_start("fit", *map(str, files), "--rate", "--json", "--input-col", "input",
                                "--output-col", "output", "--time-col", "time", "--input-unit", "V",
                                "--output-unit", "um")
-    page = default_tab
+    # A tab of its own: the status line keeps the rate fit's summary (no control clears it), which
+    # would make default_tab's reset refuse the tab after this test.
+    page = open_tab()
     tab(page, "Rate")
     for k, path in enumerate(files):
         upload(page, "Upload a rate record", path)
