@@ -41,7 +41,7 @@ def test_a_tab_the_reset_cannot_make_fresh_is_refused(default_tab, _reused):
     # text the app does not own (a stand-in for anything a session load leaves behind)
     page.evaluate("() => { const p = document.createElement('p'); p.textContent = 'left behind';"
                   "document.body.appendChild(p); }")
-    refused = reset(page, ref, timeout=5_000)
+    refused = reset(page, ref, timeout=1_000)  # the text never goes: a short wait tells it
     assert refused is not True and "text" in refused, refused
     page.evaluate("() => Array.from(document.querySelectorAll('p')).filter("
                   "p => p.textContent === 'left behind').forEach(p => p.remove())")
