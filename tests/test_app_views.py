@@ -390,6 +390,9 @@ def test_view_errors_shown_in_place_of_a_figure_are_text():
             import contextlib
             return contextlib.nullcontext()
 
+        def flush(self):
+            pass
+
     panel = PlotsPanel.__new__(PlotsPanel)
     panel.state = type("S", (), {"client": Client()})()
     panel.width = 900

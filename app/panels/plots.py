@@ -275,6 +275,9 @@ class PlotsPanel:
                 v.plot.aspect = aspect
             v.plot.figure = payload
             v.note.content = note
+        # Sent now: viser otherwise holds messages that arrive after its last send for up to a
+        # 60th of a second (its window), which a slider press would wait for.
+        self.state.client.flush()
 
     def draw_stack(self, snap: Snapshot) -> None:
         """Draw the 3D rate stack when it is shown and its inputs changed: the model, its units,
