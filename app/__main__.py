@@ -17,24 +17,23 @@ from pihyst.errors import PihystError
 from .origin import is_loopback
 
 
-def _port_refusal(text: str) -> str | None:
+def _range_refusal(text: str, option: str, parse, low: float, high: float, what: str) -> str | None:
+    """Why ``text`` is not a value of ``option`` (``parse`` of it from ``low`` to ``high``), or None."""
     try:
-        value = int(text)
+        value = parse(text)
     except ValueError:
         value = None
-    if value is None or not 0 <= value <= 65535:
-        return f"`--port` must be an integer from 0 to 65535; got {text!r}"
+    if value is None or not low <= value <= high:
+        return f"`{option}` must be {what} from {low:g} to {high:g}; got {text!r}"
     return None
+
+
+def _port_refusal(text: str) -> str | None:
+    return _range_refusal(text, "--port", int, 0, 65535, "an integer")
 
 
 def _autosave_refusal(text: str) -> str | None:
-    try:
-        value = float(text)
-    except ValueError:
-        value = None
-    if value is None or not 0.1 <= value <= 3600.0:
-        return f"`--autosave-seconds` must be a number of seconds from 0.1 to 3600; got {text!r}"
-    return None
+    return _range_refusal(text, "--autosave-seconds", float, 0.1, 3600.0, "a number of seconds")
 
 
 def _check_host(host: str) -> str | None:
