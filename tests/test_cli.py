@@ -498,6 +498,28 @@ def test_invert_refuses_all_zero_play_weights_unless_forced(tmp_path, run):
                           "ill-conditioned")
 
 
+def test_a_sigterm_right_after_the_handler_is_set_still_ends_in_one_line(monkeypatch, capsys):
+    """The handler runs at the next bytecode once it is set, which may still be the line that
+    set it: that SIGTERM too ends as "terminated" with 143, never a traceback."""
+    import signal
+
+    from pihyst.cli import _commands
+
+    real = signal.signal
+
+    def set_then_signal(signum, handler):
+        previous = real(signum, handler)
+        if signum == signal.SIGTERM and handler is _commands._on_sigterm:
+            handler(signum, None)  # as if the signal arrived at once
+        return previous
+
+    before = signal.getsignal(signal.SIGTERM)
+    monkeypatch.setattr(_commands.signal, "signal", set_then_signal)
+    assert _commands.main(["data", "list"]) == 143
+    assert capsys.readouterr().err.strip() == "pihyst: terminated"
+    assert signal.getsignal(signal.SIGTERM) is before  # the caller's handler is back
+
+
 def test_sigterm_ends_in_one_line_and_leaves_no_temporary_files(tmp_path):
     import signal
 

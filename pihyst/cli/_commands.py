@@ -459,6 +459,10 @@ def _on_sigterm(signum, frame):
     raise Terminated()
 
 
+#: ``main``'s kernel-compilation record before it is taken (a SIGTERM can come first).
+_NOT_YET = object()
+
+
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
     """Warnings for users: one line each, without numpy's floating-point noise.
 
@@ -514,13 +518,16 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "fit" and args.output_col is None:
             parser.error("fit: --output-col is required with a data file")
     _tolerant_streams()
-    previous = None
+    previous, installed, compiled_before = signal.getsignal(signal.SIGTERM), False, _NOT_YET
     try:
-        previous = signal.signal(signal.SIGTERM, _on_sigterm)
-    except ValueError:  # not the main thread (an embedding program): leave its handler alone
-        pass
-    compiled_before = compile_record()
-    try:
+        # Inside the try, and marked installed first: the handler can run as soon as it is set,
+        # still inside this statement; that SIGTERM is caught below and the handler restored.
+        try:
+            installed = True
+            signal.signal(signal.SIGTERM, _on_sigterm)
+        except ValueError:  # not the main thread (an embedding program): leave its handler alone
+            installed = False
+        compiled_before = compile_record()
         with warnings.catch_warnings():
             warnings.simplefilter("default")
             warnings.showwarning = _show_warning
@@ -546,9 +553,10 @@ def main(argv: list[str] | None = None) -> int:
               "the command line", file=sys.stderr)
         return 70
     finally:
-        if previous is not None:
+        if installed and previous is not None:
             signal.signal(signal.SIGTERM, previous)
-        if not getattr(args, "reports_compilation", False) and (notice := cold_cache_notice(compiled_before)):
+        if (compiled_before is not _NOT_YET and not getattr(args, "reports_compilation", False)
+                and (notice := cold_cache_notice(compiled_before))):
             print(f"pihyst: {notice}", file=sys.stderr)
     return 1
 
