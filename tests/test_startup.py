@@ -24,14 +24,18 @@ PACKAGES = ("pihyst", "pihyst.actuator", "pihyst.cli", "pihyst.experiments", "pi
             "pihyst.ill_conditioned", "pihyst.model", "pihyst.rate")
 
 
+def _probe(code: str, timeout: float = 120):
+    """The JSON that ``code`` prints last, run in a fresh interpreter on this checkout."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                         cwd=ROOT, timeout=timeout, check=True).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
 def _imported_after(code: str) -> set[str]:
     """The heavy modules in ``sys.modules`` after running ``code`` in a fresh interpreter."""
-    probe = (f"import sys\n{code}\n"
-             f"import json; print(json.dumps(sorted(m for m in {HEAVY!r} if m in sys.modules)))")
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, env=env,
-                         cwd=ROOT, timeout=120, check=True).stdout
-    return set(json.loads(out.strip().splitlines()[-1]))
+    return set(_probe(f"import sys\n{code}\n"
+                      f"import json; print(json.dumps(sorted(m for m in {HEAVY!r} if m in sys.modules)))"))
 
 
 def test_import_pihyst_imports_no_heavy_library():
@@ -192,14 +196,6 @@ def test_lazy_module_and_function_import_at_first_use():
     assert _imported_after(code) >= {"pandas", "scipy.linalg"}
 
 
-def _probe(code: str) -> dict:
-    """The JSON that ``code`` prints last, run in a fresh interpreter."""
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
-                         cwd=ROOT, timeout=300, check=True).stdout
-    return json.loads(out.strip().splitlines()[-1])
-
-
 #: The names of NumPy's lazily loaded submodules that ``numpy.__all__`` lists (NumPy 2).
 _NUMPY_LAZY = ("import numpy, sys\n"
                "lazy = sorted(n for n in numpy.__all__ if n not in vars(numpy))\n")
@@ -220,7 +216,7 @@ def test_a_fit_imports_none_of_numpys_unused_submodules_and_numpy_is_left_as_it_
         "print(json.dumps({'lazy': lazy, 'loaded': sorted(n for n in lazy if f'numpy.{n}' in sys.modules),\n"
         "    'charset': 'charset_normalizer' in sys.modules, 'optimize': 'scipy.optimize' in sys.modules,\n"
         "    'same_all': numpy.__all__ is before_all, 'same_dir': sorted(dir(numpy)) == before_dir}))")
-    out = _probe(code)
+    out = _probe(code, timeout=300)
     assert out["optimize"], "the fit did not import scipy.optimize: the probe tests nothing"
     if not out["lazy"]:
         pytest.skip("this NumPy lists no lazily loaded submodule in numpy.__all__")
@@ -241,7 +237,7 @@ def test_numpys_submodules_still_load_on_use_after_scipy():
         "import json\n"
         "print(json.dumps({'f2py': bool(numpy.f2py.__name__), 'random': numpy.random.rand(3).size,\n"
         "                  'star': sorted(set(lazy) - set(numpy.__all__))}))")
-    out = _probe(code)
+    out = _probe(code, timeout=300)
     assert out == {"f2py": True, "random": 3, "star": []}
 
 
@@ -251,7 +247,7 @@ def test_scipy_imported_before_pihyst_is_left_as_it_is():
         "from pihyst._lazy import import_module\n"
         "assert import_module('scipy.optimize') is scipy.optimize\n"
         "import json; print(json.dumps({'f2py': 'numpy.f2py' in sys.modules or not lazy}))")
-    assert _probe(code) == {"f2py": True}
+    assert _probe(code, timeout=300) == {"f2py": True}
 
 
 def test_startup_times_are_medians_with_ratios_to_the_first():
