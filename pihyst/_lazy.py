@@ -104,7 +104,9 @@ def attach(package: str, init_file: str) -> tuple[Callable[[str], object], Calla
 
 
 _SCIPY_LOCK = threading.Lock()
-_scipy_imported = False
+#: Built by SciPy's first import of anything that uses arrays; once it is loaded, SciPy's
+#: imports need nothing of :func:`import_module`.
+_SCIPY_ARRAY_API = "scipy._lib._array_api"
 
 
 def import_module(name: str) -> ModuleType:
@@ -125,35 +127,32 @@ def import_module(name: str) -> ModuleType:
     A lock keeps two threads from doing this at once; a process that imported SciPy before
     pihyst did is left as it is. docs/architecture.md ("Start-up") has the figures.
     """
-    global _scipy_imported
-    if name.partition(".")[0] == "scipy" and not _scipy_imported:
-        with _SCIPY_LOCK:
-            if not _scipy_imported:
-                with _numpy_submodules_unlisted():
-                    module = importlib.import_module(name)
-                _scipy_imported = True
-                return module
+    if name.partition(".")[0] == "scipy" and _SCIPY_ARRAY_API not in sys.modules:
+        with _SCIPY_LOCK, _numpy_submodules_unlisted():
+            return importlib.import_module(name)
     return importlib.import_module(name)
 
 
 @contextlib.contextmanager
 def _numpy_submodules_unlisted() -> Iterator[None]:
     """NumPy's not yet imported submodules left out of ``numpy.__all__`` and ``dir(numpy)``
-    inside the block (nothing is done when SciPy, or its array-API namespace, is already
-    loaded: it would not be built again)."""
-    if "scipy._lib._array_api" in sys.modules:
+    inside the block (nothing is done when SciPy's array-API namespace is already loaded: it
+    would not be built again)."""
+    if _SCIPY_ARRAY_API in sys.modules:
         yield
         return
     import numpy
 
-    names = getattr(numpy, "__all__", None)
-    dir_of = vars(numpy).get("__dir__")
-    unloaded = {n for n in names or () if n not in vars(numpy) and f"numpy.{n}" not in sys.modules
-                and importlib.util.find_spec(f"numpy.{n}") is not None}
-    if not unloaded or not isinstance(names, list) or not callable(dir_of):
+    namespace = vars(numpy)  # the module's own dict: dir() and ``import *`` read it
+    names, dir_of = namespace.get("__all__"), namespace.get("__dir__")
+    if not isinstance(names, list) or not callable(dir_of):
         yield
         return
-    namespace = vars(numpy)  # the module's own dict: dir() and ``import *`` read it
+    unloaded = {n for n in names if n not in namespace and f"numpy.{n}" not in sys.modules
+                and importlib.util.find_spec(f"numpy.{n}") is not None}
+    if not unloaded:
+        yield
+        return
     namespace["__all__"] = [n for n in names if n not in unloaded]
     namespace["__dir__"] = lambda: [n for n in dir_of() if n not in unloaded]
     try:
